@@ -1,0 +1,70 @@
+//! The LiDAR bearing layout shared by the simulator, the advisor and (later) the LaserScan
+//! messages: ray `i` of `n` points at body-frame bearing `i·2π/n`, bearing 0 along the body
+//! heading, counter-clockwise positive — `angle_min = 0`, `angle_increment = 2π/n` in
+//! sensor_msgs/LaserScan terms.
+
+use std::f64::consts::TAU;
+
+/// Angle between neighbouring rays.
+#[inline]
+pub fn increment(num_rays: usize) -> f64 {
+    TAU / num_rays as f64
+}
+
+/// Body-frame bearing of ray `index`.
+#[inline]
+pub fn bearing(index: usize, num_rays: usize) -> f64 {
+    index as f64 * increment(num_rays)
+}
+
+/// World-frame direction of ray `index` for a vehicle with yaw `heading`.
+#[inline]
+pub fn world_bearing(index: usize, num_rays: usize, heading: f64) -> f64 {
+    crate::angle::wrap(heading + bearing(index, num_rays))
+}
+
+/// Minimum range over the rays whose body-frame bearing lies within `half_width` of the
+/// body-frame direction `rel_bearing`; the two rays that bracket it are always included, so a
+/// direction that falls between rays is never judged by one side only.
+pub fn clearance_along(ranges: &[f64], rel_bearing: f64, half_width: f64) -> f64 {
+    let n = ranges.len();
+    if n == 0 {
+        return 0.0;
+    }
+    let inc = increment(n);
+    let f = rel_bearing.rem_euclid(TAU) / inc;
+    let below = f.floor() as usize % n;
+    let above = (below + 1) % n;
+    let mut best = ranges[below].min(ranges[above]);
+    let extra = (half_width / inc).floor() as usize;
+    for k in 1..=extra.min(n / 2) {
+        best = best.min(ranges[(below + n - k % n) % n]).min(ranges[(above + k) % n]);
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bearings_follow_laserscan_layout() {
+        assert_eq!(bearing(0, 36), 0.0);
+        assert!((bearing(9, 36) - TAU / 4.0).abs() < 1e-12);
+        assert!((world_bearing(18, 36, 0.0).abs() - std::f64::consts::PI).abs() < 1e-12);
+    }
+
+    #[test]
+    fn clearance_brackets_and_window() {
+        let mut r = vec![10.0; 36];
+        r[1] = 3.0; // 10°
+        // 5° lies between rays 0 and 1: both bracket it.
+        assert_eq!(clearance_along(&r, 5f64.to_radians(), 0.0), 3.0);
+        // 25° lies between rays 2 and 3; ray 1 is only included with a window of ≥ 10°.
+        assert_eq!(clearance_along(&r, 25f64.to_radians(), 0.0), 10.0);
+        assert_eq!(clearance_along(&r, 25f64.to_radians(), 10f64.to_radians()), 3.0);
+        // Wrap-around: −5° is between rays 35 and 0.
+        r[35] = 2.0;
+        assert_eq!(clearance_along(&r, -5f64.to_radians(), 0.0), 2.0);
+    }
+}

@@ -1,0 +1,343 @@
+//! The environment in the Gymnasium style: [`Env::reset`] with a seed, [`Env::step`] with an
+//! action, returning the next observation, the reward (with its terms), `terminated` and
+//! `truncated` kept apart, and an info record.
+//!
+//! One step, in order: resolve the action into a heading and speed (`sarcoach_core::action`);
+//! move in a straight line along the new heading for Δt, stopping at the first contact if the
+//! swept disk hits an obstacle or the edge; update the battery (eqs. 2–3); move the target; mark
+//! the goals whose capture region now contains the vehicle; decide the outcome with the
+//! precedence collision > battery depletion > mission complete > timeout; scan; compute the reward
+//! (eqs. 11–13). Episode ends: collision, battery depletion (`b ≤ 0`) and mission completion are
+//! `terminated`; reaching T_max steps without one of them is `truncated` (timeout).
+
+use crate::battery;
+use crate::collision;
+use crate::lidar::Lidar;
+use crate::params::{SimParams, Task};
+use crate::reward::{self, RewardInput, RewardTerms, TerminalEvent};
+use crate::target::Target;
+use crate::world::{World, WorldError};
+use nalgebra::{Point2, Vector2};
+use sarcoach_core::action::ActionError;
+use sarcoach_core::{Action, CommonParams, Measurement, Motion, ParamError, TaskView};
+
+/// How an episode ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    /// Every goal and the terminal (or the target) reached.
+    Success,
+    /// The vehicle touched an obstacle or the workspace edge.
+    Collision,
+    /// b ≤ 0.
+    BatteryDepleted,
+    /// T_max steps without another outcome.
+    Timeout,
+}
+
+impl Outcome {
+    /// All outcomes in table order.
+    pub const ALL: [Outcome; 4] = [Outcome::Success, Outcome::Collision, Outcome::BatteryDepleted, Outcome::Timeout];
+}
+
+/// Summary of a finished episode.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EpisodeEnd {
+    /// Outcome.
+    pub outcome: Outcome,
+    /// Steps taken.
+    pub steps: u32,
+}
+
+/// What the vehicle observes: the measured state plus the mission's goals.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Observation {
+    /// Steps taken so far in the episode.
+    pub step: u32,
+    /// Pose, speed, battery and scan.
+    pub measurement: Measurement,
+    /// The mission.
+    pub task: Task,
+    /// Delivery goals (multi-goal).
+    pub goals: Vec<Point2<f64>>,
+    /// Visited flags of the delivery goals.
+    pub visited: Vec<bool>,
+    /// Terminal destination (multi-goal).
+    pub terminal: Point2<f64>,
+    /// Observed target position (moving target).
+    pub target: Option<Point2<f64>>,
+}
+
+impl Observation {
+    /// The mission as the advisor and the reward see it.
+    pub fn task_view(&self) -> TaskView<'_> {
+        match (self.task, self.target) {
+            (Task::MovingTarget, Some(target)) => TaskView::MovingTarget { target },
+            _ => TaskView::MultiGoal { goals: &self.goals, visited: &self.visited, terminal: self.terminal },
+        }
+    }
+
+    /// The mission's active goal g_t (eq. 5, or the target).
+    pub fn active_goal(&self) -> Point2<f64> {
+        self.task_view().active_goal(&self.measurement.position)
+    }
+}
+
+/// Extra information about one step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepInfo {
+    /// Per-term reward.
+    pub terms: RewardTerms,
+    /// The episode's outcome, when this step ended it.
+    pub outcome: Option<Outcome>,
+    /// Goals captured at this step (the terminal or target included).
+    pub captured: u32,
+    /// Fraction of the commanded motion flown before contact, on a collision.
+    pub contact_fraction: Option<f64>,
+    /// What the action commanded.
+    pub motion: Motion,
+}
+
+/// Result of [`Env::step`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Step {
+    /// s_{t+1}.
+    pub observation: Observation,
+    /// r_t.
+    pub reward: f64,
+    /// A true terminal state (success, collision, battery depletion).
+    pub terminated: bool,
+    /// Cut by the horizon (timeout).
+    pub truncated: bool,
+    /// Details.
+    pub info: StepInfo,
+}
+
+/// A step that could not be taken.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StepError {
+    /// `step` before `reset`.
+    #[error("step called before reset")]
+    NotReset,
+    /// `step` after the episode ended.
+    #[error("step called after the episode ended; call reset")]
+    EpisodeOver,
+    /// The action is invalid.
+    #[error("invalid action: {0}")]
+    Action(#[from] ActionError),
+}
+
+#[derive(Debug, Clone)]
+struct State {
+    step: u32,
+    position: Point2<f64>,
+    heading: f64,
+    speed: f64,
+    battery: f64,
+    visited: Vec<bool>,
+    target: Option<Target>,
+    ranges: Vec<f64>,
+    done: bool,
+}
+
+/// The simulator.
+#[derive(Debug, Clone)]
+pub struct Env {
+    common: CommonParams,
+    params: SimParams,
+    lidar: Lidar,
+    world: Option<World>,
+    state: Option<State>,
+}
+
+impl Env {
+    /// An environment with validated parameters; call [`Env::reset`] before stepping.
+    pub fn new(common: CommonParams, params: SimParams) -> Result<Self, ParamError> {
+        common.validate()?;
+        params.validate()?;
+        let lidar = Lidar::new(common.lidar.num_rays, common.lidar.max_range_m);
+        Ok(Self { common, params, lidar, world: None, state: None })
+    }
+
+    /// Common parameters.
+    pub fn common(&self) -> &CommonParams {
+        &self.common
+    }
+
+    /// Simulator parameters.
+    pub fn params(&self) -> &SimParams {
+        &self.params
+    }
+
+    /// The current world, after a reset.
+    pub fn world(&self) -> Option<&World> {
+        self.world.as_ref()
+    }
+
+    /// The LiDAR model.
+    pub fn lidar(&self) -> &Lidar {
+        &self.lidar
+    }
+
+    /// Generates the world for `seed` and starts an episode in it.
+    pub fn reset(&mut self, seed: u64) -> Result<Observation, WorldError> {
+        let world = World::generate(&self.params, self.common.mission.grid_cells(), seed)?;
+        Ok(self.reset_in(world, seed))
+    }
+
+    /// Starts an episode in a given world (`seed` drives the target's waypoints).
+    pub fn reset_in(&mut self, world: World, seed: u64) -> Observation {
+        let target = match self.params.scenario.task {
+            Task::MovingTarget => {
+                Some(Target::new(&world, seed, self.params.scenario.target_speed_mps * self.common.uav.time_step_s))
+            }
+            Task::MultiGoal => None,
+        };
+        let ranges = self.lidar.scan(&world.grid, &world.start, world.start_heading);
+        self.state = Some(State {
+            step: 0,
+            position: world.start,
+            heading: world.start_heading,
+            speed: 0.0,
+            battery: self.params.battery.initial,
+            visited: vec![false; world.goals.len()],
+            target,
+            ranges,
+            done: false,
+        });
+        self.world = Some(world);
+        self.observation().unwrap_or_else(|| unreachable!("state was just set"))
+    }
+
+    /// The current observation, after a reset.
+    pub fn observation(&self) -> Option<Observation> {
+        let (s, w) = (self.state.as_ref()?, self.world.as_ref()?);
+        Some(Observation {
+            step: s.step,
+            measurement: Measurement {
+                position: s.position,
+                heading: s.heading,
+                speed: s.speed,
+                battery: s.battery,
+                ranges: s.ranges.clone(),
+            },
+            task: self.params.scenario.task,
+            goals: w.goals.clone(),
+            visited: s.visited.clone(),
+            terminal: w.terminal,
+            target: s.target.as_ref().map(Target::position),
+        })
+    }
+
+    /// Advances one step (module docs give the order of events).
+    pub fn step(&mut self, action: &Action) -> Result<Step, StepError> {
+        let (Some(s), Some(w)) = (self.state.as_mut(), self.world.as_ref()) else {
+            return Err(StepError::NotReset);
+        };
+        if s.done {
+            return Err(StepError::EpisodeOver);
+        }
+        let uav = &self.common.uav;
+        let mission = &self.common.mission;
+        let dt = uav.time_step_s;
+        let motion = action.motion(s.heading, uav)?;
+
+        // Goal active at t, and its distance.
+        let task = self.params.scenario.task;
+        let goal_before = match &s.target {
+            Some(t) => t.position(),
+            None => TaskView::MultiGoal { goals: &w.goals, visited: &s.visited, terminal: w.terminal }.active_goal(&s.position),
+        };
+        let goal_distance_before = (goal_before - s.position).norm();
+        let d_min_before = s.ranges.iter().copied().fold(f64::INFINITY, f64::min);
+        let battery_before = s.battery;
+
+        // Motion with swept collision.
+        let (sin_h, cos_h) = motion.heading.sin_cos();
+        let commanded_end = s.position + Vector2::new(cos_h, sin_h) * (motion.speed * dt);
+        let contact = collision::first_contact(&w.grid, &s.position, &commanded_end, uav.body_radius_m);
+        let end = match contact {
+            Some(frac) => s.position + (commanded_end - s.position) * frac,
+            None => commanded_end,
+        };
+        s.position = end;
+        s.heading = motion.heading;
+        s.speed = motion.speed;
+        s.battery = battery::next_charge(&self.params.battery, s.battery, &motion, dt);
+        if let Some(t) = s.target.as_mut() {
+            t.advance(w);
+        }
+        s.step += 1;
+
+        // Captures (none on a collision step: the vehicle has crashed).
+        let mut captured = 0;
+        let mut complete = false;
+        let d_cap = mission.capture_radius_m;
+        if contact.is_none() {
+            match &s.target {
+                Some(t) => {
+                    if (t.position() - end).norm() <= d_cap {
+                        captured += 1;
+                        complete = true;
+                    }
+                }
+                None => {
+                    for (g, v) in w.goals.iter().zip(s.visited.iter_mut()) {
+                        if !*v && (g - end).norm() <= d_cap {
+                            *v = true;
+                            captured += 1;
+                        }
+                    }
+                    if s.visited.iter().all(|&v| v) && (w.terminal - end).norm() <= d_cap {
+                        captured += 1;
+                        complete = true;
+                    }
+                }
+            }
+        }
+        let outcome = if contact.is_some() {
+            Some(Outcome::Collision)
+        } else if s.battery <= 0.0 {
+            Some(Outcome::BatteryDepleted)
+        } else if complete {
+            Some(Outcome::Success)
+        } else if s.step >= mission.max_steps {
+            Some(Outcome::Timeout)
+        } else {
+            None
+        };
+        let terminal = match outcome {
+            Some(Outcome::Collision) => Some(TerminalEvent::Collision),
+            Some(Outcome::BatteryDepleted) => Some(TerminalEvent::BatteryDepleted),
+            Some(Outcome::Success) => Some(TerminalEvent::MissionComplete),
+            _ => None,
+        };
+        s.done = outcome.is_some();
+
+        self.lidar.scan_into(&w.grid, &s.position, s.heading, &mut s.ranges);
+        let goal_after = s.target.as_ref().map_or(goal_before, Target::position);
+        let terms = reward::reward(
+            &self.params.reward,
+            mission,
+            task,
+            &RewardInput {
+                d_min_before,
+                goal_distance_before,
+                goal_distance_after: (goal_after - end).norm(),
+                goals_captured: captured,
+                battery_before,
+                battery_after: s.battery,
+                speed: motion.speed,
+                terminal,
+            },
+        );
+        let observation = self.observation().ok_or(StepError::NotReset)?;
+        Ok(Step {
+            observation,
+            reward: terms.total(),
+            terminated: matches!(outcome, Some(o) if o != Outcome::Timeout),
+            truncated: outcome == Some(Outcome::Timeout),
+            info: StepInfo { terms, outcome, captured, contact_fraction: contact, motion },
+        })
+    }
+}

@@ -1,0 +1,360 @@
+//! The obstacle world of §IV-A.
+//!
+//! The workspace `[0, n] × [0, n]` (n = 100) is divided into 1 m cells; cell `(i, j)` covers
+//! `[i, i+1] × [j, j+1]`. Exactly `round(ρ · n²)` cells, drawn uniformly without replacement, are
+//! occupied. Everything outside the workspace counts as occupied, so the workspace edge is just
+//! more obstacle boundary for the LiDAR and the collision test.
+//!
+//! **Connectivity rule.** Two free cells are connected when they share an edge (4-connectivity).
+//! A disk of radius < 0.5 m (enforced by the params) fits through any chain of edge-adjacent free
+//! cells by flying cell centre to cell centre, while it can never squeeze between two cells that
+//! meet only at a corner, so 4-connectivity is exactly "reachable at the grid resolution" for our
+//! vehicle. Start, goals, terminal and target start are centres of free cells; every point after
+//! the start is drawn uniformly from the start's connected component — the same distribution as
+//! drawing from all free cells and rejecting instances with an unreachable point — at least
+//! `min_separation_m` from every point drawn before it. An obstacle map on which the points do not
+//! fit is discarded and a new one drawn, up to `max_generation_attempts` maps.
+
+use crate::params::{SimParams, Task};
+use nalgebra::Point2;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::collections::VecDeque;
+
+/// Occupancy grid of unit cells; out-of-bounds cells are occupied.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Grid {
+    side: usize,
+    occupied: Vec<bool>,
+}
+
+impl Grid {
+    /// An empty `side × side` grid.
+    pub fn empty(side: usize) -> Self {
+        Self { side, occupied: vec![false; side * side] }
+    }
+
+    /// Builds a grid from rows of occupancy (`rows[j][i]` is cell `(i, j)`).
+    /// Returns `None` unless the rows form a square.
+    pub fn from_rows(rows: &[Vec<bool>]) -> Option<Self> {
+        let side = rows.len();
+        if rows.iter().any(|r| r.len() != side) {
+            return None;
+        }
+        Some(Self { side, occupied: rows.iter().flatten().copied().collect() })
+    }
+
+    /// Cells per side.
+    #[inline]
+    pub fn side(&self) -> usize {
+        self.side
+    }
+
+    /// Whether cell `(i, j)` is occupied; every cell outside the workspace is.
+    #[inline]
+    pub fn is_occupied(&self, i: i64, j: i64) -> bool {
+        let n = self.side as i64;
+        if i < 0 || j < 0 || i >= n || j >= n {
+            return true;
+        }
+        self.occupied[(j * n + i) as usize]
+    }
+
+    /// Sets cell `(i, j)`, which must lie inside the workspace.
+    pub fn set(&mut self, i: usize, j: usize, occupied: bool) {
+        if i < self.side && j < self.side {
+            self.occupied[j * self.side + i] = occupied;
+        }
+    }
+
+    /// Number of occupied cells inside the workspace.
+    pub fn occupied_count(&self) -> usize {
+        self.occupied.iter().filter(|&&o| o).count()
+    }
+
+    /// The cell containing `p` (cells are half-open `[i, i+1)`).
+    #[inline]
+    pub fn cell_of(p: &Point2<f64>) -> (i64, i64) {
+        (p.x.floor() as i64, p.y.floor() as i64)
+    }
+
+    /// Centre of cell `(i, j)`.
+    #[inline]
+    pub fn centre(i: usize, j: usize) -> Point2<f64> {
+        Point2::new(i as f64 + 0.5, j as f64 + 0.5)
+    }
+
+    /// Linear index of in-bounds cell `(i, j)`.
+    #[inline]
+    fn index(&self, i: usize, j: usize) -> usize {
+        j * self.side + i
+    }
+
+    /// Free cells 4-connected to `from` (inclusive), as linear indices in BFS order; empty when
+    /// `from` is occupied or outside.
+    pub fn component(&self, from: (usize, usize)) -> Vec<u32> {
+        let mut parents = Vec::new();
+        self.bfs(from, None, &mut parents)
+    }
+
+    /// Shortest 4-connected path of cell centres from `from` to `to` (both inclusive), or `None`
+    /// when `to` is unreachable.
+    pub fn path(&self, from: (usize, usize), to: (usize, usize)) -> Option<Vec<(usize, usize)>> {
+        let mut parents = Vec::new();
+        let order = self.bfs(from, Some(to), &mut parents);
+        let goal = self.index(to.0, to.1) as u32;
+        if !order.contains(&goal) {
+            return None;
+        }
+        let mut cells = vec![to];
+        let mut at = goal;
+        let start = self.index(from.0, from.1) as u32;
+        while at != start {
+            at = parents[at as usize];
+            cells.push(((at as usize) % self.side, (at as usize) / self.side));
+        }
+        cells.reverse();
+        Some(cells)
+    }
+
+    /// Breadth-first search over free cells from `from`, neighbours in the order +x, −x, +y, −y;
+    /// stops early at `stop`. `parents[c]` is the cell each visited cell was reached from.
+    fn bfs(&self, from: (usize, usize), stop: Option<(usize, usize)>, parents: &mut Vec<u32>) -> Vec<u32> {
+        const UNSEEN: u32 = u32::MAX;
+        let n = self.side;
+        if from.0 >= n || from.1 >= n || self.occupied[self.index(from.0, from.1)] {
+            return Vec::new();
+        }
+        parents.clear();
+        parents.resize(n * n, UNSEEN);
+        let start = self.index(from.0, from.1) as u32;
+        let stop = stop.filter(|s| s.0 < n && s.1 < n).map(|s| self.index(s.0, s.1) as u32);
+        parents[start as usize] = start;
+        let mut order = vec![start];
+        let mut queue = VecDeque::from([start]);
+        while let Some(c) = queue.pop_front() {
+            if Some(c) == stop {
+                break;
+            }
+            let (i, j) = ((c as usize) % n, (c as usize) / n);
+            let neighbours = [
+                (i + 1 < n).then(|| c + 1),
+                (i > 0).then(|| c - 1),
+                (j + 1 < n).then(|| c + n as u32),
+                (j > 0).then(|| c - n as u32),
+            ];
+            for nb in neighbours.into_iter().flatten() {
+                if parents[nb as usize] == UNSEEN && !self.occupied[nb as usize] {
+                    parents[nb as usize] = c;
+                    order.push(nb);
+                    queue.push_back(nb);
+                }
+            }
+        }
+        order
+    }
+}
+
+/// One generated mission instance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct World {
+    /// Obstacles.
+    pub grid: Grid,
+    /// Start position p_0 (a free cell centre).
+    pub start: Point2<f64>,
+    /// Start heading ψ_0, uniform in [−π, π).
+    pub start_heading: f64,
+    /// Delivery goals g_1..g_K (multi-goal; empty for moving target).
+    pub goals: Vec<Point2<f64>>,
+    /// Terminal destination g_f (multi-goal; equal to `start` for moving target).
+    pub terminal: Point2<f64>,
+    /// Initial target position (moving target; equal to `start` for multi-goal).
+    pub target_start: Point2<f64>,
+    /// Free cells reachable from the start (linear indices), where the target may roam.
+    pub reachable: Vec<u32>,
+}
+
+/// World generation failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum WorldError {
+    /// No obstacle map among the attempts could host the mission's points.
+    #[error(
+        "no feasible world after {attempts} obstacle maps (density {density}, {points} points at ≥ {separation} m apart); \
+         lower world.obstacle_density or world.min_separation_m, or raise world.max_generation_attempts"
+    )]
+    Infeasible {
+        /// Maps tried.
+        attempts: u32,
+        /// ρ.
+        density: f64,
+        /// Points to place.
+        points: usize,
+        /// Separation asked for.
+        separation: f64,
+    },
+}
+
+impl World {
+    /// Generates the world for `seed` (module docs give the rules). Draw order, fixed for
+    /// reproducibility: obstacles, start, goals g_1..g_K, terminal (or target start), heading.
+    pub fn generate(params: &SimParams, side: usize, seed: u64) -> Result<World, WorldError> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let w = &params.world;
+        let points_after_start = match params.scenario.task {
+            Task::MultiGoal => params.scenario.num_goals + 1,
+            Task::MovingTarget => 1,
+        };
+        let cells = side * side;
+        let n_occupied = ((w.obstacle_density * cells as f64).round() as usize).min(cells.saturating_sub(1));
+        let mut order: Vec<u32> = (0..cells as u32).collect();
+        for _ in 0..w.max_generation_attempts {
+            // Partial Fisher–Yates: the first n_occupied entries become obstacles.
+            let mut grid = Grid::empty(side);
+            for k in 0..n_occupied {
+                let pick = rng.random_range(k..cells);
+                order.swap(k, pick);
+                grid.occupied[order[k] as usize] = true;
+            }
+            let free: Vec<u32> = order[n_occupied..].to_vec();
+            let s = free[rng.random_range(0..free.len())] as usize;
+            let start_cell = (s % side, s / side);
+            let reachable = grid.component(start_cell);
+            let mut points = vec![Grid::centre(start_cell.0, start_cell.1)];
+            let mut ok = true;
+            for _ in 0..points_after_start {
+                match draw_separated(&mut rng, &reachable, side, &points, w.min_separation_m, w.max_point_draws) {
+                    Some(p) => points.push(p),
+                    None => {
+                        ok = false;
+                        break;
+                    }
+                }
+            }
+            if !ok {
+                continue;
+            }
+            let start_heading = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+            let start = points[0];
+            let (goals, terminal, target_start) = match params.scenario.task {
+                Task::MultiGoal => {
+                    let k = params.scenario.num_goals;
+                    (points[1..=k].to_vec(), points[k + 1], start)
+                }
+                Task::MovingTarget => (Vec::new(), start, points[1]),
+            };
+            return Ok(World { grid, start, start_heading, goals, terminal, target_start, reachable });
+        }
+        Err(WorldError::Infeasible {
+            attempts: w.max_generation_attempts,
+            density: w.obstacle_density,
+            points: points_after_start + 1,
+            separation: w.min_separation_m,
+        })
+    }
+}
+
+fn draw_separated(
+    rng: &mut ChaCha8Rng,
+    cells: &[u32],
+    side: usize,
+    placed: &[Point2<f64>],
+    separation: f64,
+    draws: u32,
+) -> Option<Point2<f64>> {
+    if cells.is_empty() {
+        return None;
+    }
+    for _ in 0..draws {
+        let c = cells[rng.random_range(0..cells.len())] as usize;
+        let p = Grid::centre(c % side, c / side);
+        if placed.iter().all(|q| (p - q).norm() >= separation) {
+            return Some(p);
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::params::*;
+
+    pub(crate) fn params(task: Task, density: f64) -> SimParams {
+        SimParams {
+            world: WorldParams { obstacle_density: density, min_separation_m: 15.0, max_generation_attempts: 50, max_point_draws: 500 },
+            scenario: ScenarioParams { task, num_goals: 3, target_speed_mps: 2.0 },
+            battery: BatteryParams { capacity: 1.0, initial: 1.0, hover_rate_per_s: 0.002, speed_coeff_per_s_per_mps2: 0.00075, turn_cost_per_rad: 0.002 },
+            reward: RewardParams {
+                step_penalty: 0.01,
+                obstacle_penalty_per_m: 0.5,
+                safe_distance_m: 2.0,
+                progress_reward_per_m: 1.0,
+                goal_reward: 50.0,
+                mission_reward: 200.0,
+                collision_penalty: 200.0,
+                battery_depletion_penalty: 200.0,
+                battery_drop_threshold: 0.004,
+                battery_drop_penalty: 10.0,
+                near_speed_penalty_per_mps: 2.0,
+            },
+        }
+    }
+
+    #[test]
+    fn density_is_exact_and_points_are_valid() {
+        for &rho in &[0.0, 0.1, 0.2, 0.3] {
+            for seed in 0..5 {
+                let w = World::generate(&params(Task::MultiGoal, rho), 100, seed).unwrap();
+                assert_eq!(w.grid.occupied_count(), (rho * 10_000.0_f64).round() as usize);
+                let pts: Vec<_> = std::iter::once(w.start).chain(w.goals.iter().copied()).chain([w.terminal]).collect();
+                assert_eq!(pts.len(), 5);
+                for (a, p) in pts.iter().enumerate() {
+                    let (i, j) = Grid::cell_of(p);
+                    assert!(!w.grid.is_occupied(i, j));
+                    // reachable from the start by an independent path search
+                    let (si, sj) = Grid::cell_of(&w.start);
+                    assert!(w.grid.path((si as usize, sj as usize), (i as usize, j as usize)).is_some());
+                    for q in &pts[..a] {
+                        assert!((p - q).norm() >= 15.0);
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn same_seed_same_world_other_seed_other_world() {
+        let p = params(Task::MovingTarget, 0.2);
+        assert_eq!(World::generate(&p, 100, 7).unwrap(), World::generate(&p, 100, 7).unwrap());
+        assert_ne!(World::generate(&p, 100, 7).unwrap().grid, World::generate(&p, 100, 8).unwrap().grid);
+    }
+
+    #[test]
+    fn path_is_four_connected_and_shortest() {
+        // 5×5 with a wall in column 2 except at the top row.
+        let mut g = Grid::empty(5);
+        for j in 0..4 {
+            g.set(2, j, true);
+        }
+        let path = g.path((0, 0), (4, 0)).unwrap();
+        for w in path.windows(2) {
+            let d = w[0].0.abs_diff(w[1].0) + w[0].1.abs_diff(w[1].1);
+            assert_eq!(d, 1);
+            assert!(!g.is_occupied(w[1].0 as i64, w[1].1 as i64));
+        }
+        // Manhattan detour over the top: 4 right + 4 up + 4 down = 12 moves, 13 cells.
+        assert_eq!(path.len(), 13);
+        g.set(2, 4, true);
+        assert!(g.path((0, 0), (4, 0)).is_none());
+        assert_eq!(g.component((0, 0)).len(), 10);
+    }
+
+    #[test]
+    fn impossible_worlds_give_a_clear_error() {
+        let mut p = params(Task::MultiGoal, 0.1);
+        p.world.min_separation_m = 200.0;
+        p.world.max_generation_attempts = 3;
+        let e = World::generate(&p, 100, 1).unwrap_err();
+        assert!(e.to_string().contains("no feasible world after 3"), "{e}");
+    }
+}
