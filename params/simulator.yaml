@@ -3,6 +3,7 @@ simulator:
   ros__parameters:
     world:
       obstacle_density: 0.2          # ρ, §IV-A (0.10 / 0.20 / 0.30); any value in [0, 0.5]
+      obstacle_spacing_cells: 2      # obstacle sites every s cells (1 = unit grid), design (§D1)
       min_separation_m: 15.0         # between start, goals, terminal, target start; design (§D1)
       max_generation_attempts: 200   # obstacle maps tried before giving up
       max_point_draws: 2000          # draws per point before a map is abandoned
@@ -13,8 +14,8 @@ simulator:
     battery:                         # eq. 2: C = hover + coeff·v² + turn·|Δψ|/Δt; design (§D4)
       capacity: 1.0                  # b_max
       initial: 1.0                   # b_0
-      hover_rate_per_s: 0.002        # 1/s
-      speed_coeff_per_s_per_mps2: 0.00075
+      hover_rate_per_s: 0.001        # 1/s
+      speed_coeff_per_s_per_mps2: 0.0004
       turn_cost_per_rad: 0.002
     reward:                          # eqs. 11-13, Table I
       step_penalty: 0.01             # λ_t

@@ -1,1 +1,128 @@
-fn main(){}
+//! `sarcoach`: the command line. `run` evaluates a method over seeds × maps in parallel and writes
+//! one JSON line per episode plus the summary table; `map` draws one world and one advisor-only
+//! episode in it. Argument parsing and output only — the episodes run in `sarcoach-sim` and
+//! `sarcoach-advisor`.
+
+mod episode;
+mod map;
+mod run;
+mod summary;
+
+use anyhow::{Context, Result};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use sarcoach_config::Params;
+use sarcoach_sim::Task;
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(name = "sarcoach", version, about = "Rule-based coaching for goal-conditioned RL in SAR UAV missions")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run episodes of a method over seeds × maps and print the paper-style summary table.
+    Run(run::RunArgs),
+    /// Draw a world (obstacles, start, goals or target path) and one advisor-only trajectory.
+    Map(map::MapArgs),
+}
+
+/// Mission names on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TaskArg {
+    /// Battery-aware multi-goal delivery.
+    MultiGoal,
+    /// Moving-target delivery.
+    MovingTarget,
+}
+
+impl From<TaskArg> for Task {
+    fn from(t: TaskArg) -> Task {
+        match t {
+            TaskArg::MultiGoal => Task::MultiGoal,
+            TaskArg::MovingTarget => Task::MovingTarget,
+        }
+    }
+}
+
+/// Where the parameters come from, and the scenario overrides shared by the subcommands.
+#[derive(Debug, Clone, Args)]
+pub struct ScenarioArgs {
+    /// Mission.
+    #[arg(long, value_enum, default_value = "moving-target")]
+    task: TaskArg,
+    /// Obstacle density ρ (overrides simulator.world.obstacle_density).
+    #[arg(long)]
+    density: Option<f64>,
+    /// Target speed v_tar, m/s (overrides simulator.scenario.target_speed_mps).
+    #[arg(long)]
+    target_speed: Option<f64>,
+    /// Number of delivery goals K (overrides simulator.scenario.num_goals).
+    #[arg(long)]
+    num_goals: Option<usize>,
+    /// Parameter file (ROS 2 layout); repeat for several. Default: common.yaml, simulator.yaml
+    /// and advisor.yaml in --params-dir.
+    #[arg(long = "params-file")]
+    params_files: Vec<PathBuf>,
+    /// Directory of the default parameter files [default: $SARCOACH_PARAMS_DIR, ./params, or the
+    /// params/ of the source tree this binary was built from].
+    #[arg(long)]
+    params_dir: Option<PathBuf>,
+}
+
+impl ScenarioArgs {
+    /// The parameter files that will be read.
+    pub fn files(&self) -> Vec<PathBuf> {
+        if !self.params_files.is_empty() {
+            return self.params_files.clone();
+        }
+        let dir = self
+            .params_dir
+            .clone()
+            .or_else(|| std::env::var_os("SARCOACH_PARAMS_DIR").map(PathBuf::from))
+            .unwrap_or_else(|| {
+                let local = PathBuf::from("params");
+                if local.join("common.yaml").is_file() {
+                    local
+                } else {
+                    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../params"))
+                }
+            });
+        sarcoach_config::default_files(&dir)
+    }
+
+    /// Loads the parameter files and applies the command-line overrides, then re-validates.
+    pub fn params(&self) -> Result<Params> {
+        let files = self.files();
+        let mut p = sarcoach_config::load(&files)?;
+        p.simulator.scenario.task = self.task.into();
+        if let Some(d) = self.density {
+            p.simulator.world.obstacle_density = d;
+        }
+        if let Some(v) = self.target_speed {
+            p.simulator.scenario.target_speed_mps = v;
+        }
+        if let Some(k) = self.num_goals {
+            p.simulator.scenario.num_goals = k;
+        }
+        p.validate().context("command-line overrides (--density, --target-speed, --num-goals)")?;
+        Ok(p)
+    }
+}
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run(a) => run::run(&a),
+        Command::Map(a) => map::map(&a),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

@@ -341,3 +341,183 @@ impl Env {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::tests::{common, params};
+    use crate::world::Grid;
+    use sarcoach_core::{Cardinal, ContinuousAction, DiscreteAction};
+
+    fn go(direction: Cardinal, level: u8) -> Action {
+        Action::Discrete(DiscreteAction { direction, level })
+    }
+
+    /// 20×20 world, start (5.5, 5.5) heading east, goal at (9.5, 5.5), terminal (5.5, 9.5).
+    fn small_world(task: Task) -> (Env, World) {
+        let mut c = common();
+        c.mission.workspace_size_m = 20.0;
+        let env = Env::new(c, params(task, 0.0)).unwrap();
+        let mut grid = Grid::empty(20);
+        grid.set(12, 5, true);
+        let reachable = grid.component((5, 5));
+        let world = World {
+            grid,
+            start: Point2::new(5.5, 5.5),
+            start_heading: 0.0,
+            goals: vec![Point2::new(9.5, 5.5)],
+            terminal: Point2::new(5.5, 9.5),
+            target_start: Point2::new(15.5, 15.5),
+            reachable,
+        };
+        (env, world)
+    }
+
+    #[test]
+    fn collision_terminates_at_the_contact_point_with_the_penalty() {
+        let (mut env, w) = small_world(Task::MultiGoal);
+        env.reset_in(w, 0);
+        // East at 4 m/s (2 m/step): 5.5 → 7.5 → 9.5 (goal captured) → 11.5 (disk front at
+        // 11.75, clear of the obstacle at x = 12) → 13.5 would pass through it: contact at 11.75.
+        let s1 = env.step(&go(Cardinal::Right, 4)).unwrap();
+        assert!(!s1.terminated && !s1.truncated);
+        let s2 = env.step(&go(Cardinal::Right, 4)).unwrap();
+        assert_eq!(s2.info.captured, 1);
+        assert_eq!(s2.info.terms.goal, 50.0);
+        assert_eq!(s2.observation.visited, vec![true]);
+        assert_eq!(env.step(&go(Cardinal::Right, 4)).unwrap().info.outcome, None);
+        let s3 = env.step(&go(Cardinal::Right, 4)).unwrap();
+        assert_eq!(s3.info.outcome, Some(Outcome::Collision));
+        assert!(s3.terminated && !s3.truncated);
+        assert_eq!(s3.info.terms.terminal, -200.0);
+        assert!((s3.observation.measurement.position.x - 11.75).abs() < 1e-9);
+        assert!(matches!(env.step(&go(Cardinal::Left, 1)), Err(StepError::EpisodeOver)));
+    }
+
+    #[test]
+    fn terminal_counts_only_after_every_goal_then_success() {
+        let (mut env, w) = small_world(Task::MultiGoal);
+        env.reset_in(w, 0);
+        // Straight up to the terminal first: not a success while the goal is unvisited.
+        for _ in 0..4 {
+            let s = env.step(&go(Cardinal::Up, 2)).unwrap();
+            assert_eq!(s.info.outcome, None);
+        }
+        assert!((env.observation().unwrap().measurement.position.y - 9.5).abs() < 1e-9);
+        // Progress term at the last step: the goal at (9.5, 5.5) is the active one.
+        // Back down, to the goal, then to the terminal.
+        for _ in 0..4 {
+            env.step(&go(Cardinal::Down, 2)).unwrap();
+        }
+        for _ in 0..4 {
+            env.step(&go(Cardinal::Right, 2)).unwrap();
+        }
+        assert_eq!(env.observation().unwrap().visited, vec![true]);
+        for _ in 0..4 {
+            env.step(&go(Cardinal::Up, 2)).unwrap();
+        }
+        let mut last = None;
+        for _ in 0..4 {
+            let s = env.step(&go(Cardinal::Left, 2)).unwrap();
+            if s.terminated {
+                last = Some(s);
+                break;
+            }
+        }
+        let s = last.expect("mission completes at the terminal");
+        assert_eq!(s.info.outcome, Some(Outcome::Success));
+        assert_eq!(s.info.terms.terminal, 200.0);
+        assert_eq!(s.info.terms.goal, 50.0);
+    }
+
+    #[test]
+    fn progress_term_uses_distance_to_the_active_goal() {
+        let (mut env, w) = small_world(Task::MultiGoal);
+        env.reset_in(w, 0);
+        // East 1 m toward the goal 4 m away: progress +1 m · λ_p.
+        let s = env.step(&go(Cardinal::Right, 2)).unwrap();
+        assert!((s.info.terms.progress - 1.0).abs() < 1e-12);
+        // Battery: v = 2 m/s, no turn: Δb = 0.5·(0.002 + 0.00075·4) = 0.0025 < Δb_thr.
+        assert!((s.observation.measurement.battery - (1.0 - 0.0025)).abs() < 1e-12);
+        assert_eq!(s.info.terms.battery, 0.0);
+    }
+
+    #[test]
+    fn battery_depletion_terminates() {
+        let (mut env, w) = small_world(Task::MultiGoal);
+        let mut p = env.params().clone();
+        p.battery.initial = 0.003;
+        env = Env::new(env.common().clone(), p).unwrap();
+        env.reset_in(w, 0);
+        let s = env.step(&go(Cardinal::Up, 4)).unwrap();
+        assert_eq!(s.observation.measurement.battery, 0.0);
+        assert_eq!(s.info.outcome, Some(Outcome::BatteryDepleted));
+        assert!(s.terminated);
+        assert_eq!(s.info.terms.terminal, -200.0);
+    }
+
+    #[test]
+    fn timeout_is_truncation_not_termination() {
+        let (env, w) = small_world(Task::MultiGoal);
+        let mut c = env.common().clone();
+        c.mission.max_steps = 3;
+        let mut env = Env::new(c, env.params().clone()).unwrap();
+        env.reset_in(w, 0);
+        let hover = Action::Continuous(ContinuousAction { speed_mps: 0.0, yaw_change_rad: 0.0 });
+        assert!(!env.step(&hover).unwrap().truncated);
+        assert!(!env.step(&hover).unwrap().truncated);
+        let s = env.step(&hover).unwrap();
+        assert!(s.truncated && !s.terminated);
+        assert_eq!(s.info.outcome, Some(Outcome::Timeout));
+        assert_eq!(s.info.terms.terminal, 0.0);
+    }
+
+    #[test]
+    fn moving_target_capture_is_success() {
+        let (mut env, mut w) = small_world(Task::MovingTarget);
+        w.target_start = Point2::new(7.5, 5.5);
+        env.reset_in(w, 3);
+        let s = env.step(&go(Cardinal::Right, 4)).unwrap();
+        // The target moved 1 m (2 m/s · 0.5 s) along its patrol; the UAV is at (7.5, 5.5).
+        let t = s.observation.target.unwrap();
+        assert!(((t - Point2::new(7.5, 5.5)).norm() - 1.0).abs() < 1e-9);
+        assert_eq!(s.info.outcome, Some(Outcome::Success));
+        assert_eq!(s.info.terms.terminal, 200.0);
+        // Eq. 13: the target was 2 m away (≤ d_near) and the speed 4 > v_near: −2·3.
+        assert!((s.info.terms.near + 6.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn invalid_actions_are_errors_not_panics() {
+        let (mut env, w) = small_world(Task::MultiGoal);
+        assert!(matches!(env.step(&go(Cardinal::Up, 1)), Err(StepError::NotReset)));
+        env.reset_in(w, 0);
+        let nan = Action::Continuous(ContinuousAction { speed_mps: f64::NAN, yaw_change_rad: 0.0 });
+        assert!(matches!(env.step(&nan), Err(StepError::Action(_))));
+        assert!(matches!(env.step(&go(Cardinal::Up, 9)), Err(StepError::Action(_))));
+    }
+
+    #[test]
+    fn same_seed_same_trajectory() {
+        for task in [Task::MultiGoal, Task::MovingTarget] {
+            let run = |seed| {
+                let mut env = Env::new(common(), params(task, 0.2)).unwrap();
+                let mut obs = vec![env.reset(seed).unwrap()];
+                let mut rewards = Vec::new();
+                for k in 0..200u32 {
+                    let a = Action::Continuous(ContinuousAction { speed_mps: 1.5, yaw_change_rad: 0.3 * f64::from(k % 5) - 0.6 });
+                    let s = env.step(&a).unwrap();
+                    rewards.push(s.reward);
+                    let done = s.terminated || s.truncated;
+                    obs.push(s.observation);
+                    if done {
+                        break;
+                    }
+                }
+                (obs, rewards)
+            };
+            assert_eq!(run(11), run(11));
+            assert_ne!(run(11).0[0], run(12).0[0]);
+        }
+    }
+}

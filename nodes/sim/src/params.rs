@@ -30,6 +30,8 @@ impl Task {
 pub struct WorldParams {
     /// Obstacle occupancy ratio ρ (fraction of cells occupied), in [0, 0.5].
     pub obstacle_density: f64,
+    /// Spacing of the obstacle sites in cells: 1 = every cell may be occupied (unit grid).
+    pub obstacle_spacing_cells: u32,
     /// Minimum distance between any two of start, goals, terminal and target start, m.
     pub min_separation_m: f64,
     /// Obstacle maps drawn before world generation gives up.
@@ -122,6 +124,7 @@ impl SimParams {
             "0 <= world.obstacle_density <= 0.5",
             || format!("got {}", w.obstacle_density),
         )?;
+        ensure(w.obstacle_spacing_cells >= 1, "world.obstacle_spacing_cells >= 1", || format!("got {}", w.obstacle_spacing_cells))?;
         ensure_non_negative(w.min_separation_m, "world.min_separation_m >= 0")?;
         ensure(w.max_generation_attempts >= 1, "world.max_generation_attempts >= 1", || {
             format!("got {}", w.max_generation_attempts)

@@ -1,8 +1,9 @@
 //! The obstacle world of §IV-A.
 //!
 //! The workspace `[0, n] × [0, n]` (n = 100) is divided into 1 m cells; cell `(i, j)` covers
-//! `[i, i+1] × [j, j+1]`. Exactly `round(ρ · n²)` cells, drawn uniformly without replacement, are
-//! occupied. Everything outside the workspace counts as occupied, so the workspace edge is just
+//! `[i, i+1] × [j, j+1]`. Obstacles are 1×1 cells placed on a uniform grid of sites — every cell
+//! (`obstacle_spacing_cells = 1`, the default) or every s-th cell along both axes — and exactly
+//! `round(ρ · sites)` sites, drawn uniformly without replacement, are occupied. Everything outside the workspace counts as occupied, so the workspace edge is just
 //! more obstacle boundary for the LiDAR and the collision test.
 //!
 //! **Connectivity rule.** Two free cells are connected when they share an edge (4-connectivity).
@@ -204,18 +205,22 @@ impl World {
             Task::MultiGoal => params.scenario.num_goals + 1,
             Task::MovingTarget => 1,
         };
-        let cells = side * side;
-        let n_occupied = ((w.obstacle_density * cells as f64).round() as usize).min(cells.saturating_sub(1));
-        let mut order: Vec<u32> = (0..cells as u32).collect();
+        // Obstacle sites: every cell (spacing 1) or every s-th cell in both axes.
+        let spacing = w.obstacle_spacing_cells.max(1) as usize;
+        let sites: Vec<u32> =
+            (0..side * side).filter(|&c| (c % side) % spacing == 0 && (c / side) % spacing == 0).map(|c| c as u32).collect();
+        let n_sites = sites.len();
+        let n_occupied = ((w.obstacle_density * n_sites as f64).round() as usize).min(n_sites.saturating_sub(1));
+        let mut order = sites;
         for _ in 0..w.max_generation_attempts {
-            // Partial Fisher–Yates: the first n_occupied entries become obstacles.
+            // Partial Fisher–Yates: the first n_occupied sites become obstacles.
             let mut grid = Grid::empty(side);
             for k in 0..n_occupied {
-                let pick = rng.random_range(k..cells);
+                let pick = rng.random_range(k..n_sites);
                 order.swap(k, pick);
                 grid.occupied[order[k] as usize] = true;
             }
-            let free: Vec<u32> = order[n_occupied..].to_vec();
+            let free: Vec<u32> = (0..(side * side) as u32).filter(|&c| !grid.occupied[c as usize]).collect();
             let s = free[rng.random_range(0..free.len())] as usize;
             let start_cell = (s % side, s / side);
             let reachable = grid.component(start_cell);
@@ -279,9 +284,18 @@ pub(crate) mod tests {
     use super::*;
     use crate::params::*;
 
+    pub(crate) fn common() -> sarcoach_core::CommonParams {
+        use sarcoach_core::*;
+        CommonParams {
+            uav: UavParams { v_max_mps: 4.0, yaw_change_max_deg: 30.0, time_step_s: 0.5, body_radius_m: 0.25, discrete_speed_levels: 5 },
+            lidar: LidarParams { num_rays: 36, max_range_m: 10.0 },
+            mission: MissionParams { workspace_size_m: 100.0, capture_radius_m: 1.5, near_goal_distance_m: 3.0, near_goal_speed_mps: 1.0, max_steps: 800 },
+        }
+    }
+
     pub(crate) fn params(task: Task, density: f64) -> SimParams {
         SimParams {
-            world: WorldParams { obstacle_density: density, min_separation_m: 15.0, max_generation_attempts: 50, max_point_draws: 500 },
+            world: WorldParams { obstacle_density: density, obstacle_spacing_cells: 1, min_separation_m: 15.0, max_generation_attempts: 50, max_point_draws: 500 },
             scenario: ScenarioParams { task, num_goals: 3, target_speed_mps: 2.0 },
             battery: BatteryParams { capacity: 1.0, initial: 1.0, hover_rate_per_s: 0.002, speed_coeff_per_s_per_mps2: 0.00075, turn_cost_per_rad: 0.002 },
             reward: RewardParams {

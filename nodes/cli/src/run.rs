@@ -1,0 +1,206 @@
+//! `sarcoach run`: seeds × maps episodes in parallel, resumable, with a progress bar.
+
+use crate::episode::{self, Method, SpaceArg};
+use crate::summary::{self, EpisodeRecord};
+use crate::ScenarioArgs;
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use sarcoach_config::Params;
+use sarcoach_core::ActionSpace;
+use std::collections::HashSet;
+use std::io::{BufRead, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// Arguments of `sarcoach run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// Policy to evaluate.
+    #[arg(long, value_enum, default_value = "advisor-only")]
+    method: Method,
+    /// Action space of the policy.
+    #[arg(long, value_enum, default_value = "continuous")]
+    action_space: SpaceArg,
+    /// Number of seeds.
+    #[arg(long, default_value_t = 5)]
+    seeds: u64,
+    /// Maps per seed (N_maps).
+    #[arg(long, default_value_t = 50)]
+    maps: u64,
+    /// First seed (seeds are first_seed .. first_seed + seeds).
+    #[arg(long, default_value_t = 0)]
+    first_seed: u64,
+    /// Output directory [default: results/runs/<task>-<method>-<space>-rho<ρ>[-v<v_tar>]].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Worker threads [default: all cores].
+    #[arg(long)]
+    jobs: Option<usize>,
+}
+
+/// FNV-1a over the canonical JSON of the resolved parameters: a run's fingerprint.
+pub fn params_hash(params: &Params) -> Result<String> {
+    let json = serde_json::to_string(params)?;
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in json.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    Ok(format!("{h:016x}"))
+}
+
+/// The commit of the working tree the command runs in (`-dirty` when it has changes).
+pub fn git_commit() -> String {
+    let out = |args: &[&str]| {
+        std::process::Command::new("git").args(args).output().ok().filter(|o| o.status.success()).map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    match out(&["rev-parse", "HEAD"]) {
+        Some(c) if !c.is_empty() => {
+            let dirty = out(&["status", "--porcelain", "--untracked-files=no"]).is_some_and(|s| !s.is_empty());
+            if dirty { format!("{c}-dirty") } else { c }
+        }
+        _ => "unknown".into(),
+    }
+}
+
+fn space_name(s: ActionSpace) -> &'static str {
+    match s {
+        ActionSpace::Discrete => "discrete",
+        ActionSpace::Continuous => "continuous",
+    }
+}
+
+fn method_name(m: Method) -> &'static str {
+    match m {
+        Method::AdvisorOnly => "advisor-only",
+    }
+}
+
+/// Reads the records already in `path` (empty if it does not exist).
+pub fn read_records(path: &Path) -> Result<Vec<EpisodeRecord>> {
+    let f = match std::fs::File::open(path) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(e).with_context(|| format!("opening {}", path.display())),
+    };
+    let mut out = Vec::new();
+    for (n, line) in std::io::BufReader::new(f).lines().enumerate() {
+        let line = line.with_context(|| format!("reading {}", path.display()))?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        match serde_json::from_str(&line) {
+            Ok(r) => out.push(r),
+            // A line cut by a kill mid-write is the last one; anything else is corruption.
+            Err(e) if e.is_eof() => eprintln!("warning: {}:{}: ignoring a truncated last line", path.display(), n + 1),
+            Err(e) => bail!("{}:{}: not an episode record: {e}", path.display(), n + 1),
+        }
+    }
+    Ok(out)
+}
+
+/// `sarcoach run`.
+pub fn run(a: &RunArgs) -> Result<()> {
+    let params = a.scenario.params()?;
+    let space: ActionSpace = a.action_space.into();
+    let task = params.simulator.scenario.task;
+    let sc = &params.simulator.scenario;
+    let density = params.simulator.world.obstacle_density;
+    let out = a.out.clone().unwrap_or_else(|| {
+        let mut name = format!("{}-{}-{}-rho{density}", task.name(), method_name(a.method), space_name(space));
+        if task == sarcoach_sim::Task::MovingTarget {
+            name += &format!("-v{}", sc.target_speed_mps);
+        }
+        PathBuf::from("results/runs").join(name)
+    });
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let hash = params_hash(&params)?;
+    let jsonl = out.join("episodes.jsonl");
+    let existing = read_records(&jsonl)?;
+    if let Some(r) = existing.iter().find(|r| r.params_hash != hash || r.method != method_name(a.method) || r.action_space != space_name(space) || r.task != task.name()) {
+        bail!(
+            "{} holds episodes of another configuration (seed {}, map {}: {} {} {}, params {}); use another --out",
+            jsonl.display(), r.seed, r.map, r.task, r.method, r.action_space, r.params_hash
+        );
+    }
+    let done: HashSet<(u64, u64)> = existing.iter().map(|r| (r.seed, r.map)).collect();
+    let seeds = a.first_seed..a.first_seed + a.seeds;
+    let todo: Vec<(u64, u64)> = seeds.clone().flat_map(|s| (0..a.maps).map(move |m| (s, m))).filter(|k| !done.contains(k)).collect();
+
+    let provenance = serde_json::json!({
+        "command": std::env::args().collect::<Vec<_>>(),
+        "git_commit": git_commit(),
+        "sarcoach_version": env!("CARGO_PKG_VERSION"),
+        "params_files": a.scenario.files(),
+        "params_hash": hash,
+        "params": params,
+    });
+    std::fs::write(out.join("run.json"), serde_json::to_string_pretty(&provenance)? + "\n")
+        .with_context(|| format!("writing {}", out.join("run.json").display()))?;
+
+    let total = a.seeds * a.maps;
+    let bar = ProgressBar::new(total).with_position(total - todo.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} episodes  {elapsed_precise} elapsed, ETA {eta_precise}")?
+            .progress_chars("=> "),
+    );
+    bar.set_message(format!("{} {} ρ={density}", task.name(), method_name(a.method)));
+    let file = std::fs::OpenOptions::new().create(true).append(true).open(&jsonl).with_context(|| format!("opening {}", jsonl.display()))?;
+    let writer = Mutex::new(file);
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(a.jobs.unwrap_or(0)).build()?;
+    pool.install(|| {
+        todo.par_iter().try_for_each(|&(seed, map)| -> Result<()> {
+            let world_seed = episode::world_seed(seed, map);
+            let e = episode::run_episode(&params, a.method, space, world_seed).with_context(|| format!("seed {seed}, map {map}"))?;
+            let rec = EpisodeRecord {
+                task: task.name().into(),
+                method: method_name(a.method).into(),
+                action_space: space_name(space).into(),
+                density,
+                num_goals: sc.num_goals,
+                target_speed_mps: sc.target_speed_mps,
+                seed,
+                map,
+                world_seed,
+                outcome: e.outcome,
+                steps: e.steps,
+                ret: e.ret,
+                terms: e.terms,
+                params_hash: hash.clone(),
+            };
+            let line = serde_json::to_string(&rec)? + "\n";
+            {
+                let mut f = writer.lock().map_err(|_| anyhow::anyhow!("episode writer poisoned"))?;
+                f.write_all(line.as_bytes()).with_context(|| format!("writing {}", jsonl.display()))?;
+                f.flush()?;
+            }
+            bar.inc(1);
+            Ok(())
+        })
+    })?;
+    bar.finish_and_clear();
+
+    let wanted: HashSet<(u64, u64)> = seeds.flat_map(|s| (0..a.maps).map(move |m| (s, m))).collect();
+    let mut records: Vec<EpisodeRecord> = read_records(&jsonl)?.into_iter().filter(|r| wanted.contains(&(r.seed, r.map))).collect();
+    records.sort_by_key(|r| (r.seed, r.map));
+    let row = summary::summarize(&records);
+    let lead = ["Method"];
+    let rows = vec![(vec![a.method.label().to_string()], row)];
+    let title = format!(
+        "{}, ρ = {density}{}, {} seeds × {} maps, {} actions",
+        task.name(),
+        if task == sarcoach_sim::Task::MovingTarget { format!(", v_tar = {}", sc.target_speed_mps) } else { format!(", K = {}", sc.num_goals) },
+        a.seeds,
+        a.maps,
+        space_name(space)
+    );
+    let md = format!("### {title}\n\n{}", summary::markdown(&lead, &rows));
+    std::fs::write(out.join("summary.md"), &md)?;
+    std::fs::write(out.join("summary.csv"), summary::csv(&lead, &rows))?;
+    println!("{md}\nepisodes: {}", jsonl.display());
+    Ok(())
+}

@@ -1,0 +1,192 @@
+//! Per-episode records and the paper-style summary: rates, steps-to-success and return as
+//! mean ± std across seeds (each seed's value is taken over its maps first, as in §IV).
+
+use sarcoach_sim::{Outcome, RewardTerms};
+use std::collections::BTreeMap;
+
+/// One JSON line of `episodes.jsonl`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EpisodeRecord {
+    /// Mission (`multi-goal` / `moving-target`).
+    pub task: String,
+    /// Method (`advisor-only`, …).
+    pub method: String,
+    /// `discrete` / `continuous`.
+    pub action_space: String,
+    /// ρ.
+    pub density: f64,
+    /// K.
+    pub num_goals: usize,
+    /// v_tar, m/s.
+    pub target_speed_mps: f64,
+    /// Run seed.
+    pub seed: u64,
+    /// Map index under the seed.
+    pub map: u64,
+    /// Seed of the world actually generated.
+    pub world_seed: u64,
+    /// Outcome.
+    pub outcome: Outcome,
+    /// Steps.
+    pub steps: u32,
+    /// Undiscounted return.
+    #[serde(rename = "return")]
+    pub ret: f64,
+    /// Return by reward term.
+    pub terms: RewardTerms,
+    /// Fingerprint of the resolved parameters.
+    pub params_hash: String,
+}
+
+/// mean ± sample standard deviation (0 for a single value; NaN when empty).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeanStd {
+    /// Mean.
+    pub mean: f64,
+    /// Sample standard deviation.
+    pub std: f64,
+}
+
+impl MeanStd {
+    /// Of a list of values.
+    pub fn of(xs: &[f64]) -> Self {
+        if xs.is_empty() {
+            return Self { mean: f64::NAN, std: f64::NAN };
+        }
+        let n = xs.len() as f64;
+        let mean = xs.iter().sum::<f64>() / n;
+        let var = if xs.len() > 1 { xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) } else { 0.0 };
+        Self { mean, std: var.sqrt() }
+    }
+
+    fn fmt(&self, decimals: usize) -> String {
+        if self.mean.is_nan() { "–".into() } else { format!("{:.*} ± {:.*}", decimals, self.mean, decimals, self.std) }
+    }
+}
+
+/// One row of a results table.
+#[derive(Debug, Clone)]
+pub struct Row {
+    /// Rate of each outcome, in [`Outcome::ALL`] order.
+    pub rates: [MeanStd; 4],
+    /// Steps to success (seeds without a success are left out).
+    pub steps_to_success: MeanStd,
+    /// Return.
+    pub ret: MeanStd,
+    /// Episodes summarised.
+    pub episodes: usize,
+    /// Seeds summarised.
+    pub seeds: usize,
+}
+
+/// Summarises `records` (one configuration) into a row.
+pub fn summarize(records: &[EpisodeRecord]) -> Row {
+    let mut by_seed: BTreeMap<u64, Vec<&EpisodeRecord>> = BTreeMap::new();
+    for r in records {
+        by_seed.entry(r.seed).or_default().push(r);
+    }
+    let mut rates: [Vec<f64>; 4] = Default::default();
+    let (mut steps, mut rets) = (Vec::new(), Vec::new());
+    for eps in by_seed.values() {
+        let n = eps.len() as f64;
+        for (k, o) in Outcome::ALL.iter().enumerate() {
+            rates[k].push(eps.iter().filter(|e| e.outcome == *o).count() as f64 / n);
+        }
+        let ok: Vec<f64> = eps.iter().filter(|e| e.outcome == Outcome::Success).map(|e| f64::from(e.steps)).collect();
+        if !ok.is_empty() {
+            steps.push(ok.iter().sum::<f64>() / ok.len() as f64);
+        }
+        rets.push(eps.iter().map(|e| e.ret).sum::<f64>() / n);
+    }
+    Row {
+        rates: [MeanStd::of(&rates[0]), MeanStd::of(&rates[1]), MeanStd::of(&rates[2]), MeanStd::of(&rates[3])],
+        steps_to_success: MeanStd::of(&steps),
+        ret: MeanStd::of(&rets),
+        episodes: records.len(),
+        seeds: by_seed.len(),
+    }
+}
+
+/// Header of the paper's tables; `lead` names the leading columns.
+const COLUMNS: [&str; 6] = ["Success", "Collision", "Battery depletion", "Timeout", "Steps to success", "Return"];
+
+fn cells(r: &Row) -> Vec<String> {
+    let mut c: Vec<String> = r.rates.iter().map(|m| m.fmt(2)).collect();
+    c.push(r.steps_to_success.fmt(0));
+    c.push(r.ret.fmt(0));
+    c
+}
+
+/// Markdown table with leading columns `lead` (e.g. `["Method"]` or `["ρ", "V_tar", "Method"]`).
+pub fn markdown(lead: &[&str], rows: &[(Vec<String>, Row)]) -> String {
+    let mut s = String::new();
+    let header: Vec<&str> = lead.iter().copied().chain(COLUMNS).collect();
+    s += &format!("| {} |\n", header.join(" | "));
+    s += &format!("|{}\n", "---|".repeat(header.len()));
+    for (keys, row) in rows {
+        let all: Vec<String> = keys.iter().cloned().chain(cells(row)).collect();
+        s += &format!("| {} |\n", all.join(" | "));
+    }
+    s
+}
+
+/// CSV with means and stds in separate columns.
+pub fn csv(lead: &[&str], rows: &[(Vec<String>, Row)]) -> String {
+    let mut s = lead.join(",");
+    for c in ["success", "collision", "battery_depletion", "timeout", "steps_to_success", "return"] {
+        s += &format!(",{c}_mean,{c}_std");
+    }
+    s += ",episodes,seeds\n";
+    for (keys, r) in rows {
+        s += &keys.join(",");
+        for m in r.rates.iter().chain([&r.steps_to_success, &r.ret]) {
+            s += &format!(",{},{}", m.mean, m.std);
+        }
+        s += &format!(",{},{}\n", r.episodes, r.seeds);
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rec(seed: u64, outcome: Outcome, steps: u32, ret: f64) -> EpisodeRecord {
+        EpisodeRecord {
+            task: "multi-goal".into(),
+            method: "advisor-only".into(),
+            action_space: "continuous".into(),
+            density: 0.2,
+            num_goals: 3,
+            target_speed_mps: 2.0,
+            seed,
+            map: 0,
+            world_seed: 0,
+            outcome,
+            steps,
+            ret,
+            terms: RewardTerms::default(),
+            params_hash: String::new(),
+        }
+    }
+
+    #[test]
+    fn mean_and_std_across_seeds_by_hand() {
+        // Seed 0: 1 success of 2 (rate 0.5, 100 steps); seed 1: 2 of 2 (rate 1.0, mean 200 steps).
+        let r = summarize(
+            &[
+                rec(0, Outcome::Success, 100, 10.0),
+                rec(0, Outcome::Collision, 5, -10.0),
+                rec(1, Outcome::Success, 150, 20.0),
+                rec(1, Outcome::Success, 250, 40.0),
+            ],
+        );
+        assert!((r.rates[0].mean - 0.75).abs() < 1e-12);
+        assert!((r.rates[0].std - (0.125f64).sqrt()).abs() < 1e-12); // ((0.25² + 0.25²)/1)^½
+        assert!((r.rates[1].mean - 0.25).abs() < 1e-12);
+        assert!((r.steps_to_success.mean - 150.0).abs() < 1e-12);
+        assert!((r.ret.mean - 15.0).abs() < 1e-12); // seed means 0 and 30
+        let md = markdown(&["Method"], &[(vec!["x".into()], r)]);
+        assert!(md.contains("| x | 0.75 ± 0.35 | 0.25 ± 0.35 | 0.00 ± 0.00 | 0.00 ± 0.00 | 150 ± 71 | 15 ± 21 |"), "{md}");
+    }
+}
