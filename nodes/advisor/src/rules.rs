@@ -405,3 +405,227 @@ impl Advisor {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::*;
+    use sarcoach_core::{CommonParams, LidarParams, MissionParams, UavParams};
+    use std::f64::consts::{FRAC_PI_2, PI};
+
+    fn common() -> CommonParams {
+        CommonParams {
+            uav: UavParams { v_max_mps: 4.0, yaw_change_max_deg: 30.0, time_step_s: 0.5, body_radius_m: 0.25, discrete_speed_levels: 5 },
+            lidar: LidarParams { num_rays: 36, max_range_m: 10.0 },
+            mission: MissionParams { workspace_size_m: 100.0, capture_radius_m: 1.5, near_goal_distance_m: 3.0, near_goal_speed_mps: 1.0, max_steps: 800 },
+        }
+    }
+
+    /// Table I.
+    fn table1() -> AdvisorParams {
+        let w = |avoid, recommend, explore| Weights { avoid, recommend, explore };
+        AdvisorParams {
+            clearance: ClearanceParams { r_stop_m: 1.0, r_avoid_m: 2.0, r_clear_m: 5.0 },
+            speed: SpeedParams { v_stop_mps: 0.5, v_avoid_mps: 2.0, v_clear_mps: 4.0 },
+            sector: SectorParams { emergency_half_width_deg: 30.0, avoidance_half_width_deg: 18.0, nominal_half_width_deg: 10.0 },
+            free_space: FreeSpaceParams { top_k: 2, goal_alignment_weight: 0.2, window_half_width_deg: 10.0 },
+            battery: BatteryThresholds { warn: 0.25, critical: 0.05 },
+            stuck: StuckParams { window_steps: 10, min_progress_m: 1.0, cooldown_steps: 40 },
+            weights: WeightTable { emergency: w(0.55, 0.35, 0.10), avoidance: w(0.35, 0.40, 0.25), nominal: w(0.15, 0.30, 0.55) },
+        }
+    }
+
+    fn advisor() -> Advisor {
+        Advisor::new(table1(), common()).unwrap()
+    }
+
+    /// At (50, 50) heading east, full battery, all rays at 10 m except those given.
+    fn state(overrides: &[(usize, f64)]) -> Measurement {
+        let mut ranges = vec![10.0; 36];
+        for &(i, r) in overrides {
+            ranges[i] = r;
+        }
+        Measurement { position: Point2::new(50.0, 50.0), heading: 0.0, speed: 0.0, battery: 1.0, ranges }
+    }
+
+    fn target(x: f64, y: f64) -> TaskView<'static> {
+        TaskView::MovingTarget { target: Point2::new(x, y) }
+    }
+
+    fn id(d: Cardinal, level: u8) -> usize {
+        DiscreteAction { direction: d, level }.id(5)
+    }
+
+    #[test]
+    fn regimes_headings_caps_and_weights_eqs_6_7_9() {
+        let mut a = advisor();
+        // Goal due north, 20 m away.
+        let goal = target(50.0, 70.0);
+        // Nearest obstacle on ray 9 (body 90° = world north) at 0.9 m: emergency, flee south.
+        let adv = a.advise(&state(&[(9, 0.9)]), &goal);
+        assert_eq!(adv.regime, Regime::Emergency);
+        assert!((adv.advised_heading + FRAC_PI_2).abs() < 1e-12);
+        assert_eq!(adv.speed_cap, 0.5);
+        assert_eq!(adv.sector_half_width, 30f64.to_radians());
+        assert_eq!(adv.weights, Weights { avoid: 0.55, recommend: 0.35, explore: 0.10 });
+        // d_min exactly r_stop is still emergency (≤).
+        assert_eq!(a.advise(&state(&[(9, 1.0)]), &goal).regime, Regime::Emergency);
+        // 1.5 m: avoidance, ψ_free, v_avoid.
+        let adv = a.advise(&state(&[(9, 1.5)]), &goal);
+        assert_eq!(adv.regime, Regime::Avoidance);
+        assert_eq!(adv.advised_heading, adv.features.free_heading);
+        assert_eq!(adv.speed_cap, 2.0);
+        assert_eq!(adv.weights.recommend, 0.40);
+        // 2.0 m is still avoidance; 2.5 m is nominal: toward the goal at v_clear.
+        assert_eq!(a.advise(&state(&[(9, 2.0)]), &goal).regime, Regime::Avoidance);
+        let adv = a.advise(&state(&[(27, 2.5)]), &goal);
+        assert_eq!(adv.regime, Regime::Nominal);
+        assert!((adv.advised_heading - FRAC_PI_2).abs() < 1e-12);
+        assert_eq!(adv.speed_cap, 4.0);
+        assert_eq!(adv.weights.explore, 0.55);
+        assert_eq!(adv.sector_half_width, 10f64.to_radians());
+        // Features: d_min, nearest bearing (ray 27 = −90°), repulsive heading opposite to it.
+        assert_eq!(adv.features.d_min, 2.5);
+        assert!((adv.features.nearest_bearing + FRAC_PI_2).abs() < 1e-12);
+        assert!((adv.features.repulsive_heading - FRAC_PI_2).abs() < 1e-12);
+        assert!((adv.features.goal_distance - 20.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn near_goal_and_battery_caps_eq_8() {
+        let mut a = advisor();
+        let open = state(&[]);
+        assert_eq!(a.advise(&open, &target(52.0, 50.0)).speed_cap, 1.0); // within d_near = 3
+        assert_eq!(a.advise(&open, &target(53.0, 50.0)).speed_cap, 1.0); // exactly d_near
+        assert_eq!(a.advise(&open, &target(53.5, 50.0)).speed_cap, 4.0);
+        let far = target(90.0, 50.0);
+        let with_battery = |b| Measurement { battery: b, ..state(&[]) };
+        assert_eq!(a.advise(&with_battery(0.25), &far).speed_cap, 2.0); // b ≤ b_warn → v_avoid
+        assert_eq!(a.advise(&with_battery(0.26), &far).speed_cap, 4.0);
+        assert_eq!(a.advise(&with_battery(0.05), &far).speed_cap, 0.5); // b ≤ b_crit → v_stop
+        // The minimum of all caps applies: near goal (1.0) and warn (2.0) → 1.0.
+        assert_eq!(a.advise(&with_battery(0.2), &target(51.0, 50.0)).speed_cap, 1.0);
+    }
+
+    #[test]
+    fn discrete_sets_follow_sector_cap_and_obstacles() {
+        let mut a = advisor();
+        // Nominal, goal due east: A_rec = right at levels 1..4.
+        let adv = a.advise(&state(&[(18, 3.0)]), &target(80.0, 50.0));
+        let rec: Vec<usize> = adv.recommended.ids().collect();
+        assert_eq!(rec, (1..=4).map(|l| id(Cardinal::Right, l)).collect::<Vec<_>>());
+        // Obstacle 3 m behind (west, ray 18): left at level ≥ 2 would end within r_stop
+        // (3 − 2·0.5 = 2 > 1 is fine at level 2; 3 − 4·0.5 = 1 is not < 1; so none avoided...)
+        assert!(adv.avoided.is_empty(), "{:?}", adv.avoided.ids().collect::<Vec<_>>());
+        // ... at 2.5 m, level 4 (2 m travel) ends 0.5 m away: avoided; level 3 (1.5 m) is 1.0: not.
+        let adv = a.advise(&state(&[(18, 2.5)]), &target(80.0, 50.0));
+        assert_eq!(adv.avoided.ids().collect::<Vec<_>>(), vec![id(Cardinal::Left, 4)]);
+        // Emergency (v_stop = 0.5 < the 1 m/s level): creep at level 1 (§A5), faster is avoided.
+        let adv = a.advise(&state(&[(0, 0.8)]), &target(80.0, 50.0));
+        assert_eq!(adv.discrete_speed_cap, 1.0);
+        assert!(adv.recommended.ids().all(|i| i % 5 == 1));
+        // Fleeing west (ψ_rep = π): left is recommended, right at any speed steers into it.
+        assert!(adv.recommended.contains(id(Cardinal::Left, 1)));
+        for l in 1..5 {
+            assert!(adv.avoided.contains(id(Cardinal::Right, l)));
+        }
+        for d in Cardinal::ALL {
+            assert!(!adv.avoided.contains(id(d, 0)), "hovering is never avoided");
+        }
+        // A heading between two cardinals and outside the narrow nominal sector: the nearest one.
+        let adv = a.advise(&state(&[]), &target(70.0, 58.0)); // ψ_g ≈ 21.8°
+        let dirs: std::collections::HashSet<usize> = adv.recommended.ids().map(|i| i / 5).collect();
+        assert_eq!(dirs, [Cardinal::Right.index()].into_iter().collect());
+    }
+
+    #[test]
+    fn free_heading_points_into_the_open_gap() {
+        let mut a = advisor();
+        // Surrounded at 1.5 m except a gap of three rays around body 90° (north).
+        let ranges: Vec<(usize, f64)> = (0..36).filter(|i| !(8..=10).contains(i)).map(|i| (i, 1.5)).collect();
+        let adv = a.advise(&state(&ranges), &target(50.0, 20.0)); // goal due south, behind a wall
+        assert_eq!(adv.regime, Regime::Avoidance);
+        assert!(angle::distance(adv.advised_heading, FRAC_PI_2) < 10f64.to_radians(), "{}", adv.advised_heading);
+        // Avoidance sector contains north only: A_rec = up at levels ≤ v_avoid (1, 2).
+        assert_eq!(adv.recommended.ids().collect::<Vec<_>>(), vec![id(Cardinal::Up, 1), id(Cardinal::Up, 2)]);
+    }
+
+    #[test]
+    fn stuck_detector_switches_goal_for_the_cooldown_then_reverts() {
+        let mut a = advisor();
+        let goals = [Point2::new(60.0, 50.0), Point2::new(50.0, 75.0)];
+        let visited = [false, false];
+        let task = TaskView::MultiGoal { goals: &goals, visited: &visited, terminal: Point2::new(10.0, 10.0) };
+        let m = state(&[]);
+        // No progress: W_stuck + 1 identical distances trigger the switch on the 11th call.
+        for k in 0..10 {
+            let adv = a.advise(&m, &task);
+            assert_eq!(adv.active_goal_ref, Some(GoalRef::Delivery(0)), "call {k}");
+            assert!(!adv.goal_switched);
+        }
+        let adv = a.advise(&m, &task);
+        assert_eq!(adv.active_goal_ref, Some(GoalRef::Delivery(1)));
+        assert!(adv.goal_switched);
+        assert!((adv.features.goal_bearing - FRAC_PI_2).abs() < 1e-12);
+        // T_cool = 40 steps in all (the switch step included), then eq. (5) again.
+        for _ in 0..39 {
+            assert_eq!(a.advise(&m, &task).active_goal_ref, Some(GoalRef::Delivery(1)));
+        }
+        assert_eq!(a.advise(&m, &task).active_goal_ref, Some(GoalRef::Delivery(0)));
+        // Progress of ≥ ε_prog over the window never triggers it.
+        a.reset();
+        for k in 0..30 {
+            let moving = Measurement { position: Point2::new(50.0 + 0.2 * f64::from(k), 50.0), ..state(&[]) };
+            assert!(!a.advise(&moving, &task).goal_switched);
+        }
+        // With one unvisited goal there is nothing to switch to.
+        a.reset();
+        let one = [true, false];
+        let task = TaskView::MultiGoal { goals: &goals, visited: &one, terminal: Point2::new(10.0, 10.0) };
+        for _ in 0..30 {
+            assert_eq!(a.advise(&m, &task).active_goal_ref, Some(GoalRef::Delivery(1)));
+        }
+        // All visited: the terminal (eq. 5).
+        let all = [true, true];
+        let task = TaskView::MultiGoal { goals: &goals, visited: &all, terminal: Point2::new(10.0, 10.0) };
+        assert_eq!(a.advise(&m, &task).active_goal_ref, Some(GoalRef::Terminal));
+    }
+
+    #[test]
+    fn continuous_region_metadata_and_advisor_only_policy() {
+        let mut a = advisor();
+        let m = state(&[(18, 4.0)]); // nominal; obstacle west
+        let adv = a.advise(&m, &target(50.0, 80.0)); // goal north, ψ_adv = 90°
+        let cont = |v, dpsi| Action::Continuous(ContinuousAction { speed_mps: v, yaw_change_rad: dpsi });
+        // Turning the full 30° toward 90° leaves the heading 60° off the sector: not recommended.
+        assert!(!a.is_recommended(&adv, &m, &cont(2.0, PI / 6.0)));
+        // From a heading of 85°, a 5° turn lands on ψ_adv.
+        let m85 = Measurement { heading: 85f64.to_radians(), ..m.clone() };
+        let adv85 = a.advise(&m85, &target(50.0, 80.0));
+        assert!(a.is_recommended(&adv85, &m85, &cont(3.0, 5f64.to_radians())));
+        assert!(!a.is_recommended(&adv85, &m85, &cont(4.5, 5f64.to_radians())) || adv85.speed_cap >= 4.0);
+        let meta = a.metadata(&adv85, &m85, &cont(3.0, 5f64.to_radians()));
+        assert_eq!(meta, ReplayMeta { regime: Regime::Nominal, d_min: 4.0, in_recommended: true, in_avoided: false });
+        // Discrete metadata reads the masks.
+        let up4 = Action::Discrete(DiscreteAction { direction: Cardinal::Up, level: 4 });
+        assert!(a.metadata(&adv, &m, &up4).in_recommended);
+        // Advisor-only, discrete: fastest recommended, not avoided action toward ψ_adv.
+        assert_eq!(a.act(&adv, &m, ActionSpace::Discrete), up4);
+        // Advisor-only, continuous: turn clamped to |Δψ|max, speed at the cap.
+        match a.act(&adv, &m, ActionSpace::Continuous) {
+            Action::Continuous(c) => {
+                assert!((c.yaw_change_rad - PI / 6.0).abs() < 1e-12);
+                assert_eq!(c.speed_mps, 4.0);
+            }
+            other => panic!("{other:?}"),
+        }
+        // Something 2.2 m ahead along the post-turn heading: the speed drops so that the step
+        // ends r_stop away: (2.2 − 1.0) / 0.5 = 2.4 m/s.
+        let blocked = state(&[(3, 2.2)]); // ray 3 = 30°
+        let adv = a.advise(&blocked, &target(50.0, 80.0));
+        match a.act(&adv, &blocked, ActionSpace::Continuous) {
+            Action::Continuous(c) => assert!((c.speed_mps - 2.4).abs() < 1e-9, "{c:?}"),
+            other => panic!("{other:?}"),
+        }
+    }
+}

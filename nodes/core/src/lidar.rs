@@ -33,8 +33,15 @@ pub fn clearance_along(ranges: &[f64], rel_bearing: f64, half_width: f64) -> f64
     }
     let inc = increment(n);
     let f = rel_bearing.rem_euclid(TAU) / inc;
-    let below = f.floor() as usize % n;
-    let above = (below + 1) % n;
+    // A direction on a ray (to rounding) is bracketed by that ray alone, keeping the window
+    // symmetric.
+    let nearest = f.round();
+    let (below, above) = if (f - nearest).abs() < 1e-9 {
+        let i = nearest as usize % n;
+        (i, i)
+    } else {
+        (f.floor() as usize % n, (f.floor() as usize + 1) % n)
+    };
     let mut best = ranges[below].min(ranges[above]);
     let extra = (half_width / inc).floor() as usize;
     for k in 1..=extra.min(n / 2) {
@@ -63,6 +70,12 @@ mod tests {
         // 25° lies between rays 2 and 3; ray 1 is only included with a window of ≥ 10°.
         assert_eq!(clearance_along(&r, 25f64.to_radians(), 0.0), 10.0);
         assert_eq!(clearance_along(&r, 25f64.to_radians(), 10f64.to_radians()), 3.0);
+        // On a ray, the window is symmetric: 10° ± 10° covers rays 0, 1, 2 only.
+        let mut s = vec![10.0; 36];
+        s[3] = 1.0;
+        assert_eq!(clearance_along(&s, 10f64.to_radians(), 10f64.to_radians()), 10.0);
+        s[35] = 1.0;
+        assert_eq!(clearance_along(&s, 0.0, 10f64.to_radians()), 1.0);
         // Wrap-around: −5° is between rays 35 and 0.
         r[35] = 2.0;
         assert_eq!(clearance_along(&r, -5f64.to_radians(), 0.0), 2.0);
