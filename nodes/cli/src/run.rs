@@ -95,12 +95,27 @@ pub fn read_records(path: &Path) -> Result<Vec<EpisodeRecord>> {
         }
         match serde_json::from_str(&line) {
             Ok(r) => out.push(r),
-            // A line cut by a kill mid-write is the last one; anything else is corruption.
-            Err(e) if e.is_eof() => eprintln!("warning: {}:{}: ignoring a truncated last line", path.display(), n + 1),
             Err(e) => bail!("{}:{}: not an episode record: {e}", path.display(), n + 1),
         }
     }
     Ok(out)
+}
+
+/// Drops a last line cut short by a kill mid-write (no trailing newline), so that appending
+/// resumes on a clean line boundary. Complete lines are never touched.
+fn repair_tail(path: &Path) -> Result<()> {
+    let bytes = match std::fs::read(path) {
+        Ok(b) => b,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(e).with_context(|| format!("reading {}", path.display())),
+    };
+    if bytes.last().is_some_and(|&b| b != b'\n') {
+        let keep = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+        eprintln!("warning: {}: dropping a truncated last line ({} bytes)", path.display(), bytes.len() - keep);
+        let f = std::fs::OpenOptions::new().write(true).open(path).with_context(|| format!("opening {}", path.display()))?;
+        f.set_len(keep as u64).with_context(|| format!("truncating {}", path.display()))?;
+    }
+    Ok(())
 }
 
 /// `sarcoach run`.
@@ -120,6 +135,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let hash = params_hash(&params)?;
     let jsonl = out.join("episodes.jsonl");
+    repair_tail(&jsonl)?;
     let existing = read_records(&jsonl)?;
     if let Some(r) = existing.iter().find(|r| r.params_hash != hash || r.method != method_name(a.method) || r.action_space != space_name(space) || r.task != task.name()) {
         bail!(
