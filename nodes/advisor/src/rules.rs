@@ -278,9 +278,15 @@ impl Advisor {
         let k = self.p.free_space.top_k.min(n);
         // (score, index, clearance, world bearing) of the best K, kept sorted (K is tiny).
         let mut best: Vec<(f64, usize, f64, f64)> = Vec::with_capacity(k + 1);
+        let inc = lidar::increment(n);
+        let half = (window / inc).floor() as usize;
         for i in 0..n {
             let rel = lidar::bearing(i, n);
-            let c = lidar::clearance_along(&m.ranges, rel, window);
+            // Windowed clearance of ray i: the rays within ±window of it (§A2).
+            let mut c = m.ranges[i];
+            for k in 1..=half.min(n / 2) {
+                c = c.min(m.ranges[(i + k) % n]).min(m.ranges[(i + n - k) % n]);
+            }
             let b = angle::wrap(m.heading + rel);
             let score = c.min(r_clear) / r_clear + delta * (b - goal_bearing).cos();
             let pos = best.iter().position(|e| score > e.0).unwrap_or(best.len());
@@ -324,11 +330,15 @@ impl Advisor {
         } else {
             in_sector
         };
+        // Clearance once per direction; each speed level then only compares its travel.
+        let clearance = Cardinal::ALL.map(|d| self.clearance(m, d.heading()));
+        let r_stop = self.p.clearance.r_stop_m;
         for act in DiscreteAction::all(levels) {
             let v = act.speed(uav);
             let id = act.id(levels);
             let over_cap = v > a.discrete_speed_cap + SPEED_EPS;
-            if over_cap || self.steers_into_obstacle(m, act.direction.heading(), v) {
+            let into_obstacle = v > SPEED_EPS && clearance[act.direction.index()] - v * uav.time_step_s < r_stop;
+            if over_cap || into_obstacle {
                 a.avoided.insert(id);
             }
             if act.level >= 1 && !over_cap && rec_dirs.contains(&act.direction) {

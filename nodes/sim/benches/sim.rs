@@ -1,1 +1,102 @@
-fn main(){}
+//! One environment step (LiDAR + motion + collision + battery + reward), the grid-traversal
+//! LiDAR alone, and a parry2d LiDAR over the same cells for comparison.
+//! Run: `cargo bench -p sarcoach-sim --bench sim`.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use parry2d_f64::math::{Pose, Vector};
+use parry2d_f64::query::{Ray, RayCast};
+use parry2d_f64::shape::{Compound, SharedShape};
+use sarcoach_core::*;
+use sarcoach_sim::lidar::Lidar;
+use sarcoach_sim::*;
+use std::hint::black_box;
+
+fn params(task: Task) -> (CommonParams, SimParams) {
+    let common = CommonParams {
+        uav: UavParams { v_max_mps: 4.0, yaw_change_max_deg: 30.0, time_step_s: 0.5, body_radius_m: 0.25, discrete_speed_levels: 5 },
+        lidar: LidarParams { num_rays: 36, max_range_m: 10.0 },
+        mission: MissionParams { workspace_size_m: 100.0, capture_radius_m: 1.5, near_goal_distance_m: 3.0, near_goal_speed_mps: 1.0, max_steps: 800 },
+    };
+    let sim = SimParams {
+        world: WorldParams { obstacle_density: 0.2, obstacle_spacing_cells: 2, min_separation_m: 15.0, max_generation_attempts: 200, max_point_draws: 2000 },
+        scenario: ScenarioParams { task, num_goals: 3, target_speed_mps: 2.0 },
+        battery: BatteryParams { capacity: 1.0, initial: 1.0, hover_rate_per_s: 0.001, speed_coeff_per_s_per_mps2: 0.0004, turn_cost_per_rad: 0.002 },
+        reward: RewardParams {
+            step_penalty: 0.01, obstacle_penalty_per_m: 0.5, safe_distance_m: 2.0, progress_reward_per_m: 1.0, goal_reward: 50.0,
+            mission_reward: 200.0, collision_penalty: 200.0, battery_depletion_penalty: 200.0, battery_drop_threshold: 0.004,
+            battery_drop_penalty: 10.0, near_speed_penalty_per_mps: 2.0,
+        },
+    };
+    (common, sim)
+}
+
+fn env_step(c: &mut Criterion) {
+    for task in [Task::MultiGoal, Task::MovingTarget] {
+        let (common, sim) = params(task);
+        // Snapshots along a slow wander through several worlds, each with the action to take;
+        // the timed routine is one step from a snapshot (the clone is set-up, not timed).
+        let mut snapshots = Vec::new();
+        for seed in 0..4u64 {
+            let mut env = Env::new(common.clone(), sim.clone()).unwrap();
+            env.reset(seed).unwrap();
+            for k in 0..200u32 {
+                let a = Action::Continuous(ContinuousAction { speed_mps: 1.0, yaw_change_rad: if k % 7 == 0 { 0.5 } else { -0.05 } });
+                snapshots.push((env.clone(), a));
+                match env.step(&a) {
+                    Ok(s) if !(s.terminated || s.truncated) => {}
+                    _ => break,
+                }
+            }
+        }
+        let mut k = 0;
+        c.bench_function(&format!("env_step/{}", task.name()), |b| {
+            b.iter_batched_ref(
+                || {
+                    k = (k + 1) % snapshots.len();
+                    snapshots[k].clone()
+                },
+                |(env, a)| black_box(env.step(a).map(|s| s.reward).unwrap_or(0.0)),
+                criterion::BatchSize::SmallInput,
+            )
+        });
+    }
+}
+
+fn lidars(c: &mut Criterion) {
+    let (common, sim) = params(Task::MultiGoal);
+    let mut env = Env::new(common, sim).unwrap();
+    let obs = env.reset(3).unwrap();
+    let world = env.world().unwrap().clone();
+    let lidar = Lidar::new(36, 10.0);
+    let p = obs.measurement.position;
+    let mut out = vec![0.0; 36];
+    c.bench_function("lidar/grid_traversal_36", |b| b.iter(|| lidar.scan_into(&world.grid, black_box(&p), black_box(0.3), &mut out)));
+    // parry2d: one compound of every occupied cell (with its BVH) plus the workspace walls.
+    let mut shapes = Vec::new();
+    let side = world.grid.side() as i64;
+    for j in 0..side {
+        for i in 0..side {
+            if world.grid.is_occupied(i, j) {
+                shapes.push((Pose::translation(i as f64 + 0.5, j as f64 + 0.5), SharedShape::cuboid(0.5, 0.5)));
+            }
+        }
+    }
+    let n = side as f64;
+    for (x, y, hx, hy) in [(-5.0, n / 2.0, 5.0, n), (n + 5.0, n / 2.0, 5.0, n), (n / 2.0, -5.0, n, 5.0), (n / 2.0, n + 5.0, n, 5.0)] {
+        shapes.push((Pose::translation(x, y), SharedShape::cuboid(hx, hy)));
+    }
+    let compound = Compound::new(shapes);
+    c.bench_function("lidar/parry2d_compound_36", |b| {
+        b.iter(|| {
+            for k in 0..36 {
+                let a = 0.3 + k as f64 * std::f64::consts::TAU / 36.0;
+                let ray = Ray::new(Vector::new(p.x, p.y), Vector::new(a.cos(), a.sin()));
+                out[k] = compound.cast_local_ray(&ray, 10.0, true).unwrap_or(10.0);
+            }
+            black_box(&out);
+        })
+    });
+}
+
+criterion_group!(benches, env_step, lidars);
+criterion_main!(benches);
