@@ -16,7 +16,7 @@ simulator:
       initial: 1.0                   # b_0
       hover_rate_per_s: 0.001        # 1/s
       speed_coeff_per_s_per_mps2: 0.0004
-      turn_cost_per_rad: 0.002
+      turn_cost_per_rad: 0.0005
     reward:                          # eqs. 11-13, Table I
       step_penalty: 0.01             # λ_t
       obstacle_penalty_per_m: 0.5    # λ_o

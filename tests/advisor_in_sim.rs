@@ -2,6 +2,8 @@
 //! in one of the four outcomes within T_max, the advisor's metadata is consistent with its own
 //! sets, and the same seed replays the same advisor-only trajectory.
 
+#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs, clippy::needless_range_loop)]
+
 use sarcoach_advisor::Advisor;
 use sarcoach_core::{Action, ActionSpace, Point2};
 use sarcoach_sim::{Env, Outcome, Task};

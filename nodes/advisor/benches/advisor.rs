@@ -1,6 +1,8 @@
 //! One advisor call (features, goal selection, regime, caps, both action sets) on states of a
 //! real episode. Run: `cargo bench -p sarcoach-advisor --bench advisor`.
 
+#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs, clippy::needless_range_loop)]
+
 use criterion::{criterion_group, criterion_main, Criterion};
 use sarcoach_advisor::params::*;
 use sarcoach_advisor::Advisor;

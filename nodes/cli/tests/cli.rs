@@ -1,5 +1,7 @@
 //! The `sarcoach` binary end to end: determinism across two processes, resume, bad input.
 
+#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs, clippy::needless_range_loop)]
+
 use std::path::Path;
 use std::process::Command;
 

@@ -2,6 +2,8 @@
 //! LiDAR alone, and a parry2d LiDAR over the same cells for comparison.
 //! Run: `cargo bench -p sarcoach-sim --bench sim`.
 
+#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs, clippy::needless_range_loop)]
+
 use criterion::{criterion_group, criterion_main, Criterion};
 use parry2d_f64::math::{Pose, Vector};
 use parry2d_f64::query::{Ray, RayCast};

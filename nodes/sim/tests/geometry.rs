@@ -2,6 +2,8 @@
 //! the grid-traversal LiDAR against parry2d ray casts, and the swept-disk collision test against
 //! parry2d distance queries along the motion (no tunnelling at v_max).
 
+#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs, clippy::needless_range_loop)]
+
 use parry2d_f64::math::{Pose, Vector};
 use parry2d_f64::query::{self, Ray, RayCast};
 use parry2d_f64::shape::{Ball, Compound, Cuboid, SharedShape};
