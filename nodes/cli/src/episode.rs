@@ -1,17 +1,32 @@
-//! One evaluation episode: a world from the seed, a policy, the loop to the end.
+//! One episode: a world from the seed, a policy (advisor-only or a learner, learning or frozen),
+//! the loop to the end. The loop is the only place where the simulator, the advisor and the
+//! learner meet in-process; the DDS nodes run the same core calls across processes.
 
 use anyhow::{Context, Result};
-use sarcoach_core::Point2;
 use sarcoach_advisor::Advisor;
 use sarcoach_config::Params;
-use sarcoach_core::ActionSpace;
-use sarcoach_sim::{Env, Outcome, RewardTerms, World};
+use sarcoach_core::{ActionSpace, Point2};
+use sarcoach_learn::obs::{build_observation, observation_len};
+use sarcoach_learn::{Agent, AgentSpec, Algorithm, Guide, ReplayKind};
+use sarcoach_sim::{Env, Observation, Outcome, RewardTerms, World};
 
-/// Policies `run` can evaluate (the learners join with the learning crate).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+/// The compared methods (§IV-B).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
-    /// The deterministic advisor executed without learning (§IV-B).
+    /// Double DQN, no advice, uniform replay.
+    Dqn,
+    /// DQN with eq. (10) arbitration and MA-ER.
+    Hdqn,
+    /// HDQN with uniform replay (ablation).
+    HdqnNoMaer,
+    /// SAC, no advice, uniform replay.
+    Sac,
+    /// SAC with eq. (10) arbitration and MA-ER.
+    Hsac,
+    /// HSAC with uniform replay (ablation).
+    HsacNoMaer,
+    /// The deterministic advisor executed without learning.
     AdvisorOnly,
 }
 
@@ -19,7 +34,49 @@ impl Method {
     /// Name as in the tables.
     pub fn label(self) -> &'static str {
         match self {
+            Method::Dqn => "DQN",
+            Method::Hdqn => "HDQN",
+            Method::HdqnNoMaer => "HDQN (No MA-ER)",
+            Method::Sac => "SAC",
+            Method::Hsac => "HSAC",
+            Method::HsacNoMaer => "HSAC (No MA-ER)",
             Method::AdvisorOnly => "Advisor-only",
+        }
+    }
+
+    /// Name on the command line and in the records.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Dqn => "dqn",
+            Method::Hdqn => "hdqn",
+            Method::HdqnNoMaer => "hdqn-no-maer",
+            Method::Sac => "sac",
+            Method::Hsac => "hsac",
+            Method::HsacNoMaer => "hsac-no-maer",
+            Method::AdvisorOnly => "advisor-only",
+        }
+    }
+
+    /// The learner configuration (`None` for advisor-only).
+    pub fn spec(self) -> Option<AgentSpec> {
+        let s = |algorithm, advised, replay| Some(AgentSpec { algorithm, advised, replay });
+        match self {
+            Method::Dqn => s(Algorithm::Dqn, false, ReplayKind::Uniform),
+            Method::Hdqn => s(Algorithm::Dqn, true, ReplayKind::ModeAware),
+            Method::HdqnNoMaer => s(Algorithm::Dqn, true, ReplayKind::Uniform),
+            Method::Sac => s(Algorithm::Sac, false, ReplayKind::Uniform),
+            Method::Hsac => s(Algorithm::Sac, true, ReplayKind::ModeAware),
+            Method::HsacNoMaer => s(Algorithm::Sac, true, ReplayKind::Uniform),
+            Method::AdvisorOnly => None,
+        }
+    }
+
+    /// The action space: fixed by the learner, `fallback` for advisor-only.
+    pub fn space(self, fallback: ActionSpace) -> ActionSpace {
+        match self.spec().map(|s| s.algorithm) {
+            Some(Algorithm::Dqn) => ActionSpace::Discrete,
+            Some(Algorithm::Sac) => ActionSpace::Continuous,
+            None => fallback,
         }
     }
 }
@@ -42,8 +99,16 @@ impl From<SpaceArg> for ActionSpace {
     }
 }
 
-/// splitmix64 finaliser: decorrelates nearby integers into independent-looking seeds.
-fn mix(mut z: u64) -> u64 {
+/// Name of an action space in the records.
+pub fn space_name(s: ActionSpace) -> &'static str {
+    match s {
+        ActionSpace::Discrete => "discrete",
+        ActionSpace::Continuous => "continuous",
+    }
+}
+
+/// splitmix64 finaliser: a bijection that decorrelates nearby integers.
+pub fn mix(mut z: u64) -> u64 {
     z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
@@ -54,6 +119,14 @@ fn mix(mut z: u64) -> u64 {
 /// meets the same worlds (matched seeds, §IV-C).
 pub fn world_seed(seed: u64, map: u64) -> u64 {
     mix(mix(seed) ^ map)
+}
+
+/// Tag that separates the learners' generator seeds from the world seeds.
+const AGENT_STREAM: u64 = 0x5EED_0F_A6E4;
+
+/// The learner's generator seed for run seed `seed` and unit `unit` (a map, or a training run).
+pub fn agent_seed(seed: u64, unit: u64) -> u64 {
+    mix(world_seed(seed, unit) ^ AGENT_STREAM)
 }
 
 /// What one episode produced.
@@ -67,6 +140,8 @@ pub struct EpisodeResult {
     pub ret: f64,
     /// Return by term.
     pub terms: RewardTerms,
+    /// Gradient steps taken during the episode.
+    pub updates: u64,
     /// The world flown in.
     pub world: World,
     /// Vehicle positions, start included.
@@ -75,8 +150,34 @@ pub struct EpisodeResult {
     pub target_path: Vec<Point2<f64>>,
 }
 
-/// Runs one episode of `method` in the world of `world_seed`.
-pub fn run_episode(params: &Params, method: Method, space: ActionSpace, world_seed: u64) -> Result<EpisodeResult> {
+/// The policy of an episode.
+pub enum Policy<'a> {
+    /// The advisor-only baseline in this action space.
+    Advisor(ActionSpace),
+    /// A learner; `explore`: ε-greedy / stochastic sampling and online updates (a frozen
+    /// evaluation sets `agent.learning = false` and `explore = false`).
+    Learner {
+        /// The learner.
+        agent: &'a mut Agent,
+        /// Exploration on.
+        explore: bool,
+    },
+}
+
+fn observe(o: &Observation, params: &Params, out: &mut Vec<f32>) {
+    build_observation(&o.measurement, &o.active_goal(), &params.common, &params.learner.observation, out);
+}
+
+/// A fresh learner of `method` (if it learns), seeded with `seed`.
+pub fn new_agent(params: &Params, method: Method, seed: u64) -> Result<Option<Agent>> {
+    match method.spec() {
+        None => Ok(None),
+        Some(spec) => Ok(Some(Agent::new(spec, observation_len(&params.common), &params.learner, &params.common, &params.advisor, seed)?)),
+    }
+}
+
+/// Runs one episode of `policy` in the world of `world_seed` (simulator params from `params`).
+pub fn run_episode(params: &Params, policy: Policy<'_>, world_seed: u64) -> Result<EpisodeResult> {
     let mut env = Env::new(params.common.clone(), params.simulator.clone())?;
     let mut advisor = Advisor::new(params.advisor.clone(), params.common.clone())?;
     let mut obs = env.reset(world_seed).with_context(|| format!("generating world {world_seed}"))?;
@@ -84,21 +185,52 @@ pub fn run_episode(params: &Params, method: Method, space: ActionSpace, world_se
     let mut path = vec![obs.measurement.position];
     let mut target_path: Vec<_> = obs.target.into_iter().collect();
     let mut terms = RewardTerms::default();
+    let (mut o, mut o2) = (Vec::new(), Vec::new());
+    let mut policy = policy;
+    let updates0 = match &policy {
+        Policy::Learner { agent, .. } => agent.updates(),
+        Policy::Advisor(_) => 0,
+    };
+    observe(&obs, params, &mut o);
     loop {
-        let action = match method {
-            Method::AdvisorOnly => {
-                let advice = advisor.advise(&obs.measurement, &obs.task_view());
-                advisor.act(&advice, &obs.measurement, space)
+        let advice = advisor.advise(&obs.measurement, &obs.task_view());
+        let (step, learned) = match &mut policy {
+            Policy::Advisor(space) => (env.step(&advisor.act(&advice, &obs.measurement, *space))?, None),
+            Policy::Learner { agent, explore } => {
+                let guide = Guide { advice: &advice, advisor: &advisor, measurement: &obs.measurement };
+                let decision = agent.act(&o, Some(guide), *explore)?;
+                let meta = advisor.metadata(&advice, &obs.measurement, &decision.action);
+                (env.step(&decision.action)?, Some((decision, meta)))
             }
         };
-        let step = env.step(&action)?;
+        observe(&step.observation, params, &mut o2);
+        if let (Policy::Learner { agent, .. }, Some((decision, meta))) = (&mut policy, learned) {
+            agent
+                .observe(&o, &decision, step.reward, &o2, step.terminated, meta)
+                .with_context(|| format!("learning in world {world_seed}, step {}", step.observation.step))?;
+        }
+        std::mem::swap(&mut o, &mut o2);
         terms.accumulate(&step.info.terms);
         obs = step.observation;
         path.push(obs.measurement.position);
         target_path.extend(obs.target);
         if let Some(outcome) = step.info.outcome {
             let world = env.world().cloned().context("world vanished after reset")?;
-            return Ok(EpisodeResult { outcome, steps: obs.step, ret: terms.total(), terms, world, path, target_path });
+            let updates = match &policy {
+                Policy::Learner { agent, .. } => agent.updates() - updates0,
+                Policy::Advisor(_) => 0,
+            };
+            return Ok(EpisodeResult { outcome, steps: obs.step, ret: terms.total(), terms, updates, world, path, target_path });
         }
+    }
+}
+
+/// The no-pretraining deployment of §IV-C: a fresh learner (or the advisor) for one episode in
+/// map `map` of seed `seed`, updating online during it.
+pub fn deploy(params: &Params, method: Method, space: ActionSpace, seed: u64, map: u64) -> Result<EpisodeResult> {
+    let ws = world_seed(seed, map);
+    match new_agent(params, method, agent_seed(seed, map))? {
+        None => run_episode(params, Policy::Advisor(method.space(space)), ws),
+        Some(mut agent) => run_episode(params, Policy::Learner { agent: &mut agent, explore: true }, ws),
     }
 }

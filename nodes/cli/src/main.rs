@@ -63,7 +63,7 @@ pub struct ScenarioArgs {
     #[arg(long)]
     num_goals: Option<usize>,
     /// Parameter file (ROS 2 layout); repeat for several. Default: common.yaml, simulator.yaml
-    /// and advisor.yaml in --params-dir.
+    /// advisor.yaml and learner.yaml in --params-dir.
     #[arg(long = "params-file")]
     params_files: Vec<PathBuf>,
     /// Directory of the default parameter files [default: $SARCOACH_PARAMS_DIR, ./params, or the

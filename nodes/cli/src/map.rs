@@ -1,4 +1,5 @@
-//! `sarcoach map`: one world and one advisor-only episode, drawn with plotters (PNG or SVG).
+//! `sarcoach map`: one world and one episode in it (advisor-only, or a learner deployed with no
+//! pretraining), drawn with plotters (PNG or SVG).
 
 use crate::episode::{self, Method, SpaceArg};
 use crate::ScenarioArgs;
@@ -20,6 +21,9 @@ pub struct MapArgs {
     /// Map index under the seed.
     #[arg(long, default_value_t = 0)]
     map: u64,
+    /// Policy flown (learners: one no-pretraining deployment, as in `sarcoach run`).
+    #[arg(long, value_enum, default_value = "advisor-only")]
+    method: Method,
     /// Action space of the advisor-only episode.
     #[arg(long, value_enum, default_value = "continuous")]
     action_space: SpaceArg,
@@ -90,10 +94,10 @@ where
 /// `sarcoach map`.
 pub fn map(a: &MapArgs) -> Result<()> {
     let params = a.scenario.params()?;
-    let world_seed = episode::world_seed(a.seed, a.map);
-    let e = episode::run_episode(&params, Method::AdvisorOnly, a.action_space.into(), world_seed)?;
+    let e = episode::deploy(&params, a.method, a.action_space.into(), a.seed, a.map)?;
     let caption = format!(
-        "{} ρ={} seed {} map {}: {:?} after {} steps, return {:.0}",
+        "{} {} ρ={} seed {} map {}: {:?} after {} steps, return {:.0}",
+        a.method.label(),
         params.simulator.scenario.task.name(),
         params.simulator.world.obstacle_density,
         a.seed,

@@ -1,6 +1,6 @@
 //! `sarcoach run`: seeds × maps episodes in parallel, resumable, with a progress bar.
 
-use crate::episode::{self, Method, SpaceArg};
+use crate::episode::{self, space_name, Method, SpaceArg};
 use crate::summary::{self, EpisodeRecord};
 use crate::ScenarioArgs;
 use anyhow::{bail, Context, Result};
@@ -22,7 +22,8 @@ pub struct RunArgs {
     /// Policy to evaluate.
     #[arg(long, value_enum, default_value = "advisor-only")]
     method: Method,
-    /// Action space of the policy.
+    /// Action space of the advisor-only policy (the learners' is fixed: DQN discrete, SAC
+    /// continuous).
     #[arg(long, value_enum, default_value = "continuous")]
     action_space: SpaceArg,
     /// Number of seeds.
@@ -67,19 +68,6 @@ pub fn git_commit() -> String {
     }
 }
 
-fn space_name(s: ActionSpace) -> &'static str {
-    match s {
-        ActionSpace::Discrete => "discrete",
-        ActionSpace::Continuous => "continuous",
-    }
-}
-
-fn method_name(m: Method) -> &'static str {
-    match m {
-        Method::AdvisorOnly => "advisor-only",
-    }
-}
-
 /// Reads the records already in `path` (empty if it does not exist).
 pub fn read_records(path: &Path) -> Result<Vec<EpisodeRecord>> {
     let f = match std::fs::File::open(path) {
@@ -121,12 +109,12 @@ fn repair_tail(path: &Path) -> Result<()> {
 /// `sarcoach run`.
 pub fn run(a: &RunArgs) -> Result<()> {
     let params = a.scenario.params()?;
-    let space: ActionSpace = a.action_space.into();
+    let space: ActionSpace = a.method.space(a.action_space.into());
     let task = params.simulator.scenario.task;
     let sc = &params.simulator.scenario;
     let density = params.simulator.world.obstacle_density;
     let out = a.out.clone().unwrap_or_else(|| {
-        let mut name = format!("{}-{}-{}-rho{density}", task.name(), method_name(a.method), space_name(space));
+        let mut name = format!("{}-{}-{}-rho{density}", task.name(), a.method.name(), space_name(space));
         if task == sarcoach_sim::Task::MovingTarget {
             name += &format!("-v{}", sc.target_speed_mps);
         }
@@ -137,7 +125,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
     let jsonl = out.join("episodes.jsonl");
     repair_tail(&jsonl)?;
     let existing = read_records(&jsonl)?;
-    if let Some(r) = existing.iter().find(|r| r.params_hash != hash || r.method != method_name(a.method) || r.action_space != space_name(space) || r.task != task.name()) {
+    if let Some(r) = existing.iter().find(|r| r.params_hash != hash || r.method != a.method.name() || r.action_space != space_name(space) || r.task != task.name()) {
         bail!(
             "{} holds episodes of another configuration (seed {}, map {}: {} {} {}, params {}); use another --out",
             jsonl.display(), r.seed, r.map, r.task, r.method, r.action_space, r.params_hash
@@ -164,17 +152,17 @@ pub fn run(a: &RunArgs) -> Result<()> {
         ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} episodes  {elapsed_precise} elapsed, ETA {eta_precise}")?
             .progress_chars("=> "),
     );
-    bar.set_message(format!("{} {} ρ={density}", task.name(), method_name(a.method)));
+    bar.set_message(format!("{} {} ρ={density}", task.name(), a.method.name()));
     let file = std::fs::OpenOptions::new().create(true).append(true).open(&jsonl).with_context(|| format!("opening {}", jsonl.display()))?;
     let writer = Mutex::new(file);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(a.jobs.unwrap_or(0)).build()?;
     pool.install(|| {
         todo.par_iter().try_for_each(|&(seed, map)| -> Result<()> {
             let world_seed = episode::world_seed(seed, map);
-            let e = episode::run_episode(&params, a.method, space, world_seed).with_context(|| format!("seed {seed}, map {map}"))?;
+            let e = episode::deploy(&params, a.method, space, seed, map).with_context(|| format!("seed {seed}, map {map}"))?;
             let rec = EpisodeRecord {
                 task: task.name().into(),
-                method: method_name(a.method).into(),
+                method: a.method.name().into(),
                 action_space: space_name(space).into(),
                 density,
                 num_goals: sc.num_goals,

@@ -2,7 +2,7 @@
 //! (`node_name:\n  ros__parameters:\n    key: value`) — into the typed parameter structs of the
 //! core crates, and validates them.
 //!
-//! Blocks: `/**` (parameters every node reads: [`CommonParams`]), `simulator` ([`SimParams`]) and
+//! Blocks: `/**` (parameters every node reads: [`CommonParams`]), `simulator` ([`SimParams`]), `learner` ([`LearnerParams`]) and
 //! `advisor` ([`AdvisorParams`]). Each block must be given exactly once across the files; an unknown
 //! block or key, a missing key, a value of the wrong type or a broken constraint is an error that
 //! names the file (and, from the YAML parser, the key path and line). This crate does file I/O and
@@ -10,6 +10,7 @@
 
 use sarcoach_advisor::AdvisorParams;
 use sarcoach_core::{CommonParams, ParamError};
+use sarcoach_learn::LearnerParams;
 use sarcoach_sim::SimParams;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -23,6 +24,8 @@ pub struct Params {
     pub simulator: SimParams,
     /// `advisor` block.
     pub advisor: AdvisorParams,
+    /// The `learner` block.
+    pub learner: LearnerParams,
 }
 
 impl Params {
@@ -30,7 +33,8 @@ impl Params {
     pub fn validate(&self) -> Result<(), ParamError> {
         self.common.validate()?;
         self.simulator.validate()?;
-        self.advisor.validate(&self.common)
+        self.advisor.validate(&self.common)?;
+        self.learner.validate()
     }
 }
 
@@ -95,6 +99,7 @@ struct FileLayout {
     common: Option<Block<CommonParams>>,
     simulator: Option<Block<SimParams>>,
     advisor: Option<Block<AdvisorParams>>,
+    learner: Option<Block<LearnerParams>>,
 }
 
 fn put<T>(slot: &mut Option<(T, PathBuf)>, value: Option<Block<T>>, block: &'static str, path: &Path) -> Result<(), ConfigError> {
@@ -112,25 +117,29 @@ pub fn parse(sources: &[(PathBuf, String)]) -> Result<Params, ConfigError> {
     let mut common = None;
     let mut simulator = None;
     let mut advisor = None;
+    let mut learner = None;
     for (path, text) in sources {
         let f: FileLayout =
             serde_yaml_ng::from_str(text).map_err(|source| ConfigError::Parse { path: path.clone(), source })?;
         put(&mut common, f.common, "/**", path)?;
         put(&mut simulator, f.simulator, "simulator", path)?;
         put(&mut advisor, f.advisor, "advisor", path)?;
+        put(&mut learner, f.learner, "learner", path)?;
     }
     let files = || sources.iter().map(|(p, _)| p.display().to_string()).collect::<Vec<_>>().join(", ");
     let missing = |block| ConfigError::Missing { block, files: files() };
     let (common, common_path) = common.ok_or_else(|| missing("/**"))?;
     let (simulator, sim_path) = simulator.ok_or_else(|| missing("simulator"))?;
     let (advisor, adv_path) = advisor.ok_or_else(|| missing("advisor"))?;
+    let (learner, learner_path) = learner.ok_or_else(|| missing("learner"))?;
     let invalid = |origin: String| move |source| ConfigError::Invalid { origin, source };
     common.validate().map_err(invalid(common_path.display().to_string()))?;
     simulator.validate().map_err(invalid(sim_path.display().to_string()))?;
     advisor
         .validate(&common)
         .map_err(invalid(format!("{} (with {})", adv_path.display(), common_path.display())))?;
-    Ok(Params { common, simulator, advisor })
+    learner.validate().map_err(invalid(learner_path.display().to_string()))?;
+    Ok(Params { common, simulator, advisor, learner })
 }
 
 /// Reads and parses parameter files.
@@ -143,9 +152,9 @@ pub fn load(paths: &[PathBuf]) -> Result<Params, ConfigError> {
     parse(&sources)
 }
 
-/// The three shipped files in `dir`: `common.yaml`, `simulator.yaml`, `advisor.yaml`.
+/// The shipped files in `dir`: `common.yaml`, `simulator.yaml`, `advisor.yaml`, `learner.yaml`.
 pub fn default_files(dir: &Path) -> Vec<PathBuf> {
-    ["common.yaml", "simulator.yaml", "advisor.yaml"].iter().map(|f| dir.join(f)).collect()
+    ["common.yaml", "simulator.yaml", "advisor.yaml", "learner.yaml"].iter().map(|f| dir.join(f)).collect()
 }
 
 #[cfg(test)]

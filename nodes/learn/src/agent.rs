@@ -1,0 +1,296 @@
+//! One learner as the harness and the learner node use it: act on an observation (with or
+//! without the advisor's arbitration), store the executed transition, update on schedule.
+
+use std::collections::HashMap;
+
+use candle_core::{Device, Tensor};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use sarcoach_advisor::{Advice, Advisor, AdvisorParams, ReplayMeta};
+use sarcoach_core::{Action, CommonParams, DiscreteAction, Measurement};
+
+use crate::arbitration::{self, Component};
+use crate::dqn::{Dqn, UpdateStats};
+use crate::error::LearnError;
+use crate::nn::{Adam, Mlp};
+use crate::params::{LearnerParams, ScheduleParams};
+use crate::replay::{Batch, Replay, ReplayKind, Transition};
+use crate::sac::{Sac, ACTION_DIM};
+
+/// Which learning algorithm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Algorithm {
+    /// Double DQN over the discrete action set.
+    Dqn,
+    /// SAC over the continuous action space.
+    Sac,
+}
+
+/// A learner configuration: the methods of §IV-B are combinations of these.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct AgentSpec {
+    /// DQN or SAC.
+    pub algorithm: Algorithm,
+    /// Whether eq. (10) arbitration with the advisor picks the executed action.
+    pub advised: bool,
+    /// Uniform replay or MA-ER.
+    pub replay: ReplayKind,
+}
+
+/// The advisor's view of the current step, for arbitration.
+#[derive(Debug, Clone, Copy)]
+pub struct Guide<'a> {
+    /// The advice for this state.
+    pub advice: &'a Advice,
+    /// The advisor (for continuous avoided-set tests).
+    pub advisor: &'a Advisor,
+    /// The measured state.
+    pub measurement: &'a Measurement,
+}
+
+/// The chosen action.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Decision {
+    /// What to execute.
+    pub action: Action,
+    /// Its network encoding (the discrete id, or the squashed pair), stored in replay.
+    pub encoded: [f32; ACTION_DIM],
+    /// The eq. (10) component that chose it (`None` without arbitration).
+    pub component: Option<Component>,
+}
+
+#[derive(Debug)]
+enum Net {
+    Dqn(Dqn),
+    Sac(Sac),
+}
+
+/// Counters a checkpoint carries besides the tensors.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Counters {
+    /// Environment steps observed.
+    pub env_steps: u64,
+    /// Gradient steps taken.
+    pub updates: u64,
+    /// Adam step counts, by optimiser.
+    pub adam_steps: Vec<(String, u64)>,
+    /// Generator state: seed, stream, word position (as decimal text: 128 bits).
+    pub rng: ([u8; 32], u64, String),
+}
+
+/// A learner with its replay and its own seeded generator.
+#[derive(Debug)]
+pub struct Agent {
+    spec: AgentSpec,
+    p: LearnerParams,
+    common: CommonParams,
+    net: Net,
+    replay: Replay,
+    rng: ChaCha8Rng,
+    env_steps: u64,
+    obs_dim: usize,
+    batch: Batch,
+    scratch: [Vec<f32>; 2],
+    /// When false, `observe` stores nothing and never updates (frozen evaluation).
+    pub learning: bool,
+}
+
+impl Agent {
+    /// A fresh learner; every weight is drawn from the generator seeded with `seed`.
+    pub fn new(spec: AgentSpec, obs_dim: usize, p: &LearnerParams, common: &CommonParams, advisor: &AdvisorParams, seed: u64) -> Result<Self, LearnError> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let (net, act_dim) = match spec.algorithm {
+            Algorithm::Dqn => {
+                let n = usize::from(common.uav.discrete_speed_levels) * sarcoach_core::Cardinal::ALL.len();
+                (Net::Dqn(Dqn::new(obs_dim, n, p, &mut rng)?), 1)
+            }
+            Algorithm::Sac => (Net::Sac(Sac::new(obs_dim, p, &mut rng)?), ACTION_DIM),
+        };
+        let replay = Replay::new(spec.replay, &p.replay, advisor.clearance.r_stop_m, advisor.clearance.r_avoid_m, p.training.replay_capacity, obs_dim, act_dim);
+        Ok(Agent { spec, p: p.clone(), common: common.clone(), net, replay, rng, env_steps: 0, obs_dim, batch: Batch::default(), scratch: [Vec::new(), Vec::new()], learning: true })
+    }
+
+    /// The configuration.
+    pub fn spec(&self) -> AgentSpec {
+        self.spec
+    }
+
+    /// Environment steps observed so far.
+    pub fn env_steps(&self) -> u64 {
+        self.env_steps
+    }
+
+    /// Gradient steps taken so far.
+    pub fn updates(&self) -> u64 {
+        match &self.net {
+            Net::Dqn(d) => d.updates,
+            Net::Sac(s) => s.updates,
+        }
+    }
+
+    /// The replay buffer.
+    pub fn replay(&self) -> &Replay {
+        &self.replay
+    }
+
+    fn schedule(&self) -> &ScheduleParams {
+        match self.spec.algorithm {
+            Algorithm::Dqn => &self.p.dqn.schedule,
+            Algorithm::Sac => &self.p.sac.schedule,
+        }
+    }
+
+    /// Chooses the action for observation `obs`. `explore`: ε-greedy / stochastic sampling (off
+    /// for frozen evaluation: greedy Q / the policy mean). `guide`: the advisor for arbitration;
+    /// ignored unless the spec is advised, required when it is.
+    pub fn act(&mut self, obs: &[f32], guide: Option<Guide<'_>>, explore: bool) -> Result<Decision, LearnError> {
+        let guide = if self.spec.advised { guide } else { None };
+        let component = guide.map(|g| arbitration::draw_component(&g.advice.weights, &mut self.rng));
+        let levels = self.common.uav.discrete_speed_levels;
+        match &self.net {
+            Net::Dqn(dqn) => {
+                let q = dqn.q_values(obs, &mut self.scratch)?;
+                let eps = if explore { dqn.epsilon(self.env_steps) } else { 0.0 };
+                let own = if self.rng.random::<f64>() < eps { self.rng.random_range(0..q.len()) } else { arbitration::greedy(&q) };
+                let id = match (guide, component) {
+                    (Some(g), Some(c)) => arbitration::discrete(&q, g.advice, c, own),
+                    _ => own,
+                };
+                let d = DiscreteAction::from_id(id, levels).ok_or(LearnError::ObservationLength { got: id, expected: q.len() })?;
+                Ok(Decision { action: Action::Discrete(d), encoded: [id as f32, 0.0], component })
+            }
+            Net::Sac(sac) => {
+                let a = sac.act(obs, !explore, &mut self.rng, &mut self.scratch)?;
+                let raw = arbitration::to_continuous(a, &self.common.uav);
+                match (guide, component) {
+                    (Some(g), Some(c)) => {
+                        let step = self.p.arbitration.safe_turn_step_deg.to_radians();
+                        let chosen = arbitration::continuous(raw, g.advice, g.advisor, g.measurement, c, &self.common.uav, step);
+                        let encoded = if c == Component::Explore { a } else { arbitration::from_continuous(&chosen, &self.common.uav) };
+                        Ok(Decision { action: Action::Continuous(chosen), encoded, component })
+                    }
+                    _ => Ok(Decision { action: Action::Continuous(raw), encoded: a, component }),
+                }
+            }
+        }
+    }
+
+    /// Stores the executed transition and runs the updates that are due. Returns the last
+    /// update's statistics, if any ran.
+    #[allow(clippy::too_many_arguments)]
+    pub fn observe(&mut self, obs: &[f32], decision: &Decision, reward: f64, next_obs: &[f32], terminated: bool, meta: ReplayMeta) -> Result<Option<UpdateStats>, LearnError> {
+        if !self.learning {
+            return Ok(None);
+        }
+        if obs.len() != self.obs_dim || next_obs.len() != self.obs_dim {
+            return Err(LearnError::ObservationLength { got: obs.len().max(next_obs.len()), expected: self.obs_dim });
+        }
+        let action: &[f32] = match self.spec.algorithm {
+            Algorithm::Dqn => &decision.encoded[..1],
+            Algorithm::Sac => &decision.encoded[..],
+        };
+        self.replay.push(&Transition { obs, action, reward: reward as f32, next_obs, done: terminated, meta });
+        self.env_steps += 1;
+        let s = self.schedule().clone();
+        // Minibatches are drawn with replacement, so an update needs only a non-empty buffer.
+        let due = self.env_steps >= s.learning_starts.max(1) && self.env_steps % s.train_frequency == 0;
+        if !due {
+            return Ok(None);
+        }
+        let mut last = None;
+        for _ in 0..s.gradient_steps {
+            let beta = self.replay.beta(self.env_steps);
+            self.replay.sample(self.p.training.batch_size, beta, &mut self.rng, &mut self.batch);
+            let stats = match &mut self.net {
+                Net::Dqn(d) => d.update(&self.batch, self.env_steps)?,
+                Net::Sac(sac) => sac.update(&self.batch, self.env_steps, &mut self.rng)?,
+            };
+            self.replay.update_priorities(&self.batch.indices, &stats.td);
+            last = Some(stats);
+        }
+        Ok(last)
+    }
+
+    fn parts(&self) -> Vec<(&Mlp, Option<(&str, &Adam)>)> {
+        match &self.net {
+            Net::Dqn(d) => vec![(&d.online, Some(("q", &d.opt))), (&d.target, None)],
+            Net::Sac(s) => vec![
+                (&s.actor, Some(("actor", &s.opt_actor))),
+                (&s.q1, Some(("q1", &s.opt_q1))),
+                (&s.q2, Some(("q2", &s.opt_q2))),
+                (&s.q1_target, None),
+                (&s.q2_target, None),
+                (&s.log_alpha, Some(("log_alpha", &s.opt_alpha))),
+            ],
+        }
+    }
+
+    /// Networks and optimiser moments as named tensors (for a safetensors file), and the counters.
+    pub fn checkpoint(&self) -> Result<(HashMap<String, Tensor>, Counters), LearnError> {
+        let mut map = HashMap::new();
+        let mut adam_steps = Vec::new();
+        for (net, opt) in self.parts() {
+            for (k, p) in net.params().iter().enumerate() {
+                map.insert(p.name.clone(), Tensor::from_slice(&p.data, p.shape, &Device::Cpu)?);
+                if let Some((_, adam)) = opt {
+                    map.insert(format!("{}.adam_m", p.name), Tensor::from_slice(&adam.m[k], p.shape, &Device::Cpu)?);
+                    map.insert(format!("{}.adam_v", p.name), Tensor::from_slice(&adam.v[k], p.shape, &Device::Cpu)?);
+                }
+            }
+            if let Some((name, adam)) = opt {
+                adam_steps.push((name.to_string(), adam.t));
+            }
+        }
+        let rng = (self.rng.get_seed(), self.rng.get_stream(), self.rng.get_word_pos().to_string());
+        Ok((map, Counters { env_steps: self.env_steps, updates: self.updates(), adam_steps, rng }))
+    }
+
+    /// Restores what [`Agent::checkpoint`] saved (the replay buffer starts empty).
+    pub fn restore(&mut self, map: &HashMap<String, Tensor>, counters: &Counters) -> Result<(), LearnError> {
+        let get = |name: &str, len: usize| -> Result<Vec<f32>, LearnError> {
+            let t = map.get(name).ok_or_else(|| LearnError::Checkpoint(format!("tensor `{name}` is missing")))?;
+            let v = t.flatten_all()?.to_vec1::<f32>()?;
+            if v.len() == len { Ok(v) } else { Err(LearnError::Checkpoint(format!("`{name}` has {} values, expected {len}", v.len()))) }
+        };
+        let steps: HashMap<&str, u64> = counters.adam_steps.iter().map(|(n, t)| (n.as_str(), *t)).collect();
+        let restore_net = |net: &mut Mlp, opt: Option<(&str, &mut Adam)>| -> Result<(), LearnError> {
+            let mut opt = opt;
+            for (k, p) in net.params_mut().iter_mut().enumerate() {
+                let v = get(&p.name, p.data.len())?;
+                p.assign(&v)?;
+                if let Some((_, adam)) = opt.as_mut() {
+                    adam.m[k] = get(&format!("{}.adam_m", p.name), p.data.len())?;
+                    adam.v[k] = get(&format!("{}.adam_v", p.name), p.data.len())?;
+                }
+            }
+            if let Some((name, adam)) = opt {
+                adam.t = *steps.get(name).ok_or_else(|| LearnError::Checkpoint(format!("no step count for optimiser `{name}`")))?;
+            }
+            Ok(())
+        };
+        match &mut self.net {
+            Net::Dqn(d) => {
+                restore_net(&mut d.online, Some(("q", &mut d.opt)))?;
+                restore_net(&mut d.target, None)?;
+                d.updates = counters.updates;
+            }
+            Net::Sac(s) => {
+                restore_net(&mut s.actor, Some(("actor", &mut s.opt_actor)))?;
+                restore_net(&mut s.q1, Some(("q1", &mut s.opt_q1)))?;
+                restore_net(&mut s.q2, Some(("q2", &mut s.opt_q2)))?;
+                restore_net(&mut s.q1_target, None)?;
+                restore_net(&mut s.q2_target, None)?;
+                restore_net(&mut s.log_alpha, Some(("log_alpha", &mut s.opt_alpha)))?;
+                s.updates = counters.updates;
+            }
+        }
+        self.env_steps = counters.env_steps;
+        let (seed, stream, pos) = &counters.rng;
+        let pos: u128 = pos.parse().map_err(|_| LearnError::Checkpoint(format!("bad generator position `{pos}`")))?;
+        let mut rng = ChaCha8Rng::from_seed(*seed);
+        rng.set_stream(*stream);
+        rng.set_word_pos(pos);
+        self.rng = rng;
+        Ok(())
+    }
+}

@@ -1,0 +1,348 @@
+//! The learners against independent computations: TD errors recomputed on the host, bandits with
+//! known optima, reproducibility, checkpoints, and the non-finite guard.
+#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs, clippy::needless_range_loop)]
+
+use std::path::Path;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use sarcoach_advisor::{AdvisorParams, Regime, ReplayMeta};
+use sarcoach_core::{Action, CommonParams};
+use sarcoach_learn::dqn::Dqn;
+use sarcoach_learn::replay::{Batch, Replay, Transition};
+use sarcoach_learn::sac::Sac;
+use sarcoach_learn::{Agent, AgentSpec, Algorithm, LearnError, LearnerParams, ReplayKind};
+use serde::de::DeserializeOwned;
+
+/// The shipped parameter file's block, read with the YAML library directly.
+fn block<T: DeserializeOwned>(file: &str, name: &str) -> T {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params").join(file);
+    let v: serde_yaml_ng::Value = serde_yaml_ng::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    serde_yaml_ng::from_value(v[name]["ros__parameters"].clone()).unwrap()
+}
+
+fn shipped() -> (LearnerParams, CommonParams, AdvisorParams) {
+    (block("learner.yaml", "learner"), block("common.yaml", "/**"), block("advisor.yaml", "advisor"))
+}
+
+/// Small networks so the tests run in seconds; everything else as shipped.
+fn small(batch: usize) -> LearnerParams {
+    let (mut p, _, _) = shipped();
+    p.network.hidden_units = 32;
+    p.training.batch_size = batch;
+    p.training.replay_capacity = 10_000;
+    p
+}
+
+fn meta() -> ReplayMeta {
+    ReplayMeta { regime: Regime::Nominal, d_min: 9.0, in_recommended: false, in_avoided: false }
+}
+
+#[test]
+fn shipped_learner_params_validate() {
+    let (p, _, _) = shipped();
+    p.validate().unwrap();
+    assert_eq!(p.training.batch_size, 256);
+    assert_eq!(p.replay.mode_weights.emergency, 1.5);
+}
+
+#[test]
+fn dqn_td_errors_are_double_dqn_targets_computed_on_the_host() {
+    let p = small(8);
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let mut dqn = Dqn::new(3, 4, &p, &mut rng).unwrap();
+    // Make the target network differ from the online one.
+    let mut other = Dqn::new(3, 4, &p, &mut rng).unwrap();
+    std::mem::swap(&mut dqn.target, &mut other.target);
+    let mut b = Batch::default();
+    for i in 0..8 {
+        let s: Vec<f32> = (0..3).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let s2: Vec<f32> = (0..3).map(|_| rng.random_range(-1.0..1.0)).collect();
+        b.indices.push(i);
+        b.obs.extend(&s);
+        b.next_obs.extend(&s2);
+        b.actions.push((i % 4) as f32);
+        b.rewards.push(i as f32 * 0.5 - 1.0);
+        b.dones.push(if i == 3 { 1.0 } else { 0.0 });
+        b.weights.push(1.0);
+    }
+    let sc = &mut [Vec::new(), Vec::new()];
+    let mut want = Vec::new();
+    for i in 0..8 {
+        let q = dqn.online.forward_host(&b.obs[3 * i..3 * i + 3], sc);
+        let q_next_online = dqn.online.forward_host(&b.next_obs[3 * i..3 * i + 3], sc);
+        let q_next_target = dqn.target.forward_host(&b.next_obs[3 * i..3 * i + 3], sc);
+        let a_star = (0..4).max_by(|&x, &y| q_next_online[x].total_cmp(&q_next_online[y])).unwrap();
+        let y = b.rewards[i] + 0.99 * (1.0 - b.dones[i]) * q_next_target[a_star];
+        want.push(q[b.actions[i] as usize] - y);
+    }
+    let stats = dqn.update(&b, 1).unwrap();
+    for i in 0..8 {
+        assert!((stats.td[i] - want[i]).abs() < 1e-5, "{i}: {} vs {}", stats.td[i], want[i]);
+    }
+    // Huber loss by hand (δ = 1).
+    let h: f64 = want.iter().map(|&d| {
+        let a = f64::from(d.abs());
+        if a <= 1.0 { 0.5 * a * a } else { a - 0.5 }
+    }).sum::<f64>() / 8.0;
+    assert!((stats.loss - h).abs() < 1e-5, "{} vs {h}", stats.loss);
+}
+
+#[test]
+fn dqn_learns_a_contextual_bandit() {
+    // One-step episodes: in context x, action a pays r = 1 if a = (x > 0) as id else 0.
+    let mut p = small(32);
+    p.dqn.learning_rate = 1e-3;
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let mut dqn = Dqn::new(1, 2, &p, &mut rng).unwrap();
+    let mut replay = Replay::new(ReplayKind::Uniform, &p.replay, 1.0, 2.0, 1000, 1, 1);
+    for _ in 0..400 {
+        let x: f32 = rng.random_range(-1.0..1.0);
+        let a = rng.random_range(0..2usize);
+        let r = if (a == 1) == (x > 0.0) { 1.0 } else { 0.0 };
+        replay.push(&Transition { obs: &[x], action: &[a as f32], reward: r, next_obs: &[x], done: true, meta: meta() });
+    }
+    let mut b = Batch::default();
+    for _ in 0..1500 {
+        replay.sample(32, 1.0, &mut rng, &mut b);
+        dqn.update(&b, 0).unwrap();
+    }
+    let sc = &mut [Vec::new(), Vec::new()];
+    for x in [-0.8f32, -0.4, 0.4, 0.8] {
+        let q = dqn.q_values(&[x], sc).unwrap();
+        let (right, wrong) = if x > 0.0 { (q[1], q[0]) } else { (q[0], q[1]) };
+        assert!((right - 1.0).abs() < 0.15 && wrong.abs() < 0.15, "x = {x}: Q = {q:?}");
+    }
+}
+
+#[test]
+fn sac_moves_the_policy_to_the_best_action_and_tunes_alpha() {
+    // One-step episodes, reward −4·(a₀ − 0.5)² − 4·(a₁ + 0.2)²: the optimum is (0.5, −0.2).
+    let mut p = small(64);
+    p.sac.actor_learning_rate = 1e-3;
+    p.sac.critic_learning_rate = 1e-3;
+    p.sac.alpha_learning_rate = 3e-3;
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let mut sac = Sac::new(1, &p, &mut rng).unwrap();
+    let mut replay = Replay::new(ReplayKind::Uniform, &p.replay, 1.0, 2.0, 5000, 1, 2);
+    let sc = &mut [Vec::new(), Vec::new()];
+    let alpha0 = sac.alpha();
+    let mut b = Batch::default();
+    for _ in 0..1500 {
+        let a = sac.act(&[0.0], false, &mut rng, sc).unwrap();
+        let r = -4.0 * (a[0] - 0.5).powi(2) - 4.0 * (a[1] + 0.2).powi(2);
+        replay.push(&Transition { obs: &[0.0], action: &a, reward: r, next_obs: &[0.0], done: true, meta: meta() });
+        if replay.len() >= 64 {
+            replay.sample(64, 1.0, &mut rng, &mut b);
+            let s = sac.update(&b, 0, &mut rng).unwrap();
+            assert!(s.loss.is_finite());
+        }
+    }
+    let mean = sac.act(&[0.0], true, &mut rng, sc).unwrap();
+    assert!((mean[0] - 0.5).abs() < 0.15 && (mean[1] + 0.2).abs() < 0.15, "policy mean {mean:?}");
+    assert!(sac.alpha() < alpha0, "α should fall from {alpha0} while the policy is wider than the target entropy: {}", sac.alpha());
+}
+
+fn spec(algorithm: Algorithm, replay: ReplayKind) -> AgentSpec {
+    AgentSpec { algorithm, advised: false, replay }
+}
+
+/// Feeds `agent` `n` random transitions of dimension `d` from `rng`.
+fn feed(agent: &mut Agent, n: usize, d: usize, rng: &mut ChaCha8Rng) {
+    for _ in 0..n {
+        let s: Vec<f32> = (0..d).map(|_| rng.random()).collect();
+        let s2: Vec<f32> = (0..d).map(|_| rng.random()).collect();
+        let dec = agent.act(&s, None, true).unwrap();
+        agent.observe(&s, &dec, rng.random_range(-1.0..1.0), &s2, rng.random::<f64>() < 0.1, meta()).unwrap();
+    }
+}
+
+#[test]
+fn same_seed_same_run_bit_for_bit_and_checkpoints_round_trip() {
+    let (_, common, advisor) = shipped();
+    let mut p = small(16);
+    p.dqn.schedule.learning_starts = 16;
+    p.sac.schedule.learning_starts = 16;
+    for alg in [Algorithm::Dqn, Algorithm::Sac] {
+        let run = |seed: u64| {
+            let mut a = Agent::new(spec(alg, ReplayKind::ModeAware), 5, &p, &common, &advisor, seed).unwrap();
+            feed(&mut a, 80, 5, &mut ChaCha8Rng::seed_from_u64(99));
+            a
+        };
+        let (a, b, c) = (run(1), run(1), run(2));
+        let (ta, ca) = a.checkpoint().unwrap();
+        let (tb, cb) = b.checkpoint().unwrap();
+        let (tc, _) = c.checkpoint().unwrap();
+        assert!(ca.updates > 0);
+        assert_eq!(ca, cb);
+        let flat = |m: &std::collections::HashMap<String, candle_core::Tensor>, k: &str| m[k].flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        let mut differs = false;
+        for k in ta.keys() {
+            let (x, y) = (flat(&ta, k), flat(&tb, k));
+            assert!(x.iter().zip(&y).all(|(u, v)| u.to_bits() == v.to_bits()), "{alg:?}: {k} differs between identical runs");
+            differs |= flat(&tc, k) != x;
+        }
+        assert!(differs, "another seed gives other weights");
+        // Restore into a fresh agent: the same greedy actions and the same counters.
+        let mut r = Agent::new(spec(alg, ReplayKind::ModeAware), 5, &p, &common, &advisor, 77).unwrap();
+        r.restore(&ta, &ca).unwrap();
+        let (tr, cr) = r.checkpoint().unwrap();
+        assert_eq!(cr, ca);
+        for k in ta.keys() {
+            assert_eq!(flat(&tr, k), flat(&ta, k));
+        }
+        let mut a = a;
+        for i in 0..5 {
+            let s = [0.1 * i as f32; 5];
+            let (da, dr) = (a.act(&s, None, false).unwrap(), r.act(&s, None, false).unwrap());
+            assert_eq!(da.action, dr.action);
+        }
+        // A stochastic act continues the same generator stream after a restore.
+        assert_eq!(a.act(&[0.3; 5], None, true).unwrap().action, r.act(&[0.3; 5], None, true).unwrap().action);
+        // A checkpoint of another shape is refused with a message naming the tensor.
+        let mut wrong = Agent::new(spec(alg, ReplayKind::ModeAware), 6, &p, &common, &advisor, 1).unwrap();
+        let e = wrong.restore(&ta, &ca).unwrap_err().to_string();
+        assert!(e.contains("values, expected"), "{e}");
+    }
+}
+
+#[test]
+fn non_finite_reward_stops_training_with_the_term_and_step() {
+    let (_, common, advisor) = shipped();
+    let mut p = small(4);
+    p.dqn.schedule.learning_starts = 4;
+    p.dqn.schedule.train_frequency = 1;
+    let mut a = Agent::new(spec(Algorithm::Dqn, ReplayKind::Uniform), 2, &p, &common, &advisor, 3).unwrap();
+    let s = [0.5f32, 0.5];
+    let mut err = None;
+    for _ in 0..4 {
+        let d = a.act(&s, None, true).unwrap();
+        if let Err(e) = a.observe(&s, &d, f64::NAN, &s, false, meta()) {
+            err = Some(e);
+            break;
+        }
+    }
+    match err {
+        Some(LearnError::NonFinite { term, env_step, .. }) => {
+            assert!(term.contains("DQN"), "{term}");
+            assert_eq!(env_step, 4);
+        }
+        other => panic!("expected a non-finite error, got {other:?}"),
+    }
+}
+
+#[test]
+fn discrete_agent_actions_are_valid_ids() {
+    let (_, common, advisor) = shipped();
+    let p = small(8);
+    let mut a = Agent::new(spec(Algorithm::Dqn, ReplayKind::Uniform), 3, &p, &common, &advisor, 4).unwrap();
+    let mut seen = std::collections::HashSet::new();
+    for i in 0..400 {
+        match a.act(&[i as f32 * 0.01, 0.0, 1.0], None, true).unwrap().action {
+            Action::Discrete(d) => {
+                seen.insert(d.id(5));
+            }
+            Action::Continuous(_) => panic!("DQN gave a continuous action"),
+        }
+    }
+    assert_eq!(seen.len(), 20, "ε = 1 at step 0 explores every action");
+}
+
+mod arbitration_rules {
+    use super::*;
+    use sarcoach_advisor::{ActionMask, Advisor, Weights};
+    use sarcoach_core::{angle, ContinuousAction, Measurement, Point2, TaskView};
+    use sarcoach_learn::arbitration::{self, Component};
+
+    fn setup(ranges: Vec<f64>) -> (Advisor, Measurement, sarcoach_advisor::Advice, CommonParams) {
+        let (_, common, ap) = shipped();
+        let mut adv = Advisor::new(ap, common.clone()).unwrap();
+        let m = Measurement { position: Point2::new(50.0, 50.0), heading: 0.0, speed: 0.0, battery: 1.0, ranges };
+        let advice = adv.advise(&m, &TaskView::MovingTarget { target: Point2::new(50.0, 80.0) });
+        (adv, m, advice, common)
+    }
+
+    #[test]
+    fn components_are_drawn_with_the_regime_weights() {
+        let w = Weights { avoid: 0.15, recommend: 0.30, explore: 0.55 };
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let n = 20_000;
+        let mut c = [0usize; 3];
+        for _ in 0..n {
+            c[match arbitration::draw_component(&w, &mut rng) {
+                Component::Safe => 0,
+                Component::Recommend => 1,
+                Component::Explore => 2,
+            }] += 1;
+        }
+        for (k, want) in [0.15, 0.30, 0.55].into_iter().enumerate() {
+            let f = c[k] as f64 / n as f64;
+            // 4.5 standard errors.
+            assert!((f - want).abs() < 4.5 * (want * (1.0 - want) / n as f64).sqrt(), "{k}: {f} vs {want}");
+        }
+    }
+
+    #[test]
+    fn discrete_components_pick_from_their_sets() {
+        let (_, _, mut advice, _) = setup(vec![10.0; 36]);
+        let q: Vec<f32> = (0..20).map(|i| i as f32).collect(); // best overall: 19
+        advice.recommended = ActionMask(0b1010); // {1, 3}
+        advice.avoided = ActionMask((1 << 19) | (1 << 18));
+        assert_eq!(arbitration::discrete(&q, &advice, Component::Recommend, 7), 3);
+        assert_eq!(arbitration::discrete(&q, &advice, Component::Safe, 7), 17);
+        assert_eq!(arbitration::discrete(&q, &advice, Component::Explore, 7), 7);
+        // Nothing recommended → π_safe; everything avoided → unmasked greedy.
+        advice.recommended = ActionMask(0);
+        assert_eq!(arbitration::discrete(&q, &advice, Component::Recommend, 7), 17);
+        advice.avoided = ActionMask((1 << 20) - 1);
+        assert_eq!(arbitration::discrete(&q, &advice, Component::Safe, 7), 19);
+    }
+
+    #[test]
+    fn continuous_recommend_caps_speed_and_projects_the_heading_into_the_sector() {
+        let (adv, m, advice, common) = setup(vec![10.0; 36]);
+        // Goal due north: ψ_adv = π/2, nominal sector ±10°, cap 4 (open space).
+        assert!((advice.advised_heading - std::f64::consts::FRAC_PI_2).abs() < 1e-9, "{}", advice.advised_heading);
+        let raw = ContinuousAction { speed_mps: 4.0, yaw_change_rad: -0.3 };
+        let a = arbitration::continuous(raw, &advice, &adv, &m, Component::Recommend, &common.uav, 5f64.to_radians());
+        // From heading 0 the sector [80°, 100°] is out of reach; the turn saturates at +30°.
+        assert!((a.yaw_change_rad - 30f64.to_radians()).abs() < 1e-9, "{}", a.yaw_change_rad);
+        assert!(a.speed_mps <= advice.speed_cap + 1e-12);
+        // Facing 85°, a raw turn of +20° lands at 105° and is projected back to the edge, 100°.
+        let m85 = Measurement { heading: 85f64.to_radians(), ..m.clone() };
+        let a = arbitration::continuous(ContinuousAction { speed_mps: 1.0, yaw_change_rad: 20f64.to_radians() }, &advice, &adv, &m85, Component::Recommend, &common.uav, 0.1);
+        let h = angle::wrap(m85.heading + a.yaw_change_rad);
+        assert!((h - 100f64.to_radians()).abs() < 1e-9, "{}", h.to_degrees());
+        assert!(adv.is_recommended(&advice, &m85, &Action::Continuous(a)));
+    }
+
+    #[test]
+    fn continuous_safe_turns_away_from_a_wall_ahead() {
+        // A wall 1.5 m ahead (rays within ±30° of the nose), open elsewhere.
+        let mut r = vec![10.0; 36];
+        for i in [0, 1, 2, 3, 33, 34, 35] {
+            r[i] = 1.5;
+        }
+        let (adv, m, advice, common) = setup(r);
+        let raw = ContinuousAction { speed_mps: 4.0, yaw_change_rad: 0.0 };
+        assert!(adv.is_avoided(&advice, &m, &Action::Continuous(raw)));
+        let a = arbitration::continuous(raw, &advice, &adv, &m, Component::Safe, &common.uav, 5f64.to_radians());
+        assert!(!adv.is_avoided(&advice, &m, &Action::Continuous(a)), "{a:?}");
+        assert!(a.speed_mps <= advice.speed_cap + 1e-12);
+        let same = arbitration::continuous(raw, &advice, &adv, &m, Component::Explore, &common.uav, 5f64.to_radians());
+        assert_eq!(same, raw);
+    }
+
+    #[test]
+    fn network_action_scaling_round_trips() {
+        let (_, common, _) = shipped();
+        for a in [[-1.0f32, -1.0], [0.0, 0.5], [1.0, 1.0], [0.3, -0.7]] {
+            let c = arbitration::to_continuous(a, &common.uav);
+            assert!(c.speed_mps >= 0.0 && c.speed_mps <= 4.0 && c.yaw_change_rad.abs() <= 30f64.to_radians() + 1e-12);
+            let back = arbitration::from_continuous(&c, &common.uav);
+            assert!((back[0] - a[0]).abs() < 1e-6 && (back[1] - a[1]).abs() < 1e-6);
+        }
+        let c = arbitration::to_continuous([0.0, 0.5], &common.uav);
+        assert!((c.speed_mps - 2.0).abs() < 1e-9 && (c.yaw_change_rad - 15f64.to_radians()).abs() < 1e-9);
+    }
+}
