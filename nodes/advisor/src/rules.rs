@@ -269,7 +269,8 @@ impl Advisor {
 
     /// ψ_free (§A2): score each ray by its windowed clearance, capped at r_clear and normalised,
     /// plus δ·cos(bearing − ψ_g); take the top-K rays and return their clearance-weighted
-    /// circular mean (the best ray alone if the mean is degenerate).
+    /// circular mean — or the best ray alone when the mean is degenerate or points at something
+    /// closer than the least clear of the top K (it would split around an obstacle).
     fn free_heading(&self, m: &Measurement, goal_bearing: f64) -> f64 {
         let n = m.ranges.len();
         let r_clear = self.p.clearance.r_clear_m;
@@ -296,7 +297,15 @@ impl Advisor {
             }
         }
         let (sx, sy) = best.iter().fold((0.0, 0.0), |(x, y), e| (x + e.2 * e.3.cos(), y + e.2 * e.3.sin()));
-        if sx.hypot(sy) > 1e-9 { sy.atan2(sx) } else { best.first().map_or(m.heading, |e| e.3) }
+        let best_bearing = best.first().map_or(m.heading, |e| e.3);
+        if sx.hypot(sy) <= 1e-9 {
+            return best_bearing;
+        }
+        // Two free directions on either side of an obstacle average into the obstacle: the mean
+        // is used only when it is itself at least as clear as the least clear of the top K.
+        let mean = sy.atan2(sx);
+        let floor = best.iter().map(|e| e.2).fold(f64::INFINITY, f64::min);
+        if self.clearance(m, mean) + 1e-9 >= floor.min(r_clear) { mean } else { best_bearing }
     }
 
     /// Clearance along a world direction from the current scan.
@@ -318,20 +327,26 @@ impl Advisor {
         let dev = |d: Cardinal| angle::distance(d.heading(), a.advised_heading);
         let in_sector: Vec<Cardinal> =
             Cardinal::ALL.into_iter().filter(|&d| dev(d) <= a.sector_half_width + ANGLE_EPS).collect();
-        // No cardinal inside a narrow sector: the closest one (lowest index among equals).
+        // Clearance once per direction; each speed level then only compares its travel.
+        let clearance = Cardinal::ALL.map(|d| self.clearance(m, d.heading()));
+        // No cardinal inside a narrow sector: of the cardinals within 90° of ψ_adv, the clearer
+        // (clearance counted up to r_clear), then the closer, then the lower index (§A3).
         let rec_dirs = if in_sector.is_empty() {
-            let mut best = Cardinal::ALL[0];
-            for d in Cardinal::ALL {
-                if dev(d) < dev(best) - ANGLE_EPS {
-                    best = d;
+            let r_clear = self.p.clearance.r_clear_m;
+            let mut best: Option<Cardinal> = None;
+            for d in Cardinal::ALL.into_iter().filter(|&d| dev(d) <= std::f64::consts::FRAC_PI_2 + ANGLE_EPS) {
+                let better = best.is_none_or(|b| {
+                    let (cd, cb) = (clearance[d.index()].min(r_clear), clearance[b.index()].min(r_clear));
+                    cd > cb + ANGLE_EPS || ((cd - cb).abs() <= ANGLE_EPS && dev(d) < dev(b) - ANGLE_EPS)
+                });
+                if better {
+                    best = Some(d);
                 }
             }
-            vec![best]
+            best.into_iter().collect()
         } else {
             in_sector
         };
-        // Clearance once per direction; each speed level then only compares its travel.
-        let clearance = Cardinal::ALL.map(|d| self.clearance(m, d.heading()));
         let r_stop = self.p.clearance.r_stop_m;
         for act in DiscreteAction::all(levels) {
             let v = act.speed(uav);
