@@ -653,4 +653,41 @@ mod tests {
             other => panic!("{other:?}"),
         }
     }
+
+    #[test]
+    fn free_heading_does_not_average_into_an_obstacle_between_two_gaps() {
+        // A post 1.5 m dead ahead (rays −10°..10°), open elsewhere, goal far ahead: the two best
+        // rays sit at ±30° and their mean (0°) would aim at the post.
+        let mut a = advisor();
+        let m = state(&[(35, 1.5), (0, 1.5), (1, 1.5)]);
+        let adv = a.advise(&m, &TaskView::MovingTarget { target: Point2::new(90.0, 50.0) });
+        assert_eq!(adv.regime, Regime::Avoidance);
+        let deg = adv.features.free_heading.to_degrees();
+        assert!((deg.abs() - 30.0).abs() < 1e-6, "ψ_free = {deg}°");
+        assert!(a.clearance(&m, adv.features.free_heading) >= 10.0 - 1e-9);
+    }
+
+    #[test]
+    fn discrete_fallback_direction_is_the_clearer_neighbouring_cardinal() {
+        // ψ_adv = 30° with a ±18° sector holds no cardinal; east (the nearer) is blocked 1.5 m
+        // out, north is open: A_rec must go north, or the vehicle would creep into the post and
+        // be pushed back by the emergency regime forever.
+        let a = advisor();
+        let m = state(&[(35, 1.5), (0, 1.5), (1, 1.5)]);
+        let mut adv = advisor().advise(&m, &TaskView::MovingTarget { target: Point2::new(90.0, 50.0) });
+        adv.advised_heading = 30f64.to_radians();
+        adv.sector_half_width = 18f64.to_radians();
+        adv.discrete_speed_cap = 2.0;
+        adv.recommended = ActionMask::default();
+        adv.avoided = ActionMask::default();
+        a.discrete_sets(&m, &mut adv);
+        let up = |level: u8| DiscreteAction { direction: Cardinal::Up, level }.id(5);
+        assert_eq!(adv.recommended.ids().collect::<Vec<_>>(), vec![up(1), up(2)]);
+        // With both neighbours equally open, the nearer one (east) wins.
+        let open = state(&[]);
+        adv.recommended = ActionMask::default();
+        a.discrete_sets(&open, &mut adv);
+        let right = |level: u8| DiscreteAction { direction: Cardinal::Right, level }.id(5);
+        assert_eq!(adv.recommended.ids().collect::<Vec<_>>(), vec![right(1), right(2)]);
+    }
 }
