@@ -5,6 +5,7 @@ advisor:
       r_stop_m: 1.0                  # emergency threshold, Table I
       r_avoid_m: 2.0                 # avoidance threshold, Table I
       r_clear_m: 5.0                 # nominal clearance; caps the free-space score, design (§A2)
+      contact_margin_m: 0.1          # body radius + this = the swept disk of A_avoid, design (§A4)
     speed:
       v_stop_mps: 0.5                # Table I
       v_avoid_mps: 2.0               # Table I

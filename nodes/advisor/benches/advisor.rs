@@ -18,7 +18,7 @@ fn bench(c: &mut Criterion) {
     };
     let w = |avoid, recommend, explore| Weights { avoid, recommend, explore };
     let params = AdvisorParams {
-        clearance: ClearanceParams { r_stop_m: 1.0, r_avoid_m: 2.0, r_clear_m: 5.0 },
+        clearance: ClearanceParams { r_stop_m: 1.0, r_avoid_m: 2.0, r_clear_m: 5.0, contact_margin_m: 0.1 },
         speed: SpeedParams { v_stop_mps: 0.5, v_avoid_mps: 2.0, v_clear_mps: 4.0 },
         sector: SectorParams { emergency_half_width_deg: 30.0, avoidance_half_width_deg: 18.0, nominal_half_width_deg: 10.0 },
         free_space: FreeSpaceParams { top_k: 2, goal_alignment_weight: 0.2, window_half_width_deg: 10.0 },

@@ -15,6 +15,9 @@ pub struct ClearanceParams {
     pub r_avoid_m: f64,
     /// Nominal clearance r_clear.
     pub r_clear_m: f64,
+    /// Margin added to the body radius when testing whether a step's swept disk would touch a
+    /// scanned obstacle point (A_avoid, §A4).
+    pub contact_margin_m: f64,
 }
 
 /// Speed caps of eq. (7), m/s.
@@ -129,6 +132,7 @@ impl AdvisorParams {
             "r_stop_m < r_avoid_m < r_clear_m (§III-C)",
             || format!("{} < {} < {}", c.r_stop_m, c.r_avoid_m, c.r_clear_m),
         )?;
+        ensure(c.contact_margin_m.is_finite() && c.contact_margin_m >= 0.0, "clearance.contact_margin_m >= 0", || format!("got {}", c.contact_margin_m))?;
         let s = &self.speed;
         let (v_max, v_near) = (common.uav.v_max_mps, common.mission.near_goal_speed_mps);
         ensure(

@@ -316,8 +316,16 @@ impl Advisor {
     /// Whether moving at `speed` along `world_heading` for one step ends within r_stop of the
     /// obstacles seen in that direction (§A4: "steers into nearby obstacles").
     fn steers_into_obstacle(&self, m: &Measurement, world_heading: f64, speed: f64) -> bool {
+        let travel = speed * self.common.uav.time_step_s;
         speed > SPEED_EPS
-            && self.clearance(m, world_heading) - speed * self.common.uav.time_step_s < self.p.clearance.r_stop_m
+            && (self.clearance(m, world_heading) - travel < self.p.clearance.r_stop_m || travel > self.free_travel(m, world_heading))
+    }
+
+    /// How far the swept body (radius + contact margin) can go along a world direction before it
+    /// touches a scanned obstacle point (§A4).
+    fn free_travel(&self, m: &Measurement, world_heading: f64) -> f64 {
+        let radius = self.common.uav.body_radius_m + self.p.clearance.contact_margin_m;
+        lidar::free_travel(&m.ranges, world_heading - m.heading, radius, self.common.lidar.max_range_m)
     }
 
     /// A_rec and A_avoid for the discrete action set (§A3, §A4).
@@ -329,6 +337,7 @@ impl Advisor {
             Cardinal::ALL.into_iter().filter(|&d| dev(d) <= a.sector_half_width + ANGLE_EPS).collect();
         // Clearance once per direction; each speed level then only compares its travel.
         let clearance = Cardinal::ALL.map(|d| self.clearance(m, d.heading()));
+        let free = Cardinal::ALL.map(|d| self.free_travel(m, d.heading()));
         // No cardinal inside a narrow sector: of the cardinals within 90° of ψ_adv, the clearer
         // (clearance counted up to r_clear), then the closer, then the lower index (§A3).
         let rec_dirs = if in_sector.is_empty() {
@@ -352,11 +361,13 @@ impl Advisor {
             let v = act.speed(uav);
             let id = act.id(levels);
             let over_cap = v > a.discrete_speed_cap + SPEED_EPS;
-            let into_obstacle = v > SPEED_EPS && clearance[act.direction.index()] - v * uav.time_step_s < r_stop;
+            let travel = v * uav.time_step_s;
+            let k = act.direction.index();
+            let into_obstacle = v > SPEED_EPS && (clearance[k] - travel < r_stop || travel > free[k]);
             if over_cap || into_obstacle {
                 a.avoided.insert(id);
             }
-            if act.level >= 1 && !over_cap && rec_dirs.contains(&act.direction) {
+            if act.level >= 1 && !over_cap && !into_obstacle && rec_dirs.contains(&act.direction) {
                 a.recommended.insert(id);
             }
         }
@@ -423,7 +434,7 @@ impl Advisor {
                 let max_turn = uav.yaw_change_max_rad();
                 let turn = angle::diff(advice.advised_heading, m.heading).clamp(-max_turn, max_turn);
                 let heading = angle::wrap(m.heading + turn);
-                let room = self.clearance(m, heading) - self.p.clearance.r_stop_m;
+                let room = (self.clearance(m, heading) - self.p.clearance.r_stop_m).min(self.free_travel(m, heading));
                 let speed = advice.speed_cap.min((room / uav.time_step_s).max(0.0));
                 Action::Continuous(ContinuousAction { speed_mps: speed, yaw_change_rad: turn })
             }
@@ -450,7 +461,7 @@ mod tests {
     fn table1() -> AdvisorParams {
         let w = |avoid, recommend, explore| Weights { avoid, recommend, explore };
         AdvisorParams {
-            clearance: ClearanceParams { r_stop_m: 1.0, r_avoid_m: 2.0, r_clear_m: 5.0 },
+            clearance: ClearanceParams { r_stop_m: 1.0, r_avoid_m: 2.0, r_clear_m: 5.0, contact_margin_m: 0.1 },
             speed: SpeedParams { v_stop_mps: 0.5, v_avoid_mps: 2.0, v_clear_mps: 4.0 },
             sector: SectorParams { emergency_half_width_deg: 30.0, avoidance_half_width_deg: 18.0, nominal_half_width_deg: 10.0 },
             free_space: FreeSpaceParams { top_k: 2, goal_alignment_weight: 0.2, window_half_width_deg: 10.0 },

@@ -5,6 +5,8 @@
 
 mod episode;
 mod map;
+mod plots;
+mod reproduce;
 mod run;
 mod summary;
 
@@ -25,8 +27,12 @@ struct Cli {
 enum Command {
     /// Run episodes of a method over seeds × maps and print the paper-style summary table.
     Run(run::RunArgs),
-    /// Draw a world (obstacles, start, goals or target path) and one advisor-only trajectory.
+    /// Draw a world (obstacles, start, goals or target path) and one trajectory in it.
     Map(map::MapArgs),
+    /// Run the paper's evaluation regimes and write Tables II–VI and Figs. 1–2.
+    Reproduce(reproduce::ReproduceArgs),
+    /// Merge shard outputs of `reproduce` and render the tables.
+    Merge(reproduce::MergeArgs),
 }
 
 /// Mission names on the command line.
@@ -47,22 +53,10 @@ impl From<TaskArg> for Task {
     }
 }
 
-/// Where the parameters come from, and the scenario overrides shared by the subcommands.
+/// Where the parameters come from.
 #[derive(Debug, Clone, Args)]
-pub struct ScenarioArgs {
-    /// Mission.
-    #[arg(long, value_enum, default_value = "moving-target")]
-    task: TaskArg,
-    /// Obstacle density ρ (overrides simulator.world.obstacle_density).
-    #[arg(long)]
-    density: Option<f64>,
-    /// Target speed v_tar, m/s (overrides simulator.scenario.target_speed_mps).
-    #[arg(long)]
-    target_speed: Option<f64>,
-    /// Number of delivery goals K (overrides simulator.scenario.num_goals).
-    #[arg(long)]
-    num_goals: Option<usize>,
-    /// Parameter file (ROS 2 layout); repeat for several. Default: common.yaml, simulator.yaml
+pub struct ParamsArgs {
+    /// Parameter file (ROS 2 layout); repeat for several. Default: common.yaml, simulator.yaml,
     /// advisor.yaml and learner.yaml in --params-dir.
     #[arg(long = "params-file")]
     params_files: Vec<PathBuf>,
@@ -72,7 +66,7 @@ pub struct ScenarioArgs {
     params_dir: Option<PathBuf>,
 }
 
-impl ScenarioArgs {
+impl ParamsArgs {
     /// The parameter files that will be read.
     pub fn files(&self) -> Vec<PathBuf> {
         if !self.params_files.is_empty() {
@@ -93,10 +87,40 @@ impl ScenarioArgs {
         sarcoach_config::default_files(&dir)
     }
 
+    /// Loads and validates the parameter files.
+    pub fn load(&self) -> Result<Params> {
+        Ok(sarcoach_config::load(&self.files())?)
+    }
+}
+
+/// The parameter source and the scenario overrides shared by `run` and `map`.
+#[derive(Debug, Clone, Args)]
+pub struct ScenarioArgs {
+    /// Mission.
+    #[arg(long, value_enum, default_value = "moving-target")]
+    task: TaskArg,
+    /// Obstacle density ρ (overrides simulator.world.obstacle_density).
+    #[arg(long)]
+    density: Option<f64>,
+    /// Target speed v_tar, m/s (overrides simulator.scenario.target_speed_mps).
+    #[arg(long)]
+    target_speed: Option<f64>,
+    /// Number of delivery goals K (overrides simulator.scenario.num_goals).
+    #[arg(long)]
+    num_goals: Option<usize>,
+    #[command(flatten)]
+    source: ParamsArgs,
+}
+
+impl ScenarioArgs {
+    /// The parameter files that will be read.
+    pub fn files(&self) -> Vec<PathBuf> {
+        self.source.files()
+    }
+
     /// Loads the parameter files and applies the command-line overrides, then re-validates.
     pub fn params(&self) -> Result<Params> {
-        let files = self.files();
-        let mut p = sarcoach_config::load(&files)?;
+        let mut p = self.source.load()?;
         p.simulator.scenario.task = self.task.into();
         if let Some(d) = self.density {
             p.simulator.world.obstacle_density = d;
@@ -117,6 +141,8 @@ fn main() -> std::process::ExitCode {
     let result = match cli.command {
         Command::Run(a) => run::run(&a),
         Command::Map(a) => map::map(&a),
+        Command::Reproduce(a) => reproduce::reproduce(&a),
+        Command::Merge(a) => reproduce::merge(&a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -36,7 +36,7 @@ pub struct MapArgs {
 }
 
 /// DejaVu Sans from the system, for labels; without it the image has no text.
-fn register_font() -> bool {
+pub fn register_font() -> bool {
     const CANDIDATES: [&str; 2] = ["/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf", "/usr/share/fonts/dejavu/DejaVuSans.ttf"];
     for path in CANDIDATES {
         if let Ok(bytes) = std::fs::read(path) {

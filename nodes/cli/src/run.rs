@@ -68,8 +68,9 @@ pub fn git_commit() -> String {
     }
 }
 
-/// Reads the records already in `path` (empty if it does not exist).
-pub fn read_records(path: &Path) -> Result<Vec<EpisodeRecord>> {
+/// Reads the JSON lines already in `path` (empty if it does not exist); `what` names a line in
+/// errors.
+pub fn read_lines<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Result<Vec<T>> {
     let f = match std::fs::File::open(path) {
         Ok(f) => f,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
@@ -83,15 +84,20 @@ pub fn read_records(path: &Path) -> Result<Vec<EpisodeRecord>> {
         }
         match serde_json::from_str(&line) {
             Ok(r) => out.push(r),
-            Err(e) => bail!("{}:{}: not an episode record: {e}", path.display(), n + 1),
+            Err(e) => bail!("{}:{}: not {what}: {e}", path.display(), n + 1),
         }
     }
     Ok(out)
 }
 
+/// Reads the episode records already in `path` (empty if it does not exist).
+pub fn read_records(path: &Path) -> Result<Vec<EpisodeRecord>> {
+    read_lines(path, "an episode record")
+}
+
 /// Drops a last line cut short by a kill mid-write (no trailing newline), so that appending
 /// resumes on a clean line boundary. Complete lines are never touched.
-fn repair_tail(path: &Path) -> Result<()> {
+pub fn repair_tail(path: &Path) -> Result<()> {
     let bytes = match std::fs::read(path) {
         Ok(b) => b,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
@@ -158,24 +164,8 @@ pub fn run(a: &RunArgs) -> Result<()> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(a.jobs.unwrap_or(0)).build()?;
     pool.install(|| {
         todo.par_iter().try_for_each(|&(seed, map)| -> Result<()> {
-            let world_seed = episode::world_seed(seed, map);
             let e = episode::deploy(&params, a.method, space, seed, map).with_context(|| format!("seed {seed}, map {map}"))?;
-            let rec = EpisodeRecord {
-                task: task.name().into(),
-                method: a.method.name().into(),
-                action_space: space_name(space).into(),
-                density,
-                num_goals: sc.num_goals,
-                target_speed_mps: sc.target_speed_mps,
-                seed,
-                map,
-                world_seed,
-                outcome: e.outcome,
-                steps: e.steps,
-                ret: e.ret,
-                terms: e.terms,
-                params_hash: hash.clone(),
-            };
+            let rec = EpisodeRecord::new(&params, a.method, space, seed, map, episode::world_seed(seed, map), &e, &hash);
             let line = serde_json::to_string(&rec)? + "\n";
             {
                 let mut f = writer.lock().map_err(|_| anyhow::anyhow!("episode writer poisoned"))?;

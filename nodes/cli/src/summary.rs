@@ -36,6 +36,33 @@ pub struct EpisodeRecord {
     pub terms: RewardTerms,
     /// Fingerprint of the resolved parameters.
     pub params_hash: String,
+    /// Gradient steps taken during the episode (0 for frozen or advisor-only episodes).
+    #[serde(default)]
+    pub updates: u64,
+}
+
+impl EpisodeRecord {
+    /// The record of episode `e` of `method` in map `map` of `seed`, simulated with `params`.
+    pub fn new(params: &sarcoach_config::Params, method: crate::episode::Method, space: sarcoach_core::ActionSpace, seed: u64, map: u64, world_seed: u64, e: &crate::episode::EpisodeResult, params_hash: &str) -> Self {
+        let sc = &params.simulator.scenario;
+        EpisodeRecord {
+            task: sc.task.name().into(),
+            method: method.name().into(),
+            action_space: crate::episode::space_name(space).into(),
+            density: params.simulator.world.obstacle_density,
+            num_goals: sc.num_goals,
+            target_speed_mps: sc.target_speed_mps,
+            seed,
+            map,
+            world_seed,
+            outcome: e.outcome,
+            steps: e.steps,
+            ret: e.ret,
+            terms: e.terms.clone(),
+            params_hash: params_hash.into(),
+            updates: e.updates,
+        }
+    }
 }
 
 /// mean ± sample standard deviation (0 for a single value; NaN when empty).
@@ -167,6 +194,7 @@ mod tests {
             ret,
             terms: RewardTerms::default(),
             params_hash: String::new(),
+            updates: 0,
         }
     }
 

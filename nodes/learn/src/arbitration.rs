@@ -6,7 +6,8 @@
 //!   π_safe = the highest learned Q outside A_avoid (all actions when nothing is left);
 //!   π_exp = the learner's own ε-greedy choice.
 //! - Continuous: π_rec clips the speed to the advisor's cap and projects the post-action heading
-//!   into the tolerated sector around ψ_adv (the turn limited to |Δψ|max); π_safe applies the same
+//!   into the tolerated sector around ψ_adv (the turn limited to |Δψ|max), handing over to π_safe
+//!   from there when the projected action is in the avoided region; π_safe applies the same
 //!   cap and, when the action would still steer into an obstacle, turns to the nearest yaw change
 //!   (in `safe_turn_step_deg` steps within |Δψ|max) that does not, hovering when none does;
 //!   π_exp = the raw SAC sample.
@@ -82,7 +83,12 @@ pub fn continuous(
             let heading = m.heading + raw.yaw_change_rad;
             let off = angle::diff(heading, advice.advised_heading).clamp(-advice.sector_half_width, advice.sector_half_width);
             let turn = angle::diff(advice.advised_heading + off, m.heading).clamp(-max_turn, max_turn);
-            ContinuousAction { speed_mps: capped, yaw_change_rad: turn }
+            let projected = ContinuousAction { speed_mps: capped, yaw_change_rad: turn };
+            if advisor.is_avoided(advice, m, &Action::Continuous(projected)) {
+                continuous(projected, advice, advisor, m, Component::Safe, uav, safe_turn_step_rad)
+            } else {
+                projected
+            }
         }
         Component::Safe => {
             let ok = |turn: f64| {

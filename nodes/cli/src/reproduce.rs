@@ -1,0 +1,735 @@
+//! `sarcoach reproduce`: the paper's three evaluation regimes (§IV-C) as one sweep of independent
+//! units — a no-pretraining deployment episode, or a training run with its frozen evaluations —
+//! run in parallel, appended to `runs.jsonl` as they finish (a rerun skips what is there),
+//! shardable across machines, and rendered into Tables II–VI and Figs. 1–2.
+
+use crate::episode::{self, Method, Policy};
+use crate::run::{git_commit, params_hash, read_lines, repair_tail};
+use crate::summary::{self, EpisodeRecord, Row};
+use crate::{plots, ParamsArgs};
+use anyhow::{bail, Context, Result};
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use sarcoach_config::Params;
+use sarcoach_core::ActionSpace;
+use sarcoach_sim::{Outcome, Task};
+use std::collections::{BTreeMap, HashSet};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// Count presets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PresetName {
+    /// The paper's counts (§IV-C): hundreds of core-hours; shard it.
+    Paper,
+    /// Scaled counts for one 2-core machine in under an hour.
+    Quick,
+    /// A few seconds: every method in every regime, for CI.
+    Smoke,
+}
+
+/// The counts of one preset.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Preset {
+    /// Name.
+    pub name: PresetName,
+    /// Seeds of the no-pretraining regime.
+    pub deploy_seeds: u64,
+    /// Maps per seed and configuration (N_maps).
+    pub deploy_maps: u64,
+    /// Seeds of the training regimes.
+    pub train_seeds: u64,
+    /// Limited-pretraining budgets, episodes (evaluated after each).
+    pub limited_budgets: Vec<u64>,
+    /// Held-out test maps (N_test).
+    pub test_maps: u64,
+    /// Training episodes of the generalization regime.
+    pub generalization_episodes: u64,
+    /// What else the preset changes, in words (recorded with the results).
+    pub notes: &'static str,
+}
+
+impl Preset {
+    /// The counts of `name`.
+    pub fn of(name: PresetName) -> Preset {
+        match name {
+            PresetName::Paper => Preset {
+                name,
+                deploy_seeds: 5,
+                deploy_maps: 50,
+                train_seeds: 5,
+                limited_budgets: vec![1000, 2000],
+                test_maps: 200,
+                generalization_episodes: 5000,
+                notes: "the paper's counts (§IV-C)",
+            },
+            PresetName::Quick => Preset {
+                name,
+                deploy_seeds: 3,
+                deploy_maps: 10,
+                train_seeds: 2,
+                limited_budgets: vec![30, 60],
+                test_maps: 20,
+                generalization_episodes: 100,
+                notes: "no-pretraining 3 seeds × 10 maps (paper 5 × 50); training budgets 30/60 \
+                        (paper 1000/2000) and 100 (paper 5000) episodes, 2 seeds (paper 5), 20 test maps (paper 200); \
+                        networks, batch and every other parameter as shipped",
+            },
+            PresetName::Smoke => Preset {
+                name,
+                deploy_seeds: 1,
+                deploy_maps: 1,
+                train_seeds: 1,
+                limited_budgets: vec![1, 2],
+                test_maps: 1,
+                generalization_episodes: 2,
+                notes: "CI smoke run: 16-unit networks, batch 8, learning from step 4, T_max = 60",
+            },
+        }
+    }
+
+    /// Parameter changes of the preset (only the smoke preset has any).
+    fn adjust(&self, p: &mut Params) {
+        if self.name == PresetName::Smoke {
+            p.learner.network.hidden_units = 16;
+            p.learner.training.batch_size = 8;
+            p.learner.dqn.schedule.learning_starts = 4;
+            p.learner.sac.schedule.learning_starts = 4;
+            p.common.mission.max_steps = 60;
+        }
+    }
+}
+
+/// The scenario of an episode: mission, ρ, K, v_tar.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Scenario {
+    /// Mission.
+    pub task: Task,
+    /// ρ.
+    pub density: f64,
+    /// K.
+    pub num_goals: usize,
+    /// v_tar.
+    pub target_speed_mps: f64,
+}
+
+impl Scenario {
+    fn label(&self) -> String {
+        match self.task {
+            Task::MultiGoal => format!("multi-goal-rho{}-K{}", self.density, self.num_goals),
+            Task::MovingTarget => format!("moving-target-rho{}-v{}", self.density, self.target_speed_mps),
+        }
+    }
+
+    fn params(&self, base: &Params) -> Result<Params> {
+        let mut p = base.clone();
+        p.simulator.scenario.task = self.task;
+        p.simulator.world.obstacle_density = self.density;
+        p.simulator.scenario.num_goals = self.num_goals;
+        p.simulator.scenario.target_speed_mps = self.target_speed_mps;
+        p.validate().with_context(|| format!("scenario {}", self.label()))?;
+        Ok(p)
+    }
+}
+
+/// Groups of units and the tables and figures they feed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Group {
+    /// No-pretraining, multi-goal, by density: Fig. 1.
+    DeployMultiGoal,
+    /// No-pretraining, moving target, by target speed: Tables II and III.
+    DeployMovingTarget,
+    /// Limited pretraining, multi-goal: Table IV.
+    LimitedMultiGoal,
+    /// Limited pretraining, moving target: Table V.
+    LimitedMovingTarget,
+    /// Train 5000, test shifted: Table VI and Fig. 2.
+    Generalization,
+}
+
+/// Output names `--only` accepts.
+const OUTPUTS: [(&str, Group); 8] = [
+    ("fig1", Group::DeployMultiGoal),
+    ("table2", Group::DeployMovingTarget),
+    ("table3", Group::DeployMovingTarget),
+    ("table4", Group::LimitedMultiGoal),
+    ("table5", Group::LimitedMovingTarget),
+    ("table6", Group::Generalization),
+    ("fig2", Group::Generalization),
+    ("all", Group::Generalization),
+];
+
+#[derive(Debug, Clone, PartialEq)]
+enum Work {
+    Deploy { scenario: Scenario, map: u64 },
+    Train { train: Scenario, eval: Scenario, episodes: u64, eval_after: Vec<u64>, test_maps: u64 },
+}
+
+#[derive(Debug, Clone)]
+struct Unit {
+    group: Group,
+    method: Method,
+    seed: u64,
+    work: Work,
+}
+
+impl Unit {
+    fn key(&self) -> String {
+        let g = serde_json::to_value(self.group).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default();
+        match &self.work {
+            Work::Deploy { scenario, map } => format!("{g}/{}/{}/seed{}/map{map}", scenario.label(), self.method.name(), self.seed),
+            Work::Train { train, eval, episodes, .. } => {
+                format!("{g}/{}-to-{}/{}/seed{}/train{episodes}", train.label(), eval.label(), self.method.name(), self.seed)
+            }
+        }
+    }
+
+    /// Relative cost for the progress bar (episodes run).
+    fn weight(&self) -> u64 {
+        match &self.work {
+            Work::Deploy { .. } => 1,
+            Work::Train { episodes, eval_after, test_maps, .. } => episodes + eval_after.len() as u64 * test_maps,
+        }
+    }
+}
+
+/// One training episode, for the learning curves.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TrainEpisode {
+    /// Outcome.
+    pub outcome: Outcome,
+    /// Steps.
+    pub steps: u32,
+    /// Return.
+    #[serde(rename = "return")]
+    pub ret: f64,
+}
+
+/// The frozen evaluation after a training budget.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Evaluation {
+    /// Training episodes before this evaluation.
+    pub after_episodes: u64,
+    /// One record per test map.
+    pub episodes: Vec<EpisodeRecord>,
+}
+
+/// One line of `runs.jsonl`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum Record {
+    /// A no-pretraining deployment episode.
+    Deploy {
+        /// Unit key.
+        key: String,
+        /// Group.
+        group: Group,
+        /// The episode.
+        episode: EpisodeRecord,
+    },
+    /// A training run and its evaluations.
+    Train {
+        /// Unit key.
+        key: String,
+        /// Group.
+        group: Group,
+        /// Method.
+        method: Method,
+        /// Seed.
+        seed: u64,
+        /// Training scenario.
+        train: Scenario,
+        /// Test scenario.
+        eval: Scenario,
+        /// Every training episode in order.
+        curve: Vec<TrainEpisode>,
+        /// Gradient steps over the training.
+        updates: u64,
+        /// Frozen evaluations.
+        evaluations: Vec<Evaluation>,
+        /// Fingerprint of the resolved parameters.
+        params_hash: String,
+    },
+}
+
+impl Record {
+    fn key(&self) -> &str {
+        match self {
+            Record::Deploy { key, .. } | Record::Train { key, .. } => key,
+        }
+    }
+
+    fn params_hash(&self) -> &str {
+        match self {
+            Record::Deploy { episode, .. } => &episode.params_hash,
+            Record::Train { params_hash, .. } => params_hash,
+        }
+    }
+}
+
+/// Arguments of `sarcoach reproduce`.
+#[derive(Debug, Args)]
+pub struct ReproduceArgs {
+    /// Count preset.
+    #[arg(long, value_enum, default_value = "quick")]
+    preset: PresetName,
+    /// Only these outputs (comma-separated: fig1, table2, …, table6, fig2, all).
+    #[arg(long, value_delimiter = ',', default_value = "all")]
+    only: Vec<String>,
+    /// Run shard i of n (`i/n`, 0-based): a deterministic subset of the units by key hash.
+    #[arg(long)]
+    shard: Option<String>,
+    /// Output directory [default: results/<preset>].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Worker threads, one unit each [default: all cores].
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Render the tables and figures from what is in runs.jsonl without running anything.
+    #[arg(long)]
+    render_only: bool,
+    #[command(flatten)]
+    source: ParamsArgs,
+}
+
+/// Arguments of `sarcoach merge`.
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// Preset the shards ran (for the titles and counts).
+    #[arg(long, value_enum, default_value = "paper")]
+    preset: PresetName,
+    /// Output directory (its runs.jsonl receives the union).
+    #[arg(long)]
+    out: PathBuf,
+    /// Shard directories or runs.jsonl files.
+    #[arg(required = true)]
+    inputs: Vec<PathBuf>,
+    #[command(flatten)]
+    source: ParamsArgs,
+}
+
+fn groups(only: &[String]) -> Result<HashSet<Group>> {
+    let mut g = HashSet::new();
+    for o in only {
+        let o = o.trim();
+        if o == "all" {
+            g.extend(OUTPUTS.iter().map(|(_, x)| *x));
+            g.extend([Group::DeployMultiGoal, Group::DeployMovingTarget, Group::LimitedMultiGoal, Group::LimitedMovingTarget]);
+            continue;
+        }
+        match OUTPUTS.iter().find(|(n, _)| *n == o) {
+            Some((_, x)) => {
+                g.insert(*x);
+            }
+            None => bail!("--only: unknown output `{o}` (expected {})", OUTPUTS.map(|(n, _)| n).join(", ")),
+        }
+    }
+    Ok(g)
+}
+
+fn parse_shard(s: &str) -> Result<(u64, u64)> {
+    let err = || anyhow::anyhow!("--shard {s}: expected i/n with 0 <= i < n, e.g. 0/8");
+    let (i, n) = s.split_once('/').ok_or_else(err)?;
+    let (i, n): (u64, u64) = (i.trim().parse().map_err(|_| err())?, n.trim().parse().map_err(|_| err())?);
+    if n == 0 || i >= n {
+        return Err(err());
+    }
+    Ok((i, n))
+}
+
+fn fnv(s: &str) -> u64 {
+    s.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
+}
+
+fn multi(density: f64, num_goals: usize) -> Scenario {
+    Scenario { task: Task::MultiGoal, density, num_goals, target_speed_mps: 0.0 }
+}
+
+fn moving(density: f64, v: f64) -> Scenario {
+    Scenario { task: Task::MovingTarget, density, num_goals: 0, target_speed_mps: v }
+}
+
+/// The scenarios of §IV (the unused K or v_tar is taken from the shipped params).
+fn complete(s: Scenario, base: &Params) -> Scenario {
+    match s.task {
+        Task::MultiGoal => Scenario { target_speed_mps: base.simulator.scenario.target_speed_mps, ..s },
+        Task::MovingTarget => Scenario { num_goals: base.simulator.scenario.num_goals, ..s },
+    }
+}
+
+fn units(preset: &Preset, wanted: &HashSet<Group>, base: &Params) -> Vec<Unit> {
+    let mut out = Vec::new();
+    let deploy = |out: &mut Vec<Unit>, group, scenario: Scenario, methods: &[Method]| {
+        for &method in methods {
+            for seed in 0..preset.deploy_seeds {
+                for map in 0..preset.deploy_maps {
+                    out.push(Unit { group, method, seed, work: Work::Deploy { scenario: complete(scenario, base), map } });
+                }
+            }
+        }
+    };
+    let train = |out: &mut Vec<Unit>, group, tr: Scenario, ev: Scenario, episodes: u64, eval_after: Vec<u64>, methods: &[Method]| {
+        for &method in methods {
+            for seed in 0..preset.train_seeds {
+                let work = Work::Train { train: complete(tr, base), eval: complete(ev, base), episodes, eval_after: eval_after.clone(), test_maps: preset.test_maps };
+                out.push(Unit { group, method, seed, work });
+            }
+        }
+    };
+    use Method::*;
+    if wanted.contains(&Group::Generalization) {
+        let n = preset.generalization_episodes;
+        train(&mut out, Group::Generalization, multi(0.2, 2), multi(0.3, 3), n, vec![n], &[Dqn, Hdqn, Sac, Hsac]);
+        train(&mut out, Group::Generalization, moving(0.2, 2.0), moving(0.3, 3.0), n, vec![n], &[Sac, Hsac, HsacNoMaer]);
+    }
+    let last = preset.limited_budgets.iter().copied().max().unwrap_or(0);
+    if wanted.contains(&Group::LimitedMultiGoal) {
+        train(&mut out, Group::LimitedMultiGoal, multi(0.2, 3), multi(0.2, 3), last, preset.limited_budgets.clone(), &[Dqn, Hdqn]);
+    }
+    if wanted.contains(&Group::LimitedMovingTarget) {
+        train(&mut out, Group::LimitedMovingTarget, moving(0.2, 2.0), moving(0.2, 2.0), last, preset.limited_budgets.clone(), &[Sac, Hsac]);
+    }
+    if wanted.contains(&Group::DeployMultiGoal) {
+        for rho in [0.1, 0.2, 0.3] {
+            deploy(&mut out, Group::DeployMultiGoal, multi(rho, 3), &[Dqn, Hdqn, Sac, Hsac, AdvisorOnly]);
+        }
+    }
+    if wanted.contains(&Group::DeployMovingTarget) {
+        deploy(&mut out, Group::DeployMovingTarget, moving(0.2, 2.0), &[Sac, Hsac, AdvisorOnly, HsacNoMaer]);
+        for v in [1.0, 3.0] {
+            deploy(&mut out, Group::DeployMovingTarget, moving(0.2, v), &[Sac, Hsac]);
+        }
+    }
+    out
+}
+
+/// Tag of the held-out test maps: test map j is world `world_seed(TEST_STREAM, j)` for every
+/// seed and method, and never a training world (checked).
+const TEST_STREAM: u64 = 0x7E57_5E7;
+
+fn test_world(j: u64) -> u64 {
+    episode::world_seed(TEST_STREAM, j)
+}
+
+fn run_unit(base: &Params, u: &Unit, hash: &str) -> Result<Record> {
+    let key = u.key();
+    match &u.work {
+        Work::Deploy { scenario, map } => {
+            let p = scenario.params(base)?;
+            let space = u.method.space(ActionSpace::Continuous);
+            let e = episode::deploy(&p, u.method, space, u.seed, *map)?;
+            let episode = EpisodeRecord::new(&p, u.method, space, u.seed, *map, episode::world_seed(u.seed, *map), &e, hash);
+            Ok(Record::Deploy { key, group: u.group, episode })
+        }
+        Work::Train { train, eval, episodes, eval_after, test_maps } => {
+            let (pt, pe) = (train.params(base)?, eval.params(base)?);
+            let space = u.method.space(ActionSpace::Continuous);
+            let train_worlds: HashSet<u64> = (0..*episodes).map(|i| episode::world_seed(u.seed, i)).collect();
+            if let Some(j) = (0..*test_maps).find(|&j| train_worlds.contains(&test_world(j))) {
+                bail!("test map {j} coincides with a training world of seed {}", u.seed);
+            }
+            let mut agent = episode::new_agent(&pt, u.method, episode::agent_seed(u.seed, u64::MAX))?;
+            let mut curve = Vec::with_capacity(*episodes as usize);
+            let mut evaluations = Vec::new();
+            let evaluate = |agent: &mut Option<sarcoach_learn::Agent>, after: u64| -> Result<Evaluation> {
+                let mut out = Vec::new();
+                for j in 0..*test_maps {
+                    let ws = test_world(j);
+                    let e = match agent.as_mut() {
+                        None => episode::run_episode(&pe, Policy::Advisor(space), ws)?,
+                        Some(a) => {
+                            a.learning = false;
+                            let r = episode::run_episode(&pe, Policy::Learner { agent: a, explore: false }, ws);
+                            a.learning = true;
+                            r?
+                        }
+                    };
+                    out.push(EpisodeRecord::new(&pe, u.method, space, u.seed, j, ws, &e, hash));
+                }
+                Ok(Evaluation { after_episodes: after, episodes: out })
+            };
+            let mut updates = 0;
+            for i in 0..*episodes {
+                let ws = episode::world_seed(u.seed, i);
+                let e = match agent.as_mut() {
+                    None => episode::run_episode(&pt, Policy::Advisor(space), ws)?,
+                    Some(a) => episode::run_episode(&pt, Policy::Learner { agent: a, explore: true }, ws)?,
+                };
+                updates += e.updates;
+                curve.push(TrainEpisode { outcome: e.outcome, steps: e.steps, ret: e.ret });
+                if eval_after.contains(&(i + 1)) {
+                    evaluations.push(evaluate(&mut agent, i + 1)?);
+                }
+            }
+            Ok(Record::Train {
+                key,
+                group: u.group,
+                method: u.method,
+                seed: u.seed,
+                train: *train,
+                eval: *eval,
+                curve,
+                updates,
+                evaluations,
+                params_hash: hash.into(),
+            })
+        }
+    }
+}
+
+fn read_records(path: &Path) -> Result<Vec<Record>> {
+    read_lines(path, "a run record")
+}
+
+fn base_params(source: &ParamsArgs, preset: &Preset) -> Result<Params> {
+    let mut p = source.load()?;
+    preset.adjust(&mut p);
+    p.validate().context("preset adjustments")?;
+    Ok(p)
+}
+
+/// `sarcoach reproduce`.
+pub fn reproduce(a: &ReproduceArgs) -> Result<()> {
+    let preset = Preset::of(a.preset);
+    let base = base_params(&a.source, &preset)?;
+    let hash = params_hash(&base)?;
+    let name = serde_json::to_value(a.preset)?.as_str().unwrap_or("preset").to_string();
+    let out = a.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&name));
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let jsonl = out.join("runs.jsonl");
+    let wanted = groups(&a.only)?;
+    if !a.render_only {
+        repair_tail(&jsonl)?;
+        let existing = read_records(&jsonl)?;
+        if let Some(r) = existing.iter().find(|r| r.params_hash() != hash) {
+            bail!("{} holds `{}` run with other parameters (params {} vs {hash}); use another --out", jsonl.display(), r.key(), r.params_hash());
+        }
+        let done: HashSet<String> = existing.iter().map(|r| r.key().to_string()).collect();
+        let mut all = units(&preset, &wanted, &base);
+        if let Some(s) = &a.shard {
+            let (i, n) = parse_shard(s)?;
+            all.retain(|u| fnv(&u.key()) % n == i);
+        }
+        let total: u64 = all.iter().map(Unit::weight).sum();
+        let todo: Vec<Unit> = all.into_iter().filter(|u| !done.contains(&u.key())).collect();
+        let left: u64 = todo.iter().map(Unit::weight).sum();
+        let provenance = serde_json::json!({
+            "command": std::env::args().collect::<Vec<_>>(),
+            "git_commit": git_commit(),
+            "sarcoach_version": env!("CARGO_PKG_VERSION"),
+            "preset": preset,
+            "only": a.only,
+            "shard": a.shard,
+            "params_files": a.source.files(),
+            "params_hash": hash,
+            "params": base,
+        });
+        std::fs::write(out.join("run.json"), serde_json::to_string_pretty(&provenance)? + "\n")
+            .with_context(|| format!("writing {}", out.join("run.json").display()))?;
+        let bar = ProgressBar::new(total).with_position(total - left);
+        bar.set_style(ProgressStyle::with_template("reproduce {msg} [{bar:30}] {pos}/{len} episodes  {elapsed_precise} elapsed, ETA {eta_precise}")?.progress_chars("=> "));
+        bar.set_message(name.clone());
+        let file = std::fs::OpenOptions::new().create(true).append(true).open(&jsonl).with_context(|| format!("opening {}", jsonl.display()))?;
+        let writer = Mutex::new(file);
+        let started = Instant::now();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(a.jobs.unwrap_or(0)).build()?;
+        pool.install(|| {
+            todo.par_iter().with_max_len(1).try_for_each(|u| -> Result<()> {
+                let rec = run_unit(&base, u, &hash).with_context(|| format!("unit {}", u.key()))?;
+                let line = serde_json::to_string(&rec)? + "\n";
+                let mut f = writer.lock().map_err(|_| anyhow::anyhow!("record writer poisoned"))?;
+                f.write_all(line.as_bytes()).with_context(|| format!("writing {}", jsonl.display()))?;
+                f.flush()?;
+                bar.inc(u.weight());
+                Ok(())
+            })
+        })?;
+        bar.finish_and_clear();
+        let wall = started.elapsed().as_secs_f64();
+        let timing = serde_json::json!({ "units_run": todo.len(), "episodes_run": left, "wall_s": wall, "jobs": pool.current_num_threads() });
+        std::fs::write(out.join("timing.json"), serde_json::to_string_pretty(&timing)? + "\n")?;
+        eprintln!("ran {} units ({left} episodes) in {wall:.0} s", todo.len());
+    }
+    render(&out, &preset, &wanted)
+}
+
+/// `sarcoach merge`: the union of shard outputs, then the tables.
+pub fn merge(a: &MergeArgs) -> Result<()> {
+    let preset = Preset::of(a.preset);
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let target = a.out.join("runs.jsonl");
+    let mut seen: HashSet<String> = read_records(&target)?.iter().map(|r| r.key().to_string()).collect();
+    let mut added = 0;
+    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(&target).with_context(|| format!("opening {}", target.display()))?;
+    for input in &a.inputs {
+        let path = if input.is_dir() { input.join("runs.jsonl") } else { input.clone() };
+        if path == target {
+            continue;
+        }
+        for r in read_records(&path)? {
+            if seen.insert(r.key().to_string()) {
+                f.write_all((serde_json::to_string(&r)? + "\n").as_bytes())?;
+                added += 1;
+            }
+        }
+    }
+    eprintln!("merged {added} new records into {}", target.display());
+    render(&a.out, &preset, &groups(&["all".to_string()])?)
+}
+
+fn deploy_rows(recs: &[&EpisodeRecord], scenario: impl Fn(&EpisodeRecord) -> bool, methods: &[Method]) -> Vec<(Method, Row)> {
+    methods
+        .iter()
+        .filter_map(|m| {
+            let r: Vec<EpisodeRecord> = recs.iter().filter(|e| e.method == m.name() && scenario(e)).map(|e| (*e).clone()).collect();
+            (!r.is_empty()).then(|| (*m, summary::summarize(&r)))
+        })
+        .collect()
+}
+
+#[derive(Clone, Copy)]
+struct Train<'a> {
+    method: Method,
+    train: &'a Scenario,
+    curve: &'a [TrainEpisode],
+    evaluations: &'a [Evaluation],
+}
+
+fn eval_rows(trains: &[Train<'_>], task: Task, after: u64, methods: &[Method]) -> Vec<(Method, Row)> {
+    methods
+        .iter()
+        .filter_map(|m| {
+            let r: Vec<EpisodeRecord> = trains
+                .iter()
+                .filter(|t| t.method == *m && t.train.task == task)
+                .flat_map(|t| t.evaluations.iter().filter(|e| e.after_episodes == after).flat_map(|e| e.episodes.iter().cloned()))
+                .collect();
+            (!r.is_empty()).then(|| (*m, summary::summarize(&r)))
+        })
+        .collect()
+}
+
+fn write_table(out: &Path, name: &str, title: &str, lead: &[&str], rows: &[(Vec<String>, Row)], doc: &mut String) -> Result<()> {
+    if rows.is_empty() {
+        return Ok(());
+    }
+    let md = format!("### {title}\n\n{}\n", summary::markdown(lead, rows));
+    std::fs::write(out.join(format!("{name}.md")), &md).with_context(|| format!("writing {name}.md"))?;
+    std::fs::write(out.join(format!("{name}.csv")), summary::csv(lead, rows)).with_context(|| format!("writing {name}.csv"))?;
+    *doc += &md;
+    *doc += "\n";
+    Ok(())
+}
+
+fn render(out: &Path, preset: &Preset, wanted: &HashSet<Group>) -> Result<()> {
+    let records = read_records(&out.join("runs.jsonl"))?;
+    let deploys: Vec<&EpisodeRecord> = records.iter().filter_map(|r| if let Record::Deploy { episode, .. } = r { Some(episode) } else { None }).collect();
+    let mut trains: BTreeMap<(Group, Method, u64, String), Train<'_>> = BTreeMap::new();
+    for r in &records {
+        if let Record::Train { group, method, seed, train, curve, evaluations, key, .. } = r {
+            trains.insert((*group, *method, *seed, key.clone()), Train { method: *method, train, curve, evaluations });
+        }
+    }
+    let of_group = |g: Group| trains.iter().filter(|(k, _)| k.0 == g).map(|(_, t)| *t).collect::<Vec<_>>();
+    let mut doc = format!(
+        "# sarcoach reproduction — preset `{}`\n\nCounts: {}. Rates, steps to success and return are mean ± std over seeds (each seed's value over its maps first).\n\n",
+        serde_json::to_value(preset.name)?.as_str().unwrap_or(""),
+        preset.notes
+    );
+    let label = |rows: Vec<(Method, Row)>| rows.into_iter().map(|(m, r)| (vec![m.label().to_string()], r)).collect::<Vec<_>>();
+    use Method::*;
+    if wanted.contains(&Group::DeployMultiGoal) {
+        let methods = [Dqn, Hdqn, Sac, Hsac, AdvisorOnly];
+        let mut rows = Vec::new();
+        let mut series = Vec::new();
+        for rho in [0.1, 0.2, 0.3] {
+            let r = deploy_rows(&deploys, |e| e.task == "multi-goal" && e.density == rho, &methods);
+            for (m, row) in &r {
+                series.push((*m, rho, row.clone()));
+            }
+            rows.extend(r.into_iter().map(|(m, row)| (vec![rho.to_string(), m.label().to_string()], row)));
+        }
+        write_table(out, "fig1", "Fig. 1 data — multi-goal delivery (K = 3 plus terminal), no pretraining, by density", &["ρ", "Method"], &rows, &mut doc)?;
+        if !series.is_empty() {
+            plots::fig1(out, &series)?;
+            doc += "![Fig. 1](fig1.svg)\n\n";
+        }
+    }
+    if wanted.contains(&Group::DeployMovingTarget) {
+        let r = deploy_rows(&deploys, |e| e.task == "moving-target" && e.density == 0.2 && e.target_speed_mps == 2.0, &[Sac, Hsac, AdvisorOnly, HsacNoMaer]);
+        write_table(out, "table2", "Table II — moving-target delivery, no pretraining, ρ = 0.20, v_tar = 2", &["Method"], &label(r), &mut doc)?;
+        let mut rows = Vec::new();
+        for v in [1.0, 2.0, 3.0] {
+            let r = deploy_rows(&deploys, |e| e.task == "moving-target" && e.density == 0.2 && e.target_speed_mps == v, &[Sac, Hsac]);
+            rows.extend(r.into_iter().map(|(m, row)| (vec![v.to_string(), m.label().to_string()], row)));
+        }
+        write_table(out, "table3", "Table III — moving-target delivery, no pretraining, ρ = 0.20, by target speed", &["V_tar", "Method"], &rows, &mut doc)?;
+    }
+    for (group, name, title, task, methods) in [
+        (Group::LimitedMultiGoal, "table4", "Table IV — multi-goal delivery, test performance after limited pretraining, ρ = 0.20", Task::MultiGoal, vec![Dqn, Hdqn]),
+        (Group::LimitedMovingTarget, "table5", "Table V — moving-target delivery, test performance after limited pretraining, ρ = 0.20, v_tar = 2", Task::MovingTarget, vec![Sac, Hsac]),
+    ] {
+        if !wanted.contains(&group) {
+            continue;
+        }
+        let t = of_group(group);
+        let mut rows = Vec::new();
+        for &b in &preset.limited_budgets {
+            rows.extend(eval_rows(&t, task, b, &methods).into_iter().map(|(m, row)| (vec![b.to_string(), m.label().to_string()], row)));
+        }
+        write_table(out, name, title, &["Training episodes", "Method"], &rows, &mut doc)?;
+    }
+    if wanted.contains(&Group::Generalization) {
+        let t = of_group(Group::Generalization);
+        let n = preset.generalization_episodes;
+        let mut rows = Vec::new();
+        for (task, section, methods) in [
+            (Task::MultiGoal, "multi-goal (train ρ 0.2, K 2 → test ρ 0.3, K 3 + terminal)", vec![Dqn, Hdqn, Sac, Hsac]),
+            (Task::MovingTarget, "moving target (train ρ 0.2, v 2 → test ρ 0.3, v 3)", vec![Sac, Hsac, HsacNoMaer]),
+        ] {
+            rows.extend(eval_rows(&t, task, n, &methods).into_iter().map(|(m, row)| (vec![section.to_string(), m.label().to_string()], row)));
+        }
+        write_table(out, "table6", &format!("Table VI — test performance after {n} training episodes, shifted test environment"), &["Task", "Method"], &rows, &mut doc)?;
+        let curves: Vec<plots::Curve> = t
+            .iter()
+            .map(|x| plots::Curve { task: x.train.task, method: x.method, success: x.curve.iter().map(|e| e.outcome == Outcome::Success).collect() })
+            .collect();
+        if !curves.is_empty() {
+            plots::fig2(out, &curves)?;
+            doc += "![Fig. 2](fig2.svg)\n\n";
+        }
+    }
+    std::fs::write(out.join("tables.md"), &doc).context("writing tables.md")?;
+    println!("{doc}");
+    eprintln!("results in {}", out.display());
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_partition_the_units() {
+        let p = sarcoach_config::load(&sarcoach_config::default_files(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../params")))).unwrap();
+        let preset = Preset::of(PresetName::Quick);
+        let all = units(&preset, &groups(&["all".into()]).unwrap(), &p);
+        let keys: HashSet<String> = all.iter().map(Unit::key).collect();
+        assert_eq!(keys.len(), all.len(), "unit keys are unique");
+        let mut union = HashSet::new();
+        for i in 0..3 {
+            for u in all.iter().filter(|u| fnv(&u.key()) % 3 == i) {
+                assert!(union.insert(u.key()), "a unit in two shards");
+            }
+        }
+        assert_eq!(union, keys);
+        assert!(parse_shard("3/3").is_err() && parse_shard("x").is_err() && parse_shard("1/0").is_err());
+        assert_eq!(parse_shard("2/5").unwrap(), (2, 5));
+        assert!(groups(&["table9".into()]).is_err());
+    }
+}

@@ -1,0 +1,58 @@
+//! One DQN update and one SAC update at batch 256 on the paper's networks (2×256 ReLU), and
+//! single-observation inference, on one thread. Compare with `../shared/bench/sb3_bench.py`.
+#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+
+use std::path::Path;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use sarcoach_learn::dqn::Dqn;
+use sarcoach_learn::replay::Batch;
+use sarcoach_learn::sac::Sac;
+use sarcoach_learn::LearnerParams;
+
+const OBS: usize = 42;
+
+fn params() -> LearnerParams {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params/learner.yaml");
+    let v: serde_yaml_ng::Value = serde_yaml_ng::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    serde_yaml_ng::from_value(v["learner"]["ros__parameters"].clone()).unwrap()
+}
+
+fn batch(n: usize, act_dim: usize, discrete: bool, rng: &mut ChaCha8Rng) -> Batch {
+    let mut b = Batch::default();
+    for i in 0..n {
+        b.indices.push(i);
+        b.obs.extend((0..OBS).map(|_| rng.random::<f32>()));
+        b.next_obs.extend((0..OBS).map(|_| rng.random::<f32>()));
+        if discrete {
+            b.actions.push(rng.random_range(0..20) as f32);
+        } else {
+            b.actions.extend((0..act_dim).map(|_| rng.random_range(-1.0..1.0f32)));
+        }
+        b.rewards.push(rng.random_range(-1.0..1.0));
+        b.dones.push(0.0);
+        b.weights.push(1.0);
+    }
+    b
+}
+
+fn bench(c: &mut Criterion) {
+    let p = params();
+    let n = p.training.batch_size;
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    let mut dqn = Dqn::new(OBS, 20, &p, &mut rng).unwrap();
+    let b = batch(n, 1, true, &mut rng);
+    c.bench_function("dqn_update_b256", |bch| bch.iter(|| dqn.update(&b, 0).unwrap()));
+    let mut sac = Sac::new(OBS, &p, &mut rng).unwrap();
+    let b = batch(n, 2, false, &mut rng);
+    c.bench_function("sac_update_b256", |bch| bch.iter(|| sac.update(&b, 0, &mut rng).unwrap()));
+    let obs: Vec<f32> = (0..OBS).map(|_| rng.random()).collect();
+    let mut sc = [Vec::new(), Vec::new()];
+    c.bench_function("dqn_predict_1", |bch| bch.iter(|| dqn.q_values(&obs, &mut sc).unwrap()));
+    c.bench_function("sac_predict_1", |bch| bch.iter(|| sac.act(&obs, true, &mut rng, &mut sc).unwrap()));
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
