@@ -9,6 +9,7 @@ mod plots;
 mod reproduce;
 mod run;
 mod summary;
+mod train;
 
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
@@ -33,6 +34,8 @@ enum Command {
     Reproduce(reproduce::ReproduceArgs),
     /// Merge shard outputs of `reproduce` and render the tables.
     Merge(reproduce::MergeArgs),
+    /// Train one learner on one scenario and save a checkpoint (resumable with --load).
+    Train(train::TrainArgs),
 }
 
 /// Mission names on the command line.
@@ -143,6 +146,7 @@ fn main() -> std::process::ExitCode {
         Command::Map(a) => map::map(&a),
         Command::Reproduce(a) => reproduce::reproduce(&a),
         Command::Merge(a) => reproduce::merge(&a),
+        Command::Train(a) => train::train(&a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -72,11 +72,11 @@ impl Preset {
                 deploy_seeds: 3,
                 deploy_maps: 10,
                 train_seeds: 2,
-                limited_budgets: vec![30, 60],
+                limited_budgets: vec![20, 40],
                 test_maps: 20,
-                generalization_episodes: 100,
-                notes: "no-pretraining 3 seeds × 10 maps (paper 5 × 50); training budgets 30/60 \
-                        (paper 1000/2000) and 100 (paper 5000) episodes, 2 seeds (paper 5), 20 test maps (paper 200); \
+                generalization_episodes: 60,
+                notes: "no-pretraining 3 seeds × 10 maps (paper 5 × 50); training budgets 20/40 \
+                        (paper 1000/2000) and 60 (paper 5000) episodes, 2 seeds (paper 5), 20 test maps (paper 200); \
                         networks, batch and every other parameter as shipped",
             },
             PresetName::Smoke => Preset {
@@ -309,8 +309,6 @@ pub struct MergeArgs {
     /// Shard directories or runs.jsonl files.
     #[arg(required = true)]
     inputs: Vec<PathBuf>,
-    #[command(flatten)]
-    source: ParamsArgs,
 }
 
 fn groups(only: &[String]) -> Result<HashSet<Group>> {
@@ -416,7 +414,7 @@ fn test_world(j: u64) -> u64 {
     episode::world_seed(TEST_STREAM, j)
 }
 
-fn run_unit(base: &Params, u: &Unit, hash: &str) -> Result<Record> {
+fn run_unit(base: &Params, u: &Unit, hash: &str, bar: &ProgressBar) -> Result<Record> {
     let key = u.key();
     match &u.work {
         Work::Deploy { scenario, map } => {
@@ -424,6 +422,7 @@ fn run_unit(base: &Params, u: &Unit, hash: &str) -> Result<Record> {
             let space = u.method.space(ActionSpace::Continuous);
             let e = episode::deploy(&p, u.method, space, u.seed, *map)?;
             let episode = EpisodeRecord::new(&p, u.method, space, u.seed, *map, episode::world_seed(u.seed, *map), &e, hash);
+            bar.inc(1);
             Ok(Record::Deploy { key, group: u.group, episode })
         }
         Work::Train { train, eval, episodes, eval_after, test_maps } => {
@@ -450,6 +449,7 @@ fn run_unit(base: &Params, u: &Unit, hash: &str) -> Result<Record> {
                         }
                     };
                     out.push(EpisodeRecord::new(&pe, u.method, space, u.seed, j, ws, &e, hash));
+                    bar.inc(1);
                 }
                 Ok(Evaluation { after_episodes: after, episodes: out })
             };
@@ -462,6 +462,7 @@ fn run_unit(base: &Params, u: &Unit, hash: &str) -> Result<Record> {
                 };
                 updates += e.updates;
                 curve.push(TrainEpisode { outcome: e.outcome, steps: e.steps, ret: e.ret });
+                bar.inc(1);
                 if eval_after.contains(&(i + 1)) {
                     evaluations.push(evaluate(&mut agent, i + 1)?);
                 }
@@ -540,12 +541,11 @@ pub fn reproduce(a: &ReproduceArgs) -> Result<()> {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(a.jobs.unwrap_or(0)).build()?;
         pool.install(|| {
             todo.par_iter().with_max_len(1).try_for_each(|u| -> Result<()> {
-                let rec = run_unit(&base, u, &hash).with_context(|| format!("unit {}", u.key()))?;
+                let rec = run_unit(&base, u, &hash, &bar).with_context(|| format!("unit {}", u.key()))?;
                 let line = serde_json::to_string(&rec)? + "\n";
                 let mut f = writer.lock().map_err(|_| anyhow::anyhow!("record writer poisoned"))?;
                 f.write_all(line.as_bytes()).with_context(|| format!("writing {}", jsonl.display()))?;
                 f.flush()?;
-                bar.inc(u.weight());
                 Ok(())
             })
         })?;
@@ -571,14 +571,30 @@ pub fn merge(a: &MergeArgs) -> Result<()> {
         if path == target {
             continue;
         }
-        for r in read_records(&path)? {
+        // Lines are copied byte for byte (after checking that each parses).
+        let text = match std::fs::read_to_string(&path) {
+            Ok(t) => t,
+            Err(e) => return Err(e).with_context(|| format!("reading {}", path.display())),
+        };
+        for (n, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+            let r: Record = serde_json::from_str(line).with_context(|| format!("{}:{}: not a run record", path.display(), n + 1))?;
             if seen.insert(r.key().to_string()) {
-                f.write_all((serde_json::to_string(&r)? + "\n").as_bytes())?;
+                f.write_all(line.as_bytes())?;
+                f.write_all(b"\n")?;
                 added += 1;
             }
         }
     }
     eprintln!("merged {added} new records into {}", target.display());
+    let provenance = serde_json::json!({
+        "command": std::env::args().collect::<Vec<_>>(),
+        "git_commit": git_commit(),
+        "sarcoach_version": env!("CARGO_PKG_VERSION"),
+        "preset": preset,
+        "merged_from": a.inputs,
+    });
+    std::fs::write(a.out.join("merge.json"), serde_json::to_string_pretty(&provenance)? + "\n")
+        .with_context(|| format!("writing {}", a.out.join("merge.json").display()))?;
     render(&a.out, &preset, &groups(&["all".to_string()])?)
 }
 

@@ -86,3 +86,91 @@ fn map_draws_png_and_svg() {
         }
     }
 }
+
+/// Every method in every regime at smoke size: the outputs exist and parse, and the union of
+/// two shards, merged, renders exactly the tables of the unsharded run.
+#[test]
+fn reproduce_smoke_every_output_and_shards_merge_to_the_same_tables() {
+    let d = tempfile::tempdir().unwrap();
+    let full = d.path().join("full");
+    let o = sarcoach(&["reproduce", "--preset", "smoke", "--jobs", "2", "--out", full.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["fig1.csv", "table2.csv", "table3.csv", "table4.csv", "table5.csv", "table6.csv", "tables.md", "run.json", "fig1.svg", "fig1.png", "fig2.svg", "fig2.png"] {
+        let len = std::fs::metadata(full.join(f)).map(|m| m.len()).unwrap_or(0);
+        assert!(len > 0, "{f} missing or empty");
+    }
+    let lines: Vec<serde_json::Value> = std::fs::read_to_string(full.join("runs.jsonl")).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let methods: std::collections::HashSet<String> = lines
+        .iter()
+        .map(|r| r["episode"]["method"].as_str().or(r["method"].as_str()).unwrap().to_string())
+        .collect();
+    for m in ["dqn", "hdqn", "sac", "hsac", "hsac-no-maer", "advisor-only"] {
+        assert!(methods.contains(m), "{m} did not run: {methods:?}");
+    }
+    let trains: Vec<&serde_json::Value> = lines.iter().filter(|r| r["kind"] == "train").collect();
+    assert!(!trains.is_empty() && trains.iter().all(|t| !t["evaluations"].as_array().unwrap().is_empty()));
+    // Table II has the paper's four rows; CSV rows parse as numbers.
+    let t2 = std::fs::read_to_string(full.join("table2.csv")).unwrap();
+    assert_eq!(t2.lines().count(), 5, "{t2}");
+    for row in t2.lines().skip(1) {
+        let cells: Vec<&str> = row.split(',').collect();
+        assert!(cells[1].parse::<f64>().is_ok(), "{row}");
+    }
+    let run: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(full.join("run.json")).unwrap()).unwrap();
+    assert_eq!(run["preset"]["name"], "smoke");
+
+    // Two shards, then merge.
+    let (s0, s1, merged) = (d.path().join("s0"), d.path().join("s1"), d.path().join("merged"));
+    for (s, dir) in [("0/2", &s0), ("1/2", &s1)] {
+        let o = sarcoach(&["reproduce", "--preset", "smoke", "--shard", s, "--out", dir.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let (n0, n1) = (sorted_lines(&s0.join("runs.jsonl")).len(), sorted_lines(&s1.join("runs.jsonl")).len());
+    assert!(n0 > 0 && n1 > 0 && n0 + n1 == lines.len(), "{n0} + {n1} vs {}", lines.len());
+    let o = sarcoach(&["merge", "--preset", "smoke", "--out", merged.to_str().unwrap(), s0.to_str().unwrap(), s1.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(sorted_lines(&merged.join("runs.jsonl")), sorted_lines(&full.join("runs.jsonl")));
+    for t in ["fig1.csv", "table2.csv", "table3.csv", "table4.csv", "table5.csv", "table6.csv"] {
+        assert_eq!(std::fs::read_to_string(merged.join(t)).unwrap(), std::fs::read_to_string(full.join(t)).unwrap(), "{t}");
+    }
+    // A rerun finds everything done and changes nothing.
+    let before = std::fs::read_to_string(full.join("runs.jsonl")).unwrap();
+    let o = sarcoach(&["reproduce", "--preset", "smoke", "--out", full.to_str().unwrap()]);
+    assert!(o.status.success());
+    assert_eq!(std::fs::read_to_string(full.join("runs.jsonl")).unwrap(), before);
+    // Bad shard and output names are refused with a message.
+    let o = sarcoach(&["reproduce", "--preset", "smoke", "--shard", "2/2", "--out", full.to_str().unwrap()]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--shard 2/2"));
+    let o = sarcoach(&["reproduce", "--preset", "smoke", "--only", "table7", "--out", full.to_str().unwrap()]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("table7"));
+}
+
+#[test]
+fn train_saves_a_checkpoint_that_resumes_and_refuses_another_method() {
+    let d = tempfile::tempdir().unwrap();
+    let (a, b) = (d.path().join("a"), d.path().join("b"));
+    let small = ["--task", "moving-target", "--density", "0.1"];
+    let mut args = vec!["train", "--method", "hdqn", "--episodes", "2", "--save", a.to_str().unwrap()];
+    args.extend(small);
+    let o = sarcoach(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(std::fs::metadata(a.join("model.safetensors")).unwrap().len() > 100_000, "two 256-unit Q-networks and Adam moments");
+    let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(a.join("checkpoint.json")).unwrap()).unwrap();
+    assert_eq!(meta["episodes"], 2);
+    assert_eq!(meta["params"]["learner"]["training"]["batch_size"], 256);
+    let steps = meta["counters"]["env_steps"].as_u64().unwrap();
+    let mut args = vec!["train", "--method", "hdqn", "--episodes", "1", "--load", a.to_str().unwrap(), "--save", b.to_str().unwrap()];
+    args.extend(small);
+    let o = sarcoach(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("resumed hdqn after 2 episodes"));
+    let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(b.join("checkpoint.json")).unwrap()).unwrap();
+    assert_eq!(meta["episodes"], 3);
+    assert!(meta["counters"]["env_steps"].as_u64().unwrap() > steps, "counters continue from the checkpoint");
+    let mut args = vec!["train", "--method", "hsac", "--episodes", "1", "--load", a.to_str().unwrap(), "--save", b.to_str().unwrap()];
+    args.extend(small);
+    let o = sarcoach(&args);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("a hdqn checkpoint, not hsac"), "{err}");
+}

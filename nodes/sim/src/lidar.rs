@@ -10,20 +10,26 @@ use sarcoach_core::lidar;
 /// Distance from `origin` along the unit direction `(dx, dy)` to the first occupied cell
 /// boundary, capped at `max_range`. 0 when `origin` is inside an occupied cell.
 pub fn cast(grid: &Grid, origin: &Point2<f64>, dx: f64, dy: f64, max_range: f64) -> f64 {
-    let (mut i, mut j) = Grid::cell_of(origin);
+    let (i, j) = Grid::cell_of(origin);
     if grid.is_occupied(i, j) {
         return 0.0;
     }
     let (step_i, mut t_next_x, dt_x) = axis(origin.x, i, dx);
     let (step_j, mut t_next_y, dt_y) = axis(origin.y, j, dy);
+    // Walk the bordered grid by linear offsets: the occupied border ends every ray that leaves
+    // the workspace, so the index never leaves the array.
+    let (cells, w) = grid.padded();
+    let w = w as i64;
+    let mut at = (j + 1) * w + i + 1;
+    let (di, dj) = (step_i, step_j * w);
     loop {
         let t = if t_next_x < t_next_y {
-            i += step_i;
+            at += di;
             let t = t_next_x;
             t_next_x += dt_x;
             t
         } else {
-            j += step_j;
+            at += dj;
             let t = t_next_y;
             t_next_y += dt_y;
             t
@@ -31,7 +37,7 @@ pub fn cast(grid: &Grid, origin: &Point2<f64>, dx: f64, dy: f64, max_range: f64)
         if t >= max_range {
             return max_range;
         }
-        if grid.is_occupied(i, j) {
+        if cells.get(at as usize).copied().unwrap_or(true) {
             return t;
         }
     }

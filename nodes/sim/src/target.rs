@@ -8,7 +8,7 @@
 //! between the centres of two edge-adjacent free cells lies inside their union, so the target never
 //! enters an obstacle, and it always stays where the UAV can reach it.
 
-use crate::world::{Grid, World};
+use crate::world::{Grid, PathScratch, World};
 use nalgebra::Point2;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -24,6 +24,7 @@ pub struct Target {
     path: VecDeque<Point2<f64>>,
     rng: ChaCha8Rng,
     step_length: f64,
+    scratch: PathScratch,
 }
 
 impl Target {
@@ -31,7 +32,7 @@ impl Target {
     pub fn new(world: &World, seed: u64, step_length: f64) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(TARGET_STREAM);
-        Self { position: world.target_start, path: VecDeque::new(), rng, step_length }
+        Self { position: world.target_start, path: VecDeque::new(), rng, step_length, scratch: PathScratch::default() }
     }
 
     /// Current position.
@@ -79,7 +80,7 @@ impl Target {
         if (pick % side, pick / side) == here {
             pick = cells[(cells.iter().position(|&c| c as usize == pick).unwrap_or(0) + 1) % cells.len()] as usize;
         }
-        match world.grid.path(here, (pick % side, pick / side)) {
+        match world.grid.path_with(here, (pick % side, pick / side), &mut self.scratch) {
             Some(path) => {
                 self.path = path.into_iter().skip(1).map(|(a, b)| Grid::centre(a, b)).collect();
                 !self.path.is_empty()

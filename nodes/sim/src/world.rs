@@ -27,12 +27,24 @@ use std::collections::VecDeque;
 pub struct Grid {
     side: usize,
     occupied: Vec<bool>,
+    /// The same cells inside a one-cell occupied border, `(side + 2)²`, row-major: lets the
+    /// LiDAR's traversal step by linear offsets with no bounds test (the border stops every ray).
+    padded: Vec<bool>,
 }
 
 impl Grid {
+    fn with_cells(side: usize, occupied: Vec<bool>) -> Self {
+        let w = side + 2;
+        let mut padded = vec![true; w * w];
+        for j in 0..side {
+            padded[(j + 1) * w + 1..(j + 1) * w + 1 + side].copy_from_slice(&occupied[j * side..(j + 1) * side]);
+        }
+        Self { side, occupied, padded }
+    }
+
     /// An empty `side × side` grid.
     pub fn empty(side: usize) -> Self {
-        Self { side, occupied: vec![false; side * side] }
+        Self::with_cells(side, vec![false; side * side])
     }
 
     /// Builds a grid from rows of occupancy (`rows[j][i]` is cell `(i, j)`).
@@ -42,7 +54,7 @@ impl Grid {
         if rows.iter().any(|r| r.len() != side) {
             return None;
         }
-        Some(Self { side, occupied: rows.iter().flatten().copied().collect() })
+        Some(Self::with_cells(side, rows.iter().flatten().copied().collect()))
     }
 
     /// Cells per side.
@@ -65,7 +77,14 @@ impl Grid {
     pub fn set(&mut self, i: usize, j: usize, occupied: bool) {
         if i < self.side && j < self.side {
             self.occupied[j * self.side + i] = occupied;
+            self.padded[(j + 1) * (self.side + 2) + i + 1] = occupied;
         }
+    }
+
+    /// The bordered occupancy (see the field) and its row length `side + 2`.
+    #[inline]
+    pub(crate) fn padded(&self) -> (&[bool], usize) {
+        (&self.padded, self.side + 2)
     }
 
     /// Number of occupied cells inside the workspace.
@@ -94,24 +113,33 @@ impl Grid {
     /// Free cells 4-connected to `from` (inclusive), as linear indices in BFS order; empty when
     /// `from` is occupied or outside.
     pub fn component(&self, from: (usize, usize)) -> Vec<u32> {
-        let mut parents = Vec::new();
-        self.bfs(from, None, &mut parents)
+        let mut scratch = PathScratch::default();
+        self.bfs(from, None, &mut scratch);
+        scratch.order
     }
 
     /// Shortest 4-connected path of cell centres from `from` to `to` (both inclusive), or `None`
     /// when `to` is unreachable.
     pub fn path(&self, from: (usize, usize), to: (usize, usize)) -> Option<Vec<(usize, usize)>> {
-        let mut parents = Vec::new();
-        let order = self.bfs(from, Some(to), &mut parents);
+        self.path_with(from, to, &mut PathScratch::default())
+    }
+
+    /// [`Grid::path`] with reusable search buffers.
+    pub fn path_with(&self, from: (usize, usize), to: (usize, usize), scratch: &mut PathScratch) -> Option<Vec<(usize, usize)>> {
+        let n = self.side;
+        if to.0 >= n || to.1 >= n {
+            return None;
+        }
+        self.bfs(from, Some(to), scratch);
         let goal = self.index(to.0, to.1) as u32;
-        if !order.contains(&goal) {
+        if scratch.order.is_empty() || scratch.parents[goal as usize] == UNSEEN {
             return None;
         }
         let mut cells = vec![to];
         let mut at = goal;
         let start = self.index(from.0, from.1) as u32;
         while at != start {
-            at = parents[at as usize];
+            at = scratch.parents[at as usize];
             cells.push(((at as usize) % self.side, (at as usize) / self.side));
         }
         cells.reverse();
@@ -119,20 +147,24 @@ impl Grid {
     }
 
     /// Breadth-first search over free cells from `from`, neighbours in the order +x, −x, +y, −y;
-    /// stops early at `stop`. `parents[c]` is the cell each visited cell was reached from.
-    fn bfs(&self, from: (usize, usize), stop: Option<(usize, usize)>, parents: &mut Vec<u32>) -> Vec<u32> {
-        const UNSEEN: u32 = u32::MAX;
+    /// stops early at `stop`. Leaves the visit order in `scratch.order` (empty when `from` is
+    /// occupied or outside) and in `scratch.parents[c]` the cell each visited cell was reached
+    /// from.
+    fn bfs(&self, from: (usize, usize), stop: Option<(usize, usize)>, scratch: &mut PathScratch) {
         let n = self.side;
+        let PathScratch { parents, queue, order } = scratch;
+        order.clear();
+        queue.clear();
         if from.0 >= n || from.1 >= n || self.occupied[self.index(from.0, from.1)] {
-            return Vec::new();
+            return;
         }
         parents.clear();
         parents.resize(n * n, UNSEEN);
         let start = self.index(from.0, from.1) as u32;
         let stop = stop.filter(|s| s.0 < n && s.1 < n).map(|s| self.index(s.0, s.1) as u32);
         parents[start as usize] = start;
-        let mut order = vec![start];
-        let mut queue = VecDeque::from([start]);
+        order.push(start);
+        queue.push_back(start);
         while let Some(c) = queue.pop_front() {
             if Some(c) == stop {
                 break;
@@ -152,8 +184,18 @@ impl Grid {
                 }
             }
         }
-        order
     }
+}
+
+/// Marks a cell the search has not reached.
+const UNSEEN: u32 = u32::MAX;
+
+/// Buffers of a breadth-first search, kept between searches to avoid reallocating them.
+#[derive(Debug, Clone, Default)]
+pub struct PathScratch {
+    parents: Vec<u32>,
+    queue: VecDeque<u32>,
+    order: Vec<u32>,
 }
 
 /// One generated mission instance.

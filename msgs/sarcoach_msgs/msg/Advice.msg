@@ -1,0 +1,28 @@
+# The rule-based advisor's advice for one step (paper §III-B..D, eqs. 5-9).
+
+uint8 EMERGENCY=0
+uint8 AVOIDANCE=1
+uint8 NOMINAL=2
+
+std_msgs/Header header
+# Step of the episode the advice is for (the step number of the measurements it used).
+uint32 step
+# EMERGENCY, AVOIDANCE or NOMINAL.
+uint8 regime
+# Minimum LiDAR range, m.
+float64 d_min
+# Advised heading psi_adv in the map frame, rad (eq. 6).
+float64 advised_heading
+# Speed cap v_max^adv, m/s (eqs. 7-8 and the near-goal cap).
+float64 speed_cap
+# Half-width of the tolerated sector around the advised heading, rad.
+float64 sector_half_width
+# Active goal g_t in the map frame (eq. 5, or the observed target).
+geometry_msgs/Point active_goal
+# Recommended and avoided discrete action ids (direction index * levels + speed level).
+uint8[] recommended
+uint8[] avoided
+# Arbitration weights (eq. 9).
+float64 w_avoid
+float64 w_rec
+float64 w_exp

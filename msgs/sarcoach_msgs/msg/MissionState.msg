@@ -1,0 +1,23 @@
+# The mission as the simulator (or the vehicle's mission manager) knows it at one step.
+
+uint8 RUNNING=0
+uint8 SUCCESS=1
+uint8 COLLISION=2
+uint8 BATTERY_DEPLETED=3
+uint8 TIMEOUT=4
+
+std_msgs/Header header
+uint32 episode
+uint32 step
+# Delivery goals g_1..g_K in the map frame, and whether each has been visited.
+geometry_msgs/Point[] goals
+bool[] visited
+# Terminal destination g_f.
+geometry_msgs/Point terminal
+# Moving-target delivery: whether a target exists, and where it is.
+bool has_target
+geometry_msgs/Point target
+# RUNNING until the episode ends, then its outcome.
+uint8 outcome
+# Undiscounted return so far.
+float64 episode_return

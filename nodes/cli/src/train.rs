@@ -1,0 +1,110 @@
+//! `sarcoach train`: trains one learner for a number of episodes on one scenario, saving a
+//! checkpoint (safetensors + JSON) that `--load` resumes from and the learner node deploys.
+
+use crate::episode::{self, Method, Policy};
+use crate::run::{git_commit, params_hash};
+use crate::ScenarioArgs;
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use sarcoach_learn::{Agent, Counters};
+use std::path::{Path, PathBuf};
+
+/// Arguments of `sarcoach train`.
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// Learner to train (not advisor-only).
+    #[arg(long, value_enum, default_value = "hsac")]
+    method: Method,
+    /// Training episodes to run (in addition to those of a loaded checkpoint).
+    #[arg(long, default_value_t = 100)]
+    episodes: u64,
+    /// Run seed (worlds and learner generator).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Resume from this checkpoint directory.
+    #[arg(long)]
+    load: Option<PathBuf>,
+    /// Checkpoint directory to write (model.safetensors + checkpoint.json).
+    #[arg(long, default_value = "checkpoints/latest")]
+    save: PathBuf,
+    /// Also save every this many episodes (0: only at the end).
+    #[arg(long, default_value_t = 0)]
+    save_every: u64,
+}
+
+/// What `checkpoint.json` holds besides the tensors.
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+pub struct CheckpointMeta {
+    /// Method trained.
+    pub method: Method,
+    /// Run seed.
+    pub seed: u64,
+    /// Training episodes so far.
+    pub episodes: u64,
+    /// Learner counters and generator state.
+    pub counters: Counters,
+    /// Fingerprint of the resolved parameters.
+    pub params_hash: String,
+    /// The resolved parameters.
+    pub params: sarcoach_config::Params,
+    /// Commit of the code that wrote it.
+    pub git_commit: String,
+}
+
+/// Writes `agent` to `dir/model.safetensors` and `dir/checkpoint.json`.
+pub fn save(dir: &Path, agent: &Agent, method: Method, seed: u64, episodes: u64, params: &sarcoach_config::Params) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let (tensors, counters) = agent.checkpoint()?;
+    let model = dir.join("model.safetensors");
+    candle_core::safetensors::save(&tensors, &model).with_context(|| format!("writing {}", model.display()))?;
+    let meta = CheckpointMeta { method, seed, episodes, counters, params_hash: params_hash(params)?, params: params.clone(), git_commit: git_commit() };
+    let json = dir.join("checkpoint.json");
+    std::fs::write(&json, serde_json::to_string_pretty(&meta)? + "\n").with_context(|| format!("writing {}", json.display()))?;
+    Ok(())
+}
+
+/// Reads a checkpoint directory of a `method` learner into `agent`; returns its metadata.
+pub fn load(dir: &Path, agent: &mut Agent, method: Method) -> Result<CheckpointMeta> {
+    let json = dir.join("checkpoint.json");
+    let text = std::fs::read_to_string(&json).with_context(|| format!("reading {}", json.display()))?;
+    let meta: CheckpointMeta = serde_json::from_str(&text).with_context(|| format!("{}: not a sarcoach checkpoint", json.display()))?;
+    if meta.method != method {
+        bail!("{}: a {} checkpoint, not {}", json.display(), meta.method.name(), method.name());
+    }
+    let model = dir.join("model.safetensors");
+    let tensors = candle_core::safetensors::load(&model, &candle_core::Device::Cpu).with_context(|| format!("reading {}", model.display()))?;
+    agent.restore(&tensors, &meta.counters).with_context(|| format!("loading {}", model.display()))?;
+    Ok(meta)
+}
+
+/// `sarcoach train`.
+pub fn train(a: &TrainArgs) -> Result<()> {
+    let params = a.scenario.params()?;
+    let mut agent = episode::new_agent(&params, a.method, episode::agent_seed(a.seed, u64::MAX))?
+        .with_context(|| format!("--method {}: nothing to train", a.method.name()))?;
+    let mut done = 0;
+    if let Some(dir) = &a.load {
+        let meta = load(dir, &mut agent, a.method)?;
+        done = meta.episodes;
+        eprintln!("resumed {} after {done} episodes ({} updates) from {}", meta.method.name(), agent.updates(), dir.display());
+    }
+    let bar = ProgressBar::new(a.episodes);
+    bar.set_style(ProgressStyle::with_template("train {msg} [{bar:30}] {pos}/{len} episodes  {elapsed_precise} elapsed, ETA {eta_precise}")?.progress_chars("=> "));
+    bar.set_message(a.method.name());
+    for i in done..done + a.episodes {
+        let ws = episode::world_seed(a.seed, i);
+        let e = episode::run_episode(&params, Policy::Learner { agent: &mut agent, explore: true }, ws).with_context(|| format!("training episode {i}"))?;
+        bar.suspend(|| println!("episode {i}: {:?} after {} steps, return {:.1}, {} updates", e.outcome, e.steps, e.ret, e.updates));
+        bar.inc(1);
+        if a.save_every > 0 && (i + 1 - done) % a.save_every == 0 {
+            save(&a.save, &agent, a.method, a.seed, i + 1, &params)?;
+        }
+    }
+    bar.finish_and_clear();
+    save(&a.save, &agent, a.method, a.seed, done + a.episodes, &params)?;
+    println!("checkpoint: {} ({} episodes, {} updates)", a.save.display(), done + a.episodes, agent.updates());
+    Ok(())
+}
