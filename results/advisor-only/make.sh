@@ -7,6 +7,7 @@ cd "$(dirname "$0")/../.."
 cargo build --release --locked -q -p sarcoach-cli
 bin=target/release/sarcoach
 out=results/advisor-only
+rm -rf "$out/multi-goal" "$out/moving-target"   # a fresh run: the params may have changed
 report=$out/tables.md
 {
   echo "# Advisor-only baseline, 5 seeds × 50 maps per row (mean ± std across seeds)"

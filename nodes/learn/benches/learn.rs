@@ -12,7 +12,8 @@ use sarcoach_learn::replay::Batch;
 use sarcoach_learn::sac::Sac;
 use sarcoach_learn::LearnerParams;
 
-const OBS: usize = 42;
+/// The anchor benchmark's observation size (`../shared/bench/sb3_bench.py --obs-dim 44`); ours is 42.
+const OBS: usize = 44;
 
 fn params() -> LearnerParams {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params/learner.yaml");

@@ -260,7 +260,8 @@ impl World {
             for k in 0..n_occupied {
                 let pick = rng.random_range(k..n_sites);
                 order.swap(k, pick);
-                grid.occupied[order[k] as usize] = true;
+                let c = order[k] as usize;
+                grid.set(c % side, c / side, true);
             }
             let free: Vec<u32> = (0..(side * side) as u32).filter(|&c| !grid.occupied[c as usize]).collect();
             let s = free[rng.random_range(0..free.len())] as usize;
@@ -412,5 +413,28 @@ pub(crate) mod tests {
         p.world.max_generation_attempts = 3;
         let e = World::generate(&p, 100, 1).unwrap_err();
         assert!(e.to_string().contains("no feasible world after 3"), "{e}");
+    }
+
+    #[test]
+    fn bordered_copy_matches_the_cells_of_generated_worlds() {
+        // The LiDAR reads the bordered copy; every way of building a grid must keep it in step.
+        for (task, rho) in [(Task::MultiGoal, 0.1), (Task::MovingTarget, 0.3)] {
+            let p = params(task, rho);
+            for seed in 0..3 {
+                let w = World::generate(&p, 100, seed).unwrap();
+                let (cells, row) = w.grid.padded();
+                assert_eq!(row, 102);
+                let mut occupied = 0;
+                for j in -1..=100i64 {
+                    for i in -1..=100i64 {
+                        let b = cells[((j + 1) * 102 + i + 1) as usize];
+                        assert_eq!(b, w.grid.is_occupied(i, j), "cell ({i}, {j})");
+                        occupied += usize::from(b && (0..100).contains(&i) && (0..100).contains(&j));
+                    }
+                }
+                assert_eq!(occupied, w.grid.occupied_count());
+                assert!(occupied > 0);
+            }
+        }
     }
 }
