@@ -520,4 +520,37 @@ mod tests {
             assert_ne!(run(11).0[0], run(12).0[0]);
         }
     }
+
+    #[test]
+    fn scans_of_generated_worlds_match_a_fine_ray_march() {
+        // An independent check on the generated worlds the experiments fly in: march each ray in
+        // 1 mm steps over `is_occupied` (the primary cells, not the LiDAR's bordered copy).
+        let c = common();
+        for (task, rho) in [(Task::MultiGoal, 0.3), (Task::MovingTarget, 0.2)] {
+            let mut env = Env::new(c.clone(), params(task, rho)).unwrap();
+            for seed in 0..3 {
+                let o = env.reset(seed).unwrap();
+                let m = &o.measurement;
+                let grid = &env.world().unwrap().grid;
+                let n = m.ranges.len();
+                let mut hits = 0;
+                for (k, &r) in m.ranges.iter().enumerate() {
+                    let b = m.heading + k as f64 * std::f64::consts::TAU / n as f64;
+                    let (dx, dy) = (b.cos(), b.sin());
+                    let mut t = 0.0;
+                    while t < c.lidar.max_range_m {
+                        let (i, j) = Grid::cell_of(&Point2::new(m.position.x + t * dx, m.position.y + t * dy));
+                        if grid.is_occupied(i, j) {
+                            break;
+                        }
+                        t += 1e-3;
+                    }
+                    let t = t.min(c.lidar.max_range_m);
+                    assert!((r - t).abs() < 2e-3, "seed {seed}, ray {k}: scan {r}, march {t}");
+                    hits += usize::from(r < c.lidar.max_range_m);
+                }
+                assert!(hits > 0 || rho < 0.25, "a dense world shows some obstacle within range");
+            }
+        }
+    }
 }
