@@ -13,23 +13,13 @@ use sarcoach_sim::lidar::Lidar;
 use sarcoach_sim::*;
 use std::hint::black_box;
 
+/// The shipped parameters (params/*.yaml), ρ = 0.2, for `task`.
 fn params(task: Task) -> (CommonParams, SimParams) {
-    let common = CommonParams {
-        uav: UavParams { v_max_mps: 4.0, yaw_change_max_deg: 30.0, time_step_s: 0.5, body_radius_m: 0.25, discrete_speed_levels: 5 },
-        lidar: LidarParams { num_rays: 36, max_range_m: 10.0 },
-        mission: MissionParams { workspace_size_m: 100.0, capture_radius_m: 1.5, near_goal_distance_m: 3.0, near_goal_speed_mps: 1.0, max_steps: 800 },
-    };
-    let sim = SimParams {
-        world: WorldParams { obstacle_density: 0.2, obstacle_spacing_cells: 2, min_separation_m: 15.0, max_generation_attempts: 200, max_point_draws: 2000 },
-        scenario: ScenarioParams { task, num_goals: 3, target_speed_mps: 2.0 },
-        battery: BatteryParams { capacity: 1.0, initial: 1.0, hover_rate_per_s: 0.001, speed_coeff_per_s_per_mps2: 0.0004, turn_cost_per_rad: 0.002 },
-        reward: RewardParams {
-            step_penalty: 0.01, obstacle_penalty_per_m: 0.5, safe_distance_m: 2.0, progress_reward_per_m: 1.0, goal_reward: 50.0,
-            mission_reward: 200.0, collision_penalty: 200.0, battery_depletion_penalty: 200.0, battery_drop_threshold: 0.004,
-            battery_drop_penalty: 10.0, near_speed_penalty_per_mps: 2.0,
-        },
-    };
-    (common, sim)
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
+    let mut p = sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap();
+    p.simulator.scenario.task = task;
+    p.simulator.world.obstacle_density = 0.2;
+    (p.common, p.simulator)
 }
 
 fn env_step(c: &mut Criterion) {
