@@ -51,8 +51,7 @@ mod tests {
 
     /// The shipped `/**` block, with a 4-ray LiDAR for a hand-sized example.
     fn common() -> CommonParams {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params/common.yaml");
-        let v: serde_yaml_ng::Value = serde_yaml_ng::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        let v: serde_yaml_ng::Value = serde_yaml_ng::from_str(include_str!("../../../params/common.yaml")).unwrap();
         let mut c: CommonParams = serde_yaml_ng::from_value(v["/**"]["ros__parameters"].clone()).unwrap();
         c.lidar.num_rays = 4;
         c
