@@ -124,6 +124,8 @@ pub struct Advisor {
     p: AdvisorParams,
     common: CommonParams,
     stuck: StuckState,
+    /// (cos, sin) of each ray's body bearing, for the swept-disk test.
+    ray_dirs: Vec<(f64, f64)>,
 }
 
 impl Advisor {
@@ -131,7 +133,8 @@ impl Advisor {
     pub fn new(params: AdvisorParams, common: CommonParams) -> Result<Self, ParamError> {
         common.validate()?;
         params.validate(&common)?;
-        Ok(Self { p: params, common, stuck: StuckState::default() })
+        let ray_dirs = lidar::ray_directions(common.lidar.num_rays);
+        Ok(Self { p: params, common, stuck: StuckState::default(), ray_dirs })
     }
 
     /// Parameters.
@@ -325,7 +328,11 @@ impl Advisor {
     /// touches a scanned obstacle point (§A4).
     fn free_travel(&self, m: &Measurement, world_heading: f64) -> f64 {
         let radius = self.common.uav.body_radius_m + self.p.clearance.contact_margin_m;
-        lidar::free_travel(&m.ranges, world_heading - m.heading, radius, self.common.lidar.max_range_m)
+        if m.ranges.len() == self.ray_dirs.len() {
+            lidar::free_travel(&m.ranges, &self.ray_dirs, world_heading - m.heading, radius, self.common.lidar.max_range_m)
+        } else {
+            lidar::free_travel(&m.ranges, &lidar::ray_directions(m.ranges.len()), world_heading - m.heading, radius, self.common.lidar.max_range_m)
+        }
     }
 
     /// A_rec and A_avoid for the discrete action set (§A3, §A4).

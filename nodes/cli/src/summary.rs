@@ -157,6 +157,11 @@ pub fn markdown(lead: &[&str], rows: &[(Vec<String>, Row)]) -> String {
     s
 }
 
+/// A CSV field, quoted (RFC 4180) when it holds a comma, a quote or a line break.
+fn quote(field: &str) -> String {
+    if field.contains([',', '"', '\n']) { format!("\"{}\"", field.replace('"', "\"\"")) } else { field.to_string() }
+}
+
 /// CSV with means and stds in separate columns.
 pub fn csv(lead: &[&str], rows: &[(Vec<String>, Row)]) -> String {
     let mut s = lead.join(",");
@@ -165,7 +170,7 @@ pub fn csv(lead: &[&str], rows: &[(Vec<String>, Row)]) -> String {
     }
     s += ",episodes,seeds\n";
     for (keys, r) in rows {
-        s += &keys.join(",");
+        s += &keys.iter().map(|k| quote(k)).collect::<Vec<_>>().join(",");
         for m in r.rates.iter().chain([&r.steps_to_success, &r.ret]) {
             s += &format!(",{},{}", m.mean, m.std);
         }
@@ -214,7 +219,9 @@ mod tests {
         assert!((r.rates[1].mean - 0.25).abs() < 1e-12);
         assert!((r.steps_to_success.mean - 150.0).abs() < 1e-12);
         assert!((r.ret.mean - 15.0).abs() < 1e-12); // seed means 0 and 30
-        let md = markdown(&["Method"], &[(vec!["x".into()], r)]);
+        let md = markdown(&["Method"], &[(vec!["x".into()], r.clone())]);
+        let c = csv(&["Task", "Method"], &[(vec!["a, b \"c\"".into(), "x".into()], r)]);
+        assert!(c.lines().nth(1).unwrap().starts_with("\"a, b \"\"c\"\"\",x,0.75,"), "{c}");
         assert!(md.contains("| x | 0.75 ± 0.35 | 0.25 ± 0.35 | 0.00 ± 0.00 | 0.00 ± 0.00 | 150 ± 71 | 15 ± 21 |"), "{md}");
     }
 }

@@ -50,19 +50,27 @@ pub fn clearance_along(ranges: &[f64], rel_bearing: f64, half_width: f64) -> f64
     best
 }
 
+/// Unit vectors `(cos, sin)` of the body-frame bearings of `num_rays` rays (a table for
+/// [`free_travel`]).
+pub fn ray_directions(num_rays: usize) -> Vec<(f64, f64)> {
+    (0..num_rays).map(|i| {
+        let (s, c) = bearing(i, num_rays).sin_cos();
+        (c, s)
+    }).collect()
+}
+
 /// How far the vehicle can travel along body-frame direction `rel_bearing` before a disk of
 /// radius `radius` around it touches one of the scanned obstacle points (the ray endpoints
-/// closer than `max_range`). Points behind the motion, or already inside the disk while the
-/// motion does not approach them, do not limit it. `+∞` when nothing is in the way.
-pub fn free_travel(ranges: &[f64], rel_bearing: f64, radius: f64, max_range: f64) -> f64 {
-    let n = ranges.len();
+/// closer than `max_range`; `directions` from [`ray_directions`]). Points behind the motion, or
+/// already inside the disk while the motion does not approach them, do not limit it. `+∞` when
+/// nothing is in the way.
+pub fn free_travel(ranges: &[f64], directions: &[(f64, f64)], rel_bearing: f64, radius: f64, max_range: f64) -> f64 {
     let (hs, hc) = rel_bearing.sin_cos();
     let mut best = f64::INFINITY;
-    for (i, &r) in ranges.iter().enumerate() {
+    for (&r, &(c, s)) in ranges.iter().zip(directions) {
         if r >= max_range {
             continue;
         }
-        let (s, c) = bearing(i, n).sin_cos();
         let (px, py) = (r * c, r * s);
         let along = px * hc + py * hs;
         let lateral = (py * hc - px * hs).abs();
@@ -106,23 +114,24 @@ mod tests {
 
     #[test]
     fn free_travel_of_a_swept_disk_by_hand() {
+        let d = ray_directions(36);
         let mut r = vec![10.0; 36];
         // A point 2 m dead ahead: a 0.5 m disk touches it after 1.5 m straight on; moving at
         // 20° the point sits 2·sin 20° = 0.684 m off the path — clear.
         r[0] = 2.0;
-        assert!((free_travel(&r, 0.0, 0.5, 10.0) - 1.5).abs() < 1e-12);
-        assert_eq!(free_travel(&r, 20f64.to_radians(), 0.5, 10.0), f64::INFINITY);
+        assert!((free_travel(&r, &d, 0.0, 0.5, 10.0) - 1.5).abs() < 1e-12);
+        assert_eq!(free_travel(&r, &d, 20f64.to_radians(), 0.5, 10.0), f64::INFINITY);
         // At 10°: lateral 2·sin 10° = 0.347, along 2·cos 10° = 1.970; hit at 1.970 − √(0.25 − 0.347²).
         let lat = 2.0 * 10f64.to_radians().sin();
         let want = 2.0 * 10f64.to_radians().cos() - (0.25 - lat * lat).sqrt();
-        assert!((free_travel(&r, 10f64.to_radians(), 0.5, 10.0) - want).abs() < 1e-12);
+        assert!((free_travel(&r, &d, 10f64.to_radians(), 0.5, 10.0) - want).abs() < 1e-12);
         // Moving away from it, or sideways past it at 90°, is not limited.
-        assert_eq!(free_travel(&r, std::f64::consts::PI, 0.5, 10.0), f64::INFINITY);
-        assert_eq!(free_travel(&r, std::f64::consts::FRAC_PI_2, 0.5, 10.0), f64::INFINITY);
+        assert_eq!(free_travel(&r, &d, std::f64::consts::PI, 0.5, 10.0), f64::INFINITY);
+        assert_eq!(free_travel(&r, &d, std::f64::consts::FRAC_PI_2, 0.5, 10.0), f64::INFINITY);
         // A point already inside the disk, 0.3 m off at 60°: moving ahead approaches it → 0.
         let mut q = vec![10.0; 36];
         q[6] = 0.3;
-        assert_eq!(free_travel(&q, 0.0, 0.5, 10.0), 0.0);
-        assert_eq!(free_travel(&q, std::f64::consts::PI, 0.5, 10.0), f64::INFINITY);
+        assert_eq!(free_travel(&q, &d, 0.0, 0.5, 10.0), 0.0);
+        assert_eq!(free_travel(&q, &d, std::f64::consts::PI, 0.5, 10.0), f64::INFINITY);
     }
 }
