@@ -139,7 +139,28 @@ impl ScenarioArgs {
     }
 }
 
+/// Cores of this machine: the default number of parallel units.
+pub fn cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// candle's matrix products read `RAYON_NUM_THREADS` on every call and get slower with more than
+/// one thread on these shapes (../shared/notes/candle.md); the sweeps run one unit per core
+/// instead. Without the variable the process re-runs itself with `RAYON_NUM_THREADS=1` (setting it
+/// in-process would need `unsafe`). Returns the child's exit code, or `None` to go on here.
+fn reexec_single_threaded() -> Option<std::process::ExitCode> {
+    if std::env::var_os("RAYON_NUM_THREADS").is_some() {
+        return None;
+    }
+    let exe = std::env::current_exe().ok()?;
+    let status = std::process::Command::new(exe).args(std::env::args_os().skip(1)).env("RAYON_NUM_THREADS", "1").status().ok()?;
+    Some(std::process::ExitCode::from(status.code().map_or(1, |c| u8::try_from(c).unwrap_or(1))))
+}
+
 fn main() -> std::process::ExitCode {
+    if let Some(code) = reexec_single_threaded() {
+        return code;
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(a) => run::run(&a),

@@ -538,7 +538,7 @@ pub fn reproduce(a: &ReproduceArgs) -> Result<()> {
         let file = std::fs::OpenOptions::new().create(true).append(true).open(&jsonl).with_context(|| format!("opening {}", jsonl.display()))?;
         let writer = Mutex::new(file);
         let started = Instant::now();
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(a.jobs.unwrap_or(0)).build()?;
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(a.jobs.unwrap_or_else(crate::cores)).build()?;
         pool.install(|| {
             todo.par_iter().with_max_len(1).try_for_each(|u| -> Result<()> {
                 let rec = run_unit(&base, u, &hash, &bar).with_context(|| format!("unit {}", u.key()))?;

@@ -161,7 +161,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
     bar.set_message(format!("{} {} ρ={density}", task.name(), a.method.name()));
     let file = std::fs::OpenOptions::new().create(true).append(true).open(&jsonl).with_context(|| format!("opening {}", jsonl.display()))?;
     let writer = Mutex::new(file);
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(a.jobs.unwrap_or(0)).build()?;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(a.jobs.unwrap_or_else(crate::cores)).build()?;
     pool.install(|| {
         todo.par_iter().try_for_each(|&(seed, map)| -> Result<()> {
             let e = episode::deploy(&params, a.method, space, seed, map).with_context(|| format!("seed {seed}, map {map}"))?;
