@@ -530,8 +530,11 @@ pub fn reproduce(a: &ReproduceArgs) -> Result<()> {
             "params_hash": hash,
             "params": base,
         });
-        std::fs::write(out.join("run.json"), serde_json::to_string_pretty(&provenance)? + "\n")
-            .with_context(|| format!("writing {}", out.join("run.json").display()))?;
+        // A rerun with nothing left to do keeps the provenance and timing of the run that did it.
+        if !todo.is_empty() || !out.join("run.json").exists() {
+            std::fs::write(out.join("run.json"), serde_json::to_string_pretty(&provenance)? + "\n")
+                .with_context(|| format!("writing {}", out.join("run.json").display()))?;
+        }
         let bar = ProgressBar::new(total).with_position(total - left);
         bar.set_style(ProgressStyle::with_template("reproduce {msg} [{bar:30}] {pos}/{len} episodes  {elapsed_precise} elapsed, ETA {eta_precise}")?.progress_chars("=> "));
         bar.set_message(name.clone());
@@ -551,8 +554,10 @@ pub fn reproduce(a: &ReproduceArgs) -> Result<()> {
         })?;
         bar.finish_and_clear();
         let wall = started.elapsed().as_secs_f64();
-        let timing = serde_json::json!({ "units_run": todo.len(), "episodes_run": left, "wall_s": wall, "jobs": pool.current_num_threads() });
-        std::fs::write(out.join("timing.json"), serde_json::to_string_pretty(&timing)? + "\n")?;
+        if !todo.is_empty() {
+            let timing = serde_json::json!({ "units_run": todo.len(), "episodes_run": left, "wall_s": wall, "jobs": pool.current_num_threads() });
+            std::fs::write(out.join("timing.json"), serde_json::to_string_pretty(&timing)? + "\n")?;
+        }
         eprintln!("ran {} units ({left} episodes) in {wall:.0} s", todo.len());
     }
     render(&out, &preset, &wanted)

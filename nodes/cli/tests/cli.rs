@@ -133,11 +133,12 @@ fn reproduce_smoke_every_output_and_shards_merge_to_the_same_tables() {
     for t in ["fig1.csv", "table2.csv", "table3.csv", "table4.csv", "table5.csv", "table6.csv"] {
         assert_eq!(std::fs::read_to_string(merged.join(t)).unwrap(), std::fs::read_to_string(full.join(t)).unwrap(), "{t}");
     }
-    // A rerun finds everything done and changes nothing.
-    let before = std::fs::read_to_string(full.join("runs.jsonl")).unwrap();
-    let o = sarcoach(&["reproduce", "--preset", "smoke", "--out", full.to_str().unwrap()]);
+    // A rerun finds everything done and changes nothing, provenance and timing included.
+    let read = |f: &str| std::fs::read_to_string(full.join(f)).unwrap();
+    let before = (read("runs.jsonl"), read("run.json"), read("timing.json"));
+    let o = sarcoach(&["reproduce", "--preset", "smoke", "--out", full.to_str().unwrap(), "--jobs", "1"]);
     assert!(o.status.success());
-    assert_eq!(std::fs::read_to_string(full.join("runs.jsonl")).unwrap(), before);
+    assert_eq!((read("runs.jsonl"), read("run.json"), read("timing.json")), before);
     // Bad shard and output names are refused with a message.
     let o = sarcoach(&["reproduce", "--preset", "smoke", "--shard", "2/2", "--out", full.to_str().unwrap()]);
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--shard 2/2"));
