@@ -152,8 +152,12 @@ pub enum Group {
     Generalization,
 }
 
-/// Output names `--only` accepts.
-const OUTPUTS: [(&str, Group); 8] = [
+/// Every group.
+const ALL_GROUPS: [Group; 5] =
+    [Group::DeployMultiGoal, Group::DeployMovingTarget, Group::LimitedMultiGoal, Group::LimitedMovingTarget, Group::Generalization];
+
+/// Output names `--only` accepts (besides `all`).
+const OUTPUTS: [(&str, Group); 7] = [
     ("fig1", Group::DeployMultiGoal),
     ("table2", Group::DeployMovingTarget),
     ("table3", Group::DeployMovingTarget),
@@ -161,7 +165,6 @@ const OUTPUTS: [(&str, Group); 8] = [
     ("table5", Group::LimitedMovingTarget),
     ("table6", Group::Generalization),
     ("fig2", Group::Generalization),
-    ("all", Group::Generalization),
 ];
 
 #[derive(Debug, Clone, PartialEq)]
@@ -316,15 +319,14 @@ fn groups(only: &[String]) -> Result<HashSet<Group>> {
     for o in only {
         let o = o.trim();
         if o == "all" {
-            g.extend(OUTPUTS.iter().map(|(_, x)| *x));
-            g.extend([Group::DeployMultiGoal, Group::DeployMovingTarget, Group::LimitedMultiGoal, Group::LimitedMovingTarget]);
+            g.extend(ALL_GROUPS);
             continue;
         }
         match OUTPUTS.iter().find(|(n, _)| *n == o) {
             Some((_, x)) => {
                 g.insert(*x);
             }
-            None => bail!("--only: unknown output `{o}` (expected {})", OUTPUTS.map(|(n, _)| n).join(", ")),
+            None => bail!("--only: unknown output `{o}` (expected all, {})", OUTPUTS.map(|(n, _)| n).join(", ")),
         }
     }
     Ok(g)
@@ -577,10 +579,7 @@ pub fn merge(a: &MergeArgs) -> Result<()> {
             continue;
         }
         // Lines are copied byte for byte (after checking that each parses).
-        let text = match std::fs::read_to_string(&path) {
-            Ok(t) => t,
-            Err(e) => return Err(e).with_context(|| format!("reading {}", path.display())),
-        };
+        let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
         for (n, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
             let r: Record = serde_json::from_str(line).with_context(|| format!("{}:{}: not a run record", path.display(), n + 1))?;
             if seen.insert(r.key().to_string()) {

@@ -16,9 +16,8 @@ use sarcoach_learn::LearnerParams;
 const OBS: usize = 44;
 
 fn params() -> LearnerParams {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params/learner.yaml");
-    let v: serde_yaml_ng::Value = serde_yaml_ng::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-    serde_yaml_ng::from_value(v["learner"]["ros__parameters"].clone()).unwrap()
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
+    sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap().learner
 }
 
 fn batch(n: usize, act_dim: usize, discrete: bool, rng: &mut ChaCha8Rng) -> Batch {

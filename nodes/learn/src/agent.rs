@@ -156,7 +156,7 @@ impl Agent {
                     (Some(g), Some(c)) => arbitration::discrete(&q, g.advice, c, own),
                     _ => own,
                 };
-                let d = DiscreteAction::from_id(id, levels).ok_or(LearnError::ObservationLength { got: id, expected: q.len() })?;
+                let d = DiscreteAction::from_id(id, levels).ok_or(LearnError::ActionId { id, count: q.len() })?;
                 Ok(Decision { action: Action::Discrete(d), encoded: [id as f32, 0.0], component })
             }
             Net::Sac(sac) => {

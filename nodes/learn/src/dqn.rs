@@ -29,7 +29,6 @@ pub struct Dqn {
     pub opt: Adam,
     p: LearnerParams,
     obs_dim: usize,
-    n_actions: usize,
     /// Gradient steps taken.
     pub updates: u64,
 }
@@ -55,12 +54,7 @@ impl Dqn {
         let online = Mlp::new("q", &layer_dims(p, obs_dim, n_actions), rng)?;
         let target = online.duplicate("q_target")?;
         let opt = Adam::new(p.dqn.learning_rate, &p.adam, online.params());
-        Ok(Dqn { online, target, opt, p: p.clone(), obs_dim, n_actions, updates: 0 })
-    }
-
-    /// Number of actions.
-    pub fn n_actions(&self) -> usize {
-        self.n_actions
+        Ok(Dqn { online, target, opt, p: p.clone(), obs_dim, updates: 0 })
     }
 
     /// `Q(s, ·)` of one observation.

@@ -19,6 +19,14 @@ pub enum LearnError {
     /// A checkpoint does not fit the networks.
     #[error("checkpoint does not match: {0}")]
     Checkpoint(String),
+    /// A discrete action id outside the action set.
+    #[error("discrete action id {id} is outside the {count}-action set")]
+    ActionId {
+        /// The id.
+        id: usize,
+        /// Actions in the set.
+        count: usize,
+    },
     /// An observation of the wrong length.
     #[error("observation has {got} entries, the network expects {expected}")]
     ObservationLength {

@@ -287,11 +287,6 @@ impl Replay {
         }
     }
 
-    /// Metadata of slot `i`.
-    pub fn meta(&self, i: usize) -> &ReplayMeta {
-        &self.meta[i]
-    }
-
     /// Reward stored in slot `i`.
     pub fn reward(&self, i: usize) -> f32 {
         self.rewards[i]

@@ -12,17 +12,12 @@ use sarcoach_learn::dqn::Dqn;
 use sarcoach_learn::replay::{Batch, Replay, Transition};
 use sarcoach_learn::sac::Sac;
 use sarcoach_learn::{Agent, AgentSpec, Algorithm, LearnError, LearnerParams, ReplayKind};
-use serde::de::DeserializeOwned;
 
-/// The shipped parameter file's block, read with the YAML library directly.
-fn block<T: DeserializeOwned>(file: &str, name: &str) -> T {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params").join(file);
-    let v: serde_yaml_ng::Value = serde_yaml_ng::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-    serde_yaml_ng::from_value(v[name]["ros__parameters"].clone()).unwrap()
-}
-
+/// The shipped parameter files, through the project's own loader.
 fn shipped() -> (LearnerParams, CommonParams, AdvisorParams) {
-    (block("learner.yaml", "learner"), block("common.yaml", "/**"), block("advisor.yaml", "advisor"))
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
+    let p = sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap();
+    (p.learner, p.common, p.advisor)
 }
 
 /// Small networks so the tests run in seconds; everything else as shipped.
