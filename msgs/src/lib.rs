@@ -108,13 +108,13 @@ impl Default for Quaternion {
 impl Quaternion {
     /// Rotation by `yaw` about z.
     pub fn from_yaw(yaw: f64) -> Self {
-        let (s, c) = (0.5 * yaw).sin_cos();
-        Quaternion { x: 0.0, y: 0.0, z: s, w: c }
+        let [x, y, z, w] = sarcoach_core::measure::wire::quaternion_from_yaw(yaw);
+        Quaternion { x, y, z, w }
     }
 
     /// Yaw of this rotation (about z).
     pub fn yaw(&self) -> f64 {
-        (2.0 * (self.w * self.z + self.x * self.y)).atan2(1.0 - 2.0 * (self.y * self.y + self.z * self.z))
+        sarcoach_core::measure::wire::yaw_from_quaternion([self.x, self.y, self.z, self.w])
     }
 }
 message!(Quaternion, "geometry_msgs", "Quaternion", [], "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n");
@@ -392,6 +392,22 @@ pub struct Advice {
     pub w_rec: f64,
     /// ω_exp.
     pub w_exp: f64,
+    /// Bearing of the nearest return, rad.
+    pub nearest_bearing: f64,
+    /// Goal bearing ψ_g, rad.
+    pub goal_bearing: f64,
+    /// Goal distance, m.
+    pub goal_distance: f64,
+    /// ψ_free, rad.
+    pub free_heading: f64,
+    /// ψ_rep, rad.
+    pub repulsive_heading: f64,
+    /// Discrete speed cap, m/s.
+    pub discrete_speed_cap: f64,
+    /// Delivery goal index; −1: terminal; −2: moving target.
+    pub active_goal_index: i32,
+    /// Stuck-detector switch active.
+    pub goal_switched: bool,
 }
 
 impl Advice {

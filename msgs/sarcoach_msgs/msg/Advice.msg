@@ -26,3 +26,16 @@ uint8[] avoided
 float64 w_avoid
 float64 w_rec
 float64 w_exp
+# Features (section III-C), map frame: bearing of the nearest LiDAR return, goal bearing (rad) and
+# distance (m), free-space heading psi_free and repulsive heading psi_rep (rad).
+float64 nearest_bearing
+float64 goal_bearing
+float64 goal_distance
+float64 free_heading
+float64 repulsive_heading
+# Speed of the fastest discrete level at or below speed_cap, m/s.
+float64 discrete_speed_cap
+# Active goal: delivery goal index; -1: the terminal destination; -2: the moving target.
+int32 active_goal_index
+# Whether the stuck detector has switched to the next-best goal (T_cool).
+bool goal_switched

@@ -33,8 +33,9 @@ impl ActionMask {
     pub fn contains(self, id: usize) -> bool {
         id < 64 && self.0 >> id & 1 == 1
     }
+    /// Adds action `id` (< 64) to the set.
     #[inline]
-    fn insert(&mut self, id: usize) {
+    pub fn insert(&mut self, id: usize) {
         self.0 |= 1 << id;
     }
     /// Ids in the set, ascending.

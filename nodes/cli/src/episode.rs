@@ -164,7 +164,8 @@ pub enum Policy<'a> {
     },
 }
 
-fn observe(o: &Observation, params: &Params, out: &mut Vec<f32>) {
+/// The learner's input vector of an observation (one builder for the harness and the learner node).
+pub fn observe(o: &Observation, params: &Params, out: &mut Vec<f32>) {
     build_observation(&o.measurement, &o.active_goal(), &params.common, &params.learner.observation, out);
 }
 

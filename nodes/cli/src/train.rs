@@ -33,6 +33,52 @@ pub struct TrainArgs {
     /// Also save every this many episodes (0: only at the end).
     #[arg(long, default_value_t = 0)]
     save_every: u64,
+    /// Also write one JSON line per episode here (as the learner node's `--episodes-out`).
+    #[arg(long)]
+    episodes_out: Option<PathBuf>,
+}
+
+/// One finished episode as `sarcoach train` and the learner node report it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EpisodeLine {
+    /// Episode index (its world is `world_seed(seed, episode)`).
+    pub episode: u64,
+    /// Outcome.
+    pub outcome: sarcoach_sim::Outcome,
+    /// Steps.
+    pub steps: u32,
+    /// Undiscounted return.
+    #[serde(rename = "return")]
+    pub ret: f64,
+    /// Gradient steps during the episode.
+    pub updates: u64,
+    /// FNV-1a of the bits of every vehicle position, start included: equal hashes, equal paths.
+    pub path_hash: String,
+}
+
+impl std::fmt::Display for EpisodeLine {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "episode {}: {:?} after {} steps, return {:.1}, {} updates", self.episode, self.outcome, self.steps, self.ret, self.updates)
+    }
+}
+
+/// FNV-1a over the little-endian bits of x then y of every point.
+pub fn path_hash<'a>(points: impl IntoIterator<Item = &'a sarcoach_core::Point2<f64>>) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for p in points {
+        for b in p.x.to_bits().to_le_bytes().into_iter().chain(p.y.to_bits().to_le_bytes()) {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    format!("{h:016x}")
+}
+
+/// Appends one JSON line to `out` (created if missing).
+pub fn append_line(out: &Path, line: &EpisodeLine) -> Result<()> {
+    use std::io::Write;
+    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(out).with_context(|| format!("opening {}", out.display()))?;
+    writeln!(f, "{}", serde_json::to_string(line)?).with_context(|| format!("writing {}", out.display()))
 }
 
 /// What `checkpoint.json` holds besides the tensors.
@@ -97,7 +143,11 @@ pub fn train(a: &TrainArgs) -> Result<()> {
     for i in done..done + a.episodes {
         let ws = episode::world_seed(a.seed, i);
         let e = episode::run_episode(&params, Policy::Learner { agent: &mut agent, explore: true }, ws).with_context(|| format!("training episode {i}"))?;
-        bar.suspend(|| println!("episode {i}: {:?} after {} steps, return {:.1}, {} updates", e.outcome, e.steps, e.ret, e.updates));
+        let line = EpisodeLine { episode: i, outcome: e.outcome, steps: e.steps, ret: e.ret, updates: e.updates, path_hash: path_hash(&e.path) };
+        bar.suspend(|| println!("{line}"));
+        if let Some(out) = &a.episodes_out {
+            append_line(out, &line)?;
+        }
         bar.inc(1);
         if a.save_every > 0 && (i + 1 - done) % a.save_every == 0 {
             save(&a.save, &agent, a.method, a.seed, i + 1, &params)?;

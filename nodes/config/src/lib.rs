@@ -152,6 +152,16 @@ pub fn load(paths: &[PathBuf]) -> Result<Params, ConfigError> {
     parse(&sources)
 }
 
+/// Where the default parameter files are: `$SARCOACH_PARAMS_DIR`, else `./params` if it holds
+/// `common.yaml`, else the `params/` of the source tree this binary was built from.
+pub fn default_dir() -> PathBuf {
+    if let Some(d) = std::env::var_os("SARCOACH_PARAMS_DIR") {
+        return PathBuf::from(d);
+    }
+    let local = PathBuf::from("params");
+    if local.join("common.yaml").is_file() { local } else { PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../params")) }
+}
+
 /// The shipped files in `dir`: `common.yaml`, `simulator.yaml`, `advisor.yaml`, `learner.yaml`.
 pub fn default_files(dir: &Path) -> Vec<PathBuf> {
     ["common.yaml", "simulator.yaml", "advisor.yaml", "learner.yaml"].iter().map(|f| dir.join(f)).collect()

@@ -39,6 +39,38 @@ impl Measurement {
     }
 }
 
+/// What the ROS 2 messages can carry, exactly (docs/design.md §D8). A measurement passes through
+/// these functions before anyone reads it, in-process as behind DDS, so that the advisor and the
+/// learner see bit-identical inputs either way: `sensor_msgs/LaserScan` ranges and
+/// `sensor_msgs/BatteryState.percentage` are float32, and the yaw travels as the quaternion of
+/// `nav_msgs/Odometry`.
+pub mod wire {
+    /// The value of a float32 message field carrying `x`.
+    #[inline]
+    pub fn f32_value(x: f64) -> f64 {
+        x as f32 as f64
+    }
+
+    /// The unit quaternion `[x, y, z, w]` of a rotation by `yaw` about +z.
+    #[inline]
+    pub fn quaternion_from_yaw(yaw: f64) -> [f64; 4] {
+        let (s, c) = (0.5 * yaw).sin_cos();
+        [0.0, 0.0, s, c]
+    }
+
+    /// The yaw (rotation about +z, ZYX convention) of a unit quaternion `[x, y, z, w]`, in (−π, π].
+    #[inline]
+    pub fn yaw_from_quaternion([x, y, z, w]: [f64; 4]) -> f64 {
+        (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
+    }
+
+    /// The yaw as odometry reports it: `yaw` through its quaternion and back.
+    #[inline]
+    pub fn measured_yaw(yaw: f64) -> f64 {
+        yaw_from_quaternion(quaternion_from_yaw(yaw))
+    }
+}
+
 /// The mission as the vehicle knows it at one instant.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum TaskView<'a> {
@@ -70,5 +102,26 @@ impl TaskView<'_> {
             }
             TaskView::MovingTarget { target } => target,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wire_yaw_round_trip_is_close_and_idempotent() {
+        for k in -720..=720 {
+            let yaw = k as f64 * 0.00873;
+            let m = wire::measured_yaw(yaw);
+            // The same direction within a few ulps; the quaternion is a unit one.
+            assert!(crate::angle::distance(m, yaw) < 1e-14, "{yaw} -> {m}");
+            let [x, y, z, w] = wire::quaternion_from_yaw(yaw);
+            assert!((x * x + y * y + z * z + w * w - 1.0).abs() < 1e-15);
+        }
+        // The float32 fields: hand values.
+        assert_eq!(wire::f32_value(0.1), 0.1f32 as f64);
+        assert_ne!(wire::f32_value(0.1), 0.1);
+        assert_eq!(wire::f32_value(10.0), 10.0);
     }
 }

@@ -19,6 +19,7 @@ use crate::target::Target;
 use crate::world::{World, WorldError};
 use nalgebra::{Point2, Vector2};
 use sarcoach_core::action::ActionError;
+use sarcoach_core::measure::wire;
 use sarcoach_core::{Action, CommonParams, Measurement, Motion, ParamError, TaskView};
 
 /// How an episode ended.
@@ -80,6 +81,39 @@ impl Observation {
     /// The mission's active goal g_t (eq. 5, or the target).
     pub fn active_goal(&self) -> Point2<f64> {
         self.task_view().active_goal(&self.measurement.position)
+    }
+}
+
+/// The reward's inputs for the step from `before` (s_t) to `after` (s_{t+1}) that ended with
+/// `outcome`: everything comes from what the two observations carry, so the learner node
+/// computes the same reward from the messages as the simulator does in-process (eqs. 11–13).
+/// Goals captured = delivery goals newly marked visited, plus the terminal or the target when
+/// the mission is complete (so a terminal reached on the step the battery dies is not paid:
+/// the outcome is battery depletion, by the precedence of the module docs).
+pub fn reward_input(before: &Observation, after: &Observation, outcome: Option<Outcome>) -> RewardInput {
+    let goal_before = before.active_goal();
+    // The goal active at t, where it is at t+1 (the target moves; goals do not).
+    let goal_after = match (before.task, after.target) {
+        (Task::MovingTarget, Some(t)) => t,
+        _ => goal_before,
+    };
+    let newly_visited = before.visited.iter().zip(&after.visited).filter(|&(&b, &a)| a && !b).count() as u32;
+    let terminal = match outcome {
+        Some(Outcome::Collision) => Some(TerminalEvent::Collision),
+        Some(Outcome::BatteryDepleted) => Some(TerminalEvent::BatteryDepleted),
+        Some(Outcome::Success) => Some(TerminalEvent::MissionComplete),
+        Some(Outcome::Timeout) | None => None,
+    };
+    let (m0, m1) = (&before.measurement, &after.measurement);
+    RewardInput {
+        d_min_before: m0.d_min(),
+        goal_distance_before: (goal_before - m0.position).norm(),
+        goal_distance_after: (goal_after - m1.position).norm(),
+        goals_captured: newly_visited + u32::from(outcome == Some(Outcome::Success)),
+        battery_before: m0.battery,
+        battery_after: m1.battery,
+        speed: m1.speed,
+        terminal,
     }
 }
 
@@ -174,6 +208,11 @@ impl Env {
         self.world.as_ref()
     }
 
+    /// The vehicle's true yaw (the observation carries it as odometry reports it), after a reset.
+    pub fn yaw(&self) -> Option<f64> {
+        self.state.as_ref().map(|s| s.heading)
+    }
+
     /// The LiDAR model.
     pub fn lidar(&self) -> &Lidar {
         &self.lidar
@@ -193,7 +232,8 @@ impl Env {
             }
             Task::MultiGoal => None,
         };
-        let ranges = self.lidar.scan(&world.grid, &world.start, world.start_heading);
+        let mut ranges = self.lidar.scan(&world.grid, &world.start, world.start_heading);
+        ranges.iter_mut().for_each(|r| *r = wire::f32_value(*r));
         self.state = Some(State {
             step: 0,
             position: world.start,
@@ -216,9 +256,9 @@ impl Env {
             step: s.step,
             measurement: Measurement {
                 position: s.position,
-                heading: s.heading,
+                heading: wire::measured_yaw(s.heading),
                 speed: s.speed,
-                battery: s.battery,
+                battery: wire::f32_value(s.battery),
                 ranges: s.ranges.clone(),
             },
             task: self.params.scenario.task,
@@ -231,7 +271,7 @@ impl Env {
 
     /// Advances one step (module docs give the order of events).
     pub fn step(&mut self, action: &Action) -> Result<Step, StepError> {
-        let (Some(s), Some(w)) = (self.state.as_mut(), self.world.as_ref()) else {
+        let Some(s) = self.state.as_ref() else {
             return Err(StepError::NotReset);
         };
         if s.done {
@@ -242,15 +282,11 @@ impl Env {
         let dt = uav.time_step_s;
         let motion = action.motion(s.heading, uav)?;
 
-        // Goal active at t, and its distance.
-        let task = self.params.scenario.task;
-        let goal_before = match &s.target {
-            Some(t) => t.position(),
-            None => TaskView::MultiGoal { goals: &w.goals, visited: &s.visited, terminal: w.terminal }.active_goal(&s.position),
+        let before = self.observation().ok_or(StepError::NotReset)?;
+        let (Some(s), Some(w)) = (self.state.as_mut(), self.world.as_ref()) else {
+            return Err(StepError::NotReset);
         };
-        let goal_distance_before = (goal_before - s.position).norm();
-        let d_min_before = s.ranges.iter().copied().fold(f64::INFINITY, f64::min);
-        let battery_before = s.battery;
+        let task = self.params.scenario.task;
 
         // Motion with swept collision.
         let (sin_h, cos_h) = motion.heading.sin_cos();
@@ -306,32 +342,12 @@ impl Env {
         } else {
             None
         };
-        let terminal = match outcome {
-            Some(Outcome::Collision) => Some(TerminalEvent::Collision),
-            Some(Outcome::BatteryDepleted) => Some(TerminalEvent::BatteryDepleted),
-            Some(Outcome::Success) => Some(TerminalEvent::MissionComplete),
-            _ => None,
-        };
         s.done = outcome.is_some();
 
         self.lidar.scan_into(&w.grid, &s.position, s.heading, &mut s.ranges);
-        let goal_after = s.target.as_ref().map_or(goal_before, Target::position);
-        let terms = reward::reward(
-            &self.params.reward,
-            mission,
-            task,
-            &RewardInput {
-                d_min_before,
-                goal_distance_before,
-                goal_distance_after: (goal_after - end).norm(),
-                goals_captured: captured,
-                battery_before,
-                battery_after: s.battery,
-                speed: motion.speed,
-                terminal,
-            },
-        );
+        s.ranges.iter_mut().for_each(|r| *r = wire::f32_value(*r));
         let observation = self.observation().ok_or(StepError::NotReset)?;
+        let terms = reward::reward(&self.params.reward, mission, task, &reward_input(&before, &observation, outcome));
         Ok(Step {
             observation,
             reward: terms.total(),
@@ -437,9 +453,28 @@ mod tests {
         // East 1 m toward the goal 4 m away: progress +1 m · λ_p.
         let s = env.step(&go(Cardinal::Right, 2)).unwrap();
         assert!((s.info.terms.progress - 1.0).abs() < 1e-12);
-        // Battery: v = 2 m/s, no turn: Δb = 0.5·(0.002 + 0.00075·4) = 0.0025 < Δb_thr.
-        assert!((s.observation.measurement.battery - (1.0 - 0.0025)).abs() < 1e-12);
+        // Battery: v = 2 m/s, no turn: Δb = 0.5·(0.002 + 0.00075·4) = 0.0025 < Δb_thr; measured
+        // as float32 (BatteryState.percentage).
+        assert_eq!(s.observation.measurement.battery, (1.0f64 - 0.0025) as f32 as f64);
         assert_eq!(s.info.terms.battery, 0.0);
+    }
+
+    #[test]
+    fn measurements_are_what_the_messages_carry() {
+        let (mut env, w) = small_world(Task::MultiGoal);
+        env.reset_in(w, 0);
+        let turn = Action::Continuous(ContinuousAction { speed_mps: 1.3, yaw_change_rad: 0.37 });
+        for _ in 0..3 {
+            let m = env.step(&turn).unwrap().observation.measurement;
+            for r in &m.ranges {
+                assert_eq!(*r, *r as f32 as f64, "range {r} is not a float32 value");
+            }
+            assert_eq!(m.battery, m.battery as f32 as f64);
+            // Yaw of the odometry quaternion, computed here by hand.
+            let (h, q) = (env.state.as_ref().unwrap().heading, 0.5 * env.state.as_ref().unwrap().heading);
+            assert_eq!(m.heading, (2.0 * q.cos() * q.sin()).atan2(1.0 - 2.0 * q.sin() * q.sin()));
+            assert!((m.heading - sarcoach_core::angle::wrap(h)).abs() < 1e-14);
+        }
     }
 
     #[test]

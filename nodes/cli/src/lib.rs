@@ -1,0 +1,173 @@
+//! `sarcoach`: the command line (this library holds it; `src/main.rs` only calls [`main`]; the
+//! learner node reuses its episode seeding and checkpoints). `run` evaluates a method over seeds × maps in parallel and writes
+//! one JSON line per episode plus the summary table; `map` draws one world and one advisor-only
+//! episode in it. Argument parsing and output only — the episodes run in `sarcoach-sim` and
+//! `sarcoach-advisor`.
+
+pub mod episode;
+pub mod map;
+pub mod plots;
+pub mod reproduce;
+pub mod run;
+pub mod summary;
+pub mod train;
+
+use anyhow::{Context, Result};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use sarcoach_config::Params;
+use sarcoach_sim::Task;
+use std::path::PathBuf;
+
+/// The command line.
+#[derive(Parser)]
+#[command(name = "sarcoach", version, about = "Rule-based coaching for goal-conditioned RL in SAR UAV missions")]
+pub struct Cli {
+    /// The subcommand.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Subcommand)]
+pub enum Command {
+    /// Run episodes of a method over seeds × maps and print the paper-style summary table.
+    Run(run::RunArgs),
+    /// Draw a world (obstacles, start, goals or target path) and one trajectory in it.
+    Map(map::MapArgs),
+    /// Run the paper's evaluation regimes and write Tables II–VI and Figs. 1–2.
+    Reproduce(reproduce::ReproduceArgs),
+    /// Merge shard outputs of `reproduce` and render the tables.
+    Merge(reproduce::MergeArgs),
+    /// Train one learner on one scenario and save a checkpoint (resumable with --load).
+    Train(train::TrainArgs),
+}
+
+/// Mission names on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TaskArg {
+    /// Battery-aware multi-goal delivery.
+    MultiGoal,
+    /// Moving-target delivery.
+    MovingTarget,
+}
+
+impl From<TaskArg> for Task {
+    fn from(t: TaskArg) -> Task {
+        match t {
+            TaskArg::MultiGoal => Task::MultiGoal,
+            TaskArg::MovingTarget => Task::MovingTarget,
+        }
+    }
+}
+
+/// Where the parameters come from.
+#[derive(Debug, Clone, Args)]
+pub struct ParamsArgs {
+    /// Parameter file (ROS 2 layout); repeat for several. Default: common.yaml, simulator.yaml,
+    /// advisor.yaml and learner.yaml in --params-dir.
+    #[arg(long = "params-file")]
+    params_files: Vec<PathBuf>,
+    /// Directory of the default parameter files [default: $SARCOACH_PARAMS_DIR, ./params, or the
+    /// params/ of the source tree this binary was built from].
+    #[arg(long)]
+    params_dir: Option<PathBuf>,
+}
+
+impl ParamsArgs {
+    /// The parameter files that will be read.
+    pub fn files(&self) -> Vec<PathBuf> {
+        if !self.params_files.is_empty() {
+            return self.params_files.clone();
+        }
+        let dir = self.params_dir.clone().unwrap_or_else(sarcoach_config::default_dir);
+        sarcoach_config::default_files(&dir)
+    }
+
+    /// Loads and validates the parameter files.
+    pub fn load(&self) -> Result<Params> {
+        Ok(sarcoach_config::load(&self.files())?)
+    }
+}
+
+/// The parameter source and the scenario overrides shared by `run` and `map`.
+#[derive(Debug, Clone, Args)]
+pub struct ScenarioArgs {
+    /// Mission.
+    #[arg(long, value_enum, default_value = "moving-target")]
+    task: TaskArg,
+    /// Obstacle density ρ (overrides simulator.world.obstacle_density).
+    #[arg(long)]
+    density: Option<f64>,
+    /// Target speed v_tar, m/s (overrides simulator.scenario.target_speed_mps).
+    #[arg(long)]
+    target_speed: Option<f64>,
+    /// Number of delivery goals K (overrides simulator.scenario.num_goals).
+    #[arg(long)]
+    num_goals: Option<usize>,
+    #[command(flatten)]
+    source: ParamsArgs,
+}
+
+impl ScenarioArgs {
+    /// The parameter files that will be read.
+    pub fn files(&self) -> Vec<PathBuf> {
+        self.source.files()
+    }
+
+    /// Loads the parameter files and applies the command-line overrides, then re-validates.
+    pub fn params(&self) -> Result<Params> {
+        let mut p = self.source.load()?;
+        p.simulator.scenario.task = self.task.into();
+        if let Some(d) = self.density {
+            p.simulator.world.obstacle_density = d;
+        }
+        if let Some(v) = self.target_speed {
+            p.simulator.scenario.target_speed_mps = v;
+        }
+        if let Some(k) = self.num_goals {
+            p.simulator.scenario.num_goals = k;
+        }
+        p.validate().context("command-line overrides (--density, --target-speed, --num-goals)")?;
+        Ok(p)
+    }
+}
+
+/// Cores of this machine: the default number of parallel units.
+pub fn cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// candle's matrix products read `RAYON_NUM_THREADS` on every call and get slower with more than
+/// one thread on these shapes (../shared/notes/candle.md); the sweeps run one unit per core
+/// instead. Without the variable the process re-runs itself with `RAYON_NUM_THREADS=1` (setting it
+/// in-process would need `unsafe`). Returns the child's exit code, or `None` to go on here.
+pub fn reexec_single_threaded() -> Option<std::process::ExitCode> {
+    if std::env::var_os("RAYON_NUM_THREADS").is_some() {
+        return None;
+    }
+    let exe = std::env::current_exe().ok()?;
+    let status = std::process::Command::new(exe).args(std::env::args_os().skip(1)).env("RAYON_NUM_THREADS", "1").status().ok()?;
+    Some(std::process::ExitCode::from(status.code().map_or(1, |c| u8::try_from(c).unwrap_or(1))))
+}
+
+/// Runs the command line; the process exit code.
+pub fn main() -> std::process::ExitCode {
+    if let Some(code) = reexec_single_threaded() {
+        return code;
+    }
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run(a) => run::run(&a),
+        Command::Map(a) => map::map(&a),
+        Command::Reproduce(a) => reproduce::reproduce(&a),
+        Command::Merge(a) => reproduce::merge(&a),
+        Command::Train(a) => train::train(&a),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

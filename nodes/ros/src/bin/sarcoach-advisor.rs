@@ -1,0 +1,87 @@
+//! The advisor node: the fixed rule-based advisor (`sarcoach-advisor`) behind DDS. Subscribes to
+//! `scan`, `odom`, `battery` and `mission` (which carries the goals and the observed target) and
+//! publishes one `advice` (sarcoach_msgs/Advice) per step, stamped like the step's measurements.
+//! The advisor is stateful (stuck detector): it advises each stamp once, republishes that advice
+//! when the simulator repeats a step, and resets when a new episode starts.
+
+use anyhow::Result;
+use futures::StreamExt;
+use sarcoach_advisor::Advisor;
+use sarcoach_msgs as msg;
+use sarcoach_ros::app::{self, Boot};
+use sarcoach_ros::convert;
+use sarcoach_ros::dds::{self, reliable_qos, sensor_qos, RosNode};
+use sarcoach_ros::settings::PlainGraph;
+use sarcoach_ros::sync::{key, Key, Pending};
+use std::time::Duration;
+
+fn run() -> Result<()> {
+    let Boot { ros, loaded, .. } = app::boot::<PlainGraph>("advisor")?;
+    let stop = dds::shutdown_flag()?;
+    let params = loaded.params;
+    let depth = loaded.graph.shared.history_depth;
+    let mut node = RosNode::start("advisor", &ros, &loaded.node_tree)?;
+    let scan_sub = node.subscription::<msg::LaserScan>("scan", sensor_qos(depth))?;
+    let odom_sub = node.subscription::<msg::Odometry>("odom", sensor_qos(depth))?;
+    let battery_sub = node.subscription::<msg::BatteryState>("battery", sensor_qos(depth))?;
+    let mission_sub = node.subscription::<msg::MissionState>("mission", reliable_qos(depth))?;
+    let advice_pub = node.publisher::<msg::Advice>("advice", reliable_qos(depth))?;
+    let mut advisor = Advisor::new(params.advisor.clone(), params.common.clone())?;
+    tracing::info!("advisor on {}", node.topic_name("advice"));
+
+    let rt = app::runtime()?;
+    rt.block_on(async {
+        let (scans, odoms, batteries, missions) = (scan_sub.async_stream(), odom_sub.async_stream(), battery_sub.async_stream(), mission_sub.async_stream());
+        futures::pin_mut!(scans, odoms, batteries, missions);
+        let (mut scan, mut odom, mut battery, mut mission) = (Pending::default(), Pending::default(), Pending::default(), Pending::default());
+        let mut last: Option<(Key, msg::Advice)> = None;
+        let mut episode: Option<u32> = None;
+        while !dds::stopping(&stop) {
+            let k: Key = tokio::select! {
+                Some(Ok((m, _))) = scans.next() => { let k = key(&m.header.stamp); scan.insert(k, m); k }
+                Some(Ok((m, _))) = odoms.next() => { let k = key(&m.header.stamp); odom.insert(k, m); k }
+                Some(Ok((m, _))) = batteries.next() => { let k = key(&m.header.stamp); battery.insert(k, m); k }
+                Some(Ok((m, _))) = missions.next() => { let k = key(&m.header.stamp); mission.insert(k, m); k }
+                _ = tokio::time::sleep(Duration::from_millis(100)) => continue,
+            };
+            if let Some((lk, a)) = &last {
+                if k <= *lk {
+                    // A repeated step: the same advice again (once all of it has come again).
+                    if k == *lk && scan.has(&k) && odom.has(&k) && battery.has(&k) && mission.has(&k) {
+                        scan.take(&k); odom.take(&k); battery.take(&k); mission.take(&k);
+                        if let Err(e) = advice_pub.publish(a.clone()) { tracing::warn!("publishing advice: {e:?}"); }
+                    }
+                    continue;
+                }
+            }
+            if !(scan.has(&k) && odom.has(&k) && battery.has(&k) && mission.has(&k)) {
+                continue;
+            }
+            let (Some(s), Some(o), Some(b), Some(m)) = (scan.take(&k), odom.take(&k), battery.take(&k), mission.take(&k)) else { continue };
+            let obs = match convert::observation_from(&s, &o, &b, &m, &params.common) {
+                Ok(obs) => obs,
+                Err(e) => {
+                    tracing::warn!("step {}: measurements rejected ({e}); no advice", m.step);
+                    continue;
+                }
+            };
+            if episode != Some(m.episode) || m.step == 0 {
+                advisor.reset();
+                episode = Some(m.episode);
+            }
+            let advice = advisor.advise(&obs.measurement, &obs.task_view());
+            let out = convert::advice_msg(s.header.stamp, m.step, &advice);
+            if let Err(e) = advice_pub.publish(out.clone()) {
+                tracing::warn!("publishing advice: {e:?}");
+            }
+            last = Some((k, out));
+        }
+    });
+    drop((scan_sub, odom_sub, battery_sub, mission_sub, advice_pub));
+    node.shutdown();
+    Ok(())
+}
+
+fn main() -> std::process::ExitCode {
+    app::exit(run())
+}

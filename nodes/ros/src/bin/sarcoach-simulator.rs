@@ -1,0 +1,241 @@
+//! The simulator node: runs the core world (`sarcoach-sim`) and publishes `scan`, `odom`,
+//! `battery`, `target`, `mission` and `map` (transient local, once per world); obeys `cmd_vel`.
+//!
+//! * lockstep: publishes step `k`, waits for the command stamped with step `k`'s stamp, steps,
+//!   publishes `k+1`; republishes step `k` every `graph.resend_ms` until the command comes
+//!   (late joiners, lost best-effort samples). A terminal step is acknowledged by a command too;
+//!   then the next episode starts.
+//! * realtime: steps at `graph.rate_hz` with the latest valid command; with none for
+//!   `graph.watchdog_ms` it holds position (speed 0, no turn) and logs it once.
+//!
+//! A command that does not translate (NaN, out of bounds, unknown frame) is logged in one line
+//! and replaced by holding position. Episode `i` flies `world_seed(graph.seed, i)`.
+
+use anyhow::{Context, Result};
+use futures::StreamExt;
+use ros2_client::Publisher;
+use sarcoach_cli::episode::world_seed;
+use sarcoach_config::Params;
+use sarcoach_core::{Action, ContinuousAction};
+use sarcoach_msgs as msg;
+use sarcoach_ros::app::{self, Boot};
+use sarcoach_ros::convert::{self, stamp};
+use sarcoach_ros::dds::{self, latched_qos, reliable_qos, sensor_qos, RosNode};
+use sarcoach_ros::settings::{Mode, SimulatorGraph};
+use sarcoach_ros::sync::key;
+use sarcoach_sim::{Env, Observation, Outcome};
+use std::time::{Duration, Instant};
+
+const HOLD: Action = Action::Continuous(ContinuousAction { speed_mps: 0.0, yaw_change_rad: 0.0 });
+
+struct Pubs {
+    scan: Publisher<msg::LaserScan>,
+    odom: Publisher<msg::Odometry>,
+    battery: Publisher<msg::BatteryState>,
+    target: Publisher<msg::PointStamped>,
+    mission: Publisher<msg::MissionState>,
+    map: Publisher<msg::OccupancyGrid>,
+}
+
+/// What is published for one step.
+struct StepOut {
+    k: u64,
+    episode: u32,
+    obs: Observation,
+    yaw: f64,
+    outcome: Option<Outcome>,
+    ret: f64,
+}
+
+fn publish<M: serde::Serialize + std::fmt::Debug>(p: &Publisher<M>, m: M, what: &str) {
+    if let Err(e) = p.publish(m) {
+        tracing::warn!("publishing {what}: {e:?}");
+    }
+}
+
+impl Pubs {
+    fn step(&self, s: &StepOut, params: &Params) {
+        let t = stamp(s.k, params.common.uav.time_step_s);
+        let m = &s.obs.measurement;
+        publish(&self.scan, convert::scan_msg(t, m, &params.common), "scan");
+        publish(&self.odom, convert::odom_msg(t, &m.position, s.yaw, m.speed), "odom");
+        publish(&self.battery, convert::battery_msg(t, m.battery), "battery");
+        if let Some(p) = &s.obs.target {
+            publish(&self.target, convert::target_msg(t, p), "target");
+        }
+        publish(&self.mission, convert::mission_msg(t, s.episode, &s.obs, s.outcome, s.ret), "mission");
+    }
+}
+
+struct Sim {
+    params: Params,
+    graph: SimulatorGraph,
+    env: Env,
+    pubs: Pubs,
+    k: u64,
+    episode: u64,
+}
+
+impl Sim {
+    fn reset(&mut self) -> Result<StepOut> {
+        let ws = world_seed(self.graph.shared.seed, self.episode);
+        let obs = self.env.reset(ws).with_context(|| format!("generating the world of episode {}", self.episode))?;
+        let world = self.env.world().context("no world after reset")?;
+        publish(&self.pubs.map, convert::map_msg(stamp(self.k, self.params.common.uav.time_step_s), world), "map");
+        let yaw = self.env.yaw().context("no state after reset")?;
+        tracing::info!("episode {}: world {ws:#018x}", self.episode);
+        Ok(StepOut { k: self.k, episode: self.episode as u32, obs, yaw, outcome: None, ret: 0.0 })
+    }
+
+    fn advance(&mut self, cur: &StepOut, cmd: Option<&msg::TwistStamped>) -> Result<StepOut> {
+        let action = match cmd {
+            None => HOLD,
+            Some(c) => match convert::action_from_cmd(c, cur.yaw, &self.params.common.uav) {
+                Ok(a) => a,
+                Err(e) => {
+                    tracing::warn!("step {}: rejected cmd_vel ({e}); holding position", cur.obs.step);
+                    HOLD
+                }
+            },
+        };
+        let step = self.env.step(&action).with_context(|| format!("episode {}, step {}", self.episode, cur.obs.step))?;
+        self.k += 1;
+        Ok(StepOut {
+            k: self.k,
+            episode: cur.episode,
+            yaw: self.env.yaw().context("state vanished")?,
+            outcome: step.info.outcome,
+            ret: cur.ret + step.reward,
+            obs: step.observation,
+        })
+    }
+
+    fn episodes_left(&self) -> bool {
+        self.graph.shared.episodes == 0 || self.episode < self.graph.shared.episodes
+    }
+}
+
+async fn lockstep(sim: &mut Sim, cmds: &ros2_client::Subscription<msg::TwistStamped>, stop: &std::sync::atomic::AtomicBool) -> Result<()> {
+    let stream = cmds.async_stream();
+    futures::pin_mut!(stream);
+    let resend = Duration::from_millis(sim.graph.resend_ms.max(1));
+    let dt = sim.params.common.uav.time_step_s;
+    let started = Instant::now();
+    let mut commanded = false;
+    while sim.episodes_left() {
+        let mut cur = sim.reset()?;
+        loop {
+            sim.pubs.step(&cur, &sim.params);
+            let want = key(&stamp(cur.k, dt));
+            // Wait for the command of this step, republishing now and then.
+            let cmd = loop {
+                if dds::stopping(stop) {
+                    return Ok(());
+                }
+                match tokio::time::timeout(resend, stream.next()).await {
+                    Err(_) => {
+                        if !commanded && started.elapsed().as_secs_f64() > sim.graph.startup_timeout_s {
+                            anyhow::bail!("no command on {} within graph.startup_timeout_s = {} s", "cmd_vel", sim.graph.startup_timeout_s);
+                        }
+                        tracing::debug!("step {}: no command yet, republishing", cur.obs.step);
+                        sim.pubs.step(&cur, &sim.params);
+                    }
+                    Ok(None) => anyhow::bail!("cmd_vel stream ended"),
+                    Ok(Some(Err(e))) => tracing::warn!("cmd_vel: {e:?}"),
+                    Ok(Some(Ok((c, _)))) if key(&c.header.stamp) == want => break c,
+                    Ok(Some(Ok(_))) => {} // a stale or repeated command
+                }
+            };
+            commanded = true;
+            if cur.outcome.is_some() {
+                tracing::info!("episode {}: {:?} after {} steps, return {:.3}", sim.episode, cur.outcome, cur.obs.step, cur.ret);
+                break;
+            }
+            cur = sim.advance(&cur, Some(&cmd))?;
+        }
+        sim.episode += 1;
+        sim.k += 1;
+    }
+    Ok(())
+}
+
+async fn realtime(sim: &mut Sim, cmds: &ros2_client::Subscription<msg::TwistStamped>, stop: &std::sync::atomic::AtomicBool) -> Result<()> {
+    let stream = cmds.async_stream();
+    futures::pin_mut!(stream);
+    let period = Duration::from_secs_f64(1.0 / sim.graph.rate_hz);
+    let watchdog = Duration::from_millis(sim.graph.watchdog_ms);
+    let mut latest: Option<(msg::TwistStamped, Instant)> = None;
+    let mut holding = false;
+    let mut tick = tokio::time::interval(period);
+    tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    while sim.episodes_left() {
+        let mut cur = sim.reset()?;
+        sim.pubs.step(&cur, &sim.params);
+        while cur.outcome.is_none() {
+            if dds::stopping(stop) {
+                return Ok(());
+            }
+            tokio::select! {
+                m = stream.next() => match m {
+                    Some(Ok((c, _))) => latest = Some((c, Instant::now())),
+                    Some(Err(e)) => tracing::warn!("cmd_vel: {e:?}"),
+                    None => anyhow::bail!("cmd_vel stream ended"),
+                },
+                _ = tick.tick() => {
+                    let fresh = latest.as_ref().filter(|(_, at)| at.elapsed() <= watchdog).map(|(c, _)| c);
+                    match (fresh.is_some(), holding) {
+                        (false, false) => tracing::warn!("watchdog: no command for {} ms; holding position", sim.graph.watchdog_ms),
+                        (true, true) => tracing::info!("commands are back; leaving the watchdog hold"),
+                        _ => {}
+                    }
+                    holding = fresh.is_none();
+                    let cmd = fresh.cloned();
+                    cur = sim.advance(&cur, cmd.as_ref())?;
+                    sim.pubs.step(&cur, &sim.params);
+                }
+            }
+        }
+        tracing::info!("episode {}: {:?} after {} steps, return {:.3}", sim.episode, cur.outcome, cur.obs.step, cur.ret);
+        sim.episode += 1;
+        sim.k += 1;
+    }
+    Ok(())
+}
+
+fn run() -> Result<()> {
+    let Boot { ros, loaded, .. } = app::boot::<SimulatorGraph>("simulator")?;
+    let stop = dds::shutdown_flag()?;
+    let (params, graph) = (loaded.params, loaded.graph);
+    if !(graph.rate_hz > 0.0 && graph.rate_hz.is_finite()) {
+        anyhow::bail!("graph.rate_hz = {}: must be a positive number", graph.rate_hz);
+    }
+    let mut node = RosNode::start("simulator", &ros, &loaded.node_tree)?;
+    let depth = graph.shared.history_depth;
+    let pubs = Pubs {
+        scan: node.publisher("scan", sensor_qos(depth))?,
+        odom: node.publisher("odom", sensor_qos(depth))?,
+        battery: node.publisher("battery", sensor_qos(depth))?,
+        target: node.publisher("target", sensor_qos(depth))?,
+        mission: node.publisher("mission", reliable_qos(depth))?,
+        map: node.publisher("map", latched_qos())?,
+    };
+    let cmds = node.subscription::<msg::TwistStamped>("cmd_vel", reliable_qos(depth))?;
+    let env = Env::new(params.common.clone(), params.simulator.clone())?;
+    tracing::info!("simulator on {} ({:?}, {} episodes, seed {})", node.topic_name("scan"), graph.mode, graph.shared.episodes, graph.shared.seed);
+    let mut sim = Sim { params, graph, env, pubs, k: 0, episode: 0 };
+    let rt = app::runtime()?;
+    let result = rt.block_on(async {
+        match sim.graph.mode {
+            Mode::Lockstep => lockstep(&mut sim, &cmds, &stop).await,
+            Mode::Realtime => realtime(&mut sim, &cmds, &stop).await,
+        }
+    });
+    drop(cmds);
+    drop(sim);
+    node.shutdown();
+    result
+}
+
+fn main() -> std::process::ExitCode {
+    app::exit(run())
+}

@@ -1,0 +1,584 @@
+//! Core types ↔ ROS 2 messages. Pure functions, no DDS: the nodes call these and nothing else to
+//! translate, so the simulator's messages decode into exactly the observation the in-process
+//! harness sees (`sarcoach_core::measure::wire` makes the in-process values wire-exact).
+//!
+//! Conventions (REP 103/105): frames `map` (world, ENU, origin at the workspace corner), `odom`
+//! (≡ `map` here: the simulator's odometry does not drift), `base_link` (x forward, z up). Stamps
+//! carry simulation time: step `k` of the run (counted across episodes) is `k·Δt`.
+//!
+//! Commands (`cmd_vel`, geometry_msgs/TwistStamped):
+//! * frame `base_link` — the continuous action: `linear.x` = speed v, `angular.z` = Δψ/Δt (the
+//!   yaw change spread over the step; chosen so that `angular.z·Δt` is exactly Δψ when such a
+//!   float exists — always for a power-of-two Δt such as the shipped 0.5 s; otherwise within one
+//!   ulp, and lockstep runs are then no longer bit-identical to in-process ones).
+//! * frame `map` — the discrete action: `linear.{x,y}` = the world-frame velocity, along one axis;
+//!   when it is zero (speed level 0) the direction is the cardinal nearest to the heading
+//!   `ψ + angular.z·Δt`.
+//!
+//! Anything else — NaN, speed above v_max, a turn above |Δψ|max, a velocity off the axes or
+//! between speed levels, another frame — is a [`WireError`].
+
+use sarcoach_advisor::{ActionMask, Advice, Features, Regime, Weights};
+use sarcoach_core::goal::GoalRef;
+use sarcoach_core::{angle, Action, Cardinal, CommonParams, ContinuousAction, DiscreteAction, Measurement, Point2, UavParams};
+use sarcoach_msgs as msg;
+use sarcoach_sim::{Observation, Outcome, Task, World};
+use std::f64::consts::TAU;
+
+/// `map` frame.
+pub const MAP_FRAME: &str = "map";
+/// `odom` frame.
+pub const ODOM_FRAME: &str = "odom";
+/// `base_link` frame.
+pub const BASE_FRAME: &str = "base_link";
+
+/// Slack on the bounds of a command (m/s, rad): values this close to a bound are accepted.
+const BOUND_EPS: f64 = 1e-9;
+
+/// A message that does not translate.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum WireError {
+    /// A value that is not finite where a number is needed.
+    #[error("{field} is {value} (not finite)")]
+    NonFinite {
+        /// Field.
+        field: &'static str,
+        /// Value.
+        value: f64,
+    },
+    /// A value outside its bounds.
+    #[error("{field} = {value} is outside [{min}, {max}]")]
+    OutOfBounds {
+        /// Field.
+        field: &'static str,
+        /// Value.
+        value: f64,
+        /// Lower bound.
+        min: f64,
+        /// Upper bound.
+        max: f64,
+    },
+    /// An unknown frame.
+    #[error("frame_id `{0}` is neither `map` (discrete: world velocity) nor `base_link` (continuous: speed, yaw rate)")]
+    Frame(String),
+    /// A discrete command off the axes or between speed levels.
+    #[error("world velocity ({vx}, {vy}) is not one of the discrete actions (one axis, a speed level)")]
+    NotDiscrete {
+        /// x velocity.
+        vx: f64,
+        /// y velocity.
+        vy: f64,
+    },
+    /// A scan of the wrong size.
+    #[error("scan has {got} ranges, expected {expected}")]
+    ScanSize {
+        /// Ranges given.
+        got: usize,
+        /// Rays configured.
+        expected: usize,
+    },
+    /// Goals and visited flags of different lengths, or an unknown code.
+    #[error("{0}")]
+    Inconsistent(String),
+}
+
+/// The stamp of run step `k` (simulation time `k·Δt`, in whole nanoseconds).
+pub fn stamp(k: u64, dt: f64) -> msg::Time {
+    let dt_ns = (dt * 1e9).round() as u64;
+    let ns = k.saturating_mul(dt_ns);
+    msg::Time { sec: i32::try_from(ns / 1_000_000_000).unwrap_or(i32::MAX), nanosec: (ns % 1_000_000_000) as u32 }
+}
+
+fn header(stamp: msg::Time, frame: &str) -> msg::Header {
+    msg::Header { stamp, frame_id: frame.to_string() }
+}
+
+fn point(p: &Point2<f64>) -> msg::Point {
+    msg::Point { x: p.x, y: p.y, z: 0.0 }
+}
+
+fn finite(field: &'static str, value: f64) -> Result<f64, WireError> {
+    if value.is_finite() { Ok(value) } else { Err(WireError::NonFinite { field, value }) }
+}
+
+fn point2(field: &'static str, p: &msg::Point) -> Result<Point2<f64>, WireError> {
+    Ok(Point2::new(finite(field, p.x)?, finite(field, p.y)?))
+}
+
+/// LaserScan of the ranges of `m` (ray `i` at bearing `i·2π/N`; no return within R_max → +∞, as
+/// REP 117 asks).
+pub fn scan_msg(stamp: msg::Time, m: &Measurement, common: &CommonParams) -> msg::LaserScan {
+    let n = m.ranges.len().max(1);
+    let inc = TAU / n as f64;
+    let max = common.lidar.max_range_m;
+    msg::LaserScan {
+        header: header(stamp, BASE_FRAME),
+        angle_min: 0.0,
+        angle_max: (inc * (n - 1) as f64) as f32,
+        angle_increment: inc as f32,
+        time_increment: 0.0,
+        scan_time: common.uav.time_step_s as f32,
+        range_min: 0.0,
+        range_max: max as f32,
+        ranges: m.ranges.iter().map(|&r| if r >= max { f32::INFINITY } else { r as f32 }).collect(),
+        intensities: Vec::new(),
+    }
+}
+
+/// The ranges of a LaserScan in the core's convention (+∞ or ≥ range_max → R_max).
+pub fn ranges_from_scan(s: &msg::LaserScan, common: &CommonParams) -> Result<Vec<f64>, WireError> {
+    let n = common.lidar.num_rays;
+    if s.ranges.len() != n {
+        return Err(WireError::ScanSize { got: s.ranges.len(), expected: n });
+    }
+    let max = common.lidar.max_range_m;
+    s.ranges
+        .iter()
+        .map(|&r| {
+            let r = f64::from(r);
+            if r.is_nan() || r < 0.0 {
+                Err(WireError::NonFinite { field: "scan.ranges", value: r })
+            } else {
+                Ok(if r >= max { max } else { r })
+            }
+        })
+        .collect()
+}
+
+/// Odometry at `position` with true yaw `yaw` and forward speed `speed`.
+pub fn odom_msg(stamp: msg::Time, position: &Point2<f64>, yaw: f64, speed: f64) -> msg::Odometry {
+    let mut o = msg::Odometry { header: header(stamp, ODOM_FRAME), child_frame_id: BASE_FRAME.to_string(), ..Default::default() };
+    o.pose.pose.position = point(position);
+    o.pose.pose.orientation = msg::Quaternion::from_yaw(yaw);
+    o.twist.twist.linear.x = speed;
+    o
+}
+
+/// BatteryState with state of charge `b` (the paper's b, as `percentage` ∈ [0, 1]).
+pub fn battery_msg(stamp: msg::Time, b: f64) -> msg::BatteryState {
+    msg::BatteryState {
+        header: header(stamp, BASE_FRAME),
+        voltage: f32::NAN,
+        temperature: f32::NAN,
+        current: f32::NAN,
+        charge: f32::NAN,
+        capacity: f32::NAN,
+        design_capacity: f32::NAN,
+        percentage: b as f32,
+        power_supply_status: 2, // DISCHARGING
+        power_supply_health: 0,
+        power_supply_technology: 0,
+        present: true,
+        ..Default::default()
+    }
+}
+
+/// PointStamped of the target.
+pub fn target_msg(stamp: msg::Time, p: &Point2<f64>) -> msg::PointStamped {
+    msg::PointStamped { header: header(stamp, MAP_FRAME), point: point(p) }
+}
+
+/// MissionState code of an outcome (`None`: running).
+pub fn outcome_code(o: Option<Outcome>) -> u8 {
+    match o {
+        None => msg::MissionState::RUNNING,
+        Some(Outcome::Success) => msg::MissionState::SUCCESS,
+        Some(Outcome::Collision) => msg::MissionState::COLLISION,
+        Some(Outcome::BatteryDepleted) => msg::MissionState::BATTERY_DEPLETED,
+        Some(Outcome::Timeout) => msg::MissionState::TIMEOUT,
+    }
+}
+
+/// The outcome of a MissionState code.
+pub fn outcome_from_code(c: u8) -> Result<Option<Outcome>, WireError> {
+    Ok(match c {
+        msg::MissionState::RUNNING => None,
+        msg::MissionState::SUCCESS => Some(Outcome::Success),
+        msg::MissionState::COLLISION => Some(Outcome::Collision),
+        msg::MissionState::BATTERY_DEPLETED => Some(Outcome::BatteryDepleted),
+        msg::MissionState::TIMEOUT => Some(Outcome::Timeout),
+        other => return Err(WireError::Inconsistent(format!("mission outcome code {other} is unknown"))),
+    })
+}
+
+/// MissionState of observation `o` in episode `episode`.
+pub fn mission_msg(stamp: msg::Time, episode: u32, o: &Observation, outcome: Option<Outcome>, ret: f64) -> msg::MissionState {
+    msg::MissionState {
+        header: header(stamp, MAP_FRAME),
+        episode,
+        step: o.step,
+        goals: o.goals.iter().map(point).collect(),
+        visited: o.visited.clone(),
+        terminal: point(&o.terminal),
+        has_target: o.target.is_some(),
+        target: o.target.as_ref().map(point).unwrap_or_default(),
+        outcome: outcome_code(outcome),
+        episode_return: ret,
+    }
+}
+
+/// OccupancyGrid of a world: 1 m cells, row-major from the corner at the origin, 0 free / 100
+/// occupied.
+pub fn map_msg(stamp: msg::Time, world: &World) -> msg::OccupancyGrid {
+    let n = world.grid.side();
+    let mut data = Vec::with_capacity(n * n);
+    for j in 0..n as i64 {
+        for i in 0..n as i64 {
+            data.push(if world.grid.is_occupied(i, j) { 100 } else { 0 });
+        }
+    }
+    msg::OccupancyGrid {
+        header: header(stamp, MAP_FRAME),
+        info: msg::MapMetaData { map_load_time: stamp, resolution: 1.0, width: n as u32, height: n as u32, origin: msg::Pose::default() },
+        data,
+    }
+}
+
+/// The observation the advisor and learner act on, from one step's messages.
+pub fn observation_from(scan: &msg::LaserScan, odom: &msg::Odometry, battery: &msg::BatteryState, mission: &msg::MissionState, common: &CommonParams) -> Result<Observation, WireError> {
+    let q = &odom.pose.pose.orientation;
+    for (field, v) in [("odom.orientation", q.x), ("odom.orientation", q.y), ("odom.orientation", q.z), ("odom.orientation", q.w)] {
+        finite(field, v)?;
+    }
+    if mission.goals.len() != mission.visited.len() {
+        return Err(WireError::Inconsistent(format!("mission has {} goals but {} visited flags", mission.goals.len(), mission.visited.len())));
+    }
+    let measurement = Measurement {
+        position: point2("odom.position", &odom.pose.pose.position)?,
+        heading: q.yaw(),
+        speed: finite("odom.twist.linear.x", odom.twist.twist.linear.x)?,
+        battery: finite("battery.percentage", f64::from(battery.percentage))?,
+        ranges: ranges_from_scan(scan, common)?,
+    };
+    let goals = mission.goals.iter().map(|g| point2("mission.goals", g)).collect::<Result<Vec<_>, _>>()?;
+    let target = if mission.has_target { Some(point2("mission.target", &mission.target)?) } else { None };
+    Ok(Observation {
+        step: mission.step,
+        measurement,
+        task: if mission.has_target { Task::MovingTarget } else { Task::MultiGoal },
+        goals,
+        visited: mission.visited.clone(),
+        terminal: point2("mission.terminal", &mission.terminal)?,
+        target,
+    })
+}
+
+fn regime_code(r: Regime) -> u8 {
+    match r {
+        Regime::Emergency => msg::Advice::EMERGENCY,
+        Regime::Avoidance => msg::Advice::AVOIDANCE,
+        Regime::Nominal => msg::Advice::NOMINAL,
+    }
+}
+
+fn ids(m: ActionMask) -> Vec<u8> {
+    m.ids().map(|i| i as u8).collect()
+}
+
+fn mask(field: &str, ids: &[u8], n_actions: usize) -> Result<ActionMask, WireError> {
+    let mut m = ActionMask::default();
+    for &i in ids {
+        if usize::from(i) >= n_actions {
+            return Err(WireError::Inconsistent(format!("advice.{field}: action id {i} is not below {n_actions}")));
+        }
+        m.insert(usize::from(i));
+    }
+    Ok(m)
+}
+
+/// The Advice message of `a` for step `step`.
+pub fn advice_msg(stamp: msg::Time, step: u32, a: &Advice) -> msg::Advice {
+    let f = &a.features;
+    msg::Advice {
+        header: header(stamp, MAP_FRAME),
+        step,
+        regime: regime_code(a.regime),
+        d_min: f.d_min,
+        advised_heading: a.advised_heading,
+        speed_cap: a.speed_cap,
+        sector_half_width: a.sector_half_width,
+        active_goal: point(&a.active_goal),
+        recommended: ids(a.recommended),
+        avoided: ids(a.avoided),
+        w_avoid: a.weights.avoid,
+        w_rec: a.weights.recommend,
+        w_exp: a.weights.explore,
+        nearest_bearing: f.nearest_bearing,
+        goal_bearing: f.goal_bearing,
+        goal_distance: f.goal_distance,
+        free_heading: f.free_heading,
+        repulsive_heading: f.repulsive_heading,
+        discrete_speed_cap: a.discrete_speed_cap,
+        active_goal_index: match a.active_goal_ref {
+            Some(GoalRef::Delivery(k)) => i32::try_from(k).unwrap_or(i32::MAX),
+            Some(GoalRef::Terminal) => -1,
+            None => -2,
+        },
+        goal_switched: a.goal_switched,
+    }
+}
+
+/// The core advice of an Advice message (the inverse of [`advice_msg`]).
+pub fn advice_from_msg(m: &msg::Advice, uav: &UavParams) -> Result<Advice, WireError> {
+    let n = 4 * usize::from(uav.discrete_speed_levels);
+    let regime = match m.regime {
+        msg::Advice::EMERGENCY => Regime::Emergency,
+        msg::Advice::AVOIDANCE => Regime::Avoidance,
+        msg::Advice::NOMINAL => Regime::Nominal,
+        other => return Err(WireError::Inconsistent(format!("advice regime code {other} is unknown"))),
+    };
+    for (field, v) in [
+        ("advice.d_min", m.d_min),
+        ("advice.advised_heading", m.advised_heading),
+        ("advice.speed_cap", m.speed_cap),
+        ("advice.sector_half_width", m.sector_half_width),
+        ("advice.w_avoid", m.w_avoid),
+        ("advice.w_rec", m.w_rec),
+        ("advice.w_exp", m.w_exp),
+    ] {
+        finite(field, v)?;
+    }
+    Ok(Advice {
+        features: Features {
+            d_min: m.d_min,
+            nearest_bearing: m.nearest_bearing,
+            goal_bearing: m.goal_bearing,
+            goal_distance: m.goal_distance,
+            free_heading: m.free_heading,
+            repulsive_heading: m.repulsive_heading,
+        },
+        regime,
+        active_goal: point2("advice.active_goal", &m.active_goal)?,
+        active_goal_ref: match m.active_goal_index {
+            -2 => None,
+            -1 => Some(GoalRef::Terminal),
+            k => Some(GoalRef::Delivery(usize::try_from(k).map_err(|_| WireError::Inconsistent(format!("advice.active_goal_index {k}")))?)),
+        },
+        goal_switched: m.goal_switched,
+        advised_heading: m.advised_heading,
+        speed_cap: m.speed_cap,
+        discrete_speed_cap: m.discrete_speed_cap,
+        sector_half_width: m.sector_half_width,
+        weights: Weights { avoid: m.w_avoid, recommend: m.w_rec, explore: m.w_exp },
+        recommended: mask("recommended", &m.recommended, n)?,
+        avoided: mask("avoided", &m.avoided, n)?,
+    })
+}
+
+/// A yaw rate `w` with `w·Δt == turn` exactly when such a float is within a few ulps of
+/// `turn/Δt` (always for a power-of-two Δt), else the nearest one.
+fn yaw_rate_for(turn: f64, dt: f64) -> f64 {
+    let w = turn / dt;
+    if w * dt == turn || !w.is_finite() || w == 0.0 {
+        return w;
+    }
+    let mut up = w;
+    let mut down = w;
+    for _ in 0..8 {
+        up = up.next_up();
+        down = down.next_down();
+        for c in [up, down] {
+            if c * dt == turn {
+                return c;
+            }
+        }
+    }
+    w
+}
+
+/// The `cmd_vel` of an action taken at true yaw `yaw` (the stamp is the observation's).
+pub fn cmd_msg(stamp: msg::Time, action: &Action, yaw: f64, uav: &UavParams) -> msg::TwistStamped {
+    let dt = uav.time_step_s;
+    let mut t = msg::TwistStamped::default();
+    t.header.stamp = stamp;
+    match action {
+        Action::Continuous(c) => {
+            t.header.frame_id = BASE_FRAME.to_string();
+            t.twist.linear.x = c.speed_mps;
+            t.twist.angular.z = yaw_rate_for(c.yaw_change_rad, dt);
+        }
+        Action::Discrete(d) => {
+            t.header.frame_id = MAP_FRAME.to_string();
+            let v = d.speed(uav);
+            let (vx, vy) = match d.direction {
+                Cardinal::Up => (0.0, v),
+                Cardinal::Down => (0.0, -v),
+                Cardinal::Left => (-v, 0.0),
+                Cardinal::Right => (v, 0.0),
+            };
+            t.twist.linear.x = vx;
+            t.twist.linear.y = vy;
+            t.twist.angular.z = angle::diff(d.direction.heading(), yaw) / dt;
+        }
+    }
+    t
+}
+
+fn nearest_cardinal(heading: f64) -> Cardinal {
+    let mut best = Cardinal::ALL[0];
+    for c in Cardinal::ALL {
+        if angle::distance(c.heading(), heading) < angle::distance(best.heading(), heading) {
+            best = c;
+        }
+    }
+    best
+}
+
+/// The action a `cmd_vel` commands at true yaw `yaw` (module docs give the rules).
+pub fn action_from_cmd(t: &msg::TwistStamped, yaw: f64, uav: &UavParams) -> Result<Action, WireError> {
+    let dt = uav.time_step_s;
+    let tw = &t.twist;
+    for (field, v) in [
+        ("linear.x", tw.linear.x),
+        ("linear.y", tw.linear.y),
+        ("linear.z", tw.linear.z),
+        ("angular.x", tw.angular.x),
+        ("angular.y", tw.angular.y),
+        ("angular.z", tw.angular.z),
+    ] {
+        finite(field, v)?;
+    }
+    let vmax = uav.v_max_mps;
+    match t.header.frame_id.as_str() {
+        BASE_FRAME => {
+            let (v, turn) = (tw.linear.x, tw.angular.z * dt);
+            let max_turn = uav.yaw_change_max_rad();
+            if !(-BOUND_EPS..=vmax + BOUND_EPS).contains(&v) {
+                return Err(WireError::OutOfBounds { field: "linear.x", value: v, min: 0.0, max: vmax });
+            }
+            if turn.abs() > max_turn + BOUND_EPS {
+                return Err(WireError::OutOfBounds { field: "angular.z", value: tw.angular.z, min: -max_turn / dt, max: max_turn / dt });
+            }
+            if tw.linear.y != 0.0 || tw.linear.z != 0.0 {
+                return Err(WireError::OutOfBounds { field: "linear.y/z", value: tw.linear.y.abs().max(tw.linear.z.abs()), min: 0.0, max: 0.0 });
+            }
+            Ok(Action::Continuous(ContinuousAction { speed_mps: v.clamp(0.0, vmax), yaw_change_rad: turn.clamp(-max_turn, max_turn) }))
+        }
+        MAP_FRAME => {
+            let (vx, vy) = (tw.linear.x, tw.linear.y);
+            let not = || WireError::NotDiscrete { vx, vy };
+            let (direction, speed) = match (vx == 0.0, vy == 0.0) {
+                (true, true) => (nearest_cardinal(yaw + tw.angular.z * dt), 0.0),
+                (false, true) => (if vx > 0.0 { Cardinal::Right } else { Cardinal::Left }, vx.abs()),
+                (true, false) => (if vy > 0.0 { Cardinal::Up } else { Cardinal::Down }, vy.abs()),
+                (false, false) => return Err(not()),
+            };
+            let step = uav.speed_level_step_mps();
+            let level = (speed / step).round();
+            if (speed - level * step).abs() > BOUND_EPS || level >= f64::from(uav.discrete_speed_levels) {
+                return Err(not());
+            }
+            Ok(Action::Discrete(DiscreteAction { direction, level: level as u8 }))
+        }
+        other => Err(WireError::Frame(other.to_string())),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn uav() -> UavParams {
+        UavParams { v_max_mps: 4.0, yaw_change_max_deg: 30.0, time_step_s: 0.5, body_radius_m: 0.25, discrete_speed_levels: 5 }
+    }
+
+    /// Env observations and advisor advice survive the messages bit for bit, for both missions.
+    #[test]
+    fn observations_and_advice_round_trip_exactly() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
+        let mut p = sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap();
+        for task in [Task::MultiGoal, Task::MovingTarget] {
+            p.simulator.scenario.task = task;
+            let mut env = sarcoach_sim::Env::new(p.common.clone(), p.simulator.clone()).unwrap();
+            let mut advisor = sarcoach_advisor::Advisor::new(p.advisor.clone(), p.common.clone()).unwrap();
+            let mut obs = env.reset(11).unwrap();
+            for k in 0..60u64 {
+                let t = stamp(k, p.common.uav.time_step_s);
+                let m = &obs.measurement;
+                let back = observation_from(
+                    &scan_msg(t, m, &p.common),
+                    &odom_msg(t, &m.position, env.yaw().unwrap(), m.speed),
+                    &battery_msg(t, m.battery),
+                    &mission_msg(t, 0, &obs, None, 0.0),
+                    &p.common,
+                )
+                .unwrap();
+                assert_eq!(back, obs, "{task:?} step {k}");
+                let advice = advisor.advise(&obs.measurement, &obs.task_view());
+                assert_eq!(advice_from_msg(&advice_msg(t, obs.step, &advice), &p.common.uav).unwrap(), advice);
+                let action = advisor.act(&advice, &obs.measurement, sarcoach_core::ActionSpace::Continuous);
+                let step = env.step(&action).unwrap();
+                if step.info.outcome.is_some() {
+                    break;
+                }
+                obs = step.observation;
+            }
+        }
+    }
+
+    #[test]
+    fn stamps_are_exact_multiples_of_the_step() {
+        assert_eq!(stamp(3, 0.5), msg::Time { sec: 1, nanosec: 500_000_000 });
+        assert_eq!(stamp(7, 0.1), msg::Time { sec: 0, nanosec: 700_000_000 });
+        assert_ne!(stamp(8, 0.5), stamp(9, 0.5));
+    }
+
+    #[test]
+    fn every_discrete_action_round_trips_from_any_yaw() {
+        let u = uav();
+        for yaw in [-3.0, -1.0, 0.0, 0.7, 3.1] {
+            for d in DiscreteAction::all(5) {
+                let a = Action::Discrete(d);
+                let t = cmd_msg(stamp(1, 0.5), &a, yaw, &u);
+                assert_eq!(t.header.frame_id, "map");
+                assert_eq!(action_from_cmd(&t, yaw, &u).unwrap(), a, "{d:?} at yaw {yaw}");
+            }
+        }
+    }
+
+    #[test]
+    fn continuous_actions_round_trip_bit_for_bit_for_power_of_two_steps() {
+        let mut u = uav();
+        for dt in [0.5, 0.25, 1.0] {
+            u.time_step_s = dt;
+            for k in -100..=100 {
+                let c = ContinuousAction { speed_mps: (k + 100) as f64 * 0.0199, yaw_change_rad: k as f64 * 0.005_235_987 };
+                let a = Action::Continuous(c);
+                let t = cmd_msg(stamp(1, dt), &a, 0.3, &u);
+                assert_eq!(t.header.frame_id, "base_link");
+                assert_eq!(action_from_cmd(&t, 0.3, &u).unwrap(), a, "dt {dt}, {c:?}");
+            }
+        }
+        // Other steps: within one ulp of the yaw change.
+        for dt in [0.1, 0.3] {
+            u.time_step_s = dt;
+            for k in -100..=100 {
+                let c = ContinuousAction { speed_mps: 1.0, yaw_change_rad: k as f64 * 0.005_235_987 };
+                let Action::Continuous(back) = action_from_cmd(&cmd_msg(stamp(1, dt), &Action::Continuous(c), 0.0, &u), 0.0, &u).unwrap() else { panic!() };
+                assert!((back.yaw_change_rad - c.yaw_change_rad).abs() <= f64::EPSILON * c.yaw_change_rad.abs(), "dt {dt}, {c:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn bad_commands_are_errors() {
+        let u = uav();
+        let cmd = |frame: &str, vx: f64, vy: f64, wz: f64| {
+            let mut t = msg::TwistStamped::default();
+            t.header.frame_id = frame.into();
+            t.twist.linear.x = vx;
+            t.twist.linear.y = vy;
+            t.twist.angular.z = wz;
+            action_from_cmd(&t, 0.0, &u)
+        };
+        assert!(matches!(cmd("base_link", f64::NAN, 0.0, 0.0), Err(WireError::NonFinite { .. })));
+        assert!(matches!(cmd("base_link", 4.5, 0.0, 0.0), Err(WireError::OutOfBounds { field: "linear.x", .. })));
+        assert!(matches!(cmd("base_link", 1.0, 0.0, 2.0), Err(WireError::OutOfBounds { field: "angular.z", .. })));
+        assert!(matches!(cmd("map", 1.0, 1.0, 0.0), Err(WireError::NotDiscrete { .. })));
+        assert!(matches!(cmd("map", 1.5, 0.0, 0.0), Err(WireError::NotDiscrete { .. })));
+        assert!(matches!(cmd("map", 5.0, 0.0, 0.0), Err(WireError::NotDiscrete { .. })));
+        assert!(matches!(cmd("odom", 1.0, 0.0, 0.0), Err(WireError::Frame(_))));
+        // Level 0 keeps the direction given by the yaw rate: a quarter turn left from east is up.
+        assert_eq!(cmd("map", 0.0, 0.0, std::f64::consts::FRAC_PI_2 / 0.5).unwrap(), Action::Discrete(DiscreteAction { direction: Cardinal::Up, level: 0 }));
+    }
+}

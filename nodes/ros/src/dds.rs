@@ -1,0 +1,176 @@
+//! The DDS side of a node: participant (domain from `ROS_DOMAIN_ID`, loopback only under
+//! `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST` or `ROS_LOCALHOST_ONLY=1`), the ros2-client node with
+//! its parameters declared and its spinner on a thread, topic names resolved against the
+//! namespace and remappings, the QoS profiles of the graph, and shutdown on SIGINT/SIGTERM.
+
+use crate::rosargs::RosArgs;
+use anyhow::{anyhow, bail, Context as _, Result};
+use ros2_client::dds::rustdds;
+use ros2_client::{Context, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue, Publisher, Subscription};
+use sarcoach_msgs::Message;
+use serde_yaml_ng::{Mapping, Value};
+use std::net::{IpAddr, Ipv4Addr};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+pub use ros2_client::QosProfile;
+
+/// The QoS of sensor topics: best effort, deep KeepLast.
+pub fn sensor_qos(depth: usize) -> QosProfile {
+    QosProfile::subscription_default().history(ros2_client::qos::History::KeepLast { depth })
+}
+
+/// The QoS of commands, advice and mission state: reliable, deep KeepLast.
+pub fn reliable_qos(depth: usize) -> QosProfile {
+    QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth })
+}
+
+/// The QoS of the map: reliable, transient local, the latest one.
+pub fn latched_qos() -> QosProfile {
+    QosProfile::publisher_default().durability(ros2_client::qos::Durability::TransientLocal).history(ros2_client::qos::History::KeepLast { depth: 1 })
+}
+
+/// The DDS domain: `ROS_DOMAIN_ID` (0–232), else 0.
+pub fn domain_id() -> Result<u16> {
+    match std::env::var("ROS_DOMAIN_ID") {
+        Err(_) => Ok(0),
+        Ok(s) if s.trim().is_empty() => Ok(0),
+        Ok(s) => match s.trim().parse::<u16>() {
+            Ok(d) if d <= 232 => Ok(d),
+            _ => bail!("ROS_DOMAIN_ID={s}: expected an integer in 0..=232"),
+        },
+    }
+}
+
+/// Whether discovery and data must stay on this host.
+pub fn localhost_only() -> Result<bool> {
+    if let Ok(r) = std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE") {
+        return match r.trim() {
+            "LOCALHOST" | "OFF" => Ok(true),
+            "SUBNET" | "SYSTEM_DEFAULT" | "" => Ok(false),
+            other => bail!("ROS_AUTOMATIC_DISCOVERY_RANGE={other}: expected LOCALHOST, SUBNET, OFF or SYSTEM_DEFAULT"),
+        };
+    }
+    Ok(std::env::var("ROS_LOCALHOST_ONLY").is_ok_and(|v| v.trim() == "1"))
+}
+
+/// Set by SIGINT/SIGTERM.
+pub fn shutdown_flag() -> Result<Arc<AtomicBool>> {
+    let flag = Arc::new(AtomicBool::new(false));
+    let f = flag.clone();
+    ctrlc::set_handler(move || f.store(true, Ordering::SeqCst)).context("installing the SIGINT/SIGTERM handler")?;
+    Ok(flag)
+}
+
+fn flatten(prefix: &str, m: &Mapping, out: &mut Vec<(String, ParameterValue)>) {
+    for (k, v) in m {
+        let Some(k) = k.as_str() else { continue };
+        let name = if prefix.is_empty() { k.to_string() } else { format!("{prefix}.{k}") };
+        let value = match v {
+            Value::Mapping(m) => {
+                flatten(&name, m, out);
+                continue;
+            }
+            Value::Bool(b) => ParameterValue::Boolean(*b),
+            Value::Number(n) if n.is_i64() || n.is_u64() => ParameterValue::Integer(n.as_i64().unwrap_or(i64::MAX)),
+            Value::Number(n) => ParameterValue::Double(n.as_f64().unwrap_or(f64::NAN)),
+            Value::String(s) => ParameterValue::String(s.clone()),
+            other => ParameterValue::String(serde_yaml_ng::to_string(other).unwrap_or_default().trim().to_string()),
+        };
+        out.push((name, value));
+    }
+}
+
+/// A running ROS 2 node.
+pub struct RosNode {
+    /// The ros2-client node (drop before the context).
+    pub node: Node,
+    context: Context,
+    ros: RosArgs,
+    spinner: Option<std::thread::JoinHandle<()>>,
+}
+
+impl RosNode {
+    /// Creates the participant and the node `default_name` (or `-r __node:=`), declares the
+    /// parameters of `tree` (dotted names, as `ros2 param list` would show them) and starts its
+    /// spinner.
+    pub fn start(default_name: &str, ros: &RosArgs, tree: &Mapping) -> Result<Self> {
+        let domain = domain_id()?;
+        let mut builder = rustdds::DomainParticipantBuilder::new(domain);
+        if localhost_only()? {
+            builder = builder.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
+        }
+        let participant = builder.build().map_err(|e| anyhow!("creating the DDS participant on domain {domain}: {e:?}"))?;
+        let context = Context::from_domain_participant(participant).map_err(|e| anyhow!("creating the ROS 2 context: {e:?}"))?;
+        let ns = ros.namespace.clone().unwrap_or_else(|| "/".into());
+        let name = ros.node_name.clone().unwrap_or_else(|| default_name.to_string());
+        let node_name = NodeName::new(&ns, &name).map_err(|e| anyhow!("node name {ns} {name}: {e:?}"))?;
+        let mut params = Vec::new();
+        flatten("", tree, &mut params);
+        let mut options = NodeOptions::new().enable_rosout(false).start_parameter_services(true);
+        for (k, v) in params {
+            options = options.declare_parameter(&k, v);
+        }
+        let mut node = context.new_node(node_name, options).map_err(|e| anyhow!("creating node {name}: {e:?}"))?;
+        let spinner = node.spinner().map_err(|e| anyhow!("starting the spinner of {name}: {e:?}"))?;
+        let handle = std::thread::Builder::new()
+            .name("ros-spinner".into())
+            .spawn(move || {
+                if let Err(e) = futures::executor::block_on(spinner.spin()) {
+                    tracing::warn!("spinner stopped: {e:?}");
+                }
+            })
+            .context("spawning the spinner thread")?;
+        Ok(Self { node, context, ros: ros.clone(), spinner: Some(handle) })
+    }
+
+    /// The absolute name of `topic` after namespacing and remapping.
+    pub fn topic_name(&self, topic: &str) -> String {
+        self.ros.resolve_topic(topic)
+    }
+
+    fn topic<M: Message>(&mut self, topic: &str, qos: &QosProfile) -> Result<rustdds::Topic> {
+        let full = self.topic_name(topic);
+        let name = Name::parse(&full).map_err(|e| anyhow!("topic {full}: {e:?}"))?;
+        self.node
+            .create_topic(&name, MessageTypeName::new(M::PACKAGE, M::NAME), qos)
+            .map_err(|e| anyhow!("creating topic {full}: {e:?}"))
+    }
+
+    /// A publisher of `M` on `topic`.
+    pub fn publisher<M: Message>(&mut self, topic: &str, qos: QosProfile) -> Result<Publisher<M>> {
+        let t = self.topic::<M>(topic, &qos)?;
+        self.node.create_publisher(&t, Some(qos)).map_err(|e| anyhow!("publisher on {}: {e:?}", self.topic_name(topic)))
+    }
+
+    /// A subscription to `M` on `topic`.
+    pub fn subscription<M: Message + 'static>(&mut self, topic: &str, qos: QosProfile) -> Result<Subscription<M>> {
+        let t = self.topic::<M>(topic, &qos)?;
+        self.node.create_subscription(&t, Some(qos)).map_err(|e| anyhow!("subscription to {}: {e:?}", self.topic_name(topic)))
+    }
+
+    /// Stops the spinner, then drops the node, then the context (the order ROS 2 peers need to
+    /// see the node leave at once). Publishers and subscriptions must be dropped before.
+    pub fn shutdown(mut self) {
+        self.node.stop_spinner();
+        if let Some(h) = self.spinner.take() {
+            let _ = h.join();
+        }
+        let RosNode { node, context, .. } = self;
+        drop(node);
+        drop(context);
+    }
+}
+
+/// Logs to stderr; `RUST_LOG` overrides the default filter (which hides rustdds's loopback-only
+/// warnings, ../shared/notes/dds.md).
+pub fn init_logging(level: Option<&str>) {
+    let default = format!("{},rustdds=error,ros2_client=error", level.unwrap_or("info"));
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default));
+    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_target(false).try_init();
+}
+
+/// Whether shutdown was requested.
+pub fn stopping(flag: &AtomicBool) -> bool {
+    flag.load(Ordering::SeqCst)
+}

@@ -1,0 +1,12 @@
+//! `sarcoach-ros`: the sarcoach node graph over DDS (ros2-client + rustdds, no ROS installation):
+//! the simulator, advisor and learner-controller nodes and the bag recorder, each its own binary
+//! (`src/bin/`). A node parses its arguments, loads its parameters, translates messages to and
+//! from core types ([`convert`]) and keeps time; the world, the advisor's rules and the learning
+//! are the same library calls the in-process harness makes.
+
+pub mod app;
+pub mod convert;
+pub mod dds;
+pub mod rosargs;
+pub mod settings;
+pub mod sync;

@@ -1,0 +1,286 @@
+//! Parameters of a node: the shipped files (`params/*.yaml`, ROS 2 layout) merged with
+//! `--params-file` files and `-p name:=value` overrides, the way ROS 2 merges them, then checked
+//! by the same typed loader as the in-process harness (`sarcoach-config`). The `graph` keys of
+//! `params/graph.yaml` say how the graph runs and are split off into [`Graph`].
+//!
+//! Files given with `--params-file` may only set keys that exist in the shipped files (an unknown
+//! key is an error naming the file and the key); `-p` names a key of the node's own block or,
+//! failing that, of `/**`.
+
+use crate::rosargs::RosArgs;
+use anyhow::{anyhow, bail, Context, Result};
+use sarcoach_config::Params;
+use serde::Deserialize;
+use serde_yaml_ng::{Mapping, Value};
+use std::path::{Path, PathBuf};
+
+/// How the simulator advances.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Mode {
+    /// One step per command stamped with the current step (reproducible).
+    Lockstep,
+    /// Fixed rate with the latest command and a watchdog.
+    Realtime,
+}
+
+/// Settings every node shares (`/**`).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Shared {
+    /// Run seed.
+    pub seed: u64,
+    /// Episodes to run (0: until stopped).
+    pub episodes: u64,
+    /// KeepLast depth of every subscription.
+    pub history_depth: usize,
+}
+
+/// The simulator's graph settings.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulatorGraph {
+    /// Shared settings.
+    #[serde(flatten)]
+    pub shared: Shared,
+    /// Lockstep or realtime.
+    pub mode: Mode,
+    /// Realtime step rate, Hz.
+    pub rate_hz: f64,
+    /// Realtime watchdog, ms.
+    pub watchdog_ms: u64,
+    /// Lockstep republish period, ms.
+    pub resend_ms: u64,
+    /// Lockstep: seconds to wait for a first command.
+    pub startup_timeout_s: f64,
+}
+
+/// The learner-controller's graph settings.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LearnerGraph {
+    /// Shared settings.
+    #[serde(flatten)]
+    pub shared: Shared,
+    /// Method (as `sarcoach --method`).
+    pub method: String,
+    /// Exploration on.
+    pub explore: bool,
+    /// Online updates on.
+    pub learning: bool,
+    /// Checkpoint period in episodes (0: at shutdown only).
+    pub save_every_episodes: u64,
+}
+
+/// Graph settings of nodes with nothing beyond the shared ones (advisor, recorder).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlainGraph {
+    /// Shared settings.
+    #[serde(flatten)]
+    pub shared: Shared,
+}
+
+/// Everything a node was configured with.
+#[derive(Debug, Clone)]
+pub struct Loaded<G> {
+    /// The experiment parameters (the same struct the harness uses).
+    pub params: Params,
+    /// The graph settings of this node.
+    pub graph: G,
+    /// The merged tree of this node's block (for `ros2 param`-style declaration and the logs).
+    pub node_tree: Mapping,
+    /// Files read, in order.
+    pub files: Vec<PathBuf>,
+}
+
+const SHIPPED: [&str; 5] = ["common.yaml", "simulator.yaml", "advisor.yaml", "learner.yaml", "graph.yaml"];
+const WILDCARD: &str = "/**";
+
+fn merge(dst: &mut Mapping, src: Mapping, strict: bool, origin: &Path, prefix: &str) -> Result<()> {
+    for (k, v) in src {
+        let key = k.as_str().ok_or_else(|| anyhow!("{}: key {k:?} under `{prefix}` is not a string", origin.display()))?.to_string();
+        let path = if prefix.is_empty() { key.clone() } else { format!("{prefix}.{key}") };
+        match (dst.get_mut(&k), v) {
+            (Some(Value::Mapping(d)), Value::Mapping(s)) => merge(d, s, strict, origin, &path)?,
+            (Some(_), _) if !strict => bail!("{}: `{path}` is already set by another shipped file", origin.display()),
+            (None, _) if strict => bail!("{}: unknown parameter `{path}`", origin.display()),
+            (_, v) => {
+                dst.insert(k, v);
+            }
+        }
+    }
+    Ok(())
+}
+
+fn read_blocks(path: &Path) -> Result<Vec<(String, Mapping)>> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read parameter file {}", path.display()))?;
+    let doc: Mapping = serde_yaml_ng::from_str(&text).with_context(|| format!("{}: not a ROS 2 parameter file", path.display()))?;
+    let mut out = Vec::new();
+    for (node, block) in doc {
+        let node = node.as_str().ok_or_else(|| anyhow!("{}: a node name that is not a string", path.display()))?.to_string();
+        let Value::Mapping(mut block) = block else { bail!("{}: `{node}` is not a mapping", path.display()) };
+        let params = block.remove("ros__parameters").ok_or_else(|| anyhow!("{}: `{node}` has no `ros__parameters`", path.display()))?;
+        if let Some((k, _)) = block.into_iter().next() {
+            bail!("{}: `{node}.{}`: only `ros__parameters` may appear under a node", path.display(), k.as_str().unwrap_or("?"));
+        }
+        let Value::Mapping(params) = params else { bail!("{}: `{node}.ros__parameters` is not a mapping", path.display()) };
+        out.push((node, params));
+    }
+    Ok(out)
+}
+
+fn lookup<'a>(m: &'a mut Mapping, dotted: &str) -> Option<&'a mut Value> {
+    let mut parts = dotted.split('.');
+    let mut cur = m.get_mut(parts.next()?)?;
+    for p in parts {
+        cur = match cur {
+            Value::Mapping(m) => m.get_mut(p)?,
+            _ => return None,
+        };
+    }
+    Some(cur)
+}
+
+/// Loads the parameters of node `node` (its block name: `simulator`, `advisor`, `learner` or
+/// `recorder`) from `dir` (the shipped files) and the ROS arguments.
+pub fn load<G: for<'de> Deserialize<'de>>(node: &str, dir: &Path, ros: &RosArgs) -> Result<Loaded<G>> {
+    let mut tree: Vec<(String, Mapping)> = Vec::new();
+    let mut files = Vec::new();
+    let block = |tree: &mut Vec<(String, Mapping)>, name: &str| -> usize {
+        match tree.iter().position(|(n, _)| n == name) {
+            Some(i) => i,
+            None => {
+                tree.push((name.to_string(), Mapping::new()));
+                tree.len() - 1
+            }
+        }
+    };
+    for f in SHIPPED {
+        let path = dir.join(f);
+        for (n, m) in read_blocks(&path)? {
+            let i = block(&mut tree, &n);
+            merge(&mut tree[i].1, m, false, &path, "")?;
+        }
+        files.push(path);
+    }
+    for path in &ros.params_files {
+        for (n, m) in read_blocks(path)? {
+            let Some(i) = tree.iter().position(|(b, _)| *b == n) else {
+                bail!("{}: unknown node block `{n}` (known: {})", path.display(), tree.iter().map(|(b, _)| b.as_str()).collect::<Vec<_>>().join(", "));
+            };
+            merge(&mut tree[i].1, m, true, path, "")?;
+        }
+        files.push(path.clone());
+    }
+    for (name, text) in &ros.params {
+        let value: Value = serde_yaml_ng::from_str(text).with_context(|| format!("-p {name}:={text}: not a YAML value"))?;
+        let mut set = false;
+        for b in [node, WILDCARD] {
+            if let Some(i) = tree.iter().position(|(n, _)| n == b) {
+                if let Some(slot) = lookup(&mut tree[i].1, name) {
+                    if slot.is_mapping() {
+                        bail!("-p {name}:=…: `{name}` is a group of parameters, not one");
+                    }
+                    *slot = value.clone();
+                    set = true;
+                    break;
+                }
+            }
+        }
+        if !set {
+            bail!("-p {name}:={text}: node `{node}` has no parameter `{name}`");
+        }
+    }
+    // Split off the graph settings: `/**` first, then the node's own.
+    let mut graph = Mapping::new();
+    for (n, m) in tree.iter_mut() {
+        if let Some(g) = m.remove("graph") {
+            if n == WILDCARD || n == node {
+                let Value::Mapping(g) = g else { bail!("`{n}.graph` is not a mapping") };
+                merge(&mut graph, g, false, Path::new("params/graph.yaml"), "graph")?;
+            }
+        }
+    }
+    let label = std::iter::once(format!("{}/*.yaml", dir.display()))
+        .chain(ros.params_files.iter().map(|p| format!("--params-file {}", p.display())))
+        .chain(ros.params.iter().map(|(k, v)| format!("-p {k}:={v}")))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let graph: G = serde_yaml_ng::from_value(Value::Mapping(graph.clone())).with_context(|| format!("graph settings of `{node}` ({label})"))?;
+    let node_tree = tree.iter().find(|(n, _)| n == node).map(|(_, m)| m.clone()).unwrap_or_default();
+    let mut doc = Mapping::new();
+    for (n, m) in tree {
+        if !m.is_empty() {
+            let mut b = Mapping::new();
+            b.insert("ros__parameters".into(), Value::Mapping(m));
+            doc.insert(n.into(), Value::Mapping(b));
+        }
+    }
+    let text = serde_yaml_ng::to_string(&doc)?;
+    let params = sarcoach_config::parse(&[(PathBuf::from(format!("`{node}` ({label})")), text)])?;
+    Ok(Loaded { params, graph, node_tree, files })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rosargs::split;
+
+    fn shipped() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params")
+    }
+
+    fn ros(s: &str) -> RosArgs {
+        split(s.split_whitespace().map(String::from)).unwrap().1
+    }
+
+    #[test]
+    fn shipped_files_load_for_every_node() {
+        let s: Loaded<SimulatorGraph> = load("simulator", &shipped(), &RosArgs::default()).unwrap();
+        assert_eq!(s.graph.mode, Mode::Lockstep);
+        assert_eq!(s.params.common.lidar.num_rays, 36);
+        let l: Loaded<LearnerGraph> = load("learner", &shipped(), &RosArgs::default()).unwrap();
+        assert_eq!(l.graph.method, "hsac");
+        assert_eq!(l.graph.shared.seed, s.graph.shared.seed);
+        let _: Loaded<PlainGraph> = load("advisor", &shipped(), &RosArgs::default()).unwrap();
+    }
+
+    #[test]
+    fn overrides_reach_own_block_then_wildcard() {
+        let s: Loaded<SimulatorGraph> = load(
+            "simulator",
+            &shipped(),
+            &ros("--ros-args -p world.obstacle_density:=0.3 -p uav.v_max_mps:=5.0 -p graph.mode:=realtime -p graph.seed:=7"),
+        )
+        .unwrap();
+        assert_eq!(s.params.simulator.world.obstacle_density, 0.3);
+        assert_eq!(s.params.common.uav.v_max_mps, 5.0);
+        assert_eq!(s.graph.mode, Mode::Realtime);
+        assert_eq!(s.graph.shared.seed, 7);
+    }
+
+    #[test]
+    fn bad_overrides_are_named() {
+        let e = |a: &str| load::<SimulatorGraph>("simulator", &shipped(), &ros(a)).unwrap_err().to_string();
+        assert!(e("--ros-args -p world.obstacle_densty:=0.3").contains("no parameter `world.obstacle_densty`"));
+        assert!(e("--ros-args -p world:=0.3").contains("group of parameters"));
+        let msg = format!("{:#}", load::<SimulatorGraph>("simulator", &shipped(), &ros("--ros-args -p world.obstacle_density:=0.9")).unwrap_err());
+        assert!(msg.contains("obstacle_density"), "{msg}");
+        let msg = format!("{:#}", load::<SimulatorGraph>("simulator", &shipped(), &ros("--ros-args -p graph.mode:=fast")).unwrap_err());
+        assert!(msg.contains("mode") || msg.contains("fast"), "{msg}");
+    }
+
+    #[test]
+    fn params_files_merge_and_reject_unknown_keys() {
+        let dir = tempfile::tempdir().unwrap();
+        let good = dir.path().join("good.yaml");
+        std::fs::write(&good, "simulator:\n  ros__parameters:\n    world:\n      obstacle_density: 0.1\n").unwrap();
+        let bad = dir.path().join("bad.yaml");
+        std::fs::write(&bad, "simulator:\n  ros__parameters:\n    world:\n      obstacle_densit: 0.1\n").unwrap();
+        let s: Loaded<SimulatorGraph> = load("simulator", &shipped(), &ros(&format!("--ros-args --params-file {}", good.display()))).unwrap();
+        assert_eq!(s.params.simulator.world.obstacle_density, 0.1);
+        let e = load::<SimulatorGraph>("simulator", &shipped(), &ros(&format!("--ros-args --params-file {}", bad.display()))).unwrap_err().to_string();
+        assert!(e.contains("bad.yaml") && e.contains("world.obstacle_densit"), "{e}");
+    }
+}

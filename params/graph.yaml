@@ -1,0 +1,24 @@
+# How the node graph runs — modes, rates, queue depths, episode counts — not what it computes.
+# Each node merges its block here with its block in the other files (and `/**` into every node);
+# set any of these with `--ros-args -p graph.KEY:=VALUE`. Sources: "design" = docs/design.md.
+/**:
+  ros__parameters:
+    graph:
+      seed: 0                    # run seed: episode i flies world_seed(seed, i), as `sarcoach train` (§G2)
+      episodes: 3                # episodes to run, then the simulator and learner exit (0: until stopped)
+      history_depth: 1000        # KeepLast depth of every subscription; rustdds keeps 64 otherwise (§G3)
+simulator:
+  ros__parameters:
+    graph:
+      mode: lockstep             # lockstep: one step per command stamped with that step; realtime: fixed rate (§G1)
+      rate_hz: 20.0              # realtime step rate, Hz
+      watchdog_ms: 250           # realtime: no valid command for this long → hold position, log it (§G4)
+      resend_ms: 200             # lockstep: republish the current step when no command has come (§G1)
+      startup_timeout_s: 30.0    # lockstep: give up if no command ever comes
+learner:
+  ros__parameters:
+    graph:
+      method: hsac               # dqn | hdqn | hdqn-no-maer | sac | hsac | hsac-no-maer | advisor-only
+      explore: true              # ε-greedy / stochastic actions (false: greedy deployment)
+      learning: true             # online updates
+      save_every_episodes: 0     # also checkpoint every this many episodes (0: only at shutdown)
