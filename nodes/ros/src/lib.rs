@@ -5,6 +5,7 @@
 //! are the same library calls the in-process harness makes.
 
 pub mod app;
+pub mod bag;
 pub mod convert;
 pub mod dds;
 pub mod rosargs;

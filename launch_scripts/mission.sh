@@ -1,0 +1,141 @@
+#!/usr/bin/env bash
+# Starts the sarcoach node graph — simulator, advisor, learner-controller (and, with --bag, the
+# bag recorder) — as separate processes talking over DDS, for one mission and method. Stops every
+# child cleanly on Ctrl-C or as soon as one of them fails; exits non-zero on failure.
+#
+#   launch_scripts/mission.sh [--task moving-target|multi-goal] [--method hsac] [--density 0.2]
+#       [--target-speed 2] [--mode lockstep|realtime] [--episodes 3] [--seed 0] [--ns /uav1]
+#       [--load CKPT] [--save DIR] [--bag DIR] [--run-dir DIR] [--no-isolate] [-- ROS-ARGS…]
+#
+# Network: discovery stays on this host (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless set).
+# Run as root, the graph also runs inside a private network namespace with only loopback, so
+# nothing can leave the machine; --no-isolate joins the host network instead (to reach a real
+# vehicle or a ros2 CLI in another shell — then set ROS_AUTOMATIC_DISCOVERY_RANGE yourself).
+set -euo pipefail
+
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+root="$(dirname "$here")"
+
+task=moving-target method=hsac density=0.2 target_speed=2.0 mode=lockstep episodes=3 seed=0
+ns="" load="" save="" bag="" run_dir="" isolate=auto extra=()
+usage() { sed -n '2,15p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+while [ $# -gt 0 ]; do
+    case "$1" in
+        --task) task="$2"; shift 2 ;;
+        --method) method="$2"; shift 2 ;;
+        --density) density="$2"; shift 2 ;;
+        --target-speed) target_speed="$2"; shift 2 ;;
+        --mode) mode="$2"; shift 2 ;;
+        --episodes) episodes="$2"; shift 2 ;;
+        --seed) seed="$2"; shift 2 ;;
+        --ns) ns="$2"; shift 2 ;;
+        --load) load="$2"; shift 2 ;;
+        --save) save="$2"; shift 2 ;;
+        --bag) bag="$2"; shift 2 ;;
+        --run-dir) run_dir="$2"; shift 2 ;;
+        --no-isolate) isolate=no; shift ;;
+        --isolated) isolate=inside; shift ;;
+        -h|--help) usage; exit 0 ;;
+        --) shift; extra=("$@"); break ;;
+        *) echo "mission.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
+    esac
+done
+case "$task" in moving-target) task_param=moving_target ;; multi-goal) task_param=multi_goal ;;
+    *) echo "mission.sh: --task must be moving-target or multi-goal, not '$task'" >&2; exit 2 ;; esac
+case "$mode" in lockstep|realtime) ;; *) echo "mission.sh: --mode must be lockstep or realtime, not '$mode'" >&2; exit 2 ;; esac
+if [ -n "$ns" ] && [[ ! "$ns" =~ ^(/[A-Za-z_][A-Za-z0-9_]*)+$ ]]; then
+    echo "mission.sh: --ns must look like /uav1, not '$ns'" >&2; exit 2
+fi
+
+# A private network namespace with only loopback, when we can make one.
+if [ "$isolate" = auto ] && [ "$(id -u)" = 0 ] && command -v unshare >/dev/null && command -v ip >/dev/null; then
+    args=(--task "$task" --method "$method" --density "$density" --target-speed "$target_speed" --mode "$mode"
+          --episodes "$episodes" --seed "$seed" --isolated)
+    [ -n "$ns" ] && args+=(--ns "$ns"); [ -n "$load" ] && args+=(--load "$load"); [ -n "$save" ] && args+=(--save "$save")
+    [ -n "$bag" ] && args+=(--bag "$bag"); [ -n "$run_dir" ] && args+=(--run-dir "$run_dir")
+    exec unshare -n -- bash -c 'ip link set lo up && exec "$0" "$@"' "${BASH_SOURCE[0]}" "${args[@]}" -- "${extra[@]}"
+fi
+
+export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+export ROS_DISTRO="${ROS_DISTRO:-jazzy}"
+export RUST_LOG="${RUST_LOG:-info,rustdds=off,ros2_client=off}"
+export SARCOACH_PARAMS_DIR="${SARCOACH_PARAMS_DIR:-$root/params}"
+
+bin="${SARCOACH_BIN_DIR:-$root/target/release}"
+if [ -z "${SARCOACH_BIN_DIR:-}" ]; then
+    (cd "$root" && cargo build --release --locked -q -p sarcoach-ros) || { echo "mission.sh: build failed" >&2; exit 1; }
+fi
+
+run_dir="${run_dir:-$root/runs/mission-$(date +%Y%m%d-%H%M%S)-$$}"
+mkdir -p "$run_dir"
+overrides="$run_dir/overrides.yaml"
+cat > "$overrides" <<YAML
+# Written by launch_scripts/mission.sh; every node reads it after the shipped params/*.yaml.
+/**:
+  ros__parameters:
+    graph:
+      seed: $seed
+      episodes: $episodes
+simulator:
+  ros__parameters:
+    scenario:
+      task: $task_param
+      target_speed_mps: $target_speed
+    world:
+      obstacle_density: $density
+    graph:
+      mode: $mode
+learner:
+  ros__parameters:
+    graph:
+      method: $method
+YAML
+ros=(--ros-args --params-file "$overrides")
+[ -n "$ns" ] && ros+=(-r "__ns:=$ns")
+ros+=("${extra[@]}")
+
+pids=() names=()
+start() { # name, then the command
+    local name="$1"; shift
+    "$@" 2>"$run_dir/$name.log" &
+    pids+=($!); names+=("$name")
+}
+stop_all() {
+    for p in "${pids[@]}"; do kill -INT "$p" 2>/dev/null || true; done
+    local deadline=$((SECONDS + 10))
+    for p in "${pids[@]}"; do
+        while kill -0 "$p" 2>/dev/null && [ $SECONDS -lt $deadline ]; do sleep 0.1; done
+        kill -KILL "$p" 2>/dev/null || true
+    done
+    wait 2>/dev/null || true
+}
+trap 'echo "mission.sh: stopping" >&2; stop_all; exit 130' INT TERM
+
+learner_args=(--episodes-out "$run_dir/episodes.jsonl" --save "${save:-$run_dir/checkpoint}")
+[ -n "$load" ] && learner_args+=(--load "$load")
+if [ -n "$bag" ]; then
+    start recorder "$bin/sarcoach-recorder" --output "$bag" "${ros[@]}"
+    sleep 0.5 # let the recorder match before the first messages
+fi
+start advisor "$bin/sarcoach-advisor" "${ros[@]}"
+start simulator "$bin/sarcoach-simulator" "${ros[@]}"
+start learner "$bin/sarcoach-learner" "${learner_args[@]}" "${ros[@]}"
+echo "mission.sh: $method on $task (ρ=$density, $mode, $episodes episodes, seed $seed${ns:+, namespace $ns}); logs in $run_dir" >&2
+
+status=0 finished=0
+while [ $finished -lt 2 ]; do
+    done_pid=""
+    set +e; wait -n -p done_pid; rc=$?; set -e
+    [ -z "$done_pid" ] && break
+    for i in "${!pids[@]}"; do [ "${pids[$i]}" = "$done_pid" ] && name="${names[$i]}"; done
+    case "$name" in
+        simulator|learner)
+            if [ $rc -ne 0 ]; then status=$rc; echo "mission.sh: $name failed (exit $rc):" >&2; tail -n 5 "$run_dir/$name.log" >&2; break; fi
+            finished=$((finished + 1)) ;;
+        *) status=${rc:-1}; [ "$status" = 0 ] && status=1
+           echo "mission.sh: $name stopped early (exit $rc):" >&2; tail -n 5 "$run_dir/$name.log" >&2; break ;;
+    esac
+done
+stop_all
+[ -n "$bag" ] && [ $status -eq 0 ] && echo "mission.sh: bag in $bag" >&2
+exit $status
