@@ -1,0 +1,143 @@
+"""An independent DDS peer (Eclipse Cyclone DDS, pip `cyclonedds`) for the interoperability test.
+
+On the domain of ROS_DOMAIN_ID, it subscribes to rt/scan and rt/odom with the ROS 2 type names, answers each step with a
+geometry_msgs/TwistStamped on rt/cmd_vel (frame base_link: forward at SPEED m/s, no turn),
+stamped like the step, so that the sarcoach simulator in lockstep advances; after STEPS steps it
+prints one JSON object with what it received and exits.
+
+usage: cyclone_peer.py STEPS SPEED
+"""
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass
+
+from cyclonedds.core import Policy, Qos
+from cyclonedds.domain import DomainParticipant
+from cyclonedds.idl import IdlStruct
+from cyclonedds.idl.types import array, float32, float64, int32, sequence, uint32
+from cyclonedds.pub import DataWriter
+from cyclonedds.sub import DataReader
+from cyclonedds.topic import Topic
+
+
+@dataclass
+class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
+    sec: int32
+    nanosec: uint32
+
+
+@dataclass
+class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
+    stamp: Time
+    frame_id: str
+
+
+@dataclass
+class LaserScan(IdlStruct, typename="sensor_msgs::msg::dds_::LaserScan_"):
+    header: Header
+    angle_min: float32
+    angle_max: float32
+    angle_increment: float32
+    time_increment: float32
+    scan_time: float32
+    range_min: float32
+    range_max: float32
+    ranges: sequence[float32]
+    intensities: sequence[float32]
+
+
+@dataclass
+class Point(IdlStruct, typename="geometry_msgs::msg::dds_::Point_"):
+    x: float64
+    y: float64
+    z: float64
+
+
+@dataclass
+class Quaternion(IdlStruct, typename="geometry_msgs::msg::dds_::Quaternion_"):
+    x: float64
+    y: float64
+    z: float64
+    w: float64
+
+
+@dataclass
+class Pose(IdlStruct, typename="geometry_msgs::msg::dds_::Pose_"):
+    position: Point
+    orientation: Quaternion
+
+
+@dataclass
+class PoseWithCovariance(IdlStruct, typename="geometry_msgs::msg::dds_::PoseWithCovariance_"):
+    pose: Pose
+    covariance: array[float64, 36]
+
+
+@dataclass
+class Vector3(IdlStruct, typename="geometry_msgs::msg::dds_::Vector3_"):
+    x: float64
+    y: float64
+    z: float64
+
+
+@dataclass
+class Twist(IdlStruct, typename="geometry_msgs::msg::dds_::Twist_"):
+    linear: Vector3
+    angular: Vector3
+
+
+@dataclass
+class TwistWithCovariance(IdlStruct, typename="geometry_msgs::msg::dds_::TwistWithCovariance_"):
+    twist: Twist
+    covariance: array[float64, 36]
+
+
+@dataclass
+class Odometry(IdlStruct, typename="nav_msgs::msg::dds_::Odometry_"):
+    header: Header
+    child_frame_id: str
+    pose: PoseWithCovariance
+    twist: TwistWithCovariance
+
+
+@dataclass
+class TwistStamped(IdlStruct, typename="geometry_msgs::msg::dds_::TwistStamped_"):
+    header: Header
+    twist: Twist
+
+
+def main():
+    steps, speed = int(sys.argv[1]), float(sys.argv[2])
+    xcdr1 = Policy.DataRepresentation(use_cdrv0_representation=True)
+    sensor = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(1000), xcdr1)
+    reliable = Qos(Policy.Reliability.Reliable(max_blocking_time=1_000_000_000), Policy.History.KeepLast(1000), xcdr1)
+    dp = DomainParticipant(int(os.environ.get("ROS_DOMAIN_ID", "0")))
+    scans = DataReader(dp, Topic(dp, "rt/scan", LaserScan), qos=sensor)
+    odoms = DataReader(dp, Topic(dp, "rt/odom", Odometry), qos=sensor)
+    cmds = DataWriter(dp, Topic(dp, "rt/cmd_vel", TwistStamped), qos=reliable)
+    seen_scan, seen_odom, answered = {}, {}, set()
+    deadline = time.time() + 60
+    while len(answered) < steps and time.time() < deadline:
+        for s in scans.take(N=100):
+            if isinstance(s, LaserScan):
+                seen_scan[(s.header.stamp.sec, s.header.stamp.nanosec)] = len(s.ranges)
+        for o in odoms.take(N=100):
+            if isinstance(o, Odometry):
+                p, t = o.pose.pose.position, o.twist.twist.linear
+                seen_odom[(o.header.stamp.sec, o.header.stamp.nanosec)] = [p.x, p.y, t.x]
+        for k in sorted(set(seen_scan) & set(seen_odom)):
+            if k not in answered:
+                cmds.write(TwistStamped(Header(Time(k[0], k[1]), "base_link"), Twist(Vector3(speed, 0.0, 0.0), Vector3(0.0, 0.0, 0.0))))
+                answered.add(k)
+        time.sleep(0.002)
+    keys = sorted(set(seen_scan) & set(seen_odom))
+    print(json.dumps({
+        "steps": [[k[0], k[1], seen_scan[k]] + seen_odom[k] for k in keys],
+        "answered": len(answered),
+    }))
+
+
+if __name__ == "__main__":
+    main()

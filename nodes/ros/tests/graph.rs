@@ -1,0 +1,239 @@
+//! The node graph as real processes over real DDS on loopback, each test inside its own network
+//! namespace with only loopback (`unshare -n`, root) and on its own ROS_DOMAIN_ID. Python peers
+//! — the `rosbags` library and Eclipse Cyclone DDS — are independent implementations; the test
+//! setup installs them into a virtual environment under the target directory (or uses
+//! `$SARCOACH_PYTHON`).
+#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::{Mutex, OnceLock};
+
+/// One graph at a time: the machine has two cores and the realtime test measures time.
+static SERIAL: Mutex<()> = Mutex::new(());
+
+fn bin_dir() -> PathBuf {
+    Path::new(env!("CARGO_BIN_EXE_sarcoach-simulator")).parent().unwrap().to_path_buf()
+}
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn python() -> &'static Path {
+    static PY: OnceLock<PathBuf> = OnceLock::new();
+    PY.get_or_init(|| {
+        if let Some(p) = std::env::var_os("SARCOACH_PYTHON") {
+            return PathBuf::from(p);
+        }
+        let venv = Path::new(env!("CARGO_TARGET_TMPDIR")).join("pyenv");
+        let py = venv.join("bin/python");
+        let ready = venv.join(".installed");
+        if !ready.exists() {
+            let ok = |c: &mut Command| assert!(c.status().unwrap().success(), "{c:?} failed");
+            ok(Command::new("python3").args(["-m", "venv"]).arg(&venv));
+            ok(Command::new(&py).args(["-m", "pip", "install", "-q", "rosbags==0.11.9", "cyclonedds==11.0.1"]));
+            std::fs::write(&ready, "").unwrap();
+        }
+        py
+    })
+}
+
+/// Runs `script` with sh inside a fresh network namespace with only loopback.
+fn in_netns(script: &str, domain: u16) -> Output {
+    let out = Command::new("unshare")
+        .args(["-n", "sh", "-c", &format!("ip link set lo up && {script}")])
+        .current_dir(root())
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .env("ROS_DISTRO", "jazzy")
+        .env("RUST_LOG", "info,rustdds=off,ros2_client=off")
+        .env("SARCOACH_PARAMS_DIR", root().join("params"))
+        .env("SARCOACH_BIN_DIR", bin_dir())
+        .output()
+        .expect("unshare (util-linux) must be installed and the tests run as root");
+    out
+}
+
+fn text(o: &Output) -> String {
+    format!("exit {:?}\nstdout:\n{}\nstderr:\n{}", o.status.code(), String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+fn lines(p: &Path) -> Vec<Value> {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display())).lines().map(|l| serde_json::from_str(l).unwrap()).collect()
+}
+
+/// The graph in lockstep gives exactly the episodes of `sarcoach train` in-process: the same
+/// outcomes, step counts, returns (bit for bit) and trajectories (hash of every position), for
+/// both missions and both learner families; every episode runs to a terminal outcome.
+#[test]
+fn lockstep_over_dds_equals_in_process_training() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let cli = bin_dir().join("sarcoach");
+    assert!(cli.exists(), "{} is missing: run the tests with --workspace so that sarcoach-cli is built", cli.display());
+    for (i, (task, method, seed)) in [("moving-target", "hsac", 3), ("multi-goal", "hdqn", 5)].into_iter().enumerate() {
+        let dir = tempfile::tempdir().unwrap();
+        let run = dir.path().join("run");
+        let o = in_netns(
+            &format!("launch_scripts/mission.sh --no-isolate --task {task} --method {method} --episodes 2 --seed {seed} --run-dir {}", run.display()),
+            20 + i as u16,
+        );
+        assert!(o.status.success(), "{}", text(&o));
+        let stdout = String::from_utf8_lossy(&o.stdout);
+        assert_eq!(stdout.lines().filter(|l| l.starts_with("episode ")).count(), 2, "{}", text(&o));
+        let inproc = dir.path().join("in.jsonl");
+        let t = Command::new(&cli)
+            .args(["train", "--task", task, "--method", method, "--episodes", "2", "--seed", &seed.to_string(), "--save"])
+            .arg(dir.path().join("ck"))
+            .arg("--episodes-out")
+            .arg(&inproc)
+            .env("RAYON_NUM_THREADS", "1")
+            .env("SARCOACH_PARAMS_DIR", root().join("params"))
+            .output()
+            .unwrap();
+        assert!(t.status.success(), "{}", text(&t));
+        let (dds, local) = (lines(&run.join("episodes.jsonl")), lines(&inproc));
+        assert_eq!(dds.len(), 2);
+        assert_eq!(dds, local, "{task} {method}: DDS and in-process episodes differ");
+        for e in &dds {
+            assert!(["success", "collision", "battery_depleted", "timeout"].contains(&e["outcome"].as_str().unwrap()));
+            assert!(e["steps"].as_u64().unwrap() > 0);
+        }
+    }
+}
+
+/// A bag recorded during a run is read back by `rosbags` with the expected topics, types and
+/// counts, custom Advice and MissionState included.
+#[test]
+fn recorded_bag_reads_back_with_rosbags() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let py = python();
+    let dir = tempfile::tempdir().unwrap();
+    let (run, bag) = (dir.path().join("run"), dir.path().join("bag"));
+    let o = in_netns(
+        &format!(
+            "launch_scripts/record.sh --no-isolate --task multi-goal --method advisor-only --episodes 1 --seed 1 --run-dir {} --bag {}",
+            run.display(),
+            bag.display()
+        ),
+        30,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let steps = lines(&run.join("episodes.jsonl"))[0]["steps"].as_u64().unwrap();
+    let r = Command::new(py).arg(root().join("nodes/ros/tests/read_bag.py")).arg(&bag).output().unwrap();
+    assert!(r.status.success(), "{}", text(&r));
+    let v: Value = serde_json::from_slice(&r.stdout).unwrap();
+    let want = [
+        ("/scan", "sensor_msgs/msg/LaserScan"),
+        ("/odom", "nav_msgs/msg/Odometry"),
+        ("/battery", "sensor_msgs/msg/BatteryState"),
+        ("/mission", "sarcoach_msgs/msg/MissionState"),
+        ("/advice", "sarcoach_msgs/msg/Advice"),
+        ("/cmd_vel", "geometry_msgs/msg/TwistStamped"),
+    ];
+    for (topic, ty) in want {
+        assert_eq!(v[topic]["type"], ty, "{topic}: {v}");
+        // Every step from 0 to the terminal one, once (lockstep, nothing lost or repeated).
+        assert_eq!(v[topic]["count"].as_u64(), Some(steps + 1), "{topic}: {v}");
+    }
+    assert_eq!(v["/map"]["count"], 1);
+    assert_eq!(v["/map"]["last"]["cells"], 100 * 100);
+    assert!(v.get("/target").is_none(), "no target in multi-goal delivery");
+    assert_eq!(v["/scan"]["last"]["rays"], 36);
+    assert!((v["/advice"]["last"]["w_sum"].as_f64().unwrap() - 1.0).abs() < 1e-12);
+    assert_ne!(v["/mission"]["last"]["outcome"], 0, "the last mission state is terminal");
+    assert_eq!(v["/mission"]["last"]["step"].as_u64(), Some(steps));
+}
+
+/// Realtime mode: killing the learner makes the simulator hold the vehicle within the watchdog
+/// time, and the simulator keeps publishing.
+#[test]
+fn realtime_watchdog_stops_the_vehicle_when_the_learner_dies() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let py = python();
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().display();
+    let b = bin_dir();
+    let b = b.display();
+    let ros = "--ros-args -p graph.episodes:=0 -p graph.seed:=2";
+    let script = format!(
+        "{b}/sarcoach-recorder --output {d}/bag --topics odom {ros} > {d}/rec.out 2> {d}/rec.log & REC=$!; \
+         {b}/sarcoach-simulator {ros} -p graph.mode:=realtime -p graph.rate_hz:=40.0 -p graph.watchdog_ms:=200 2> {d}/sim.log & SIM=$!; \
+         {b}/sarcoach-advisor {ros} 2> {d}/adv.log & ADV=$!; \
+         {b}/sarcoach-learner --no-save {ros} -p graph.method:=advisor-only > {d}/lrn.out 2> {d}/lrn.log & LRN=$!; \
+         sleep 3; kill -9 $LRN; date +%s%N > {d}/killed; sleep 2.5; \
+         kill -0 $SIM && echo sim-alive > {d}/alive; \
+         kill -INT $REC $SIM $ADV; wait $REC; wait $SIM; wait $ADV; true"
+    );
+    let o = in_netns(&script, 40);
+    assert!(o.status.success(), "{}", text(&o));
+    let read = |f: &str| std::fs::read_to_string(dir.path().join(f)).unwrap_or_default();
+    assert_eq!(read("alive").trim(), "sim-alive", "the simulator died with the learner: {}", read("sim.log"));
+    assert!(read("sim.log").contains("watchdog"), "{}", read("sim.log"));
+    let killed: u64 = read("killed").trim().parse().unwrap();
+    let r = Command::new(py).arg(root().join("nodes/ros/tests/read_bag.py")).arg(dir.path().join("bag")).arg("--odom").output().unwrap();
+    assert!(r.status.success(), "{}", text(&r));
+    let v: Value = serde_json::from_slice(&r.stdout).unwrap();
+    let odom: Vec<(u64, f64, f64, f64)> = v["odom_samples"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| (s[0].as_u64().unwrap(), s[1].as_f64().unwrap(), s[2].as_f64().unwrap(), s[3].as_f64().unwrap()))
+        .collect();
+    assert!(odom.iter().any(|s| s.0 < killed && s.3 > 0.0), "the vehicle never moved before the kill");
+    // Watchdog 200 ms, plus one 25 ms step and some slack for a loaded machine.
+    let after: Vec<_> = odom.iter().filter(|s| s.0 > killed + 400_000_000).collect();
+    assert!(after.len() >= 30, "the simulator stopped publishing: {} samples in the last 2 s", after.len());
+    for s in &after {
+        assert_eq!(s.3, 0.0, "still moving after the watchdog time: {s:?}");
+        assert_eq!((s.1, s.2), (after[0].1, after[0].2), "position changed while holding");
+    }
+}
+
+/// Eclipse Cyclone DDS subscribes to `rt/scan` and `rt/odom` with the ROS 2 type names, receives
+/// the simulator's data, and publishes `cmd_vel` that the simulator obeys (lockstep: it advances
+/// only on those commands; the vehicle moves forward at the commanded 1 m/s, 0.5 m per step).
+#[test]
+fn cyclone_dds_reads_the_simulator_and_drives_it() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let py = python();
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("cyclone.xml");
+    std::fs::write(
+        &cfg,
+        "<CycloneDDS><Domain Id=\"any\"><General><AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex><Peers><Peer Address=\"127.0.0.1\"/></Peers></Discovery></Domain></CycloneDDS>",
+    )
+    .unwrap();
+    let d = dir.path().display();
+    let script = format!(
+        "export CYCLONEDDS_URI=file://{}; {}/sarcoach-simulator --ros-args -p graph.episodes:=0 2> {d}/sim.log & SIM=$!; \
+         {} nodes/ros/tests/cyclone_peer.py 20 1.0; kill -INT $SIM; wait $SIM",
+        cfg.display(),
+        bin_dir().display(),
+        py.display()
+    );
+    let o = in_netns(&script, 50);
+    assert!(o.status.success(), "{}", text(&o));
+    let sim_log = std::fs::read_to_string(dir.path().join("sim.log")).unwrap();
+    assert!(!sim_log.contains("rejected"), "{sim_log}");
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&o)));
+    assert!(v["answered"].as_u64().unwrap() >= 20, "{v}");
+    let steps: Vec<Vec<f64>> = v["steps"].as_array().unwrap().iter().map(|s| s.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()).collect();
+    assert!(steps.len() >= 20);
+    let mut full_moves = 0;
+    for w in steps.windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        assert_eq!(b[2], 36.0, "a scan of 36 rays");
+        let dt = (b[0] - a[0]) + (b[1] - a[1]) * 1e-9;
+        let dist = ((b[3] - a[3]).powi(2) + (b[4] - a[4]).powi(2)).sqrt();
+        if (dt - 0.5).abs() < 1e-9 && b[5] != 0.0 {
+            // The step the command drove: speed 1 m/s, at most 0.5 m (less on a collision).
+            assert_eq!(b[5], 1.0);
+            assert!(dist <= 0.5 + 1e-9, "{a:?} -> {b:?}");
+            if (dist - 0.5).abs() < 1e-9 {
+                full_moves += 1;
+            }
+        }
+    }
+    assert!(full_moves >= 5, "the vehicle did not follow the commands: {steps:?}");
+}

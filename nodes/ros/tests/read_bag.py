@@ -1,0 +1,39 @@
+"""Reads a rosbag2 bag with the `rosbags` library (independent of sarcoach) and prints, as JSON,
+per topic: its type, message count, and a few decoded fields of the last message.
+
+usage: read_bag.py BAG_DIR [--odom]   (--odom: also every odometry sample as [log_time_ns, x, y, speed])
+"""
+import json
+import sys
+from pathlib import Path
+
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+
+
+def main():
+    out = {}
+    odom = []
+    with AnyReader([Path(sys.argv[1])], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        for conn, log_time, raw in reader.messages():
+            msg = reader.deserialize(raw, conn.msgtype)
+            if conn.msgtype == "nav_msgs/msg/Odometry":
+                p = msg.pose.pose.position
+                odom.append([log_time, p.x, p.y, msg.twist.twist.linear.x])
+            t = out.setdefault(conn.topic, {"type": conn.msgtype, "count": 0})
+            t["count"] += 1
+            if conn.msgtype == "sarcoach_msgs/msg/Advice":
+                t["last"] = {"regime": int(msg.regime), "w_sum": msg.w_avoid + msg.w_rec + msg.w_exp, "recommended": len(msg.recommended)}
+            elif conn.msgtype == "sarcoach_msgs/msg/MissionState":
+                t["last"] = {"outcome": int(msg.outcome), "step": int(msg.step), "return": msg.episode_return}
+            elif conn.msgtype == "sensor_msgs/msg/LaserScan":
+                t["last"] = {"rays": len(msg.ranges)}
+            elif conn.msgtype == "nav_msgs/msg/OccupancyGrid":
+                t["last"] = {"cells": len(msg.data), "width": int(msg.info.width)}
+    if "--odom" in sys.argv:
+        out["odom_samples"] = odom
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()
