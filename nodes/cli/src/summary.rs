@@ -58,7 +58,7 @@ impl EpisodeRecord {
             outcome: e.outcome,
             steps: e.steps,
             ret: e.ret,
-            terms: e.terms.clone(),
+            terms: e.terms,
             params_hash: params_hash.into(),
             updates: e.updates,
         }

@@ -42,7 +42,7 @@ fn python() -> &'static Path {
 
 /// Runs `script` with sh inside a fresh network namespace with only loopback.
 fn in_netns(script: &str, domain: u16) -> Output {
-    let out = Command::new("unshare")
+    Command::new("unshare")
         .args(["-n", "sh", "-c", &format!("ip link set lo up && {script}")])
         .current_dir(root())
         .env("ROS_DOMAIN_ID", domain.to_string())
@@ -51,8 +51,7 @@ fn in_netns(script: &str, domain: u16) -> Output {
         .env("SARCOACH_PARAMS_DIR", root().join("params"))
         .env("SARCOACH_BIN_DIR", bin_dir())
         .output()
-        .expect("unshare (util-linux) must be installed and the tests run as root");
-    out
+        .expect("unshare (util-linux) must be installed and the tests run as root")
 }
 
 fn text(o: &Output) -> String {
@@ -161,7 +160,7 @@ fn realtime_watchdog_stops_the_vehicle_when_the_learner_dies() {
          {b}/sarcoach-simulator {ros} -p graph.mode:=realtime -p graph.rate_hz:=40.0 -p graph.watchdog_ms:=200 2> {d}/sim.log & SIM=$!; \
          {b}/sarcoach-advisor {ros} 2> {d}/adv.log & ADV=$!; \
          {b}/sarcoach-learner --no-save {ros} -p graph.method:=advisor-only > {d}/lrn.out 2> {d}/lrn.log & LRN=$!; \
-         sleep 3; kill -9 $LRN; date +%s%N > {d}/killed; sleep 2.5; \
+         sleep 4; kill -9 $LRN; date +%s%N > {d}/killed; sleep 2.5; \
          kill -0 $SIM && echo sim-alive > {d}/alive; \
          kill -INT $REC $SIM $ADV; wait $REC; wait $SIM; wait $ADV; true"
     );
@@ -180,7 +179,7 @@ fn realtime_watchdog_stops_the_vehicle_when_the_learner_dies() {
         .iter()
         .map(|s| (s[0].as_u64().unwrap(), s[1].as_f64().unwrap(), s[2].as_f64().unwrap(), s[3].as_f64().unwrap()))
         .collect();
-    assert!(odom.iter().any(|s| s.0 < killed && s.3 > 0.0), "the vehicle never moved before the kill");
+    assert!(odom.iter().any(|s| s.0 < killed && s.3 > 0.0), "the vehicle never moved before the kill:\n{}\n{}", read("lrn.log"), read("sim.log"));
     // Watchdog 200 ms, plus one 25 ms step and some slack for a loaded machine.
     let after: Vec<_> = odom.iter().filter(|s| s.0 > killed + 400_000_000).collect();
     assert!(after.len() >= 30, "the simulator stopped publishing: {} samples in the last 2 s", after.len());

@@ -8,7 +8,7 @@
 //! Learner seeding and episode numbering are those of `sarcoach train`, so a lockstep run gives
 //! the same episodes as `sarcoach train --seed S` in-process (tests/ros_graph.rs checks it).
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use clap::{Parser, ValueEnum};
 use futures::StreamExt;
 use sarcoach_advisor::Advisor;
@@ -42,9 +42,47 @@ struct Args {
     /// Also append one JSON line per episode here.
     #[arg(long)]
     episodes_out: Option<PathBuf>,
+    /// Write timing figures here at exit (JSON): steps per second and the latency from publishing
+    /// a command to holding every message of the next step.
+    #[arg(long)]
+    stats_out: Option<PathBuf>,
+}
+
+/// Timing of the control loop, for the graph benchmark.
+#[derive(Default)]
+struct Timing {
+    /// When the last command was published.
+    sent: Option<std::time::Instant>,
+    /// Command → next complete step, µs.
+    latencies_us: Vec<f64>,
+    first: Option<std::time::Instant>,
+    steps: u64,
+}
+
+impl Timing {
+    fn percentile(sorted: &[f64], q: f64) -> f64 {
+        if sorted.is_empty() {
+            return f64::NAN;
+        }
+        sorted[((sorted.len() - 1) as f64 * q).round() as usize]
+    }
+
+    fn report(&mut self) -> serde_json::Value {
+        self.latencies_us.sort_by(f64::total_cmp);
+        let secs = self.first.map_or(0.0, |f| f.elapsed().as_secs_f64());
+        serde_json::json!({
+            "steps": self.steps,
+            "seconds": secs,
+            "steps_per_second": if secs > 0.0 { self.steps as f64 / secs } else { 0.0 },
+            "latency_us_p50": Self::percentile(&self.latencies_us, 0.5),
+            "latency_us_p99": Self::percentile(&self.latencies_us, 0.99),
+            "latency_samples": self.latencies_us.len(),
+        })
+    }
 }
 
 struct Prev {
+    episode: u32,
     obs: Observation,
     o: Vec<f32>,
     decision: Option<Decision>,
@@ -92,6 +130,7 @@ fn run() -> Result<()> {
         }
     };
     let rt = app::runtime()?;
+    let mut timing = Timing::default();
     let result: Result<u64> = rt.block_on(async {
         let streams = (scan_sub.async_stream(), odom_sub.async_stream(), battery_sub.async_stream(), mission_sub.async_stream(), advice_sub.async_stream());
         let (scans, odoms, batteries, missions, advices) = streams;
@@ -103,6 +142,8 @@ fn run() -> Result<()> {
         let (mut o, mut o2) = (Vec::new(), Vec::new());
         let episodes = graph.shared.episodes;
         let mut finished = 0u64;
+        let (mut gap_warned, mut gaps) = (false, 0u32);
+        let timing = &mut timing;
         while !dds::stopping(&stop) {
             let k: Key = tokio::select! {
                 Some(Ok((m, _))) = scans.next() => { let k = key(&m.header.stamp); scan.insert(k, m); k }
@@ -132,12 +173,17 @@ fn run() -> Result<()> {
                 continue;
             }
             let (Some(s), Some(od), Some(b), Some(m), Some(a)) = (scan.take(&k), odom.take(&k), battery.take(&k), mission.take(&k), advice.take(&k)) else { continue };
+            if let Some(t) = timing.sent.take() {
+                timing.latencies_us.push(t.elapsed().as_secs_f64() * 1e6);
+            }
+            timing.first.get_or_insert_with(std::time::Instant::now);
+            timing.steps += 1;
             let obs = convert::observation_from(&s, &od, &b, &m, &params.common).with_context(|| format!("episode {}, step {}", m.episode, m.step))?;
             let adv = convert::advice_from_msg(&a, &uav).with_context(|| format!("advice of episode {}, step {}", m.episode, m.step))?;
             let outcome = convert::outcome_from_code(m.outcome)?;
             observe(&obs, &params, &mut o2);
             match prev.take() {
-                Some(p) if p.obs.step + 1 == obs.step => {
+                Some(p) if p.episode == m.episode && p.obs.step + 1 == obs.step => {
                     let t = reward::reward(&params.simulator.reward, &params.common.mission, params.simulator.scenario.task, &reward_input(&p.obs, &obs, outcome));
                     terms.accumulate(&t);
                     path.push(obs.measurement.position);
@@ -146,25 +192,36 @@ fn run() -> Result<()> {
                         ag.observe(&p.o, d, t.total(), &o2, terminated, p.meta).with_context(|| format!("learning in episode {}, step {}", m.episode, m.step))?;
                     }
                 }
-                Some(p) => bail!("episode {}: step {} followed step {} (a message was lost or a node restarted)", m.episode, obs.step, p.obs.step),
-                None => {
+                Some(p) if p.episode == m.episode && p.obs.step < obs.step => {
+                    // Realtime: the simulator stepped without waiting for us. The actions between
+                    // were not all ours, so there is no transition to learn from; go on from here.
+                    if !gap_warned {
+                        tracing::warn!("episode {}: step {} followed step {}; steps taken without a command of ours are not learned from (logged once)", m.episode, obs.step, p.obs.step);
+                        gap_warned = true;
+                    }
+                    gaps += 1;
+                    path.push(obs.measurement.position);
+                }
+                _ => {
                     if obs.step != 0 {
                         tracing::warn!("joined episode {} at step {}", m.episode, obs.step);
                     }
                     terms = RewardTerms::default();
                     path = vec![obs.measurement.position];
                     updates0 = agent.as_ref().map_or(0, |a| a.updates());
+                    gaps = 0;
                 }
             }
             std::mem::swap(&mut o, &mut o2);
             let action = if let Some(outcome) = outcome {
-                let ret = terms.total();
+                // With steps we did not see (realtime), only the simulator knows the whole return.
+                let ret = if gaps == 0 { terms.total() } else { m.episode_return };
                 let line = EpisodeLine { episode: u64::from(m.episode), outcome, steps: obs.step, ret, updates: agent.as_ref().map_or(0, |a| a.updates()) - updates0, path_hash: path_hash(&path) };
                 println!("{line}");
                 if let Some(out) = &args.episodes_out {
                     train::append_line(out, &line)?;
                 }
-                if (ret - m.episode_return).abs() > 1e-6 * ret.abs().max(1.0) {
+                if gaps == 0 && (ret - m.episode_return).abs() > 1e-6 * ret.abs().max(1.0) {
                     tracing::warn!("episode {}: return {ret} here, {} by the simulator", m.episode, m.episode_return);
                 }
                 finished += 1;
@@ -184,12 +241,15 @@ fn run() -> Result<()> {
                     None => (None, advisor.act(&adv, &obs.measurement, space)),
                 };
                 let meta = advisor.metadata(&adv, &obs.measurement, &action);
-                prev = Some(Prev { obs: obs.clone(), o: o.clone(), decision, meta });
+                prev = Some(Prev { episode: m.episode, obs: obs.clone(), o: o.clone(), decision, meta });
                 action
             };
             let cmd = convert::cmd_msg(s.header.stamp, &action, obs.measurement.heading, &uav);
             if let Err(e) = cmd_pub.publish(cmd.clone()) {
                 tracing::warn!("publishing cmd_vel: {e:?}");
+            }
+            if outcome.is_none() {
+                timing.sent = Some(std::time::Instant::now());
             }
             last = Some((k, cmd));
             if outcome.is_some() && episodes > 0 && finished >= episodes {
@@ -200,6 +260,11 @@ fn run() -> Result<()> {
         }
         Ok(finished)
     });
+    let stats = timing.report();
+    tracing::info!("control loop: {stats}");
+    if let Some(p) = &args.stats_out {
+        std::fs::write(p, stats.to_string() + "\n").with_context(|| format!("writing {}", p.display()))?;
+    }
     let saved = match &result {
         Ok(finished) => save(&agent, done + finished),
         Err(_) => Ok(()),

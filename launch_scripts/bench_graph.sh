@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# Benchmark of the whole node graph over DDS on loopback, learning off (a frozen HSAC learner
+# acting greedily): lockstep steps per second, and the latency from the learner publishing a
+# command to its holding every message (scan, odom, battery, mission, advice) of the next step,
+# median and p99 — in lockstep, and in realtime mode at --rate Hz (there the latency includes the
+# wait for the simulator's next tick).
+#
+#   launch_scripts/bench_graph.sh [--episodes 5] [--rate 100] [--seed 0]
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+root="$(dirname "$here")"
+episodes=5 rate=100 seed=0
+while [ $# -gt 0 ]; do
+    case "$1" in
+        --episodes) episodes="$2"; shift 2 ;;
+        --rate) rate="$2"; shift 2 ;;
+        --seed) seed="$2"; shift 2 ;;
+        --isolated) isolated=1; shift ;;
+        *) echo "bench_graph.sh: unknown argument '$1'" >&2; exit 2 ;;
+    esac
+done
+if [ -z "${isolated:-}" ] && [ "$(id -u)" = 0 ]; then
+    exec unshare -n -- bash -c 'ip link set lo up && exec "$0" "$@"' "${BASH_SOURCE[0]}" --episodes "$episodes" --rate "$rate" --seed "$seed" --isolated
+fi
+export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}" ROS_DISTRO=jazzy
+export RUST_LOG="${RUST_LOG:-warn,rustdds=off,ros2_client=off}" SARCOACH_PARAMS_DIR="$root/params"
+(cd "$root" && cargo build --release --locked -q -p sarcoach-ros)
+bin="$root/target/release"
+out="$(mktemp -d)"
+run() { # mode, then extra simulator arguments
+    local mode="$1"; shift
+    local ros=(--ros-args -p graph.episodes:="$episodes" -p graph.seed:="$seed")
+    "$bin/sarcoach-advisor" "${ros[@]}" 2>"$out/adv-$mode.log" & local adv=$!
+    "$bin/sarcoach-simulator" "${ros[@]}" -p graph.mode:="$mode" "$@" 2>"$out/sim-$mode.log" & local sim=$!
+    "$bin/sarcoach-learner" --no-save --stats-out "$out/$mode.json" "${ros[@]}" -p graph.learning:=false -p graph.explore:=false \
+        >"$out/lrn-$mode.out" 2>"$out/lrn-$mode.log"
+    wait "$sim"; kill -INT "$adv"; wait "$adv" || true
+}
+run lockstep
+run realtime -p graph.rate_hz:="$rate"
+python3 - "$out" "$rate" <<'PY'
+import json, sys
+out, rate = sys.argv[1], sys.argv[2]
+print("| mode | steps | steps/s | command→next step p50 | p99 |")
+print("|---|---|---|---|---|")
+for mode, label in (("lockstep", "lockstep"), ("realtime", f"realtime {rate} Hz")):
+    s = json.load(open(f"{out}/{mode}.json"))
+    print(f"| {label} | {s['steps']} | {s['steps_per_second']:.0f} | {s['latency_us_p50']:.0f} µs | {s['latency_us_p99']:.0f} µs |")
+PY
