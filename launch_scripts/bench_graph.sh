@@ -29,9 +29,9 @@ bin="$root/target/release"
 out="$(mktemp -d)"
 run() { # mode, then extra simulator arguments
     local mode="$1"; shift
-    local ros=(--ros-args -p graph.episodes:="$episodes" -p graph.seed:="$seed")
+    local ros=(--ros-args -p graph.episodes:="$episodes" -p graph.seed:="$seed" -p graph.mode:="$mode")
     "$bin/sarcoach-advisor" "${ros[@]}" 2>"$out/adv-$mode.log" & local adv=$!
-    "$bin/sarcoach-simulator" "${ros[@]}" -p graph.mode:="$mode" "$@" 2>"$out/sim-$mode.log" & local sim=$!
+    "$bin/sarcoach-simulator" "${ros[@]}" "$@" 2>"$out/sim-$mode.log" & local sim=$!
     "$bin/sarcoach-learner" --no-save --stats-out "$out/$mode.json" "${ros[@]}" -p graph.learning:=false -p graph.explore:=false \
         >"$out/lrn-$mode.out" 2>"$out/lrn-$mode.log"
     wait "$sim"; kill -INT "$adv"; wait "$adv" || true

@@ -76,6 +76,7 @@ cat > "$overrides" <<YAML
     graph:
       seed: $seed
       episodes: $episodes
+      mode: $mode
 simulator:
   ros__parameters:
     scenario:
@@ -83,8 +84,6 @@ simulator:
       target_speed_mps: $target_speed
     world:
       obstacle_density: $density
-    graph:
-      mode: $mode
 learner:
   ros__parameters:
     graph:

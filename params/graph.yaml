@@ -7,10 +7,10 @@
       seed: 0                    # run seed: episode i flies world_seed(seed, i), as `sarcoach train` (§G2)
       episodes: 3                # episodes to run, then the simulator and learner exit (0: until stopped)
       history_depth: 1000        # KeepLast depth of every subscription; rustdds keeps 64 otherwise (§G3)
+      mode: lockstep             # lockstep: one step per command stamped with that step; realtime: fixed rate, learning on its own thread (§G1, §G6)
 simulator:
   ros__parameters:
     graph:
-      mode: lockstep             # lockstep: one step per command stamped with that step; realtime: fixed rate (§G1)
       rate_hz: 20.0              # realtime step rate, Hz
       watchdog_ms: 250           # realtime: no valid command for this long → hold position, log it (§G4)
       resend_ms: 200             # lockstep: republish the current step when no command has come (§G1)

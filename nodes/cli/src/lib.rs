@@ -139,15 +139,29 @@ pub fn cores() -> usize {
 
 /// candle's matrix products read `RAYON_NUM_THREADS` on every call and get slower with more than
 /// one thread on these shapes (../shared/notes/candle.md); the sweeps run one unit per core
-/// instead. Without the variable the process re-runs itself with `RAYON_NUM_THREADS=1` (setting it
-/// in-process would need `unsafe`). Returns the child's exit code, or `None` to go on here.
+/// instead. Without the variable the process replaces itself (`exec`: same PID, so signals reach
+/// it and nothing is orphaned) with a copy that has `RAYON_NUM_THREADS=1` (setting it in-process
+/// would need `unsafe`). Returns only if that is impossible (`None`: go on here), or elsewhere
+/// than on Unix with the child's exit code.
 pub fn reexec_single_threaded() -> Option<std::process::ExitCode> {
     if std::env::var_os("RAYON_NUM_THREADS").is_some() {
         return None;
     }
     let exe = std::env::current_exe().ok()?;
-    let status = std::process::Command::new(exe).args(std::env::args_os().skip(1)).env("RAYON_NUM_THREADS", "1").status().ok()?;
-    Some(std::process::ExitCode::from(status.code().map_or(1, |c| u8::try_from(c).unwrap_or(1))))
+    let mut cmd = std::process::Command::new(exe);
+    cmd.args(std::env::args_os().skip(1)).env("RAYON_NUM_THREADS", "1");
+    #[cfg(unix)]
+    {
+        use std::os::unix::process::CommandExt;
+        let e = cmd.exec();
+        eprintln!("warning: could not re-run with RAYON_NUM_THREADS=1 ({e}); going on multi-threaded");
+        None
+    }
+    #[cfg(not(unix))]
+    {
+        let status = cmd.status().ok()?;
+        Some(std::process::ExitCode::from(status.code().map_or(1, |c| u8::try_from(c).unwrap_or(1))))
+    }
 }
 
 /// Runs the command line; the process exit code.

@@ -78,6 +78,19 @@ pub struct Counters {
     pub rng: ([u8; 32], u64, String),
 }
 
+/// What an acting copy of a learner needs from it: the acting network's weights (the online
+/// Q-network, or the actor) and the position in the exploration schedule. A realtime controller
+/// acts with a copy while the learner updates on its own thread.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PolicySnapshot {
+    /// Algorithm the weights are for.
+    pub algorithm: Algorithm,
+    /// Environment steps the learner has observed (ε schedule).
+    pub env_steps: u64,
+    /// Weights of each layer, row-major.
+    pub weights: Vec<Vec<f32>>,
+}
+
 /// A learner with its replay and its own seeded generator.
 #[derive(Debug)]
 pub struct Agent {
@@ -209,6 +222,37 @@ impl Agent {
             last = Some(stats);
         }
         Ok(last)
+    }
+
+    fn acting(&self) -> &Mlp {
+        match &self.net {
+            Net::Dqn(d) => &d.online,
+            Net::Sac(s) => &s.actor,
+        }
+    }
+
+    /// The acting network and schedule position, for an acting copy ([`Agent::apply_snapshot`]).
+    pub fn snapshot(&self) -> PolicySnapshot {
+        PolicySnapshot { algorithm: self.spec.algorithm, env_steps: self.env_steps, weights: self.acting().params().iter().map(|p| p.data.clone()).collect() }
+    }
+
+    /// Makes this agent act as the one `s` was taken from (its replay, optimisers and generator
+    /// are untouched).
+    pub fn apply_snapshot(&mut self, s: &PolicySnapshot) -> Result<(), LearnError> {
+        let net = match (&mut self.net, s.algorithm) {
+            (Net::Dqn(d), Algorithm::Dqn) => &mut d.online,
+            (Net::Sac(x), Algorithm::Sac) => &mut x.actor,
+            _ => return Err(LearnError::Checkpoint(format!("a {:?} snapshot for a {:?} agent", s.algorithm, self.spec.algorithm))),
+        };
+        let params = net.params_mut();
+        if params.len() != s.weights.len() {
+            return Err(LearnError::Checkpoint(format!("snapshot has {} layers, the network {}", s.weights.len(), params.len())));
+        }
+        for (p, w) in params.iter_mut().zip(&s.weights) {
+            p.assign(w)?;
+        }
+        self.env_steps = s.env_steps;
+        Ok(())
     }
 
     fn parts(&self) -> Vec<(&Mlp, Option<(&str, &Adam)>)> {

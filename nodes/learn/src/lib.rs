@@ -18,6 +18,6 @@ pub mod sac;
 
 pub use error::LearnError;
 pub use params::LearnerParams;
-pub use agent::{Agent, AgentSpec, Algorithm, Counters, Decision, Guide};
+pub use agent::{Agent, AgentSpec, Algorithm, Counters, Decision, Guide, PolicySnapshot};
 pub use arbitration::{from_continuous, to_continuous, Component};
 pub use replay::ReplayKind;

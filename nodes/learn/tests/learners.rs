@@ -201,6 +201,39 @@ fn same_seed_same_run_bit_for_bit_and_checkpoints_round_trip() {
     }
 }
 
+/// An acting copy with the learner's snapshot acts as the learner does (greedy), whatever its own
+/// seed, and follows the learner's ε schedule; a snapshot of the other algorithm is refused.
+#[test]
+fn policy_snapshot_makes_an_acting_copy_act_like_the_learner() {
+    let (_, common, advisor) = shipped();
+    let mut p = small(16);
+    p.dqn.schedule.learning_starts = 16;
+    p.sac.schedule.learning_starts = 16;
+    for alg in [Algorithm::Dqn, Algorithm::Sac] {
+        let mut learner = Agent::new(spec(alg, ReplayKind::ModeAware), 5, &p, &common, &advisor, 1).unwrap();
+        feed(&mut learner, 80, 5, &mut ChaCha8Rng::seed_from_u64(5));
+        assert!(learner.updates() > 0);
+        let mut actor = Agent::new(spec(alg, ReplayKind::Uniform), 5, &p, &common, &advisor, 42).unwrap();
+        actor.learning = false;
+        let differs_before = (0..8).any(|i| {
+            let s = [0.13 * i as f32; 5];
+            learner.act(&s, None, false).unwrap().action != actor.act(&s, None, false).unwrap().action
+        });
+        assert!(differs_before, "{alg:?}: fresh networks should act differently");
+        let snap = learner.snapshot();
+        actor.apply_snapshot(&snap).unwrap();
+        assert_eq!(actor.env_steps(), learner.env_steps());
+        assert_eq!(actor.snapshot(), snap);
+        for i in 0..8 {
+            let s = [0.13 * i as f32; 5];
+            assert_eq!(learner.act(&s, None, false).unwrap().action, actor.act(&s, None, false).unwrap().action, "{alg:?}");
+        }
+        let other = if alg == Algorithm::Dqn { Algorithm::Sac } else { Algorithm::Dqn };
+        let mut wrong = Agent::new(spec(other, ReplayKind::Uniform), 5, &p, &common, &advisor, 1).unwrap();
+        assert!(wrong.apply_snapshot(&snap).is_err());
+    }
+}
+
 #[test]
 fn non_finite_reward_stops_training_with_the_term_and_step() {
     let (_, common, advisor) = shipped();

@@ -34,6 +34,8 @@ pub struct Shared {
     pub episodes: u64,
     /// KeepLast depth of every subscription.
     pub history_depth: usize,
+    /// Lockstep or realtime.
+    pub mode: Mode,
 }
 
 /// The simulator's graph settings.
@@ -43,8 +45,6 @@ pub struct SimulatorGraph {
     /// Shared settings.
     #[serde(flatten)]
     pub shared: Shared,
-    /// Lockstep or realtime.
-    pub mode: Mode,
     /// Realtime step rate, Hz.
     pub rate_hz: f64,
     /// Realtime watchdog, ms.
@@ -238,7 +238,7 @@ mod tests {
     #[test]
     fn shipped_files_load_for_every_node() {
         let s: Loaded<SimulatorGraph> = load("simulator", &shipped(), &RosArgs::default()).unwrap();
-        assert_eq!(s.graph.mode, Mode::Lockstep);
+        assert_eq!(s.graph.shared.mode, Mode::Lockstep);
         assert_eq!(s.params.common.lidar.num_rays, 36);
         let l: Loaded<LearnerGraph> = load("learner", &shipped(), &RosArgs::default()).unwrap();
         assert_eq!(l.graph.method, "hsac");
@@ -256,7 +256,7 @@ mod tests {
         .unwrap();
         assert_eq!(s.params.simulator.world.obstacle_density, 0.3);
         assert_eq!(s.params.common.uav.v_max_mps, 5.0);
-        assert_eq!(s.graph.mode, Mode::Realtime);
+        assert_eq!(s.graph.shared.mode, Mode::Realtime);
         assert_eq!(s.graph.shared.seed, 7);
     }
 

@@ -154,10 +154,10 @@ fn realtime_watchdog_stops_the_vehicle_when_the_learner_dies() {
     let d = dir.path().display();
     let b = bin_dir();
     let b = b.display();
-    let ros = "--ros-args -p graph.episodes:=0 -p graph.seed:=2";
+    let ros = "--ros-args -p graph.episodes:=0 -p graph.seed:=2 -p graph.mode:=realtime";
     let script = format!(
         "{b}/sarcoach-recorder --output {d}/bag --topics odom {ros} > {d}/rec.out 2> {d}/rec.log & REC=$!; \
-         {b}/sarcoach-simulator {ros} -p graph.mode:=realtime -p graph.rate_hz:=40.0 -p graph.watchdog_ms:=200 2> {d}/sim.log & SIM=$!; \
+         {b}/sarcoach-simulator {ros} -p graph.rate_hz:=40.0 -p graph.watchdog_ms:=200 2> {d}/sim.log & SIM=$!; \
          {b}/sarcoach-advisor {ros} 2> {d}/adv.log & ADV=$!; \
          {b}/sarcoach-learner --no-save {ros} -p graph.method:=advisor-only > {d}/lrn.out 2> {d}/lrn.log & LRN=$!; \
          sleep 4; kill -9 $LRN; date +%s%N > {d}/killed; sleep 2.5; \
@@ -187,6 +187,33 @@ fn realtime_watchdog_stops_the_vehicle_when_the_learner_dies() {
         assert_eq!(s.3, 0.0, "still moving after the watchdog time: {s:?}");
         assert_eq!((s.1, s.2), (after[0].1, after[0].2), "position changed while holding");
     }
+}
+
+/// Realtime mode with learning: the learner updates on its own thread while a snapshot acts;
+/// commands keep coming (the watchdog never fires) and the checkpoint saved at SIGINT holds the
+/// updates.
+#[test]
+fn realtime_learning_runs_beside_acting() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().display();
+    let b = bin_dir();
+    let b = b.display();
+    let ros = "--ros-args -p graph.episodes:=0 -p graph.seed:=4 -p graph.mode:=realtime";
+    let script = format!(
+        "{b}/sarcoach-simulator {ros} -p graph.rate_hz:=50.0 2> {d}/sim.log & SIM=$!; \
+         {b}/sarcoach-advisor {ros} 2> {d}/adv.log & ADV=$!; \
+         {b}/sarcoach-learner --save {d}/ck {ros} > {d}/lrn.out 2> {d}/lrn.log & LRN=$!; \
+         sleep 7; kill -INT $LRN; wait $LRN; echo learner=$? > {d}/rc; kill -INT $SIM $ADV; wait $SIM; wait $ADV; true"
+    );
+    let o = in_netns(&script, 45);
+    assert!(o.status.success(), "{}", text(&o));
+    let read = |f: &str| std::fs::read_to_string(dir.path().join(f)).unwrap_or_default();
+    assert_eq!(read("rc").trim(), "learner=0", "{}", read("lrn.log"));
+    assert!(read("lrn.log").contains("learning on its own thread"), "{}", read("lrn.log"));
+    assert!(!read("sim.log").contains("watchdog"), "commands stalled: {}", read("sim.log"));
+    let ck: Value = serde_json::from_str(&read("ck/checkpoint.json")).unwrap_or_else(|e| panic!("{e}: {}", read("lrn.log")));
+    assert!(ck["counters"]["updates"].as_u64().unwrap() > 0, "no update in 7 s: {ck}");
 }
 
 /// Eclipse Cyclone DDS subscribes to `rt/scan` and `rt/odom` with the ROS 2 type names, receives

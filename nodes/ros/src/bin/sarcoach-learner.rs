@@ -15,15 +15,16 @@ use sarcoach_advisor::Advisor;
 use sarcoach_cli::episode::{agent_seed, new_agent, observe, Method};
 use sarcoach_cli::train::{self, path_hash, EpisodeLine};
 use sarcoach_core::{Action, ActionSpace, ContinuousAction, Point2};
-use sarcoach_learn::{Decision, Guide};
+use sarcoach_learn::{Agent, Decision, Guide, PolicySnapshot};
 use sarcoach_msgs as msg;
 use sarcoach_ros::app::{self, Boot};
 use sarcoach_ros::convert;
 use sarcoach_ros::dds::{self, reliable_qos, sensor_qos, RosNode};
-use sarcoach_ros::settings::LearnerGraph;
+use sarcoach_ros::settings::{LearnerGraph, Mode};
 use sarcoach_ros::sync::{key, Key, Pending};
 use sarcoach_sim::{reward, reward_input, Observation, Outcome, RewardTerms};
 use std::path::PathBuf;
+use std::sync::mpsc;
 use std::time::Duration;
 
 /// Arguments besides `--ros-args`.
@@ -81,6 +82,52 @@ impl Timing {
     }
 }
 
+/// Work for the learning thread (realtime mode).
+enum Work {
+    /// One executed transition: (obs, decision, reward, next obs, terminated, metadata).
+    Step(Box<(Vec<f32>, Decision, f64, Vec<f32>, bool, sarcoach_advisor::ReplayMeta)>),
+    /// Save a checkpoint after this many episodes.
+    Save(u64),
+}
+
+/// Realtime mode: the learner updates on its own thread; acting uses a copy whose acting
+/// network is refreshed from the learner's snapshot after every update, so an update never
+/// blocks a command (docs/design.md §G6).
+struct Threaded {
+    tx: Option<mpsc::Sender<Work>>,
+    snapshots: mpsc::Receiver<(PolicySnapshot, u64)>,
+    handle: std::thread::JoinHandle<Result<Agent>>,
+    updates: u64,
+}
+
+impl Threaded {
+    fn send(&self, w: Work) -> Result<()> {
+        match &self.tx {
+            Some(tx) => tx.send(w).map_err(|_| anyhow::anyhow!("the learning thread stopped")),
+            None => Ok(()),
+        }
+    }
+
+    /// Applies the newest snapshot, if one came, to the acting copy.
+    fn refresh(&mut self, actor: &mut Agent) -> Result<()> {
+        let mut latest = None;
+        while let Ok(s) = self.snapshots.try_recv() {
+            latest = Some(s);
+        }
+        if let Some((snap, updates)) = latest {
+            actor.apply_snapshot(&snap)?;
+            self.updates = updates;
+        }
+        Ok(())
+    }
+
+    /// Stops the thread and returns the learner.
+    fn finish(mut self) -> Result<Agent> {
+        self.tx = None;
+        self.handle.join().map_err(|_| anyhow::anyhow!("the learning thread panicked"))?
+    }
+}
+
 struct Prev {
     episode: u32,
     obs: Observation,
@@ -109,6 +156,41 @@ fn run() -> Result<()> {
     if let Some(a) = agent.as_mut() {
         a.learning = graph.learning;
     }
+    let save_to = |a: &Agent, episodes: u64| -> Result<()> {
+        if args.no_save { Ok(()) } else { train::save(&args.save, a, method, seed, episodes, &params) }
+    };
+    let mut threaded = None;
+    let threaded_learning = graph.shared.mode == Mode::Realtime && graph.learning;
+    if let Some(learner) = agent.take_if(|_| threaded_learning) {
+        let mut actor = new_agent(&params, method, agent_seed(seed, u64::MAX - 1))?.context("no acting copy")?;
+        actor.apply_snapshot(&learner.snapshot())?;
+        actor.learning = false;
+        let updates = learner.updates();
+        let (tx, rx) = mpsc::channel::<Work>();
+        let (snap_tx, snapshots) = mpsc::channel();
+        let (save_dir, no_save, p) = (args.save.clone(), args.no_save, params.clone());
+        let handle = std::thread::Builder::new().name("learning".into()).spawn(move || -> Result<Agent> {
+            let mut learner = learner;
+            for w in rx {
+                match w {
+                    Work::Step(b) => {
+                        let (o, d, r, o2, terminated, meta) = *b;
+                        let before = learner.updates();
+                        learner.observe(&o, &d, r, &o2, terminated, meta)?;
+                        if learner.updates() != before && snap_tx.send((learner.snapshot(), learner.updates())).is_err() {
+                            break;
+                        }
+                    }
+                    Work::Save(n) if !no_save => train::save(&save_dir, &learner, method, seed, n, &p)?,
+                    Work::Save(_) => {}
+                }
+            }
+            Ok(learner)
+        })?;
+        threaded = Some(Threaded { tx: Some(tx), snapshots, handle, updates });
+        agent = Some(actor);
+        tracing::info!("realtime: learning on its own thread, acting with a policy snapshot");
+    }
     let space = method.space(ActionSpace::Continuous);
     let advisor = Advisor::new(params.advisor.clone(), params.common.clone())?;
     let uav = params.common.uav.clone();
@@ -123,12 +205,6 @@ fn run() -> Result<()> {
     let cmd_pub = node.publisher::<msg::TwistStamped>("cmd_vel", reliable_qos(depth))?;
     tracing::info!("learner {} on {} (explore {}, learning {})", method.name(), node.topic_name("cmd_vel"), graph.explore, graph.learning);
 
-    let save = |agent: &Option<sarcoach_learn::Agent>, episodes: u64| -> Result<()> {
-        match agent {
-            Some(a) if !args.no_save => train::save(&args.save, a, method, seed, episodes, &params),
-            _ => Ok(()),
-        }
-    };
     let rt = app::runtime()?;
     let mut timing = Timing::default();
     let result: Result<u64> = rt.block_on(async {
@@ -187,9 +263,14 @@ fn run() -> Result<()> {
                     let t = reward::reward(&params.simulator.reward, &params.common.mission, params.simulator.scenario.task, &reward_input(&p.obs, &obs, outcome));
                     terms.accumulate(&t);
                     path.push(obs.measurement.position);
-                    if let (Some(ag), Some(d)) = (agent.as_mut(), p.decision.as_ref()) {
+                    if let (Some(ag), Some(d)) = (agent.as_mut(), p.decision) {
                         let terminated = matches!(outcome, Some(x) if x != Outcome::Timeout);
-                        ag.observe(&p.o, d, t.total(), &o2, terminated, p.meta).with_context(|| format!("learning in episode {}, step {}", m.episode, m.step))?;
+                        match &threaded {
+                            Some(th) => th.send(Work::Step(Box::new((p.o, d, t.total(), o2.clone(), terminated, p.meta))))?,
+                            None => {
+                                ag.observe(&p.o, &d, t.total(), &o2, terminated, p.meta).with_context(|| format!("learning in episode {}, step {}", m.episode, m.step))?;
+                            }
+                        }
                     }
                 }
                 Some(p) if p.episode == m.episode && p.obs.step < obs.step => {
@@ -208,15 +289,15 @@ fn run() -> Result<()> {
                     }
                     terms = RewardTerms::default();
                     path = vec![obs.measurement.position];
-                    updates0 = agent.as_ref().map_or(0, |a| a.updates());
-                    gaps = 0;
+                    updates0 = updates_of(&agent, &threaded);
+                    gaps = u32::from(obs.step != 0);
                 }
             }
             std::mem::swap(&mut o, &mut o2);
             let action = if let Some(outcome) = outcome {
                 // With steps we did not see (realtime), only the simulator knows the whole return.
                 let ret = if gaps == 0 { terms.total() } else { m.episode_return };
-                let line = EpisodeLine { episode: u64::from(m.episode), outcome, steps: obs.step, ret, updates: agent.as_ref().map_or(0, |a| a.updates()) - updates0, path_hash: path_hash(&path) };
+                let line = EpisodeLine { episode: u64::from(m.episode), outcome, steps: obs.step, ret, updates: updates_of(&agent, &threaded) - updates0, path_hash: path_hash(&path) };
                 println!("{line}");
                 if let Some(out) = &args.episodes_out {
                     train::append_line(out, &line)?;
@@ -226,11 +307,18 @@ fn run() -> Result<()> {
                 }
                 finished += 1;
                 if graph.save_every_episodes > 0 && finished % graph.save_every_episodes == 0 {
-                    save(&agent, done + finished)?;
+                    match (&threaded, &agent) {
+                        (Some(th), _) => th.send(Work::Save(done + finished))?,
+                        (None, Some(a)) => save_to(a, done + finished)?,
+                        (None, None) => {}
+                    }
                 }
                 // Acknowledge the terminal step: the simulator starts the next episode.
                 Action::Continuous(ContinuousAction { speed_mps: 0.0, yaw_change_rad: 0.0 })
             } else {
+                if let (Some(th), Some(ag)) = (threaded.as_mut(), agent.as_mut()) {
+                    th.refresh(ag)?;
+                }
                 let (decision, action) = match agent.as_mut() {
                     Some(ag) => {
                         let guide = Guide { advice: &adv, advisor: &advisor, measurement: &obs.measurement };
@@ -265,14 +353,26 @@ fn run() -> Result<()> {
     if let Some(p) = &args.stats_out {
         std::fs::write(p, stats.to_string() + "\n").with_context(|| format!("writing {}", p.display()))?;
     }
-    let saved = match &result {
-        Ok(finished) => save(&agent, done + finished),
-        Err(_) => Ok(()),
+    let learner = match threaded {
+        Some(th) => Some(th.finish()?),
+        None => agent,
+    };
+    let saved = match (&result, &learner) {
+        (Ok(finished), Some(a)) => save_to(a, done + finished),
+        _ => Ok(()),
     };
     drop((scan_sub, odom_sub, battery_sub, mission_sub, advice_sub, cmd_pub));
     node.shutdown();
     result.and(saved)?;
     Ok(())
+}
+
+fn updates_of(agent: &Option<Agent>, threaded: &Option<Threaded>) -> u64 {
+    match (threaded, agent) {
+        (Some(th), _) => th.updates,
+        (None, Some(a)) => a.updates(),
+        (None, None) => 0,
+    }
 }
 
 fn main() -> std::process::ExitCode {

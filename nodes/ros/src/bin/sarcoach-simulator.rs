@@ -165,7 +165,8 @@ async fn realtime(sim: &mut Sim, cmds: &ros2_client::Subscription<msg::TwistStam
     let period = Duration::from_secs_f64(1.0 / sim.graph.rate_hz);
     let watchdog = Duration::from_millis(sim.graph.watchdog_ms);
     let mut latest: Option<(msg::TwistStamped, Instant)> = None;
-    let mut holding = false;
+    // Until the first command the vehicle holds position (no watchdog message for that).
+    let mut holding = true;
     let mut tick = tokio::time::interval(period);
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     while sim.episodes_left() {
@@ -183,9 +184,9 @@ async fn realtime(sim: &mut Sim, cmds: &ros2_client::Subscription<msg::TwistStam
                 },
                 _ = tick.tick() => {
                     let fresh = latest.as_ref().filter(|(_, at)| at.elapsed() <= watchdog).map(|(c, _)| c);
-                    match (fresh.is_some(), holding) {
-                        (false, false) => tracing::warn!("watchdog: no command for {} ms; holding position", sim.graph.watchdog_ms),
-                        (true, true) => tracing::info!("commands are back; leaving the watchdog hold"),
+                    match (fresh.is_some(), holding, latest.is_some()) {
+                        (false, false, true) => tracing::warn!("watchdog: no command for {} ms; holding position", sim.graph.watchdog_ms),
+                        (true, true, _) => tracing::info!("commands are back; leaving the hold"),
                         _ => {}
                     }
                     holding = fresh.is_none();
@@ -221,11 +222,11 @@ fn run() -> Result<()> {
     };
     let cmds = node.subscription::<msg::TwistStamped>("cmd_vel", reliable_qos(depth))?;
     let env = Env::new(params.common.clone(), params.simulator.clone())?;
-    tracing::info!("simulator on {} ({:?}, {} episodes, seed {})", node.topic_name("scan"), graph.mode, graph.shared.episodes, graph.shared.seed);
+    tracing::info!("simulator on {} ({:?}, {} episodes, seed {})", node.topic_name("scan"), graph.shared.mode, graph.shared.episodes, graph.shared.seed);
     let mut sim = Sim { params, graph, env, pubs, k: 0, episode: 0 };
     let rt = app::runtime()?;
     let result = rt.block_on(async {
-        match sim.graph.mode {
+        match sim.graph.shared.mode {
             Mode::Lockstep => lockstep(&mut sim, &cmds, &stop).await,
             Mode::Realtime => realtime(&mut sim, &cmds, &stop).await,
         }
