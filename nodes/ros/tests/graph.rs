@@ -101,6 +101,24 @@ fn lockstep_over_dds_equals_in_process_training() {
     }
 }
 
+/// Two stacks side by side on one network, in namespaces /uav1 and /uav2: no cross-talk — each
+/// gives the episodes one stack alone gives.
+#[test]
+fn two_stacks_in_their_own_namespaces_do_not_interfere() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().display();
+    let m = "launch_scripts/mission.sh --no-isolate --task multi-goal --method advisor-only --episodes 2 --seed 6";
+    let o = in_netns(&format!("{m} --run-dir {d}/solo && ({m} --ns /uav1 --run-dir {d}/a & {m} --ns /uav2 --run-dir {d}/b & wait)"), 60);
+    assert!(o.status.success(), "{}", text(&o));
+    let solo = lines(&dir.path().join("solo/episodes.jsonl"));
+    assert_eq!(solo.len(), 2);
+    assert_eq!(lines(&dir.path().join("a/episodes.jsonl")), solo);
+    assert_eq!(lines(&dir.path().join("b/episodes.jsonl")), solo);
+    let log = std::fs::read_to_string(dir.path().join("a/simulator.log")).unwrap();
+    assert!(log.contains("/uav1/scan"), "{log}");
+}
+
 /// A bag recorded during a run is read back by `rosbags` with the expected topics, types and
 /// counts, custom Advice and MissionState included.
 #[test]
