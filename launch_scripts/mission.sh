@@ -7,6 +7,7 @@
 #       [--target-speed 2] [--mode lockstep|realtime] [--episodes 3] [--seed 0] [--ns /uav1]
 #       [--load CKPT] [--save DIR] [--bag DIR] [--run-dir DIR] [--no-isolate] [-- ROS-ARGS…]
 #
+# ROS-ARGS go to every node (-p must name a key all nodes have; otherwise use --params-file).
 # Network: discovery stays on this host (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless set).
 # Run as root, the graph also runs inside a private network namespace with only loopback, so
 # nothing can leave the machine; --no-isolate joins the host network instead (to reach a real

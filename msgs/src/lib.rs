@@ -471,6 +471,50 @@ message!(
     include_str!("../sarcoach_msgs/msg/MissionState.msg")
 );
 
+/// geometry_msgs/Transform.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Transform {
+    /// Translation, m.
+    pub translation: Vector3,
+    /// Rotation.
+    pub rotation: Quaternion,
+}
+message!(Transform, "geometry_msgs", "Transform", ["geometry_msgs/Vector3", "geometry_msgs/Quaternion"], "Vector3 translation
+Quaternion rotation
+");
+
+/// geometry_msgs/TransformStamped: the pose of `child_frame_id` in `header.frame_id`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct TransformStamped {
+    /// Header (parent frame).
+    pub header: Header,
+    /// Child frame.
+    pub child_frame_id: String,
+    /// The transform.
+    pub transform: Transform,
+}
+message!(
+    TransformStamped,
+    "geometry_msgs",
+    "TransformStamped",
+    ["std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Transform", "geometry_msgs/Vector3", "geometry_msgs/Quaternion"],
+    "std_msgs/Header header\nstring child_frame_id\nTransform transform\n"
+);
+
+/// tf2_msgs/TFMessage (`tf`, `tf_static`).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct TFMessage {
+    /// Transforms.
+    pub transforms: Vec<TransformStamped>,
+}
+message!(
+    TFMessage,
+    "tf2_msgs",
+    "TFMessage",
+    ["geometry_msgs/TransformStamped", "std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Transform", "geometry_msgs/Vector3", "geometry_msgs/Quaternion"],
+    "geometry_msgs/TransformStamped[] transforms\n"
+);
+
 /// The definition of `pkg/Name` among the types of this crate.
 pub fn definition(type_name: &str) -> Option<&'static str> {
     macro_rules! find {
@@ -478,7 +522,10 @@ pub fn definition(type_name: &str) -> Option<&'static str> {
             $(if type_name == format!("{}/{}", <$t>::PACKAGE, <$t>::NAME) { return Some(<$t>::DEFINITION); })*
         };
     }
-    find!(Time, Header, Point, Quaternion, Pose, PoseWithCovariance, Vector3, Twist, TwistWithCovariance, TwistStamped, PointStamped, LaserScan, BatteryState, Odometry, MapMetaData, OccupancyGrid, Advice, MissionState);
+    find!(
+        Time, Header, Point, Quaternion, Pose, PoseWithCovariance, Vector3, Twist, TwistWithCovariance, TwistStamped, PointStamped, LaserScan, BatteryState, Odometry, MapMetaData, OccupancyGrid, Advice,
+        MissionState, Transform, TransformStamped, TFMessage
+    );
     None
 }
 

@@ -76,6 +76,9 @@ fn every_struct_matches_its_definition() {
     check::<OccupancyGrid>();
     check::<Advice>();
     check::<MissionState>();
+    check::<Transform>();
+    check::<TransformStamped>();
+    check::<TFMessage>();
 }
 
 #[test]

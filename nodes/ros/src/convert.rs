@@ -173,6 +173,22 @@ pub fn battery_msg(stamp: msg::Time, b: f64) -> msg::BatteryState {
     }
 }
 
+/// `tf`: the vehicle's pose as the transform `odom` → `base_link` (true yaw).
+pub fn tf_msg(stamp: msg::Time, position: &Point2<f64>, yaw: f64) -> msg::TFMessage {
+    msg::TFMessage {
+        transforms: vec![msg::TransformStamped {
+            header: header(stamp, ODOM_FRAME),
+            child_frame_id: BASE_FRAME.to_string(),
+            transform: msg::Transform { translation: msg::Vector3 { x: position.x, y: position.y, z: 0.0 }, rotation: msg::Quaternion::from_yaw(yaw) },
+        }],
+    }
+}
+
+/// `tf_static`: `map` → `odom`, the identity (the simulated odometry does not drift).
+pub fn tf_static_msg(stamp: msg::Time) -> msg::TFMessage {
+    msg::TFMessage { transforms: vec![msg::TransformStamped { header: header(stamp, MAP_FRAME), child_frame_id: ODOM_FRAME.to_string(), transform: msg::Transform::default() }] }
+}
+
 /// PointStamped of the target.
 pub fn target_msg(stamp: msg::Time, p: &Point2<f64>) -> msg::PointStamped {
     msg::PointStamped { header: header(stamp, MAP_FRAME), point: point(p) }

@@ -153,6 +153,9 @@ fn recorded_bag_reads_back_with_rosbags() {
         // Every step from 0 to the terminal one, once (lockstep, nothing lost or repeated).
         assert_eq!(v[topic]["count"].as_u64(), Some(steps + 1), "{topic}: {v}");
     }
+    assert_eq!(v["/tf"]["type"], "tf2_msgs/msg/TFMessage");
+    assert_eq!(v["/tf"]["count"].as_u64(), Some(steps + 1));
+    assert_eq!(v["/tf_static"]["count"], 1);
     assert_eq!(v["/map"]["count"], 1);
     assert_eq!(v["/map"]["last"]["cells"], 100 * 100);
     assert!(v.get("/target").is_none(), "no target in multi-goal delivery");

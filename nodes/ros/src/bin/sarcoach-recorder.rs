@@ -15,7 +15,7 @@ use sarcoach_ros::settings::PlainGraph;
 use std::path::PathBuf;
 use std::time::Duration;
 
-const ALL: [&str; 8] = ["scan", "odom", "battery", "target", "map", "mission", "advice", "cmd_vel"];
+const ALL: [&str; 10] = ["scan", "odom", "battery", "target", "map", "mission", "advice", "cmd_vel", "tf", "tf_static"];
 
 /// Arguments besides `--ros-args`.
 #[derive(Parser)]
@@ -39,6 +39,7 @@ enum Sub {
     Mission(Subscription<msg::MissionState>),
     Advice(Subscription<msg::Advice>),
     Cmd(Subscription<msg::TwistStamped>),
+    Tf(Subscription<msg::TFMessage>),
 }
 
 fn bytes_of<'a, M: Message + 'static>(i: usize, s: &'a Subscription<M>) -> BoxStream<'a, (usize, Result<Vec<u8>>)> {
@@ -64,6 +65,7 @@ impl Sub {
             Sub::Mission(s) => bytes_of(i, s),
             Sub::Advice(s) => bytes_of(i, s),
             Sub::Cmd(s) => bytes_of(i, s),
+            Sub::Tf(s) => bytes_of(i, s),
         }
     }
 }
@@ -100,6 +102,11 @@ fn run() -> Result<()> {
             "mission" => (Sub::Mission(node.subscription(t, reliable_qos(depth))?), bag.add_topic::<msg::MissionState>(&name, reliable)?),
             "advice" => (Sub::Advice(node.subscription(t, reliable_qos(depth))?), bag.add_topic::<msg::Advice>(&name, reliable)?),
             "cmd_vel" => (Sub::Cmd(node.subscription(t, reliable_qos(depth))?), bag.add_topic::<msg::TwistStamped>(&name, reliable)?),
+            "tf" => (Sub::Tf(node.subscription(t, reliable_qos(depth))?), bag.add_topic::<msg::TFMessage>(&name, reliable)?),
+            "tf_static" => (
+                Sub::Tf(node.subscription(t, latched_qos())?),
+                bag.add_topic::<msg::TFMessage>(&name, OfferedQos { reliable: true, transient_local: true, depth: 1 })?,
+            ),
             other => bail!("--topics: `{other}` is not a topic of the graph (known: {})", ALL.join(", ")),
         };
         subs.push((sub, channel));

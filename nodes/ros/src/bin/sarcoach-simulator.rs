@@ -1,5 +1,6 @@
 //! The simulator node: runs the core world (`sarcoach-sim`) and publishes `scan`, `odom`,
-//! `battery`, `target`, `mission` and `map` (transient local, once per world); obeys `cmd_vel`.
+//! `battery`, `target`, `mission`, `tf` (odom → base_link), `tf_static` (map → odom) and `map`
+//! (transient local, once per world); obeys `cmd_vel`.
 //!
 //! * lockstep: publishes step `k`, waits for the command stamped with step `k`'s stamp, steps,
 //!   publishes `k+1`; republishes step `k` every `graph.resend_ms` until the command comes
@@ -35,6 +36,7 @@ struct Pubs {
     target: Publisher<msg::PointStamped>,
     mission: Publisher<msg::MissionState>,
     map: Publisher<msg::OccupancyGrid>,
+    tf: Publisher<msg::TFMessage>,
 }
 
 /// What is published for one step.
@@ -59,6 +61,7 @@ impl Pubs {
         let m = &s.obs.measurement;
         publish(&self.scan, convert::scan_msg(t, m, &params.common), "scan");
         publish(&self.odom, convert::odom_msg(t, &m.position, s.yaw, m.speed), "odom");
+        publish(&self.tf, convert::tf_msg(t, &m.position, s.yaw), "tf");
         publish(&self.battery, convert::battery_msg(t, m.battery), "battery");
         if let Some(p) = &s.obs.target {
             publish(&self.target, convert::target_msg(t, p), "target");
@@ -219,7 +222,10 @@ fn run() -> Result<()> {
         target: node.publisher("target", sensor_qos(depth))?,
         mission: node.publisher("mission", reliable_qos(depth))?,
         map: node.publisher("map", latched_qos())?,
+        tf: node.publisher("tf", reliable_qos(depth))?,
     };
+    let tf_static = node.publisher::<msg::TFMessage>("tf_static", latched_qos())?;
+    publish(&tf_static, convert::tf_static_msg(stamp(0, params.common.uav.time_step_s)), "tf_static");
     let cmds = node.subscription::<msg::TwistStamped>("cmd_vel", reliable_qos(depth))?;
     let env = Env::new(params.common.clone(), params.simulator.clone())?;
     tracing::info!("simulator on {} ({:?}, {} episodes, seed {})", node.topic_name("scan"), graph.shared.mode, graph.shared.episodes, graph.shared.seed);
@@ -232,6 +238,7 @@ fn run() -> Result<()> {
         }
     });
     drop(cmds);
+    drop(tf_static);
     drop(sim);
     node.shutdown();
     result
