@@ -19,7 +19,7 @@ root="$(dirname "$here")"
 
 task=moving-target method=hsac density=0.2 target_speed=2.0 mode=lockstep episodes=3 seed=0
 ns="" load="" save="" bag="" run_dir="" isolate=auto extra=()
-usage() { sed -n '2,15p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,/^set -euo/p' "${BASH_SOURCE[0]}" | sed '$d' | sed 's/^# \{0,1\}//'; }
 while [ $# -gt 0 ]; do
     case "$1" in
         --task) task="$2"; shift 2 ;;

@@ -181,7 +181,8 @@ fn realtime_watchdog_stops_the_vehicle_when_the_learner_dies() {
          {b}/sarcoach-simulator {ros} -p graph.rate_hz:=40.0 -p graph.watchdog_ms:=200 2> {d}/sim.log & SIM=$!; \
          {b}/sarcoach-advisor {ros} 2> {d}/adv.log & ADV=$!; \
          {b}/sarcoach-learner --no-save {ros} -p graph.method:=advisor-only > {d}/lrn.out 2> {d}/lrn.log & LRN=$!; \
-         sleep 4; kill -9 $LRN; date +%s%N > {d}/killed; sleep 2.5; \
+         for i in $(seq 300); do grep -q 'commands are back' {d}/sim.log && break; sleep 0.1; done; \
+         sleep 3; kill -9 $LRN; date +%s%N > {d}/killed; sleep 2.5; \
          kill -0 $SIM && echo sim-alive > {d}/alive; \
          kill -INT $REC $SIM $ADV; wait $REC; wait $SIM; wait $ADV; true"
     );
@@ -189,7 +190,7 @@ fn realtime_watchdog_stops_the_vehicle_when_the_learner_dies() {
     assert!(o.status.success(), "{}", text(&o));
     let read = |f: &str| std::fs::read_to_string(dir.path().join(f)).unwrap_or_default();
     assert_eq!(read("alive").trim(), "sim-alive", "the simulator died with the learner: {}", read("sim.log"));
-    assert!(read("sim.log").contains("watchdog"), "{}", read("sim.log"));
+    assert!(read("sim.log").contains("watchdog"), "{}\n{}", read("sim.log"), read("lrn.log"));
     let killed: u64 = read("killed").trim().parse().unwrap();
     let r = Command::new(py).arg(root().join("nodes/ros/tests/read_bag.py")).arg(dir.path().join("bag")).arg("--odom").output().unwrap();
     assert!(r.status.success(), "{}", text(&r));
@@ -206,8 +207,10 @@ fn realtime_watchdog_stops_the_vehicle_when_the_learner_dies() {
     assert!(after.len() >= 30, "the simulator stopped publishing: {} samples in the last 2 s", after.len());
     for s in &after {
         assert_eq!(s.3, 0.0, "still moving after the watchdog time: {s:?}");
-        assert_eq!((s.1, s.2), (after[0].1, after[0].2), "position changed while holding");
     }
+    // Holding still; the position changes only if an episode ends (timeout) and the next starts.
+    let jumps = after.windows(2).filter(|w| (w[0].1, w[0].2) != (w[1].1, w[1].2)).count();
+    assert!(jumps <= 1, "position changed {jumps} times while holding");
 }
 
 /// Realtime mode with learning: the learner updates on its own thread while a snapshot acts;
@@ -225,16 +228,18 @@ fn realtime_learning_runs_beside_acting() {
         "{b}/sarcoach-simulator {ros} -p graph.rate_hz:=50.0 2> {d}/sim.log & SIM=$!; \
          {b}/sarcoach-advisor {ros} 2> {d}/adv.log & ADV=$!; \
          {b}/sarcoach-learner --save {d}/ck {ros} > {d}/lrn.out 2> {d}/lrn.log & LRN=$!; \
-         sleep 7; kill -INT $LRN; wait $LRN; echo learner=$? > {d}/rc; kill -INT $SIM $ADV; wait $SIM; wait $ADV; true"
+         for i in $(seq 300); do grep -q 'commands are back' {d}/sim.log && break; sleep 0.1; done; \
+         sleep 7; cp {d}/sim.log {d}/sim_running.log; kill -INT $LRN; wait $LRN; echo learner=$? > {d}/rc; kill -INT $SIM $ADV; wait $SIM; wait $ADV; true"
     );
     let o = in_netns(&script, 45);
     assert!(o.status.success(), "{}", text(&o));
     let read = |f: &str| std::fs::read_to_string(dir.path().join(f)).unwrap_or_default();
     assert_eq!(read("rc").trim(), "learner=0", "{}", read("lrn.log"));
     assert!(read("lrn.log").contains("learning on its own thread"), "{}", read("lrn.log"));
-    assert!(!read("sim.log").contains("watchdog"), "commands stalled: {}", read("sim.log"));
+    // (After SIGINT the learner saves its checkpoint while the simulator holds: not counted.)
+    assert!(!read("sim_running.log").contains("watchdog"), "commands stalled: {}", read("sim_running.log"));
     let ck: Value = serde_json::from_str(&read("ck/checkpoint.json")).unwrap_or_else(|e| panic!("{e}: {}", read("lrn.log")));
-    assert!(ck["counters"]["updates"].as_u64().unwrap() > 0, "no update in 7 s: {ck}");
+    assert!(ck["counters"]["updates"].as_u64().unwrap() > 0, "no update in 7 s: {}\n{}\n{}", ck["counters"], read("lrn.log"), read("sim.log"));
 }
 
 /// Eclipse Cyclone DDS subscribes to `rt/scan` and `rt/odom` with the ROS 2 type names, receives

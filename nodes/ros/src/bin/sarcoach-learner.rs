@@ -219,6 +219,7 @@ fn run() -> Result<()> {
         let episodes = graph.shared.episodes;
         let mut finished = 0u64;
         let (mut gap_warned, mut gaps) = (false, 0u32);
+        let mut sim_seen = false;
         let timing = &mut timing;
         while !dds::stopping(&stop) {
             let k: Key = tokio::select! {
@@ -227,7 +228,19 @@ fn run() -> Result<()> {
                 Some(Ok((m, _))) = batteries.next() => { let k = key(&m.header.stamp); battery.insert(k, m); k }
                 Some(Ok((m, _))) = missions.next() => { let k = key(&m.header.stamp); mission.insert(k, m); k }
                 Some(Ok((m, _))) = advices.next() => { let k = key(&m.header.stamp); advice.insert(k, m); k }
-                _ = tokio::time::sleep(Duration::from_millis(100)) => continue,
+                _ = tokio::time::sleep(Duration::from_millis(100)) => {
+                    // The simulator left (its mission writer is gone): the run is over.
+                    let publishers = mission_sub.get_publisher_count(&node.node);
+                    sim_seen |= publishers > 0;
+                    if sim_seen && publishers == 0 {
+                        if graph.shared.mode == Mode::Lockstep && episodes > 0 && finished < episodes {
+                            anyhow::bail!("the simulator left after {finished} of {episodes} episodes");
+                        }
+                        tracing::info!("the simulator left; stopping after {finished} episodes");
+                        break;
+                    }
+                    continue;
+                }
             };
             let complete = |k: &Key| scan.has(k) && odom.has(k) && battery.has(k) && mission.has(k) && advice.has(k);
             if let Some((lk, c)) = &last {

@@ -124,6 +124,15 @@ fn run() -> Result<()> {
                 _ = tokio::time::sleep(Duration::from_millis(100)) => {}
             }
         }
+        // Stopping: what is already on its way still goes into the bag (until 200 ms of quiet,
+        // at most 2 s), so a bag stopped right after the run ends holds the run's last step.
+        let deadline = tokio::time::Instant::now() + Duration::from_secs(2);
+        while let Ok(Some((c, r))) = tokio::time::timeout_at(deadline.min(tokio::time::Instant::now() + Duration::from_millis(200)), all.next()).await {
+            match r {
+                Ok(b) => bag.write(c, now_ns(), &b)?,
+                Err(e) => tracing::warn!("receiving: {e}"),
+            }
+        }
         Ok(())
     });
     drop(subs);

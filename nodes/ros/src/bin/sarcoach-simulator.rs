@@ -203,6 +203,9 @@ async fn realtime(sim: &mut Sim, cmds: &ros2_client::Subscription<msg::TwistStam
         sim.episode += 1;
         sim.k += 1;
     }
+    // Nobody acknowledges the last step in realtime: keep the writers one watchdog period so that
+    // it reaches the subscribers before they see the simulator leave.
+    tokio::time::sleep(watchdog).await;
     Ok(())
 }
 
