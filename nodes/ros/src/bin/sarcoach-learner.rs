@@ -82,10 +82,20 @@ impl Timing {
     }
 }
 
+/// One executed transition, for the learning thread.
+struct Transition {
+    obs: Vec<f32>,
+    decision: Decision,
+    reward: f64,
+    next_obs: Vec<f32>,
+    terminated: bool,
+    meta: sarcoach_advisor::ReplayMeta,
+}
+
 /// Work for the learning thread (realtime mode).
 enum Work {
-    /// One executed transition: (obs, decision, reward, next obs, terminated, metadata).
-    Step(Box<(Vec<f32>, Decision, f64, Vec<f32>, bool, sarcoach_advisor::ReplayMeta)>),
+    /// One executed transition.
+    Step(Box<Transition>),
     /// Save a checkpoint after this many episodes.
     Save(u64),
 }
@@ -173,10 +183,9 @@ fn run() -> Result<()> {
             let mut learner = learner;
             for w in rx {
                 match w {
-                    Work::Step(b) => {
-                        let (o, d, r, o2, terminated, meta) = *b;
+                    Work::Step(t) => {
                         let before = learner.updates();
-                        learner.observe(&o, &d, r, &o2, terminated, meta)?;
+                        learner.observe(&t.obs, &t.decision, t.reward, &t.next_obs, t.terminated, t.meta)?;
                         if learner.updates() != before && snap_tx.send((learner.snapshot(), learner.updates())).is_err() {
                             break;
                         }
@@ -279,7 +288,7 @@ fn run() -> Result<()> {
                     if let (Some(ag), Some(d)) = (agent.as_mut(), p.decision) {
                         let terminated = matches!(outcome, Some(x) if x != Outcome::Timeout);
                         match &threaded {
-                            Some(th) => th.send(Work::Step(Box::new((p.o, d, t.total(), o2.clone(), terminated, p.meta))))?,
+                            Some(th) => th.send(Work::Step(Box::new(Transition { obs: p.o, decision: d, reward: t.total(), next_obs: o2.clone(), terminated, meta: p.meta })))?,
                             None => {
                                 ag.observe(&p.o, &d, t.total(), &o2, terminated, p.meta).with_context(|| format!("learning in episode {}, step {}", m.episode, m.step))?;
                             }
