@@ -57,6 +57,7 @@ struct Timing {
     /// Command → next complete step, µs.
     latencies_us: Vec<f64>,
     first: Option<std::time::Instant>,
+    last: Option<std::time::Instant>,
     steps: u64,
 }
 
@@ -70,11 +71,15 @@ impl Timing {
 
     fn report(&mut self) -> serde_json::Value {
         self.latencies_us.sort_by(f64::total_cmp);
-        let secs = self.first.map_or(0.0, |f| f.elapsed().as_secs_f64());
+        // From the first complete step to the last: steps per second of the loop itself.
+        let secs = match (self.first, self.last) {
+            (Some(f), Some(l)) => (l - f).as_secs_f64(),
+            _ => 0.0,
+        };
         serde_json::json!({
             "steps": self.steps,
             "seconds": secs,
-            "steps_per_second": if secs > 0.0 { self.steps as f64 / secs } else { 0.0 },
+            "steps_per_second": if secs > 0.0 { self.steps.saturating_sub(1) as f64 / secs } else { 0.0 },
             "latency_us_p50": Self::percentile(&self.latencies_us, 0.5),
             "latency_us_p99": Self::percentile(&self.latencies_us, 0.99),
             "latency_samples": self.latencies_us.len(),
@@ -274,7 +279,9 @@ fn run() -> Result<()> {
             if let Some(t) = timing.sent.take() {
                 timing.latencies_us.push(t.elapsed().as_secs_f64() * 1e6);
             }
-            timing.first.get_or_insert_with(std::time::Instant::now);
+            let now = std::time::Instant::now();
+            timing.first.get_or_insert(now);
+            timing.last = Some(now);
             timing.steps += 1;
             let obs = convert::observation_from(&s, &od, &b, &m, &params.common).with_context(|| format!("episode {}, step {}", m.episode, m.step))?;
             let adv = convert::advice_from_msg(&a, &uav).with_context(|| format!("advice of episode {}, step {}", m.episode, m.step))?;
