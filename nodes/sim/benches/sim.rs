@@ -1,4 +1,5 @@
-//! One environment step (LiDAR + motion + collision + battery + reward), the grid-traversal
+//! One environment step (LiDAR + motion + collision + battery + reward), one reset (world
+//! generation), the grid-traversal
 //! LiDAR alone, and a parry2d LiDAR over the same cells for comparison.
 //! Run: `cargo bench -p sarcoach-sim --bench sim`.
 
@@ -54,6 +55,22 @@ fn env_step(c: &mut Criterion) {
     }
 }
 
+/// One reset: world generation (obstacles, points, reachability) and the first scan — what the
+/// simulator node pays between two episodes.
+fn env_reset(c: &mut Criterion) {
+    for task in [Task::MultiGoal, Task::MovingTarget] {
+        let (common, sim) = params(task);
+        let mut env = Env::new(common, sim).unwrap();
+        let mut seed = 0u64;
+        c.bench_function(&format!("env_reset/{}", task.name()), |b| {
+            b.iter(|| {
+                seed += 1;
+                black_box(env.reset(seed).map(|o| o.step).unwrap_or(0))
+            })
+        });
+    }
+}
+
 fn lidars(c: &mut Criterion) {
     let (common, sim) = params(Task::MultiGoal);
     let mut env = Env::new(common, sim).unwrap();
@@ -90,5 +107,5 @@ fn lidars(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, env_step, lidars);
+criterion_group!(benches, env_step, env_reset, lidars);
 criterion_main!(benches);
