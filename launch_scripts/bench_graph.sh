@@ -5,11 +5,11 @@
 # median and p99 — in lockstep, and in realtime mode at --rate Hz (there the latency includes the
 # wait for the simulator's next tick).
 #
-#   launch_scripts/bench_graph.sh [--episodes 5] [--rate 100] [--seed 0]
+#   launch_scripts/bench_graph.sh [--episodes 30] [--rate 100] [--seed 0]
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 root="$(dirname "$here")"
-episodes=5 rate=100 seed=0
+episodes=30 rate=100 seed=0
 while [ $# -gt 0 ]; do
     case "$1" in
         --episodes) episodes="$2"; shift 2 ;;

@@ -5,6 +5,8 @@ geometry_msgs/TwistStamped on rt/cmd_vel (frame base_link: forward at SPEED m/s,
 stamped like the step, so that the sarcoach simulator in lockstep advances; after STEPS steps it
 prints one JSON object with what it received and exits.
 
+The first command has frame_id `odom`, which the simulator must reject (one log line, hold).
+
 usage: cyclone_peer.py STEPS SPEED
 """
 import json
@@ -129,7 +131,8 @@ def main():
                 seen_odom[(o.header.stamp.sec, o.header.stamp.nanosec)] = [p.x, p.y, t.x]
         for k in sorted(set(seen_scan) & set(seen_odom)):
             if k not in answered:
-                cmds.write(TwistStamped(Header(Time(k[0], k[1]), "base_link"), Twist(Vector3(speed, 0.0, 0.0), Vector3(0.0, 0.0, 0.0))))
+                frame = "odom" if not answered else "base_link"
+                cmds.write(TwistStamped(Header(Time(k[0], k[1]), frame), Twist(Vector3(speed, 0.0, 0.0), Vector3(0.0, 0.0, 0.0))))
                 answered.add(k)
         time.sleep(0.002)
     keys = sorted(set(seen_scan) & set(seen_odom))

@@ -245,6 +245,7 @@ fn realtime_learning_runs_beside_acting() {
 /// Eclipse Cyclone DDS subscribes to `rt/scan` and `rt/odom` with the ROS 2 type names, receives
 /// the simulator's data, and publishes `cmd_vel` that the simulator obeys (lockstep: it advances
 /// only on those commands; the vehicle moves forward at the commanded 1 m/s, 0.5 m per step).
+/// A command in an unknown frame is rejected with one log line and the simulator goes on.
 #[test]
 fn cyclone_dds_reads_the_simulator_and_drives_it() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
@@ -267,7 +268,9 @@ fn cyclone_dds_reads_the_simulator_and_drives_it() {
     let o = in_netns(&script, 50);
     assert!(o.status.success(), "{}", text(&o));
     let sim_log = std::fs::read_to_string(dir.path().join("sim.log")).unwrap();
-    assert!(!sim_log.contains("rejected"), "{sim_log}");
+    // The peer's first command (frame `odom`) is rejected in one line; the rest are obeyed.
+    assert_eq!(sim_log.matches("rejected cmd_vel").count(), 1, "{sim_log}");
+    assert!(sim_log.contains("frame_id `odom`"), "{sim_log}");
     let v: Value = serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&o)));
     assert!(v["answered"].as_u64().unwrap() >= 20, "{v}");
     let steps: Vec<Vec<f64>> = v["steps"].as_array().unwrap().iter().map(|s| s.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()).collect();
