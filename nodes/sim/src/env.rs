@@ -84,35 +84,69 @@ impl Observation {
     }
 }
 
+/// What the reward (eqs. 11–13) reads of one observation: measured quantities only.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RewardView {
+    /// Mission.
+    pub task: Task,
+    /// p, m.
+    pub position: Point2<f64>,
+    /// b (as measured).
+    pub battery: f64,
+    /// v, m/s.
+    pub speed: f64,
+    /// d_min of the scan, m.
+    pub d_min: f64,
+    /// The active goal (eq. 5 without the advisor's stuck switch, or the target).
+    pub active_goal: Point2<f64>,
+    /// Delivery goals visited so far.
+    pub visited: usize,
+    /// Observed target position.
+    pub target: Option<Point2<f64>>,
+}
+
+impl RewardView {
+    /// The view of an observation (what the learner node rebuilds from messages).
+    pub fn of(o: &Observation) -> Self {
+        RewardView {
+            task: o.task,
+            position: o.measurement.position,
+            battery: o.measurement.battery,
+            speed: o.measurement.speed,
+            d_min: o.measurement.d_min(),
+            active_goal: o.active_goal(),
+            visited: o.visited.iter().filter(|&&v| v).count(),
+            target: o.target,
+        }
+    }
+}
+
 /// The reward's inputs for the step from `before` (s_t) to `after` (s_{t+1}) that ended with
 /// `outcome`: everything comes from what the two observations carry, so the learner node
 /// computes the same reward from the messages as the simulator does in-process (eqs. 11–13).
-/// Goals captured = delivery goals newly marked visited, plus the terminal or the target when
-/// the mission is complete (so a terminal reached on the step the battery dies is not paid:
-/// the outcome is battery depletion, by the precedence of the module docs).
-pub fn reward_input(before: &Observation, after: &Observation, outcome: Option<Outcome>) -> RewardInput {
-    let goal_before = before.active_goal();
+/// Goals captured = delivery goals newly visited, plus the terminal or the target when the
+/// mission is complete (so a terminal reached on the step the battery dies is not paid: the
+/// outcome is battery depletion, by the precedence of the module docs).
+pub fn reward_input(before: &RewardView, after: &RewardView, outcome: Option<Outcome>) -> RewardInput {
     // The goal active at t, where it is at t+1 (the target moves; goals do not).
     let goal_after = match (before.task, after.target) {
         (Task::MovingTarget, Some(t)) => t,
-        _ => goal_before,
+        _ => before.active_goal,
     };
-    let newly_visited = before.visited.iter().zip(&after.visited).filter(|&(&b, &a)| a && !b).count() as u32;
     let terminal = match outcome {
         Some(Outcome::Collision) => Some(TerminalEvent::Collision),
         Some(Outcome::BatteryDepleted) => Some(TerminalEvent::BatteryDepleted),
         Some(Outcome::Success) => Some(TerminalEvent::MissionComplete),
         Some(Outcome::Timeout) | None => None,
     };
-    let (m0, m1) = (&before.measurement, &after.measurement);
     RewardInput {
-        d_min_before: m0.d_min(),
-        goal_distance_before: (goal_before - m0.position).norm(),
-        goal_distance_after: (goal_after - m1.position).norm(),
-        goals_captured: newly_visited + u32::from(outcome == Some(Outcome::Success)),
-        battery_before: m0.battery,
-        battery_after: m1.battery,
-        speed: m1.speed,
+        d_min_before: before.d_min,
+        goal_distance_before: (before.active_goal - before.position).norm(),
+        goal_distance_after: (goal_after - after.position).norm(),
+        goals_captured: after.visited.saturating_sub(before.visited) as u32 + u32::from(outcome == Some(Outcome::Success)),
+        battery_before: before.battery,
+        battery_after: after.battery,
+        speed: after.speed,
         terminal,
     }
 }
@@ -249,6 +283,27 @@ impl Env {
         self.observation().unwrap_or_else(|| unreachable!("state was just set"))
     }
 
+    /// [`RewardView::of`] the current observation, without building it (no allocation).
+    pub fn reward_view(&self) -> Option<RewardView> {
+        let (s, w) = (self.state.as_ref()?, self.world.as_ref()?);
+        let task = self.params.scenario.task;
+        let target = s.target.as_ref().map(Target::position);
+        let active_goal = match target {
+            Some(t) => t,
+            None => TaskView::MultiGoal { goals: &w.goals, visited: &s.visited, terminal: w.terminal }.active_goal(&s.position),
+        };
+        Some(RewardView {
+            task,
+            position: s.position,
+            battery: wire::f32_value(s.battery),
+            speed: s.speed,
+            d_min: s.ranges.iter().copied().fold(f64::INFINITY, f64::min),
+            active_goal,
+            visited: s.visited.iter().filter(|&&v| v).count(),
+            target,
+        })
+    }
+
     /// The current observation, after a reset.
     pub fn observation(&self) -> Option<Observation> {
         let (s, w) = (self.state.as_ref()?, self.world.as_ref()?);
@@ -282,7 +337,7 @@ impl Env {
         let dt = uav.time_step_s;
         let motion = action.motion(s.heading, uav)?;
 
-        let before = self.observation().ok_or(StepError::NotReset)?;
+        let before = self.reward_view().ok_or(StepError::NotReset)?;
         let (Some(s), Some(w)) = (self.state.as_mut(), self.world.as_ref()) else {
             return Err(StepError::NotReset);
         };
@@ -346,8 +401,9 @@ impl Env {
 
         self.lidar.scan_into(&w.grid, &s.position, s.heading, &mut s.ranges);
         s.ranges.iter_mut().for_each(|r| *r = wire::f32_value(*r));
+        let after = self.reward_view().ok_or(StepError::NotReset)?;
+        let terms = reward::reward(&self.params.reward, mission, task, &reward_input(&before, &after, outcome));
         let observation = self.observation().ok_or(StepError::NotReset)?;
-        let terms = reward::reward(&self.params.reward, mission, task, &reward_input(&before, &observation, outcome));
         Ok(Step {
             observation,
             reward: terms.total(),
@@ -457,6 +513,26 @@ mod tests {
         // as float32 (BatteryState.percentage).
         assert_eq!(s.observation.measurement.battery, (1.0f64 - 0.0025) as f32 as f64);
         assert_eq!(s.info.terms.battery, 0.0);
+    }
+
+    /// The env's allocation-free view is the view of its observation, along whole episodes of
+    /// both missions (so the learner node, which has only the observation, computes the same reward).
+    #[test]
+    fn reward_view_of_the_state_is_that_of_the_observation() {
+        for task in [Task::MultiGoal, Task::MovingTarget] {
+            let mut env = Env::new(common(), params(task, 0.2)).unwrap();
+            for seed in 0..3 {
+                env.reset(seed).unwrap();
+                for k in 0..300 {
+                    assert_eq!(env.reward_view().unwrap(), RewardView::of(&env.observation().unwrap()), "{task:?} seed {seed} step {k}");
+                    let a = Action::Continuous(ContinuousAction { speed_mps: 2.0, yaw_change_rad: if k % 5 == 0 { 0.4 } else { -0.1 } });
+                    match env.step(&a) {
+                        Ok(s) if s.info.outcome.is_none() => {}
+                        _ => break,
+                    }
+                }
+            }
+        }
     }
 
     #[test]

@@ -18,7 +18,7 @@ pub mod reward;
 pub mod target;
 pub mod world;
 
-pub use env::{reward_input, Env, EpisodeEnd, Observation, Outcome, Step, StepError, StepInfo};
+pub use env::{reward_input, Env, RewardView, EpisodeEnd, Observation, Outcome, Step, StepError, StepInfo};
 pub use params::{BatteryParams, RewardParams, ScenarioParams, SimParams, Task, WorldParams};
 pub use reward::{RewardInput, RewardTerms};
 pub use world::{Grid, World, WorldError};

@@ -22,7 +22,7 @@ use sarcoach_ros::convert;
 use sarcoach_ros::dds::{self, reliable_qos, sensor_qos, RosNode};
 use sarcoach_ros::settings::{LearnerGraph, Mode};
 use sarcoach_ros::sync::{key, Key, Pending};
-use sarcoach_sim::{reward, reward_input, Observation, Outcome, RewardTerms};
+use sarcoach_sim::{reward, reward_input, Observation, Outcome, RewardTerms, RewardView};
 use std::path::PathBuf;
 use std::sync::mpsc;
 use std::time::Duration;
@@ -289,7 +289,7 @@ fn run() -> Result<()> {
             observe(&obs, &params, &mut o2);
             match prev.take() {
                 Some(p) if p.episode == m.episode && p.obs.step + 1 == obs.step => {
-                    let t = reward::reward(&params.simulator.reward, &params.common.mission, params.simulator.scenario.task, &reward_input(&p.obs, &obs, outcome));
+                    let t = reward::reward(&params.simulator.reward, &params.common.mission, params.simulator.scenario.task, &reward_input(&RewardView::of(&p.obs), &RewardView::of(&obs), outcome));
                     terms.accumulate(&t);
                     path.push(obs.measurement.position);
                     if let (Some(ag), Some(d)) = (agent.as_mut(), p.decision) {
