@@ -6,6 +6,7 @@
     graph:
       seed: 0                    # run seed: episode i flies world_seed(seed, i), as `sarcoach train` (§G2)
       episodes: 3                # episodes to run, then the simulator and learner exit (0: until stopped)
+      first_episode: 0           # index of the first episode: to go on after `sarcoach train --episodes N`, N (§G2)
       history_depth: 1000        # KeepLast depth of every subscription; rustdds keeps 64 otherwise (§G3)
       mode: lockstep             # lockstep: one step per command stamped with that step; realtime: fixed rate, learning on its own thread (§G1, §G6)
 simulator:

@@ -32,6 +32,8 @@ pub struct Shared {
     pub seed: u64,
     /// Episodes to run (0: until stopped).
     pub episodes: u64,
+    /// Index of the first episode (its world is `world_seed(seed, first_episode)`).
+    pub first_episode: u64,
     /// KeepLast depth of every subscription.
     pub history_depth: usize,
     /// Lockstep or realtime.

@@ -64,7 +64,8 @@ fn lines(p: &Path) -> Vec<Value> {
 
 /// The graph in lockstep gives exactly the episodes of `sarcoach train` in-process: the same
 /// outcomes, step counts, returns (bit for bit) and trajectories (hash of every position), for
-/// both missions and both learner families; every episode runs to a terminal outcome.
+/// both missions and both learner families; every episode runs to a terminal outcome; and a
+/// checkpoint trained in-process continues in the graph as it does in-process.
 #[test]
 fn lockstep_over_dds_equals_in_process_training() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
@@ -98,6 +99,44 @@ fn lockstep_over_dds_equals_in_process_training() {
             assert!(["success", "collision", "battery_depleted", "timeout"].contains(&e["outcome"].as_str().unwrap()));
             assert!(e["steps"].as_u64().unwrap() > 0);
         }
+        // A checkpoint of one in-process episode, deployed in the graph with --load on the next
+        // world, gives what `sarcoach train --load` gives (a checkpoint holds no replay, so
+        // neither is the uninterrupted run).
+        let ck = dir.path().join("ck1");
+        let t = Command::new(&cli)
+            .args(["train", "--task", task, "--method", method, "--episodes", "1", "--seed", &seed.to_string(), "--save"])
+            .arg(&ck)
+            .env("RAYON_NUM_THREADS", "1")
+            .env("SARCOACH_PARAMS_DIR", root().join("params"))
+            .output()
+            .unwrap();
+        assert!(t.status.success(), "{}", text(&t));
+        let run2 = dir.path().join("run2");
+        let o = in_netns(
+            &format!(
+                "launch_scripts/mission.sh --no-isolate --task {task} --method {method} --episodes 1 --seed {seed} --load {} --run-dir {} -- -p graph.first_episode:=1",
+                ck.display(),
+                run2.display()
+            ),
+            22 + i as u16,
+        );
+        assert!(o.status.success(), "{}", text(&o));
+        let resumed = dir.path().join("resumed.jsonl");
+        let t = Command::new(&cli)
+            .args(["train", "--task", task, "--method", method, "--episodes", "1", "--seed", &seed.to_string(), "--load"])
+            .arg(&ck)
+            .arg("--save")
+            .arg(dir.path().join("ck2"))
+            .arg("--episodes-out")
+            .arg(&resumed)
+            .env("RAYON_NUM_THREADS", "1")
+            .env("SARCOACH_PARAMS_DIR", root().join("params"))
+            .output()
+            .unwrap();
+        assert!(t.status.success(), "{}", text(&t));
+        let (graph_resumed, local_resumed) = (lines(&run2.join("episodes.jsonl")), lines(&resumed));
+        assert_eq!(graph_resumed[0]["episode"], 1);
+        assert_eq!(graph_resumed, local_resumed, "{task} {method}: --load in the graph differs from sarcoach train --load");
     }
 }
 

@@ -114,7 +114,8 @@ impl Sim {
     }
 
     fn episodes_left(&self) -> bool {
-        self.graph.shared.episodes == 0 || self.episode < self.graph.shared.episodes
+        let g = &self.graph.shared;
+        g.episodes == 0 || self.episode < g.first_episode.saturating_add(g.episodes)
     }
 }
 
@@ -232,7 +233,8 @@ fn run() -> Result<()> {
     let cmds = node.subscription::<msg::TwistStamped>("cmd_vel", reliable_qos(depth))?;
     let env = Env::new(params.common.clone(), params.simulator.clone())?;
     tracing::info!("simulator on {} ({:?}, {} episodes, seed {})", node.topic_name("scan"), graph.shared.mode, graph.shared.episodes, graph.shared.seed);
-    let mut sim = Sim { params, graph, env, pubs, k: 0, episode: 0 };
+    let first = graph.shared.first_episode;
+    let mut sim = Sim { params, graph, env, pubs, k: 0, episode: first };
     let rt = app::runtime()?;
     let result = rt.block_on(async {
         match sim.graph.shared.mode {
