@@ -92,8 +92,6 @@ pub struct Loaded<G> {
     pub graph: G,
     /// The merged tree of this node's block (for `ros2 param`-style declaration and the logs).
     pub node_tree: Mapping,
-    /// Files read, in order.
-    pub files: Vec<PathBuf>,
 }
 
 const SHIPPED: [&str; 5] = ["common.yaml", "simulator.yaml", "advisor.yaml", "learner.yaml", "graph.yaml"];
@@ -148,7 +146,6 @@ fn lookup<'a>(m: &'a mut Mapping, dotted: &str) -> Option<&'a mut Value> {
 /// `recorder`) from `dir` (the shipped files) and the ROS arguments.
 pub fn load<G: for<'de> Deserialize<'de>>(node: &str, dir: &Path, ros: &RosArgs) -> Result<Loaded<G>> {
     let mut tree: Vec<(String, Mapping)> = Vec::new();
-    let mut files = Vec::new();
     let block = |tree: &mut Vec<(String, Mapping)>, name: &str| -> usize {
         match tree.iter().position(|(n, _)| n == name) {
             Some(i) => i,
@@ -164,7 +161,6 @@ pub fn load<G: for<'de> Deserialize<'de>>(node: &str, dir: &Path, ros: &RosArgs)
             let i = block(&mut tree, &n);
             merge(&mut tree[i].1, m, false, &path, "")?;
         }
-        files.push(path);
     }
     for path in &ros.params_files {
         for (n, m) in read_blocks(path)? {
@@ -173,7 +169,6 @@ pub fn load<G: for<'de> Deserialize<'de>>(node: &str, dir: &Path, ros: &RosArgs)
             };
             merge(&mut tree[i].1, m, true, path, "")?;
         }
-        files.push(path.clone());
     }
     for (name, text) in &ros.params {
         let value: Value = serde_yaml_ng::from_str(text).with_context(|| format!("-p {name}:={text}: not a YAML value"))?;
@@ -221,7 +216,7 @@ pub fn load<G: for<'de> Deserialize<'de>>(node: &str, dir: &Path, ros: &RosArgs)
     }
     let text = serde_yaml_ng::to_string(&doc)?;
     let params = sarcoach_config::parse(&[(PathBuf::from(format!("`{node}` ({label})")), text)])?;
-    Ok(Loaded { params, graph, node_tree, files })
+    Ok(Loaded { params, graph, node_tree })
 }
 
 #[cfg(test)]

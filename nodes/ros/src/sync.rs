@@ -2,8 +2,35 @@
 //! header stamp (`convert::stamp(k, Δt)`), which is the key; a node acts once per key, in stamp
 //! order, when every topic it needs has delivered that key.
 
+use crate::dds::{reliable_qos, sensor_qos, RosNode};
+use ros2_client::Subscription;
 use sarcoach_msgs as msg;
 use std::collections::BTreeMap;
+
+/// The subscriptions to one step's measurements and mission state, which the advisor and the
+/// learner both need.
+pub struct StepSubs {
+    /// `scan`.
+    pub scan: Subscription<msg::LaserScan>,
+    /// `odom`.
+    pub odom: Subscription<msg::Odometry>,
+    /// `battery`.
+    pub battery: Subscription<msg::BatteryState>,
+    /// `mission`.
+    pub mission: Subscription<msg::MissionState>,
+}
+
+impl StepSubs {
+    /// Subscribes with the graph's QoS (sensors best effort, mission reliable), KeepLast `depth`.
+    pub fn new(node: &mut RosNode, depth: usize) -> anyhow::Result<Self> {
+        Ok(Self {
+            scan: node.subscription("scan", sensor_qos(depth))?,
+            odom: node.subscription("odom", sensor_qos(depth))?,
+            battery: node.subscription("battery", sensor_qos(depth))?,
+            mission: node.subscription("mission", reliable_qos(depth))?,
+        })
+    }
+}
 
 /// Ordering key of a stamp.
 pub type Key = (i32, u32);
@@ -42,24 +69,6 @@ impl<M> Pending<M> {
         self.by_key = self.by_key.split_off(k);
         m
     }
-
-    /// Drops everything at or before `k`.
-    pub fn drop_through(&mut self, k: &Key) {
-        self.by_key = self.by_key.split_off(&(k.0, k.1.saturating_add(1)));
-        if k.1 == u32::MAX {
-            self.by_key.retain(|kk, _| kk > k);
-        }
-    }
-
-    /// Waiting messages.
-    pub fn len(&self) -> usize {
-        self.by_key.len()
-    }
-
-    /// Nothing waiting.
-    pub fn is_empty(&self) -> bool {
-        self.by_key.is_empty()
-    }
 }
 
 #[cfg(test)]
@@ -74,9 +83,7 @@ mod tests {
         }
         assert_eq!(p.take(&(0, 2)), Some(2));
         assert!(!p.has(&(0, 1)) && p.has(&(0, 3)) && p.has(&(1, 0)));
-        p.drop_through(&(0, 3));
-        assert_eq!(p.len(), 1);
         assert_eq!(p.take(&(0, 9)), None);
-        assert!(p.has(&(1, 0)));
+        assert!(!p.has(&(0, 3)) && p.has(&(1, 0)));
     }
 }

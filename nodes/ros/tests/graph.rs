@@ -58,6 +58,19 @@ fn text(o: &Output) -> String {
     format!("exit {:?}\nstdout:\n{}\nstderr:\n{}", o.status.code(), String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
 }
 
+/// `sarcoach train --task T --method M --episodes N --seed S` plus `extra`, single-threaded.
+fn train(task: &str, method: &str, episodes: u64, seed: u64, extra: &[&std::ffi::OsStr]) -> Output {
+    let t = Command::new(bin_dir().join("sarcoach"))
+        .args(["train", "--task", task, "--method", method, "--episodes", &episodes.to_string(), "--seed", &seed.to_string()])
+        .args(extra)
+        .env("RAYON_NUM_THREADS", "1")
+        .env("SARCOACH_PARAMS_DIR", root().join("params"))
+        .output()
+        .unwrap();
+    assert!(t.status.success(), "{}", text(&t));
+    t
+}
+
 fn lines(p: &Path) -> Vec<Value> {
     std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display())).lines().map(|l| serde_json::from_str(l).unwrap()).collect()
 }
@@ -82,16 +95,8 @@ fn lockstep_over_dds_equals_in_process_training() {
         let stdout = String::from_utf8_lossy(&o.stdout);
         assert_eq!(stdout.lines().filter(|l| l.starts_with("episode ")).count(), 2, "{}", text(&o));
         let inproc = dir.path().join("in.jsonl");
-        let t = Command::new(&cli)
-            .args(["train", "--task", task, "--method", method, "--episodes", "2", "--seed", &seed.to_string(), "--save"])
-            .arg(dir.path().join("ck"))
-            .arg("--episodes-out")
-            .arg(&inproc)
-            .env("RAYON_NUM_THREADS", "1")
-            .env("SARCOACH_PARAMS_DIR", root().join("params"))
-            .output()
-            .unwrap();
-        assert!(t.status.success(), "{}", text(&t));
+        let ck0 = dir.path().join("ck");
+        train(task, method, 2, seed, &["--save".as_ref(), ck0.as_os_str(), "--episodes-out".as_ref(), inproc.as_os_str()]);
         let (dds, local) = (lines(&run.join("episodes.jsonl")), lines(&inproc));
         assert_eq!(dds.len(), 2);
         assert_eq!(dds, local, "{task} {method}: DDS and in-process episodes differ");
@@ -103,14 +108,7 @@ fn lockstep_over_dds_equals_in_process_training() {
         // world, gives what `sarcoach train --load` gives (a checkpoint holds no replay, so
         // neither is the uninterrupted run).
         let ck = dir.path().join("ck1");
-        let t = Command::new(&cli)
-            .args(["train", "--task", task, "--method", method, "--episodes", "1", "--seed", &seed.to_string(), "--save"])
-            .arg(&ck)
-            .env("RAYON_NUM_THREADS", "1")
-            .env("SARCOACH_PARAMS_DIR", root().join("params"))
-            .output()
-            .unwrap();
-        assert!(t.status.success(), "{}", text(&t));
+        train(task, method, 1, seed, &["--save".as_ref(), ck.as_os_str()]);
         let run2 = dir.path().join("run2");
         let o = in_netns(
             &format!(
@@ -122,18 +120,8 @@ fn lockstep_over_dds_equals_in_process_training() {
         );
         assert!(o.status.success(), "{}", text(&o));
         let resumed = dir.path().join("resumed.jsonl");
-        let t = Command::new(&cli)
-            .args(["train", "--task", task, "--method", method, "--episodes", "1", "--seed", &seed.to_string(), "--load"])
-            .arg(&ck)
-            .arg("--save")
-            .arg(dir.path().join("ck2"))
-            .arg("--episodes-out")
-            .arg(&resumed)
-            .env("RAYON_NUM_THREADS", "1")
-            .env("SARCOACH_PARAMS_DIR", root().join("params"))
-            .output()
-            .unwrap();
-        assert!(t.status.success(), "{}", text(&t));
+        let ck2 = dir.path().join("ck2");
+        train(task, method, 1, seed, &["--load".as_ref(), ck.as_os_str(), "--save".as_ref(), ck2.as_os_str(), "--episodes-out".as_ref(), resumed.as_os_str()]);
         let (graph_resumed, local_resumed) = (lines(&run2.join("episodes.jsonl")), lines(&resumed));
         assert_eq!(graph_resumed[0]["episode"], 1);
         assert_eq!(graph_resumed, local_resumed, "{task} {method}: --load in the graph differs from sarcoach train --load");

@@ -10,9 +10,9 @@ use sarcoach_advisor::Advisor;
 use sarcoach_msgs as msg;
 use sarcoach_ros::app::{self, Boot};
 use sarcoach_ros::convert;
-use sarcoach_ros::dds::{self, reliable_qos, sensor_qos, RosNode};
+use sarcoach_ros::dds::{self, reliable_qos, RosNode};
 use sarcoach_ros::settings::PlainGraph;
-use sarcoach_ros::sync::{key, Key, Pending};
+use sarcoach_ros::sync::{key, Key, Pending, StepSubs};
 use std::time::Duration;
 
 fn run() -> Result<()> {
@@ -21,17 +21,14 @@ fn run() -> Result<()> {
     let params = loaded.params;
     let depth = loaded.graph.shared.history_depth;
     let mut node = RosNode::start("advisor", &ros, &loaded.node_tree)?;
-    let scan_sub = node.subscription::<msg::LaserScan>("scan", sensor_qos(depth))?;
-    let odom_sub = node.subscription::<msg::Odometry>("odom", sensor_qos(depth))?;
-    let battery_sub = node.subscription::<msg::BatteryState>("battery", sensor_qos(depth))?;
-    let mission_sub = node.subscription::<msg::MissionState>("mission", reliable_qos(depth))?;
+    let subs = StepSubs::new(&mut node, depth)?;
     let advice_pub = node.publisher::<msg::Advice>("advice", reliable_qos(depth))?;
     let mut advisor = Advisor::new(params.advisor.clone(), params.common.clone())?;
     tracing::info!("advisor on {}", node.topic_name("advice"));
 
     let rt = app::runtime()?;
     rt.block_on(async {
-        let (scans, odoms, batteries, missions) = (scan_sub.async_stream(), odom_sub.async_stream(), battery_sub.async_stream(), mission_sub.async_stream());
+        let (scans, odoms, batteries, missions) = (subs.scan.async_stream(), subs.odom.async_stream(), subs.battery.async_stream(), subs.mission.async_stream());
         futures::pin_mut!(scans, odoms, batteries, missions);
         let (mut scan, mut odom, mut battery, mut mission) = (Pending::default(), Pending::default(), Pending::default(), Pending::default());
         let mut last: Option<(Key, msg::Advice)> = None;
@@ -77,7 +74,7 @@ fn run() -> Result<()> {
             last = Some((k, out));
         }
     });
-    drop((scan_sub, odom_sub, battery_sub, mission_sub, advice_pub));
+    drop((subs, advice_pub));
     node.shutdown();
     Ok(())
 }

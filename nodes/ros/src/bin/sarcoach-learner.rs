@@ -19,9 +19,9 @@ use sarcoach_learn::{Agent, Decision, Guide, PolicySnapshot};
 use sarcoach_msgs as msg;
 use sarcoach_ros::app::{self, Boot};
 use sarcoach_ros::convert;
-use sarcoach_ros::dds::{self, reliable_qos, sensor_qos, RosNode};
+use sarcoach_ros::dds::{self, reliable_qos, RosNode};
 use sarcoach_ros::settings::{LearnerGraph, Mode};
-use sarcoach_ros::sync::{key, Key, Pending};
+use sarcoach_ros::sync::{key, Key, Pending, StepSubs};
 use sarcoach_sim::{reward, reward_input, Observation, Outcome, RewardTerms, RewardView};
 use std::path::PathBuf;
 use std::sync::mpsc;
@@ -211,10 +211,7 @@ fn run() -> Result<()> {
     let depth = graph.shared.history_depth;
 
     let mut node = RosNode::start("learner", &ros, &loaded.node_tree)?;
-    let scan_sub = node.subscription::<msg::LaserScan>("scan", sensor_qos(depth))?;
-    let odom_sub = node.subscription::<msg::Odometry>("odom", sensor_qos(depth))?;
-    let battery_sub = node.subscription::<msg::BatteryState>("battery", sensor_qos(depth))?;
-    let mission_sub = node.subscription::<msg::MissionState>("mission", reliable_qos(depth))?;
+    let subs = StepSubs::new(&mut node, depth)?;
     let advice_sub = node.subscription::<msg::Advice>("advice", reliable_qos(depth))?;
     let cmd_pub = node.publisher::<msg::TwistStamped>("cmd_vel", reliable_qos(depth))?;
     tracing::info!("learner {} on {} (explore {}, learning {})", method.name(), node.topic_name("cmd_vel"), graph.explore, graph.learning);
@@ -222,7 +219,7 @@ fn run() -> Result<()> {
     let rt = app::runtime()?;
     let mut timing = Timing::default();
     let result: Result<u64> = rt.block_on(async {
-        let streams = (scan_sub.async_stream(), odom_sub.async_stream(), battery_sub.async_stream(), mission_sub.async_stream(), advice_sub.async_stream());
+        let streams = (subs.scan.async_stream(), subs.odom.async_stream(), subs.battery.async_stream(), subs.mission.async_stream(), advice_sub.async_stream());
         let (scans, odoms, batteries, missions, advices) = streams;
         futures::pin_mut!(scans, odoms, batteries, missions, advices);
         let (mut scan, mut odom, mut battery, mut mission, mut advice) = (Pending::default(), Pending::default(), Pending::default(), Pending::default(), Pending::default());
@@ -244,7 +241,7 @@ fn run() -> Result<()> {
                 Some(Ok((m, _))) = advices.next() => { let k = key(&m.header.stamp); advice.insert(k, m); k }
                 _ = tokio::time::sleep(Duration::from_millis(100)) => {
                     // The simulator left (its mission writer is gone): the run is over.
-                    let publishers = mission_sub.get_publisher_count(&node.node);
+                    let publishers = subs.mission.get_publisher_count(&node.node);
                     sim_seen |= publishers > 0;
                     if sim_seen && publishers == 0 {
                         if graph.shared.mode == Mode::Lockstep && episodes > 0 && finished < episodes {
@@ -390,7 +387,7 @@ fn run() -> Result<()> {
         (Ok(finished), Some(a)) => save_to(a, done + finished),
         _ => Ok(()),
     };
-    drop((scan_sub, odom_sub, battery_sub, mission_sub, advice_sub, cmd_pub));
+    drop((subs, advice_sub, cmd_pub));
     node.shutdown();
     result.and(saved)?;
     Ok(())
