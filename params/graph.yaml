@@ -9,6 +9,7 @@
       first_episode: 0           # index of the first episode: to go on after `sarcoach train --episodes N`, N (§G2)
       history_depth: 1000        # KeepLast depth of every subscription; rustdds keeps 64 otherwise (§G3)
       mode: lockstep             # lockstep: one step per command stamped with that step; realtime: fixed rate, learning on its own thread (§G1, §G6)
+      network_wait_s: 5.0        # wait this long at start for an interface with an IPv4 address; a participant made before has no locator (§G7)
 simulator:
   ros__parameters:
     graph:

@@ -2,9 +2,8 @@
 //! the parameters, build the async runtime; report an error as one line and a non-zero exit.
 
 use crate::rosargs::{self, RosArgs};
-use crate::settings::{self, Loaded};
+use crate::settings::{self, GraphSettings, Loaded};
 use anyhow::Result;
-use serde::Deserialize;
 
 /// A node's configuration.
 pub struct Boot<G> {
@@ -17,7 +16,7 @@ pub struct Boot<G> {
 }
 
 /// Parses the command line of node block `block` and loads its parameters.
-pub fn boot<G: for<'de> Deserialize<'de>>(block: &str) -> Result<Boot<G>> {
+pub fn boot<G: GraphSettings>(block: &str) -> Result<Boot<G>> {
     let mut args = std::env::args();
     let program = args.next().unwrap_or_else(|| block.to_string());
     let (mut own, ros) = rosargs::split(args)?;

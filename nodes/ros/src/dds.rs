@@ -12,6 +12,8 @@ use serde_yaml_ng::{Mapping, Value};
 use std::net::{IpAddr, Ipv4Addr};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
+use std::time::{Duration, Instant};
+use crate::settings::Shared;
 
 pub use ros2_client::QosProfile;
 
@@ -54,6 +56,41 @@ pub fn localhost_only() -> Result<bool> {
     Ok(std::env::var("ROS_LOCALHOST_ONLY").is_ok_and(|v| v.trim() == "1"))
 }
 
+/// The IPv4 addresses a participant would announce now (rustdds' transport is IPv4 only; with
+/// `localhost_only`, 127.0.0.1 only).
+fn usable_ipv4(localhost_only: bool) -> Vec<Ipv4Addr> {
+    netdev::get_interfaces()
+        .iter()
+        .flat_map(|i| i.ipv4.iter().map(|n| n.addr()))
+        .filter(|a| !localhost_only || *a == Ipv4Addr::LOCALHOST)
+        .collect()
+}
+
+/// Waits until an interface has an IPv4 address to announce (docs/design.md §G7). rustdds reads
+/// the interfaces once, when the participant is made; made while none has an address (right
+/// after `ip link set lo up` in a fresh namespace, or before a vehicle's network is up), the
+/// participant announces no locator and is never matched by anyone, silently.
+fn wait_for_ipv4(localhost_only: bool, timeout: Duration) -> Result<()> {
+    let start = Instant::now();
+    loop {
+        let found = usable_ipv4(localhost_only);
+        if !found.is_empty() {
+            if start.elapsed() > NETWORK_POLL {
+                tracing::info!("network up after {:.0} ms: {found:?}", start.elapsed().as_secs_f64() * 1e3);
+            }
+            return Ok(());
+        }
+        if start.elapsed() >= timeout {
+            let want = if localhost_only { "127.0.0.1 (localhost only)" } else { "any IPv4 address" };
+            bail!("no network interface has {want} after {:.1} s (graph.network_wait_s): a DDS participant made now would be unreachable; is the interface up (`ip link set lo up`)?", timeout.as_secs_f64());
+        }
+        std::thread::sleep(NETWORK_POLL);
+    }
+}
+
+/// How often [`wait_for_ipv4`] looks again.
+const NETWORK_POLL: Duration = Duration::from_millis(10);
+
 /// Set by SIGINT/SIGTERM.
 pub fn shutdown_flag() -> Result<Arc<AtomicBool>> {
     let flag = Arc::new(AtomicBool::new(false));
@@ -94,10 +131,12 @@ impl RosNode {
     /// Creates the participant and the node `default_name` (or `-r __node:=`), declares the
     /// parameters of `tree` (dotted names, as `ros2 param list` would show them) and starts its
     /// spinner.
-    pub fn start(default_name: &str, ros: &RosArgs, tree: &Mapping) -> Result<Self> {
+    pub fn start(default_name: &str, ros: &RosArgs, tree: &Mapping, shared: &Shared) -> Result<Self> {
         let domain = domain_id()?;
+        let local = localhost_only()?;
+        wait_for_ipv4(local, Duration::from_secs_f64(shared.network_wait_s))?;
         let mut builder = rustdds::DomainParticipantBuilder::new(domain);
-        if localhost_only()? {
+        if local {
             builder = builder.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
         }
         let participant = builder.build().map_err(|e| anyhow!("creating the DDS participant on domain {domain}: {e:?}"))?;

@@ -38,6 +38,35 @@ pub struct Shared {
     pub history_depth: usize,
     /// Lockstep or realtime.
     pub mode: Mode,
+    /// Seconds a node waits at start for a network interface with an IPv4 address.
+    pub network_wait_s: f64,
+}
+
+/// The graph settings of one node: the shared ones, checked together with its own.
+pub trait GraphSettings: for<'de> Deserialize<'de> {
+    /// The shared settings.
+    fn shared(&self) -> &Shared;
+    /// Rejects values of the node's own settings it cannot run with.
+    fn check_own(&self) -> Result<()> {
+        Ok(())
+    }
+    /// Rejects values the node cannot run with (an error names the key).
+    fn check(&self) -> Result<()> {
+        let s = self.shared();
+        if s.history_depth == 0 {
+            bail!("graph.history_depth = 0: must be at least 1");
+        }
+        positive("network_wait_s", s.network_wait_s, true)?;
+        self.check_own()
+    }
+}
+
+/// `graph.{key}` must be finite and positive (or zero, with `zero_ok`).
+fn positive(key: &str, v: f64, zero_ok: bool) -> Result<()> {
+    if !v.is_finite() || v < 0.0 || (v == 0.0 && !zero_ok) {
+        bail!("graph.{key} = {v}: must be a finite number {}", if zero_ok { ">= 0" } else { "> 0" });
+    }
+    Ok(())
 }
 
 /// The simulator's graph settings.
@@ -57,6 +86,18 @@ pub struct SimulatorGraph {
     pub startup_timeout_s: f64,
 }
 
+impl GraphSettings for SimulatorGraph {
+    fn shared(&self) -> &Shared {
+        &self.shared
+    }
+    fn check_own(&self) -> Result<()> {
+        positive("rate_hz", self.rate_hz, false)?;
+        positive("watchdog_ms", self.watchdog_ms as f64, false)?;
+        positive("resend_ms", self.resend_ms as f64, false)?;
+        positive("startup_timeout_s", self.startup_timeout_s, false)
+    }
+}
+
 /// The learner-controller's graph settings.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -74,6 +115,12 @@ pub struct LearnerGraph {
     pub save_every_episodes: u64,
 }
 
+impl GraphSettings for LearnerGraph {
+    fn shared(&self) -> &Shared {
+        &self.shared
+    }
+}
+
 /// Graph settings of nodes with nothing beyond the shared ones (advisor, recorder).
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -81,6 +128,12 @@ pub struct PlainGraph {
     /// Shared settings.
     #[serde(flatten)]
     pub shared: Shared,
+}
+
+impl GraphSettings for PlainGraph {
+    fn shared(&self) -> &Shared {
+        &self.shared
+    }
 }
 
 /// Everything a node was configured with.
@@ -144,7 +197,7 @@ fn lookup<'a>(m: &'a mut Mapping, dotted: &str) -> Option<&'a mut Value> {
 
 /// Loads the parameters of node `node` (its block name: `simulator`, `advisor`, `learner` or
 /// `recorder`) from `dir` (the shipped files) and the ROS arguments.
-pub fn load<G: for<'de> Deserialize<'de>>(node: &str, dir: &Path, ros: &RosArgs) -> Result<Loaded<G>> {
+pub fn load<G: GraphSettings>(node: &str, dir: &Path, ros: &RosArgs) -> Result<Loaded<G>> {
     let mut tree: Vec<(String, Mapping)> = Vec::new();
     let block = |tree: &mut Vec<(String, Mapping)>, name: &str| -> usize {
         match tree.iter().position(|(n, _)| n == name) {
@@ -205,6 +258,7 @@ pub fn load<G: for<'de> Deserialize<'de>>(node: &str, dir: &Path, ros: &RosArgs)
         .collect::<Vec<_>>()
         .join(", ");
     let graph: G = serde_yaml_ng::from_value(Value::Mapping(graph.clone())).with_context(|| format!("graph settings of `{node}` ({label})"))?;
+    graph.check().with_context(|| format!("graph settings of `{node}` ({label})"))?;
     let node_tree = tree.iter().find(|(n, _)| n == node).map(|(_, m)| m.clone()).unwrap_or_default();
     let mut doc = Mapping::new();
     for (n, m) in tree {
@@ -266,6 +320,23 @@ mod tests {
         assert!(msg.contains("obstacle_density"), "{msg}");
         let msg = format!("{:#}", load::<SimulatorGraph>("simulator", &shipped(), &ros("--ros-args -p graph.mode:=fast")).unwrap_err());
         assert!(msg.contains("mode") || msg.contains("fast"), "{msg}");
+        // Values the graph cannot run with are named, whichever node reads them.
+        for (arg, key) in [
+            ("graph.rate_hz:=0.0", "graph.rate_hz = 0"),
+            ("graph.rate_hz:=-5.0", "graph.rate_hz = -5"),
+            ("graph.watchdog_ms:=0", "graph.watchdog_ms = 0"),
+            ("graph.resend_ms:=0", "graph.resend_ms = 0"),
+            ("graph.startup_timeout_s:=.nan", "graph.startup_timeout_s = NaN"),
+            ("graph.history_depth:=0", "graph.history_depth = 0"),
+            ("graph.network_wait_s:=-1.0", "graph.network_wait_s = -1"),
+        ] {
+            let msg = format!("{:#}", load::<SimulatorGraph>("simulator", &shipped(), &ros(&format!("--ros-args -p {arg}"))).unwrap_err());
+            assert!(msg.contains(key), "{arg}: {msg}");
+        }
+        let msg = format!("{:#}", load::<PlainGraph>("advisor", &shipped(), &ros("--ros-args -p graph.history_depth:=0")).unwrap_err());
+        assert!(msg.contains("graph.history_depth = 0") && msg.contains("`advisor`"), "{msg}");
+        let ok: Loaded<PlainGraph> = load("advisor", &shipped(), &ros("--ros-args -p graph.network_wait_s:=0.0")).unwrap();
+        assert_eq!(ok.graph.shared.network_wait_s, 0.0);
     }
 
     #[test]

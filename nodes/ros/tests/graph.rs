@@ -47,7 +47,8 @@ fn in_netns(script: &str, domain: u16) -> Output {
         .current_dir(root())
         .env("ROS_DOMAIN_ID", domain.to_string())
         .env("ROS_DISTRO", "jazzy")
-        .env("RUST_LOG", "info,rustdds=off,ros2_client=off")
+        // SARCOACH_TEST_LOG sets the nodes' RUST_LOG (for example `info,rustdds=info` to see discovery).
+        .env("RUST_LOG", std::env::var("SARCOACH_TEST_LOG").unwrap_or_else(|_| "info,rustdds=off,ros2_client=off".into()))
         .env("SARCOACH_PARAMS_DIR", root().join("params"))
         .env("SARCOACH_BIN_DIR", bin_dir())
         .output()
@@ -190,6 +191,28 @@ fn recorded_bag_reads_back_with_rosbags() {
     assert!((v["/advice"]["last"]["w_sum"].as_f64().unwrap() - 1.0).abs() < 1e-12);
     assert_ne!(v["/mission"]["last"]["outcome"], 0, "the last mission state is terminal");
     assert_eq!(v["/mission"]["last"]["step"].as_u64(), Some(steps));
+}
+
+/// A node started before any interface has an IPv4 address would make a participant that announces
+/// no locator and is never matched; instead it waits `graph.network_wait_s` and then says what is
+/// wrong (here: loopback down in a fresh namespace). With loopback up it starts at once.
+#[test]
+fn a_node_without_network_waits_then_says_so() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let adv = bin_dir().join("sarcoach-advisor");
+    let o = Command::new("unshare")
+        .args(["-n", "sh", "-c", &format!("ip link set lo down; {} --ros-args -p graph.network_wait_s:=0.3", adv.display())])
+        .env("SARCOACH_PARAMS_DIR", root().join("params"))
+        .output()
+        .expect("unshare (util-linux) must be installed and the tests run as root");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{err}");
+    assert!(err.contains("no network interface has any IPv4 address after 0.3 s (graph.network_wait_s)"), "{err}");
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("adv.log");
+    let o = in_netns(&format!("{} --ros-args -p graph.network_wait_s:=0.3 2> {} & A=$!; sleep 1; kill -INT $A; wait $A", adv.display(), log.display()), 47);
+    let log = std::fs::read_to_string(&log).unwrap_or_default();
+    assert!(o.status.success() && log.contains("advisor on /advice"), "{}\n{log}", text(&o));
 }
 
 /// Realtime mode: killing the learner makes the simulator hold the vehicle within the watchdog

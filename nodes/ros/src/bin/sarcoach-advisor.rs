@@ -20,7 +20,7 @@ fn run() -> Result<()> {
     let stop = dds::shutdown_flag()?;
     let params = loaded.params;
     let depth = loaded.graph.shared.history_depth;
-    let mut node = RosNode::start("advisor", &ros, &loaded.node_tree)?;
+    let mut node = RosNode::start("advisor", &ros, &loaded.node_tree, &loaded.graph.shared)?;
     let subs = StepSubs::new(&mut node, depth)?;
     let advice_pub = node.publisher::<msg::Advice>("advice", reliable_qos(depth))?;
     let mut advisor = Advisor::new(params.advisor.clone(), params.common.clone())?;

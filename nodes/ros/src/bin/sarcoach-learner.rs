@@ -210,7 +210,7 @@ fn run() -> Result<()> {
     let uav = params.common.uav.clone();
     let depth = graph.shared.history_depth;
 
-    let mut node = RosNode::start("learner", &ros, &loaded.node_tree)?;
+    let mut node = RosNode::start("learner", &ros, &loaded.node_tree, &graph.shared)?;
     let subs = StepSubs::new(&mut node, depth)?;
     let advice_sub = node.subscription::<msg::Advice>("advice", reliable_qos(depth))?;
     let cmd_pub = node.publisher::<msg::TwistStamped>("cmd_vel", reliable_qos(depth))?;

@@ -83,7 +83,7 @@ fn run() -> Result<()> {
         let t = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
         PathBuf::from(format!("bags/sarcoach-{t}"))
     });
-    let mut node = RosNode::start("recorder", &ros, &loaded.node_tree)?;
+    let mut node = RosNode::start("recorder", &ros, &loaded.node_tree, &loaded.graph.shared)?;
     let mut bag = BagWriter::create(&output)?;
     let mut subs = Vec::new();
     let sensor = OfferedQos { reliable: false, transient_local: false, depth };

@@ -214,10 +214,7 @@ fn run() -> Result<()> {
     let Boot { ros, loaded, .. } = app::boot::<SimulatorGraph>("simulator")?;
     let stop = dds::shutdown_flag()?;
     let (params, graph) = (loaded.params, loaded.graph);
-    if !(graph.rate_hz > 0.0 && graph.rate_hz.is_finite()) {
-        anyhow::bail!("graph.rate_hz = {}: must be a positive number", graph.rate_hz);
-    }
-    let mut node = RosNode::start("simulator", &ros, &loaded.node_tree)?;
+    let mut node = RosNode::start("simulator", &ros, &loaded.node_tree, &graph.shared)?;
     let depth = graph.shared.history_depth;
     let pubs = Pubs {
         scan: node.publisher("scan", sensor_qos(depth))?,
