@@ -7,7 +7,7 @@ use crate::ScenarioArgs;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use sarcoach_learn::{Agent, Counters};
+use sarcoach_learn::{Agent, Counters, ReplayState};
 use std::path::{Path, PathBuf};
 
 /// Arguments of `sarcoach train`.
@@ -92,6 +92,10 @@ pub struct CheckpointMeta {
     pub episodes: u64,
     /// Learner counters and generator state.
     pub counters: Counters,
+    /// Ring state of the replay buffer saved in `replay.safetensors` (absent in checkpoints
+    /// written before replay was saved: those resume with an empty buffer).
+    #[serde(default)]
+    pub replay: Option<ReplayState>,
     /// Fingerprint of the resolved parameters.
     pub params_hash: String,
     /// The resolved parameters.
@@ -100,13 +104,22 @@ pub struct CheckpointMeta {
     pub git_commit: String,
 }
 
-/// Writes `agent` to `dir/model.safetensors` and `dir/checkpoint.json`.
+/// Writes `agent` to `dir/model.safetensors` (networks, optimisers), `dir/replay.safetensors`
+/// (the replay buffer, when not empty) and `dir/checkpoint.json`. Loaded with [`load`], training
+/// goes on exactly as if it had not stopped.
 pub fn save(dir: &Path, agent: &Agent, method: Method, seed: u64, episodes: u64, params: &sarcoach_config::Params) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let (tensors, counters) = agent.checkpoint()?;
-    let model = dir.join("model.safetensors");
+    let model = dir.join(MODEL_FILE);
     candle_core::safetensors::save(&tensors, &model).with_context(|| format!("writing {}", model.display()))?;
-    let meta = CheckpointMeta { method, seed, episodes, counters, params_hash: params_hash(params)?, params: params.clone(), git_commit: git_commit() };
+    let (replay, state) = agent.replay_checkpoint()?;
+    let replay_file = dir.join(REPLAY_FILE);
+    if state.len > 0 {
+        candle_core::safetensors::save(&replay, &replay_file).with_context(|| format!("writing {}", replay_file.display()))?;
+    } else if replay_file.exists() {
+        std::fs::remove_file(&replay_file).with_context(|| format!("removing the stale {}", replay_file.display()))?;
+    }
+    let meta = CheckpointMeta { method, seed, episodes, counters, replay: Some(state), params_hash: params_hash(params)?, params: params.clone(), git_commit: git_commit() };
     let json = dir.join("checkpoint.json");
     std::fs::write(&json, serde_json::to_string_pretty(&meta)? + "\n").with_context(|| format!("writing {}", json.display()))?;
     Ok(())
@@ -120,11 +133,25 @@ pub fn load(dir: &Path, agent: &mut Agent, method: Method) -> Result<CheckpointM
     if meta.method != method {
         bail!("{}: a {} checkpoint, not {}", json.display(), meta.method.name(), method.name());
     }
-    let model = dir.join("model.safetensors");
+    let model = dir.join(MODEL_FILE);
     let tensors = candle_core::safetensors::load(&model, &candle_core::Device::Cpu).with_context(|| format!("reading {}", model.display()))?;
     agent.restore(&tensors, &meta.counters).with_context(|| format!("loading {}", model.display()))?;
+    if let Some(state) = &meta.replay {
+        let file = dir.join(REPLAY_FILE);
+        let tensors = if state.len > 0 {
+            candle_core::safetensors::load(&file, &candle_core::Device::Cpu).with_context(|| format!("reading {} ({} transitions)", file.display(), state.len))?
+        } else {
+            Default::default()
+        };
+        agent.restore_replay(&tensors, state).with_context(|| format!("loading {}", file.display()))?;
+    }
     Ok(meta)
 }
+
+/// Networks and optimiser state in a checkpoint directory.
+pub const MODEL_FILE: &str = "model.safetensors";
+/// The replay buffer in a checkpoint directory.
+pub const REPLAY_FILE: &str = "replay.safetensors";
 
 /// `sarcoach train`.
 pub fn train(a: &TrainArgs) -> Result<()> {

@@ -149,9 +149,10 @@ fn reproduce_smoke_every_output_and_shards_merge_to_the_same_tables() {
 #[test]
 fn train_saves_a_checkpoint_that_resumes_and_refuses_another_method() {
     let d = tempfile::tempdir().unwrap();
-    let (a, b) = (d.path().join("a"), d.path().join("b"));
+    let (a, b, c) = (d.path().join("a"), d.path().join("b"), d.path().join("c"));
+    let (split, whole) = (d.path().join("split.jsonl"), d.path().join("whole.jsonl"));
     let small = ["--task", "moving-target", "--density", "0.1"];
-    let mut args = vec!["train", "--method", "hdqn", "--episodes", "2", "--save", a.to_str().unwrap()];
+    let mut args = vec!["train", "--method", "hdqn", "--episodes", "2", "--save", a.to_str().unwrap(), "--episodes-out", split.to_str().unwrap()];
     args.extend(small);
     let o = sarcoach(&args);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -160,7 +161,10 @@ fn train_saves_a_checkpoint_that_resumes_and_refuses_another_method() {
     assert_eq!(meta["episodes"], 2);
     assert_eq!(meta["params"]["learner"]["training"]["batch_size"], 256);
     let steps = meta["counters"]["env_steps"].as_u64().unwrap();
-    let mut args = vec!["train", "--method", "hdqn", "--episodes", "1", "--load", a.to_str().unwrap(), "--save", b.to_str().unwrap()];
+    // Every transition so far is in the replay file (the capacity is far larger).
+    assert_eq!(meta["replay"]["len"].as_u64(), Some(steps));
+    assert!(std::fs::metadata(a.join("replay.safetensors")).unwrap().len() > steps * 2 * 4 * 40, "obs and next_obs of {steps} transitions");
+    let mut args = vec!["train", "--method", "hdqn", "--episodes", "1", "--load", a.to_str().unwrap(), "--save", b.to_str().unwrap(), "--episodes-out", split.to_str().unwrap()];
     args.extend(small);
     let o = sarcoach(&args);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -168,6 +172,17 @@ fn train_saves_a_checkpoint_that_resumes_and_refuses_another_method() {
     let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(b.join("checkpoint.json")).unwrap()).unwrap();
     assert_eq!(meta["episodes"], 3);
     assert!(meta["counters"]["env_steps"].as_u64().unwrap() > steps, "counters continue from the checkpoint");
+    // Stopped after 2 episodes and resumed = never stopped: the same episodes, the same learner.
+    let mut args = vec!["train", "--method", "hdqn", "--episodes", "3", "--save", c.to_str().unwrap(), "--episodes-out", whole.to_str().unwrap()];
+    args.extend(small);
+    let o = sarcoach(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let read = |p: &Path| std::fs::read_to_string(p).unwrap();
+    assert_eq!(read(&split), read(&whole), "resumed training differs from the uninterrupted run");
+    assert!(meta["counters"]["updates"].as_u64().unwrap() > 0, "the resumed episode learned from the restored replay");
+    let counters = |p: &Path| serde_json::from_str::<serde_json::Value>(&read(&p.join("checkpoint.json"))).unwrap()["counters"].clone();
+    assert_eq!(counters(&b), counters(&c));
+    assert_eq!(std::fs::read(b.join("model.safetensors")).unwrap(), std::fs::read(c.join("model.safetensors")).unwrap());
     let mut args = vec!["train", "--method", "hsac", "--episodes", "1", "--load", a.to_str().unwrap(), "--save", b.to_str().unwrap()];
     args.extend(small);
     let o = sarcoach(&args);

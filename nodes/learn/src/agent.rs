@@ -14,7 +14,7 @@ use crate::dqn::{Dqn, UpdateStats};
 use crate::error::LearnError;
 use crate::nn::{Adam, Mlp};
 use crate::params::{LearnerParams, ScheduleParams};
-use crate::replay::{Batch, Replay, ReplayKind, Transition};
+use crate::replay::{Batch, Replay, ReplayKind, ReplayState, Transition};
 use crate::sac::{Sac, ACTION_DIM};
 
 /// Which learning algorithm.
@@ -289,7 +289,20 @@ impl Agent {
         Ok((map, Counters { env_steps: self.env_steps, updates: self.updates(), adam_steps, rng }))
     }
 
-    /// Restores what [`Agent::checkpoint`] saved (the replay buffer starts empty).
+    /// The replay buffer as named tensors and its ring state ([`Replay::save`]): with
+    /// [`Agent::checkpoint`], everything a resumed run needs to go on exactly as an uninterrupted
+    /// one.
+    pub fn replay_checkpoint(&self) -> Result<(HashMap<String, Tensor>, ReplayState), LearnError> {
+        self.replay.save()
+    }
+
+    /// Refills the replay buffer from [`Agent::replay_checkpoint`].
+    pub fn restore_replay(&mut self, map: &HashMap<String, Tensor>, state: &ReplayState) -> Result<(), LearnError> {
+        self.replay.restore(map, state)
+    }
+
+    /// Restores what [`Agent::checkpoint`] saved (the replay buffer is left as it is: see
+    /// [`Agent::restore_replay`]).
     pub fn restore(&mut self, map: &HashMap<String, Tensor>, counters: &Counters) -> Result<(), LearnError> {
         let get = |name: &str, len: usize| -> Result<Vec<f32>, LearnError> {
             let t = map.get(name).ok_or_else(|| LearnError::Checkpoint(format!("tensor `{name}` is missing")))?;

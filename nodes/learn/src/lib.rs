@@ -20,4 +20,4 @@ pub use error::LearnError;
 pub use params::LearnerParams;
 pub use agent::{Agent, AgentSpec, Algorithm, Counters, Decision, Guide, PolicySnapshot};
 pub use arbitration::{from_continuous, to_continuous, Component};
-pub use replay::ReplayKind;
+pub use replay::{ReplayKind, ReplayState};

@@ -9,9 +9,13 @@
 //! the batch. A new transition enters at the largest priority set so far; priorities are
 //! refreshed from the |δ| of every update.
 
+use std::collections::HashMap;
+
+use candle_core::{DType, Device, Tensor};
 use rand::Rng;
 use sarcoach_advisor::{Regime, ReplayMeta};
 
+use crate::error::LearnError;
 use crate::params::ReplayParams;
 
 /// A binary tree of partial sums over `leaves` priorities (a power of two).
@@ -291,6 +295,118 @@ impl Replay {
     pub fn reward(&self, i: usize) -> f32 {
         self.rewards[i]
     }
+
+    /// The stored transitions as named tensors (slot order; priorities as f64, exactly) and the
+    /// ring state, for a checkpoint that resumes training exactly (design §L6).
+    pub fn save(&self) -> Result<(HashMap<String, Tensor>, ReplayState), LearnError> {
+        let mut map = HashMap::new();
+        let n = self.len;
+        let state = ReplayState { kind: self.kind, len: n, next: self.next, max_priority: self.max_priority };
+        if n == 0 {
+            return Ok((map, state));
+        }
+        let cpu = &Device::Cpu;
+        map.insert("replay.obs".into(), Tensor::from_slice(&self.obs, (n, self.obs_dim), cpu)?);
+        map.insert("replay.next_obs".into(), Tensor::from_slice(&self.next_obs, (n, self.obs_dim), cpu)?);
+        map.insert("replay.actions".into(), Tensor::from_slice(&self.actions, (n, self.act_dim), cpu)?);
+        map.insert("replay.rewards".into(), Tensor::from_slice(&self.rewards, n, cpu)?);
+        map.insert("replay.dones".into(), Tensor::from_slice(&self.dones, n, cpu)?);
+        let regime: Vec<u8> = self.meta.iter().map(|m| regime_code(m.regime)).collect();
+        let flags: Vec<u8> = self.meta.iter().map(|m| u8::from(m.in_recommended) | (u8::from(m.in_avoided) << 1)).collect();
+        let d_min: Vec<f64> = self.meta.iter().map(|m| m.d_min).collect();
+        map.insert("replay.regime".into(), Tensor::from_slice(&regime, n, cpu)?);
+        map.insert("replay.flags".into(), Tensor::from_slice(&flags, n, cpu)?);
+        map.insert("replay.d_min".into(), Tensor::from_slice(&d_min, n, cpu)?);
+        if let Some(tree) = &self.tree {
+            let p: Vec<f64> = (0..n).map(|i| tree.get(i)).collect();
+            map.insert("replay.priorities".into(), Tensor::from_slice(&p, n, cpu)?);
+        }
+        Ok((map, state))
+    }
+
+    /// Refills this (empty or not) buffer with what [`Replay::save`] wrote; the kind, dimensions
+    /// and capacity must match.
+    pub fn restore(&mut self, map: &HashMap<String, Tensor>, state: &ReplayState) -> Result<(), LearnError> {
+        let bad = |m: String| LearnError::Checkpoint(format!("replay: {m}"));
+        if state.kind != self.kind {
+            return Err(bad(format!("a {:?} buffer, this learner has {:?}", state.kind, self.kind)));
+        }
+        let n = state.len;
+        if n > self.capacity || state.next >= self.capacity.max(1) || (n < self.capacity && state.next != n) {
+            return Err(bad(format!("len {n}, next {} do not fit a ring of {}", state.next, self.capacity)));
+        }
+        if !(state.max_priority.is_finite() && state.max_priority > 0.0) {
+            return Err(bad(format!("max priority {}", state.max_priority)));
+        }
+        fn get<T: candle_core::WithDType>(map: &HashMap<String, Tensor>, name: &str, dtype: DType, len: usize) -> Result<Vec<T>, LearnError> {
+            let t = map.get(name).ok_or_else(|| LearnError::Checkpoint(format!("replay: tensor `{name}` is missing")))?;
+            if t.dtype() != dtype || t.elem_count() != len {
+                return Err(LearnError::Checkpoint(format!("replay: `{name}` is {:?} × {}, expected {dtype:?} × {len}", t.dtype(), t.elem_count())));
+            }
+            Ok(t.flatten_all()?.to_vec1::<T>()?)
+        }
+        let (obs, next_obs, actions, rewards, dones, meta, priorities) = if n == 0 {
+            Default::default()
+        } else {
+            let regime: Vec<u8> = get(map, "replay.regime", DType::U8, n)?;
+            let flags: Vec<u8> = get(map, "replay.flags", DType::U8, n)?;
+            let d_min: Vec<f64> = get(map, "replay.d_min", DType::F64, n)?;
+            let mut meta = Vec::with_capacity(n);
+            for ((r, f), d) in regime.iter().zip(&flags).zip(&d_min) {
+                let regime = regime_of(*r).ok_or_else(|| bad(format!("regime code {r}")))?;
+                meta.push(ReplayMeta { regime, d_min: *d, in_recommended: f & 1 != 0, in_avoided: f & 2 != 0 });
+            }
+            let priorities: Vec<f64> = if self.tree.is_some() { get(map, "replay.priorities", DType::F64, n)? } else { Vec::new() };
+            if priorities.iter().any(|p| !(p.is_finite() && *p > 0.0)) {
+                return Err(bad("a priority is not a positive number".into()));
+            }
+            (
+                get(map, "replay.obs", DType::F32, n * self.obs_dim)?,
+                get(map, "replay.next_obs", DType::F32, n * self.obs_dim)?,
+                get(map, "replay.actions", DType::F32, n * self.act_dim)?,
+                get(map, "replay.rewards", DType::F32, n)?,
+                get(map, "replay.dones", DType::F32, n)?,
+                meta,
+                priorities,
+            )
+        };
+        (self.obs, self.next_obs, self.actions, self.rewards, self.dones, self.meta) = (obs, next_obs, actions, rewards, dones, meta);
+        (self.len, self.next, self.max_priority) = (n, state.next, state.max_priority);
+        if let Some(tree) = self.tree.as_mut() {
+            // An inner node is the sum of its two children whatever order the leaves were set
+            // in, so the tree equals the one that was saved.
+            *tree = SumTree::new(self.capacity);
+            for (i, p) in priorities.into_iter().enumerate() {
+                tree.set(i, p);
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The ring state of a saved replay buffer (the transitions are tensors beside it).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ReplayState {
+    /// Uniform or MA-ER.
+    pub kind: ReplayKind,
+    /// Transitions stored.
+    pub len: usize,
+    /// Slot written next.
+    pub next: usize,
+    /// Priority given to new transitions.
+    pub max_priority: f64,
+}
+
+fn regime_code(r: Regime) -> u8 {
+    match r {
+        Regime::Emergency => 0,
+        Regime::Avoidance => 1,
+        Regime::Nominal => 2,
+    }
+}
+
+fn regime_of(c: u8) -> Option<Regime> {
+    [Regime::Emergency, Regime::Avoidance, Regime::Nominal].get(usize::from(c)).copied()
 }
 
 #[cfg(test)]
@@ -445,5 +561,83 @@ mod tests {
         let mut seen = [0; 10];
         b.indices.iter().for_each(|&i| seen[i] += 1);
         assert!(seen.iter().all(|&c| c > 60 && c < 140), "{seen:?}");
+    }
+
+    /// Sampled batches and then the next pushes and priority updates of a buffer and of its
+    /// save → restore copy, compared field by field.
+    fn assert_same_future(a: &mut Replay, b: &mut Replay) {
+        let (mut ra, mut rb) = (ChaCha8Rng::seed_from_u64(11), ChaCha8Rng::seed_from_u64(11));
+        for round in 0..5 {
+            let (mut x, mut y) = (Batch::default(), Batch::default());
+            a.sample(16, 0.5, &mut ra, &mut x);
+            b.sample(16, 0.5, &mut rb, &mut y);
+            assert_eq!((&x.indices, &x.obs, &x.actions, &x.rewards, &x.dones), (&y.indices, &y.obs, &y.actions, &y.rewards, &y.dones), "round {round}");
+            assert_eq!(x.weights, y.weights, "round {round}");
+            let td: Vec<f32> = x.indices.iter().map(|&i| i as f32 * 0.37 - 1.0).collect();
+            a.update_priorities(&x.indices, &td);
+            b.update_priorities(&y.indices, &td);
+            push(a, 100.0 + round as f32, meta(Regime::Nominal, 4.0));
+            push(b, 100.0 + round as f32, meta(Regime::Nominal, 4.0));
+        }
+        for i in 0..a.len() {
+            assert_eq!(a.priority_of(i), b.priority_of(i), "slot {i}");
+            assert_eq!(a.meta[i], b.meta[i], "slot {i}");
+        }
+    }
+
+    #[test]
+    fn save_and_restore_give_the_same_buffer_wrapped_or_not() {
+        for (kind, pushes) in [(ReplayKind::ModeAware, 5), (ReplayKind::ModeAware, 13), (ReplayKind::Uniform, 13), (ReplayKind::ModeAware, 0)] {
+            let mut a = Replay::new(kind, &params(), 1.0, 2.0, 8, 2, 1);
+            let regimes = [Regime::Emergency, Regime::Avoidance, Regime::Nominal];
+            for k in 0..pushes {
+                let m = ReplayMeta { regime: regimes[k % 3], d_min: 0.5 + 0.3 * k as f64, in_recommended: k % 2 == 0, in_avoided: k % 5 == 0 };
+                push(&mut a, k as f32, m);
+            }
+            if pushes > 0 {
+                let mut rng = ChaCha8Rng::seed_from_u64(2);
+                let mut x = Batch::default();
+                a.sample(4, 0.4, &mut rng, &mut x);
+                a.update_priorities(&x.indices, &[3.0, -0.5, 0.25, 7.0]);
+            }
+            let (tensors, state) = a.save().unwrap();
+            assert_eq!((state.len, state.next), (pushes.min(8), pushes % 8));
+            // Through a real safetensors file.
+            let dir = tempfile::tempdir().unwrap();
+            let f = dir.path().join("replay.safetensors");
+            let mut b = Replay::new(kind, &params(), 1.0, 2.0, 8, 2, 1);
+            if !tensors.is_empty() {
+                candle_core::safetensors::save(&tensors, &f).unwrap();
+                b.restore(&candle_core::safetensors::load(&f, &Device::Cpu).unwrap(), &state).unwrap();
+            } else {
+                b.restore(&tensors, &state).unwrap();
+            }
+            assert_eq!((b.len(), b.next, b.max_priority), (a.len(), a.next, a.max_priority));
+            assert_eq!((&b.obs, &b.next_obs, &b.actions, &b.rewards, &b.dones), (&a.obs, &a.next_obs, &a.actions, &a.rewards, &a.dones));
+            assert_same_future(&mut a, &mut b);
+        }
+    }
+
+    #[test]
+    fn restore_rejects_a_buffer_that_does_not_fit() {
+        let mut a = Replay::new(ReplayKind::ModeAware, &params(), 1.0, 2.0, 8, 2, 1);
+        for k in 0..3 {
+            push(&mut a, k as f32, meta(Regime::Nominal, 3.0));
+        }
+        let (tensors, state) = a.save().unwrap();
+        let err = |r: Result<(), LearnError>| r.unwrap_err().to_string();
+        let mut uniform = Replay::new(ReplayKind::Uniform, &params(), 1.0, 2.0, 8, 2, 1);
+        assert!(err(uniform.restore(&tensors, &state)).contains("ModeAware buffer"));
+        let mut wide = Replay::new(ReplayKind::ModeAware, &params(), 1.0, 2.0, 8, 3, 1);
+        assert!(err(wide.restore(&tensors, &state)).contains("replay.obs"));
+        let mut small = Replay::new(ReplayKind::ModeAware, &params(), 1.0, 2.0, 2, 2, 1);
+        assert!(err(small.restore(&tensors, &state)).contains("ring of 2"));
+        let mut missing = tensors.clone();
+        missing.remove("replay.priorities");
+        let mut b = Replay::new(ReplayKind::ModeAware, &params(), 1.0, 2.0, 8, 2, 1);
+        assert!(err(b.restore(&missing, &state)).contains("`replay.priorities` is missing"));
+        let mut bad = tensors.clone();
+        bad.insert("replay.regime".into(), Tensor::from_slice(&[0u8, 7, 1], 3, &Device::Cpu).unwrap());
+        assert!(err(b.restore(&bad, &state)).contains("regime code 7"));
     }
 }

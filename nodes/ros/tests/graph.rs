@@ -105,9 +105,9 @@ fn lockstep_over_dds_equals_in_process_training() {
             assert!(["success", "collision", "battery_depleted", "timeout"].contains(&e["outcome"].as_str().unwrap()));
             assert!(e["steps"].as_u64().unwrap() > 0);
         }
-        // A checkpoint of one in-process episode, deployed in the graph with --load on the next
-        // world, gives what `sarcoach train --load` gives (a checkpoint holds no replay, so
-        // neither is the uninterrupted run).
+        // A checkpoint of one in-process episode (networks, optimisers, generator and replay),
+        // deployed in the graph with --load on the next world, goes on exactly as the
+        // uninterrupted in-process run did.
         let ck = dir.path().join("ck1");
         train(task, method, 1, seed, &["--save".as_ref(), ck.as_os_str()]);
         let run2 = dir.path().join("run2");
@@ -120,12 +120,10 @@ fn lockstep_over_dds_equals_in_process_training() {
             22 + i as u16,
         );
         assert!(o.status.success(), "{}", text(&o));
-        let resumed = dir.path().join("resumed.jsonl");
-        let ck2 = dir.path().join("ck2");
-        train(task, method, 1, seed, &["--load".as_ref(), ck.as_os_str(), "--save".as_ref(), ck2.as_os_str(), "--episodes-out".as_ref(), resumed.as_os_str()]);
-        let (graph_resumed, local_resumed) = (lines(&run2.join("episodes.jsonl")), lines(&resumed));
+        let graph_resumed = lines(&run2.join("episodes.jsonl"));
         assert_eq!(graph_resumed[0]["episode"], 1);
-        assert_eq!(graph_resumed, local_resumed, "{task} {method}: --load in the graph differs from sarcoach train --load");
+        assert!(graph_resumed[0]["updates"].as_u64().unwrap() > 0, "{task} {method}: the resumed episode learned");
+        assert_eq!(graph_resumed, local[1..], "{task} {method}: --load in the graph differs from the uninterrupted run");
     }
 }
 
