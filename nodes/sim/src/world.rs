@@ -20,7 +20,6 @@ use crate::params::{SimParams, Task};
 use nalgebra::Point2;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use std::collections::VecDeque;
 
 /// Occupancy grid of unit cells; out-of-bounds cells are occupied.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -115,7 +114,8 @@ impl Grid {
     pub fn component(&self, from: (usize, usize)) -> Vec<u32> {
         let mut scratch = PathScratch::default();
         self.bfs(from, None, &mut scratch);
-        scratch.order
+        let w = self.side + 2;
+        scratch.queue.iter().map(|&c| self.unpadded(c as usize, w) as u32).collect()
     }
 
     /// Shortest 4-connected path of cell centres from `from` to `to` (both inclusive), or `None`
@@ -126,61 +126,64 @@ impl Grid {
 
     /// [`Grid::path`] with reusable search buffers.
     pub fn path_with(&self, from: (usize, usize), to: (usize, usize), scratch: &mut PathScratch) -> Option<Vec<(usize, usize)>> {
-        let n = self.side;
+        let (n, w) = (self.side, self.side + 2);
         if to.0 >= n || to.1 >= n {
             return None;
         }
         self.bfs(from, Some(to), scratch);
-        let goal = self.index(to.0, to.1) as u32;
-        if scratch.order.is_empty() || scratch.parents[goal as usize] == UNSEEN {
+        let goal = (to.1 + 1) * w + to.0 + 1;
+        if scratch.queue.is_empty() || scratch.parents[goal] == UNSEEN {
             return None;
         }
+        let start = (from.1 + 1) * w + from.0 + 1;
         let mut cells = vec![to];
         let mut at = goal;
-        let start = self.index(from.0, from.1) as u32;
         while at != start {
-            at = scratch.parents[at as usize];
-            cells.push(((at as usize) % self.side, (at as usize) / self.side));
+            at = scratch.parents[at] as usize;
+            cells.push((at % w - 1, at / w - 1));
         }
         cells.reverse();
         Some(cells)
     }
 
+    /// The linear index `j·side + i` of the bordered index `c = (j+1)·w + i+1`.
+    #[inline]
+    fn unpadded(&self, c: usize, w: usize) -> usize {
+        (c / w - 1) * self.side + c % w - 1
+    }
+
     /// Breadth-first search over free cells from `from`, neighbours in the order +x, −x, +y, −y;
-    /// stops early at `stop`. Leaves the visit order in `scratch.order` (empty when `from` is
-    /// occupied or outside) and in `scratch.parents[c]` the cell each visited cell was reached
-    /// from.
+    /// stops early at `stop`. Works on the bordered grid (indices `(j+1)·(side+2) + i+1`), whose
+    /// occupied border ends every search without a bounds test. Leaves the bordered cells in
+    /// visit order in `scratch.queue` (empty when `from` is occupied or outside) and in
+    /// `scratch.parents[c]` the cell each visited cell was reached from.
     fn bfs(&self, from: (usize, usize), stop: Option<(usize, usize)>, scratch: &mut PathScratch) {
         let n = self.side;
-        let PathScratch { parents, queue, order } = scratch;
-        order.clear();
+        let w = n + 2;
+        let PathScratch { parents, queue } = scratch;
         queue.clear();
         if from.0 >= n || from.1 >= n || self.occupied[self.index(from.0, from.1)] {
             return;
         }
         parents.clear();
-        parents.resize(n * n, UNSEEN);
-        let start = self.index(from.0, from.1) as u32;
-        let stop = stop.filter(|s| s.0 < n && s.1 < n).map(|s| self.index(s.0, s.1) as u32);
+        parents.resize(w * w, UNSEEN);
+        let blocked = &self.padded;
+        let start = ((from.1 + 1) * w + from.0 + 1) as u32;
+        let stop = stop.filter(|s| s.0 < n && s.1 < n).map(|s| ((s.1 + 1) * w + s.0 + 1) as u32);
+        let w = w as u32;
         parents[start as usize] = start;
-        order.push(start);
-        queue.push_back(start);
-        while let Some(c) = queue.pop_front() {
+        queue.push(start);
+        let mut head = 0;
+        while let Some(&c) = queue.get(head) {
+            head += 1;
             if Some(c) == stop {
                 break;
             }
-            let (i, j) = ((c as usize) % n, (c as usize) / n);
-            let neighbours = [
-                (i + 1 < n).then(|| c + 1),
-                (i > 0).then(|| c - 1),
-                (j + 1 < n).then(|| c + n as u32),
-                (j > 0).then(|| c - n as u32),
-            ];
-            for nb in neighbours.into_iter().flatten() {
-                if parents[nb as usize] == UNSEEN && !self.occupied[nb as usize] {
+            // c is inside the border, so every neighbour index is in the bordered grid.
+            for nb in [c + 1, c - 1, c + w, c - w] {
+                if parents[nb as usize] == UNSEEN && !blocked[nb as usize] {
                     parents[nb as usize] = c;
-                    order.push(nb);
-                    queue.push_back(nb);
+                    queue.push(nb);
                 }
             }
         }
@@ -194,8 +197,7 @@ const UNSEEN: u32 = u32::MAX;
 #[derive(Debug, Clone, Default)]
 pub struct PathScratch {
     parents: Vec<u32>,
-    queue: VecDeque<u32>,
-    order: Vec<u32>,
+    queue: Vec<u32>,
 }
 
 /// One generated mission instance.
@@ -434,6 +436,54 @@ pub(crate) mod tests {
                 }
                 assert_eq!(occupied, w.grid.occupied_count());
                 assert!(occupied > 0);
+            }
+        }
+    }
+
+    /// A plain breadth-first search over `is_occupied` in (i, j) coordinates, written apart from
+    /// the bordered one: same neighbour order, so the same tree, the same paths and the same
+    /// component order.
+    fn reference_bfs(g: &Grid, from: (i64, i64)) -> (Vec<(i64, i64)>, std::collections::HashMap<(i64, i64), (i64, i64)>) {
+        let mut parent = std::collections::HashMap::new();
+        let mut order = vec![from];
+        let mut queue = std::collections::VecDeque::from([from]);
+        parent.insert(from, from);
+        while let Some((i, j)) = queue.pop_front() {
+            for nb in [(i + 1, j), (i - 1, j), (i, j + 1), (i, j - 1)] {
+                if !g.is_occupied(nb.0, nb.1) && !parent.contains_key(&nb) {
+                    parent.insert(nb, (i, j));
+                    order.push(nb);
+                    queue.push_back(nb);
+                }
+            }
+        }
+        (order, parent)
+    }
+
+    #[test]
+    fn paths_and_components_match_a_plain_search_on_generated_worlds() {
+        for (task, rho) in [(Task::MovingTarget, 0.1), (Task::MovingTarget, 0.3), (Task::MultiGoal, 0.2)] {
+            let p = params(task, rho);
+            for seed in 0..2 {
+                let w = World::generate(&p, 100, seed).unwrap();
+                let (si, sj) = Grid::cell_of(&w.start);
+                let (order, parent) = reference_bfs(&w.grid, (si, sj));
+                let want: Vec<u32> = order.iter().map(|&(i, j)| (j * 100 + i) as u32).collect();
+                assert_eq!(w.grid.component((si as usize, sj as usize)), want);
+                let mut scratch = PathScratch::default();
+                for &to in order.iter().step_by(97) {
+                    let mut expect = vec![to];
+                    while *expect.last().unwrap() != (si, sj) {
+                        expect.push(parent[expect.last().unwrap()]);
+                    }
+                    expect.reverse();
+                    let got = w.grid.path_with((si as usize, sj as usize), (to.0 as usize, to.1 as usize), &mut scratch).unwrap();
+                    let got: Vec<(i64, i64)> = got.into_iter().map(|(i, j)| (i as i64, j as i64)).collect();
+                    assert_eq!(got, expect, "seed {seed}, ρ {rho}, to {to:?}");
+                }
+                // An occupied cell is unreachable.
+                let blocked = (0..100usize).flat_map(|j| (0..100usize).map(move |i| (i, j))).find(|&(i, j)| w.grid.is_occupied(i as i64, j as i64)).unwrap();
+                assert!(w.grid.path_with((si as usize, sj as usize), blocked, &mut scratch).is_none());
             }
         }
     }
