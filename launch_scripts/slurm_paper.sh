@@ -5,12 +5,15 @@
 #   SHARDS=32 sbatch --dependency=afterok:<jobid> --export=ALL,MERGE=1 launch_scripts/slurm_paper.sh
 #
 # Every shard appends finished units to results/paper/shard-<i>/runs.jsonl; resubmitting a shard
-# skips what it finished. Each unit is single-threaded (candle on one core), so give a shard as
+# skips what it finished. Ten minutes before the time limit Slurm sends SIGTERM: running trainings
+# checkpoint under shard-<i>/partial/ (they also do every 100 episodes) and a resubmitted shard
+# goes on inside them, exactly as if it had not stopped. Each unit is single-threaded (candle on one core), so give a shard as
 # many CPUs as units it should run at once.
 #SBATCH --job-name=sarcoach-paper
 #SBATCH --cpus-per-task=8
 #SBATCH --mem=16G
 #SBATCH --time=48:00:00
+#SBATCH --signal=B:TERM@600
 #SBATCH --output=results/paper/slurm-%A_%a.out
 set -euo pipefail
 cd "${SLURM_SUBMIT_DIR:-$(dirname "$0")/..}"

@@ -17,6 +17,7 @@ use sarcoach_sim::{Outcome, Task};
 use std::collections::{BTreeMap, HashSet};
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
@@ -49,6 +50,9 @@ pub struct Preset {
     pub test_maps: u64,
     /// Training episodes of the generalization regime.
     pub generalization_episodes: u64,
+    /// A training unit saves its learner and progress every this many episodes (0: never), so
+    /// that a killed sweep resumes inside the unit.
+    pub checkpoint_every: u64,
     /// What else the preset changes, in words (recorded with the results).
     pub notes: &'static str,
 }
@@ -65,6 +69,7 @@ impl Preset {
                 limited_budgets: vec![1000, 2000],
                 test_maps: 200,
                 generalization_episodes: 5000,
+                checkpoint_every: 100,
                 notes: "the paper's counts (§IV-C)",
             },
             PresetName::Quick => Preset {
@@ -75,6 +80,7 @@ impl Preset {
                 limited_budgets: vec![20, 40],
                 test_maps: 20,
                 generalization_episodes: 60,
+                checkpoint_every: 0,
                 notes: "no-pretraining 3 seeds × 10 maps (paper 5 × 50); training budgets 20/40 \
                         (paper 1000/2000) and 60 (paper 5000) episodes, 2 seeds (paper 5), 20 test maps (paper 200); \
                         networks, batch and every other parameter as shipped",
@@ -87,6 +93,7 @@ impl Preset {
                 limited_budgets: vec![1, 2],
                 test_maps: 1,
                 generalization_episodes: 2,
+                checkpoint_every: 0,
                 notes: "CI smoke run: 16-unit networks, batch 8, learning from step 4, T_max = 60",
             },
         }
@@ -293,6 +300,11 @@ pub struct ReproduceArgs {
     /// Worker threads, one unit each [default: all cores].
     #[arg(long)]
     jobs: Option<usize>,
+    /// Save each training unit's learner and progress every N episodes under `<out>/partial/`
+    /// (0: never) [default: the preset's: paper 100, quick and smoke 0]. A killed or interrupted
+    /// sweep then goes on inside the unit, exactly as if it had not stopped.
+    #[arg(long)]
+    checkpoint_every: Option<u64>,
     /// Render the tables and figures from what is in runs.jsonl without running anything.
     #[arg(long)]
     render_only: bool,
@@ -416,7 +428,90 @@ fn test_world(j: u64) -> u64 {
     episode::world_seed(TEST_STREAM, j)
 }
 
-fn run_unit(base: &Params, u: &Unit, hash: &str, bar: &ProgressBar) -> Result<Record> {
+/// Where and how often training units checkpoint, and the flag that stops them.
+struct Partial<'a> {
+    /// `<out>/partial`.
+    dir: PathBuf,
+    /// Episodes between checkpoints (0: never).
+    every: u64,
+    /// Set by SIGINT/SIGTERM: a training unit checkpoints at the next episode and stops.
+    stop: &'a AtomicBool,
+}
+
+/// The progress of a training unit at a checkpoint (its learner is saved beside it).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+struct Progress {
+    key: String,
+    params_hash: String,
+    episodes_done: u64,
+    curve: Vec<TrainEpisode>,
+    updates: u64,
+    evaluations: Vec<Evaluation>,
+}
+
+/// The unit stopped at a checkpoint because a stop was asked for.
+#[derive(Debug)]
+struct Interrupted;
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("interrupted; its progress is saved")
+    }
+}
+
+impl std::error::Error for Interrupted {}
+
+impl Partial<'_> {
+    fn unit_dir(&self, key: &str) -> PathBuf {
+        self.dir.join(format!("{:016x}", fnv(key)))
+    }
+
+    /// Progress and learner of `key` saved by an earlier run with these parameters.
+    fn load(&self, key: &str, hash: &str, agent: &mut Option<sarcoach_learn::Agent>, method: Method) -> Result<Option<Progress>> {
+        let dir = self.unit_dir(key);
+        let file = dir.join("progress.json");
+        if !file.exists() {
+            return Ok(None);
+        }
+        let text = std::fs::read_to_string(&file).with_context(|| format!("reading {}", file.display()))?;
+        let p: Progress = serde_json::from_str(&text).with_context(|| format!("{}: not a training checkpoint", file.display()))?;
+        if p.key != key || p.params_hash != hash {
+            bail!("{} belongs to `{}` with params {}, not `{key}` with {hash}; remove it", file.display(), p.key, p.params_hash);
+        }
+        if let Some(a) = agent.as_mut() {
+            crate::train::load(&dir.join("learner"), a, method)?;
+        }
+        Ok(Some(p))
+    }
+
+    /// Saves `progress` and the learner; a new checkpoint replaces the old one only once whole.
+    fn save(&self, p: &Progress, agent: &Option<sarcoach_learn::Agent>, method: Method, seed: u64, params: &Params) -> Result<()> {
+        let dir = self.unit_dir(&p.key);
+        let tmp = dir.with_extension("tmp");
+        if tmp.exists() {
+            std::fs::remove_dir_all(&tmp).with_context(|| format!("removing {}", tmp.display()))?;
+        }
+        std::fs::create_dir_all(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+        if let Some(a) = agent {
+            crate::train::save(&tmp.join("learner"), a, method, seed, p.episodes_done, params)?;
+        }
+        std::fs::write(tmp.join("progress.json"), serde_json::to_string(p)? + "\n").with_context(|| format!("writing {}", tmp.display()))?;
+        self.remove(&p.key)?;
+        std::fs::rename(&tmp, &dir).with_context(|| format!("renaming {} to {}", tmp.display(), dir.display()))?;
+        Ok(())
+    }
+
+    /// Drops the checkpoint of `key` (its record is written).
+    fn remove(&self, key: &str) -> Result<()> {
+        let dir = self.unit_dir(key);
+        if dir.exists() {
+            std::fs::remove_dir_all(&dir).with_context(|| format!("removing {}", dir.display()))?;
+        }
+        Ok(())
+    }
+}
+
+fn run_unit(base: &Params, u: &Unit, hash: &str, bar: &ProgressBar, partial: &Partial<'_>) -> Result<Record> {
     let key = u.key();
     match &u.work {
         Work::Deploy { scenario, map } => {
@@ -456,7 +551,12 @@ fn run_unit(base: &Params, u: &Unit, hash: &str, bar: &ProgressBar) -> Result<Re
                 Ok(Evaluation { after_episodes: after, episodes: out })
             };
             let mut updates = 0;
-            for i in 0..*episodes {
+            let mut first = 0;
+            if let Some(p) = partial.load(&key, hash, &mut agent, u.method)? {
+                bar.inc(p.episodes_done + p.evaluations.len() as u64 * test_maps);
+                (first, curve, updates, evaluations) = (p.episodes_done, p.curve, p.updates, p.evaluations);
+            }
+            for i in first..*episodes {
                 let ws = episode::world_seed(u.seed, i);
                 let e = match agent.as_mut() {
                     None => episode::run_episode(&pt, Policy::Advisor(space), ws)?,
@@ -467,6 +567,15 @@ fn run_unit(base: &Params, u: &Unit, hash: &str, bar: &ProgressBar) -> Result<Re
                 bar.inc(1);
                 if eval_after.contains(&(i + 1)) {
                     evaluations.push(evaluate(&mut agent, i + 1)?);
+                }
+                let done = i + 1;
+                let stopping = partial.stop.load(Ordering::SeqCst);
+                if done < *episodes && (stopping || (partial.every > 0 && done % partial.every == 0)) {
+                    let p = Progress { key: key.clone(), params_hash: hash.into(), episodes_done: done, curve: curve.clone(), updates, evaluations: evaluations.clone() };
+                    partial.save(&p, &agent, u.method, u.seed, &pt)?;
+                    if stopping {
+                        return Err(Interrupted.into());
+                    }
                 }
             }
             Ok(Record::Train {
@@ -494,6 +603,12 @@ fn base_params(source: &ParamsArgs, preset: &Preset) -> Result<Params> {
     preset.adjust(&mut p);
     p.validate().context("preset adjustments")?;
     Ok(p)
+}
+
+#[cfg(test)]
+fn base_params_of(mut p: Params, preset: &Preset) -> Params {
+    preset.adjust(&mut p);
+    p
 }
 
 /// `sarcoach reproduce`.
@@ -543,18 +658,39 @@ pub fn reproduce(a: &ReproduceArgs) -> Result<()> {
         let file = std::fs::OpenOptions::new().create(true).append(true).open(&jsonl).with_context(|| format!("opening {}", jsonl.display()))?;
         let writer = Mutex::new(file);
         let started = Instant::now();
+        let stop = std::sync::Arc::new(AtomicBool::new(false));
+        let partial = Partial { dir: out.join("partial"), every: a.checkpoint_every.unwrap_or(preset.checkpoint_every), stop: &stop };
         let pool = rayon::ThreadPoolBuilder::new().num_threads(a.jobs.unwrap_or_else(crate::cores)).build()?;
-        pool.install(|| {
+        // SIGINT/SIGTERM (Ctrl-C, a batch system's time limit): no new unit starts, running
+        // training units checkpoint at their next episode, and the sweep exits; rerun to go on.
+        let flag = stop.clone();
+        match ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst)) {
+            // A second sweep in one process: the first one's handler is there, and stays.
+            Ok(()) | Err(ctrlc::Error::MultipleHandlers) => {}
+            Err(e) => return Err(anyhow::anyhow!(e).context("installing the SIGINT/SIGTERM handler")),
+        }
+        let result = pool.install(|| {
             todo.par_iter().with_max_len(1).try_for_each(|u| -> Result<()> {
-                let rec = run_unit(&base, u, &hash, &bar).with_context(|| format!("unit {}", u.key()))?;
+                if partial.stop.load(Ordering::SeqCst) {
+                    return Err(Interrupted.into());
+                }
+                let rec = run_unit(&base, u, &hash, &bar, &partial).with_context(|| format!("unit {}", u.key()))?;
                 let line = serde_json::to_string(&rec)? + "\n";
                 let mut f = writer.lock().map_err(|_| anyhow::anyhow!("record writer poisoned"))?;
                 f.write_all(line.as_bytes()).with_context(|| format!("writing {}", jsonl.display()))?;
                 f.flush()?;
-                Ok(())
+                drop(f);
+                partial.remove(&u.key())
             })
-        })?;
+        });
+        let interrupted = matches!(&result, Err(e) if e.root_cause().is::<Interrupted>());
+        if !interrupted {
+            result?;
+        }
         bar.finish_and_clear();
+        if interrupted {
+            bail!("interrupted: finished units are in {}, unfinished training saved under {}; run the same command again to go on", jsonl.display(), partial.dir.display());
+        }
         let wall = started.elapsed().as_secs_f64();
         if !todo.is_empty() {
             let timing = serde_json::json!({ "units_run": todo.len(), "episodes_run": left, "wall_s": wall, "jobs": pool.current_num_threads() });
@@ -751,5 +887,35 @@ mod tests {
         assert!(parse_shard("3/3").is_err() && parse_shard("x").is_err() && parse_shard("1/0").is_err());
         assert_eq!(parse_shard("2/5").unwrap(), (2, 5));
         assert!(groups(&["table9".into()]).is_err());
+    }
+
+    /// A training unit stopped at a checkpoint and resumed gives the record of an uninterrupted
+    /// run (MA-ER DQN and SAC, uniform-replay DQN), evaluations included.
+    #[test]
+    fn an_interrupted_training_unit_resumes_exactly() {
+        let p = sarcoach_config::load(&sarcoach_config::default_files(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../params")))).unwrap();
+        let mut preset = Preset::of(PresetName::Smoke);
+        preset.limited_budgets = vec![3, 5];
+        let base = base_params_of(p, &preset);
+        let hash = params_hash(&base).unwrap();
+        let all = units(&preset, &groups(&["table4".into(), "table5".into(), "table6".into()]).unwrap(), &base);
+        let bar = ProgressBar::hidden();
+        for method in [Method::Hdqn, Method::Hsac, Method::Dqn] {
+            let u = all.iter().find(|u| u.method == method && matches!(u.work, Work::Train { episodes: 5, .. })).unwrap();
+            let dir = tempfile::tempdir().unwrap();
+            let (go, halt) = (AtomicBool::new(false), AtomicBool::new(true));
+            let whole = run_unit(&base, u, &hash, &bar, &Partial { dir: dir.path().join("a"), every: 0, stop: &go }).unwrap();
+            // Stop after the first episode (it checkpoints), then twice more from the checkpoint
+            // (every 2 episodes it also checkpoints on its own), then finish.
+            let part = Partial { dir: dir.path().join("b"), every: 2, stop: &halt };
+            for _ in 0..3 {
+                let e = run_unit(&base, u, &hash, &bar, &part).unwrap_err();
+                assert!(e.root_cause().is::<Interrupted>(), "{e:#}");
+            }
+            let progress: Progress = serde_json::from_str(&std::fs::read_to_string(part.unit_dir(&u.key()).join("progress.json")).unwrap()).unwrap();
+            assert_eq!(progress.episodes_done, 3, "{method:?}");
+            let resumed = run_unit(&base, u, &hash, &bar, &Partial { stop: &go, ..part }).unwrap();
+            assert_eq!(resumed, whole, "{method:?}: resumed training differs from the uninterrupted run");
+        }
     }
 }
