@@ -66,19 +66,17 @@ pub fn ray_directions(num_rays: usize) -> Vec<(f64, f64)> {
 /// nothing is in the way.
 pub fn free_travel(ranges: &[f64], directions: &[(f64, f64)], rel_bearing: f64, radius: f64, max_range: f64) -> f64 {
     let (hs, hc) = rel_bearing.sin_cos();
-    let mut best = f64::INFINITY;
-    for (&r, &(c, s)) in ranges.iter().zip(directions) {
-        if r >= max_range {
-            continue;
-        }
+    let r2 = radius * radius;
+    // Branch-free over the rays (the compiler vectorises it): a ray that cannot limit the travel
+    // contributes +∞, and min is exact, so the result is that of the obvious loop.
+    ranges.iter().zip(directions).fold(f64::INFINITY, |best, (&r, &(c, s))| {
         let (px, py) = (r * c, r * s);
         let along = px * hc + py * hs;
         let lateral = (py * hc - px * hs).abs();
-        if along > 0.0 && lateral < radius {
-            best = best.min((along - (radius * radius - lateral * lateral).sqrt()).max(0.0));
-        }
-    }
-    best
+        let limit = (along - (r2 - lateral * lateral).sqrt()).max(0.0);
+        let counts = r < max_range && along > 0.0 && lateral < radius;
+        best.min(if counts { limit } else { f64::INFINITY })
+    })
 }
 
 #[cfg(test)]
