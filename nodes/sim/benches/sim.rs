@@ -1,5 +1,5 @@
-//! One environment step (LiDAR + motion + collision + battery + reward), one reset (world
-//! generation), the grid-traversal
+//! One environment step (LiDAR + motion + collision + battery + reward) from snapshots and in
+//! steady state, one reset (world generation), the grid-traversal
 //! LiDAR alone, and a parry2d LiDAR over the same cells for comparison.
 //! Run: `cargo bench -p sarcoach-sim --bench sim`.
 
@@ -107,5 +107,40 @@ fn lidars(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, env_step, env_reset, lidars);
+/// Steady-state stepping: one environment steps on through episode after episode, as a sweep
+/// does; only the steps are timed (each reset, measured by `env_reset`, happens off the clock).
+fn env_step_steady(c: &mut Criterion) {
+    for task in [Task::MultiGoal, Task::MovingTarget] {
+        let (common, sim) = params(task);
+        let mut env = Env::new(common, sim).unwrap();
+        let mut seed = 0u64;
+        env.reset(seed).unwrap();
+        let mut k = 0u32;
+        c.bench_function(&format!("env_step_steady/{}", task.name()), |b| {
+            b.iter_custom(|iters| {
+                let mut total = std::time::Duration::ZERO;
+                let mut left = iters;
+                while left > 0 {
+                    // Time a run of steps up to the end of the episode, then reset untimed.
+                    let start = std::time::Instant::now();
+                    let mut done = false;
+                    while left > 0 && !done {
+                        k = k.wrapping_add(1);
+                        let a = Action::Continuous(ContinuousAction { speed_mps: 1.0, yaw_change_rad: if k % 7 == 0 { 0.5 } else { -0.05 } });
+                        done = black_box(env.step(&a)).map_or(true, |s| s.terminated || s.truncated);
+                        left -= 1;
+                    }
+                    total += start.elapsed();
+                    if done {
+                        seed += 1;
+                        env.reset(seed).unwrap();
+                    }
+                }
+                total
+            })
+        });
+    }
+}
+
+criterion_group!(benches, env_step, env_step_steady, env_reset, lidars);
 criterion_main!(benches);

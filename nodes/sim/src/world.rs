@@ -114,8 +114,7 @@ impl Grid {
     pub fn component(&self, from: (usize, usize)) -> Vec<u32> {
         let mut scratch = PathScratch::default();
         self.bfs(from, None, &mut scratch);
-        let w = self.side + 2;
-        scratch.queue.iter().map(|&c| self.unpadded(c as usize, w) as u32).collect()
+        scratch.cells
     }
 
     /// Shortest 4-connected path of cell centres from `from` to `to` (both inclusive), or `None`
@@ -146,22 +145,18 @@ impl Grid {
         Some(cells)
     }
 
-    /// The linear index `j·side + i` of the bordered index `c = (j+1)·w + i+1`.
-    #[inline]
-    fn unpadded(&self, c: usize, w: usize) -> usize {
-        (c / w - 1) * self.side + c % w - 1
-    }
-
     /// Breadth-first search over free cells from `from`, neighbours in the order +x, −x, +y, −y;
     /// stops early at `stop`. Works on the bordered grid (indices `(j+1)·(side+2) + i+1`), whose
     /// occupied border ends every search without a bounds test. Leaves the bordered cells in
-    /// visit order in `scratch.queue` (empty when `from` is occupied or outside) and in
+    /// visit order in `scratch.queue` (empty when `from` is occupied or outside), for a search
+    /// without `stop` their unbordered indices `j·side + i` in `scratch.cells`, and in
     /// `scratch.parents[c]` the cell each visited cell was reached from.
     fn bfs(&self, from: (usize, usize), stop: Option<(usize, usize)>, scratch: &mut PathScratch) {
         let n = self.side;
         let w = n + 2;
-        let PathScratch { parents, queue } = scratch;
+        let PathScratch { parents, queue, cells } = scratch;
         queue.clear();
+        cells.clear();
         if from.0 >= n || from.1 >= n || self.occupied[self.index(from.0, from.1)] {
             return;
         }
@@ -170,20 +165,29 @@ impl Grid {
         let blocked = &self.padded;
         let start = ((from.1 + 1) * w + from.0 + 1) as u32;
         let stop = stop.filter(|s| s.0 < n && s.1 < n).map(|s| ((s.1 + 1) * w + s.0 + 1) as u32);
-        let w = w as u32;
+        let track = stop.is_none();
+        let (w, n) = (w as u32, n as u32);
         parents[start as usize] = start;
         queue.push(start);
+        if track {
+            cells.push(self.index(from.0, from.1) as u32);
+        }
         let mut head = 0;
         while let Some(&c) = queue.get(head) {
+            // The unbordered index moves with the bordered one: ±1 along x, ±side along y.
+            let u = if track { cells[head] } else { 0 };
             head += 1;
             if Some(c) == stop {
                 break;
             }
             // c is inside the border, so every neighbour index is in the bordered grid.
-            for nb in [c + 1, c - 1, c + w, c - w] {
+            for (nb, un) in [(c + 1, u.wrapping_add(1)), (c - 1, u.wrapping_sub(1)), (c + w, u.wrapping_add(n)), (c - w, u.wrapping_sub(n))] {
                 if parents[nb as usize] == UNSEEN && !blocked[nb as usize] {
                     parents[nb as usize] = c;
                     queue.push(nb);
+                    if track {
+                        cells.push(un);
+                    }
                 }
             }
         }
@@ -198,6 +202,8 @@ const UNSEEN: u32 = u32::MAX;
 pub struct PathScratch {
     parents: Vec<u32>,
     queue: Vec<u32>,
+    /// The visited cells' unbordered indices, in visit order (full searches only).
+    cells: Vec<u32>,
 }
 
 /// One generated mission instance.
@@ -252,7 +258,7 @@ impl World {
         // Obstacle sites: every cell (spacing 1) or every s-th cell in both axes.
         let spacing = w.obstacle_spacing_cells.max(1) as usize;
         let sites: Vec<u32> =
-            (0..side * side).filter(|&c| (c % side) % spacing == 0 && (c / side) % spacing == 0).map(|c| c as u32).collect();
+            (0..side).step_by(spacing).flat_map(|j| (0..side).step_by(spacing).map(move |i| (j * side + i) as u32)).collect();
         let n_sites = sites.len();
         let n_occupied = ((w.obstacle_density * n_sites as f64).round() as usize).min(n_sites.saturating_sub(1));
         let mut order = sites;
@@ -375,6 +381,24 @@ pub(crate) mod tests {
                     assert!(w.grid.path((si as usize, sj as usize), (i as usize, j as usize)).is_some());
                     for q in &pts[..a] {
                         assert!((p - q).norm() >= 15.0);
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn spaced_sites_hold_every_obstacle() {
+        // Spacing 3 on a 100-cell side: sites at i, j ∈ {0, 3, …, 99}, 34 × 34 of them.
+        let mut p = params(Task::MovingTarget, 0.3);
+        p.world.obstacle_spacing_cells = 3;
+        for seed in 0..3 {
+            let w = World::generate(&p, 100, seed).unwrap();
+            assert_eq!(w.grid.occupied_count(), (0.3 * 34.0 * 34.0_f64).round() as usize);
+            for j in 0..100 {
+                for i in 0..100 {
+                    if w.grid.is_occupied(i, j) {
+                        assert!(i % 3 == 0 && j % 3 == 0, "obstacle at ({i}, {j}) off the sites");
                     }
                 }
             }
