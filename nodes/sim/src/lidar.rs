@@ -14,6 +14,12 @@ pub fn cast(grid: &Grid, origin: &Point2<f64>, dx: f64, dy: f64, max_range: f64)
     if grid.is_occupied(i, j) {
         return 0.0;
     }
+    cast_from_free_cell(grid, origin, (i, j), dx, dy, max_range)
+}
+
+/// [`cast`] from `origin` in the free cell `cell` (found once per scan, not once per ray).
+#[inline]
+fn cast_from_free_cell(grid: &Grid, origin: &Point2<f64>, (i, j): (i64, i64), dx: f64, dy: f64, max_range: f64) -> f64 {
     let (step_i, mut t_next_x, dt_x) = axis(origin.x, i, dx);
     let (step_j, mut t_next_y, dt_y) = axis(origin.y, j, dy);
     // Walk the bordered grid by linear offsets: the occupied border ends every ray that leaves
@@ -80,12 +86,18 @@ impl Lidar {
 
     /// Fills `out` (length N) with the ranges seen from pose `(position, heading)`.
     pub fn scan_into(&self, grid: &Grid, position: &Point2<f64>, heading: f64, out: &mut [f64]) {
+        let n = self.cos.len().min(out.len());
+        let cell = Grid::cell_of(position);
+        if grid.is_occupied(cell.0, cell.1) {
+            out[..n].fill(0.0);
+            return;
+        }
         let (sh, ch) = heading.sin_cos();
-        for (k, r) in out.iter_mut().enumerate().take(self.cos.len()) {
+        for (k, r) in out.iter_mut().enumerate().take(n) {
             // World direction = heading rotated by the body bearing.
             let dx = ch * self.cos[k] - sh * self.sin[k];
             let dy = sh * self.cos[k] + ch * self.sin[k];
-            *r = cast(grid, position, dx, dy, self.max_range);
+            *r = cast_from_free_cell(grid, position, cell, dx, dy, self.max_range);
         }
     }
 
@@ -120,6 +132,27 @@ mod tests {
         assert!((cast(&g, &q, s, s, 10.0) - 2.7 * 2f64.sqrt()).abs() < 1e-9);
         // Inside an obstacle: 0.
         assert_eq!(cast(&g, &Point2::new(10.5, 5.5), 1.0, 0.0, 10.0), 0.0);
+    }
+
+    #[test]
+    fn scan_equals_one_cast_per_ray_bit_for_bit() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut g = Grid::empty(30);
+        for _ in 0..200 {
+            g.set(rng.random_range(0..30), rng.random_range(0..30), true);
+        }
+        let lidar = Lidar::new(36, 10.0);
+        for _ in 0..2000 {
+            let p = Point2::new(rng.random_range(-1.0..31.0), rng.random_range(-1.0..31.0));
+            let h: f64 = rng.random_range(-PI..PI);
+            let r = lidar.scan(&g, &p, h);
+            let (sh, ch) = h.sin_cos();
+            for k in 0..36 {
+                let (dx, dy) = (ch * lidar.cos[k] - sh * lidar.sin[k], sh * lidar.cos[k] + ch * lidar.sin[k]);
+                assert_eq!(r[k].to_bits(), cast(&g, &p, dx, dy, 10.0).to_bits(), "ray {k} at {p:?}, heading {h}");
+            }
+        }
     }
 
     #[test]
