@@ -3,11 +3,11 @@
 //! learner meet in-process; the DDS nodes run the same core calls across processes.
 
 use anyhow::{Context, Result};
-use sarcoach_advisor::Advisor;
+use sarcoach_advisor::{Advisor, Regime, ReplayMeta};
 use sarcoach_config::Params;
 use sarcoach_core::{ActionSpace, Point2};
 use sarcoach_learn::obs::{build_observation, observation_len};
-use sarcoach_learn::{Agent, AgentSpec, Algorithm, Guide, ReplayKind};
+use sarcoach_learn::{Agent, AgentSpec, Algorithm, Component, Guide, ReplayKind};
 use sarcoach_sim::{Env, Observation, Outcome, RewardTerms, World};
 
 /// The compared methods (§IV-B).
@@ -142,12 +142,49 @@ pub struct EpisodeResult {
     pub terms: RewardTerms,
     /// Gradient steps taken during the episode.
     pub updates: u64,
+    /// How the executed actions relate to the advice.
+    pub actions: ActionCounts,
     /// The world flown in.
     pub world: World,
     /// Vehicle positions, start included.
     pub path: Vec<Point2<f64>>,
     /// Target positions (moving target), start included.
     pub target_path: Vec<Point2<f64>>,
+}
+
+/// Steps of an episode by the eq. (10) component that chose the action, by how the executed
+/// action relates to the advice of that step (§III-E metadata), and by regime.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct ActionCounts {
+    /// Chosen by π_rec (arbitrated methods only).
+    pub recommend: u32,
+    /// Chosen by π_safe.
+    pub safe: u32,
+    /// Chosen by π_exp (the learner's own choice).
+    pub explore: u32,
+    /// Executed action in A_rec(s) (discrete) or the recommended region (continuous).
+    pub in_recommended: u32,
+    /// Executed action in A_avoid(s).
+    pub in_avoided: u32,
+    /// Steps in the emergency regime.
+    pub emergency: u32,
+    /// Steps in the avoidance regime.
+    pub avoidance: u32,
+}
+
+impl ActionCounts {
+    fn count(&mut self, component: Option<Component>, meta: &ReplayMeta) {
+        match component {
+            Some(Component::Recommend) => self.recommend += 1,
+            Some(Component::Safe) => self.safe += 1,
+            Some(Component::Explore) => self.explore += 1,
+            None => {}
+        }
+        self.in_recommended += u32::from(meta.in_recommended);
+        self.in_avoided += u32::from(meta.in_avoided);
+        self.emergency += u32::from(meta.regime == Regime::Emergency);
+        self.avoidance += u32::from(meta.regime == Regime::Avoidance);
+    }
 }
 
 /// The policy of an episode.
@@ -186,6 +223,7 @@ pub fn run_episode(params: &Params, policy: Policy<'_>, world_seed: u64) -> Resu
     let mut path = vec![obs.measurement.position];
     let mut target_path: Vec<_> = obs.target.into_iter().collect();
     let mut terms = RewardTerms::default();
+    let mut actions = ActionCounts::default();
     let (mut o, mut o2) = (Vec::new(), Vec::new());
     let mut policy = policy;
     let updates0 = match &policy {
@@ -196,11 +234,16 @@ pub fn run_episode(params: &Params, policy: Policy<'_>, world_seed: u64) -> Resu
     loop {
         let advice = advisor.advise(&obs.measurement, &obs.task_view());
         let (step, learned) = match &mut policy {
-            Policy::Advisor(space) => (env.step(&advisor.act(&advice, &obs.measurement, *space))?, None),
+            Policy::Advisor(space) => {
+                let action = advisor.act(&advice, &obs.measurement, *space);
+                actions.count(None, &advisor.metadata(&advice, &obs.measurement, &action));
+                (env.step(&action)?, None)
+            }
             Policy::Learner { agent, explore } => {
                 let guide = Guide { advice: &advice, advisor: &advisor, measurement: &obs.measurement };
                 let decision = agent.act(&o, Some(guide), *explore)?;
                 let meta = advisor.metadata(&advice, &obs.measurement, &decision.action);
+                actions.count(decision.component, &meta);
                 (env.step(&decision.action)?, Some((decision, meta)))
             }
         };
@@ -221,7 +264,7 @@ pub fn run_episode(params: &Params, policy: Policy<'_>, world_seed: u64) -> Resu
                 Policy::Learner { agent, .. } => agent.updates() - updates0,
                 Policy::Advisor(_) => 0,
             };
-            return Ok(EpisodeResult { outcome, steps: obs.step, ret: terms.total(), terms, updates, world, path, target_path });
+            return Ok(EpisodeResult { outcome, steps: obs.step, ret: terms.total(), terms, updates, actions, world, path, target_path });
         }
     }
 }

@@ -39,6 +39,10 @@ pub struct EpisodeRecord {
     /// Gradient steps taken during the episode (0 for frozen or advisor-only episodes).
     #[serde(default)]
     pub updates: u64,
+    /// Steps by eq. (10) component, by relation to the advice and by regime (absent in records
+    /// written before it was kept).
+    #[serde(default)]
+    pub actions: crate::episode::ActionCounts,
 }
 
 impl EpisodeRecord {
@@ -61,6 +65,7 @@ impl EpisodeRecord {
             terms: e.terms,
             params_hash: params_hash.into(),
             updates: e.updates,
+            actions: e.actions,
         }
     }
 }
@@ -200,6 +205,7 @@ mod tests {
             terms: RewardTerms::default(),
             params_hash: String::new(),
             updates: 0,
+            actions: Default::default(),
         }
     }
 

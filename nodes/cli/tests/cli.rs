@@ -36,6 +36,33 @@ fn two_runs_with_the_same_seeds_write_identical_episodes() {
     assert!(run["git_commit"].is_string() && run["params"]["advisor"]["clearance"]["r_stop_m"] == 1.0);
 }
 
+/// Every episode line counts its steps by eq. (10) component and by relation to the advice: an
+/// arbitrated learner's components add up to its steps; the others are never arbitrated. (π_rec's
+/// action is not always in the recommended region: the turn per step is bounded, and it falls
+/// back to π_safe when its projection is avoided.)
+#[test]
+fn episode_lines_count_components_and_advice() {
+    let d = tempfile::tempdir().unwrap();
+    for method in ["hsac", "hdqn", "advisor-only", "sac"] {
+        let out = d.path().join(method);
+        let o = sarcoach(&["run", "--task", "moving-target", "--method", method, "--seeds", "1", "--maps", "3", "--out", out.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        for line in sorted_lines(&out.join("episodes.jsonl")) {
+            let v: serde_json::Value = serde_json::from_str(&line).unwrap();
+            let a = &v["actions"];
+            let n = |k: &str| a[k].as_u64().unwrap_or_else(|| panic!("{method}: no `{k}` in {a}"));
+            let steps = v["steps"].as_u64().unwrap();
+            let arbitrated = n("recommend") + n("safe") + n("explore");
+            if method.starts_with('h') {
+                assert_eq!(arbitrated, steps, "{method}: {a}");
+            } else {
+                assert_eq!(arbitrated, 0, "{method}: {a}");
+            }
+            assert!(n("in_recommended") <= steps && n("in_avoided") <= steps && n("emergency") + n("avoidance") <= steps, "{method}: {a}");
+        }
+    }
+}
+
 #[test]
 fn resume_skips_finished_episodes_and_survives_a_truncated_line() {
     let d = tempfile::tempdir().unwrap();
