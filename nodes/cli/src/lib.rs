@@ -132,6 +132,15 @@ impl ScenarioArgs {
     }
 }
 
+/// A flag that SIGINT/SIGTERM (Ctrl-C, a batch system's time limit) sets, for work that stops
+/// at its next safe point. One handler per process: a second call is an error.
+pub fn stop_on_signal() -> Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {
+    let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let f = flag.clone();
+    ctrlc::set_handler(move || f.store(true, std::sync::atomic::Ordering::SeqCst)).context("installing the SIGINT/SIGTERM handler")?;
+    Ok(flag)
+}
+
 /// Cores of this machine: the default number of parallel units.
 pub fn cores() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())

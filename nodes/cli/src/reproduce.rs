@@ -658,17 +658,11 @@ pub fn reproduce(a: &ReproduceArgs) -> Result<()> {
         let file = std::fs::OpenOptions::new().create(true).append(true).open(&jsonl).with_context(|| format!("opening {}", jsonl.display()))?;
         let writer = Mutex::new(file);
         let started = Instant::now();
-        let stop = std::sync::Arc::new(AtomicBool::new(false));
+        let stop = crate::stop_on_signal()?;
         let partial = Partial { dir: out.join("partial"), every: a.checkpoint_every.unwrap_or(preset.checkpoint_every), stop: &stop };
+        // SIGINT/SIGTERM: no new unit starts, running training units checkpoint at their next
+        // episode, and the sweep exits; rerun to go on.
         let pool = rayon::ThreadPoolBuilder::new().num_threads(a.jobs.unwrap_or_else(crate::cores)).build()?;
-        // SIGINT/SIGTERM (Ctrl-C, a batch system's time limit): no new unit starts, running
-        // training units checkpoint at their next episode, and the sweep exits; rerun to go on.
-        let flag = stop.clone();
-        match ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst)) {
-            // A second sweep in one process: the first one's handler is there, and stays.
-            Ok(()) | Err(ctrlc::Error::MultipleHandlers) => {}
-            Err(e) => return Err(anyhow::anyhow!(e).context("installing the SIGINT/SIGTERM handler")),
-        }
         let result = pool.install(|| {
             todo.par_iter().with_max_len(1).try_for_each(|u| -> Result<()> {
                 if partial.stop.load(Ordering::SeqCst) {

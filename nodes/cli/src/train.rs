@@ -164,6 +164,8 @@ pub fn train(a: &TrainArgs) -> Result<()> {
         done = meta.episodes;
         eprintln!("resumed {} after {done} episodes ({} updates) from {}", meta.method.name(), agent.updates(), dir.display());
     }
+    // SIGINT/SIGTERM: finish the episode, save, stop.
+    let stop = crate::stop_on_signal()?;
     let bar = ProgressBar::new(a.episodes);
     bar.set_style(ProgressStyle::with_template("train {msg} [{bar:30}] {pos}/{len} episodes  {elapsed_precise} elapsed, ETA {eta_precise}")?.progress_chars("=> "));
     bar.set_message(a.method.name());
@@ -178,6 +180,12 @@ pub fn train(a: &TrainArgs) -> Result<()> {
         bar.inc(1);
         if a.save_every > 0 && (i + 1 - done) % a.save_every == 0 {
             save(&a.save, &agent, a.method, a.seed, i + 1, &params)?;
+        }
+        if stop.load(std::sync::atomic::Ordering::SeqCst) && i + 1 < done + a.episodes {
+            bar.finish_and_clear();
+            save(&a.save, &agent, a.method, a.seed, i + 1, &params)?;
+            let left = done + a.episodes - (i + 1);
+            bail!("interrupted after {} episodes: checkpoint in {}; go on with --load {} --episodes {left}", i + 1, a.save.display(), a.save.display());
         }
     }
     bar.finish_and_clear();

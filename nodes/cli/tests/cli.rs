@@ -217,3 +217,34 @@ fn train_saves_a_checkpoint_that_resumes_and_refuses_another_method() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("a hdqn checkpoint, not hsac"), "{err}");
 }
+
+/// Ctrl-C during `sarcoach train` finishes the episode, saves the checkpoint of every episode
+/// printed so far, and says how to go on.
+#[test]
+fn train_saves_on_sigint_and_says_how_to_go_on() {
+    use std::io::BufRead;
+    let d = tempfile::tempdir().unwrap();
+    let ck = d.path().join("ck");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sarcoach"))
+        .args(["train", "--method", "hdqn", "--task", "moving-target", "--density", "0.1", "--episodes", "400", "--save", ck.to_str().unwrap()])
+        .env("SARCOACH_PARAMS_DIR", concat!(env!("CARGO_MANIFEST_DIR"), "/../../params"))
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = std::io::BufReader::new(child.stdout.take().unwrap()).lines();
+    let mut printed = 0u64;
+    while printed < 2 {
+        let l = lines.next().expect("train ended before two episodes").unwrap();
+        printed += u64::from(l.starts_with("episode "));
+    }
+    let kill = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(kill.success());
+    printed += lines.map_while(Result::ok).filter(|l| l.starts_with("episode ")).count() as u64;
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(err.contains(&format!("interrupted after {printed} episodes")) && err.contains("--load"), "{err}");
+    let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(ck.join("checkpoint.json")).unwrap()).unwrap();
+    assert_eq!(meta["episodes"].as_u64(), Some(printed));
+}

@@ -93,10 +93,7 @@ const NETWORK_POLL: Duration = Duration::from_millis(10);
 
 /// Set by SIGINT/SIGTERM.
 pub fn shutdown_flag() -> Result<Arc<AtomicBool>> {
-    let flag = Arc::new(AtomicBool::new(false));
-    let f = flag.clone();
-    ctrlc::set_handler(move || f.store(true, Ordering::SeqCst)).context("installing the SIGINT/SIGTERM handler")?;
-    Ok(flag)
+    sarcoach_cli::stop_on_signal()
 }
 
 fn flatten(prefix: &str, m: &Mapping, out: &mut Vec<(String, ParameterValue)>) {
