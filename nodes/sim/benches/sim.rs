@@ -95,13 +95,39 @@ fn lidars(c: &mut Criterion) {
         shapes.push((Pose::translation(x, y), SharedShape::cuboid(hx, hy)));
     }
     let compound = Compound::new(shapes);
+    let parry_scan = |p: &Point2<f64>, heading: f64, out: &mut [f64]| {
+        for k in 0..36 {
+            let a = heading + k as f64 * std::f64::consts::TAU / 36.0;
+            let ray = Ray::new(Vector::new(p.x, p.y), Vector::new(a.cos(), a.sin()));
+            out[k] = compound.cast_local_ray(&ray, 10.0, true).unwrap_or(10.0);
+        }
+    };
     c.bench_function("lidar/parry2d_compound_36", |b| {
         b.iter(|| {
-            for k in 0..36 {
-                let a = 0.3 + k as f64 * std::f64::consts::TAU / 36.0;
-                let ray = Ray::new(Vector::new(p.x, p.y), Vector::new(a.cos(), a.sin()));
-                out[k] = compound.cast_local_ray(&ray, 10.0, true).unwrap_or(10.0);
-            }
+            parry_scan(black_box(&p), 0.3, &mut out);
+            black_box(&out);
+        })
+    });
+    // The same two over 256 poses spread over the reachable cells (open space and clutter alike):
+    // a scan from one fixed pose near obstacles has short rays.
+    let side = world.grid.side();
+    let step = (world.reachable.len() / 256).max(1);
+    let poses: Vec<(Point2<f64>, f64)> = world.reachable.iter().step_by(step).take(256).enumerate().map(|(k, &c)| {
+        let c = c as usize;
+        (Point2::new((c % side) as f64 + 0.3, (c / side) as f64 + 0.6), k as f64 * 0.77)
+    }).collect();
+    let mut at = 0;
+    c.bench_function("lidar/grid_traversal_36_many_poses", |b| {
+        b.iter(|| {
+            at = (at + 1) % poses.len();
+            lidar.scan_into(&world.grid, black_box(&poses[at].0), poses[at].1, &mut out);
+            black_box(&out);
+        })
+    });
+    c.bench_function("lidar/parry2d_compound_36_many_poses", |b| {
+        b.iter(|| {
+            at = (at + 1) % poses.len();
+            parry_scan(black_box(&poses[at].0), poses[at].1, &mut out);
             black_box(&out);
         })
     });
