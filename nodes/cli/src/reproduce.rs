@@ -599,14 +599,13 @@ fn read_records(path: &Path) -> Result<Vec<Record>> {
 }
 
 fn base_params(source: &ParamsArgs, preset: &Preset) -> Result<Params> {
-    let mut p = source.load()?;
-    preset.adjust(&mut p);
+    let p = adjusted(source.load()?, preset);
     p.validate().context("preset adjustments")?;
     Ok(p)
 }
 
-#[cfg(test)]
-fn base_params_of(mut p: Params, preset: &Preset) -> Params {
+/// `p` with the preset's parameter changes.
+fn adjusted(mut p: Params, preset: &Preset) -> Params {
     preset.adjust(&mut p);
     p
 }
@@ -890,7 +889,7 @@ mod tests {
         let p = sarcoach_config::load(&sarcoach_config::default_files(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../params")))).unwrap();
         let mut preset = Preset::of(PresetName::Smoke);
         preset.limited_budgets = vec![3, 5];
-        let base = base_params_of(p, &preset);
+        let base = adjusted(p, &preset);
         let hash = params_hash(&base).unwrap();
         let all = units(&preset, &groups(&["table4".into(), "table5".into(), "table6".into()]).unwrap(), &base);
         let bar = ProgressBar::hidden();
