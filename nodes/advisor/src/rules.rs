@@ -10,6 +10,25 @@ use std::collections::VecDeque;
 const SPEED_EPS: f64 = 1e-9;
 /// Tolerance for comparing headings against sector bounds (rad).
 const ANGLE_EPS: f64 = 1e-9;
+/// Scans up to this many rays keep the free-space scratch on the stack.
+const STACK_RAYS: usize = 64;
+
+/// Observer of the free-space search's top K (tests compare it with the exhaustive rule).
+trait TopKTrace {
+    fn record(&mut self, best: &[(f64, usize, f64, f64)]);
+}
+
+impl TopKTrace for () {
+    #[inline(always)]
+    fn record(&mut self, _: &[(f64, usize, f64, f64)]) {}
+}
+
+#[cfg(test)]
+impl TopKTrace for Vec<(f64, usize)> {
+    fn record(&mut self, best: &[(f64, usize, f64, f64)]) {
+        self.extend(best.iter().map(|e| (e.0, e.1)));
+    }
+}
 
 /// The advisor regime m_t.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
@@ -276,23 +295,76 @@ impl Advisor {
     /// circular mean — or the best ray alone when the mean is degenerate or points at something
     /// closer than the least clear of the top K (it would split around an obstacle).
     fn free_heading(&self, m: &Measurement, goal_bearing: f64) -> f64 {
+        self.free_heading_traced(m, goal_bearing, &mut ())
+    }
+
+    /// [`Self::free_heading`], telling `trace` the selected top K (score, ray index).
+    fn free_heading_traced(&self, m: &Measurement, goal_bearing: f64, trace: &mut impl TopKTrace) -> f64 {
         let n = m.ranges.len();
         let r_clear = self.p.clearance.r_clear_m;
         let window = self.p.free_space.window_half_width_deg.to_radians();
         let delta = self.p.free_space.goal_alignment_weight;
         let k = self.p.free_space.top_k.min(n);
-        // (score, index, clearance, world bearing) of the best K, kept sorted (K is tiny).
-        let mut best: Vec<(f64, usize, f64, f64)> = Vec::with_capacity(k + 1);
         let inc = lidar::increment(n);
         let half = (window / inc).floor() as usize;
-        for i in 0..n {
-            let rel = lidar::bearing(i, n);
-            // Windowed clearance of ray i: the rays within ±window of it (§A2).
+        // Windowed clearance of ray i: the rays within ±window of it (§A2).
+        let windowed = |i: usize| {
             let mut c = m.ranges[i];
             for k in 1..=half.min(n / 2) {
-                c = c.min(m.ranges[(i + k) % n]).min(m.ranges[(i + n - k) % n]);
+                // (i ± k) mod n without divisions: both sums stay under 2n.
+                let (up, down) = (i + k, i + n - k);
+                c = c.min(m.ranges[if up >= n { up - n } else { up }]).min(m.ranges[if down >= n { down - n } else { down }]);
             }
-            let b = angle::wrap(m.heading + rel);
+            c
+        };
+        // The top K by score (ties: lower index first) depend only on the scores, so the exact
+        // score — one libm cos per ray — is needed only for rays that can reach the top K. A
+        // bound: cos(ψ − ψ_g + bearing_i) by the angle-addition formula with the ray direction
+        // table is within 1e-13 of the exact cosine, so `margin` brackets every exact score.
+        let table;
+        let dirs: &[(f64, f64)] = if n == self.ray_dirs.len() {
+            &self.ray_dirs
+        } else {
+            table = lidar::ray_directions(n);
+            &table
+        };
+        let (s0, c0) = (m.heading - goal_bearing).sin_cos();
+        let margin = 1e-9 * (1.0 + delta);
+        // Per ray: windowed clearance and approximate score (on the stack for the usual scans).
+        let mut stack = [(0.0, 0.0); STACK_RAYS];
+        let mut heap = Vec::new();
+        let rays: &mut [(f64, f64)] = if n <= STACK_RAYS {
+            &mut stack[..n]
+        } else {
+            heap.resize(n, (0.0, 0.0));
+            &mut heap
+        };
+        for (i, ray) in rays.iter_mut().enumerate() {
+            let c = windowed(i);
+            *ray = (c, c.min(r_clear) / r_clear + delta * (c0 * dirs[i].0 - s0 * dirs[i].1));
+        }
+        // The K-th largest approximate score, less the margin: no ray below it can be in the top K.
+        let mut top = [f64::NEG_INFINITY; STACK_RAYS];
+        let kth_lower = if k <= STACK_RAYS {
+            let top = &mut top[..k];
+            for &(_, a) in rays.iter() {
+                if a > top[k - 1] {
+                    let pos = top.iter().position(|&e| a > e).unwrap_or(k - 1);
+                    top.copy_within(pos..k - 1, pos + 1);
+                    top[pos] = a;
+                }
+            }
+            top[k - 1] - margin
+        } else {
+            f64::NEG_INFINITY
+        };
+        // (score, index, clearance, world bearing) of the best K, kept sorted (K is tiny).
+        let mut best: Vec<(f64, usize, f64, f64)> = Vec::with_capacity(k + 1);
+        for (i, &(c, a)) in rays.iter().enumerate() {
+            if a + margin < kth_lower {
+                continue;
+            }
+            let b = angle::wrap(m.heading + lidar::bearing(i, n));
             let score = c.min(r_clear) / r_clear + delta * (b - goal_bearing).cos();
             let pos = best.iter().position(|e| score > e.0).unwrap_or(best.len());
             if pos < k {
@@ -300,6 +372,7 @@ impl Advisor {
                 best.truncate(k);
             }
         }
+        trace.record(&best);
         let (sx, sy) = best.iter().fold((0.0, 0.0), |(x, y), e| (x + e.2 * e.3.cos(), y + e.2 * e.3.sin()));
         let best_bearing = best.first().map_or(m.heading, |e| e.3);
         if sx.hypot(sy) <= 1e-9 {
@@ -708,5 +781,48 @@ mod tests {
         a.discrete_sets(&open, &mut adv);
         let right = |level: u8| DiscreteAction { direction: Cardinal::Right, level }.id(5);
         assert_eq!(adv.recommended.ids().collect::<Vec<_>>(), vec![right(1), right(2)]);
+    }
+
+    /// The top K by the plain rule: every ray's exact score, inserted in ray order (ties keep
+    /// the lower index first) — what `free_heading` must select while skipping most cosines.
+    fn top_k_exhaustive(a: &Advisor, m: &Measurement, goal_bearing: f64) -> Vec<(u64, usize)> {
+        let n = m.ranges.len();
+        let fs = &a.p.free_space;
+        let r_clear = a.p.clearance.r_clear_m;
+        let half = (fs.window_half_width_deg.to_radians() / lidar::increment(n)).floor() as usize;
+        let mut best: Vec<(f64, usize)> = Vec::new();
+        for i in 0..n {
+            let mut c = m.ranges[i];
+            for k in 1..=half.min(n / 2) {
+                c = c.min(m.ranges[(i + k) % n]).min(m.ranges[(i + n - k) % n]);
+            }
+            let b = angle::wrap(m.heading + lidar::bearing(i, n));
+            let score = c.min(r_clear) / r_clear + fs.goal_alignment_weight * (b - goal_bearing).cos();
+            let pos = best.iter().position(|e| score > e.0).unwrap_or(best.len());
+            best.insert(pos, (score, i));
+            best.truncate(fs.top_k.min(n));
+        }
+        best.into_iter().map(|(s, i)| (s.to_bits(), i)).collect()
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn pruned_free_space_search_selects_the_exhaustive_top_k(
+            ranges in proptest::collection::vec(proptest::prop_oneof![0.2f64..10.0, proptest::sample::select(vec![1.0, 5.0, 10.0])], 36..=37),
+            heading in -4.0f64..4.0,
+            goal_bearing in -3.2f64..3.2,
+            top_k in 1usize..6,
+            delta in proptest::sample::select(vec![0.0, 0.2, 1.0, 3.0]),
+            window in proptest::sample::select(vec![0.0, 10.0, 25.0]),
+        ) {
+            let mut p = table1();
+            p.free_space = FreeSpaceParams { top_k, goal_alignment_weight: delta, window_half_width_deg: window };
+            let a = Advisor::new(p, common()).unwrap();
+            let m = Measurement { position: Point2::new(50.0, 50.0), heading, speed: 0.0, battery: 1.0, ranges };
+            let mut trace = Vec::new();
+            a.free_heading_traced(&m, goal_bearing, &mut trace);
+            let got: Vec<(u64, usize)> = trace.iter().map(|&(s, i)| (s.to_bits(), i)).collect();
+            proptest::prop_assert_eq!(got, top_k_exhaustive(&a, &m, goal_bearing));
+        }
     }
 }

@@ -3,10 +3,24 @@
 
 use std::f64::consts::{PI, TAU};
 
+/// `x % 2π` (C's fmod). fmod is exact and returns `x` itself when |x| < 2π, so that case —
+/// nearly every call — skips the libm call; the result is the same bit for bit.
+#[inline]
+pub fn rem_tau(x: f64) -> f64 {
+    if x.abs() < TAU { x } else { x % TAU }
+}
+
+/// `x.rem_euclid(2π)`, bit for bit, through [`rem_tau`].
+#[inline]
+pub fn rem_euclid_tau(x: f64) -> f64 {
+    let r = rem_tau(x);
+    if r < 0.0 { r + TAU } else { r }
+}
+
 /// Wraps an angle into (−π, π].
 #[inline]
 pub fn wrap(angle: f64) -> f64 {
-    let mut a = angle % TAU;
+    let mut a = rem_tau(angle);
     if a <= -PI {
         a += TAU;
     } else if a > PI {
@@ -42,6 +56,12 @@ mod tests {
     }
 
     proptest! {
+        #[test]
+        fn remainders_equal_the_std_ones_bit_for_bit(a in prop_oneof![-20.0f64..20.0, -1e6f64..1e6, Just(TAU), Just(-TAU), Just(-0.0), Just(0.0)]) {
+            prop_assert_eq!(rem_tau(a).to_bits(), (a % TAU).to_bits());
+            prop_assert_eq!(rem_euclid_tau(a).to_bits(), a.rem_euclid(TAU).to_bits());
+        }
+
         #[test]
         fn wrap_is_in_range_and_same_direction(a in -100.0f64..100.0) {
             let w = wrap(a);

@@ -32,20 +32,23 @@ pub fn clearance_along(ranges: &[f64], rel_bearing: f64, half_width: f64) -> f64
         return 0.0;
     }
     let inc = increment(n);
-    let f = rel_bearing.rem_euclid(TAU) / inc;
+    let f = crate::angle::rem_euclid_tau(rel_bearing) / inc;
+    // Index arithmetic on the ring without divisions: every index below stays under 2n.
+    let ring = |i: usize| if i >= n { i - n } else { i };
     // A direction on a ray (to rounding) is bracketed by that ray alone, keeping the window
     // symmetric.
     let nearest = f.round();
     let (below, above) = if (f - nearest).abs() < 1e-9 {
-        let i = nearest as usize % n;
+        let i = ring(nearest as usize);
         (i, i)
     } else {
-        (f.floor() as usize % n, (f.floor() as usize + 1) % n)
+        let below = ring(f.floor() as usize);
+        (below, ring(below + 1))
     };
     let mut best = ranges[below].min(ranges[above]);
     let extra = (half_width / inc).floor() as usize;
     for k in 1..=extra.min(n / 2) {
-        best = best.min(ranges[(below + n - k % n) % n]).min(ranges[(above + k) % n]);
+        best = best.min(ranges[ring(below + n - k)]).min(ranges[ring(above + k)]);
     }
     best
 }
@@ -66,6 +69,13 @@ pub fn ray_directions(num_rays: usize) -> Vec<(f64, f64)> {
 /// nothing is in the way.
 pub fn free_travel(ranges: &[f64], directions: &[(f64, f64)], rel_bearing: f64, radius: f64, max_range: f64) -> f64 {
     let (hs, hc) = rel_bearing.sin_cos();
+    // The loop compiled for the widest vector unit this CPU has (IEEE operations, no
+    // contraction: the same result bit for bit on every path).
+    pulp::Arch::new().dispatch(|| free_travel_along(ranges, directions, (hc, hs), radius, max_range))
+}
+
+#[inline(always)]
+fn free_travel_along(ranges: &[f64], directions: &[(f64, f64)], (hc, hs): (f64, f64), radius: f64, max_range: f64) -> f64 {
     let r2 = radius * radius;
     // Branch-free over the rays (the compiler vectorises it): a ray that cannot limit the travel
     // contributes +∞, and min is exact, so the result is that of the obvious loop.
@@ -131,5 +141,21 @@ mod tests {
         q[6] = 0.3;
         assert_eq!(free_travel(&q, &d, 0.0, 0.5, 10.0), 0.0);
         assert_eq!(free_travel(&q, &d, std::f64::consts::PI, 0.5, 10.0), f64::INFINITY);
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn free_travel_is_the_same_on_every_instruction_set(
+            ranges in proptest::collection::vec(proptest::prop_oneof![0.05f64..10.0, proptest::strategy::Just(10.0)], 36),
+            rel in -7.0f64..7.0,
+            radius in 0.1f64..1.5,
+        ) {
+            // The dispatched loop (AVX2 where present) against the same loop compiled for the
+            // baseline instruction set.
+            let d = ray_directions(36);
+            let (hs, hc) = rel.sin_cos();
+            let baseline = free_travel_along(&ranges, &d, (hc, hs), radius, 10.0);
+            proptest::prop_assert_eq!(free_travel(&ranges, &d, rel, radius, 10.0).to_bits(), baseline.to_bits());
+        }
     }
 }
