@@ -131,7 +131,7 @@ impl Grid {
         }
         self.bfs(from, Some(to), scratch);
         let goal = (to.1 + 1) * w + to.0 + 1;
-        if scratch.queue.is_empty() || scratch.parents[goal] == UNSEEN {
+        if scratch.queue.is_empty() || scratch.parents[goal] >= BLOCKED {
             return None;
         }
         let start = (from.1 + 1) * w + from.0 + 1;
@@ -160,9 +160,10 @@ impl Grid {
         if from.0 >= n || from.1 >= n || self.occupied[self.index(from.0, from.1)] {
             return;
         }
+        // Occupied cells start as BLOCKED, free ones as UNSEEN: one load tells a neighbour that
+        // can still be entered.
         parents.clear();
-        parents.resize(w * w, UNSEEN);
-        let blocked = &self.padded;
+        parents.extend(self.padded.iter().map(|&b| if b { BLOCKED } else { UNSEEN }));
         let start = ((from.1 + 1) * w + from.0 + 1) as u32;
         let stop = stop.filter(|s| s.0 < n && s.1 < n).map(|s| ((s.1 + 1) * w + s.0 + 1) as u32);
         let track = stop.is_none();
@@ -182,7 +183,7 @@ impl Grid {
             }
             // c is inside the border, so every neighbour index is in the bordered grid.
             for (nb, un) in [(c + 1, u.wrapping_add(1)), (c - 1, u.wrapping_sub(1)), (c + w, u.wrapping_add(n)), (c - w, u.wrapping_sub(n))] {
-                if parents[nb as usize] == UNSEEN && !blocked[nb as usize] {
+                if parents[nb as usize] == UNSEEN {
                     parents[nb as usize] = c;
                     queue.push(nb);
                     if track {
@@ -194,8 +195,10 @@ impl Grid {
     }
 }
 
-/// Marks a cell the search has not reached.
+/// Marks a free cell the search has not reached.
 const UNSEEN: u32 = u32::MAX;
+/// Marks an occupied cell (never reached).
+const BLOCKED: u32 = u32::MAX - 1;
 
 /// Buffers of a breadth-first search, kept between searches to avoid reallocating them.
 #[derive(Debug, Clone, Default)]
