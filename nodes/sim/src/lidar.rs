@@ -324,14 +324,22 @@ mod tests {
         assert_eq!(cast(&g, &Point2::new(10.5, 5.5), 1.0, 0.0, 10.0), 0.0);
     }
 
+    /// A `side × side` grid with `obstacles` cells set at random (repeats allowed) and the
+    /// generator, for drawing poses next.
+    fn random_grid(seed: u64, side: usize, obstacles: usize) -> (Grid, rand_chacha::ChaCha8Rng) {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut g = Grid::empty(side);
+        for _ in 0..obstacles {
+            g.set(rng.random_range(0..side), rng.random_range(0..side), true);
+        }
+        (g, rng)
+    }
+
     #[test]
     fn scan_equals_one_cast_per_ray_bit_for_bit() {
-        use rand::{Rng, SeedableRng};
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-        let mut g = Grid::empty(30);
-        for _ in 0..200 {
-            g.set(rng.random_range(0..30), rng.random_range(0..30), true);
-        }
+        use rand::Rng;
+        let (g, mut rng) = random_grid(7, 30, 200);
         // Ray counts that fill the vector lanes exactly, leave lanes idle, or fill no group.
         for (n, lidar) in [36, 37, 5, 1].map(|n| (n, Lidar::new(n, 10.0))) {
             for _ in 0..2000 {
@@ -349,12 +357,8 @@ mod tests {
 
     #[test]
     fn the_scalar_fallback_scans_like_the_vector_walk() {
-        use rand::{Rng, SeedableRng};
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
-        let mut g = Grid::empty(40);
-        for _ in 0..160 {
-            g.set(rng.random_range(0..40), rng.random_range(0..40), true);
-        }
+        use rand::Rng;
+        let (g, mut rng) = random_grid(11, 40, 160);
         let vector = Lidar::new(36, 10.0);
         let scalar = Lidar { isa: Isa::none(), ..vector.clone() };
         for _ in 0..500 {
