@@ -5,7 +5,7 @@ use candle_core::{DType, Device, Tensor};
 use rand::Rng;
 
 use crate::error::LearnError;
-use crate::nn::{first_non_finite, Adam, Mlp};
+use crate::nn::{first_non_finite, leaf_grad, Adam, Mlp};
 use crate::params::LearnerParams;
 use crate::replay::Batch;
 
@@ -86,7 +86,9 @@ impl Dqn {
         let gamma = self.p.training.gamma as f32;
         let y: Vec<f32> = (0..n).map(|i| b.rewards[i] + gamma * (1.0 - b.dones[i]) * next_q[i]).collect();
         let y = Tensor::from_vec(y, n, &dev)?;
-        let q = self.online.forward(&s)?.gather(&a, 1)?.flatten_all()?;
+        let (out, cache) = self.online.forward_cached(&s)?;
+        let out = candle_core::Var::from_tensor(&out)?;
+        let q = out.as_tensor().gather(&a, 1)?.flatten_all()?;
         let delta = (q - y)?;
         let w = Tensor::from_slice(&b.weights, n, &dev)?;
         let loss = (huber(&delta)? * w)?.mean_all()?;
@@ -95,8 +97,10 @@ impl Dqn {
         if !loss_value.is_finite() {
             return Err(LearnError::NonFinite { term: "DQN Huber loss".into(), update: self.updates, env_step });
         }
-        let grads = loss.backward()?;
-        self.opt.step(self.online.params_mut(), &grads, self.p.training.grad_clip_norm)?;
+        // The network output is a leaf: candle differentiates the loss, the network's own
+        // backward is the hand-written one (nn::Mlp::backward, equal to candle's).
+        let grads = self.online.backward(&cache, &leaf_grad(&loss.backward()?, &out, "the Q-network")?)?;
+        self.opt.step_host(self.online.params_mut(), &grads, self.p.training.grad_clip_norm)?;
         if let Some(name) = first_non_finite(self.online.params()) {
             return Err(LearnError::NonFinite { term: format!("parameter {name}"), update: self.updates, env_step });
         }

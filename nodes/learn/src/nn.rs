@@ -101,6 +101,44 @@ impl Mlp {
         Ok(h)
     }
 
+    /// Forward pass that keeps what [`Mlp::backward`] needs: per layer the input with its ones
+    /// column and the pre-activation. Built on detached weights (no autograd graph).
+    pub fn forward_cached(&self, x: &Tensor) -> Result<(Tensor, Vec<(Tensor, Tensor)>), LearnError> {
+        let n = x.dim(0)?;
+        let ones = Tensor::ones((n, 1), DType::F32, &Device::Cpu)?;
+        let mut h = x.clone();
+        let mut cache = Vec::with_capacity(self.layers.len());
+        for (k, p) in self.layers.iter().enumerate() {
+            let input = Tensor::cat(&[&h, &ones], 1)?;
+            let z = input.matmul(&p.var.as_tensor().detach())?;
+            h = if k + 1 < self.layers.len() { z.relu()? } else { z.clone() };
+            cache.push((input, z));
+        }
+        Ok((h, cache))
+    }
+
+    /// Gradients of every layer's matrix from the gradient of the output, by the products of
+    /// candle's matmul backward (`inputᵀ·grad`, `grad·Wᵀ`) and its ReLU rule (`grad · [z ≥ 0]`),
+    /// so equal to candle's autograd — without the input's own gradient, the zero-filled
+    /// accumulators and the graph.
+    pub fn backward(&self, cache: &[(Tensor, Tensor)], d_out: &Tensor) -> Result<Vec<Vec<f32>>, LearnError> {
+        let mut grads = vec![Vec::new(); self.layers.len()];
+        let mut g = d_out.clone();
+        for k in (0..self.layers.len()).rev() {
+            let (input, _) = &cache[k];
+            grads[k] = input.t()?.matmul(&g)?.flatten_all()?.to_vec1::<f32>()?;
+            if k > 0 {
+                let w = self.layers[k].var.as_tensor().detach();
+                let d_input = g.matmul(&w.t()?)?;
+                let fan_in = input.dim(1)? - 1;
+                let d_h = d_input.narrow(1, 0, fan_in)?;
+                let z = &cache[k - 1].1;
+                g = (d_h * z.ge(&z.zeros_like()?)?.to_dtype(DType::F32)?)?;
+            }
+        }
+        Ok(grads)
+    }
+
     /// Forward pass of one input on the host, without building a graph (acting).
     pub fn forward_host(&self, x: &[f32], scratch: &mut [Vec<f32>; 2]) -> Vec<f32> {
         let [a, b] = scratch;
@@ -216,6 +254,11 @@ pub fn host_grads(params: &[Param], grads: &candle_core::backprop::GradStore) ->
         .collect()
 }
 
+/// The gradient that reached `leaf` (a network output made a leaf for [`Mlp::backward`]).
+pub fn leaf_grad(grads: &candle_core::backprop::GradStore, leaf: &Var, what: &str) -> Result<Tensor, LearnError> {
+    grads.get(leaf.as_tensor()).cloned().ok_or_else(|| LearnError::Candle(candle_core::Error::Msg(format!("no gradient reached the output of {what}"))))
+}
+
 /// Name of the first parameter of `params` holding a non-finite value, if any.
 pub fn first_non_finite(params: &[Param]) -> Option<&str> {
     params.iter().find(|p| p.data.iter().any(|v| !v.is_finite())).map(|p| p.name.as_str())
@@ -250,6 +293,30 @@ mod tests {
         for o in 0..3 {
             let y = w1[8 * 3 + o] + (0..8).map(|j| h[j] * w1[j * 3 + o]).sum::<f32>();
             assert!((y - host[o]).abs() < 1e-5 && (y - dev[o]).abs() < 1e-5, "{y} {} {}", host[o], dev[o]);
+        }
+    }
+
+    #[test]
+    fn hand_written_backward_equals_candle_autograd() {
+        // Loss Σ out ⊙ G has dL/dout = G; candle's backward of the tracked forward is the
+        // reference, value for value (the sign of a zero aside, which `==` ignores).
+        let mut r = ChaCha8Rng::seed_from_u64(3);
+        let net = Mlp::new("q", &[7, 16, 16, 5], &mut r).unwrap();
+        let dev = Device::Cpu;
+        let x: Vec<f32> = (0..9 * 7).map(|_| r.random_range(-2.0..2.0)).collect();
+        let g: Vec<f32> = (0..9 * 5).map(|_| r.random_range(-1.0..1.0)).collect();
+        let x = Tensor::from_vec(x, (9, 7), &dev).unwrap();
+        let g = Tensor::from_vec(g, (9, 5), &dev).unwrap();
+        let reference = (net.forward(&x).unwrap() * &g).unwrap().sum_all().unwrap().backward().unwrap();
+        let reference = host_grads(net.params(), &reference).unwrap();
+        let (out, cache) = net.forward_cached(&x).unwrap();
+        assert_eq!(out.flatten_all().unwrap().to_vec1::<f32>().unwrap(), net.forward(&x).unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap());
+        let mine = net.backward(&cache, &g).unwrap();
+        assert_eq!(mine.len(), 3);
+        for (k, (a, b)) in mine.iter().zip(&reference).enumerate() {
+            assert_eq!(a.len(), b.len());
+            assert!(a.iter().zip(b).all(|(x, y)| x == y), "layer {k} differs");
+            assert!(a.iter().any(|&v| v != 0.0), "layer {k} got no gradient");
         }
     }
 

@@ -2,13 +2,13 @@
 //! (clipped double-Q), automatic entropy tuning. Actions live in [−1, 1]² inside the networks and
 //! are scaled to v ∈ [0, v_max], Δψ ∈ [−|Δψ|max, |Δψ|max] by [`crate::to_continuous`].
 
-use candle_core::{Device, Tensor};
+use candle_core::{Device, Tensor, Var};
 use rand::Rng;
 use rand_distr::StandardNormal;
 
 use crate::dqn::{layer_dims, UpdateStats};
 use crate::error::LearnError;
-use crate::nn::{first_non_finite, Adam, Mlp, Param};
+use crate::nn::{first_non_finite, leaf_grad, Adam, Mlp, Param};
 use crate::params::LearnerParams;
 use crate::replay::Batch;
 
@@ -157,14 +157,22 @@ impl Sac {
         let lp2 = next.log_prob.to_vec1::<f32>()?;
         let y: Vec<f32> = (0..n).map(|i| b.rewards[i] + gamma * (1.0 - b.dones[i]) * (t1[i].min(t2[i]) - alpha * lp2[i])).collect();
         let y = Tensor::from_vec(y, n, &dev)?;
-        let d1 = (Self::q(&self.q1, &s, &a)? - &y)?;
-        let d2 = (Self::q(&self.q2, &s, &a)? - &y)?;
+        // The critics' outputs are leaves: candle differentiates the loss, the critics' own
+        // backward is the hand-written one (nn::Mlp::backward, equal to candle's).
+        let sa = Tensor::cat(&[&s, &a], 1)?;
+        let (out1, cache1) = self.q1.forward_cached(&sa)?;
+        let (out2, cache2) = self.q2.forward_cached(&sa)?;
+        let (out1, out2) = (Var::from_tensor(&out1)?, Var::from_tensor(&out2)?);
+        let d1 = (out1.as_tensor().flatten_all()? - &y)?;
+        let d2 = (out2.as_tensor().flatten_all()? - &y)?;
         let critic_loss = (((d1.sqr()? + d2.sqr()?)? * &w)?.mean_all()? * 0.5)?;
         let critic_value = f64::from(critic_loss.to_scalar::<f32>()?);
         self.check("SAC critic loss", critic_value, env_step)?;
         let grads = critic_loss.backward()?;
-        self.opt_q1.step(self.q1.params_mut(), &grads, clip)?;
-        self.opt_q2.step(self.q2.params_mut(), &grads, clip)?;
+        let g1 = self.q1.backward(&cache1, &leaf_grad(&grads, &out1, "critic 1")?)?;
+        let g2 = self.q2.backward(&cache2, &leaf_grad(&grads, &out2, "critic 2")?)?;
+        self.opt_q1.step_host(self.q1.params_mut(), &g1, clip)?;
+        self.opt_q2.step_host(self.q2.params_mut(), &g2, clip)?;
         self.check_params(self.q1.params(), env_step)?;
         self.check_params(self.q2.params(), env_step)?;
         let td: Vec<f32> = d1.to_vec1::<f32>()?.iter().zip(d2.to_vec1::<f32>()?).map(|(x, y)| 0.5 * (x.abs() + y.abs())).collect();
