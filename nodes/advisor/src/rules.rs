@@ -13,23 +13,6 @@ const ANGLE_EPS: f64 = 1e-9;
 /// Scans up to this many rays keep the free-space scratch on the stack.
 const STACK_RAYS: usize = 64;
 
-/// Observer of the free-space search's top K (tests compare it with the exhaustive rule).
-trait TopKTrace {
-    fn record(&mut self, best: &[(f64, usize, f64, f64)]);
-}
-
-impl TopKTrace for () {
-    #[inline(always)]
-    fn record(&mut self, _: &[(f64, usize, f64, f64)]) {}
-}
-
-#[cfg(test)]
-impl TopKTrace for Vec<(f64, usize)> {
-    fn record(&mut self, best: &[(f64, usize, f64, f64)]) {
-        self.extend(best.iter().map(|e| (e.0, e.1)));
-    }
-}
-
 /// The advisor regime m_t.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -295,11 +278,23 @@ impl Advisor {
     /// circular mean — or the best ray alone when the mean is degenerate or points at something
     /// closer than the least clear of the top K (it would split around an obstacle).
     fn free_heading(&self, m: &Measurement, goal_bearing: f64) -> f64 {
-        self.free_heading_traced(m, goal_bearing, &mut ())
+        let best = self.free_space_top_k(m, goal_bearing);
+        let r_clear = self.p.clearance.r_clear_m;
+        let (sx, sy) = best.iter().fold((0.0, 0.0), |(x, y), e| (x + e.2 * e.3.cos(), y + e.2 * e.3.sin()));
+        let best_bearing = best.first().map_or(m.heading, |e| e.3);
+        if sx.hypot(sy) <= 1e-9 {
+            return best_bearing;
+        }
+        // Two free directions on either side of an obstacle average into the obstacle: the mean
+        // is used only when it is itself at least as clear as the least clear of the top K.
+        let mean = sy.atan2(sx);
+        let floor = best.iter().map(|e| e.2).fold(f64::INFINITY, f64::min);
+        if self.clearance(m, mean) + 1e-9 >= floor.min(r_clear) { mean } else { best_bearing }
     }
 
-    /// [`Self::free_heading`], telling `trace` the selected top K (score, ray index).
-    fn free_heading_traced(&self, m: &Measurement, goal_bearing: f64, trace: &mut impl TopKTrace) -> f64 {
+    /// The top K rays of the free-space score (§A2) as (score, index, windowed clearance, world
+    /// bearing), best first (ties: lower index first).
+    fn free_space_top_k(&self, m: &Measurement, goal_bearing: f64) -> Vec<(f64, usize, f64, f64)> {
         let n = m.ranges.len();
         let r_clear = self.p.clearance.r_clear_m;
         let window = self.p.free_space.window_half_width_deg.to_radians();
@@ -311,9 +306,8 @@ impl Advisor {
         let windowed = |i: usize| {
             let mut c = m.ranges[i];
             for k in 1..=half.min(n / 2) {
-                // (i ± k) mod n without divisions: both sums stay under 2n.
-                let (up, down) = (i + k, i + n - k);
-                c = c.min(m.ranges[if up >= n { up - n } else { up }]).min(m.ranges[if down >= n { down - n } else { down }]);
+                // Both sums stay under 2n.
+                c = c.min(m.ranges[lidar::ring_index(i + k, n)]).min(m.ranges[lidar::ring_index(i + n - k, n)]);
             }
             c
         };
@@ -372,17 +366,7 @@ impl Advisor {
                 best.truncate(k);
             }
         }
-        trace.record(&best);
-        let (sx, sy) = best.iter().fold((0.0, 0.0), |(x, y), e| (x + e.2 * e.3.cos(), y + e.2 * e.3.sin()));
-        let best_bearing = best.first().map_or(m.heading, |e| e.3);
-        if sx.hypot(sy) <= 1e-9 {
-            return best_bearing;
-        }
-        // Two free directions on either side of an obstacle average into the obstacle: the mean
-        // is used only when it is itself at least as clear as the least clear of the top K.
-        let mean = sy.atan2(sx);
-        let floor = best.iter().map(|e| e.2).fold(f64::INFINITY, f64::min);
-        if self.clearance(m, mean) + 1e-9 >= floor.min(r_clear) { mean } else { best_bearing }
+        best
     }
 
     /// Clearance along a world direction from the current scan.
@@ -819,9 +803,7 @@ mod tests {
             p.free_space = FreeSpaceParams { top_k, goal_alignment_weight: delta, window_half_width_deg: window };
             let a = Advisor::new(p, common()).unwrap();
             let m = Measurement { position: Point2::new(50.0, 50.0), heading, speed: 0.0, battery: 1.0, ranges };
-            let mut trace = Vec::new();
-            a.free_heading_traced(&m, goal_bearing, &mut trace);
-            let got: Vec<(u64, usize)> = trace.iter().map(|&(s, i)| (s.to_bits(), i)).collect();
+            let got: Vec<(u64, usize)> = a.free_space_top_k(&m, goal_bearing).iter().map(|e| (e.0.to_bits(), e.1)).collect();
             proptest::prop_assert_eq!(got, top_k_exhaustive(&a, &m, goal_bearing));
         }
     }

@@ -23,6 +23,12 @@ pub fn world_bearing(index: usize, num_rays: usize, heading: f64) -> f64 {
     crate::angle::wrap(heading + bearing(index, num_rays))
 }
 
+/// `i mod n` for `i < 2n` without a division (ray indices around the ring).
+#[inline]
+pub fn ring_index(i: usize, n: usize) -> usize {
+    if i >= n { i - n } else { i }
+}
+
 /// Minimum range over the rays whose body-frame bearing lies within `half_width` of the
 /// body-frame direction `rel_bearing`; the two rays that bracket it are always included, so a
 /// direction that falls between rays is never judged by one side only.
@@ -33,8 +39,8 @@ pub fn clearance_along(ranges: &[f64], rel_bearing: f64, half_width: f64) -> f64
     }
     let inc = increment(n);
     let f = crate::angle::rem_euclid_tau(rel_bearing) / inc;
-    // Index arithmetic on the ring without divisions: every index below stays under 2n.
-    let ring = |i: usize| if i >= n { i - n } else { i };
+    // Every index below stays under 2n.
+    let ring = |i: usize| ring_index(i, n);
     // A direction on a ray (to rounding) is bracketed by that ray alone, keeping the window
     // symmetric.
     let nearest = f.round();

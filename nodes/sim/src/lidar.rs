@@ -27,8 +27,8 @@ fn cast_from_free_cell(grid: &Grid, origin: &Point2<f64>, (i, j): (i64, i64), dx
     // Walk the bordered grid by linear offsets: the occupied border ends every ray that leaves
     // the workspace, so the index never leaves the array.
     let (cells, w) = grid.padded();
-    let w = w as i64;
-    walk_cells(cells, (j + 1) * w + i + 1, (step_i, step_j * w), (t_next_x, t_next_y), (dt_x, dt_y), max_range)
+    let at = grid.padded_index(i as usize, j as usize) as i64;
+    walk_cells(cells, at, (step_i, step_j * w as i64), (t_next_x, t_next_y), (dt_x, dt_y), max_range)
 }
 
 /// The cell-by-cell walk from linear offset `at` of the bordered grid, stepping by `di` / `dj`
@@ -265,7 +265,7 @@ impl Lidar {
         let (sh, ch) = heading.sin_cos();
         let (cells, w) = grid.padded();
         let w = w as i64;
-        let origin_at = (cell.1 + 1) * w + cell.0 + 1;
+        let origin_at = grid.padded_index(cell.0 as usize, cell.1 as usize) as i64;
         let max_range = self.max_range;
         for (group, rays) in out[..n].chunks_mut(LANES).enumerate() {
             // Set-up per ray (inactive padding lanes past the last ray never step).

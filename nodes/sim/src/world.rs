@@ -76,8 +76,15 @@ impl Grid {
     pub fn set(&mut self, i: usize, j: usize, occupied: bool) {
         if i < self.side && j < self.side {
             self.occupied[j * self.side + i] = occupied;
-            self.padded[(j + 1) * (self.side + 2) + i + 1] = occupied;
+            let at = self.padded_index(i, j);
+            self.padded[at] = occupied;
         }
+    }
+
+    /// Index in the bordered grid (see the field) of in-bounds cell `(i, j)`.
+    #[inline]
+    pub(crate) fn padded_index(&self, i: usize, j: usize) -> usize {
+        (j + 1) * (self.side + 2) + i + 1
     }
 
     /// The bordered occupancy (see the field) and its row length `side + 2`.
@@ -130,11 +137,11 @@ impl Grid {
             return None;
         }
         self.bfs(from, Some(to), scratch);
-        let goal = (to.1 + 1) * w + to.0 + 1;
+        let goal = self.padded_index(to.0, to.1);
         if scratch.queue.is_empty() || scratch.parents[goal] >= BLOCKED {
             return None;
         }
-        let start = (from.1 + 1) * w + from.0 + 1;
+        let start = self.padded_index(from.0, from.1);
         let mut cells = vec![to];
         let mut at = goal;
         while at != start {
@@ -164,8 +171,8 @@ impl Grid {
         // can still be entered.
         parents.clear();
         parents.extend(self.padded.iter().map(|&b| if b { BLOCKED } else { UNSEEN }));
-        let start = ((from.1 + 1) * w + from.0 + 1) as u32;
-        let stop = stop.filter(|s| s.0 < n && s.1 < n).map(|s| ((s.1 + 1) * w + s.0 + 1) as u32);
+        let start = self.padded_index(from.0, from.1) as u32;
+        let stop = stop.filter(|s| s.0 < n && s.1 < n).map(|s| self.padded_index(s.0, s.1) as u32);
         let track = stop.is_none();
         let (w, n) = (w as u32, n as u32);
         parents[start as usize] = start;
