@@ -81,8 +81,8 @@ impl Dqn {
         let a: Vec<u32> = b.actions.iter().map(|&x| x as u32).collect();
         let a = Tensor::from_vec(a, (n, 1), &dev)?;
         // Double DQN target: the online network picks a*, the target network rates it.
-        let best = self.online.forward(&s2)?.detach().argmax_keepdim(1)?;
-        let next_q = self.target.forward(&s2)?.detach().gather(&best, 1)?.flatten_all()?.to_vec1::<f32>()?;
+        let best = self.online.forward_detached(&s2)?.argmax_keepdim(1)?;
+        let next_q = self.target.forward_detached(&s2)?.gather(&best, 1)?.flatten_all()?.to_vec1::<f32>()?;
         let gamma = self.p.training.gamma as f32;
         let y: Vec<f32> = (0..n).map(|i| b.rewards[i] + gamma * (1.0 - b.dones[i]) * next_q[i]).collect();
         let y = Tensor::from_vec(y, n, &dev)?;

@@ -101,6 +101,11 @@ impl Mlp {
         Ok(h)
     }
 
+    /// `x`: `[B, in]` → `[B, out]` on detached weights (no autograd graph).
+    pub fn forward_detached(&self, x: &Tensor) -> Result<Tensor, LearnError> {
+        Ok(self.forward_cached(x)?.0)
+    }
+
     /// Forward pass that keeps what [`Mlp::backward`] needs: per layer the input with its ones
     /// column and the pre-activation. Built on detached weights (no autograd graph).
     pub fn forward_cached(&self, x: &Tensor) -> Result<(Tensor, Vec<(Tensor, Tensor)>), LearnError> {
@@ -125,18 +130,33 @@ impl Mlp {
         let mut grads = vec![Vec::new(); self.layers.len()];
         let mut g = d_out.clone();
         for k in (0..self.layers.len()).rev() {
-            let (input, _) = &cache[k];
-            grads[k] = input.t()?.matmul(&g)?.flatten_all()?.to_vec1::<f32>()?;
+            grads[k] = cache[k].0.t()?.matmul(&g)?.flatten_all()?.to_vec1::<f32>()?;
             if k > 0 {
-                let w = self.layers[k].var.as_tensor().detach();
-                let d_input = g.matmul(&w.t()?)?;
-                let fan_in = input.dim(1)? - 1;
-                let d_h = d_input.narrow(1, 0, fan_in)?;
-                let z = &cache[k - 1].1;
-                g = (d_h * z.ge(&z.zeros_like()?)?.to_dtype(DType::F32)?)?;
+                g = self.back_through(k, cache, &g)?;
             }
         }
         Ok(grads)
+    }
+
+    /// The gradient of the input columns `cols` from the gradient of the output (same products
+    /// and ReLU rule as [`Mlp::backward`]), computing no weight gradient: what a loss needs
+    /// that differentiates through a network it does not train (SAC's actor through the critics).
+    pub fn input_grad(&self, cache: &[(Tensor, Tensor)], d_out: &Tensor, cols: std::ops::Range<usize>) -> Result<Tensor, LearnError> {
+        let mut g = d_out.clone();
+        for k in (1..self.layers.len()).rev() {
+            g = self.back_through(k, cache, &g)?;
+        }
+        let w = self.layers[0].var.as_tensor().detach().narrow(0, cols.start, cols.len())?;
+        Ok(g.matmul(&w.t()?)?)
+    }
+
+    /// From the gradient at layer `k`'s output (pre-activation) to layer `k − 1`'s: `grad·Wᵀ`
+    /// without the ones column, times the ReLU rule `[z ≥ 0]`, in one pass.
+    fn back_through(&self, k: usize, cache: &[(Tensor, Tensor)], g: &Tensor) -> Result<Tensor, LearnError> {
+        let (rows, _) = self.layers[k].shape;
+        let w = self.layers[k].var.as_tensor().detach().narrow(0, 0, rows - 1)?;
+        let d_h = g.matmul(&w.t()?)?;
+        Ok(d_h.apply_op2_no_bwd(&cache[k - 1].1, &ReluGrad)?)
     }
 
     /// Forward pass of one input on the host, without building a graph (acting).
@@ -183,6 +203,36 @@ impl Mlp {
             t.sync()?;
         }
         Ok(())
+    }
+}
+
+/// `grad · [z ≥ 0]` elementwise (candle's ReLU backward rule, the mask's 0/1 as a factor so
+/// zeros keep candle's signs) in one pass over two contiguous f32 tensors of one shape.
+struct ReluGrad;
+
+impl candle_core::CustomOp2 for ReluGrad {
+    fn name(&self) -> &'static str {
+        "relu-grad"
+    }
+
+    fn cpu_fwd(
+        &self,
+        g: &candle_core::CpuStorage,
+        lg: &candle_core::Layout,
+        z: &candle_core::CpuStorage,
+        lz: &candle_core::Layout,
+    ) -> candle_core::Result<(candle_core::CpuStorage, candle_core::Shape)> {
+        let (candle_core::CpuStorage::F32(g), candle_core::CpuStorage::F32(z)) = (g, z) else {
+            candle_core::bail!("relu-grad: f32 tensors expected")
+        };
+        let (Some((g0, g1)), Some((z0, z1))) = (lg.contiguous_offsets(), lz.contiguous_offsets()) else {
+            candle_core::bail!("relu-grad: contiguous tensors expected")
+        };
+        if lg.shape() != lz.shape() {
+            candle_core::bail!("relu-grad: shapes {:?} and {:?} differ", lg.shape(), lz.shape())
+        }
+        let out = g[g0..g1].iter().zip(&z[z0..z1]).map(|(&g, &z)| g * if z >= 0.0 { 1.0 } else { 0.0 }).collect();
+        Ok((candle_core::CpuStorage::F32(out), lg.shape().clone()))
     }
 }
 

@@ -46,10 +46,16 @@ pub struct Sac {
     pub updates: u64,
 }
 
-/// Squashed sample and its log-probability.
-struct Sampled {
-    action: Tensor,
-    log_prob: Tensor,
+/// Squashed Gaussian samples of a batch, on the host, row-major `[n, ACTION_DIM]` (`log_prob`: `[n]`).
+struct Squashed {
+    /// a = tanh(μ + σ·ε).
+    action: Vec<f32>,
+    /// log π(a|s) = Σ_k log N(u_k; μ_k, σ_k) − ln(1 − a_k² + ε_sq).
+    log_prob: Vec<f32>,
+    /// σ = exp(clamp(log σ)).
+    std: Vec<f32>,
+    /// d clamp(x)/dx: 1 inside the bounds, 0 outside, ½ on a bound (candle's min/max rule).
+    clamp_slope: Vec<f32>,
 }
 
 impl Sac {
@@ -94,34 +100,49 @@ impl Sac {
         let out = self.actor.forward_host(obs, scratch);
         let mut a = [0f32; ACTION_DIM];
         for (k, slot) in a.iter_mut().enumerate() {
-            let mean = out[k];
-            let log_std = out[ACTION_DIM + k].clamp(self.p.sac.log_std_min as f32, self.p.sac.log_std_max as f32);
             let noise: f32 = if deterministic { 0.0 } else { rng.sample(StandardNormal) };
-            *slot = (mean + log_std.exp() * noise).tanh();
+            *slot = self.squash_one(out[k], out[ACTION_DIM + k], noise).0;
         }
         Ok(a)
     }
 
-    fn sample(&self, s: &Tensor, noise: &Tensor) -> Result<Sampled, LearnError> {
-        let out = self.actor.forward(s)?;
-        let mean = out.narrow(1, 0, ACTION_DIM)?;
-        let log_std = out.narrow(1, ACTION_DIM, ACTION_DIM)?.clamp(self.p.sac.log_std_min as f32, self.p.sac.log_std_max as f32)?;
-        let u = (mean + (log_std.exp()? * noise)?)?;
-        let action = u.tanh()?;
-        // log N(u; μ, σ) with (u − μ)/σ = noise, minus the tanh Jacobian.
-        let gauss = ((noise.sqr()? * -0.5)? - log_std)?.affine(1.0, -f64::from(LOG_SQRT_2PI))?;
-        let jac = (action.sqr()?.affine(-1.0, 1.0 + f64::from(SQUASH_EPS))?).log()?;
-        let log_prob = (gauss - jac)?.sum(1)?;
-        Ok(Sampled { action, log_prob })
+    /// One action dimension from the actor's mean and raw log σ and a standard-normal draw:
+    /// (a = tanh(μ + σ·ε), clamped log σ, σ).
+    fn squash_one(&self, mean: f32, raw_log_std: f32, noise: f32) -> (f32, f32, f32) {
+        let log_std = raw_log_std.clamp(self.p.sac.log_std_min as f32, self.p.sac.log_std_max as f32);
+        let std = log_std.exp();
+        ((mean + std * noise).tanh(), log_std, std)
     }
 
-    fn noise(&self, n: usize, rng: &mut impl Rng) -> Result<Tensor, LearnError> {
-        let v: Vec<f32> = (0..n * ACTION_DIM).map(|_| rng.sample(StandardNormal)).collect();
-        Ok(Tensor::from_vec(v, (n, ACTION_DIM), &Device::Cpu)?)
+    /// Samples for a batch from the actor's outputs `out` (`[n, 2·ACTION_DIM]`: means, then raw
+    /// log σ) and the draws `noise` (`[n, ACTION_DIM]`).
+    fn squash(&self, out: &[f32], noise: &[f32]) -> Squashed {
+        let n = noise.len() / ACTION_DIM;
+        let (lo, hi) = (self.p.sac.log_std_min as f32, self.p.sac.log_std_max as f32);
+        let mut q = Squashed { action: Vec::with_capacity(n * ACTION_DIM), log_prob: Vec::with_capacity(n), std: Vec::with_capacity(n * ACTION_DIM), clamp_slope: Vec::with_capacity(n * ACTION_DIM) };
+        for i in 0..n {
+            let mut lp = 0f32;
+            for k in 0..ACTION_DIM {
+                let raw = out[i * 2 * ACTION_DIM + ACTION_DIM + k];
+                let eps = noise[i * ACTION_DIM + k];
+                let (a, log_std, std) = self.squash_one(out[i * 2 * ACTION_DIM + k], raw, eps);
+                // log N(u; μ, σ) with (u − μ)/σ = ε, minus the tanh Jacobian.
+                lp += (-0.5 * eps * eps - log_std - LOG_SQRT_2PI) - (1.0 + SQUASH_EPS - a * a).ln();
+                q.action.push(a);
+                q.std.push(std);
+                q.clamp_slope.push(if raw > lo && raw < hi { 1.0 } else if raw == lo || raw == hi { 0.5 } else { 0.0 });
+            }
+            q.log_prob.push(lp);
+        }
+        q
+    }
+
+    fn noise(n: usize, rng: &mut impl Rng) -> Vec<f32> {
+        (0..n * ACTION_DIM).map(|_| rng.sample(StandardNormal)).collect()
     }
 
     fn q(net: &Mlp, s: &Tensor, a: &Tensor) -> Result<Tensor, LearnError> {
-        Ok(net.forward(&Tensor::cat(&[s, a], 1)?)?.flatten_all()?)
+        Ok(net.forward_detached(&Tensor::cat(&[s, a], 1)?)?.flatten_all()?)
     }
 
     fn check(&self, term: &str, value: f64, env_step: u64) -> Result<(), LearnError> {
@@ -133,6 +154,48 @@ impl Sac {
             Some(name) => Err(LearnError::NonFinite { term: format!("parameter {name}"), update: self.updates, env_step }),
             None => Ok(()),
         }
+    }
+
+    /// The actor loss L = mean_i(α·log π(a_i|s_i) − min_k Q_k(s_i, a_i)) with a_i = tanh(μ + σ·ε_i),
+    /// its value and its gradient for every actor parameter, differentiated by hand: through the
+    /// critics to their action inputs ([`Mlp::input_grad`], no critic weight gradients), through
+    /// the tanh-Gaussian log-probability, then the actor's own backward. The rules at the kinks
+    /// are candle's (ties of the min and the log σ bounds share the gradient half and half); a
+    /// test checks the result against candle's autograd of the same loss.
+    fn actor_gradient(&self, s: &Tensor, noise: &[f32], alpha: f32) -> Result<(Squashed, f64, Vec<Vec<f32>>), LearnError> {
+        let dev = Device::Cpu;
+        let n = noise.len() / ACTION_DIM;
+        let (out, cache) = self.actor.forward_cached(s)?;
+        let cur = self.squash(&out.flatten_all()?.to_vec1::<f32>()?, noise);
+        let sa = Tensor::cat(&[s, &Tensor::from_slice(&cur.action, (n, ACTION_DIM), &dev)?], 1)?;
+        let (o1, c1) = self.q1.forward_cached(&sa)?;
+        let (o2, c2) = self.q2.forward_cached(&sa)?;
+        let (o1, o2) = (o1.flatten_all()?.to_vec1::<f32>()?, o2.flatten_all()?.to_vec1::<f32>()?);
+        let inv_n = 1.0 / n as f32;
+        let value = (0..n).map(|i| f64::from(alpha * cur.log_prob[i] - o1[i].min(o2[i]))).sum::<f64>() / n as f64;
+        // dL/dQ_k: −1/n to the smaller critic, split half and half on a tie.
+        let share = |x: f32, y: f32| if x < y { 1.0 } else if x == y { 0.5 } else { 0.0 };
+        let d1: Vec<f32> = (0..n).map(|i| -inv_n * share(o1[i], o2[i])).collect();
+        let d2: Vec<f32> = (0..n).map(|i| -inv_n * share(o2[i], o1[i])).collect();
+        let actions = self.obs_dim..self.obs_dim + ACTION_DIM;
+        let g1 = self.q1.input_grad(&c1, &Tensor::from_vec(d1, (n, 1), &dev)?, actions.clone())?.flatten_all()?.to_vec1::<f32>()?;
+        let g2 = self.q2.input_grad(&c2, &Tensor::from_vec(d2, (n, 1), &dev)?, actions)?.flatten_all()?.to_vec1::<f32>()?;
+        let d_lp = alpha * inv_n;
+        let mut d_out = vec![0f32; n * 2 * ACTION_DIM];
+        for i in 0..n {
+            for k in 0..ACTION_DIM {
+                let j = i * ACTION_DIM + k;
+                let a = cur.action[j];
+                // dL/da: the critics' part plus α/n · d(−ln(1 − a² + ε_sq))/da.
+                let d_a = g1[j] + g2[j] + d_lp * (2.0 * a / (1.0 + SQUASH_EPS - a * a));
+                let d_u = d_a * (1.0 - a * a);
+                d_out[i * 2 * ACTION_DIM + k] = d_u;
+                // u = μ + exp(log σ)·ε, and log π has −log σ.
+                d_out[i * 2 * ACTION_DIM + ACTION_DIM + k] = (d_u * cur.std[j] * noise[j] - d_lp) * cur.clamp_slope[j];
+            }
+        }
+        let grads = self.actor.backward(&cache, &Tensor::from_vec(d_out, (n, 2 * ACTION_DIM), &dev)?)?;
+        Ok((cur, value, grads))
     }
 
     /// One SAC gradient step (critics, then actor, then α; targets soft-updated) on `b`.
@@ -150,11 +213,12 @@ impl Sac {
         let tau = self.p.training.tau as f32;
 
         // Critic targets: y = r + γ(1−d)(min_k Q'_k(s', a') − α log π(a'|s')).
-        let next = self.sample(&s2, &self.noise(n, rng)?)?;
-        let a2 = next.action.detach();
+        let noise = Self::noise(n, rng);
+        let next = self.squash(&self.actor.forward_detached(&s2)?.flatten_all()?.to_vec1::<f32>()?, &noise);
+        let a2 = Tensor::from_slice(&next.action, (n, ACTION_DIM), &dev)?;
         let t1 = Self::q(&self.q1_target, &s2, &a2)?.to_vec1::<f32>()?;
         let t2 = Self::q(&self.q2_target, &s2, &a2)?.to_vec1::<f32>()?;
-        let lp2 = next.log_prob.to_vec1::<f32>()?;
+        let lp2 = next.log_prob;
         let y: Vec<f32> = (0..n).map(|i| b.rewards[i] + gamma * (1.0 - b.dones[i]) * (t1[i].min(t2[i]) - alpha * lp2[i])).collect();
         let y = Tensor::from_vec(y, n, &dev)?;
         // The critics' outputs are leaves: candle differentiates the loss, the critics' own
@@ -178,17 +242,14 @@ impl Sac {
         let td: Vec<f32> = d1.to_vec1::<f32>()?.iter().zip(d2.to_vec1::<f32>()?).map(|(x, y)| 0.5 * (x.abs() + y.abs())).collect();
 
         // Actor: minimise E[α log π(a|s) − min_k Q_k(s, a)], a reparameterised (critics just updated).
-        let cur = self.sample(&s, &self.noise(n, rng)?)?;
-        let qpi = Self::q(&self.q1, &s, &cur.action)?.minimum(&Self::q(&self.q2, &s, &cur.action)?)?;
-        let actor_loss = ((&cur.log_prob * f64::from(alpha))? - qpi)?.mean_all()?;
-        self.check("SAC actor loss", f64::from(actor_loss.to_scalar::<f32>()?), env_step)?;
-        let grads = actor_loss.backward()?;
-        self.opt_actor.step(self.actor.params_mut(), &grads, clip)?;
+        let noise = Self::noise(n, rng);
+        let (cur, actor_value, grads) = self.actor_gradient(&s, &noise, alpha)?;
+        self.check("SAC actor loss", actor_value, env_step)?;
+        self.opt_actor.step_host(self.actor.params_mut(), &grads, clip)?;
         self.check_params(self.actor.params(), env_step)?;
 
         // Temperature: loss −log α · mean(log π + H̄) has gradient −mean(log π + H̄).
-        let lp = cur.log_prob.to_vec1::<f32>()?;
-        let mean_lp = lp.iter().map(|&x| f64::from(x)).sum::<f64>() / n as f64;
+        let mean_lp = cur.log_prob.iter().map(|&x| f64::from(x)).sum::<f64>() / n as f64;
         let g = -(mean_lp + self.p.sac.target_entropy);
         self.check("SAC temperature gradient", g, env_step)?;
         self.opt_alpha.step_host(self.log_alpha.params_mut(), &[vec![g as f32]], clip)?;
@@ -197,5 +258,67 @@ impl Sac {
         self.q1_target.soft_update(&self.q1, tau)?;
         self.q2_target.soft_update(&self.q2, tau)?;
         Ok(UpdateStats { loss: critic_value, td })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    /// The actor loss as a candle graph, differentiated by candle's autograd (the reference).
+    fn autograd_actor_gradient(sac: &Sac, s: &Tensor, noise: &[f32], alpha: f32) -> (Vec<f32>, Vec<f32>, f64, Vec<Vec<f32>>) {
+        let n = noise.len() / ACTION_DIM;
+        let noise = Tensor::from_slice(noise, (n, ACTION_DIM), &Device::Cpu).unwrap();
+        let out = sac.actor.forward(s).unwrap();
+        let mean = out.narrow(1, 0, ACTION_DIM).unwrap();
+        let log_std = out.narrow(1, ACTION_DIM, ACTION_DIM).unwrap().clamp(sac.p.sac.log_std_min as f32, sac.p.sac.log_std_max as f32).unwrap();
+        let action = (mean + (log_std.exp().unwrap() * &noise).unwrap()).unwrap().tanh().unwrap();
+        let gauss = ((noise.sqr().unwrap() * -0.5).unwrap() - log_std).unwrap().affine(1.0, -f64::from(LOG_SQRT_2PI)).unwrap();
+        let jac = action.sqr().unwrap().affine(-1.0, 1.0 + f64::from(SQUASH_EPS)).unwrap().log().unwrap();
+        let log_prob = (gauss - jac).unwrap().sum(1).unwrap();
+        let q = |net: &Mlp| net.forward(&Tensor::cat(&[s, &action], 1).unwrap()).unwrap().flatten_all().unwrap();
+        let qpi = q(&sac.q1).minimum(&q(&sac.q2)).unwrap();
+        let loss = ((&log_prob * f64::from(alpha)).unwrap() - qpi).unwrap().mean_all().unwrap();
+        let grads = crate::nn::host_grads(sac.actor.params(), &loss.backward().unwrap()).unwrap();
+        let flat = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        (flat(&action), flat(&log_prob), f64::from(loss.to_scalar::<f32>().unwrap()), grads)
+    }
+
+    #[test]
+    fn hand_written_actor_gradient_equals_candle_autograd() {
+        let v: serde_yaml_ng::Value = serde_yaml_ng::from_str(include_str!("../../../params/learner.yaml")).unwrap();
+        let mut p: LearnerParams = serde_yaml_ng::from_value(v["learner"]["ros__parameters"].clone()).unwrap();
+        p.network.hidden_units = 24;
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let (obs_dim, n) = (6, 33);
+        let mut sac = Sac::new(obs_dim, &p, &mut rng).unwrap();
+        let s: Vec<f32> = (0..n * obs_dim).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let s = Tensor::from_vec(s, (n, obs_dim), &Device::Cpu).unwrap();
+        let mut noise = Sac::noise(n, &mut rng);
+        // The log σ bounds moved onto two of the actor's outputs, so that the batch has values
+        // on a bound (slope ½), outside (0) and inside (1).
+        let out = sac.actor.forward_detached(&s).unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        let mut raw: Vec<f32> = out.chunks(2 * ACTION_DIM).flat_map(|r| r[ACTION_DIM..].to_vec()).collect();
+        raw.sort_by(f32::total_cmp);
+        sac.p.sac.log_std_min = f64::from(raw[raw.len() / 4]);
+        sac.p.sac.log_std_max = f64::from(raw[3 * raw.len() / 4]);
+        noise[3] = 2.5;
+        let alpha = 0.37;
+        let (action, log_prob, loss, reference) = autograd_actor_gradient(&sac, &s, &noise, alpha);
+        let (cur, value, mine) = sac.actor_gradient(&s, &noise, alpha).unwrap();
+        assert_eq!(cur.action, action, "same samples");
+        for (a, b) in cur.log_prob.iter().zip(&log_prob) {
+            assert!((a - b).abs() <= 1e-5 * (1.0 + b.abs()), "log π {a} vs {b}");
+        }
+        assert!((value - loss).abs() <= 1e-5 * (1.0 + loss.abs()), "loss {value} vs {loss}");
+        assert!(cur.clamp_slope.contains(&0.5) && cur.clamp_slope.contains(&0.0), "the bound rules are exercised");
+        for (k, (a, b)) in mine.iter().zip(&reference).enumerate() {
+            let scale = b.iter().fold(0f32, |m, x| m.max(x.abs()));
+            assert!(scale > 0.0, "layer {k} got no gradient");
+            let worst = a.iter().zip(b).fold(0f32, |m, (x, y)| m.max((x - y).abs()));
+            assert!(worst <= 1e-5 * scale, "layer {k}: worst difference {worst} against a largest gradient {scale}");
+        }
     }
 }
