@@ -197,9 +197,8 @@ impl Mlp {
     /// `self ← τ·online + (1 − τ)·self`.
     pub fn soft_update(&mut self, online: &Mlp, tau: f32) -> Result<(), LearnError> {
         for (t, o) in self.layers.iter_mut().zip(&online.layers) {
-            for (x, &y) in t.data.iter_mut().zip(&o.data) {
-                *x += tau * (y - *x);
-            }
+            let (x, y) = (&mut t.data, &o.data);
+            pulp::Arch::new().dispatch(|| x.iter_mut().zip(y).for_each(|(x, &y)| *x += tau * (y - *x)));
             t.sync()?;
         }
         Ok(())
@@ -274,13 +273,12 @@ impl Adam {
         let step = (self.lr / bc1) as f32;
         let bc2_sqrt = bc2.sqrt() as f32;
         let eps = self.p.epsilon as f32;
+        let c = AdamConsts { scale, b1, b2, step, bc2_sqrt, eps };
         for (k, (q, g)) in params.iter_mut().zip(grads).enumerate() {
-            for (((w, &gi), m), v) in q.data.iter_mut().zip(g).zip(self.m[k].iter_mut()).zip(self.v[k].iter_mut()) {
-                let gi = gi * scale;
-                *m = b1 * *m + (1.0 - b1) * gi;
-                *v = b2 * *v + (1.0 - b2) * gi * gi;
-                *w -= step * *m / (v.sqrt() / bc2_sqrt + eps);
-            }
+            let (w, m, v) = (&mut q.data, &mut self.m[k], &mut self.v[k]);
+            // Compiled for the widest vector unit this CPU has: IEEE operations (sqrt and
+            // division are correctly rounded in every width), no contraction, so the same bits.
+            pulp::Arch::new().dispatch(|| adam_pass(w, g, m, v, &c));
             q.sync()?;
         }
         Ok(norm)
@@ -290,6 +288,28 @@ impl Adam {
     pub fn step(&mut self, params: &mut [Param], grads: &candle_core::backprop::GradStore, clip: f64) -> Result<f64, LearnError> {
         let host = host_grads(params, grads)?;
         self.step_host(params, &host, clip)
+    }
+}
+
+/// The scalars of one Adam step (clip scale, β₁, β₂, bias-corrected step, √(1 − β₂ᵗ), ε).
+struct AdamConsts {
+    scale: f32,
+    b1: f32,
+    b2: f32,
+    step: f32,
+    bc2_sqrt: f32,
+    eps: f32,
+}
+
+/// `m ← β₁m + (1 − β₁)g`, `v ← β₂v + (1 − β₂)g²`, `w ← w − step·m/(√v/√(1 − β₂ᵗ) + ε)` on the
+/// clipped gradient, element by element.
+#[inline(always)]
+fn adam_pass(w: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], c: &AdamConsts) {
+    for (((w, &gi), m), v) in w.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
+        let gi = gi * c.scale;
+        *m = c.b1 * *m + (1.0 - c.b1) * gi;
+        *v = c.b2 * *v + (1.0 - c.b2) * gi * gi;
+        *w -= c.step * *m / (v.sqrt() / c.bc2_sqrt + c.eps);
     }
 }
 
@@ -368,6 +388,23 @@ mod tests {
             assert!(a.iter().zip(b).all(|(x, y)| x == y), "layer {k} differs");
             assert!(a.iter().any(|&v| v != 0.0), "layer {k} got no gradient");
         }
+    }
+
+    #[test]
+    fn dispatched_adam_pass_equals_the_baseline_loop_bit_for_bit() {
+        let mut r = ChaCha8Rng::seed_from_u64(5);
+        let n = 1031;
+        let mut draw = |lo: f32, hi: f32| (0..n).map(|_| r.random_range(lo..hi)).collect::<Vec<f32>>();
+        let (w0, g, m0, v0) = (draw(-1.0, 1.0), draw(-3.0, 3.0), draw(-0.1, 0.1), draw(0.0, 0.01));
+        let c = AdamConsts { scale: 0.37, b1: 0.9, b2: 0.999, step: 3e-4 / 0.271, bc2_sqrt: 0.0447, eps: 1e-8 };
+        let (mut w1, mut m1, mut v1) = (w0.clone(), m0.clone(), v0.clone());
+        pulp::Arch::new().dispatch(|| adam_pass(&mut w1, &g, &mut m1, &mut v1, &c));
+        let (mut w2, mut m2, mut v2) = (w0, m0, v0);
+        adam_pass(&mut w2, &g, &mut m2, &mut v2, &c);
+        let bits = |x: &[f32]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&w1), bits(&w2));
+        assert_eq!(bits(&m1), bits(&m2));
+        assert_eq!(bits(&v1), bits(&v2));
     }
 
     #[test]
