@@ -206,7 +206,7 @@ impl Agent {
         self.env_steps += 1;
         let s = self.schedule().clone();
         // Minibatches are drawn with replacement, so an update needs only a non-empty buffer.
-        let due = self.env_steps >= s.learning_starts.max(1) && self.env_steps % s.train_frequency == 0;
+        let due = self.env_steps >= s.learning_starts.max(1) && self.env_steps.is_multiple_of(s.train_frequency);
         if !due {
             return Ok(None);
         }

@@ -525,7 +525,7 @@ mod tests {
             let want = if i == 0 { w0 / w0.max(w1) } else { w1 / w0.max(w1) };
             assert!((f64::from(b.weights[k]) - want).abs() < 1e-6);
         }
-        assert!(b.weights.iter().any(|&x| x == 1.0));
+        assert!(b.weights.contains(&1.0));
     }
 
     #[test]
