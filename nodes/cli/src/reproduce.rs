@@ -74,15 +74,15 @@ impl Preset {
             },
             PresetName::Quick => Preset {
                 name,
-                deploy_seeds: 3,
+                deploy_seeds: 5,
                 deploy_maps: 10,
-                train_seeds: 2,
+                train_seeds: 3,
                 limited_budgets: vec![20, 40],
                 test_maps: 20,
                 generalization_episodes: 60,
                 checkpoint_every: 0,
-                notes: "no-pretraining 3 seeds × 10 maps (paper 5 × 50); training budgets 20/40 \
-                        (paper 1000/2000) and 60 (paper 5000) episodes, 2 seeds (paper 5), 20 test maps (paper 200); \
+                notes: "no-pretraining 5 seeds × 10 maps (paper 5 × 50); training budgets 20/40 \
+                        (paper 1000/2000) and 60 (paper 5000) episodes, 3 seeds (paper 5), 20 test maps (paper 200); \
                         networks, batch and every other parameter as shipped",
             },
             PresetName::Smoke => Preset {
