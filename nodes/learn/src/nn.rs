@@ -283,12 +283,6 @@ impl Adam {
         }
         Ok(norm)
     }
-
-    /// One step on `params` from a candle gradient store.
-    pub fn step(&mut self, params: &mut [Param], grads: &candle_core::backprop::GradStore, clip: f64) -> Result<f64, LearnError> {
-        let host = host_grads(params, grads)?;
-        self.step_host(params, &host, clip)
-    }
 }
 
 /// The scalars of one Adam step (clip scale, β₁, β₂, bias-corrected step, √(1 − β₂ᵗ), ε).
@@ -313,8 +307,10 @@ fn adam_pass(w: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], c: &AdamCon
     }
 }
 
-/// The gradients of `params` from `grads`, on the host (zero where a parameter got none).
-pub fn host_grads(params: &[Param], grads: &candle_core::backprop::GradStore) -> Result<Vec<Vec<f32>>, LearnError> {
+/// The gradients of `params` from `grads`, on the host (zero where a parameter got none): the
+/// tests' reference, candle's autograd, against the hand-written backward passes.
+#[cfg(test)]
+pub(crate) fn host_grads(params: &[Param], grads: &candle_core::backprop::GradStore) -> Result<Vec<Vec<f32>>, LearnError> {
     params
         .iter()
         .map(|q| match grads.get(q.var.as_tensor()) {
