@@ -45,5 +45,8 @@ learner:
       beta_anneal_steps: 200000      # environment steps, design (§L4)
       mode_weights: { emergency: 1.5, avoidance: 1.2, nominal: 1.0 }   # w_mode
       risk_weight_max: 1.5           # w_risk ∈ [1, 1.5]; mapping: design (§L4)
+      avoided_action_full_risk: false  # a_t ∈ A_avoid(s_t) (§III-E flag) → w_risk = 1.5, design (§L4)
     arbitration:
       safe_turn_step_deg: 5.0        # π_safe's search step for a non-avoided yaw change, design (§L2)
+      explore_outside_avoided: false # π_exp kept out of A_avoid, design (§L2)
+      recommend_falls_back_to_safe: true  # π_rec's avoided projection → π_safe, design (§L2)

@@ -15,7 +15,7 @@ simulator:
       capacity: 1.0                  # b_max
       initial: 1.0                   # b_0
       hover_rate_per_s: 0.001        # 1/s
-      speed_coeff_per_s_per_mps2: 0.0004
+      speed_coeff_per_s_per_mps2: 0.00042  # chosen so that Δb_thr flags top speed while turning, design (§D4)
       turn_cost_per_rad: 0.0005
     reward:                          # eqs. 11-13, Table I
       step_penalty: 0.01             # λ_t

@@ -402,7 +402,7 @@ pub struct Advice {
     pub free_heading: f64,
     /// ψ_rep, rad.
     pub repulsive_heading: f64,
-    /// Discrete speed cap, m/s.
+    /// The cap as the discrete action set applies it: max(speed_cap, the slowest moving level), m/s (design A5).
     pub discrete_speed_cap: f64,
     /// Delivery goal index; −1: terminal; −2: moving target.
     pub active_goal_index: i32,

@@ -33,7 +33,9 @@ float64 goal_bearing
 float64 goal_distance
 float64 free_heading
 float64 repulsive_heading
-# Speed of the fastest discrete level at or below speed_cap, m/s.
+# The speed cap as the discrete action set applies it (docs/design.md A5), m/s:
+# max(speed_cap, the slowest moving level v_max/(levels - 1) = 1 m/s), since a cap below that
+# level would leave only hovering. Discrete actions faster than it are in A_avoid.
 float64 discrete_speed_cap
 # Active goal: delivery goal index; -1: the terminal destination; -2: the moving target.
 int32 active_goal_index

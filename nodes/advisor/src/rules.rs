@@ -12,6 +12,16 @@ const SPEED_EPS: f64 = 1e-9;
 const ANGLE_EPS: f64 = 1e-9;
 /// Scans up to this many rays keep the free-space scratch on the stack.
 const STACK_RAYS: usize = 64;
+/// Free-space scores (§A2) are compared in buckets of this size: two rays whose scores fall in
+/// one bucket tie, and ties go to the lower ray index. Mirror-image rays about ψ_g have scores that
+/// differ only by rounding (~1e-16); without buckets, rounding picked between them.
+const SCORE_BUCKET: f64 = 1e-9;
+
+/// The bucket of a free-space score (a total order: equal buckets are ties).
+#[inline]
+fn score_bucket(score: f64) -> i64 {
+    (score / SCORE_BUCKET).round() as i64
+}
 
 /// The advisor regime m_t.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
@@ -214,9 +224,14 @@ impl Advisor {
         };
         let unvisited = |g: GoalRef| matches!(g, GoalRef::Delivery(k) if !visited[k]);
         let st = &mut self.stuck;
-        // An expired cooldown, or a switched-to goal that got visited, reverts to eq. (5).
+        // An expired cooldown, or a switched-to goal that got visited, reverts to eq. (5) with a
+        // fresh history (§A1): the distances collected during the switch say nothing about
+        // progress under eq. (5), even when eq. (5) now picks the same goal.
         if st.cooldown_left == 0 || !st.switched_to.is_some_and(unvisited) {
-            st.switched_to = None;
+            if st.switched_to.take().is_some() {
+                st.pursued = None;
+                st.distances.clear();
+            }
             st.cooldown_left = 0;
         }
         let mut goal = st.switched_to.unwrap_or_else(|| nearest_unvisited(&m.position, goals, visited));
@@ -293,7 +308,7 @@ impl Advisor {
     }
 
     /// The top K rays of the free-space score (§A2) as (score, index, windowed clearance, world
-    /// bearing), best first (ties: lower index first).
+    /// bearing), best first (ties — scores in one [`SCORE_BUCKET`] — lower index first).
     fn free_space_top_k(&self, m: &Measurement, goal_bearing: f64) -> Vec<(f64, usize, f64, f64)> {
         let n = m.ranges.len();
         let r_clear = self.p.clearance.r_clear_m;
@@ -301,7 +316,8 @@ impl Advisor {
         let delta = self.p.free_space.goal_alignment_weight;
         let k = self.p.free_space.top_k.min(n);
         let inc = lidar::increment(n);
-        let half = (window / inc).floor() as usize;
+        // Rays within ±window of ray i, the edge included (as lidar::clearance_along).
+        let half = (window / inc + 1e-9).floor() as usize;
         // Windowed clearance of ray i: the rays within ±window of it (§A2).
         let windowed = |i: usize| {
             let mut c = m.ranges[i];
@@ -311,7 +327,7 @@ impl Advisor {
             }
             c
         };
-        // The top K by score (ties: lower index first) depend only on the scores, so the exact
+        // The top K by score (ties: lower index first) depend only on the scores' buckets, so the exact
         // score — one libm cos per ray — is needed only for rays that can reach the top K. A
         // bound: cos(ψ − ψ_g + bearing_i) by the angle-addition formula with the ray direction
         // table is within 1e-13 of the exact cosine, so `margin` brackets every exact score.
@@ -355,12 +371,14 @@ impl Advisor {
         // (score, index, clearance, world bearing) of the best K, kept sorted (K is tiny).
         let mut best: Vec<(f64, usize, f64, f64)> = Vec::with_capacity(k + 1);
         for (i, &(c, a)) in rays.iter().enumerate() {
-            if a + margin < kth_lower {
+            // Buckets are monotone in the score: below the K-th's bucket, never in the top K.
+            if score_bucket(a + margin) < score_bucket(kth_lower) {
                 continue;
             }
             let b = angle::wrap(m.heading + lidar::bearing(i, n));
             let score = c.min(r_clear) / r_clear + delta * (b - goal_bearing).cos();
-            let pos = best.iter().position(|e| score > e.0).unwrap_or(best.len());
+            let key = score_bucket(score);
+            let pos = best.iter().position(|e| key > score_bucket(e.0)).unwrap_or(best.len());
             if pos < k {
                 best.insert(pos, (score, i, c, b));
                 best.truncate(k);
@@ -693,6 +711,40 @@ mod tests {
     }
 
     #[test]
+    fn a_switch_ends_with_a_fresh_history_even_for_the_same_goal() {
+        // Regression (issue: a new 40-step switch one step after the previous ended). Stuck at A
+        // with goal 0 nearest, the switch goes to goal 1; during the switch the vehicle reaches B,
+        // where goal 1 is the nearest and where it then stays without progress. When the switch
+        // ends, eq. (5) picks goal 1: its stuck window starts afresh, so the next switch comes
+        // W_stuck + 1 calls later, not at once from the distances of the switch.
+        let mut a = advisor();
+        let goals = [Point2::new(60.0, 50.0), Point2::new(50.0, 75.0)];
+        let visited = [false, false];
+        let task = TaskView::MultiGoal { goals: &goals, visited: &visited, terminal: Point2::new(10.0, 10.0) };
+        let at_a = state(&[]);
+        let at_b = Measurement { position: Point2::new(50.0, 70.0), ..state(&[]) };
+        for _ in 0..10 {
+            assert!(!a.advise(&at_a, &task).goal_switched);
+        }
+        let adv = a.advise(&at_a, &task);
+        assert!(adv.goal_switched);
+        assert_eq!(adv.active_goal_ref, Some(GoalRef::Delivery(1)));
+        for _ in 0..39 {
+            assert_eq!(a.advise(&at_b, &task).active_goal_ref, Some(GoalRef::Delivery(1)));
+        }
+        // The switch is over: eq. (5) picks goal 1 (5 m away against 22.4 m), unswitched, for
+        // W_stuck + 1 = 11 calls; the 11th finds no progress over its window and switches to goal 0.
+        for k in 0..10 {
+            let adv = a.advise(&at_b, &task);
+            assert_eq!(adv.active_goal_ref, Some(GoalRef::Delivery(1)), "call {k} after the switch");
+            assert!(!adv.goal_switched, "call {k} after the switch");
+        }
+        let adv = a.advise(&at_b, &task);
+        assert!(adv.goal_switched);
+        assert_eq!(adv.active_goal_ref, Some(GoalRef::Delivery(0)));
+    }
+
+    #[test]
     fn continuous_region_metadata_and_advisor_only_policy() {
         let mut a = advisor();
         let m = state(&[(18, 4.0)]); // nominal; obstacle west
@@ -767,26 +819,53 @@ mod tests {
         assert_eq!(adv.recommended.ids().collect::<Vec<_>>(), vec![right(1), right(2)]);
     }
 
-    /// The top K by the plain rule: every ray's exact score, inserted in ray order (ties keep
-    /// the lower index first) — what `free_heading` must select while skipping most cosines.
+    /// The top K by the plain rule, computed another way: every ray's window found by angular
+    /// distance in degrees, every exact score, then all rays sorted by (score bucket descending,
+    /// index ascending) — what `free_heading` must select while skipping most cosines.
     fn top_k_exhaustive(a: &Advisor, m: &Measurement, goal_bearing: f64) -> Vec<(u64, usize)> {
         let n = m.ranges.len();
         let fs = &a.p.free_space;
         let r_clear = a.p.clearance.r_clear_m;
-        let half = (fs.window_half_width_deg.to_radians() / lidar::increment(n)).floor() as usize;
-        let mut best: Vec<(f64, usize)> = Vec::new();
-        for i in 0..n {
-            let mut c = m.ranges[i];
-            for k in 1..=half.min(n / 2) {
-                c = c.min(m.ranges[(i + k) % n]).min(m.ranges[(i + n - k) % n]);
+        let spacing = 360.0 / n as f64;
+        let mut all: Vec<(i64, usize, f64)> = (0..n)
+            .map(|i| {
+                let c = (0..n)
+                    .filter(|&j| {
+                        let d = ((j as f64 - i as f64) * spacing).rem_euclid(360.0);
+                        d.min(360.0 - d) <= fs.window_half_width_deg + 1e-7
+                    })
+                    .map(|j| m.ranges[j])
+                    .fold(f64::INFINITY, f64::min);
+                let b = angle::wrap(m.heading + lidar::bearing(i, n));
+                let score = c.min(r_clear) / r_clear + fs.goal_alignment_weight * (b - goal_bearing).cos();
+                ((score * 1e9).round() as i64, i, score)
+            })
+            .collect();
+        all.sort_by(|x, y| y.0.cmp(&x.0).then(x.1.cmp(&y.1)));
+        all.into_iter().take(fs.top_k.min(n)).map(|(_, i, s)| (s.to_bits(), i)).collect()
+    }
+
+    #[test]
+    fn mirror_image_rays_tie_and_the_lower_index_wins() {
+        // The goal on ray a and an obstacle on it: rays a ± k mirror each other about the goal
+        // bearing and their scores differ only by rounding. Rays a ± 2 are the best (a ± 1 see
+        // the obstacle in their ±10° window); with K = 1 the choice must be the lower index of
+        // the two for every axis and heading, not whichever rounding favours.
+        let mut p = table1();
+        p.free_space.top_k = 1;
+        let a = Advisor::new(p, common()).unwrap();
+        for axis in 0..36usize {
+            for k in 0..40 {
+                let heading = angle::wrap(f64::from(k) * 9.1f64.to_radians() + 0.001);
+                let mut ranges = vec![10.0; 36];
+                ranges[axis] = 1.5;
+                let m = Measurement { position: Point2::new(50.0, 50.0), heading, speed: 0.0, battery: 1.0, ranges };
+                let goal_bearing = lidar::world_bearing(axis, 36, heading);
+                let want = ((axis + 2) % 36).min((axis + 34) % 36);
+                let top = a.free_space_top_k(&m, goal_bearing);
+                assert_eq!(top.iter().map(|e| e.1).collect::<Vec<_>>(), vec![want], "axis {axis}, heading {heading}");
             }
-            let b = angle::wrap(m.heading + lidar::bearing(i, n));
-            let score = c.min(r_clear) / r_clear + fs.goal_alignment_weight * (b - goal_bearing).cos();
-            let pos = best.iter().position(|e| score > e.0).unwrap_or(best.len());
-            best.insert(pos, (score, i));
-            best.truncate(fs.top_k.min(n));
         }
-        best.into_iter().map(|(s, i)| (s.to_bits(), i)).collect()
     }
 
     proptest::proptest! {

@@ -8,6 +8,8 @@ use sarcoach_config::Params;
 use sarcoach_core::{ActionSpace, Point2};
 use sarcoach_learn::obs::{build_observation, observation_len};
 use sarcoach_learn::{Agent, AgentSpec, Algorithm, Component, Guide, ReplayKind};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 use sarcoach_sim::{Env, Observation, Outcome, RewardTerms, World};
 
 /// The compared methods (§IV-B).
@@ -129,6 +131,15 @@ pub fn agent_seed(seed: u64, unit: u64) -> u64 {
     mix(world_seed(seed, unit) ^ AGENT_STREAM)
 }
 
+/// Tag of the frozen evaluations' arbitration generators.
+const EVAL_STREAM: u64 = 0xE7A1_F0_2E4;
+
+/// The generator seed of a frozen evaluation episode on test map `map` of the learner trained
+/// with run seed `seed` (design E1): its own stream, the same after every budget.
+pub fn eval_seed(seed: u64, map: u64) -> u64 {
+    mix(world_seed(seed, map) ^ EVAL_STREAM)
+}
+
 /// What one episode produced.
 #[derive(Debug, Clone)]
 pub struct EpisodeResult {
@@ -191,13 +202,20 @@ impl ActionCounts {
 pub enum Policy<'a> {
     /// The advisor-only baseline in this action space.
     Advisor(ActionSpace),
-    /// A learner; `explore`: ε-greedy / stochastic sampling and online updates (a frozen
-    /// evaluation sets `agent.learning = false` and `explore = false`).
+    /// A learner; `explore`: ε-greedy / stochastic sampling and online updates.
     Learner {
         /// The learner.
         agent: &'a mut Agent,
         /// Exploration on.
         explore: bool,
+    },
+    /// A frozen learner (design E1): greedy, no updates, its eq. (10) draws from a generator
+    /// seeded with `seed`, so the learner itself is left untouched.
+    Frozen {
+        /// The learner.
+        agent: &'a Agent,
+        /// Seed of the episode's arbitration generator ([`eval_seed`]).
+        seed: u64,
     },
 }
 
@@ -228,7 +246,11 @@ pub fn run_episode(params: &Params, policy: Policy<'_>, world_seed: u64) -> Resu
     let mut policy = policy;
     let updates0 = match &policy {
         Policy::Learner { agent, .. } => agent.updates(),
-        Policy::Advisor(_) => 0,
+        Policy::Advisor(_) | Policy::Frozen { .. } => 0,
+    };
+    let mut frozen_rng = match &policy {
+        Policy::Frozen { seed, .. } => ChaCha8Rng::seed_from_u64(*seed),
+        _ => ChaCha8Rng::seed_from_u64(0),
     };
     observe(&obs, params, &mut o);
     loop {
@@ -246,6 +268,12 @@ pub fn run_episode(params: &Params, policy: Policy<'_>, world_seed: u64) -> Resu
                 actions.count(decision.component, &meta);
                 (env.step(&decision.action)?, Some((decision, meta)))
             }
+            Policy::Frozen { agent, .. } => {
+                let guide = Guide { advice: &advice, advisor: &advisor, measurement: &obs.measurement };
+                let decision = agent.act_frozen(&o, Some(guide), &mut frozen_rng)?;
+                actions.count(decision.component, &advisor.metadata(&advice, &obs.measurement, &decision.action));
+                (env.step(&decision.action)?, None)
+            }
         };
         observe(&step.observation, params, &mut o2);
         if let (Policy::Learner { agent, .. }, Some((decision, meta))) = (&mut policy, learned) {
@@ -262,7 +290,7 @@ pub fn run_episode(params: &Params, policy: Policy<'_>, world_seed: u64) -> Resu
             let world = env.world().cloned().context("world vanished after reset")?;
             let updates = match &policy {
                 Policy::Learner { agent, .. } => agent.updates() - updates0,
-                Policy::Advisor(_) => 0,
+                Policy::Advisor(_) | Policy::Frozen { .. } => 0,
             };
             return Ok(EpisodeResult { outcome, steps: obs.step, ret: terms.total(), terms, updates, actions, world, path, target_path });
         }

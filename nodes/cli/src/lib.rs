@@ -71,6 +71,11 @@ pub struct ParamsArgs {
     /// params/ of the source tree this binary was built from].
     #[arg(long)]
     params_dir: Option<PathBuf>,
+    /// Replace one parameter after loading the files: `block.key=value` with block common,
+    /// simulator, advisor or learner and a YAML value, e.g.
+    /// `--set learner.arbitration.explore_outside_avoided=true`; repeat for several (in order).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
 }
 
 impl ParamsArgs {
@@ -85,7 +90,12 @@ impl ParamsArgs {
 
     /// Loads and validates the parameter files.
     pub fn load(&self) -> Result<Params> {
-        Ok(sarcoach_config::load(&self.files())?)
+        let mut p = sarcoach_config::load(&self.files())?;
+        for kv in &self.sets {
+            let (k, v) = kv.split_once('=').ok_or_else(|| anyhow::anyhow!("--set {kv}: expected KEY=VALUE, e.g. learner.arbitration.explore_outside_avoided=true"))?;
+            p = sarcoach_config::set(&p, k.trim(), v.trim())?;
+        }
+        Ok(p)
     }
 }
 

@@ -308,6 +308,18 @@ pub struct ReproduceArgs {
     /// Render the tables and figures from what is in runs.jsonl without running anything.
     #[arg(long)]
     render_only: bool,
+    /// Only these methods (comma-separated, as `--method`) [default: every method of each output].
+    #[arg(long, value_enum, value_delimiter = ',')]
+    methods: Vec<Method>,
+    /// Seeds per row in every regime, instead of the preset's (recorded in run.json).
+    #[arg(long)]
+    seeds: Option<u64>,
+    /// No-pretraining maps per seed and row (N_maps), instead of the preset's.
+    #[arg(long)]
+    maps: Option<u64>,
+    /// Held-out test maps (N_test), instead of the preset's.
+    #[arg(long)]
+    test_maps: Option<u64>,
     #[command(flatten)]
     source: ParamsArgs,
 }
@@ -538,12 +550,7 @@ fn run_unit(base: &Params, u: &Unit, hash: &str, bar: &ProgressBar, partial: &Pa
                     let ws = test_world(j);
                     let e = match agent.as_mut() {
                         None => episode::run_episode(&pe, Policy::Advisor(space), ws)?,
-                        Some(a) => {
-                            a.learning = false;
-                            let r = episode::run_episode(&pe, Policy::Learner { agent: a, explore: false }, ws);
-                            a.learning = true;
-                            r?
-                        }
+                        Some(a) => episode::run_episode(&pe, Policy::Frozen { agent: a, seed: episode::eval_seed(u.seed, j) }, ws)?,
                     };
                     out.push(EpisodeRecord::new(&pe, u.method, space, u.seed, j, ws, &e, hash));
                     bar.inc(1);
@@ -612,7 +619,17 @@ fn adjusted(mut p: Params, preset: &Preset) -> Params {
 
 /// `sarcoach reproduce`.
 pub fn reproduce(a: &ReproduceArgs) -> Result<()> {
-    let preset = Preset::of(a.preset);
+    let mut preset = Preset::of(a.preset);
+    for (flag, v) in [("--seeds", a.seeds), ("--maps", a.maps), ("--test-maps", a.test_maps)] {
+        if v == Some(0) {
+            bail!("{flag} 0: at least 1 is needed");
+        }
+    }
+    if let Some(n) = a.seeds {
+        (preset.deploy_seeds, preset.train_seeds) = (n, n);
+    }
+    preset.deploy_maps = a.maps.unwrap_or(preset.deploy_maps);
+    preset.test_maps = a.test_maps.unwrap_or(preset.test_maps);
     let base = base_params(&a.source, &preset)?;
     let hash = params_hash(&base)?;
     let name = serde_json::to_value(a.preset)?.as_str().unwrap_or("preset").to_string();
@@ -628,6 +645,9 @@ pub fn reproduce(a: &ReproduceArgs) -> Result<()> {
         }
         let done: HashSet<String> = existing.iter().map(|r| r.key().to_string()).collect();
         let mut all = units(&preset, &wanted, &base);
+        if !a.methods.is_empty() {
+            all.retain(|u| a.methods.contains(&u.method));
+        }
         if let Some(s) = &a.shard {
             let (i, n) = parse_shard(s)?;
             all.retain(|u| fnv(&u.key()) % n == i);
@@ -641,6 +661,7 @@ pub fn reproduce(a: &ReproduceArgs) -> Result<()> {
             "sarcoach_version": env!("CARGO_PKG_VERSION"),
             "preset": preset,
             "only": a.only,
+            "methods": a.methods,
             "shard": a.shard,
             "params_files": a.source.files(),
             "params_hash": hash,
@@ -909,6 +930,40 @@ mod tests {
             assert_eq!(progress.episodes_done, 3, "{method:?}");
             let resumed = run_unit(&base, u, &hash, &bar, &Partial { stop: &go, ..part }).unwrap();
             assert_eq!(resumed, whole, "{method:?}: resumed training differs from the uninterrupted run");
+        }
+    }
+    #[test]
+    fn frozen_evaluations_leave_training_untouched() {
+        // Design E1: a training unit evaluated after 1, 3 and 5 episodes trains exactly as one
+        // evaluated only after 5 (same curve, same updates, same last evaluation), for the
+        // arbitrated learners, whose evaluations draw eq. (10) components.
+        let p = sarcoach_config::load(&sarcoach_config::default_files(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../params")))).unwrap();
+        let mut preset = Preset::of(PresetName::Smoke);
+        preset.limited_budgets = vec![1, 3, 5];
+        preset.test_maps = 2;
+        let base = adjusted(p, &preset);
+        let hash = params_hash(&base).unwrap();
+        let all = units(&preset, &groups(&["table4".into(), "table5".into()]).unwrap(), &base);
+        let bar = ProgressBar::hidden();
+        let go = AtomicBool::new(false);
+        for method in [Method::Hdqn, Method::Hsac] {
+            let u = all.iter().find(|u| u.method == method).unwrap();
+            let mut once = u.clone();
+            if let Work::Train { eval_after, .. } = &mut once.work {
+                *eval_after = vec![5];
+            }
+            let dir = tempfile::tempdir().unwrap();
+            let part = |name: &str| Partial { dir: dir.path().join(name), every: 0, stop: &go };
+            let (Record::Train { curve: c3, updates: u3, evaluations: e3, .. }, Record::Train { curve: c1, updates: u1, evaluations: e1, .. }) =
+                (run_unit(&base, u, &hash, &bar, &part("a")).unwrap(), run_unit(&base, &once, &hash, &bar, &part("b")).unwrap())
+            else {
+                panic!("training units give training records")
+            };
+            assert_eq!(e3.len(), 3);
+            assert!(e3[0].episodes.iter().any(|e| e.actions.recommend + e.actions.safe > 0), "{method:?}: the evaluation arbitrates");
+            assert_eq!(c3, c1, "{method:?}: evaluations changed the training episodes");
+            assert_eq!(u3, u1);
+            assert_eq!(e3.last(), e1.last(), "{method:?}");
         }
     }
 }

@@ -75,6 +75,16 @@ pub enum ConfigError {
         /// The files read.
         files: String,
     },
+    /// A `--set key=value` override that cannot be applied.
+    #[error("--set {key}={value}: {reason}")]
+    Override {
+        /// The dotted key.
+        key: String,
+        /// The value as given.
+        value: String,
+        /// Why.
+        reason: String,
+    },
     /// A constraint is broken.
     #[error("{origin}: {source}")]
     Invalid {
@@ -140,6 +150,35 @@ pub fn parse(sources: &[(PathBuf, String)]) -> Result<Params, ConfigError> {
         .map_err(invalid(format!("{} (with {})", adv_path.display(), common_path.display())))?;
     learner.validate().map_err(invalid(learner_path.display().to_string()))?;
     Ok(Params { common, simulator, advisor, learner })
+}
+
+/// `params` with one parameter replaced: `key` is `block.path.to.key` with block `common` (the
+/// `/**` block), `simulator`, `advisor` or `learner`; `value` is YAML (`true`, `0.5`, `[1, 2]`).
+/// The key must exist and name one parameter, the value must have its type, and the result must
+/// validate; otherwise the error names the key.
+pub fn set(params: &Params, key: &str, value: &str) -> Result<Params, ConfigError> {
+    use serde_yaml_ng::Value;
+    let err = |reason: String| ConfigError::Override { key: key.to_string(), value: value.to_string(), reason };
+    let mut tree = serde_yaml_ng::to_value(params).map_err(|e| err(e.to_string()))?;
+    let key_path = key.strip_prefix("/**.").map(|k| format!("common.{k}")).unwrap_or_else(|| key.to_string());
+    let mut slot = &mut tree;
+    let mut walked = Vec::new();
+    for part in key_path.split('.') {
+        let Value::Mapping(m) = slot else { return Err(err(format!("`{}` is a parameter, not a group", walked.join(".")))) };
+        let known = m.keys().filter_map(|k| k.as_str().map(String::from)).collect::<Vec<_>>();
+        slot = m.get_mut(part).ok_or_else(|| {
+            let at = if walked.is_empty() { "the top level (common, simulator, advisor, learner)".to_string() } else { format!("`{}`", walked.join(".")) };
+            err(format!("no parameter `{part}` under {at} (known: {})", known.join(", ")))
+        })?;
+        walked.push(part);
+    }
+    if slot.is_mapping() {
+        return Err(err(format!("`{key_path}` is a group of parameters, not one")));
+    }
+    *slot = serde_yaml_ng::from_str(value).map_err(|e| err(format!("not a YAML value: {e}")))?;
+    let out: Params = serde_yaml_ng::from_value(tree).map_err(|e| err(format!("wrong type: {e}")))?;
+    out.validate().map_err(|e| err(e.to_string()))?;
+    Ok(out)
 }
 
 /// Reads and parses parameter files.
@@ -242,6 +281,45 @@ mod tests {
             let msg = e.to_string();
             assert!(matches!(e, ConfigError::Invalid { .. }) && msg.contains(constraint), "{to}: {msg}");
         }
+    }
+
+    #[test]
+    fn set_replaces_one_parameter_and_names_bad_keys() {
+        let p = parse(&shipped()).unwrap();
+        let q = set(&p, "learner.arbitration.explore_outside_avoided", "true").unwrap();
+        assert!(q.learner.arbitration.explore_outside_avoided && !p.learner.arbitration.explore_outside_avoided);
+        let mut want = p.clone();
+        want.learner.arbitration.explore_outside_avoided = true;
+        assert_eq!(q, want, "nothing else changes");
+        assert_eq!(set(&p, "simulator.world.obstacle_spacing_cells", "1").unwrap().simulator.world.obstacle_spacing_cells, 1);
+        assert_eq!(set(&p, "/**.lidar.max_range_m", "12.5").unwrap().common.lidar.max_range_m, 12.5);
+        for (key, value, says) in [
+            ("learner.arbitration.explore_outside", "true", "no parameter `explore_outside` under `learner.arbitration`"),
+            ("planner.x", "1", "no parameter `planner` under the top level"),
+            ("advisor.clearance", "1", "is a group of parameters"),
+            ("advisor.clearance.r_stop_m.x", "1", "is a parameter, not a group"),
+            ("learner.arbitration.explore_outside_avoided", "maybe", "wrong type"),
+            ("advisor.clearance.r_avoid_m", "9.0", "r_stop_m < r_avoid_m < r_clear_m"),
+        ] {
+            let e = set(&p, key, value).unwrap_err().to_string();
+            assert!(e.contains(key) && e.contains(says), "{key}: {e}");
+        }
+    }
+
+    #[test]
+    fn battery_drop_threshold_flags_top_speed_while_turning() {
+        // Design D4, by hand from the shipped numbers: Δb per step = Δt·(c_h + c_v·v²) + c_ψ·|Δψ|.
+        let p = parse(&shipped()).unwrap();
+        let b = &p.simulator.battery;
+        let (dt, v_max) = (p.common.uav.time_step_s, p.common.uav.v_max_mps);
+        let turn_max = p.common.uav.yaw_change_max_deg.to_radians();
+        let thr = p.simulator.reward.battery_drop_threshold;
+        let drop = |v: f64, turn: f64| dt * (b.hover_rate_per_s + b.speed_coeff_per_s_per_mps2 * v * v) + b.turn_cost_per_rad * turn;
+        // Flat out and turning hard exceeds Δb_thr, so eq. (11)'s battery term can fire in
+        // continuous control; flat out straight, or turning hard a level slower, does not.
+        assert!(drop(v_max, turn_max) > thr, "{}", drop(v_max, turn_max));
+        assert!(drop(v_max, 0.0) < thr, "{}", drop(v_max, 0.0));
+        assert!(drop(0.9 * v_max, turn_max) < thr, "{}", drop(0.9 * v_max, turn_max));
     }
 
     #[test]

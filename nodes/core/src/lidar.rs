@@ -29,34 +29,35 @@ pub fn ring_index(i: usize, n: usize) -> usize {
     if i >= n { i - n } else { i }
 }
 
+/// Angular tolerance of [`clearance_along`]'s window, in ray spacings: a ray that lies on the
+/// window's edge to rounding is inside it.
+const WINDOW_EPS: f64 = 1e-9;
+
 /// Minimum range over the rays whose body-frame bearing lies within `half_width` of the
-/// body-frame direction `rel_bearing`; the two rays that bracket it are always included, so a
-/// direction that falls between rays is never judged by one side only.
+/// body-frame direction `rel_bearing` (edges included), and always over the two rays that bracket
+/// it, so that a direction between rays is never judged by one side only (this matters only for
+/// windows narrower than the ray spacing). With the shipped 10° window and 36 rays, a direction on
+/// a ray is judged by that ray and its two neighbours, one between rays by its two neighbours.
 pub fn clearance_along(ranges: &[f64], rel_bearing: f64, half_width: f64) -> f64 {
     let n = ranges.len();
     if n == 0 {
         return 0.0;
     }
     let inc = increment(n);
-    let f = crate::angle::rem_euclid_tau(rel_bearing) / inc;
-    // Every index below stays under 2n.
-    let ring = |i: usize| ring_index(i, n);
-    // A direction on a ray (to rounding) is bracketed by that ray alone, keeping the window
-    // symmetric.
-    let nearest = f.round();
-    let (below, above) = if (f - nearest).abs() < 1e-9 {
-        let i = ring(nearest as usize);
-        (i, i)
-    } else {
-        let below = ring(f.floor() as usize);
-        (below, ring(below + 1))
-    };
-    let mut best = ranges[below].min(ranges[above]);
-    let extra = (half_width / inc).floor() as usize;
-    for k in 1..=extra.min(n / 2) {
-        best = best.min(ranges[ring(below + n - k)]).min(ranges[ring(above + k)]);
+    let mut f = crate::angle::rem_euclid_tau(rel_bearing) / inc;
+    // A direction on a ray (to rounding) is that ray, keeping the window symmetric.
+    if (f - f.round()).abs() < WINDOW_EPS {
+        f = f.round();
     }
-    best
+    // Rays j (counted around the ring, possibly below 0 or from n on) with |j − f| ≤ h.
+    let h = (half_width.max(0.0) / inc).min(n as f64);
+    let lo = (f - h - WINDOW_EPS).ceil().min(f.floor()) as i64;
+    let hi = (f + h + WINDOW_EPS).floor().max(f.ceil()) as i64;
+    if hi - lo + 1 >= n as i64 {
+        return ranges.iter().copied().fold(f64::INFINITY, f64::min);
+    }
+    let n = n as i64;
+    (lo..=hi).fold(f64::INFINITY, |best, j| best.min(ranges[j.rem_euclid(n) as usize]))
 }
 
 /// Unit vectors `(cos, sin)` of the body-frame bearings of `num_rays` rays (a table for
@@ -110,12 +111,17 @@ mod tests {
     fn clearance_brackets_and_window() {
         let mut r = vec![10.0; 36];
         r[1] = 3.0; // 10°
-        // 5° lies between rays 0 and 1: both bracket it.
+        // 5° lies between rays 0 and 1: both bracket it, whatever the window.
         assert_eq!(clearance_along(&r, 5f64.to_radians(), 0.0), 3.0);
-        // 25° lies between rays 2 and 3; ray 1 is only included with a window of ≥ 10°.
+        // 25° lies between rays 2 and 3 (5° from each); ray 1 is 15° away: outside a ±10°
+        // window, inside a ±15° one (edge included).
         assert_eq!(clearance_along(&r, 25f64.to_radians(), 0.0), 10.0);
-        assert_eq!(clearance_along(&r, 25f64.to_radians(), 10f64.to_radians()), 3.0);
-        // On a ray, the window is symmetric: 10° ± 10° covers rays 0, 1, 2 only.
+        assert_eq!(clearance_along(&r, 25f64.to_radians(), 10f64.to_radians()), 10.0);
+        assert_eq!(clearance_along(&r, 25f64.to_radians(), 15f64.to_radians()), 3.0);
+        // 19.5°: ray 1 is 9.5° away, inside ±10°; at 20.5° it is 10.5° away, outside.
+        assert_eq!(clearance_along(&r, 19.5f64.to_radians(), 10f64.to_radians()), 3.0);
+        assert_eq!(clearance_along(&r, 20.5f64.to_radians(), 10f64.to_radians()), 10.0);
+        // On a ray, the window is symmetric and its edges count: 10° ± 10° covers rays 0, 1, 2 only.
         let mut s = vec![10.0; 36];
         s[3] = 1.0;
         assert_eq!(clearance_along(&s, 10f64.to_radians(), 10f64.to_radians()), 10.0);
@@ -124,6 +130,31 @@ mod tests {
         // Wrap-around: −5° is between rays 35 and 0.
         r[35] = 2.0;
         assert_eq!(clearance_along(&r, -5f64.to_radians(), 0.0), 2.0);
+        // A window of half the circle or more covers every ray.
+        assert_eq!(clearance_along(&s, 90f64.to_radians(), std::f64::consts::PI), 1.0);
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn clearance_is_the_minimum_over_the_window_by_brute_force(
+            ranges in proptest::collection::vec(0.1f64..10.0, 36),
+            deg in -400.0f64..400.0,
+            half in 0.0f64..60.0,
+        ) {
+            // Second method: every ray's angular distance to the direction in degrees; a ray is in
+            // the window when that is at most `half`, or when it is one of the two nearest rays on
+            // either side (the bracket). Cases within 1e-6° of a window edge are skipped.
+            let dir = deg.rem_euclid(360.0);
+            let dist = |i: usize| { let d = (i as f64 * 10.0 - dir).rem_euclid(360.0); d.min(360.0 - d) };
+            proptest::prop_assume!((0..36).all(|i| (dist(i) - half).abs() > 1e-6 && dist(i) > 1e-6));
+            let below = (dir / 10.0).floor() as usize % 36;
+            let above = (below + 1) % 36;
+            let want = (0..36)
+                .filter(|&i| dist(i) <= half || i == below || i == above)
+                .map(|i| ranges[i])
+                .fold(f64::INFINITY, f64::min);
+            proptest::prop_assert_eq!(clearance_along(&ranges, deg.to_radians(), half.to_radians()), want);
+        }
     }
 
     #[test]

@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use candle_core::{Device, Tensor};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use sarcoach_advisor::{Advice, Advisor, AdvisorParams, ReplayMeta};
+use sarcoach_advisor::{ActionMask, Advice, Advisor, AdvisorParams, ReplayMeta};
 use sarcoach_core::{Action, CommonParams, DiscreteAction, Measurement};
 
 use crate::arbitration::{self, Component};
@@ -153,39 +153,20 @@ impl Agent {
         }
     }
 
-    /// Chooses the action for observation `obs`. `explore`: ε-greedy / stochastic sampling (off
-    /// for frozen evaluation: greedy Q / the policy mean). `guide`: the advisor for arbitration;
-    /// ignored unless the spec is advised, required when it is.
+    /// Chooses the action for observation `obs` with the learner's own generator. `explore`:
+    /// ε-greedy / stochastic sampling (off: greedy Q / the policy mean). `guide`: the advisor for
+    /// arbitration; ignored unless the spec is advised, required when it is.
     pub fn act(&mut self, obs: &[f32], guide: Option<Guide<'_>>, explore: bool) -> Result<Decision, LearnError> {
-        let guide = if self.spec.advised { guide } else { None };
-        let component = guide.map(|g| arbitration::draw_component(&g.advice.weights, &mut self.rng));
-        let levels = self.common.uav.discrete_speed_levels;
-        match &self.net {
-            Net::Dqn(dqn) => {
-                let q = dqn.q_values(obs, &mut self.scratch)?;
-                let eps = if explore { dqn.epsilon(self.env_steps) } else { 0.0 };
-                let own = if self.rng.random::<f64>() < eps { self.rng.random_range(0..q.len()) } else { arbitration::greedy(&q) };
-                let id = match (guide, component) {
-                    (Some(g), Some(c)) => arbitration::discrete(&q, g.advice, c, own),
-                    _ => own,
-                };
-                let d = DiscreteAction::from_id(id, levels).ok_or(LearnError::ActionId { id, count: q.len() })?;
-                Ok(Decision { action: Action::Discrete(d), encoded: [id as f32, 0.0], component })
-            }
-            Net::Sac(sac) => {
-                let a = sac.act(obs, !explore, &mut self.rng, &mut self.scratch)?;
-                let raw = arbitration::to_continuous(a, &self.common.uav);
-                match (guide, component) {
-                    (Some(g), Some(c)) => {
-                        let step = self.p.arbitration.safe_turn_step_deg.to_radians();
-                        let chosen = arbitration::continuous(raw, g.advice, g.advisor, g.measurement, c, &self.common.uav, step);
-                        let encoded = if c == Component::Explore { a } else { arbitration::from_continuous(&chosen, &self.common.uav) };
-                        Ok(Decision { action: Action::Continuous(chosen), encoded, component })
-                    }
-                    _ => Ok(Decision { action: Action::Continuous(raw), encoded: a, component }),
-                }
-            }
-        }
+        let (env_steps, p) = (self.env_steps, &self.p);
+        decide(self.spec, &self.net, p, &self.common, env_steps, obs, guide, explore, &mut self.rng, &mut self.scratch)
+    }
+
+    /// The frozen policy's action (design E1): greedy Q / the policy mean, with the eq. (10)
+    /// component drawn from `rng`, never from the learner's own generator — so evaluating a
+    /// learner leaves its training exactly as it would have been without the evaluation.
+    pub fn act_frozen(&self, obs: &[f32], guide: Option<Guide<'_>>, rng: &mut impl Rng) -> Result<Decision, LearnError> {
+        let mut scratch = [Vec::new(), Vec::new()];
+        decide(self.spec, &self.net, &self.p, &self.common, self.env_steps, obs, guide, false, rng, &mut scratch)
     }
 
     /// Stores the executed transition and runs the updates that are due. Returns the last
@@ -349,5 +330,62 @@ impl Agent {
         rng.set_word_pos(pos);
         self.rng = rng;
         Ok(())
+    }
+}
+
+/// The action of eq. (10) (or the learner's own without arbitration) for `obs`; every random draw
+/// comes from `rng`.
+#[allow(clippy::too_many_arguments)]
+fn decide(
+    spec: AgentSpec,
+    net: &Net,
+    p: &LearnerParams,
+    common: &CommonParams,
+    env_steps: u64,
+    obs: &[f32],
+    guide: Option<Guide<'_>>,
+    explore: bool,
+    rng: &mut impl Rng,
+    scratch: &mut [Vec<f32>; 2],
+) -> Result<Decision, LearnError> {
+    let guide = if spec.advised { guide } else { None };
+    let component = guide.map(|g| arbitration::draw_component(&g.advice.weights, rng));
+    let levels = common.uav.discrete_speed_levels;
+    let shield = p.arbitration.explore_outside_avoided;
+    match net {
+        Net::Dqn(dqn) => {
+            let q = dqn.q_values(obs, scratch)?;
+            let eps = if explore { dqn.epsilon(env_steps) } else { 0.0 };
+            // The ε-greedy choice; when π_exp is kept out of A_avoid (design L2) and drawn, it
+            // explores among the actions outside A_avoid (all of them if none is left).
+            let avoided = match (guide, component) {
+                (Some(g), Some(Component::Explore)) if shield && g.advice.avoided.len() < q.len() => g.advice.avoided,
+                _ => ActionMask::default(),
+            };
+            let own = if rng.random::<f64>() < eps {
+                let allowed: Vec<usize> = (0..q.len()).filter(|&i| !avoided.contains(i)).collect();
+                allowed[rng.random_range(0..allowed.len())]
+            } else {
+                arbitration::greedy_outside(&q, avoided)
+            };
+            let id = match (guide, component) {
+                (Some(g), Some(c)) => arbitration::discrete(&q, g.advice, c, own),
+                _ => own,
+            };
+            let d = DiscreteAction::from_id(id, levels).ok_or(LearnError::ActionId { id, count: q.len() })?;
+            Ok(Decision { action: Action::Discrete(d), encoded: [id as f32, 0.0], component })
+        }
+        Net::Sac(sac) => {
+            let a = sac.act(obs, !explore, rng, scratch)?;
+            let raw = arbitration::to_continuous(a, &common.uav);
+            match (guide, component) {
+                (Some(g), Some(c)) => {
+                    let chosen = arbitration::continuous(raw, g.advice, g.advisor, g.measurement, c, &common.uav, &p.arbitration);
+                    let encoded = if c == Component::Explore && chosen == raw { a } else { arbitration::from_continuous(&chosen, &common.uav) };
+                    Ok(Decision { action: Action::Continuous(chosen), encoded, component })
+                }
+                _ => Ok(Decision { action: Action::Continuous(raw), encoded: a, component }),
+            }
+        }
     }
 }

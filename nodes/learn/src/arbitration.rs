@@ -7,13 +7,18 @@
 //!   π_exp = the learner's own ε-greedy choice.
 //! - Continuous: π_rec clips the speed to the advisor's cap and projects the post-action heading
 //!   into the tolerated sector around ψ_adv (the turn limited to |Δψ|max), handing over to π_safe
-//!   from there when the projected action is in the avoided region; π_safe applies the same
+//!   from there when the projected action is in the avoided region (unless
+//!   `arbitration.recommend_falls_back_to_safe` is off); π_safe applies the same
 //!   cap and, when the action would still steer into an obstacle, turns to the nearest yaw change
 //!   (in `safe_turn_step_deg` steps within |Δψ|max) that does not, hovering when none does;
 //!   π_exp = the raw SAC sample.
+//! - With `arbitration.explore_outside_avoided` (design L2), π_exp stays out of A_avoid: the
+//!   discrete ε-greedy choice is made among the actions outside A_avoid, and an avoided
+//!   continuous sample goes through π_safe.
 
 use rand::Rng;
-use sarcoach_advisor::{Advice, Advisor, Weights};
+use sarcoach_advisor::{ActionMask, Advice, Advisor, Weights};
+use crate::params::ArbitrationParams;
 use sarcoach_core::{angle, Action, ContinuousAction, Measurement, UavParams};
 
 /// The component of eq. (10) that chose an action.
@@ -55,6 +60,11 @@ pub fn greedy(q: &[f32]) -> usize {
     argmax_where(q, |_| true).unwrap_or(0)
 }
 
+/// Highest Q outside `excluded` (over all actions when that leaves none).
+pub fn greedy_outside(q: &[f32], excluded: ActionMask) -> usize {
+    argmax_where(q, |i| !excluded.contains(i)).unwrap_or_else(|| greedy(q))
+}
+
 /// The discrete action of `component`; `explore` is the learner's own ε-greedy choice.
 pub fn discrete(q: &[f32], advice: &Advice, component: Component, explore: usize) -> usize {
     let safe = || argmax_where(q, |i| !advice.avoided.contains(i)).unwrap_or_else(|| greedy(q));
@@ -65,27 +75,24 @@ pub fn discrete(q: &[f32], advice: &Advice, component: Component, explore: usize
     }
 }
 
-/// The continuous action of `component` for the raw learner action `raw` in state `m`.
-pub fn continuous(
-    raw: ContinuousAction,
-    advice: &Advice,
-    advisor: &Advisor,
-    m: &Measurement,
-    component: Component,
-    uav: &UavParams,
-    safe_turn_step_rad: f64,
-) -> ContinuousAction {
+/// The continuous action of `component` for the raw learner action `raw` in state `m`, with the
+/// arbitration settings `ap` (design L2).
+pub fn continuous(raw: ContinuousAction, advice: &Advice, advisor: &Advisor, m: &Measurement, component: Component, uav: &UavParams, ap: &ArbitrationParams) -> ContinuousAction {
     let max_turn = uav.yaw_change_max_rad();
     let capped = raw.speed_mps.min(advice.speed_cap).max(0.0);
     match component {
+        // π_exp kept out of the avoided region: an avoided sample goes through π_safe.
+        Component::Explore if ap.explore_outside_avoided && advisor.is_avoided(advice, m, &Action::Continuous(raw)) => {
+            continuous(raw, advice, advisor, m, Component::Safe, uav, ap)
+        }
         Component::Explore => raw,
         Component::Recommend => {
             let heading = m.heading + raw.yaw_change_rad;
             let off = angle::diff(heading, advice.advised_heading).clamp(-advice.sector_half_width, advice.sector_half_width);
             let turn = angle::diff(advice.advised_heading + off, m.heading).clamp(-max_turn, max_turn);
             let projected = ContinuousAction { speed_mps: capped, yaw_change_rad: turn };
-            if advisor.is_avoided(advice, m, &Action::Continuous(projected)) {
-                continuous(projected, advice, advisor, m, Component::Safe, uav, safe_turn_step_rad)
+            if ap.recommend_falls_back_to_safe && advisor.is_avoided(advice, m, &Action::Continuous(projected)) {
+                continuous(projected, advice, advisor, m, Component::Safe, uav, ap)
             } else {
                 projected
             }
@@ -98,10 +105,11 @@ pub fn continuous(
             if ok(base) {
                 return ContinuousAction { speed_mps: capped, yaw_change_rad: base };
             }
-            let steps = if safe_turn_step_rad > 0.0 { (2.0 * max_turn / safe_turn_step_rad).ceil() as i64 } else { 0 };
+            let step = ap.safe_turn_step_deg.to_radians();
+            let steps = if step > 0.0 { (2.0 * max_turn / step).ceil() as i64 } else { 0 };
             for k in 1..=steps {
                 for sign in [1.0, -1.0] {
-                    let turn = base + sign * k as f64 * safe_turn_step_rad;
+                    let turn = base + sign * k as f64 * step;
                     if turn.abs() <= max_turn + 1e-12 && ok(turn) {
                         return ContinuousAction { speed_mps: capped, yaw_change_rad: turn };
                     }

@@ -131,6 +131,9 @@ pub struct ReplayParams {
     pub mode_weights: ModeWeights,
     /// Upper end of w_risk ∈ [1, w_risk_max].
     pub risk_weight_max: f64,
+    /// Whether a transition whose action was in A_avoid(s_t) (the §III-E flag) gets the full
+    /// w_risk_max, whatever its d_min (design L4).
+    pub avoided_action_full_risk: bool,
 }
 
 /// Eq. (10) arbitration details.
@@ -139,6 +142,11 @@ pub struct ReplayParams {
 pub struct ArbitrationParams {
     /// Yaw-change step of π_safe's search for a heading that is not avoided, degrees.
     pub safe_turn_step_deg: f64,
+    /// Whether π_exp is kept out of A_avoid (design L2): the discrete ε-greedy choice is made
+    /// outside A_avoid, an avoided continuous sample goes through π_safe.
+    pub explore_outside_avoided: bool,
+    /// Whether π_rec's projected action hands over to π_safe when it is still avoided (design L2).
+    pub recommend_falls_back_to_safe: bool,
 }
 
 /// Everything in the `learner` block.

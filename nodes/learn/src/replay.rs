@@ -3,7 +3,8 @@
 //!
 //! Priority of transition i (eq. 14): `p_i = (|δ_i| + ε)^α · w_mode(m_i) · w_risk(d_min,i)`, with
 //! `w_risk(d) = 1 + (w_max − 1)·clamp((r_avoid − d)/(r_avoid − r_stop), 0, 1)`: `w_max` at or
-//! inside the emergency radius, falling linearly to 1 at the avoidance radius (design §L4).
+//! inside the emergency radius, falling linearly to 1 at the avoidance radius (design §L4); with
+//! `avoided_action_full_risk`, a transition whose action was in A_avoid(s_t) gets `w_max`.
 //! Sampling is proportional, `P(i) = p_i / Σ p_j`, stratified over the batch (one draw per equal
 //! slice of the total); importance weights `w_i = (N·P(i))^(−β)` are divided by the largest in
 //! the batch. A new transition enters at the largest priority set so far; priorities are
@@ -194,7 +195,8 @@ impl Replay {
 
     /// Eq. (14) for TD error `td` and metadata `meta`.
     pub fn priority(&self, td: f64, meta: &ReplayMeta) -> f64 {
-        (td.abs() + self.p.epsilon).powf(self.p.alpha) * self.mode_weight(meta.regime) * self.risk_weight(meta.d_min)
+        let risk = if self.p.avoided_action_full_risk && meta.in_avoided { self.p.risk_weight_max } else { self.risk_weight(meta.d_min) };
+        (td.abs() + self.p.epsilon).powf(self.p.alpha) * self.mode_weight(meta.regime) * risk
     }
 
     /// β at environment step `step` (linear from β_start to β_end over `beta_anneal_steps`).
@@ -425,6 +427,7 @@ mod tests {
             beta_anneal_steps: 1000,
             mode_weights: ModeWeights { emergency: 1.5, avoidance: 1.2, nominal: 1.0 },
             risk_weight_max: 1.5,
+            avoided_action_full_risk: false,
         }
     }
 
@@ -447,6 +450,12 @@ mod tests {
         assert!((r.risk_weight(1.5) - 1.25).abs() < 1e-12);
         assert_eq!(r.risk_weight(5.0), 1.0);
         assert!((r.priority(0.0, &meta(Regime::Avoidance, 3.0)) - 1e-6f64.powf(0.6) * 1.2).abs() < 1e-15);
+        // The A_avoid flag counts only with `avoided_action_full_risk`: then w_risk = 1.5 at any d_min.
+        let flagged = ReplayMeta { in_avoided: true, ..meta(Regime::Nominal, 9.0) };
+        assert!((r.priority(1.0, &flagged) - (1.0f64 + 1e-6).powf(0.6)).abs() < 1e-12);
+        let r = Replay::new(ReplayKind::ModeAware, &ReplayParams { avoided_action_full_risk: true, ..params() }, 1.0, 2.0, 8, 2, 1);
+        assert!((r.priority(1.0, &flagged) - (1.0f64 + 1e-6).powf(0.6) * 1.5).abs() < 1e-12);
+        assert!((r.priority(1.0, &meta(Regime::Nominal, 9.0)) - (1.0f64 + 1e-6).powf(0.6)).abs() < 1e-12);
     }
 
     #[test]

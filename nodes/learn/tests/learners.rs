@@ -282,6 +282,11 @@ mod arbitration_rules {
     use sarcoach_core::{angle, ContinuousAction, Measurement, Point2, TaskView};
     use sarcoach_learn::arbitration::{self, Component};
 
+    /// Arbitration settings: π_safe's turn step in degrees·(π/180) as given, and the shield.
+    fn arb(step_rad: f64, explore_outside_avoided: bool) -> sarcoach_learn::params::ArbitrationParams {
+        sarcoach_learn::params::ArbitrationParams { safe_turn_step_deg: step_rad.to_degrees(), explore_outside_avoided, recommend_falls_back_to_safe: true }
+    }
+
     fn setup(ranges: Vec<f64>) -> (Advisor, Measurement, sarcoach_advisor::Advice, CommonParams) {
         let (_, common, ap) = shipped();
         let mut adv = Advisor::new(ap, common.clone()).unwrap();
@@ -332,13 +337,13 @@ mod arbitration_rules {
         // Goal due north: ψ_adv = π/2, nominal sector ±10°, cap 4 (open space).
         assert!((advice.advised_heading - std::f64::consts::FRAC_PI_2).abs() < 1e-9, "{}", advice.advised_heading);
         let raw = ContinuousAction { speed_mps: 4.0, yaw_change_rad: -0.3 };
-        let a = arbitration::continuous(raw, &advice, &adv, &m, Component::Recommend, &common.uav, 5f64.to_radians());
+        let a = arbitration::continuous(raw, &advice, &adv, &m, Component::Recommend, &common.uav, &arb(5f64.to_radians(), false));
         // From heading 0 the sector [80°, 100°] is out of reach; the turn saturates at +30°.
         assert!((a.yaw_change_rad - 30f64.to_radians()).abs() < 1e-9, "{}", a.yaw_change_rad);
         assert!(a.speed_mps <= advice.speed_cap + 1e-12);
         // Facing 85°, a raw turn of +20° lands at 105° and is projected back to the edge, 100°.
         let m85 = Measurement { heading: 85f64.to_radians(), ..m.clone() };
-        let a = arbitration::continuous(ContinuousAction { speed_mps: 1.0, yaw_change_rad: 20f64.to_radians() }, &advice, &adv, &m85, Component::Recommend, &common.uav, 0.1);
+        let a = arbitration::continuous(ContinuousAction { speed_mps: 1.0, yaw_change_rad: 20f64.to_radians() }, &advice, &adv, &m85, Component::Recommend, &common.uav, &arb(0.1, false));
         let h = angle::wrap(m85.heading + a.yaw_change_rad);
         assert!((h - 100f64.to_radians()).abs() < 1e-9, "{}", h.to_degrees());
         assert!(adv.is_recommended(&advice, &m85, &Action::Continuous(a)));
@@ -354,11 +359,49 @@ mod arbitration_rules {
         let (adv, m, advice, common) = setup(r);
         let raw = ContinuousAction { speed_mps: 4.0, yaw_change_rad: 0.0 };
         assert!(adv.is_avoided(&advice, &m, &Action::Continuous(raw)));
-        let a = arbitration::continuous(raw, &advice, &adv, &m, Component::Safe, &common.uav, 5f64.to_radians());
+        let a = arbitration::continuous(raw, &advice, &adv, &m, Component::Safe, &common.uav, &arb(5f64.to_radians(), false));
         assert!(!adv.is_avoided(&advice, &m, &Action::Continuous(a)), "{a:?}");
         assert!(a.speed_mps <= advice.speed_cap + 1e-12);
-        let same = arbitration::continuous(raw, &advice, &adv, &m, Component::Explore, &common.uav, 5f64.to_radians());
+        let same = arbitration::continuous(raw, &advice, &adv, &m, Component::Explore, &common.uav, &arb(5f64.to_radians(), false));
         assert_eq!(same, raw);
+        // π_exp kept out of the avoided region (design L2): the avoided sample goes through
+        // π_safe; a sample that is not avoided (slow, turning away) is executed as it is.
+        let shielded = arbitration::continuous(raw, &advice, &adv, &m, Component::Explore, &common.uav, &arb(5f64.to_radians(), true));
+        assert_eq!(shielded, a);
+        let away = ContinuousAction { speed_mps: 0.5, yaw_change_rad: 30f64.to_radians() };
+        assert!(!adv.is_avoided(&advice, &m, &Action::Continuous(away)));
+        assert_eq!(arbitration::continuous(away, &advice, &adv, &m, Component::Explore, &common.uav, &arb(5f64.to_radians(), true)), away);
+    }
+
+    #[test]
+    fn shielded_discrete_exploration_stays_outside_the_avoided_set() {
+        // ω_exp = 1, ε = 1 (step 0): every action is a uniform exploration draw. With the shield
+        // it is drawn among the actions outside A_avoid = everything but {2, 5}; without, it
+        // covers the avoided ones too.
+        let (_, m, mut advice, _) = setup(vec![10.0; 36]);
+        let (_, common, ap) = shipped();
+        let advisor = Advisor::new(ap.clone(), common.clone()).unwrap();
+        advice.weights = Weights { avoid: 0.0, recommend: 0.0, explore: 1.0 };
+        advice.avoided = ActionMask(((1u64 << 20) - 1) & !((1 << 2) | (1 << 5)));
+        let spec = AgentSpec { algorithm: Algorithm::Dqn, advised: true, replay: ReplayKind::ModeAware };
+        for shield in [true, false] {
+            let mut p = small(8);
+            p.arbitration.explore_outside_avoided = shield;
+            let mut agent = Agent::new(spec, 42, &p, &common, &ap, 3).unwrap();
+            let guide = sarcoach_learn::Guide { advice: &advice, advisor: &advisor, measurement: &m };
+            let mut seen = std::collections::BTreeSet::new();
+            for _ in 0..400 {
+                let d = agent.act(&[0.1; 42], Some(guide), true).unwrap();
+                assert_eq!(d.component, Some(Component::Explore));
+                let Action::Discrete(a) = d.action else { panic!("DQN gave a continuous action") };
+                seen.insert(a.id(5));
+            }
+            if shield {
+                assert_eq!(seen.into_iter().collect::<Vec<_>>(), vec![2, 5]);
+            } else {
+                assert_eq!(seen.len(), 20);
+            }
+        }
     }
 
     #[test]
