@@ -199,6 +199,14 @@ impl Unit {
         }
     }
 
+    /// The scenario it is judged in (a training unit's test scenario).
+    fn scenario(&self) -> Scenario {
+        match &self.work {
+            Work::Deploy { scenario, .. } => *scenario,
+            Work::Train { eval, .. } => *eval,
+        }
+    }
+
     /// Relative cost for the progress bar (episodes run).
     fn weight(&self) -> u64 {
         match &self.work {
@@ -311,6 +319,10 @@ pub struct ReproduceArgs {
     /// Only these methods (comma-separated, as `--method`) [default: every method of each output].
     #[arg(long, value_enum, value_delimiter = ',')]
     methods: Vec<Method>,
+    /// Only units whose scenario is one of these (comma-separated labels as in the unit keys, e.g.
+    /// `moving-target-rho0.2-v2,multi-goal-rho0.2-K3`; a training unit matches by its test scenario).
+    #[arg(long, value_delimiter = ',')]
+    scenarios: Vec<String>,
     /// Seeds per row in every regime, instead of the preset's (recorded in run.json).
     #[arg(long)]
     seeds: Option<u64>,
@@ -648,6 +660,13 @@ pub fn reproduce(a: &ReproduceArgs) -> Result<()> {
         if !a.methods.is_empty() {
             all.retain(|u| a.methods.contains(&u.method));
         }
+        if !a.scenarios.is_empty() {
+            let known: std::collections::BTreeSet<String> = all.iter().map(|u| u.scenario().label()).collect();
+            if let Some(bad) = a.scenarios.iter().find(|s| !known.contains(s.as_str())) {
+                bail!("--scenarios: no unit of these outputs has scenario `{bad}` (known: {})", known.into_iter().collect::<Vec<_>>().join(", "));
+            }
+            all.retain(|u| a.scenarios.contains(&u.scenario().label()));
+        }
         if let Some(s) = &a.shard {
             let (i, n) = parse_shard(s)?;
             all.retain(|u| fnv(&u.key()) % n == i);
@@ -662,12 +681,27 @@ pub fn reproduce(a: &ReproduceArgs) -> Result<()> {
             "preset": preset,
             "only": a.only,
             "methods": a.methods,
+            "scenarios": a.scenarios,
             "shard": a.shard,
             "params_files": a.source.files(),
             "params_hash": hash,
             "params": base,
         });
-        // A rerun with nothing left to do keeps the provenance and timing of the run that did it.
+        // A rerun with nothing left to do keeps the provenance and timing of the run that did it;
+        // one that adds units (other methods, scenarios or counts) keeps the earlier runs'
+        // provenance under `earlier`.
+        let mut provenance = provenance;
+        if let Ok(text) = std::fs::read_to_string(out.join("run.json")) {
+            if let Ok(mut old) = serde_json::from_str::<serde_json::Value>(&text) {
+                let mut earlier = old.get_mut("earlier").map(serde_json::Value::take).and_then(|e| e.as_array().cloned()).unwrap_or_default();
+                if let Some(o) = old.as_object_mut() {
+                    o.remove("earlier");
+                    o.remove("params");
+                }
+                earlier.push(old);
+                provenance["earlier"] = serde_json::Value::Array(earlier);
+            }
+        }
         if !todo.is_empty() || !out.join("run.json").exists() {
             std::fs::write(out.join("run.json"), serde_json::to_string_pretty(&provenance)? + "\n")
                 .with_context(|| format!("writing {}", out.join("run.json").display()))?;
@@ -788,7 +822,7 @@ fn write_table(out: &Path, name: &str, title: &str, lead: &[&str], rows: &[(Vec<
     if rows.is_empty() {
         return Ok(());
     }
-    let md = format!("### {title}\n\n{}\n", summary::markdown(lead, rows));
+    let md = format!("### {title}\n\n{}\n\n{}\n", summary::CELL_LEGEND, summary::markdown(lead, rows));
     std::fs::write(out.join(format!("{name}.md")), &md).with_context(|| format!("writing {name}.md"))?;
     std::fs::write(out.join(format!("{name}.csv")), summary::csv(lead, rows)).with_context(|| format!("writing {name}.csv"))?;
     *doc += &md;
@@ -807,7 +841,7 @@ fn render(out: &Path, preset: &Preset, wanted: &HashSet<Group>) -> Result<()> {
     }
     let of_group = |g: Group| trains.iter().filter(|(k, _)| k.0 == g).map(|(_, t)| *t).collect::<Vec<_>>();
     let mut doc = format!(
-        "# sarcoach reproduction — preset `{}`\n\nCounts: {}. Rates, steps to success and return are mean ± std over seeds (each seed's value over its maps first).\n\n",
+        "# sarcoach reproduction — preset `{}`\n\nCounts: {} (`run.json` records any --seeds/--maps/--test-maps override). Frozen H-policies keep the advisor's eq. (10) arbitration at test time (docs/design.md L2), so the advisor-only row is set beside them.\n\n",
         serde_json::to_value(preset.name)?.as_str().unwrap_or(""),
         preset.notes
     );

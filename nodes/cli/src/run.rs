@@ -192,7 +192,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
         a.maps,
         space_name(space)
     );
-    let md = format!("### {title}\n\n{}", summary::markdown(&lead, &rows));
+    let md = format!("### {title}\n\n{}\n\n{}", summary::CELL_LEGEND, summary::markdown(&lead, &rows));
     std::fs::write(out.join("summary.md"), &md)?;
     std::fs::write(out.join("summary.csv"), summary::csv(&lead, &rows))?;
     println!("{md}\nepisodes: {}", jsonl.display());

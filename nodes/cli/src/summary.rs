@@ -1,5 +1,11 @@
 //! Per-episode records and the paper-style summary: rates, steps-to-success and return as
-//! mean ± std across seeds (each seed's value is taken over its maps first, as in §IV).
+//! mean ± std across seeds (each seed's value is taken over its maps first, as in §IV), and a
+//! 95 % confidence interval of the rates and the return from a two-stage bootstrap (seeds with
+//! replacement, then the maps within each drawn seed; percentile interval of
+//! [`BOOTSTRAP_RESAMPLES`] resamples, from a fixed seed so the tables are reproducible).
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 use sarcoach_sim::{Outcome, RewardTerms};
 use std::collections::BTreeMap;
@@ -96,15 +102,48 @@ impl MeanStd {
     }
 }
 
+/// Resamples of the bootstrap confidence intervals.
+pub const BOOTSTRAP_RESAMPLES: usize = 2000;
+
+/// 95 % percentile interval of the mean of `per_seed` values (one list per seed) by the two-stage
+/// bootstrap: draw seeds with replacement, then each drawn seed's values with replacement.
+/// `(NaN, NaN)` when there is nothing.
+pub fn bootstrap_ci(per_seed: &[Vec<f64>], rng: &mut impl Rng) -> (f64, f64) {
+    let per_seed: Vec<&Vec<f64>> = per_seed.iter().filter(|v| !v.is_empty()).collect();
+    if per_seed.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let mut stats = Vec::with_capacity(BOOTSTRAP_RESAMPLES);
+    for _ in 0..BOOTSTRAP_RESAMPLES {
+        let (mut sum, mut n) = (0.0, 0usize);
+        for _ in 0..per_seed.len() {
+            let v = per_seed[rng.random_range(0..per_seed.len())];
+            for _ in 0..v.len() {
+                sum += v[rng.random_range(0..v.len())];
+            }
+            n += v.len();
+        }
+        stats.push(sum / n as f64);
+    }
+    stats.sort_by(f64::total_cmp);
+    (stats[BOOTSTRAP_RESAMPLES * 25 / 1000], stats[BOOTSTRAP_RESAMPLES * 975 / 1000 - 1])
+}
+
 /// One row of a results table.
 #[derive(Debug, Clone)]
 pub struct Row {
     /// Rate of each outcome, in [`Outcome::ALL`] order.
     pub rates: [MeanStd; 4],
+    /// 95 % bootstrap interval of each rate (over all episodes, seeds then maps resampled).
+    pub rate_ci: [(f64, f64); 4],
     /// Steps to success (seeds without a success are left out).
     pub steps_to_success: MeanStd,
     /// Return.
     pub ret: MeanStd,
+    /// 95 % bootstrap interval of the return.
+    pub ret_ci: (f64, f64),
+    /// Episode length in steps, whatever the outcome.
+    pub episode_steps: MeanStd,
     /// Episodes summarised.
     pub episodes: usize,
     /// Seeds summarised.
@@ -118,7 +157,7 @@ pub fn summarize(records: &[EpisodeRecord]) -> Row {
         by_seed.entry(r.seed).or_default().push(r);
     }
     let mut rates: [Vec<f64>; 4] = Default::default();
-    let (mut steps, mut rets) = (Vec::new(), Vec::new());
+    let (mut steps, mut rets, mut lengths) = (Vec::new(), Vec::new(), Vec::new());
     for eps in by_seed.values() {
         let n = eps.len() as f64;
         for (k, o) in Outcome::ALL.iter().enumerate() {
@@ -129,11 +168,19 @@ pub fn summarize(records: &[EpisodeRecord]) -> Row {
             steps.push(ok.iter().sum::<f64>() / ok.len() as f64);
         }
         rets.push(eps.iter().map(|e| e.ret).sum::<f64>() / n);
+        lengths.push(eps.iter().map(|e| f64::from(e.steps)).sum::<f64>() / n);
     }
+    let mut rng = ChaCha8Rng::seed_from_u64(0xB007_57A9);
+    let per_seed = |f: &dyn Fn(&EpisodeRecord) -> f64| by_seed.values().map(|eps| eps.iter().map(|e| f(e)).collect()).collect::<Vec<Vec<f64>>>();
+    let rate_ci = Outcome::ALL.map(|o| bootstrap_ci(&per_seed(&|e| f64::from(u8::from(e.outcome == o))), &mut rng));
+    let ret_ci = bootstrap_ci(&per_seed(&|e| e.ret), &mut rng);
     Row {
         rates: [MeanStd::of(&rates[0]), MeanStd::of(&rates[1]), MeanStd::of(&rates[2]), MeanStd::of(&rates[3])],
+        rate_ci,
         steps_to_success: MeanStd::of(&steps),
         ret: MeanStd::of(&rets),
+        ret_ci,
+        episode_steps: MeanStd::of(&lengths),
         episodes: records.len(),
         seeds: by_seed.len(),
     }
@@ -142,12 +189,19 @@ pub fn summarize(records: &[EpisodeRecord]) -> Row {
 /// Header of the paper's tables; `lead` names the leading columns.
 const COLUMNS: [&str; 6] = ["Success", "Collision", "Battery depletion", "Timeout", "Steps to success", "Return"];
 
+fn interval((lo, hi): (f64, f64), decimals: usize) -> String {
+    if lo.is_nan() { String::new() } else { format!(" [{lo:.decimals$}, {hi:.decimals$}]") }
+}
+
 fn cells(r: &Row) -> Vec<String> {
-    let mut c: Vec<String> = r.rates.iter().map(|m| m.fmt(2)).collect();
+    let mut c: Vec<String> = r.rates.iter().zip(r.rate_ci).map(|(m, ci)| m.fmt(2) + &interval(ci, 2)).collect();
     c.push(r.steps_to_success.fmt(0));
-    c.push(r.ret.fmt(0));
+    c.push(r.ret.fmt(0) + &interval(r.ret_ci, 0));
     c
 }
+
+/// What the cells of [`markdown`] mean (for the text above a table).
+pub const CELL_LEGEND: &str = "Cells: mean ± std over seeds (each seed's rate over its maps first; the paper's ± is over its evaluation runs), then the 95 % bootstrap interval [lo, hi] (seeds resampled, then maps within each).";
 
 /// Markdown table with leading columns `lead` (e.g. `["Method"]` or `["ρ", "V_tar", "Method"]`).
 pub fn markdown(lead: &[&str], rows: &[(Vec<String>, Row)]) -> String {
@@ -173,11 +227,17 @@ pub fn csv(lead: &[&str], rows: &[(Vec<String>, Row)]) -> String {
     for c in ["success", "collision", "battery_depletion", "timeout", "steps_to_success", "return"] {
         s += &format!(",{c}_mean,{c}_std");
     }
+    for c in ["success", "collision", "battery_depletion", "timeout", "return"] {
+        s += &format!(",{c}_ci_lo,{c}_ci_hi");
+    }
     s += ",episodes,seeds\n";
     for (keys, r) in rows {
         s += &keys.iter().map(|k| quote(k)).collect::<Vec<_>>().join(",");
         for m in r.rates.iter().chain([&r.steps_to_success, &r.ret]) {
             s += &format!(",{},{}", m.mean, m.std);
+        }
+        for (lo, hi) in r.rate_ci.iter().chain([&r.ret_ci]) {
+            s += &format!(",{lo},{hi}");
         }
         s += &format!(",{},{}\n", r.episodes, r.seeds);
     }
@@ -225,9 +285,27 @@ mod tests {
         assert!((r.rates[1].mean - 0.25).abs() < 1e-12);
         assert!((r.steps_to_success.mean - 150.0).abs() < 1e-12);
         assert!((r.ret.mean - 15.0).abs() < 1e-12); // seed means 0 and 30
+        assert!((r.episode_steps.mean - 126.25).abs() < 1e-12); // seed means 52.5 and 200
         let md = markdown(&["Method"], &[(vec!["x".into()], r.clone())]);
         let c = csv(&["Task", "Method"], &[(vec!["a, b \"c\"".into(), "x".into()], r)]);
         assert!(c.lines().nth(1).unwrap().starts_with("\"a, b \"\"c\"\"\",x,0.75,"), "{c}");
-        assert!(md.contains("| x | 0.75 ± 0.35 | 0.25 ± 0.35 | 0.00 ± 0.00 | 0.00 ± 0.00 | 150 ± 71 | 15 ± 21 |"), "{md}");
+        assert!(md.contains("| x | 0.75 ± 0.35 ["), "{md}");
+        assert!(md.contains("| 150 ± 71 | 15 ± 21 ["), "{md}");
+    }
+
+    #[test]
+    fn bootstrap_interval_against_the_normal_approximation() {
+        // Second method: 5 seeds × 50 episodes of a rate p = 0.3 with no seed effect; the two-stage
+        // bootstrap's 95 % interval then matches the binomial normal interval for 250 episodes,
+        // p ± 1.96·√(p(1−p)/250) = 0.3 ± 0.057, to within a few thousandths, and holds the mean.
+        let per_seed: Vec<Vec<f64>> = (0..5).map(|s| (0..50).map(|i| f64::from(u8::from((i + 7 * s) % 10 < 3))).collect()).collect();
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let (lo, hi) = bootstrap_ci(&per_seed, &mut rng);
+        let half = 1.96 * (0.3f64 * 0.7 / 250.0).sqrt();
+        assert!(lo < 0.3 && hi > 0.3, "{lo} {hi}");
+        assert!((hi - lo - 2.0 * half).abs() < 0.012, "width {} vs {}", hi - lo, 2.0 * half);
+        // No spread at all: a point interval; nothing: NaN.
+        assert_eq!(bootstrap_ci(&[vec![1.0; 4], vec![1.0; 4]], &mut rng), (1.0, 1.0));
+        assert!(bootstrap_ci(&[], &mut rng).0.is_nan());
     }
 }

@@ -286,10 +286,11 @@ mod tests {
     #[test]
     fn set_replaces_one_parameter_and_names_bad_keys() {
         let p = parse(&shipped()).unwrap();
-        let q = set(&p, "learner.arbitration.explore_outside_avoided", "true").unwrap();
-        assert!(q.learner.arbitration.explore_outside_avoided && !p.learner.arbitration.explore_outside_avoided);
+        let flipped = !p.learner.arbitration.explore_outside_avoided;
+        let q = set(&p, "learner.arbitration.explore_outside_avoided", &flipped.to_string()).unwrap();
+        assert_eq!(q.learner.arbitration.explore_outside_avoided, flipped);
         let mut want = p.clone();
-        want.learner.arbitration.explore_outside_avoided = true;
+        want.learner.arbitration.explore_outside_avoided = flipped;
         assert_eq!(q, want, "nothing else changes");
         assert_eq!(set(&p, "simulator.world.obstacle_spacing_cells", "1").unwrap().simulator.world.obstacle_spacing_cells, 1);
         assert_eq!(set(&p, "/**.lidar.max_range_m", "12.5").unwrap().common.lidar.max_range_m, 12.5);
