@@ -48,5 +48,5 @@ learner:
       avoided_action_full_risk: false  # a_t ∈ A_avoid(s_t) (§III-E flag) → w_risk = 1.5, design (§L4)
     arbitration:
       safe_turn_step_deg: 5.0        # π_safe's search step for a non-avoided yaw change, design (§L2)
-      explore_outside_avoided: false # π_exp kept out of A_avoid, design (§L2)
+      explore_outside_avoided: true  # π_exp kept out of A_avoid, design (§L2); false = the literal reading
       recommend_falls_back_to_safe: true  # π_rec's avoided projection → π_safe, design (§L2)
