@@ -177,7 +177,8 @@ const OUTPUTS: [(&str, Group); 7] = [
 #[derive(Debug, Clone, PartialEq)]
 enum Work {
     Deploy { scenario: Scenario, map: u64 },
-    Train { train: Scenario, eval: Scenario, episodes: u64, eval_after: Vec<u64>, test_maps: u64 },
+    /// `space`: the action space of an advisor-only row (the learners' is fixed by the method).
+    Train { train: Scenario, eval: Scenario, episodes: u64, eval_after: Vec<u64>, test_maps: u64, space: ActionSpace },
 }
 
 #[derive(Debug, Clone)]
@@ -211,7 +212,10 @@ impl Unit {
     fn weight(&self) -> u64 {
         match &self.work {
             Work::Deploy { .. } => 1,
-            Work::Train { episodes, eval_after, test_maps, .. } => episodes + eval_after.len() as u64 * test_maps,
+            // The advisor-only policy trains nothing: only its evaluations run.
+            Work::Train { episodes, eval_after, test_maps, .. } => {
+                (if self.method == Method::AdvisorOnly { 0 } else { *episodes }) + eval_after.len() as u64 * test_maps
+            }
         }
     }
 }
@@ -409,10 +413,15 @@ fn units(preset: &Preset, wanted: &HashSet<Group>, base: &Params) -> Vec<Unit> {
             }
         }
     };
-    let train = |out: &mut Vec<Unit>, group, tr: Scenario, ev: Scenario, episodes: u64, eval_after: Vec<u64>, methods: &[Method]| {
-        for &method in methods {
-            for seed in 0..preset.train_seeds {
-                let work = Work::Train { train: complete(tr, base), eval: complete(ev, base), episodes, eval_after: eval_after.clone(), test_maps: preset.test_maps };
+    // Every learner of a table, then the advisor-only policy beside them (the frozen H-policies
+    // keep its arbitration, design L2): deterministic and flown on the same test maps whatever
+    // the seed, so one seed of it, and nothing to train.
+    let train = |out: &mut Vec<Unit>, group, tr: Scenario, ev: Scenario, episodes: u64, eval_after: Vec<u64>, methods: &[Method], advisor: ActionSpace| {
+        for &method in methods.iter().chain([&AdvisorOnly]) {
+            let seeds = if method == AdvisorOnly { 1 } else { preset.train_seeds };
+            for seed in 0..seeds {
+                let space = method.space(advisor);
+                let work = Work::Train { train: complete(tr, base), eval: complete(ev, base), episodes, eval_after: eval_after.clone(), test_maps: preset.test_maps, space };
                 out.push(Unit { group, method, seed, work });
             }
         }
@@ -420,15 +429,15 @@ fn units(preset: &Preset, wanted: &HashSet<Group>, base: &Params) -> Vec<Unit> {
     use Method::*;
     if wanted.contains(&Group::Generalization) {
         let n = preset.generalization_episodes;
-        train(&mut out, Group::Generalization, multi(0.2, 2), multi(0.3, 3), n, vec![n], &[Dqn, Hdqn, Sac, Hsac]);
-        train(&mut out, Group::Generalization, moving(0.2, 2.0), moving(0.3, 3.0), n, vec![n], &[Sac, Hsac, HsacNoMaer]);
+        train(&mut out, Group::Generalization, multi(0.2, 2), multi(0.3, 3), n, vec![n], &[Dqn, Hdqn, Sac, Hsac], ActionSpace::Continuous);
+        train(&mut out, Group::Generalization, moving(0.2, 2.0), moving(0.3, 3.0), n, vec![n], &[Sac, Hsac, HsacNoMaer], ActionSpace::Continuous);
     }
     let last = preset.limited_budgets.iter().copied().max().unwrap_or(0);
     if wanted.contains(&Group::LimitedMultiGoal) {
-        train(&mut out, Group::LimitedMultiGoal, multi(0.2, 3), multi(0.2, 3), last, preset.limited_budgets.clone(), &[Dqn, Hdqn]);
+        train(&mut out, Group::LimitedMultiGoal, multi(0.2, 3), multi(0.2, 3), last, preset.limited_budgets.clone(), &[Dqn, Hdqn], ActionSpace::Discrete);
     }
     if wanted.contains(&Group::LimitedMovingTarget) {
-        train(&mut out, Group::LimitedMovingTarget, moving(0.2, 2.0), moving(0.2, 2.0), last, preset.limited_budgets.clone(), &[Sac, Hsac]);
+        train(&mut out, Group::LimitedMovingTarget, moving(0.2, 2.0), moving(0.2, 2.0), last, preset.limited_budgets.clone(), &[Sac, Hsac], ActionSpace::Continuous);
     }
     if wanted.contains(&Group::DeployMultiGoal) {
         for rho in [0.1, 0.2, 0.3] {
@@ -546,9 +555,9 @@ fn run_unit(base: &Params, u: &Unit, hash: &str, bar: &ProgressBar, partial: &Pa
             bar.inc(1);
             Ok(Record::Deploy { key, group: u.group, episode })
         }
-        Work::Train { train, eval, episodes, eval_after, test_maps } => {
+        Work::Train { train, eval, episodes, eval_after, test_maps, space } => {
             let (pt, pe) = (train.params(base)?, eval.params(base)?);
-            let space = u.method.space(ActionSpace::Continuous);
+            let space = u.method.space(*space);
             let train_worlds: HashSet<u64> = (0..*episodes).map(|i| episode::world_seed(u.seed, i)).collect();
             if let Some(j) = (0..*test_maps).find(|&j| train_worlds.contains(&test_world(j))) {
                 bail!("test map {j} coincides with a training world of seed {}", u.seed);
@@ -575,6 +584,15 @@ fn run_unit(base: &Params, u: &Unit, hash: &str, bar: &ProgressBar, partial: &Pa
                 bar.inc(p.episodes_done + p.evaluations.len() as u64 * test_maps);
                 (first, curve, updates, evaluations) = (p.episodes_done, p.curve, p.updates, p.evaluations);
             }
+            // The advisor-only row: nothing learns, so no training episodes; the evaluations only.
+            let first = if agent.is_none() {
+                for &after in eval_after {
+                    evaluations.push(evaluate(&mut agent, after)?);
+                }
+                *episodes
+            } else {
+                first
+            };
             for i in first..*episodes {
                 let ws = episode::world_seed(u.seed, i);
                 let e = match agent.as_mut() {
@@ -875,8 +893,8 @@ fn render(out: &Path, preset: &Preset, wanted: &HashSet<Group>) -> Result<()> {
         write_table(out, "table3", "Table III — moving-target delivery, no pretraining, ρ = 0.20, by target speed", &["V_tar", "Method"], &rows, &mut doc)?;
     }
     for (group, name, title, task, methods) in [
-        (Group::LimitedMultiGoal, "table4", "Table IV — multi-goal delivery, test performance after limited pretraining, ρ = 0.20", Task::MultiGoal, vec![Dqn, Hdqn]),
-        (Group::LimitedMovingTarget, "table5", "Table V — moving-target delivery, test performance after limited pretraining, ρ = 0.20, v_tar = 2", Task::MovingTarget, vec![Sac, Hsac]),
+        (Group::LimitedMultiGoal, "table4", "Table IV — multi-goal delivery, test performance after limited pretraining, ρ = 0.20 (advisor-only: discrete actions)", Task::MultiGoal, vec![Dqn, Hdqn, AdvisorOnly]),
+        (Group::LimitedMovingTarget, "table5", "Table V — moving-target delivery, test performance after limited pretraining, ρ = 0.20, v_tar = 2", Task::MovingTarget, vec![Sac, Hsac, AdvisorOnly]),
     ] {
         if !wanted.contains(&group) {
             continue;
@@ -893,14 +911,15 @@ fn render(out: &Path, preset: &Preset, wanted: &HashSet<Group>) -> Result<()> {
         let n = preset.generalization_episodes;
         let mut rows = Vec::new();
         for (task, section, methods) in [
-            (Task::MultiGoal, "multi-goal (train ρ 0.2, K 2 → test ρ 0.3, K 3 + terminal)", vec![Dqn, Hdqn, Sac, Hsac]),
-            (Task::MovingTarget, "moving target (train ρ 0.2, v 2 → test ρ 0.3, v 3)", vec![Sac, Hsac, HsacNoMaer]),
+            (Task::MultiGoal, "multi-goal (train ρ 0.2, K 2 → test ρ 0.3, K 3 + terminal)", vec![Dqn, Hdqn, Sac, Hsac, AdvisorOnly]),
+            (Task::MovingTarget, "moving target (train ρ 0.2, v 2 → test ρ 0.3, v 3)", vec![Sac, Hsac, HsacNoMaer, AdvisorOnly]),
         ] {
             rows.extend(eval_rows(&t, task, n, &methods).into_iter().map(|(m, row)| (vec![section.to_string(), m.label().to_string()], row)));
         }
         write_table(out, "table6", &format!("Table VI — test performance after {n} training episodes, shifted test environment"), &["Task", "Method"], &rows, &mut doc)?;
         let curves: Vec<plots::Curve> = t
             .iter()
+            .filter(|x| !x.curve.is_empty())
             .map(|x| plots::Curve { task: x.train.task, method: x.method, success: x.curve.iter().map(|e| e.outcome == Outcome::Success).collect() })
             .collect();
         if !curves.is_empty() {
