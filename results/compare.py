@@ -1,11 +1,14 @@
-"""Writes the tables of results/README.md — ours beside the paper's — from the quick preset's
-CSV files, between the markers <!-- compare:begin --> and <!-- compare:end -->. The paper's
-numbers (Tables II–VI of ../shared/paper.md) are below, typed in once.
+"""Writes the tables of results/README.md — ours beside the paper's — between the markers
+<!-- compare:begin --> and <!-- compare:end -->: Tables II–III and Fig. 1 (no pretraining) from
+`--deploy` (default results/study/default: the paper's counts), Tables IV–VI from `--train`
+(default results/quick). The paper's numbers (Tables II–VI of ../shared/paper.md) are below,
+typed in once. Our cells: mean ± std over seeds, then the 95 % bootstrap interval where the CSV
+has one.
 
-usage: python3 results/compare.py [results/quick] [results/README.md]
+usage: python3 results/compare.py [--deploy DIR] [--train DIR] [--readme results/README.md]
 """
+import argparse
 import csv
-import sys
 from pathlib import Path
 
 # (row key..., method) -> (success, collision) as printed in the paper.
@@ -34,26 +37,39 @@ def rows(d, name):
 
 
 def pm(r, k):
-    return f"{float(r[k + '_mean']):.2f} ± {float(r[k + '_std']):.2f}"
+    s = f"{float(r[k + '_mean']):.2f} ± {float(r[k + '_std']):.2f}"
+    if r.get(k + "_ci_lo") not in (None, "", "NaN"):
+        s += f" [{float(r[k + '_ci_lo']):.2f}, {float(r[k + '_ci_hi']):.2f}]"
+    return s
+
+
+def paper(table, key):
+    v = PAPER[table].get(key)
+    return (f"{v[0]:.2f}", f"{v[1]:.2f}") if v else ("–", "–")
 
 
 def main():
-    d = sys.argv[1] if len(sys.argv) > 1 else "results/quick"
-    readme = Path(sys.argv[2] if len(sys.argv) > 2 else "results/README.md")
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--deploy", default="results/study/default")
+    ap.add_argument("--train", default="results/quick")
+    ap.add_argument("--readme", default="results/README.md")
+    args = ap.parse_args()
+    d, t = args.deploy, args.train
+    readme = Path(args.readme)
     out = []
     w = out.append
     w("### Table II — moving target, no pretraining, ρ = 0.2, v_tar = 2\n")
     w("| Method | Success | paper | Collision | paper |")
     w("|---|---|---|---|---|")
     for r in rows(d, "table2"):
-        ps, pc = PAPER["table2"][(r["Method"],)]
-        w(f"| {r['Method']} | {pm(r, 'success')} | {ps:.2f} | {pm(r, 'collision')} | {pc:.2f} |")
+        ps, pc = paper("table2", (r["Method"],))
+        w(f"| {r['Method']} | {pm(r, 'success')} | {ps} | {pm(r, 'collision')} | {pc} |")
     w("\n### Table III — moving target, no pretraining, ρ = 0.2, by v_tar\n")
     w("| V_tar | Method | Success | paper | Collision | paper |")
     w("|---|---|---|---|---|---|")
     for r in rows(d, "table3"):
-        ps, pc = PAPER["table3"][(r["V_tar"], r["Method"])]
-        w(f"| {r['V_tar']} | {r['Method']} | {pm(r, 'success')} | {ps:.2f} | {pm(r, 'collision')} | {pc:.2f} |")
+        ps, pc = paper("table3", (r["V_tar"], r["Method"]))
+        w(f"| {r['V_tar']} | {r['Method']} | {pm(r, 'success')} | {ps} | {pm(r, 'collision')} | {pc} |")
     w("\n### Fig. 1 — multi-goal, no pretraining (the paper plots it without numbers)\n")
     w("| ρ | Method | Success | Collision | Battery | Timeout |")
     w("|---|---|---|---|---|---|")
@@ -63,18 +79,18 @@ def main():
         w(f"\n### {title}\n")
         w("| Episodes (ours / paper) | Method | Success | paper | Collision | paper |")
         w("|---|---|---|---|---|---|")
-        budgets = sorted({int(r["Training episodes"]) for r in rows(d, name)})
-        for r in rows(d, name):
+        budgets = sorted({int(r["Training episodes"]) for r in rows(t, name)})
+        for r in rows(t, name):
             rank = str(budgets.index(int(r["Training episodes"])) + 1)
-            ps, pc = PAPER[name][(rank, r["Method"])]
-            w(f"| {r['Training episodes']} / {PAPER_BUDGET[rank]} | {r['Method']} | {pm(r, 'success')} | {ps:.2f} | {pm(r, 'collision')} | {pc:.2f} |")
+            ps, pc = paper(name, (rank, r["Method"]))
+            w(f"| {r['Training episodes']} / {PAPER_BUDGET[rank]} | {r['Method']} | {pm(r, 'success')} | {ps} | {pm(r, 'collision')} | {pc} |")
     w("\n### Table VI — after training (ours 60 episodes, paper 5000), shifted test (ρ 0.3; K 3 + terminal / v_tar 3)\n")
     w("| Task | Method | Success | paper | Collision | paper | Timeout |")
     w("|---|---|---|---|---|---|---|")
-    for r in rows(d, "table6"):
+    for r in rows(t, "table6"):
         task = "multi-goal" if r["Task"].startswith("multi-goal") else "moving target"
-        ps, pc = PAPER["table6"][(task, r["Method"])]
-        w(f"| {task} | {r['Method']} | {pm(r, 'success')} | {ps:.2f} | {pm(r, 'collision')} | {pc:.2f} | {pm(r, 'timeout')} |")
+        ps, pc = paper("table6", (task, r["Method"]))
+        w(f"| {task} | {r['Method']} | {pm(r, 'success')} | {ps} | {pm(r, 'collision')} | {pc} | {pm(r, 'timeout')} |")
     block = "\n".join(out) + "\n"
     text = readme.read_text()
     begin, end = "<!-- compare:begin -->\n", "<!-- compare:end -->"
