@@ -4,7 +4,7 @@
 //! shardable across machines, and rendered into Tables II–VI and Figs. 1–2.
 
 use crate::episode::{self, Method, Policy};
-use crate::run::{git_commit, params_hash, read_lines, repair_tail};
+use crate::run::{git_commit, params_hash, read_numbered_lines, repair_tail};
 use crate::summary::{self, EpisodeRecord, Row};
 use crate::{plots, ParamsArgs};
 use anyhow::{bail, Context, Result};
@@ -14,7 +14,7 @@ use rayon::prelude::*;
 use sarcoach_config::Params;
 use sarcoach_core::ActionSpace;
 use sarcoach_sim::{Outcome, Task};
-use std::collections::{BTreeMap, HashSet};
+use std::collections::{BTreeMap, HashMap, HashSet};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -631,8 +631,38 @@ fn run_unit(base: &Params, u: &Unit, hash: &str, bar: &ProgressBar, partial: &Pa
     }
 }
 
+/// The records of `path`, one per unit: a line repeating an earlier record of its unit exactly
+/// (shards concatenated twice, say) is dropped with a note; a second, different record of a unit,
+/// or records made with different parameters, are errors that name both lines.
 fn read_records(path: &Path) -> Result<Vec<Record>> {
-    read_lines(path, "a run record")
+    let mut first: HashMap<String, (usize, usize)> = HashMap::new();
+    let mut out: Vec<Record> = Vec::new();
+    let mut hash: Option<(usize, String)> = None;
+    let mut repeated = 0;
+    for (n, r) in read_numbered_lines::<Record>(path, "a run record")? {
+        match &hash {
+            Some((m, h)) if h != r.params_hash() => bail!(
+                "{}: line {n} (`{}`) was made with params {}, line {m} with {h}: one runs.jsonl holds one parameter set; split them",
+                path.display(),
+                r.key(),
+                r.params_hash()
+            ),
+            Some(_) => {}
+            None => hash = Some((n, r.params_hash().to_string())),
+        }
+        match first.get(r.key()) {
+            Some(&(_, i)) if out[i] == r => repeated += 1,
+            Some(&(m, _)) => bail!("{}: lines {m} and {n} hold different records of unit `{}`; keep one", path.display(), r.key()),
+            None => {
+                first.insert(r.key().to_string(), (n, out.len()));
+                out.push(r);
+            }
+        }
+    }
+    if repeated > 0 {
+        eprintln!("note: {}: {repeated} line(s) repeat an earlier record exactly and are counted once", path.display());
+    }
+    Ok(out)
 }
 
 fn base_params(source: &ParamsArgs, preset: &Preset) -> Result<Params> {
@@ -772,9 +802,11 @@ pub fn merge(a: &MergeArgs) -> Result<()> {
     let preset = Preset::of(a.preset);
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let target = a.out.join("runs.jsonl");
-    let mut seen: HashSet<String> = read_records(&target)?.iter().map(|r| r.key().to_string()).collect();
-    let mut added = 0;
-    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(&target).with_context(|| format!("opening {}", target.display()))?;
+    let existing = read_records(&target)?;
+    let mut seen: HashSet<String> = existing.iter().map(|r| r.key().to_string()).collect();
+    let mut hash: Option<(String, String)> = existing.first().map(|r| (r.params_hash().to_string(), target.display().to_string()));
+    // Every input is checked before anything is written.
+    let mut lines: Vec<String> = Vec::new();
     for input in &a.inputs {
         let path = if input.is_dir() { input.join("runs.jsonl") } else { input.clone() };
         if path == target {
@@ -784,14 +816,27 @@ pub fn merge(a: &MergeArgs) -> Result<()> {
         let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
         for (n, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
             let r: Record = serde_json::from_str(line).with_context(|| format!("{}:{}: not a run record", path.display(), n + 1))?;
+            match &hash {
+                Some((h, from)) if h != r.params_hash() => bail!(
+                    "{}:{}: made with params {}, but {from} holds params {h}: shards of one sweep share their parameters; nothing was merged",
+                    path.display(),
+                    n + 1,
+                    r.params_hash()
+                ),
+                Some(_) => {}
+                None => hash = Some((r.params_hash().to_string(), format!("{}:{}", path.display(), n + 1))),
+            }
             if seen.insert(r.key().to_string()) {
-                f.write_all(line.as_bytes())?;
-                f.write_all(b"\n")?;
-                added += 1;
+                lines.push(line.to_string());
             }
         }
     }
-    eprintln!("merged {added} new records into {}", target.display());
+    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(&target).with_context(|| format!("opening {}", target.display()))?;
+    for line in &lines {
+        f.write_all(line.as_bytes())?;
+        f.write_all(b"\n")?;
+    }
+    eprintln!("merged {} new records into {}", lines.len(), target.display());
     let provenance = serde_json::json!({
         "command": std::env::args().collect::<Vec<_>>(),
         "git_commit": git_commit(),
@@ -1018,5 +1063,39 @@ mod tests {
             assert_eq!(u3, u1);
             assert_eq!(e3.last(), e1.last(), "{method:?}");
         }
+    }
+    #[test]
+    fn duplicate_records_count_once_and_conflicts_are_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("runs.jsonl");
+        let ep = |steps: u32, hash: &str| {
+            let mut e = EpisodeRecord {
+                task: "moving-target".into(), method: "sac".into(), action_space: "continuous".into(), density: 0.2, num_goals: 3,
+                target_speed_mps: 2.0, seed: 0, map: 0, world_seed: 1, outcome: Outcome::Collision, steps, ret: -200.0,
+                terms: Default::default(), params_hash: hash.into(), updates: 0, actions: Default::default(),
+            };
+            e.steps = steps;
+            e
+        };
+        let line = |key: &str, steps: u32, hash: &str| serde_json::to_string(&Record::Deploy { key: key.into(), group: Group::DeployMovingTarget, episode: ep(steps, hash) }).unwrap() + "\n";
+        // The same record three times and another unit: two records.
+        std::fs::write(&path, line("a", 5, "h") + &line("b", 7, "h") + &line("a", 5, "h") + &line("a", 5, "h")).unwrap();
+        assert_eq!(read_records(&path).unwrap().len(), 2);
+        // Two different records of one unit: refused, both lines named.
+        std::fs::write(&path, line("a", 5, "h") + &line("b", 7, "h") + &line("a", 6, "h")).unwrap();
+        let e = read_records(&path).unwrap_err().to_string();
+        assert!(e.contains("lines 1 and 3") && e.contains("`a`"), "{e}");
+        // Two parameter sets in one file: refused.
+        std::fs::write(&path, line("a", 5, "h") + &line("b", 7, "other")).unwrap();
+        let e = read_records(&path).unwrap_err().to_string();
+        assert!(e.contains("line 2") && e.contains("other"), "{e}");
+        // merge refuses shards with different parameters, naming the file and line.
+        let (s1, s2) = (dir.path().join("s1.jsonl"), dir.path().join("s2.jsonl"));
+        std::fs::write(&s1, line("a", 5, "h")).unwrap();
+        std::fs::write(&s2, line("b", 5, "goal-reward-5000")).unwrap();
+        let out = dir.path().join("merged");
+        let e = merge(&MergeArgs { preset: PresetName::Smoke, out: out.clone(), inputs: vec![s1.clone(), s2.clone()] }).unwrap_err().to_string();
+        assert!(e.contains("s2.jsonl:1") && e.contains("goal-reward-5000"), "{e}");
+        assert!(!out.join("runs.jsonl").exists() || std::fs::read_to_string(out.join("runs.jsonl")).unwrap().is_empty(), "nothing merged");
     }
 }

@@ -71,6 +71,11 @@ pub fn git_commit() -> String {
 /// Reads the JSON lines already in `path` (empty if it does not exist); `what` names a line in
 /// errors.
 pub fn read_lines<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Result<Vec<T>> {
+    Ok(read_numbered_lines(path, what)?.into_iter().map(|(_, r)| r).collect())
+}
+
+/// [`read_lines`] with each record's line number (from 1).
+pub fn read_numbered_lines<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Result<Vec<(usize, T)>> {
     let f = match std::fs::File::open(path) {
         Ok(f) => f,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
@@ -83,7 +88,7 @@ pub fn read_lines<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Re
             continue;
         }
         match serde_json::from_str(&line) {
-            Ok(r) => out.push(r),
+            Ok(r) => out.push((n + 1, r)),
             Err(e) => bail!("{}:{}: not {what}: {e}", path.display(), n + 1),
         }
     }
