@@ -187,7 +187,7 @@ pub fn summarize(records: &[EpisodeRecord]) -> Row {
 }
 
 /// Header of the paper's tables; `lead` names the leading columns.
-const COLUMNS: [&str; 6] = ["Success", "Collision", "Battery depletion", "Timeout", "Steps to success", "Return"];
+const COLUMNS: [&str; 7] = ["Success", "Collision", "Battery depletion", "Timeout", "Steps to success", "Return", "Episodes (seeds)"];
 
 fn interval((lo, hi): (f64, f64), decimals: usize) -> String {
     if lo.is_nan() { String::new() } else { format!(" [{lo:.decimals$}, {hi:.decimals$}]") }
@@ -197,6 +197,7 @@ fn cells(r: &Row) -> Vec<String> {
     let mut c: Vec<String> = r.rates.iter().zip(r.rate_ci).map(|(m, ci)| m.fmt(2) + &interval(ci, 2)).collect();
     c.push(r.steps_to_success.fmt(0));
     c.push(r.ret.fmt(0) + &interval(r.ret_ci, 0));
+    c.push(format!("{} ({})", r.episodes, r.seeds));
     c
 }
 
@@ -291,6 +292,7 @@ mod tests {
         assert!(c.lines().nth(1).unwrap().starts_with("\"a, b \"\"c\"\"\",x,0.75,"), "{c}");
         assert!(md.contains("| x | 0.75 ± 0.35 ["), "{md}");
         assert!(md.contains("| 150 ± 71 | 15 ± 21 ["), "{md}");
+        assert!(md.ends_with("| 4 (2) |\n"), "{md}");
     }
 
     #[test]
