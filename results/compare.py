@@ -58,25 +58,25 @@ def main():
     readme = Path(args.readme)
     out = []
     w = out.append
-    w("### Table II — moving target, no pretraining, ρ = 0.2, v_tar = 2\n")
+    w(f"### Table II — moving target, no pretraining, ρ = 0.2, v_tar = 2 (ours: `{d}`)\n")
     w("| Method | Success | paper | Collision | paper |")
     w("|---|---|---|---|---|")
     for r in rows(d, "table2"):
         ps, pc = paper("table2", (r["Method"],))
         w(f"| {r['Method']} | {pm(r, 'success')} | {ps} | {pm(r, 'collision')} | {pc} |")
-    w("\n### Table III — moving target, no pretraining, ρ = 0.2, by v_tar\n")
+    w(f"\n### Table III — moving target, no pretraining, ρ = 0.2, by v_tar (ours: `{d}`)\n")
     w("| V_tar | Method | Success | paper | Collision | paper |")
     w("|---|---|---|---|---|---|")
     for r in rows(d, "table3"):
         ps, pc = paper("table3", (r["V_tar"], r["Method"]))
         w(f"| {r['V_tar']} | {r['Method']} | {pm(r, 'success')} | {ps} | {pm(r, 'collision')} | {pc} |")
-    w("\n### Fig. 1 — multi-goal, no pretraining (the paper plots it without numbers)\n")
+    w(f"\n### Fig. 1 — multi-goal, no pretraining (the paper plots it without numbers; ours: `{d}`)\n")
     w("| ρ | Method | Success | Collision | Battery | Timeout |")
     w("|---|---|---|---|---|---|")
     for r in rows(d, "fig1"):
         w(f"| {r['ρ']} | {r['Method']} | {pm(r, 'success')} | {pm(r, 'collision')} | {pm(r, 'battery_depletion')} | {pm(r, 'timeout')} |")
     for name, title in (("table4", "Table IV — multi-goal, limited pretraining, ρ = 0.2"), ("table5", "Table V — moving target, limited pretraining, ρ = 0.2, v_tar = 2")):
-        w(f"\n### {title}\n")
+        w(f"\n### {title} (ours: `{t}`)\n")
         w("| Episodes (ours / paper) | Method | Success | paper | Collision | paper |")
         w("|---|---|---|---|---|---|")
         budgets = sorted({int(r["Training episodes"]) for r in rows(t, name)})
@@ -84,7 +84,7 @@ def main():
             rank = str(budgets.index(int(r["Training episodes"])) + 1)
             ps, pc = paper(name, (rank, r["Method"]))
             w(f"| {r['Training episodes']} / {PAPER_BUDGET[rank]} | {r['Method']} | {pm(r, 'success')} | {ps} | {pm(r, 'collision')} | {pc} |")
-    w("\n### Table VI — after training (ours 60 episodes, paper 5000), shifted test (ρ 0.3; K 3 + terminal / v_tar 3)\n")
+    w(f"\n### Table VI — after training (ours 60 episodes, paper 5000), shifted test (ρ 0.3; K 3 + terminal / v_tar 3; ours: `{t}`)\n")
     w("| Task | Method | Success | paper | Collision | paper | Timeout |")
     w("|---|---|---|---|---|---|---|")
     for r in rows(t, "table6"):

@@ -45,10 +45,13 @@ impl ActionMask {
     pub fn contains(self, id: usize) -> bool {
         id < 64 && self.0 >> id & 1 == 1
     }
-    /// Adds action `id` (< 64) to the set.
+    /// Adds action `id` to the set (ids from 64 on cannot be held and are ignored; the params
+    /// allow at most 4 × 16 = 64 discrete actions).
     #[inline]
     pub fn insert(&mut self, id: usize) {
-        self.0 |= 1 << id;
+        if id < 64 {
+            self.0 |= 1 << id;
+        }
     }
     /// Ids in the set, ascending.
     pub fn ids(self) -> impl Iterator<Item = usize> {
@@ -222,7 +225,9 @@ impl Advisor {
             GoalRef::Delivery(k) => goals[k],
             GoalRef::Terminal => terminal,
         };
-        let unvisited = |g: GoalRef| matches!(g, GoalRef::Delivery(k) if !visited[k]);
+        // `get`: a switched-to goal from an earlier state that this task no longer has (a
+        // malformed mission message with fewer goals) counts as gone, not as a panic.
+        let unvisited = |g: GoalRef| matches!(g, GoalRef::Delivery(k) if visited.get(k) == Some(&false) && k < goals.len());
         let st = &mut self.stuck;
         // An expired cooldown, or a switched-to goal that got visited, reverts to eq. (5) with a
         // fresh history (§A1): the distances collected during the switch say nothing about
@@ -742,6 +747,17 @@ mod tests {
         let adv = a.advise(&at_b, &task);
         assert!(adv.goal_switched);
         assert_eq!(adv.active_goal_ref, Some(GoalRef::Delivery(0)));
+        // A task that suddenly has fewer goals (a malformed mission message) while the switch is
+        // on: the switched-to goal is gone, eq. (5) again, no panic.
+        let mut a = advisor();
+        for _ in 0..11 {
+            a.advise(&at_a, &task);
+        }
+        let one = [Point2::new(60.0, 50.0)];
+        let shrunk = TaskView::MultiGoal { goals: &one, visited: &[false], terminal: Point2::new(10.0, 10.0) };
+        let adv = a.advise(&at_a, &shrunk);
+        assert_eq!(adv.active_goal_ref, Some(GoalRef::Delivery(0)));
+        assert!(!adv.goal_switched);
     }
 
     #[test]

@@ -55,8 +55,11 @@ impl UavParams {
 
     /// Checks the constraints on these values.
     pub fn validate(&self) -> Result<(), ParamError> {
+        // Bounds a multirotor can mean (and that keep every per-step quantity finite).
         ensure_positive(self.v_max_mps, "uav.v_max_mps > 0")?;
+        ensure(self.v_max_mps <= 100.0, "uav.v_max_mps <= 100", || format!("got {}", self.v_max_mps))?;
         ensure_positive(self.time_step_s, "uav.time_step_s > 0")?;
+        ensure(self.time_step_s <= 10.0, "uav.time_step_s <= 10", || format!("got {}", self.time_step_s))?;
         ensure(
             self.yaw_change_max_deg.is_finite() && self.yaw_change_max_deg > 0.0 && self.yaw_change_max_deg <= 180.0,
             "0 < uav.yaw_change_max_deg <= 180",
@@ -70,6 +73,10 @@ impl UavParams {
             || format!("got {}", self.body_radius_m),
         )?;
         ensure(self.discrete_speed_levels >= 2, "uav.discrete_speed_levels >= 2", || {
+            format!("got {}", self.discrete_speed_levels)
+        })?;
+        // 4 directions × the levels are the discrete action ids, kept in a 64-bit set.
+        ensure(self.discrete_speed_levels <= 16, "uav.discrete_speed_levels <= 16 (4 × 16 = 64 action ids)", || {
             format!("got {}", self.discrete_speed_levels)
         })
     }
@@ -89,7 +96,9 @@ impl LidarParams {
     /// Checks the constraints on these values.
     pub fn validate(&self) -> Result<(), ParamError> {
         ensure(self.num_rays >= 4, "lidar.num_rays >= 4", || format!("got {}", self.num_rays))?;
-        ensure_positive(self.max_range_m, "lidar.max_range_m > 0")
+        ensure(self.num_rays <= 4096, "lidar.num_rays <= 4096", || format!("got {}", self.num_rays))?;
+        ensure_positive(self.max_range_m, "lidar.max_range_m > 0")?;
+        ensure(self.max_range_m <= 1000.0, "lidar.max_range_m <= 1000", || format!("got {}", self.max_range_m))
     }
 }
 
@@ -133,7 +142,8 @@ impl MissionParams {
             "mission.near_goal_speed_mps >= 0",
             || format!("got {}", self.near_goal_speed_mps),
         )?;
-        ensure(self.max_steps >= 1, "mission.max_steps >= 1", || format!("got {}", self.max_steps))
+        ensure(self.max_steps >= 1, "mission.max_steps >= 1", || format!("got {}", self.max_steps))?;
+        ensure(self.max_steps <= 10_000_000, "mission.max_steps <= 10000000", || format!("got {}", self.max_steps))
     }
 }
 

@@ -57,6 +57,7 @@ pub trait GraphSettings: for<'de> Deserialize<'de> {
             bail!("graph.history_depth = 0: must be at least 1");
         }
         positive("network_wait_s", s.network_wait_s, true)?;
+        within("network_wait_s", s.network_wait_s, 0.0, 3600.0, "s")?;
         self.check_own()
     }
 }
@@ -65,6 +66,15 @@ pub trait GraphSettings: for<'de> Deserialize<'de> {
 fn positive(key: &str, v: f64, zero_ok: bool) -> Result<()> {
     if !v.is_finite() || v < 0.0 || (v == 0.0 && !zero_ok) {
         bail!("graph.{key} = {v}: must be a finite number {}", if zero_ok { ">= 0" } else { "> 0" });
+    }
+    Ok(())
+}
+
+/// `graph.{key}` must lie in `[lo, hi]` (what the node can represent and a vehicle can mean).
+fn within(key: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<()> {
+    if !(lo..=hi).contains(&v) {
+        let shown = if v != 0.0 && !(1e-4..1e9).contains(&v.abs()) { format!("{v:e}") } else { v.to_string() };
+        bail!("graph.{key} = {shown}: must be between {lo} and {hi} {unit}");
     }
     Ok(())
 }
@@ -92,9 +102,14 @@ impl GraphSettings for SimulatorGraph {
     }
     fn check_own(&self) -> Result<()> {
         positive("rate_hz", self.rate_hz, false)?;
+        within("rate_hz", self.rate_hz, 0.1, 10_000.0, "Hz")?;
         positive("watchdog_ms", self.watchdog_ms as f64, false)?;
+        // A watchdog longer than a minute is no watchdog.
+        within("watchdog_ms", self.watchdog_ms as f64, 1.0, 60_000.0, "ms")?;
         positive("resend_ms", self.resend_ms as f64, false)?;
-        positive("startup_timeout_s", self.startup_timeout_s, false)
+        within("resend_ms", self.resend_ms as f64, 1.0, 60_000.0, "ms")?;
+        positive("startup_timeout_s", self.startup_timeout_s, false)?;
+        within("startup_timeout_s", self.startup_timeout_s, 0.0, 86_400.0, "s")
     }
 }
 
@@ -329,6 +344,15 @@ mod tests {
             ("graph.startup_timeout_s:=.nan", "graph.startup_timeout_s = NaN"),
             ("graph.history_depth:=0", "graph.history_depth = 0"),
             ("graph.network_wait_s:=-1.0", "graph.network_wait_s = -1"),
+            // Values that used to panic (Duration conversion, a zero period) or silently disable
+            // the watchdog are refused with their key.
+            ("graph.network_wait_s:=1e308", "graph.network_wait_s = 1e308"),
+            ("graph.rate_hz:=1e308", "graph.rate_hz = 1e308"),
+            ("graph.rate_hz:=1e-300", "graph.rate_hz = 1e-300"),
+            ("graph.watchdog_ms:=18446744073709551615", "graph.watchdog_ms = 1.8446744073709552e19"),
+            ("lidar.num_rays:=100000000", "lidar.num_rays <= 4096"),
+            ("uav.discrete_speed_levels:=17", "uav.discrete_speed_levels <= 16"),
+            ("scenario.target_speed_mps:=1e308", "scenario.target_speed_mps <= 100"),
         ] {
             let msg = format!("{:#}", load::<SimulatorGraph>("simulator", &shipped(), &ros(&format!("--ros-args -p {arg}"))).unwrap_err());
             assert!(msg.contains(key), "{arg}: {msg}");

@@ -134,6 +134,7 @@ impl SimParams {
         ensure(s.num_goals >= 1, "scenario.num_goals >= 1 (K >= 1)", || format!("got {}", s.num_goals))?;
         ensure(s.num_goals <= 64, "scenario.num_goals <= 64", || format!("got {}", s.num_goals))?;
         ensure_non_negative(s.target_speed_mps, "scenario.target_speed_mps >= 0")?;
+        ensure(s.target_speed_mps <= 100.0, "scenario.target_speed_mps <= 100", || format!("got {}", s.target_speed_mps))?;
         let b = &self.battery;
         ensure_positive(b.capacity, "battery.capacity > 0")?;
         ensure(

@@ -1,0 +1,131 @@
+#!/usr/bin/env python3
+"""Per-claim verdicts for the paper's no-pretraining claims (Tables II-III, Fig. 1), from the
+study's default variant at the paper's counts (results/study/default/runs.jsonl), written into
+results/README.md between <!-- verdicts:begin --> and <!-- verdicts:end -->.
+
+Each claim is a difference between two cells that flew the same worlds (same seed and map:
+world_seed(seed, map) does not depend on the method, and a v_tar changes only the target's speed),
+so the test is a paired bootstrap of the mean difference (2000 resamples of the (seed, map) pairs,
+95 % percentile interval; fixed seed). The paper's difference is its table's value (or, for Fig. 1,
+its stated direction). Verdict:
+  holds        — the interval excludes 0 on the paper's side;
+  fails        — the interval excludes 0 on the other side, or excludes the paper's difference
+                 while containing 0 (no effect of the paper's size);
+  cannot tell  — the interval contains both 0 and the paper's difference.
+
+    python3 results/verdicts.py [--runs results/study/default/runs.jsonl] [--readme results/README.md]
+"""
+import argparse
+import json
+import random
+from collections import defaultdict
+from pathlib import Path
+
+RESAMPLES = 2000
+OUTCOME = {"success": "success", "collision": "collision", "battery": "battery_depleted", "timeout": "timeout"}
+
+
+def metric(e, m):
+    if m == "return":
+        return e["return"]
+    if m == "stopped":  # failures that are not collisions: battery depletion or timeout
+        return float(e["outcome"] in ("battery_depleted", "timeout"))
+    return float(e["outcome"] == OUTCOME[m])
+
+
+def cell_key(e):
+    return (e["task"], e["density"], e["target_speed_mps"] if e["task"] == "moving-target" else None, e["method"])
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--runs", default="results/study/default/runs.jsonl")
+    ap.add_argument("--readme", default="results/README.md")
+    a = ap.parse_args()
+    cells = defaultdict(dict)
+    for line in open(a.runs):
+        if line.strip():
+            r = json.loads(line)
+            if r.get("kind") == "deploy":
+                e = r["episode"]
+                cells[cell_key(e)][(e["seed"], e["map"])] = e
+    rng = random.Random(20261216)
+
+    def test(x, y, m, paper_diff, sign):
+        """x − y for metric m; sign = +1 when the paper has x above y."""
+        cx, cy = cells.get(x), cells.get(y)
+        if not cx or not cy:
+            return None
+        pairs = sorted(set(cx) & set(cy))
+        if not pairs:
+            return None
+        d = [metric(cx[p], m) - metric(cy[p], m) for p in pairs]
+        n = len(d)
+        stats = sorted(sum(rng.choices(d, k=n)) / n for _ in range(RESAMPLES))
+        lo, hi = stats[int(0.025 * RESAMPLES)], stats[int(0.975 * RESAMPLES) - 1]
+        mean = sum(d) / n
+        lo_s, hi_s = (lo, hi) if sign > 0 else (-hi, -lo)  # in the paper's direction
+        pd = abs(paper_diff) if paper_diff is not None else None
+        if lo_s > 0:
+            v = "holds"
+        elif hi_s < 0:
+            v = "fails (reversed)"
+        elif pd is not None and hi_s < pd:
+            v = "fails (no effect of the paper's size)"
+        else:
+            v = "cannot tell"
+        return mean, lo, hi, n, v
+
+    mt = lambda v, m: ("moving-target", 0.2, v, m)
+    mg = lambda rho, m: ("multi-goal", rho, None, m)
+    claims = []
+    # Table II (ρ 0.2, v_tar 2): success, collision.
+    claims += [
+        ("Table II", "HSAC succeeds more than SAC", mt(2.0, "hsac"), mt(2.0, "sac"), "success", 0.29 - 0.15, +1),
+        ("Table II", "HSAC collides less than SAC", mt(2.0, "hsac"), mt(2.0, "sac"), "collision", 0.49 - 0.69, -1),
+        ("Table II", "HSAC succeeds more than the advisor alone", mt(2.0, "hsac"), mt(2.0, "advisor-only"), "success", 0.29 - 0.20, +1),
+        ("Table II", "HSAC collides less than the advisor alone", mt(2.0, "hsac"), mt(2.0, "advisor-only"), "collision", 0.49 - 0.56, -1),
+        ("Table II", "HSAC has a higher return than SAC", mt(2.0, "hsac"), mt(2.0, "sac"), "return", -35 - -120, +1),
+        ("Table II", "MA-ER: HSAC succeeds more than HSAC (No MA-ER)", mt(2.0, "hsac"), mt(2.0, "hsac-no-maer"), "success", 0.29 - 0.24, +1),
+        ("Table II", "MA-ER: HSAC collides less than HSAC (No MA-ER)", mt(2.0, "hsac"), mt(2.0, "hsac-no-maer"), "collision", 0.49 - 0.55, -1),
+    ]
+    paper3 = {1.0: ((0.24, 0.56), (0.42, 0.36)), 2.0: ((0.15, 0.69), (0.30, 0.48)), 3.0: ((0.06, 0.82), (0.15, 0.63))}
+    for v, ((ss, sc), (hs, hc)) in paper3.items():
+        claims += [
+            ("Table III", f"v_tar {v:g}: HSAC succeeds more than SAC", mt(v, "hsac"), mt(v, "sac"), "success", hs - ss, +1),
+            ("Table III", f"v_tar {v:g}: HSAC collides less than SAC", mt(v, "hsac"), mt(v, "sac"), "collision", hc - sc, -1),
+        ]
+    claims += [
+        ("Table III", "HSAC's success falls with target speed (v_tar 1 above 3)", mt(1.0, "hsac"), mt(3.0, "hsac"), "success", 0.42 - 0.15, +1),
+        ("Table III", "SAC's success falls with target speed (v_tar 1 above 3)", mt(1.0, "sac"), mt(3.0, "sac"), "success", 0.24 - 0.06, +1),
+    ]
+    for rho in (0.1, 0.2, 0.3):
+        for h, b in (("hdqn", "dqn"), ("hsac", "sac")):
+            H, B = h.upper(), b.upper()
+            claims += [
+                ("Fig. 1", f"ρ {rho}: {H} collides less than {B}", mg(rho, h), mg(rho, b), "collision", None, -1),
+                ("Fig. 1", f"ρ {rho}: {H} has a higher return than {B}", mg(rho, h), mg(rho, b), "return", None, +1),
+                ("Fig. 1", f"ρ {rho}: {H}'s failures shift to battery/timeout", mg(rho, h), mg(rho, b), "stopped", None, +1),
+            ]
+    out = ["| claim | source | difference (ours) [95 % CI] | paper | pairs | verdict |", "|---|---|---|---|---|---|"]
+    for src, text, x, y, m, pd, sign in claims:
+        r = test(x, y, m, pd, sign)
+        paper = "direction only" if pd is None else (f"{pd:+.0f}" if m == "return" else f"{pd:+.2f}")
+        if r is None:
+            out.append(f"| {text} | {src} | (not run yet) | {paper} | 0 | – |")
+            continue
+        mean, lo, hi, n, v = r
+        f = (lambda z: f"{z:+.0f}") if m == "return" else (lambda z: f"{z:+.2f}")
+        out.append(f"| {text} | {src} | {m}: {f(mean)} [{f(lo)}, {f(hi)}] | {paper} | {n} | **{v}** |")
+    block = "\n".join(out) + "\n"
+    readme = Path(a.readme)
+    text = readme.read_text()
+    begin, end = "<!-- verdicts:begin -->\n", "<!-- verdicts:end -->"
+    if begin in text and end in text:
+        i, j = text.index(begin) + len(begin), text.index(end)
+        readme.write_text(text[:i] + "\n" + block + "\n" + text[j:])
+    print(block)
+
+
+if __name__ == "__main__":
+    main()
