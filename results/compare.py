@@ -43,6 +43,10 @@ def pm(r, k):
     return s
 
 
+def n(r):
+    return f"{r['episodes']} ({r['seeds']})"
+
+
 def paper(table, key):
     v = PAPER[table].get(key)
     return (f"{v[0]:.2f}", f"{v[1]:.2f}") if v else ("–", "–")
@@ -59,22 +63,22 @@ def main():
     out = []
     w = out.append
     w(f"### Table II — moving target, no pretraining, ρ = 0.2, v_tar = 2 (ours: `{d}`)\n")
-    w("| Method | Success | paper | Collision | paper |")
-    w("|---|---|---|---|---|")
+    w("| Method | Success | paper | Collision | paper | episodes (seeds) |")
+    w("|---|---|---|---|---|---|")
     for r in rows(d, "table2"):
         ps, pc = paper("table2", (r["Method"],))
-        w(f"| {r['Method']} | {pm(r, 'success')} | {ps} | {pm(r, 'collision')} | {pc} |")
+        w(f"| {r['Method']} | {pm(r, 'success')} | {ps} | {pm(r, 'collision')} | {pc} | {n(r)} |")
     w(f"\n### Table III — moving target, no pretraining, ρ = 0.2, by v_tar (ours: `{d}`)\n")
-    w("| V_tar | Method | Success | paper | Collision | paper |")
-    w("|---|---|---|---|---|---|")
+    w("| V_tar | Method | Success | paper | Collision | paper | episodes (seeds) |")
+    w("|---|---|---|---|---|---|---|")
     for r in rows(d, "table3"):
         ps, pc = paper("table3", (r["V_tar"], r["Method"]))
-        w(f"| {r['V_tar']} | {r['Method']} | {pm(r, 'success')} | {ps} | {pm(r, 'collision')} | {pc} |")
+        w(f"| {r['V_tar']} | {r['Method']} | {pm(r, 'success')} | {ps} | {pm(r, 'collision')} | {pc} | {n(r)} |")
     w(f"\n### Fig. 1 — multi-goal, no pretraining (the paper plots it without numbers; ours: `{d}`)\n")
-    w("| ρ | Method | Success | Collision | Battery | Timeout |")
-    w("|---|---|---|---|---|---|")
+    w("| ρ | Method | Success | Collision | Battery | Timeout | episodes (seeds) |")
+    w("|---|---|---|---|---|---|---|")
     for r in rows(d, "fig1"):
-        w(f"| {r['ρ']} | {r['Method']} | {pm(r, 'success')} | {pm(r, 'collision')} | {pm(r, 'battery_depletion')} | {pm(r, 'timeout')} |")
+        w(f"| {r['ρ']} | {r['Method']} | {pm(r, 'success')} | {pm(r, 'collision')} | {pm(r, 'battery_depletion')} | {pm(r, 'timeout')} | {n(r)} |")
     for name, title in (("table4", "Table IV — multi-goal, limited pretraining, ρ = 0.2"), ("table5", "Table V — moving target, limited pretraining, ρ = 0.2, v_tar = 2")):
         w(f"\n### {title} (ours: `{t}`)\n")
         w("| Episodes (ours / paper) | Method | Success | paper | Collision | paper |")
