@@ -59,12 +59,12 @@ def two_stage(by_seed, fn, rng):
     """95 % CI of the episode mean: resample seeds, then maps within each."""
     values = [[fn(e) for e in eps] for eps in by_seed.values()]
     k = len(values)
-    n = sum(len(v) for v in values)
     stats = []
     for _ in range(RESAMPLES):
-        tot = 0.0
+        tot, n = 0.0, 0
         for v in rng.choices(values, k=k):
             tot += sum(rng.choices(v, k=len(v)))
+            n += len(v)
         stats.append(tot / n)
     stats.sort()
     return stats[int(0.025 * RESAMPLES)], stats[int(0.975 * RESAMPLES) - 1]
