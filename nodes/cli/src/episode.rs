@@ -132,7 +132,7 @@ pub fn agent_seed(seed: u64, unit: u64) -> u64 {
 }
 
 /// Tag of the frozen evaluations' arbitration generators.
-const EVAL_STREAM: u64 = 0xE7A1_F0_2E4;
+const EVAL_STREAM: u64 = 0x000E_7A1F_02E4;
 
 /// The generator seed of a frozen evaluation episode on test map `map` of the learner trained
 /// with run seed `seed` (design E1): its own stream, the same after every budget.

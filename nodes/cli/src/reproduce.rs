@@ -739,16 +739,16 @@ pub fn reproduce(a: &ReproduceArgs) -> Result<()> {
         // one that adds units (other methods, scenarios or counts) keeps the earlier runs'
         // provenance under `earlier`.
         let mut provenance = provenance;
-        if let Ok(text) = std::fs::read_to_string(out.join("run.json")) {
-            if let Ok(mut old) = serde_json::from_str::<serde_json::Value>(&text) {
-                let mut earlier = old.get_mut("earlier").map(serde_json::Value::take).and_then(|e| e.as_array().cloned()).unwrap_or_default();
-                if let Some(o) = old.as_object_mut() {
-                    o.remove("earlier");
-                    o.remove("params");
-                }
-                earlier.push(old);
-                provenance["earlier"] = serde_json::Value::Array(earlier);
+        if let Ok(text) = std::fs::read_to_string(out.join("run.json"))
+            && let Ok(mut old) = serde_json::from_str::<serde_json::Value>(&text)
+        {
+            let mut earlier = old.get_mut("earlier").map(serde_json::Value::take).and_then(|e| e.as_array().cloned()).unwrap_or_default();
+            if let Some(o) = old.as_object_mut() {
+                o.remove("earlier");
+                o.remove("params");
             }
+            earlier.push(old);
+            provenance["earlier"] = serde_json::Value::Array(earlier);
         }
         if !todo.is_empty() || !out.join("run.json").exists() {
             std::fs::write(out.join("run.json"), serde_json::to_string_pretty(&provenance)? + "\n")
