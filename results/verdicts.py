@@ -18,10 +18,12 @@ its stated direction). Verdict:
 import argparse
 import json
 import random
+import sys
 from collections import defaultdict
 from pathlib import Path
 
-RESAMPLES = 2000
+sys.path.insert(0, str(Path(__file__).resolve().parent / "study"))
+from render import paired  # noqa: E402  (the study's paired bootstrap, one implementation)
 OUTCOME = {"success": "success", "collision": "collision", "battery": "battery_depleted", "timeout": "timeout"}
 
 
@@ -61,8 +63,7 @@ def main():
             return None
         d = [metric(cx[p], m) - metric(cy[p], m) for p in pairs]
         n = len(d)
-        stats = sorted(sum(rng.choices(d, k=n)) / n for _ in range(RESAMPLES))
-        lo, hi = stats[int(0.025 * RESAMPLES)], stats[int(0.975 * RESAMPLES) - 1]
+        lo, hi = paired(d, rng)
         mean = sum(d) / n
         lo_s, hi_s = (lo, hi) if sign > 0 else (-hi, -lo)  # in the paper's direction
         pd = abs(paper_diff) if paper_diff is not None else None

@@ -249,8 +249,8 @@ pub fn run_episode(params: &Params, policy: Policy<'_>, world_seed: u64) -> Resu
         Policy::Advisor(_) | Policy::Frozen { .. } => 0,
     };
     let mut frozen_rng = match &policy {
-        Policy::Frozen { seed, .. } => ChaCha8Rng::seed_from_u64(*seed),
-        _ => ChaCha8Rng::seed_from_u64(0),
+        Policy::Frozen { seed, .. } => Some(ChaCha8Rng::seed_from_u64(*seed)),
+        _ => None,
     };
     observe(&obs, params, &mut o);
     loop {
@@ -270,7 +270,8 @@ pub fn run_episode(params: &Params, policy: Policy<'_>, world_seed: u64) -> Resu
             }
             Policy::Frozen { agent, .. } => {
                 let guide = Guide { advice: &advice, advisor: &advisor, measurement: &obs.measurement };
-                let decision = agent.act_frozen(&o, Some(guide), &mut frozen_rng)?;
+                let rng = frozen_rng.as_mut().context("a frozen policy without its generator")?;
+                let decision = agent.act_frozen(&o, Some(guide), rng)?;
                 actions.count(decision.component, &advisor.metadata(&advice, &obs.measurement, &decision.action));
                 (env.step(&decision.action)?, None)
             }

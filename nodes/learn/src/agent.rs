@@ -157,8 +157,7 @@ impl Agent {
     /// ε-greedy / stochastic sampling (off: greedy Q / the policy mean). `guide`: the advisor for
     /// arbitration; ignored unless the spec is advised, required when it is.
     pub fn act(&mut self, obs: &[f32], guide: Option<Guide<'_>>, explore: bool) -> Result<Decision, LearnError> {
-        let (env_steps, p) = (self.env_steps, &self.p);
-        decide(self.spec, &self.net, p, &self.common, env_steps, obs, guide, explore, &mut self.rng, &mut self.scratch)
+        decide(self.spec, &self.net, &self.p, &self.common, self.env_steps, obs, guide, explore, &mut self.rng, &mut self.scratch)
     }
 
     /// The frozen policy's action (design E1): greedy Q / the policy mean, with the eq. (10)
@@ -363,8 +362,10 @@ fn decide(
                 _ => ActionMask::default(),
             };
             let own = if rng.random::<f64>() < eps {
-                let allowed: Vec<usize> = (0..q.len()).filter(|&i| !avoided.contains(i)).collect();
-                allowed[rng.random_range(0..allowed.len())]
+                // Uniform over the allowed ids, without collecting them (this runs every step).
+                let allowed = || (0..q.len()).filter(|&i| !avoided.contains(i));
+                let k = rng.random_range(0..allowed().count());
+                allowed().nth(k).unwrap_or(0)
             } else {
                 arbitration::greedy_outside(&q, avoided)
             };
