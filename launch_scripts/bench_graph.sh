@@ -5,22 +5,25 @@
 # median and p99 — in lockstep, and in realtime mode at --rate Hz (there the latency includes the
 # wait for the simulator's next tick).
 #
-#   launch_scripts/bench_graph.sh [--episodes 30] [--rate 100] [--seed 0]
+#   launch_scripts/bench_graph.sh [--episodes 30] [--rate 100] [--seed 0] [-p KEY:=VALUE]...
+#
+# -p sets a parameter on every node (e.g. `-p graph.ingress_filter:=false` to measure the filter).
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 root="$(dirname "$here")"
-episodes=30 rate=100 seed=0
+episodes=30 rate=100 seed=0 extra=()
 while [ $# -gt 0 ]; do
     case "$1" in
         --episodes) episodes="$2"; shift 2 ;;
         --rate) rate="$2"; shift 2 ;;
         --seed) seed="$2"; shift 2 ;;
+        -p) extra+=(-p "$2"); shift 2 ;;
         --isolated) isolated=1; shift ;;
         *) echo "bench_graph.sh: unknown argument '$1'" >&2; exit 2 ;;
     esac
 done
 if [ -z "${isolated:-}" ] && [ "$(id -u)" = 0 ]; then
-    exec unshare -n -- bash -c 'ip link set lo up && exec "$0" "$@"' "${BASH_SOURCE[0]}" --episodes "$episodes" --rate "$rate" --seed "$seed" --isolated
+    exec unshare -n -- bash -c 'ip link set lo up && exec "$0" "$@"' "${BASH_SOURCE[0]}" --episodes "$episodes" --rate "$rate" --seed "$seed" "${extra[@]}" --isolated
 fi
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}" ROS_DISTRO=jazzy
 export RUST_LOG="${RUST_LOG:-warn,rustdds=off,ros2_client=off}" SARCOACH_PARAMS_DIR="$root/params"
@@ -29,7 +32,7 @@ bin="$root/target/release"
 out="$(mktemp -d)"
 run() { # mode, then extra simulator arguments
     local mode="$1"; shift
-    local ros=(--ros-args -p graph.episodes:="$episodes" -p graph.seed:="$seed" -p graph.mode:="$mode")
+    local ros=(--ros-args -p graph.episodes:="$episodes" -p graph.seed:="$seed" -p graph.mode:="$mode" "${extra[@]}")
     "$bin/sarcoach-advisor" "${ros[@]}" 2>"$out/adv-$mode.log" & local adv=$!
     "$bin/sarcoach-simulator" "${ros[@]}" "$@" 2>"$out/sim-$mode.log" & local sim=$!
     "$bin/sarcoach-learner" --no-save --stats-out "$out/$mode.json" "${ros[@]}" -p graph.learning:=false -p graph.explore:=false \

@@ -109,7 +109,11 @@ stop_all() {
     done
     wait 2>/dev/null || true
 }
-trap 'echo "mission.sh: stopping" >&2; stop_all; exit 130' INT TERM
+# 128 + the signal's number, as a shell reports it: 130 on SIGINT, 143 on SIGTERM. A mission.sh
+# started in the background by a non-interactive shell has SIGINT ignored (bash cannot trap it
+# then): stop it with SIGTERM.
+trap 'echo "mission.sh: stopping (SIGINT)" >&2; stop_all; exit 130' INT
+trap 'echo "mission.sh: stopping (SIGTERM)" >&2; stop_all; exit 143' TERM
 
 learner_args=(--episodes-out "$run_dir/episodes.jsonl" --save "${save:-$run_dir/checkpoint}")
 [ -n "$load" ] && learner_args+=(--load "$load")
@@ -132,6 +136,11 @@ while [ $finished -lt 2 ]; do
         simulator|learner)
             if [ $rc -ne 0 ]; then status=$rc; echo "mission.sh: $name failed (exit $rc):" >&2; tail -n 5 "$run_dir/$name.log" >&2; break; fi
             finished=$((finished + 1)) ;;
+        recorder)
+            # A recorder stopped on its own (its own SIGINT) has closed its bag cleanly: the
+            # mission goes on without it; a recorder that failed fails the mission.
+            if [ $rc -eq 0 ]; then echo "mission.sh: the recorder stopped; the bag ends here, the mission goes on" >&2; continue; fi
+            status=$rc; echo "mission.sh: recorder failed (exit $rc):" >&2; tail -n 5 "$run_dir/recorder.log" >&2; break ;;
         *) status=${rc:-1}; [ "$status" = 0 ] && status=1
            echo "mission.sh: $name stopped early (exit $rc):" >&2; tail -n 5 "$run_dir/$name.log" >&2; break ;;
     esac

@@ -132,7 +132,7 @@ impl AdvisorParams {
             "r_stop_m < r_avoid_m < r_clear_m (§III-C)",
             || format!("{} < {} < {}", c.r_stop_m, c.r_avoid_m, c.r_clear_m),
         )?;
-        ensure(c.contact_margin_m.is_finite() && c.contact_margin_m >= 0.0, "clearance.contact_margin_m >= 0", || format!("got {}", c.contact_margin_m))?;
+        ensure(c.contact_margin_m.is_finite() && c.contact_margin_m >= 0.0, "clearance.contact_margin_m >= 0", || format!("got {:?}", c.contact_margin_m))?;
         let s = &self.speed;
         let (v_max, v_near) = (common.uav.v_max_mps, common.mission.near_goal_speed_mps);
         ensure(
@@ -150,23 +150,23 @@ impl AdvisorParams {
         }
         let f = &self.free_space;
         ensure(f.top_k >= 1 && f.top_k <= common.lidar.num_rays, "1 <= free_space.top_k <= lidar.num_rays", || {
-            format!("got {}", f.top_k)
+            format!("got {:?}", f.top_k)
         })?;
         ensure(f.goal_alignment_weight.is_finite() && f.goal_alignment_weight >= 0.0, "free_space.goal_alignment_weight >= 0", || {
-            format!("got {}", f.goal_alignment_weight)
+            format!("got {:?}", f.goal_alignment_weight)
         })?;
         ensure(
             f.window_half_width_deg.is_finite() && (0.0..=180.0).contains(&f.window_half_width_deg),
             "0 <= free_space.window_half_width_deg <= 180",
-            || format!("got {}", f.window_half_width_deg),
+            || format!("got {:?}", f.window_half_width_deg),
         )?;
         let b = &self.battery;
         ensure(b.critical >= 0.0 && b.warn > b.critical, "b_warn > b_crit >= 0 (§III-C)", || {
             format!("warn {}, critical {}", b.warn, b.critical)
         })?;
-        ensure(self.stuck.window_steps >= 1, "stuck.window_steps >= 1", || format!("got {}", self.stuck.window_steps))?;
+        ensure(self.stuck.window_steps >= 1, "stuck.window_steps >= 1", || format!("got {:?}", self.stuck.window_steps))?;
         ensure(self.stuck.min_progress_m.is_finite() && self.stuck.min_progress_m >= 0.0, "stuck.min_progress_m >= 0", || {
-            format!("got {}", self.stuck.min_progress_m)
+            format!("got {:?}", self.stuck.min_progress_m)
         })?;
         for (w, name) in [
             (&self.weights.emergency, "weights.emergency in [0,1] summing to 1 (eq. 9)"),

@@ -106,10 +106,10 @@ pub struct ScenarioArgs {
     #[arg(long, value_enum, default_value = "moving-target")]
     task: TaskArg,
     /// Obstacle density ρ (overrides simulator.world.obstacle_density).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     density: Option<f64>,
     /// Target speed v_tar, m/s (overrides simulator.scenario.target_speed_mps).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     target_speed: Option<f64>,
     /// Number of delivery goals K (overrides simulator.scenario.num_goals).
     #[arg(long)]

@@ -27,10 +27,10 @@ pub struct RunArgs {
     #[arg(long, value_enum, default_value = "continuous")]
     action_space: SpaceArg,
     /// Number of seeds.
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
     seeds: u64,
     /// Maps per seed (N_maps).
-    #[arg(long, default_value_t = 50)]
+    #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u64).range(1..))]
     maps: u64,
     /// First seed (seeds are first_seed .. first_seed + seeds).
     #[arg(long, default_value_t = 0)]
@@ -119,6 +119,12 @@ pub fn repair_tail(path: &Path) -> Result<()> {
 
 /// `sarcoach run`.
 pub fn run(a: &RunArgs) -> Result<()> {
+    let Some(end) = a.first_seed.checked_add(a.seeds) else {
+        bail!("--first-seed {} --seeds {}: the last seed would be beyond {}", a.first_seed, a.seeds, u64::MAX);
+    };
+    let Some(total) = a.seeds.checked_mul(a.maps) else {
+        bail!("--seeds {} --maps {}: more episodes than can be counted", a.seeds, a.maps);
+    };
     let params = a.scenario.params()?;
     let space: ActionSpace = a.method.space(a.action_space.into());
     let task = params.simulator.scenario.task;
@@ -143,7 +149,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
         );
     }
     let done: HashSet<(u64, u64)> = existing.iter().map(|r| (r.seed, r.map)).collect();
-    let seeds = a.first_seed..a.first_seed + a.seeds;
+    let seeds = a.first_seed..end;
     let todo: Vec<(u64, u64)> = seeds.clone().flat_map(|s| (0..a.maps).map(move |m| (s, m))).filter(|k| !done.contains(k)).collect();
 
     let provenance = serde_json::json!({
@@ -157,7 +163,6 @@ pub fn run(a: &RunArgs) -> Result<()> {
     std::fs::write(out.join("run.json"), serde_json::to_string_pretty(&provenance)? + "\n")
         .with_context(|| format!("writing {}", out.join("run.json").display()))?;
 
-    let total = a.seeds * a.maps;
     let bar = ProgressBar::new(total).with_position(total - todo.len() as u64);
     bar.set_style(
         ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} episodes  {elapsed_precise} elapsed, ETA {eta_precise}")?

@@ -94,7 +94,31 @@ fn bad_input_gets_a_clear_error() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains(".png or .svg"));
     let o = sarcoach(&["run", "--params-file", "/nonexistent.yaml"]);
-    assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent.yaml"));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("/nonexistent.yaml"), "{e}");
+    // The cause once, not twice (issue 15 §8).
+    assert_eq!(e.matches("No such file or directory").count(), 1, "{e}");
+    // A negative number is a value, refused by its range, not an unknown option.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("never");
+    let out = out.to_str().unwrap();
+    let o = sarcoach(&["run", "--density", "-0.1", "--seeds", "1", "--maps", "1", "--out", out]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && e.contains("obstacle_density") && !e.contains("unexpected argument"), "{e}");
+    // Huge values print as numbers a person can read.
+    let o = sarcoach(&["run", "--target-speed", "1e308", "--seeds", "1", "--maps", "1", "--out", out]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && e.contains("got 1e308"), "{e}");
+    // Nothing to run is an error, not an empty table with exit 0; so is a seed range past u64.
+    for args in [&["--seeds", "0"][..], &["--maps", "0"], &["--first-seed", "18446744073709551615", "--seeds", "2"]] {
+        let mut a = vec!["run", "--method", "advisor-only", "--out", out];
+        a.extend_from_slice(args);
+        let o = sarcoach(&a);
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{args:?} succeeded");
+        assert!(e.contains(args[0]) || e.contains(&args[0][2..]), "{args:?}: {e}");
+    }
+    assert!(!dir.path().join("never").exists(), "a refused run must write nothing");
 }
 
 #[test]

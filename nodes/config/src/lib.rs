@@ -42,20 +42,20 @@ impl Params {
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
     /// The file could not be read.
-    #[error("cannot read parameter file {path}: {source}")]
+    #[error("cannot read parameter file {path}: {cause}")]
     Io {
         /// The file.
         path: PathBuf,
-        /// Why.
-        source: std::io::Error,
+        /// Why (in the message, not a `source()`: `{:#}` would print it twice).
+        cause: std::io::Error,
     },
     /// YAML syntax, unknown/missing key or wrong type.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Parse {
         /// The file.
         path: PathBuf,
         /// The parser's message (key path, line and column).
-        source: serde_yaml_ng::Error,
+        cause: serde_yaml_ng::Error,
     },
     /// A block is in two files.
     #[error("parameter block `{block}` is given twice: in {first} and in {second}")]
@@ -86,12 +86,12 @@ pub enum ConfigError {
         reason: String,
     },
     /// A constraint is broken.
-    #[error("{origin}: {source}")]
+    #[error("{origin}: {cause}")]
     Invalid {
         /// Where the offending values came from.
         origin: String,
         /// The constraint.
-        source: ParamError,
+        cause: ParamError,
     },
 }
 
@@ -130,7 +130,7 @@ pub fn parse(sources: &[(PathBuf, String)]) -> Result<Params, ConfigError> {
     let mut learner = None;
     for (path, text) in sources {
         let f: FileLayout =
-            serde_yaml_ng::from_str(text).map_err(|source| ConfigError::Parse { path: path.clone(), source })?;
+            serde_yaml_ng::from_str(text).map_err(|cause| ConfigError::Parse { path: path.clone(), cause })?;
         put(&mut common, f.common, "/**", path)?;
         put(&mut simulator, f.simulator, "simulator", path)?;
         put(&mut advisor, f.advisor, "advisor", path)?;
@@ -142,7 +142,7 @@ pub fn parse(sources: &[(PathBuf, String)]) -> Result<Params, ConfigError> {
     let (simulator, sim_path) = simulator.ok_or_else(|| missing("simulator"))?;
     let (advisor, adv_path) = advisor.ok_or_else(|| missing("advisor"))?;
     let (learner, learner_path) = learner.ok_or_else(|| missing("learner"))?;
-    let invalid = |origin: String| move |source| ConfigError::Invalid { origin, source };
+    let invalid = |origin: String| move |cause| ConfigError::Invalid { origin, cause };
     common.validate().map_err(invalid(common_path.display().to_string()))?;
     simulator.validate().map_err(invalid(sim_path.display().to_string()))?;
     advisor
@@ -185,7 +185,7 @@ pub fn set(params: &Params, key: &str, value: &str) -> Result<Params, ConfigErro
 pub fn load(paths: &[PathBuf]) -> Result<Params, ConfigError> {
     let mut sources = Vec::with_capacity(paths.len());
     for p in paths {
-        let text = std::fs::read_to_string(p).map_err(|source| ConfigError::Io { path: p.clone(), source })?;
+        let text = std::fs::read_to_string(p).map_err(|cause| ConfigError::Io { path: p.clone(), cause })?;
         sources.push((p.clone(), text));
     }
     parse(&sources)

@@ -194,13 +194,13 @@ impl LearnerParams {
         ensure(unit_open(a.beta1) && unit_open(a.beta2), "0 < adam.beta1, adam.beta2 < 1", || format!("{} {}", a.beta1, a.beta2))?;
         ensure_positive(a.epsilon, "adam.epsilon > 0")?;
         let t = &self.training;
-        ensure(t.gamma.is_finite() && (0.0..1.0).contains(&t.gamma), "0 <= training.gamma < 1", || format!("got {}", t.gamma))?;
-        ensure(t.batch_size >= 1, "training.batch_size >= 1", || format!("got {}", t.batch_size))?;
+        ensure(t.gamma.is_finite() && (0.0..1.0).contains(&t.gamma), "0 <= training.gamma < 1", || format!("got {:?}", t.gamma))?;
+        ensure(t.batch_size >= 1, "training.batch_size >= 1", || format!("got {:?}", t.batch_size))?;
         ensure(t.replay_capacity >= t.batch_size, "training.replay_capacity >= training.batch_size", || {
             format!("{} < {}", t.replay_capacity, t.batch_size)
         })?;
         ensure_positive(t.grad_clip_norm, "training.grad_clip_norm > 0")?;
-        ensure(t.tau.is_finite() && t.tau > 0.0 && t.tau <= 1.0, "0 < training.tau <= 1", || format!("got {}", t.tau))?;
+        ensure(t.tau.is_finite() && t.tau > 0.0 && t.tau <= 1.0, "0 < training.tau <= 1", || format!("got {:?}", t.tau))?;
         let d = &self.dqn;
         ensure_positive(d.learning_rate, "dqn.learning_rate > 0")?;
         ensure(
@@ -214,13 +214,13 @@ impl LearnerParams {
         ensure_positive(s.critic_learning_rate, "sac.critic_learning_rate > 0")?;
         ensure_positive(s.alpha_learning_rate, "sac.alpha_learning_rate > 0")?;
         ensure_positive(s.initial_alpha, "sac.initial_alpha > 0")?;
-        ensure(s.target_entropy.is_finite(), "sac.target_entropy finite", || format!("got {}", s.target_entropy))?;
+        ensure(s.target_entropy.is_finite(), "sac.target_entropy finite", || format!("got {:?}", s.target_entropy))?;
         ensure(s.log_std_min.is_finite() && s.log_std_min < s.log_std_max && s.log_std_max.is_finite(), "sac.log_std_min < sac.log_std_max", || {
             format!("{} >= {}", s.log_std_min, s.log_std_max)
         })?;
         s.schedule.validate("sac.schedule: train_frequency >= 1 and gradient_steps >= 1")?;
         let r = &self.replay;
-        ensure(r.alpha.is_finite() && r.alpha >= 0.0, "replay.alpha >= 0", || format!("got {}", r.alpha))?;
+        ensure(r.alpha.is_finite() && r.alpha >= 0.0, "replay.alpha >= 0", || format!("got {:?}", r.alpha))?;
         ensure_positive(r.epsilon, "replay.epsilon > 0")?;
         ensure(
             r.beta_start.is_finite() && r.beta_start >= 0.0 && r.beta_start <= r.beta_end && r.beta_end <= 1.0,
@@ -231,7 +231,7 @@ impl LearnerParams {
         for (w, name) in [(m.emergency, "replay.mode_weights.emergency > 0"), (m.avoidance, "replay.mode_weights.avoidance > 0"), (m.nominal, "replay.mode_weights.nominal > 0")] {
             ensure_positive(w, name)?;
         }
-        ensure(r.risk_weight_max.is_finite() && r.risk_weight_max >= 1.0, "replay.risk_weight_max >= 1", || format!("got {}", r.risk_weight_max))?;
+        ensure(r.risk_weight_max.is_finite() && r.risk_weight_max >= 1.0, "replay.risk_weight_max >= 1", || format!("got {:?}", r.risk_weight_max))?;
         ensure_positive(self.arbitration.safe_turn_step_deg, "arbitration.safe_turn_step_deg > 0")
     }
 }

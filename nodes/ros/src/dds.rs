@@ -1,7 +1,8 @@
 //! The DDS side of a node: participant (domain from `ROS_DOMAIN_ID`, loopback only under
 //! `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST` or `ROS_LOCALHOST_ONLY=1`), the ros2-client node with
 //! its parameters declared and its spinner on a thread, topic names resolved against the
-//! namespace and remappings, the QoS profiles of the graph, and shutdown on SIGINT/SIGTERM.
+//! namespace and remappings, the QoS profiles of the graph, and shutdown on SIGINT/SIGTERM. The
+//! participant's UDP sockets get the ingress filter ([`ingress`], docs/design.md §G8).
 
 use crate::rosargs::RosArgs;
 use anyhow::{anyhow, bail, Context as _, Result};
@@ -13,6 +14,7 @@ use std::net::{IpAddr, Ipv4Addr};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
+use crate::ingress::{self, IngressPolicy};
 use crate::settings::Shared;
 
 pub use ros2_client::QosProfile;
@@ -137,6 +139,17 @@ impl RosNode {
             builder = builder.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
         }
         let participant = builder.build().map_err(|e| anyhow!("creating the DDS participant on domain {domain}: {e:?}"))?;
+        if shared.ingress_filter {
+            // The participant has made all its sockets; filter them before any node traffic.
+            let policy = IngressPolicy { loopback_only: local, max_sample_bytes: u32::try_from(shared.max_sample_bytes).unwrap_or(u32::MAX) };
+            // The kernel charges the program to each socket's option memory (net.core.optmem_max:
+            // 128 KiB on recent kernels, 20 KiB on older ones, too little): without it the node
+            // runs, unprotected, and says so.
+            match ingress::attach_to_process(&policy) {
+                Ok(n) => tracing::debug!("ingress filter on {n} UDP sockets: {policy:?}"),
+                Err(e) => tracing::warn!("graph.ingress_filter: not attached ({e:#}); this node is open to forged DDS fragments (docs/design.md §G8; raise net.core.optmem_max)"),
+            }
+        }
         let context = Context::from_domain_participant(participant).map_err(|e| anyhow!("creating the ROS 2 context: {e:?}"))?;
         let ns = ros.namespace.clone().unwrap_or_else(|| "/".into());
         let name = ros.node_name.clone().unwrap_or_else(|| default_name.to_string());
@@ -203,7 +216,9 @@ impl RosNode {
 pub fn init_logging(level: Option<&str>) {
     let default = format!("{},rustdds=error,ros2_client=error", level.unwrap_or("info"));
     let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default));
-    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_target(false).try_init();
+    // Colours only on a terminal (and not under NO_COLOR): a log file gets no escape sequences.
+    let ansi = std::io::IsTerminal::is_terminal(&std::io::stderr()) && std::env::var_os("NO_COLOR").is_none();
+    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_target(false).with_ansi(ansi).try_init();
 }
 
 /// Whether shutdown was requested.

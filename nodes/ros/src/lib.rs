@@ -8,6 +8,8 @@ pub mod app;
 pub mod bag;
 pub mod convert;
 pub mod dds;
+pub mod ingress;
+pub mod logline;
 pub mod rosargs;
 pub mod settings;
 pub mod sync;

@@ -40,7 +40,42 @@ pub struct Shared {
     pub mode: Mode,
     /// Seconds a node waits at start for a network interface with an IPv4 address.
     pub network_wait_s: f64,
+    /// Attach the in-kernel ingress filter to the node's UDP sockets (docs/design.md §G8).
+    pub ingress_filter: bool,
+    /// Largest sample, bytes, a DATA_FRAG may claim to get past the ingress filter.
+    pub max_sample_bytes: u64,
+    /// At most one log line per this many seconds per kind of rejected input.
+    pub log_every_s: f64,
 }
+
+/// `T` from the mapping under `key`, an error naming the offending key. The graph structs flatten
+/// the shared settings, and serde's flatten drops the key path from type errors; the key is then
+/// the one whose value the error quotes (serde's "invalid type: string \"abc\"" form). Line
+/// numbers would belong to an internal document, not to a file the user wrote, so none are given.
+fn typed<T: for<'de> Deserialize<'de>>(key: &str, m: &Mapping) -> Result<T> {
+    serde_yaml_ng::from_value(Value::Mapping(m.clone())).map_err(|e| {
+        let msg = e.to_string();
+        let msg = msg.rfind(" at line ").map_or(msg.as_str(), |i| &msg[..i]).to_string();
+        let quoted = |v: &Value| match v {
+            Value::String(s) => Some(format!("string {s:?}")),
+            Value::Bool(b) => Some(format!("boolean `{b}`")),
+            Value::Number(n) if n.is_i64() || n.is_u64() => Some(format!("integer `{n}`")),
+            Value::Number(n) => n.as_f64().map(|f| format!("floating point `{f}`")),
+            _ => None,
+        };
+        let culprits: Vec<String> =
+            m.iter().filter(|(_, v)| quoted(v).is_some_and(|q| msg.contains(&format!("invalid type: {q}")))).filter_map(|(k, _)| k.as_str().map(str::to_string)).collect();
+        match culprits.as_slice() {
+            [one] => anyhow!("{key}.{one}: {msg}"),
+            _ => anyhow!("{key}: {msg}"),
+        }
+    })
+}
+
+/// The smallest `graph.max_sample_bytes`: the 100 × 100 map is ~10 kB; a larger world needs more.
+pub const MIN_SAMPLE_BYTES: u64 = 65_536;
+/// The largest: a DATA_FRAG's sample size is 32 bits.
+pub const MAX_SAMPLE_BYTES: u64 = u32::MAX as u64;
 
 /// The graph settings of one node: the shared ones, checked together with its own.
 pub trait GraphSettings: for<'de> Deserialize<'de> {
@@ -58,6 +93,14 @@ pub trait GraphSettings: for<'de> Deserialize<'de> {
         }
         positive("network_wait_s", s.network_wait_s, true)?;
         within("network_wait_s", s.network_wait_s, 0.0, 3600.0, "s")?;
+        positive("log_every_s", s.log_every_s, false)?;
+        within("log_every_s", s.log_every_s, 0.0, 3600.0, "s")?;
+        if !(MIN_SAMPLE_BYTES..=MAX_SAMPLE_BYTES).contains(&s.max_sample_bytes) {
+            bail!(
+                "graph.max_sample_bytes = {}: must be in {MIN_SAMPLE_BYTES}..={MAX_SAMPLE_BYTES} (at least the largest message of the graph, the map; at most what a DATA_FRAG can claim)",
+                s.max_sample_bytes
+            );
+        }
         self.check_own()
     }
 }
@@ -272,7 +315,7 @@ pub fn load<G: GraphSettings>(node: &str, dir: &Path, ros: &RosArgs) -> Result<L
         .chain(ros.params.iter().map(|(k, v)| format!("-p {k}:={v}")))
         .collect::<Vec<_>>()
         .join(", ");
-    let graph: G = serde_yaml_ng::from_value(Value::Mapping(graph.clone())).with_context(|| format!("graph settings of `{node}` ({label})"))?;
+    let graph: G = typed("graph", &graph).with_context(|| format!("graph settings of `{node}` ({label})"))?;
     graph.check().with_context(|| format!("graph settings of `{node}` ({label})"))?;
     let node_tree = tree.iter().find(|(n, _)| n == node).map(|(_, m)| m.clone()).unwrap_or_default();
     let mut doc = Mapping::new();
@@ -284,7 +327,14 @@ pub fn load<G: GraphSettings>(node: &str, dir: &Path, ros: &RosArgs) -> Result<L
         }
     }
     let text = serde_yaml_ng::to_string(&doc)?;
-    let params = sarcoach_config::parse(&[(PathBuf::from(format!("`{node}` ({label})")), text)])?;
+    let params = sarcoach_config::parse(&[(PathBuf::from(format!("`{node}` ({label})")), text)]).map_err(|e| match e {
+        // The text is the merged document built here: its line numbers would mislead.
+        sarcoach_config::ConfigError::Parse { path, cause } => {
+            let msg = cause.to_string();
+            anyhow!("{}: {}", path.display(), msg.rfind(" at line ").map_or(msg.as_str(), |i| &msg[..i]))
+        }
+        other => other.into(),
+    })?;
     Ok(Loaded { params, graph, node_tree })
 }
 
@@ -353,10 +403,21 @@ mod tests {
             ("lidar.num_rays:=100000000", "lidar.num_rays <= 4096"),
             ("uav.discrete_speed_levels:=17", "uav.discrete_speed_levels <= 16"),
             ("scenario.target_speed_mps:=1e308", "scenario.target_speed_mps <= 100"),
+            ("graph.max_sample_bytes:=1000", "graph.max_sample_bytes = 1000"),
+            ("graph.max_sample_bytes:=5000000000", "graph.max_sample_bytes = 5000000000"),
+            ("graph.log_every_s:=0.0", "graph.log_every_s = 0"),
         ] {
             let msg = format!("{:#}", load::<SimulatorGraph>("simulator", &shipped(), &ros(&format!("--ros-args -p {arg}"))).unwrap_err());
             assert!(msg.contains(key), "{arg}: {msg}");
         }
+        // A value of the wrong type names its key (serde's flatten drops the path), and no line
+        // numbers of the internal merged document are given.
+        for (node, arg, key) in [("advisor", "graph.history_depth:=abc", "graph.history_depth: invalid type"), ("advisor", "graph.ingress_filter:=1.5", "graph.ingress_filter: invalid type")] {
+            let msg = format!("{:#}", load::<PlainGraph>(node, &shipped(), &ros(&format!("--ros-args -p {arg}"))).unwrap_err());
+            assert!(msg.contains(key) && !msg.contains(" at line "), "{arg}: {msg}");
+        }
+        let msg = format!("{:#}", load::<SimulatorGraph>("simulator", &shipped(), &ros("--ros-args -p world.obstacle_density:=abc")).unwrap_err());
+        assert!(msg.contains("world.obstacle_density: invalid type") && !msg.contains(" at line "), "{msg}");
         let msg = format!("{:#}", load::<PlainGraph>("advisor", &shipped(), &ros("--ros-args -p graph.history_depth:=0")).unwrap_err());
         assert!(msg.contains("graph.history_depth = 0") && msg.contains("`advisor`"), "{msg}");
         let ok: Loaded<PlainGraph> = load("advisor", &shipped(), &ros("--ros-args -p graph.network_wait_s:=0.0")).unwrap();

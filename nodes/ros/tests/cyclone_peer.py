@@ -8,6 +8,10 @@ prints one JSON object with what it received and exits.
 The first command has frame_id `odom`, which the simulator must reject (one log line, hold).
 
 usage: cyclone_peer.py STEPS SPEED
+
+With `bad SECONDS BAD_HZ SPEED` (a realtime simulator): for SECONDS, a bad publisher at BAD_HZ
+(frame_id: a newline, a forged log line, then 60 kB) beside a good one at 20 Hz (frame base_link,
+forward at SPEED); prints the distance the vehicle's odometry travelled.
 """
 import json
 import os
@@ -110,7 +114,43 @@ class TwistStamped(IdlStruct, typename="geometry_msgs::msg::dds_::TwistStamped_"
     twist: Twist
 
 
+def bad(seconds, bad_hz, speed):
+    xcdr1 = Policy.DataRepresentation(use_cdrv0_representation=True)
+    sensor = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(1000), xcdr1)
+    reliable = Qos(Policy.Reliability.Reliable(max_blocking_time=1_000_000_000), Policy.History.KeepLast(1000), xcdr1)
+    dp = DomainParticipant(int(os.environ.get("ROS_DOMAIN_ID", "0")))
+    odoms = DataReader(dp, Topic(dp, "rt/odom", Odometry), qos=sensor)
+    topic = Topic(dp, "rt/cmd_vel", TwistStamped)
+    good_w, bad_w = DataWriter(dp, topic, qos=reliable), DataWriter(dp, topic, qos=reliable)
+    forged = "x\n2026-01-01T00:00:00.000000Z  INFO FORGED LINE\n" + "A" * 60_000
+    # wait for the simulator's odometry before the clock starts
+    t_end = time.time() + 20
+    while time.time() < t_end and not odoms.take(N=100):
+        time.sleep(0.01)
+    start = time.time()
+    next_good, next_bad, last, path, n = start, start, None, 0.0, 0
+    while time.time() - start < seconds:
+        now = time.time()
+        if now >= next_good:
+            good_w.write(TwistStamped(Header(Time(0, 0), "base_link"), Twist(Vector3(speed, 0.0, 0.0), Vector3(0.0, 0.0, 0.0))))
+            next_good += 0.05
+        if now >= next_bad:
+            bad_w.write(TwistStamped(Header(Time(0, 0), forged), Twist(Vector3(speed, 0.0, 0.0), Vector3(0.0, 0.0, 0.0))))
+            next_bad += 1.0 / bad_hz
+        for o in odoms.take(N=100):
+            if isinstance(o, Odometry):
+                p = o.pose.pose.position
+                if last is not None:
+                    step = ((p.x - last[0]) ** 2 + (p.y - last[1]) ** 2) ** 0.5
+                    path += step if step < 5.0 else 0.0  # a reset jumps
+                last, n = (p.x, p.y), n + 1
+        time.sleep(0.001)
+    print(json.dumps({"path": path, "odom": n}))
+
+
 def main():
+    if sys.argv[1] == "bad":
+        return bad(float(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4]))
     steps, speed = int(sys.argv[1]), float(sys.argv[2])
     xcdr1 = Policy.DataRepresentation(use_cdrv0_representation=True)
     sensor = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(1000), xcdr1)

@@ -55,6 +55,32 @@ fn in_netns(script: &str, domain: u16) -> Output {
         .expect("unshare (util-linux) must be installed and the tests run as root")
 }
 
+/// A Cyclone DDS configuration for loopback without multicast; its path.
+fn cyclone_config(dir: &Path) -> PathBuf {
+    let cfg = dir.join("cyclone.xml");
+    std::fs::write(
+        &cfg,
+        "<CycloneDDS><Domain Id=\"any\"><General><AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex><Peers><Peer Address=\"127.0.0.1\"/></Peers></Discovery></Domain></CycloneDDS>",
+    )
+    .unwrap();
+    cfg
+}
+
+/// The simulator (with `sim_args`, log in `dir/sim.log`) beside `cyclone_peer.py peer_args`, in a
+/// namespace on `domain`.
+fn simulator_with_cyclone_peer(dir: &Path, sim_args: &str, peer_args: &str, domain: u16) -> Output {
+    let cfg = cyclone_config(dir);
+    let script = format!(
+        "export CYCLONEDDS_URI=file://{}; {}/sarcoach-simulator --ros-args {sim_args} 2> {}/sim.log & SIM=$!; \
+         {} nodes/ros/tests/cyclone_peer.py {peer_args}; kill -INT $SIM; wait $SIM",
+        cfg.display(),
+        bin_dir().display(),
+        dir.display(),
+        python().display()
+    );
+    in_netns(&script, domain)
+}
+
 fn text(o: &Output) -> String {
     format!("exit {:?}\nstdout:\n{}\nstderr:\n{}", o.status.code(), String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
 }
@@ -297,23 +323,8 @@ fn realtime_learning_runs_beside_acting() {
 #[test]
 fn cyclone_dds_reads_the_simulator_and_drives_it() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let py = python();
     let dir = tempfile::tempdir().unwrap();
-    let cfg = dir.path().join("cyclone.xml");
-    std::fs::write(
-        &cfg,
-        "<CycloneDDS><Domain Id=\"any\"><General><AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex><Peers><Peer Address=\"127.0.0.1\"/></Peers></Discovery></Domain></CycloneDDS>",
-    )
-    .unwrap();
-    let d = dir.path().display();
-    let script = format!(
-        "export CYCLONEDDS_URI=file://{}; {}/sarcoach-simulator --ros-args -p graph.episodes:=0 2> {d}/sim.log & SIM=$!; \
-         {} nodes/ros/tests/cyclone_peer.py 20 1.0; kill -INT $SIM; wait $SIM",
-        cfg.display(),
-        bin_dir().display(),
-        py.display()
-    );
-    let o = in_netns(&script, 50);
+    let o = simulator_with_cyclone_peer(dir.path(), "-p graph.episodes:=0", "20 1.0", 50);
     assert!(o.status.success(), "{}", text(&o));
     let sim_log = std::fs::read_to_string(dir.path().join("sim.log")).unwrap();
     // The peer's first command (frame `odom`) is rejected in one line; the rest are obeyed.
@@ -339,4 +350,98 @@ fn cyclone_dds_reads_the_simulator_and_drives_it() {
         }
     }
     assert!(full_moves >= 5, "the vehicle did not follow the commands: {steps:?}");
+}
+
+/// Issue 15 §1: one forged 1,080-byte DATA_FRAG claiming a 1e9-byte sample made rustdds zero-fill
+/// ~1 GB in any node. With the ingress filter (docs/design.md §G8) the node's resident memory does
+/// not move under that datagram nor under 4,000 fuzzed ones, and the node keeps running; with the
+/// filter off (the control) the same datagram costs hundreds of MB, so the attack is real here.
+/// Under `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST` datagrams from a non-loopback source (an extra
+/// address on lo) are dropped in the kernel (counted in /proc/net/udp), and not under SUBNET.
+#[test]
+fn forged_fragments_and_foreign_sources_do_not_reach_rustdds() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let adv = bin_dir().join("sarcoach-advisor");
+    let forge = root().join("nodes/ros/tests/forge_rtps.py");
+    let (adv, forge) = (adv.display(), forge.display());
+    let script = format!(
+        r#"ip addr add 10.9.9.1/32 dev lo
+rss() {{ awk '/VmRSS/{{print $2}}' /proc/$1/status; }}
+drops() {{ awk 'NR>1{{s+=$NF}} END{{print s+0}}' /proc/net/udp; }}
+for f in true false; do
+  {adv} --ros-args -p graph.ingress_filter:=$f 2>/dev/null & A=$!
+  sleep 1.5; R0=$(rss $A)
+  python3 {forge} $ROS_DOMAIN_ID claim 1 >/dev/null; sleep 1; R1=$(rss $A)
+  if [ $f = true ]; then python3 {forge} $ROS_DOMAIN_ID fuzz 4000 >/dev/null; sleep 1; fi
+  R2=$(rss $A)
+  kill -0 $A && echo "filter=$f alive $R0 $R1 $R2"
+  kill -INT $A; wait $A
+done
+for range in LOCALHOST SUBNET; do
+  ROS_AUTOMATIC_DISCOVERY_RANGE=$range {adv} 2>/dev/null & A=$!
+  sleep 1.5; D0=$(drops)
+  python3 {forge} $ROS_DOMAIN_ID plain 10 127.0.0.1 >/dev/null; sleep 0.3; D1=$(drops)
+  python3 {forge} $ROS_DOMAIN_ID plain 10 10.9.9.1 >/dev/null; sleep 0.3; D2=$(drops)
+  kill -0 $A && echo "range=$range alive $D0 $D1 $D2"
+  kill -INT $A; wait $A
+done"#
+    );
+    let o = in_netns(&script, 48);
+    let out = String::from_utf8_lossy(&o.stdout).to_string();
+    let row = |key: &str| -> Vec<f64> {
+        let l = out.lines().find(|l| l.starts_with(key)).unwrap_or_else(|| panic!("no {key} line (node died?)\n{}", text(&o)));
+        l.split_whitespace().skip(2).map(|x| x.parse().unwrap()).collect()
+    };
+    let on = row("filter=true ");
+    assert!(on[1] - on[0] < 20_000.0 && on[2] - on[0] < 50_000.0, "with the filter the node grew (kB): {on:?}");
+    let off = row("filter=false ");
+    assert!(off[1] - off[0] > 300_000.0, "control: without the filter the forged datagram should cost > 300 MB, kB: {off:?}");
+    let lo = row("range=LOCALHOST ");
+    assert_eq!(lo[1], lo[0], "loopback datagrams must pass under LOCALHOST: {lo:?}");
+    assert!(lo[2] - lo[1] >= 10.0, "foreign-source datagrams must be dropped under LOCALHOST: {lo:?}");
+    let subnet = row("range=SUBNET ");
+    assert_eq!(subnet[2], subnet[0], "under SUBNET nothing harmless is dropped: {subnet:?}");
+}
+
+/// Issue 15 §5/§8: SIGTERM to a running mission.sh stops every node and exits 143 (128 + 15, as a
+/// shell reports it; it used to say 130, SIGINT's), leaving no node behind.
+#[test]
+fn mission_script_stops_on_sigterm_with_its_exit_code() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let o = in_netns(
+        &format!(
+            "launch_scripts/mission.sh --no-isolate --task multi-goal --method advisor-only --episodes 0 --run-dir {} & M=$!; sleep 4; kill -TERM $M; wait $M; echo rc=$?; sleep 0.5; \
+             if pgrep -f 'sarcoach-(simulator|advisor|learner) ' >/dev/null; then echo leftover; else echo clean; fi",
+            run.display()
+        ),
+        49,
+    );
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("rc=143"), "{}", text(&o));
+    assert!(out.contains("clean"), "{}", text(&o));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("stopping (SIGTERM)"), "{}", text(&o));
+}
+
+/// Issue 15 §4 and §9, realtime: beside a good publisher (20 Hz, forward at 1 m/s), a bad one at
+/// 50 Hz whose frame_id is a newline, a forged log line and 60 kB. The vehicle keeps obeying the
+/// last valid command (it travels nearly the full 1 m/s; it used to hold whenever the bad command
+/// was the newest), and the simulator's log stays short: at most one rejection line per second
+/// with the count of the others, the peer's text escaped and cut, no forged line.
+#[test]
+fn a_bad_publisher_neither_displaces_valid_commands_nor_floods_the_log() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let o = simulator_with_cyclone_peer(dir.path(), "-p graph.mode:=realtime -p graph.episodes:=0 -p world.obstacle_density:=0.0", "bad 4 50 1.0", 51);
+    assert!(o.status.success(), "{}", text(&o));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&o)));
+    let path = v["path"].as_f64().unwrap();
+    assert!(path > 0.75 * 4.0, "the vehicle travelled {path} m in 4 s at 1 m/s: valid commands were displaced ({v})");
+    let log = std::fs::read_to_string(dir.path().join("sim.log")).unwrap();
+    assert!(log.len() < 16_000, "{} bytes of log in 4 s", log.len());
+    assert!(!log.lines().any(|l| l.contains("FORGED") && !l.contains("rejected cmd_vel")), "a forged line:\n{log}");
+    let rejections = log.matches("rejected cmd_vel").count();
+    assert!((1..=6).contains(&rejections), "{rejections} rejection lines:\n{log}");
+    assert!(log.contains("more like it left out"), "{log}");
 }

@@ -122,19 +122,19 @@ impl SimParams {
         ensure(
             w.obstacle_density.is_finite() && (0.0..=0.5).contains(&w.obstacle_density),
             "0 <= world.obstacle_density <= 0.5",
-            || format!("got {}", w.obstacle_density),
+            || format!("got {:?}", w.obstacle_density),
         )?;
-        ensure(w.obstacle_spacing_cells >= 1, "world.obstacle_spacing_cells >= 1", || format!("got {}", w.obstacle_spacing_cells))?;
+        ensure(w.obstacle_spacing_cells >= 1, "world.obstacle_spacing_cells >= 1", || format!("got {:?}", w.obstacle_spacing_cells))?;
         ensure_non_negative(w.min_separation_m, "world.min_separation_m >= 0")?;
         ensure(w.max_generation_attempts >= 1, "world.max_generation_attempts >= 1", || {
-            format!("got {}", w.max_generation_attempts)
+            format!("got {:?}", w.max_generation_attempts)
         })?;
-        ensure(w.max_point_draws >= 1, "world.max_point_draws >= 1", || format!("got {}", w.max_point_draws))?;
+        ensure(w.max_point_draws >= 1, "world.max_point_draws >= 1", || format!("got {:?}", w.max_point_draws))?;
         let s = &self.scenario;
-        ensure(s.num_goals >= 1, "scenario.num_goals >= 1 (K >= 1)", || format!("got {}", s.num_goals))?;
-        ensure(s.num_goals <= 64, "scenario.num_goals <= 64", || format!("got {}", s.num_goals))?;
+        ensure(s.num_goals >= 1, "scenario.num_goals >= 1 (K >= 1)", || format!("got {:?}", s.num_goals))?;
+        ensure(s.num_goals <= 64, "scenario.num_goals <= 64", || format!("got {:?}", s.num_goals))?;
         ensure_non_negative(s.target_speed_mps, "scenario.target_speed_mps >= 0")?;
-        ensure(s.target_speed_mps <= 100.0, "scenario.target_speed_mps <= 100", || format!("got {}", s.target_speed_mps))?;
+        ensure(s.target_speed_mps <= 100.0, "scenario.target_speed_mps <= 100", || format!("got {:?}", s.target_speed_mps))?;
         let b = &self.battery;
         ensure_positive(b.capacity, "battery.capacity > 0")?;
         ensure(

@@ -10,6 +10,7 @@ use sarcoach_advisor::Advisor;
 use sarcoach_msgs as msg;
 use sarcoach_ros::app::{self, Boot};
 use sarcoach_ros::convert;
+use sarcoach_ros::logline::{quoted, Throttle};
 use sarcoach_ros::dds::{self, reliable_qos, RosNode};
 use sarcoach_ros::settings::PlainGraph;
 use sarcoach_ros::sync::{key, Key, Pending, StepSubs};
@@ -20,6 +21,7 @@ fn run() -> Result<()> {
     let stop = dds::shutdown_flag()?;
     let params = loaded.params;
     let depth = loaded.graph.shared.history_depth;
+    let graph_log_every_s = loaded.graph.shared.log_every_s;
     let mut node = RosNode::start("advisor", &ros, &loaded.node_tree, &loaded.graph.shared)?;
     let subs = StepSubs::new(&mut node, depth)?;
     let advice_pub = node.publisher::<msg::Advice>("advice", reliable_qos(depth))?;
@@ -33,6 +35,7 @@ fn run() -> Result<()> {
         let (mut scan, mut odom, mut battery, mut mission) = (Pending::default(), Pending::default(), Pending::default(), Pending::default());
         let mut last: Option<(Key, msg::Advice)> = None;
         let mut episode: Option<u32> = None;
+        let mut rejected = Throttle::new(Duration::from_secs_f64(graph_log_every_s));
         while !dds::stopping(&stop) {
             let k: Key = tokio::select! {
                 Some(Ok((m, _))) = scans.next() => { let k = key(&m.header.stamp); scan.insert(k, m); k }
@@ -58,7 +61,9 @@ fn run() -> Result<()> {
             let obs = match convert::observation_from(&s, &o, &b, &m, &params.common) {
                 Ok(obs) => obs,
                 Err(e) => {
-                    tracing::warn!("step {}: measurements rejected ({e}); no advice", m.step);
+                    if let Some(more) = rejected.line() {
+                        tracing::warn!("step {}: measurements rejected ({}); no advice{more}", m.step, quoted(&e.to_string()));
+                    }
                     continue;
                 }
             };

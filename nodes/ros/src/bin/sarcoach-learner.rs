@@ -153,7 +153,8 @@ struct Prev {
 
 fn run() -> Result<()> {
     let Boot { own, ros, loaded } = app::boot::<LearnerGraph>("learner")?;
-    let args = Args::try_parse_from(&own)?;
+    // clap prints its own usage errors (exit 2) and --help (exit 0).
+    let args = Args::parse_from(&own);
     let stop = dds::shutdown_flag()?;
     let (params, graph) = (loaded.params, loaded.graph);
     let method = Method::from_str(&graph.method, true).map_err(|_| {

@@ -8,6 +8,7 @@ use clap::Parser;
 use futures::stream::{self, LocalBoxStream as BoxStream, StreamExt};
 use ros2_client::Subscription;
 use sarcoach_msgs::{self as msg, Message};
+use sarcoach_ros::logline::{quoted, Throttle};
 use sarcoach_ros::app::{self, Boot};
 use sarcoach_ros::bag::{cdr_bytes, BagWriter, OfferedQos};
 use sarcoach_ros::dds::{self, latched_qos, reliable_qos, sensor_qos, RosNode};
@@ -76,7 +77,8 @@ fn now_ns() -> u64 {
 
 fn run() -> Result<()> {
     let Boot { own, ros, loaded } = app::boot::<PlainGraph>("recorder")?;
-    let args = Args::try_parse_from(&own)?;
+    // clap prints its own usage errors (exit 2) and --help (exit 0).
+    let args = Args::parse_from(&own);
     let stop = dds::shutdown_flag()?;
     let depth = loaded.graph.shared.history_depth;
     let output = args.output.clone().unwrap_or_else(|| {
@@ -113,13 +115,19 @@ fn run() -> Result<()> {
     }
     tracing::info!("recording {} topics to {}", subs.len(), output.display());
     let rt = app::runtime()?;
+    let mut bad = Throttle::new(Duration::from_secs_f64(loaded.graph.shared.log_every_s));
+    let mut warn = |e: &dyn std::fmt::Display| {
+        if let Some(more) = bad.line() {
+            tracing::warn!("receiving: {}{more}", quoted(&e.to_string()));
+        }
+    };
     let result: Result<()> = rt.block_on(async {
         let mut all = stream::select_all(subs.iter().map(|(s, c)| s.stream(*c)));
         while !dds::stopping(&stop) {
             tokio::select! {
                 Some((c, r)) = all.next() => match r {
                     Ok(b) => bag.write(c, now_ns(), &b)?,
-                    Err(e) => tracing::warn!("receiving: {e}"),
+                    Err(e) => warn(&e),
                 },
                 _ = tokio::time::sleep(Duration::from_millis(100)) => {}
             }
@@ -130,7 +138,7 @@ fn run() -> Result<()> {
         while let Ok(Some((c, r))) = tokio::time::timeout_at(deadline.min(tokio::time::Instant::now() + Duration::from_millis(200)), all.next()).await {
             match r {
                 Ok(b) => bag.write(c, now_ns(), &b)?,
-                Err(e) => tracing::warn!("receiving: {e}"),
+                Err(e) => warn(&e),
             }
         }
         Ok(())

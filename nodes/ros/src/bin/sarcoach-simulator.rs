@@ -19,6 +19,7 @@ use sarcoach_cli::episode::world_seed;
 use sarcoach_config::Params;
 use sarcoach_core::{Action, ContinuousAction};
 use sarcoach_msgs as msg;
+use sarcoach_ros::logline::{quoted, Throttle};
 use sarcoach_ros::app::{self, Boot};
 use sarcoach_ros::convert::{self, stamp};
 use sarcoach_ros::dds::{self, latched_qos, reliable_qos, sensor_qos, RosNode};
@@ -77,6 +78,9 @@ struct Sim {
     pubs: Pubs,
     k: u64,
     episode: u64,
+    /// Rejected commands and undecodable messages: rate-limited log lines.
+    rejected: Throttle,
+    undecodable: Throttle,
 }
 
 impl Sim {
@@ -96,7 +100,9 @@ impl Sim {
             Some(c) => match convert::action_from_cmd(c, cur.yaw, &self.params.common.uav) {
                 Ok(a) => a,
                 Err(e) => {
-                    tracing::warn!("step {}: rejected cmd_vel ({e}); holding position", cur.obs.step);
+                    if let Some(more) = self.rejected.line() {
+                        tracing::warn!("step {}: rejected cmd_vel ({}); holding position{more}", cur.obs.step, quoted(&e.to_string()));
+                    }
                     HOLD
                 }
             },
@@ -111,6 +117,12 @@ impl Sim {
             ret: cur.ret + step.reward,
             obs: step.observation,
         })
+    }
+
+    fn undecodable(&mut self, e: &impl std::fmt::Debug) {
+        if let Some(more) = self.undecodable.line() {
+            tracing::warn!("cmd_vel: {}{more}", quoted(&format!("{e:?}")));
+        }
     }
 
     fn episodes_left(&self) -> bool {
@@ -145,7 +157,7 @@ async fn lockstep(sim: &mut Sim, cmds: &ros2_client::Subscription<msg::TwistStam
                         sim.pubs.step(&cur, &sim.params);
                     }
                     Ok(None) => anyhow::bail!("cmd_vel stream ended"),
-                    Ok(Some(Err(e))) => tracing::warn!("cmd_vel: {e:?}"),
+                    Ok(Some(Err(e))) => sim.undecodable(&e),
                     Ok(Some(Ok((c, _)))) if key(&c.header.stamp) == want => break c,
                     Ok(Some(Ok(_))) => {} // a stale or repeated command
                 }
@@ -182,8 +194,17 @@ async fn realtime(sim: &mut Sim, cmds: &ros2_client::Subscription<msg::TwistStam
             }
             tokio::select! {
                 m = stream.next() => match m {
-                    Some(Ok((c, _))) => latest = Some((c, Instant::now())),
-                    Some(Err(e)) => tracing::warn!("cmd_vel: {e:?}"),
+                    // Only a valid command replaces the last one: a rejected one must not displace
+                    // it before the watchdog says so (issue 15 §4).
+                    Some(Ok((c, _))) => match convert::action_from_cmd(&c, cur.yaw, &sim.params.common.uav) {
+                        Ok(_) => latest = Some((c, Instant::now())),
+                        Err(e) => {
+                            if let Some(more) = sim.rejected.line() {
+                                tracing::warn!("step {}: rejected cmd_vel ({}); keeping the last valid command{more}", cur.obs.step, quoted(&e.to_string()));
+                            }
+                        }
+                    },
+                    Some(Err(e)) => sim.undecodable(&e),
                     None => anyhow::bail!("cmd_vel stream ended"),
                 },
                 _ = tick.tick() => {
@@ -210,10 +231,23 @@ async fn realtime(sim: &mut Sim, cmds: &ros2_client::Subscription<msg::TwistStam
     Ok(())
 }
 
+/// Bytes of an OccupancyGrid besides its cells (header, frame id, metadata, CDR), generously.
+const MAP_HEADER_BYTES: usize = 1024;
+
 fn run() -> Result<()> {
     let Boot { ros, loaded, .. } = app::boot::<SimulatorGraph>("simulator")?;
     let stop = dds::shutdown_flag()?;
     let (params, graph) = (loaded.params, loaded.graph);
+    // The map is the largest sample of the graph; the subscribers' ingress filter must let it in.
+    let cells = params.common.mission.grid_cells();
+    let map_bytes = (cells * cells + MAP_HEADER_BYTES) as u64;
+    if graph.shared.ingress_filter && map_bytes > graph.shared.max_sample_bytes {
+        anyhow::bail!(
+            "graph.max_sample_bytes = {} is smaller than the map of mission.workspace_size_m = {} (~{map_bytes} bytes): the nodes' ingress filter would drop it; raise graph.max_sample_bytes (§G8)",
+            graph.shared.max_sample_bytes,
+            params.common.mission.workspace_size_m
+        );
+    }
     let mut node = RosNode::start("simulator", &ros, &loaded.node_tree, &graph.shared)?;
     let depth = graph.shared.history_depth;
     let pubs = Pubs {
@@ -231,7 +265,8 @@ fn run() -> Result<()> {
     let env = Env::new(params.common.clone(), params.simulator.clone())?;
     tracing::info!("simulator on {} ({:?}, {} episodes, seed {})", node.topic_name("scan"), graph.shared.mode, graph.shared.episodes, graph.shared.seed);
     let first = graph.shared.first_episode;
-    let mut sim = Sim { params, graph, env, pubs, k: 0, episode: first };
+    let every = Duration::from_secs_f64(graph.shared.log_every_s);
+    let mut sim = Sim { params, graph, env, pubs, k: 0, episode: first, rejected: Throttle::new(every), undecodable: Throttle::new(every) };
     let rt = app::runtime()?;
     let result = rt.block_on(async {
         match sim.graph.shared.mode {

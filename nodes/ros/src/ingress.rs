@@ -1,0 +1,483 @@
+//! An in-kernel filter on every UDP socket of a node (docs/design.md §G8, docs/rustdds-datafrag.md).
+//!
+//! rustdds 0.15.1 allocates and zero-fills a reassembly buffer of the size a DATA_FRAG submessage
+//! *claims* for its sample, for a fragment from any writer, matched or not, and keeps it ≥ 10 s:
+//! one forged 1 kB datagram costs ~1 GB. rustdds binds its unicast sockets to the wildcard address
+//! whatever the discovery range. We cannot change either without patching it, so each node attaches
+//! a classic BPF program (`SO_ATTACH_FILTER`, no privileges needed) to the UDP sockets of its
+//! process right after the participant has made them. The kernel then drops, before rustdds sees
+//! them:
+//! - under a localhost-only discovery range, every datagram whose IPv4 source is not in 127.0.0.0/8;
+//! - every datagram that is not RTPS (no `RTPS` magic);
+//! - every RTPS message with a DATA_FRAG whose sample size exceeds `graph.max_sample_bytes`;
+//! - every RTPS message with more submessages than [`MAX_SUBMESSAGES`] (the program cannot loop,
+//!   so it walks the chain unrolled and fails closed beyond it).
+//!
+//! The program is built here, independently of the kernel, as plain instructions; the tests run it
+//! on real sockets.
+
+use anyhow::{Context as _, Result};
+use socket2::{Domain, SockFilter, SockRef, Type};
+use std::os::unix::fs::FileTypeExt;
+
+/// Submessages the filter walks before it gives up and drops the message. Legitimate RTPS
+/// datagrams of our graph carry a handful (INFO_DST, INFO_TS, DATA or DATA_FRAG, HEARTBEAT);
+/// rustdds aggregates several samples into one datagram only up to the 1,452-byte fallback
+/// budget, i.e. at most ~45 of the smallest submessages.
+pub const MAX_SUBMESSAGES: usize = 62;
+
+/// What the filter lets through.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct IngressPolicy {
+    /// Drop datagrams whose IPv4 source is outside 127.0.0.0/8.
+    pub loopback_only: bool,
+    /// Largest sample size a DATA_FRAG may claim, bytes.
+    pub max_sample_bytes: u32,
+}
+
+// Classic BPF opcodes (linux/filter.h, linux/bpf_common.h).
+const LD: u16 = 0x00;
+const LDX: u16 = 0x01;
+const ST: u16 = 0x02;
+const STX: u16 = 0x03;
+const ALU: u16 = 0x04;
+const JMP: u16 = 0x05;
+const RET: u16 = 0x06;
+const MISC: u16 = 0x07;
+const W: u16 = 0x00;
+const H: u16 = 0x08;
+const B: u16 = 0x10;
+const IMM: u16 = 0x00;
+const ABS: u16 = 0x20;
+const IND: u16 = 0x40;
+const MEM: u16 = 0x60;
+const LEN: u16 = 0x80;
+const ADD: u16 = 0x00;
+const OR: u16 = 0x40;
+const AND: u16 = 0x50;
+const LSH: u16 = 0x60;
+const JA: u16 = 0x00;
+const JEQ: u16 = 0x10;
+const JGT: u16 = 0x20;
+const JGE: u16 = 0x30;
+const K: u16 = 0x00;
+const X: u16 = 0x08;
+const TAX: u16 = 0x00;
+const TXA: u16 = 0x80;
+/// Offset of the network header for loads (`SKF_NET_OFF`).
+const NET_OFF: i32 = -0x10_0000;
+/// The UDP header precedes the payload in a UDP socket's filter.
+const UDP_HEADER: u32 = 8;
+/// RTPS header: magic, version, vendor, GUID prefix.
+const RTPS_HEADER: u32 = 20;
+const RTPS_MAGIC: u32 = u32::from_be_bytes(*b"RTPS");
+const DATA_FRAG: u32 = 0x16;
+const PAD: u32 = 0x01;
+const INFO_TS: u32 = 0x09;
+/// Offset of `sampleSize` from the start of a DATA_FRAG submessage: header 4, extraFlags 2,
+/// octetsToInlineQos 2, readerId 4, writerId 4, writerSN 8, fragmentStartingNum 4,
+/// fragmentsInSubmessage 2, fragmentSize 2.
+const SAMPLE_SIZE_AT: u32 = 32;
+/// Scratch cells.
+const M_CURSOR: u32 = 1;
+const M_TMP: u32 = 2;
+const M_ID: u32 = 3;
+const ACCEPT: u32 = u32::MAX;
+const DROP: u32 = 0;
+/// The kernel's limit on a classic program (`BPF_MAXINSNS`).
+const MAX_INSNS: usize = 4096;
+
+/// One instruction whose jump targets are labels, resolved by [`Asm::finish`].
+#[derive(Clone, Copy)]
+struct Insn {
+    code: u16,
+    k: u32,
+    jt: Option<usize>,
+    jf: Option<usize>,
+}
+
+#[derive(Default)]
+struct Asm {
+    insns: Vec<Insn>,
+    labels: Vec<Option<usize>>,
+}
+
+impl Asm {
+    fn label(&mut self) -> usize {
+        self.labels.push(None);
+        self.labels.len() - 1
+    }
+    fn bind(&mut self, l: usize) {
+        self.labels[l] = Some(self.insns.len());
+    }
+    fn op(&mut self, code: u16, k: u32) {
+        self.insns.push(Insn { code, k, jt: None, jf: None });
+    }
+    fn jump(&mut self, code: u16, k: u32, jt: usize, jf: usize) {
+        self.insns.push(Insn { code, k, jt: Some(jt), jf: Some(jf) });
+    }
+    fn ja(&mut self, to: usize) {
+        self.insns.push(Insn { code: JMP | JA, k: 0, jt: Some(to), jf: None });
+    }
+    /// `(code, jt, jf, k)` with relative forward offsets.
+    fn finish(self) -> Vec<(u16, u8, u8, u32)> {
+        let at = |l: usize, i: usize| -> u32 {
+            let target = self.labels[l].unwrap_or(usize::MAX);
+            // Every jump in the program goes forward, within its iteration (checked by the tests).
+            u32::try_from(target.saturating_sub(i + 1)).unwrap_or(u32::MAX)
+        };
+        self.insns
+            .iter()
+            .enumerate()
+            .map(|(i, n)| {
+                if n.code == JMP | JA {
+                    (n.code, 0, 0, n.jt.map_or(0, |l| at(l, i)))
+                } else {
+                    let rel = |l: Option<usize>| l.map_or(0, |l| u8::try_from(at(l, i)).unwrap_or(u8::MAX));
+                    (n.code, rel(n.jt), rel(n.jf), n.k)
+                }
+            })
+            .collect()
+    }
+}
+
+/// Branches on the submessage's E flag (bit 0 of the flags at `[X + 1]`): falls through into the
+/// big-endian load `be` (then jumps to the returned label), and binds the little-endian path's
+/// label; both paths end with X = the cursor.
+fn by_byte_order(a: &mut Asm, be: impl FnOnce(&mut Asm), le: impl FnOnce(&mut Asm)) {
+    let (le_path, be_path, got) = (a.label(), a.label(), a.label());
+    a.op(LD | B | IND, 1);
+    a.op(ALU | AND | K, 1);
+    a.jump(JMP | JEQ | K, 1, le_path, be_path);
+    a.bind(be_path);
+    be(a);
+    a.ja(got);
+    a.bind(le_path);
+    le(a);
+    a.op(LDX | W | MEM, M_CURSOR);
+    a.bind(got);
+}
+
+/// Loads into A the 16-bit value at `[X + off]` in the submessage's byte order; leaves X = cursor.
+fn load_u16(a: &mut Asm, off: u32) {
+    by_byte_order(a, |a| a.op(LD | H | IND, off), |a| {
+        a.op(LD | B | IND, off + 1);
+        a.op(ALU | LSH | K, 8);
+        a.op(ST, M_TMP);
+        a.op(LD | B | IND, off);
+        a.op(MISC | TAX, 0);
+        a.op(LD | W | MEM, M_TMP);
+        a.op(ALU | OR | X, 0);
+    });
+}
+
+/// Loads into A the 32-bit value at `[X + off]` in the submessage's byte order; leaves X = cursor.
+fn load_u32(a: &mut Asm, off: u32) {
+    by_byte_order(a, |a| a.op(LD | W | IND, off), |a| {
+        a.op(LD | B | IND, off + 3);
+        for byte in (0..3).rev() {
+            a.op(ALU | LSH | K, 8);
+            a.op(ST, M_TMP);
+            a.op(LDX | W | MEM, M_CURSOR);
+            a.op(LD | B | IND, off + byte);
+            a.op(MISC | TAX, 0);
+            a.op(LD | W | MEM, M_TMP);
+            a.op(ALU | OR | X, 0);
+        }
+    });
+}
+
+/// Saves the cursor X and jumps to `yes` if a submessage header (4 bytes) is left from it, else to
+/// `no`; X is then cursor + 4.
+fn header_left(a: &mut Asm, yes: usize, no: usize) {
+    a.op(STX, M_CURSOR);
+    a.op(MISC | TXA, 0);
+    a.op(ALU | ADD | K, 4);
+    a.op(MISC | TAX, 0);
+    a.op(LD | W | LEN, 0);
+    a.jump(JMP | JGE | X, 0, yes, no);
+}
+
+/// The filter program for `policy`, as `(code, jt, jf, k)` instructions.
+pub fn program(policy: &IngressPolicy) -> Vec<(u16, u8, u8, u32)> {
+    let mut a = Asm::default();
+    let (accept, drop) = (a.label(), a.label());
+    if policy.loopback_only {
+        let (ok, no) = (a.label(), a.label());
+        // IPv4 source address: offset 12 of the network header.
+        a.op(LD | W | ABS, NET_OFF.wrapping_add(12) as u32);
+        a.op(ALU | AND | K, 0xFF00_0000);
+        a.jump(JMP | JEQ | K, 0x7F00_0000, ok, no);
+        a.bind(no);
+        a.op(RET | K, DROP);
+        a.bind(ok);
+    }
+    let (rtps, no) = (a.label(), a.label());
+    a.op(LD | W | ABS, UDP_HEADER);
+    a.jump(JMP | JEQ | K, RTPS_MAGIC, rtps, no);
+    a.bind(no);
+    a.op(RET | K, DROP);
+    a.bind(rtps);
+    a.op(LDX | IMM, UDP_HEADER + RTPS_HEADER);
+    for _ in 0..MAX_SUBMESSAGES {
+        // Per submessage, X = its offset. Local copies of the verdicts keep every conditional jump
+        // short (8-bit offsets).
+        let (here_accept, here_drop) = (a.label(), a.label());
+        let (more, frag, advance, zero, four, step) = (a.label(), a.label(), a.label(), a.label(), a.label(), a.label());
+        let not_pad = a.label();
+        // The chain ends cleanly when fewer than 4 bytes (a submessage header) are left.
+        header_left(&mut a, more, here_accept);
+        a.bind(more);
+        a.op(LDX | W | MEM, M_CURSOR);
+        a.op(LD | B | IND, 0);
+        a.op(ST, M_ID);
+        a.jump(JMP | JEQ | K, DATA_FRAG, frag, advance);
+        a.bind(frag);
+        load_u32(&mut a, SAMPLE_SIZE_AT);
+        a.jump(JMP | JGT | K, policy.max_sample_bytes, here_drop, advance);
+        a.bind(advance);
+        load_u16(&mut a, 2);
+        a.jump(JMP | JEQ | K, 0, zero, step);
+        // octetsToNextHeader = 0: the last submessage, running to the end of the message — except
+        // for PAD and INFO_TS, where it means an empty body (RTPS 2.5 §9.4.5.1.3).
+        a.bind(zero);
+        a.op(LD | W | MEM, M_ID);
+        a.jump(JMP | JEQ | K, PAD, four, not_pad);
+        a.bind(not_pad);
+        a.jump(JMP | JEQ | K, INFO_TS, four, here_accept);
+        a.bind(four);
+        a.op(LD | IMM, 0);
+        a.bind(step);
+        a.op(ALU | ADD | K, 4);
+        a.op(ALU | ADD | X, 0);
+        a.op(MISC | TAX, 0);
+        let next = a.label();
+        a.ja(next);
+        a.bind(here_accept);
+        a.op(RET | K, ACCEPT);
+        a.bind(here_drop);
+        a.op(RET | K, DROP);
+        a.bind(next);
+    }
+    // The chain must end here: more submessages than the program can walk fail closed.
+    header_left(&mut a, drop, accept);
+    a.bind(accept);
+    a.op(RET | K, ACCEPT);
+    a.bind(drop);
+    a.op(RET | K, DROP);
+    a.finish()
+}
+
+/// The program as socket2 filters, checked against the kernel's size limit.
+fn filters(policy: &IngressPolicy) -> Result<Vec<SockFilter>> {
+    let p = program(policy);
+    anyhow::ensure!(p.len() <= MAX_INSNS, "the ingress filter has {} instructions, more than the kernel's {MAX_INSNS}", p.len());
+    Ok(p.into_iter().map(|(code, jt, jf, k)| SockFilter::new(code, jt, jf, k)).collect())
+}
+
+/// Attaches the filter to one socket.
+pub fn attach(socket: SockRef<'_>, policy: &IngressPolicy) -> Result<()> {
+    socket.attach_filter(&filters(policy)?).context("attaching the ingress filter (SO_ATTACH_FILTER)")
+}
+
+/// Attaches the filter to every IPv4 UDP socket this process has open now; returns how many.
+///
+/// The descriptors are found in `/proc/self/fd` and duplicated with `pidfd_getfd(2)` (Linux ≥ 5.6),
+/// so no unsafe code is needed; a filter belongs to the socket, not to the descriptor, so the
+/// duplicate is closed again once it is attached.
+pub fn attach_to_process(policy: &IngressPolicy) -> Result<usize> {
+    let filters = filters(policy)?;
+    let me = rustix::process::pidfd_open(rustix::process::getpid(), rustix::process::PidfdFlags::empty()).context("pidfd_open(self)")?;
+    let mut n = 0;
+    for entry in std::fs::read_dir("/proc/self/fd").context("listing /proc/self/fd")? {
+        let entry = entry.context("listing /proc/self/fd")?;
+        let Some(fd) = entry.file_name().to_str().and_then(|s| s.parse::<i32>().ok()) else { continue };
+        // The descriptor of read_dir itself is gone by now; any other may have closed meanwhile.
+        let Ok(meta) = std::fs::metadata(entry.path()) else { continue };
+        if !meta.file_type().is_socket() {
+            continue;
+        }
+        let Ok(dup) = rustix::process::pidfd_getfd(&me, fd, rustix::process::PidfdGetfdFlags::empty()) else { continue };
+        let sock = SockRef::from(&dup);
+        if sock.domain().ok() != Some(Domain::IPV4) || sock.r#type().ok() != Some(Type::DGRAM) {
+            continue;
+        }
+        sock.attach_filter(&filters).with_context(|| format!("attaching the ingress filter to descriptor {fd} (SO_ATTACH_FILTER)"))?;
+        n += 1;
+    }
+    Ok(n)
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+    use std::net::UdpSocket;
+    use std::time::Duration;
+
+    const LIMIT: u32 = 1 << 20;
+
+    /// The kernel charges each attached program to the socket's option memory, the old and the
+    /// new one together while replacing: the tests attach one at a time.
+    static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+    fn policy(loopback_only: bool) -> IngressPolicy {
+        IngressPolicy { loopback_only, max_sample_bytes: LIMIT }
+    }
+
+    /// A submessage: id, flags (E = little endian), octetsToNextHeader, body.
+    fn sub(id: u8, le: bool, body: &[u8]) -> Vec<u8> {
+        let mut v = vec![id, u8::from(le)];
+        let n = u16::try_from(body.len()).unwrap();
+        v.extend(if le { n.to_le_bytes() } else { n.to_be_bytes() });
+        v.extend(body);
+        v
+    }
+
+    /// A DATA_FRAG body claiming `sample` bytes, with one 64-byte fragment.
+    fn datafrag(le: bool, sample: u32) -> Vec<u8> {
+        let u16b = |x: u16| if le { x.to_le_bytes() } else { x.to_be_bytes() };
+        let u32b = |x: u32| if le { x.to_le_bytes() } else { x.to_be_bytes() };
+        let mut b = Vec::new();
+        b.extend(u16b(0));
+        b.extend(u16b(28));
+        b.extend([0, 1, 0, 0xc7]); // reader: SPDP participant reader
+        b.extend([0, 1, 0, 0xc2]); // writer: SPDP participant writer
+        b.extend(u32b(0)); // writerSN high
+        b.extend(u32b(1)); // writerSN low
+        b.extend(u32b(1)); // fragmentStartingNum
+        b.extend(u16b(1)); // fragmentsInSubmessage
+        b.extend(u16b(64)); // fragmentSize
+        b.extend(u32b(sample));
+        b.extend([0u8; 64]);
+        b
+    }
+
+    fn message(subs: &[Vec<u8>]) -> Vec<u8> {
+        let mut m = b"RTPS\x02\x03\x01\x0f".to_vec();
+        m.extend([7u8; 12]);
+        for s in subs {
+            m.extend(s);
+        }
+        m
+    }
+
+    /// Whether `datagram`, sent over loopback to a socket with the filter, arrives.
+    fn passes(p: &IngressPolicy, datagram: &[u8]) -> bool {
+        let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+        let rx = UdpSocket::bind("127.0.0.1:0").unwrap();
+        attach(SockRef::from(&rx), p).unwrap();
+        rx.set_read_timeout(Some(Duration::from_millis(200))).unwrap();
+        let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+        tx.send_to(datagram, rx.local_addr().unwrap()).unwrap();
+        // A marker that always passes, sent after: once it has come, the verdict on the first is in.
+        let marker = message(&[]);
+        tx.send_to(&marker, rx.local_addr().unwrap()).unwrap();
+        let mut buf = vec![0u8; 70_000];
+        let n = rx.recv(&mut buf).expect("the always-passing marker must arrive");
+        if datagram == marker.as_slice() {
+            return true;
+        }
+        if buf[..n] == marker[..] {
+            return false;
+        }
+        assert_eq!(&buf[..n], datagram);
+        true
+    }
+
+    #[test]
+    fn program_fits_the_kernel_and_jumps_forward_within_range() {
+        for lo in [false, true] {
+            let p = program(&policy(lo));
+            assert!(p.len() <= MAX_INSNS, "{} instructions", p.len());
+            for (i, &(code, jt, jf, k)) in p.iter().enumerate() {
+                if code & 0x07 == JMP {
+                    let far = if code == JMP | JA { k as usize } else { usize::from(jt.max(jf)) };
+                    assert!(i + 1 + far < p.len(), "jump at {i} leaves the program");
+                    // A conditional jump whose target did not fit in 8 bits would have been clamped
+                    // to 255: none comes near.
+                    assert!(code == JMP | JA || far < 200, "jump at {i}: offset {far}");
+                }
+            }
+            assert_eq!(p.last().unwrap(), &(RET | K, 0, 0, DROP));
+        }
+    }
+
+    #[test]
+    fn legitimate_rtps_passes_in_both_byte_orders() {
+        let p = policy(true);
+        let info_ts = sub(0x09, true, &[1, 0, 0, 0, 2, 0, 0, 0]);
+        let data = sub(0x15, true, &[0u8; 120]);
+        let heartbeat = sub(0x07, false, &[0u8; 28]);
+        assert!(passes(&p, &message(&[])));
+        assert!(passes(&p, &message(&[info_ts.clone(), data.clone(), heartbeat.clone()])));
+        for le in [true, false] {
+            // A map-sized fragmented sample, the largest the graph sends.
+            assert!(passes(&p, &message(&[info_ts.clone(), sub(0x16, le, &datafrag(le, 10_100))])));
+            assert!(passes(&p, &message(&[sub(0x16, le, &datafrag(le, LIMIT))])));
+        }
+        // INFO_TS with the invalidate flag and PAD have empty bodies (octetsToNextHeader 0) and
+        // are followed by more submessages; a last DATA may say 0 to mean "to the end".
+        let empty_ts = vec![0x09, 0x03, 0, 0];
+        assert!(passes(&p, &message(&[empty_ts.clone(), vec![0x01, 0x01, 0, 0], data.clone()])));
+        let mut last = data.clone();
+        last[2] = 0;
+        last[3] = 0;
+        assert!(passes(&p, &message(&[info_ts, last])));
+        // As many submessages as the program walks.
+        let many: Vec<Vec<u8>> = (0..MAX_SUBMESSAGES).map(|_| heartbeat.clone()).collect();
+        assert!(passes(&p, &message(&many)));
+    }
+
+    #[test]
+    fn forged_fragments_and_foreign_datagrams_are_dropped() {
+        let p = policy(true);
+        for le in [true, false] {
+            // The attack: one fragment claiming a gigabyte, or 4 GiB − 1, behind other submessages.
+            for claim in [LIMIT + 1, 1_000_000_000, u32::MAX] {
+                assert!(!passes(&p, &message(&[sub(0x16, le, &datafrag(le, claim))])), "claim {claim} le {le}");
+                let pad = vec![0x01, 0x01, 0, 0];
+                let dst = sub(0x0e, le, &[9u8; 12]);
+                assert!(!passes(&p, &message(&[pad, dst, sub(0x16, le, &datafrag(le, claim))])), "claim {claim} behind others");
+            }
+        }
+        // The E flag decides the byte order: the bytes 10 00 00 00 claim 268 MB big-endian and
+        // 16 bytes little-endian.
+        let body = datafrag(false, 0x1000_0000);
+        assert!(!passes(&p, &message(&[sub(0x16, false, &body)])));
+        assert!(passes(&p, &message(&[sub(0x16, true, &body)])));
+        // Not RTPS, truncated, too long a chain.
+        assert!(!passes(&p, b"not an rtps message at all"));
+        assert!(!passes(&p, b"RTP"));
+        let mut cut = message(&[sub(0x16, true, &datafrag(true, 100))]);
+        cut.truncate(8 + 20 + 20);
+        assert!(!passes(&p, &cut), "a DATA_FRAG cut before its sample size");
+        let heartbeat = sub(0x07, true, &[0u8; 28]);
+        let many: Vec<Vec<u8>> = (0..=MAX_SUBMESSAGES).map(|_| heartbeat.clone()).collect();
+        assert!(!passes(&p, &message(&many)));
+    }
+
+    #[test]
+    fn the_source_rule_follows_the_discovery_range() {
+        // Over loopback every source is 127.0.0.1; the non-loopback case is exercised by the node
+        // test in a namespace with a second address. Here: the rule costs nothing on loopback.
+        assert!(passes(&policy(true), &message(&[])));
+        assert!(passes(&policy(false), &message(&[])));
+    }
+
+    #[test]
+    fn attaches_to_this_process_sockets() {
+        let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+        let s = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let n = attach_to_process(&policy(false)).unwrap();
+        assert!(n >= 1, "found {n} UDP sockets");
+        // The socket now drops a forged fragment.
+        s.set_read_timeout(Some(Duration::from_millis(200))).unwrap();
+        let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+        tx.send_to(&message(&[sub(0x16, true, &datafrag(true, u32::MAX))]), s.local_addr().unwrap()).unwrap();
+        tx.send_to(&message(&[]), s.local_addr().unwrap()).unwrap();
+        let mut buf = [0u8; 2048];
+        let n = s.recv(&mut buf).unwrap();
+        assert_eq!(n, 20, "the forged datagram came through");
+    }
+}
