@@ -114,11 +114,17 @@ class TwistStamped(IdlStruct, typename="geometry_msgs::msg::dds_::TwistStamped_"
     twist: Twist
 
 
-def bad(seconds, bad_hz, speed):
+def graph_qos_and_participant():
+    """The graph's QoS (sensors best effort, commands reliable; XCDR1 like rustdds) and a
+    participant on ROS_DOMAIN_ID."""
     xcdr1 = Policy.DataRepresentation(use_cdrv0_representation=True)
     sensor = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(1000), xcdr1)
     reliable = Qos(Policy.Reliability.Reliable(max_blocking_time=1_000_000_000), Policy.History.KeepLast(1000), xcdr1)
-    dp = DomainParticipant(int(os.environ.get("ROS_DOMAIN_ID", "0")))
+    return sensor, reliable, DomainParticipant(int(os.environ.get("ROS_DOMAIN_ID", "0")))
+
+
+def bad(seconds, bad_hz, speed):
+    sensor, reliable, dp = graph_qos_and_participant()
     odoms = DataReader(dp, Topic(dp, "rt/odom", Odometry), qos=sensor)
     topic = Topic(dp, "rt/cmd_vel", TwistStamped)
     good_w, bad_w = DataWriter(dp, topic, qos=reliable), DataWriter(dp, topic, qos=reliable)
@@ -152,10 +158,7 @@ def main():
     if sys.argv[1] == "bad":
         return bad(float(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4]))
     steps, speed = int(sys.argv[1]), float(sys.argv[2])
-    xcdr1 = Policy.DataRepresentation(use_cdrv0_representation=True)
-    sensor = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(1000), xcdr1)
-    reliable = Qos(Policy.Reliability.Reliable(max_blocking_time=1_000_000_000), Policy.History.KeepLast(1000), xcdr1)
-    dp = DomainParticipant(int(os.environ.get("ROS_DOMAIN_ID", "0")))
+    sensor, reliable, dp = graph_qos_and_participant()
     scans = DataReader(dp, Topic(dp, "rt/scan", LaserScan), qos=sensor)
     odoms = DataReader(dp, Topic(dp, "rt/odom", Odometry), qos=sensor)
     cmds = DataWriter(dp, Topic(dp, "rt/cmd_vel", TwistStamped), qos=reliable)
