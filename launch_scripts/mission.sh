@@ -119,7 +119,14 @@ learner_args=(--episodes-out "$run_dir/episodes.jsonl" --save "${save:-$run_dir/
 [ -n "$load" ] && learner_args+=(--load "$load")
 if [ -n "$bag" ]; then
     start recorder "$bin/sarcoach-recorder" --output "$bag" "${ros[@]}"
-    sleep 0.5 # let the recorder match before the first messages
+    # Wait until it has subscribed (after its graph.unique_check_s), then let it match before the
+    # first messages; a recorder that failed is reported below.
+    for _ in $(seq 600); do
+        grep -q "recording " "$run_dir/recorder.log" 2>/dev/null && break
+        kill -0 "${pids[0]}" 2>/dev/null || break
+        sleep 0.05
+    done
+    sleep 0.5
 fi
 start advisor "$bin/sarcoach-advisor" "${ros[@]}"
 start simulator "$bin/sarcoach-simulator" "${ros[@]}"

@@ -14,6 +14,8 @@ use std::net::{IpAddr, Ipv4Addr};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
+use crate::guard::Guard;
+use crate::sync::Counted;
 use crate::ingress::{self, IngressPolicy};
 use crate::settings::Shared;
 
@@ -124,6 +126,7 @@ pub struct RosNode {
     context: Context,
     ros: RosArgs,
     spinner: Option<std::thread::JoinHandle<()>>,
+    guard: Guard,
 }
 
 impl RosNode {
@@ -170,7 +173,23 @@ impl RosNode {
                 }
             })
             .context("spawning the spinner thread")?;
-        Ok(Self { node, context, ros: ros.clone(), spinner: Some(handle) })
+        // Before any publisher or subscription: refuse to join a graph that has our name already.
+        let own = context.participant_entities_info().gid();
+        let guard = Guard::new(&node, own, Duration::from_secs_f64(shared.log_every_s))?;
+        guard.settle(Duration::from_secs_f64(shared.unique_check_s))?;
+        Ok(Self { node, context, ros: ros.clone(), spinner: Some(handle), guard })
+    }
+
+    /// [`Guard::watch`]: duplicates of this node, and extra publishers on `inputs` (topics as the
+    /// node named them, with their subscriptions). Cheap: it counts at most once per
+    /// `graph.log_every_s`.
+    pub fn watch(&mut self, inputs: &[(&str, &dyn Counted)]) {
+        if !self.guard.due() {
+            return;
+        }
+        let counts: Vec<(String, usize)> = inputs.iter().map(|(t, s)| (self.topic_name(t), s.publishers(&self.node))).collect();
+        let named: Vec<(&str, usize)> = counts.iter().map(|(t, n)| (t.as_str(), *n)).collect();
+        self.guard.watch(&named);
     }
 
     /// The absolute name of `topic` after namespacing and remapping.

@@ -8,6 +8,7 @@ pub mod app;
 pub mod bag;
 pub mod convert;
 pub mod dds;
+pub mod guard;
 pub mod ingress;
 pub mod logline;
 pub mod rosargs;

@@ -2,10 +2,15 @@
 //! header stamp (`convert::stamp(k, Δt)`), which is the key; a node acts once per key, in stamp
 //! order, when every topic it needs has delivered that key.
 
+use crate::convert::stamp;
 use crate::dds::{reliable_qos, sensor_qos, RosNode};
+use crate::logline::Throttle;
+use crate::settings::Mode;
+use ros2_client::dds::Node;
 use ros2_client::Subscription;
 use sarcoach_msgs as msg;
 use std::collections::BTreeMap;
+use std::time::Duration;
 
 /// The subscriptions to one step's measurements and mission state, which the advisor and the
 /// learner both need.
@@ -29,6 +34,25 @@ impl StepSubs {
             battery: node.subscription("battery", sensor_qos(depth))?,
             mission: node.subscription("mission", reliable_qos(depth))?,
         })
+    }
+}
+
+impl StepSubs {
+    /// The four subscriptions by topic, for [`RosNode::watch`].
+    pub fn counted(&self) -> [(&'static str, &dyn Counted); 4] {
+        [("scan", &self.scan), ("odom", &self.odom), ("battery", &self.battery), ("mission", &self.mission)]
+    }
+}
+
+/// A subscription whose matched publishers can be counted.
+pub trait Counted {
+    /// Matched writers of this subscription of `node`.
+    fn publishers(&self, node: &Node) -> usize;
+}
+
+impl<M: 'static> Counted for Subscription<M> {
+    fn publishers(&self, node: &Node) -> usize {
+        self.get_publisher_count(node)
     }
 }
 
@@ -63,6 +87,24 @@ impl<M> Pending<M> {
         self.by_key.contains_key(k)
     }
 
+    /// Drops every message stamped later than `k`.
+    pub fn drop_after(&mut self, k: &Key) {
+        let mut later = self.by_key.split_off(k);
+        if let Some(m) = later.remove(k) {
+            self.by_key.insert(*k, m);
+        }
+    }
+
+    /// Messages waiting.
+    pub fn len(&self) -> usize {
+        self.by_key.len()
+    }
+
+    /// Whether none is waiting.
+    pub fn is_empty(&self) -> bool {
+        self.by_key.is_empty()
+    }
+
     /// Removes and returns the message of `k`, dropping every older one.
     pub fn take(&mut self, k: &Key) -> Option<M> {
         let m = self.by_key.remove(k);
@@ -71,9 +113,115 @@ impl<M> Pending<M> {
     }
 }
 
+/// Nanoseconds of a stamp.
+fn ns(k: &Key) -> i128 {
+    i128::from(k.0) * 1_000_000_000 + i128::from(k.1)
+}
+
+/// Which stamps a node lets into its pending steps (issue 15 §2, docs/design.md §G11).
+///
+/// In lockstep the simulator publishes step `k + 1` only once the command of step `k` has come,
+/// and its stamps advance by exactly one Δt from step to step, across episodes too. So after a
+/// node has completed step `k`, only `k` (a republished step) and `k + 1` are real; any other
+/// stamp is a foreign publisher's and is dropped (rate-limited log line), so that one forged
+/// message stamped far ahead can no longer freeze the graph. The first complete step anchors the
+/// sequence (a node may join a running graph). In realtime, where steps may be skipped, the rule
+/// is only "not older than the last completed step" (issue 14 brings a staleness rule).
+#[derive(Debug)]
+pub struct StampGate {
+    step_ns: i128,
+    lockstep: bool,
+    last: Option<Key>,
+    dropped: Throttle,
+}
+
+/// Whether [`StampGate::admit`] let a stamp in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Admit {
+    /// The step just completed again, or the next one (lockstep); not older (realtime).
+    Yes,
+    /// Not a step of this graph: drop the message.
+    No,
+}
+
+impl StampGate {
+    /// A gate for steps of `dt_s` seconds in `mode`, logging dropped stamps once per `every`.
+    pub fn new(dt_s: f64, mode: Mode, every: Duration) -> Self {
+        Self { step_ns: ns(&key(&stamp(1, dt_s))), lockstep: mode == Mode::Lockstep, last: None, dropped: Throttle::new(every) }
+    }
+
+    /// Whether a message on `topic` stamped `k` may wait for its step; a line in the log (rate
+    /// limited) when not.
+    pub fn admit(&mut self, k: Key, topic: &str) -> Admit {
+        let Some(last) = self.last else { return Admit::Yes };
+        let d = ns(&k) - ns(&last);
+        let ok = if self.lockstep { d == 0 || d == self.step_ns } else { d >= 0 };
+        if ok {
+            return Admit::Yes;
+        }
+        if let Some(more) = self.dropped.line() {
+            let want = if self.lockstep { "this step or the next" } else { "not older than the last step" };
+            tracing::warn!("{topic}: dropped a message stamped {}.{:09} s, the graph is at {}.{:09} s ({want}): a foreign publisher?{more}", k.0, k.1, last.0, last.1);
+        }
+        Admit::No
+    }
+
+    /// Step `k` is complete.
+    pub fn done(&mut self, k: Key) {
+        self.last = Some(k);
+    }
+
+    /// The latest stamp that can still be admitted (lockstep: the next step's), for
+    /// [`Pending::drop_after`]; `None` before the first step or in realtime.
+    pub fn horizon(&self) -> Option<Key> {
+        let last = self.last.filter(|_| self.lockstep)?;
+        let next = ns(&last) + self.step_ns;
+        Some((i32::try_from(next / 1_000_000_000).ok()?, u32::try_from(next % 1_000_000_000).ok()?))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn lockstep_admits_the_step_and_the_next_only() {
+        // Δt = 0.1 s: step 41 is 4.1 s, step 42 is 4.2 s (hand-computed, not via `stamp`).
+        let mut g = StampGate::new(0.1, Mode::Lockstep, Duration::from_secs(1));
+        assert_eq!(g.admit((1_000_000, 0), "scan"), Admit::Yes, "before the first step anything anchors");
+        g.done((4, 100_000_000));
+        assert_eq!(g.admit((4, 100_000_000), "scan"), Admit::Yes);
+        assert_eq!(g.admit((4, 200_000_000), "scan"), Admit::Yes);
+        for bad in [(1_000_000, 0), (4, 300_000_000), (4, 0), (4, 200_000_001), (-5, 0)] {
+            assert_eq!(g.admit(bad, "scan"), Admit::No, "{bad:?}");
+        }
+        assert_eq!(g.horizon(), Some((4, 200_000_000)));
+        // Across a second boundary.
+        g.done((4, 900_000_000));
+        assert_eq!(g.admit((5, 0), "odom"), Admit::Yes);
+        assert_eq!(g.horizon(), Some((5, 0)));
+    }
+
+    #[test]
+    fn realtime_admits_anything_not_older() {
+        let mut g = StampGate::new(0.1, Mode::Realtime, Duration::from_secs(1));
+        g.done((2, 0));
+        assert_eq!(g.admit((2, 0), "scan"), Admit::Yes);
+        assert_eq!(g.admit((3, 500_000_000), "scan"), Admit::Yes);
+        assert_eq!(g.admit((1, 900_000_000), "scan"), Admit::No);
+        assert_eq!(g.horizon(), None);
+    }
+
+    #[test]
+    fn drop_after_keeps_up_to_the_horizon() {
+        let mut p = Pending::default();
+        for k in [(0, 1), (0, 2), (0, 3), (9, 0)] {
+            p.insert(k, k.1);
+        }
+        p.drop_after(&(0, 2));
+        assert!(p.has(&(0, 1)) && p.has(&(0, 2)) && !p.has(&(0, 3)) && !p.has(&(9, 0)));
+        assert_eq!(p.len(), 2);
+    }
 
     #[test]
     fn take_drops_older_and_keeps_newer() {

@@ -9,6 +9,10 @@ The first command has frame_id `odom`, which the simulator must reject (one log 
 
 usage: cyclone_peer.py STEPS SPEED
 
+With `forge SETS`: waits for one complete step of the graph (scan, odom, battery, mission with one
+stamp), then republishes it SETS times stamped far ahead (sec 1000000, 1000001, …), one set every
+0.2 s — well-formed messages from a foreign participant; prints how many it sent.
+
 With `bad SECONDS BAD_HZ SPEED` (a realtime simulator): for SECONDS, a bad publisher at BAD_HZ
 (frame_id: a newline, a forged log line, then 60 kB) beside a good one at 20 Hz (frame base_link,
 forward at SPEED); prints the distance the vehicle's odometry travelled.
@@ -22,7 +26,7 @@ from dataclasses import dataclass
 from cyclonedds.core import Policy, Qos
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import array, float32, float64, int32, sequence, uint32
+from cyclonedds.idl.types import array, float32, float64, int32, sequence, uint8, uint32
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
@@ -114,6 +118,40 @@ class TwistStamped(IdlStruct, typename="geometry_msgs::msg::dds_::TwistStamped_"
     twist: Twist
 
 
+@dataclass
+class BatteryState(IdlStruct, typename="sensor_msgs::msg::dds_::BatteryState_"):
+    header: Header
+    voltage: float32
+    temperature: float32
+    current: float32
+    charge: float32
+    capacity: float32
+    design_capacity: float32
+    percentage: float32
+    power_supply_status: uint8
+    power_supply_health: uint8
+    power_supply_technology: uint8
+    present: bool
+    cell_voltage: sequence[float32]
+    cell_temperature: sequence[float32]
+    location: str
+    serial_number: str
+
+
+@dataclass
+class MissionState(IdlStruct, typename="sarcoach_msgs::msg::dds_::MissionState_"):
+    header: Header
+    episode: uint32
+    step: uint32
+    goals: sequence[Point]
+    visited: sequence[bool]
+    terminal: Point
+    has_target: bool
+    target: Point
+    outcome: uint8
+    episode_return: float64
+
+
 def graph_qos_and_participant():
     """The graph's QoS (sensors best effort, commands reliable; XCDR1 like rustdds) and a
     participant on ROS_DOMAIN_ID."""
@@ -154,7 +192,36 @@ def bad(seconds, bad_hz, speed):
     print(json.dumps({"path": path, "odom": n}))
 
 
+def forge(sets):
+    sensor, reliable, dp = graph_qos_and_participant()
+    topics = [("rt/scan", LaserScan, sensor), ("rt/odom", Odometry, sensor), ("rt/battery", BatteryState, sensor), ("rt/mission", MissionState, reliable)]
+    readers = [DataReader(dp, Topic(dp, name, cls), qos=q) for name, cls, q in topics]
+    writers = [DataWriter(dp, Topic(dp, name, cls), qos=q) for name, cls, q in topics]
+    seen = [{} for _ in topics]
+    step = None
+    deadline = time.time() + 30
+    while step is None and time.time() < deadline:
+        for r, cls, got in zip(readers, [t[1] for t in topics], seen):
+            for m in r.take(N=100):
+                if isinstance(m, cls):
+                    got[(m.header.stamp.sec, m.header.stamp.nanosec)] = m
+        common = set(seen[0]).intersection(*seen[1:])
+        if common:
+            step = [got[min(common)] for got in seen]
+        time.sleep(0.002)
+    sent = 0
+    for i in range(sets if step else 0):
+        for w, m in zip(writers, step):
+            m.header.stamp = Time(1_000_000 + i, 0)
+            w.write(m)
+        sent += 1
+        time.sleep(0.2)
+    print(json.dumps({"sets": sent}))
+
+
 def main():
+    if sys.argv[1] == "forge":
+        return forge(int(sys.argv[2]))
     if sys.argv[1] == "bad":
         return bad(float(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4]))
     steps, speed = int(sys.argv[1]), float(sys.argv[2])

@@ -445,3 +445,62 @@ fn a_bad_publisher_neither_displaces_valid_commands_nor_floods_the_log() {
     assert!((1..=6).contains(&rejections), "{rejections} rejection lines:\n{log}");
     assert!(log.contains("more like it left out"), "{log}");
 }
+
+/// The text of `dir/name`, or "" if it is missing.
+fn read(dir: &Path, name: &str) -> String {
+    std::fs::read_to_string(dir.join(name)).unwrap_or_default()
+}
+
+/// Runs `mission` alone (run dir `solo`), then again (run dir `a`, at most 60 s) while `beside`
+/// runs, and checks that the second run succeeded with exactly the episodes of the first.
+fn alone_then_beside(dir: &Path, mission: &str, beside: &str, domain: u16, what: &str) {
+    let d = dir.display();
+    let script = format!(
+        "{mission} --run-dir {d}/solo > /dev/null || exit 1; \
+         (timeout 60 {mission} --run-dir {d}/a > {d}/a.out 2>&1; echo $? > {d}/a.rc) & {beside}; wait"
+    );
+    let o = in_netns(&script, domain);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(read(dir, "a.rc").trim(), "0", "the graph beside {what} failed or froze:\n{}", read(dir, "a.out"));
+    let solo = lines(&dir.join("solo/episodes.jsonl"));
+    assert_eq!(solo.len(), 10);
+    assert_eq!(lines(&dir.join("a/episodes.jsonl")), solo, "{what} changed the graph's episodes");
+}
+
+/// A second graph started on the same domain without its own namespace is refused (its first
+/// node to find its name taken exits non-zero with a message naming `--ns` and
+/// `ROS_DOMAIN_ID`), and the graph already running gives exactly the episodes it gives alone.
+#[test]
+fn a_second_graph_without_its_own_namespace_is_refused() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().display();
+    let m = "launch_scripts/mission.sh --no-isolate --task multi-goal --method advisor-only --episodes 10 --seed 6";
+    // B starts once A's learner is up.
+    let b = format!(
+        "for i in $(seq 200); do grep -q ' on /cmd_vel' {d}/a/learner.log 2>/dev/null && break; sleep 0.05; done; \
+         timeout 60 {m} --run-dir {d}/b > {d}/b.out 2>&1; echo $? > {d}/b.rc"
+    );
+    alone_then_beside(dir.path(), m, &b, 61, "a second graph");
+    assert_ne!(read(dir.path(), "b.rc").trim(), "0", "graph B was not refused:\n{}", read(dir.path(), "b.out"));
+    let b = read(dir.path(), "b.out");
+    assert!(b.contains("is already on ROS_DOMAIN_ID 61") && b.contains("--ns") && b.contains("ROS_DOMAIN_ID"), "{b}");
+}
+
+/// A foreign participant (Cyclone DDS) copies one real step of the graph and republishes it
+/// stamped far ahead, ten times: the lockstep graph neither freezes (without the stamp rule it
+/// stopped for good) nor changes its episodes, and the advisor's log says what it dropped and
+/// that its inputs have a second publisher.
+#[test]
+fn forged_steps_from_a_foreign_publisher_neither_freeze_nor_change_the_graph() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let m = "launch_scripts/mission.sh --no-isolate --task multi-goal --method advisor-only --episodes 10 --seed 6";
+    let forger = format!("{} nodes/ros/tests/cyclone_peer.py forge 10 > {}/peer.json", python().display(), dir.path().display());
+    alone_then_beside(dir.path(), m, &forger, 62, "forged steps");
+    let peer: Value = serde_json::from_str(&read(dir.path(), "peer.json")).unwrap_or_else(|e| panic!("{e}: {}", read(dir.path(), "peer.json")));
+    assert_eq!(peer["sets"], 10, "the forger saw no complete step");
+    let log = read(dir.path(), "a/advisor.log");
+    assert!(log.contains("dropped a message stamped 1000000.000000000 s"), "{log}");
+    assert!(log.contains("more than one publisher on /scan (2)"), "{log}");
+}

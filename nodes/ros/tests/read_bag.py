@@ -1,5 +1,7 @@
 """Reads a rosbag2 bag with the `rosbags` library (independent of sarcoach) and prints, as JSON,
-per topic: its type, message count, and a few decoded fields of the last message.
+per topic: its type, message count, the number of distinct header stamps and the steps seen more
+than once (a step the simulator republished because no command had come yet, as sec.nanosec),
+and a few decoded fields of the last message.
 
 usage: read_bag.py BAG_DIR [--odom]   (--odom: also every odometry sample as [log_time_ns, x, y, speed])
 """
@@ -14,6 +16,7 @@ from rosbags.typesys import Stores, get_typestore
 def main():
     out = {}
     odom = []
+    stamps = {}
     with AnyReader([Path(sys.argv[1])], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
         for conn, log_time, raw in reader.messages():
             msg = reader.deserialize(raw, conn.msgtype)
@@ -22,6 +25,10 @@ def main():
                 odom.append([log_time, p.x, p.y, msg.twist.twist.linear.x])
             t = out.setdefault(conn.topic, {"type": conn.msgtype, "count": 0})
             t["count"] += 1
+            if hasattr(msg, "header"):
+                k = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+                seen = stamps.setdefault(conn.topic, {})
+                seen[k] = seen.get(k, 0) + 1
             if conn.msgtype == "sarcoach_msgs/msg/Advice":
                 t["last"] = {"regime": int(msg.regime), "w_sum": msg.w_avoid + msg.w_rec + msg.w_exp, "recommended": len(msg.recommended)}
             elif conn.msgtype == "sarcoach_msgs/msg/MissionState":
@@ -30,6 +37,9 @@ def main():
                 t["last"] = {"rays": len(msg.ranges)}
             elif conn.msgtype == "nav_msgs/msg/OccupancyGrid":
                 t["last"] = {"cells": len(msg.data), "width": int(msg.info.width)}
+    for topic, seen in stamps.items():
+        out[topic]["stamps"] = len(seen)
+        out[topic]["repeated"] = [f"{s}.{n:09d}" for (s, n), c in sorted(seen.items()) if c > 1]
     if "--odom" in sys.argv:
         out["odom_samples"] = odom
     print(json.dumps(out))

@@ -13,7 +13,7 @@ use sarcoach_ros::convert;
 use sarcoach_ros::logline::{quoted, Throttle};
 use sarcoach_ros::dds::{self, reliable_qos, RosNode};
 use sarcoach_ros::settings::PlainGraph;
-use sarcoach_ros::sync::{key, Key, Pending, StepSubs};
+use sarcoach_ros::sync::{key, Admit, Key, Pending, StampGate, StepSubs};
 use std::time::Duration;
 
 fn run() -> Result<()> {
@@ -22,6 +22,7 @@ fn run() -> Result<()> {
     let params = loaded.params;
     let depth = loaded.graph.shared.history_depth;
     let graph_log_every_s = loaded.graph.shared.log_every_s;
+    let mode = loaded.graph.shared.mode;
     let mut node = RosNode::start("advisor", &ros, &loaded.node_tree, &loaded.graph.shared)?;
     let subs = StepSubs::new(&mut node, depth)?;
     let advice_pub = node.publisher::<msg::Advice>("advice", reliable_qos(depth))?;
@@ -35,13 +36,16 @@ fn run() -> Result<()> {
         let (mut scan, mut odom, mut battery, mut mission) = (Pending::default(), Pending::default(), Pending::default(), Pending::default());
         let mut last: Option<(Key, msg::Advice)> = None;
         let mut episode: Option<u32> = None;
-        let mut rejected = Throttle::new(Duration::from_secs_f64(graph_log_every_s));
+        let every = Duration::from_secs_f64(graph_log_every_s);
+        let mut rejected = Throttle::new(every);
+        let mut gate = StampGate::new(params.common.uav.time_step_s, mode, every);
         while !dds::stopping(&stop) {
+            node.watch(&subs.counted());
             let k: Key = tokio::select! {
-                Some(Ok((m, _))) = scans.next() => { let k = key(&m.header.stamp); scan.insert(k, m); k }
-                Some(Ok((m, _))) = odoms.next() => { let k = key(&m.header.stamp); odom.insert(k, m); k }
-                Some(Ok((m, _))) = batteries.next() => { let k = key(&m.header.stamp); battery.insert(k, m); k }
-                Some(Ok((m, _))) = missions.next() => { let k = key(&m.header.stamp); mission.insert(k, m); k }
+                Some(Ok((m, _))) = scans.next() => { let k = key(&m.header.stamp); if gate.admit(k, "scan") == Admit::No { continue } scan.insert(k, m); k }
+                Some(Ok((m, _))) = odoms.next() => { let k = key(&m.header.stamp); if gate.admit(k, "odom") == Admit::No { continue } odom.insert(k, m); k }
+                Some(Ok((m, _))) = batteries.next() => { let k = key(&m.header.stamp); if gate.admit(k, "battery") == Admit::No { continue } battery.insert(k, m); k }
+                Some(Ok((m, _))) = missions.next() => { let k = key(&m.header.stamp); if gate.admit(k, "mission") == Admit::No { continue } mission.insert(k, m); k }
                 _ = tokio::time::sleep(Duration::from_millis(100)) => continue,
             };
             if let Some((lk, a)) = &last {
@@ -58,6 +62,11 @@ fn run() -> Result<()> {
                 continue;
             }
             let (Some(s), Some(o), Some(b), Some(m)) = (scan.take(&k), odom.take(&k), battery.take(&k), mission.take(&k)) else { continue };
+            gate.done(k);
+            if let Some(h) = gate.horizon() {
+                // Whatever waits beyond the next step can never complete: a foreign publisher's.
+                scan.drop_after(&h); odom.drop_after(&h); battery.drop_after(&h); mission.drop_after(&h);
+            }
             let obs = match convert::observation_from(&s, &o, &b, &m, &params.common) {
                 Ok(obs) => obs,
                 Err(e) => {

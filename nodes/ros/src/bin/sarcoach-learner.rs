@@ -21,7 +21,7 @@ use sarcoach_ros::app::{self, Boot};
 use sarcoach_ros::convert;
 use sarcoach_ros::dds::{self, reliable_qos, RosNode};
 use sarcoach_ros::settings::{LearnerGraph, Mode};
-use sarcoach_ros::sync::{key, Key, Pending, StepSubs};
+use sarcoach_ros::sync::{key, Admit, Key, Pending, StampGate, StepSubs};
 use sarcoach_sim::{reward, reward_input, Observation, Outcome, RewardTerms, RewardView};
 use std::path::PathBuf;
 use std::sync::mpsc;
@@ -233,13 +233,18 @@ fn run() -> Result<()> {
         let (mut gap_warned, mut gaps) = (false, 0u32);
         let mut sim_seen = false;
         let timing = &mut timing;
+        let mut gate = StampGate::new(params.common.uav.time_step_s, graph.shared.mode, Duration::from_secs_f64(graph.shared.log_every_s));
         while !dds::stopping(&stop) {
+            {
+                let [a, b, c, d] = subs.counted();
+                node.watch(&[a, b, c, d, ("advice", &advice_sub)]);
+            }
             let k: Key = tokio::select! {
-                Some(Ok((m, _))) = scans.next() => { let k = key(&m.header.stamp); scan.insert(k, m); k }
-                Some(Ok((m, _))) = odoms.next() => { let k = key(&m.header.stamp); odom.insert(k, m); k }
-                Some(Ok((m, _))) = batteries.next() => { let k = key(&m.header.stamp); battery.insert(k, m); k }
-                Some(Ok((m, _))) = missions.next() => { let k = key(&m.header.stamp); mission.insert(k, m); k }
-                Some(Ok((m, _))) = advices.next() => { let k = key(&m.header.stamp); advice.insert(k, m); k }
+                Some(Ok((m, _))) = scans.next() => { let k = key(&m.header.stamp); if gate.admit(k, "scan") == Admit::No { continue } scan.insert(k, m); k }
+                Some(Ok((m, _))) = odoms.next() => { let k = key(&m.header.stamp); if gate.admit(k, "odom") == Admit::No { continue } odom.insert(k, m); k }
+                Some(Ok((m, _))) = batteries.next() => { let k = key(&m.header.stamp); if gate.admit(k, "battery") == Admit::No { continue } battery.insert(k, m); k }
+                Some(Ok((m, _))) = missions.next() => { let k = key(&m.header.stamp); if gate.admit(k, "mission") == Admit::No { continue } mission.insert(k, m); k }
+                Some(Ok((m, _))) = advices.next() => { let k = key(&m.header.stamp); if gate.admit(k, "advice") == Admit::No { continue } advice.insert(k, m); k }
                 _ = tokio::time::sleep(Duration::from_millis(100)) => {
                     // The simulator left (its mission writer is gone): the run is over.
                     let publishers = subs.mission.get_publisher_count(&node.node);
@@ -274,6 +279,15 @@ fn run() -> Result<()> {
                 continue;
             }
             let (Some(s), Some(od), Some(b), Some(m), Some(a)) = (scan.take(&k), odom.take(&k), battery.take(&k), mission.take(&k), advice.take(&k)) else { continue };
+            gate.done(k);
+            if let Some(h) = gate.horizon() {
+                // Whatever waits beyond the next step can never complete: a foreign publisher's.
+                scan.drop_after(&h);
+                odom.drop_after(&h);
+                battery.drop_after(&h);
+                mission.drop_after(&h);
+                advice.drop_after(&h);
+            }
             if let Some(t) = timing.sent.take() {
                 timing.latencies_us.push(t.elapsed().as_secs_f64() * 1e6);
             }

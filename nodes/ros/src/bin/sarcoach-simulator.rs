@@ -131,12 +131,23 @@ impl Sim {
     }
 }
 
-async fn lockstep(sim: &mut Sim, cmds: &ros2_client::Subscription<msg::TwistStamped>, stop: &std::sync::atomic::AtomicBool) -> Result<()> {
+async fn lockstep(sim: &mut Sim, node: &mut RosNode, cmds: &ros2_client::Subscription<msg::TwistStamped>, stop: &std::sync::atomic::AtomicBool) -> Result<()> {
     let stream = cmds.async_stream();
     futures::pin_mut!(stream);
     let resend = Duration::from_millis(sim.graph.resend_ms.max(1));
     let dt = sim.params.common.uav.time_step_s;
     let started = Instant::now();
+    // Step 0 waits for a commander (the learner's cmd_vel writer, made after its subscriptions),
+    // so that it is not republished before anyone could answer it.
+    while cmds.get_publisher_count(&node.node) == 0 {
+        if dds::stopping(stop) {
+            return Ok(());
+        }
+        if started.elapsed().as_secs_f64() > sim.graph.startup_timeout_s {
+            anyhow::bail!("no publisher on {} within graph.startup_timeout_s = {} s", node.topic_name("cmd_vel"), sim.graph.startup_timeout_s);
+        }
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
     let mut commanded = false;
     while sim.episodes_left() {
         let mut cur = sim.reset()?;
@@ -148,6 +159,7 @@ async fn lockstep(sim: &mut Sim, cmds: &ros2_client::Subscription<msg::TwistStam
                 if dds::stopping(stop) {
                     return Ok(());
                 }
+                node.watch(&[("cmd_vel", cmds)]);
                 match tokio::time::timeout(resend, stream.next()).await {
                     Err(_) => {
                         if !commanded && started.elapsed().as_secs_f64() > sim.graph.startup_timeout_s {
@@ -175,7 +187,7 @@ async fn lockstep(sim: &mut Sim, cmds: &ros2_client::Subscription<msg::TwistStam
     Ok(())
 }
 
-async fn realtime(sim: &mut Sim, cmds: &ros2_client::Subscription<msg::TwistStamped>, stop: &std::sync::atomic::AtomicBool) -> Result<()> {
+async fn realtime(sim: &mut Sim, node: &mut RosNode, cmds: &ros2_client::Subscription<msg::TwistStamped>, stop: &std::sync::atomic::AtomicBool) -> Result<()> {
     let stream = cmds.async_stream();
     futures::pin_mut!(stream);
     let period = Duration::from_secs_f64(1.0 / sim.graph.rate_hz);
@@ -192,6 +204,7 @@ async fn realtime(sim: &mut Sim, cmds: &ros2_client::Subscription<msg::TwistStam
             if dds::stopping(stop) {
                 return Ok(());
             }
+            node.watch(&[("cmd_vel", cmds)]);
             tokio::select! {
                 m = stream.next() => match m {
                     // Only a valid command replaces the last one: a rejected one must not displace
@@ -270,8 +283,8 @@ fn run() -> Result<()> {
     let rt = app::runtime()?;
     let result = rt.block_on(async {
         match sim.graph.shared.mode {
-            Mode::Lockstep => lockstep(&mut sim, &cmds, &stop).await,
-            Mode::Realtime => realtime(&mut sim, &cmds, &stop).await,
+            Mode::Lockstep => lockstep(&mut sim, &mut node, &cmds, &stop).await,
+            Mode::Realtime => realtime(&mut sim, &mut node, &cmds, &stop).await,
         }
     });
     drop(cmds);

@@ -1,0 +1,134 @@
+//! Graph integrity on a shared domain (issue 15 §2–§3, docs/design.md §G11): one node of each of
+//! our names, one publisher of each topic the graph owns.
+//!
+//! * **Duplicate nodes.** Every ROS 2 participant announces its nodes on `ros_discovery_info`
+//!   (rmw_dds_common's ParticipantEntitiesInfo, which ros2-client publishes and reads). A node
+//!   listens for `graph.unique_check_s` after it starts, before it makes any publisher or
+//!   subscription; another participant carrying a node of the same fully qualified name (a second
+//!   graph started without `--ns`, or the same node started twice) makes it refuse to start.
+//!   Once running, a node that sees a duplicate appear warns (once per participant) and goes on:
+//!   the newcomer is the one that refuses.
+//! * **Extra publishers.** A topic the graph owns has exactly one publisher (the simulator's
+//!   sensors and mission, the advisor's advice, the learner's commands). More than one means a
+//!   foreign participant writes it — an intruder, a replayed bag, a second graph — and is logged,
+//!   rate-limited, with the count. Without DDS Security nothing stops that writer; this makes it
+//!   visible.
+
+use crate::logline::{quoted, Throttle};
+use anyhow::{bail, Result};
+use ros2_client::gid::Gid;
+use ros2_client::dds::{Node, NodeEvent};
+use std::collections::{BTreeMap, BTreeSet};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// Participants that carry a node named like ours, by participant id.
+type Seen = Arc<Mutex<BTreeMap<Gid, String>>>;
+
+/// Watches the domain for a second node of our name and for extra publishers on our inputs.
+pub struct Guard {
+    name: String,
+    seen: Seen,
+    warned: BTreeSet<Gid>,
+    every: Duration,
+    next: Instant,
+    extra: Throttle,
+}
+
+/// A standing extra publisher is logged once per this many log periods.
+const CROWDED_EVERY: u32 = 10;
+
+/// How often [`Guard::settle`] looks.
+const POLL: Duration = Duration::from_millis(10);
+
+impl Guard {
+    /// Watches `node`'s status events (its spinner must run) for participants other than `own`
+    /// that carry a node named like it. Checks run at most once per `every`.
+    pub fn new(node: &Node, own: Gid, every: Duration) -> Result<Self> {
+        let name = node.fully_qualified_name();
+        let Some(events) = node.status_receiver() else { bail!("node {name}: no spinner, so no discovery events to watch") };
+        let seen: Seen = Arc::default();
+        let (s, wanted) = (Arc::clone(&seen), name.clone());
+        // The channel is bounded and its sender drops events when it is full: drain it on a
+        // thread of its own. The thread ends when the node (the sender's owner) is dropped.
+        std::thread::Builder::new().name("graph-guard".into()).spawn(move || {
+            while let Ok(ev) = futures::executor::block_on(events.recv()) {
+                if let NodeEvent::ParticipantEntities(p) = ev {
+                    if p.gid() == own {
+                        continue;
+                    }
+                    let mut seen = match s.lock() {
+                        Ok(g) => g,
+                        Err(e) => e.into_inner(),
+                    };
+                    // An update replaces the participant's node list: a node that left is gone.
+                    if p.nodes().iter().any(|n| n.fully_qualified_name() == wanted) {
+                        seen.insert(p.gid(), wanted.clone());
+                    } else {
+                        seen.remove(&p.gid());
+                    }
+                }
+            }
+        })?;
+        Ok(Self { name, seen, warned: BTreeSet::new(), every, next: Instant::now(), extra: Throttle::new(every * CROWDED_EVERY) })
+    }
+
+    fn duplicates(&self) -> Vec<Gid> {
+        match self.seen.lock() {
+            Ok(g) => g.keys().copied().collect(),
+            Err(e) => e.into_inner().keys().copied().collect(),
+        }
+    }
+
+    /// Listens for `within`; an error if another participant carries a node of our name.
+    pub fn settle(&self, within: Duration) -> Result<()> {
+        let start = Instant::now();
+        loop {
+            if let Some(other) = self.duplicates().first() {
+                let domain = std::env::var("ROS_DOMAIN_ID").unwrap_or_else(|_| "0".into());
+                bail!(
+                    "another node named {} is already on ROS_DOMAIN_ID {} (participant {other:?}): two graphs in one namespace mix their messages and corrupt each other's episodes. Give this graph its own namespace (launch_scripts/mission.sh --ns /uav2, or --ros-args -r __ns:=/uav2) or its own ROS_DOMAIN_ID",
+                    self.name,
+                    quoted(&domain)
+                );
+            }
+            if start.elapsed() >= within {
+                return Ok(());
+            }
+            std::thread::sleep(POLL.min(within.saturating_sub(start.elapsed())));
+        }
+    }
+
+    /// Whether [`Self::watch`] would look now.
+    pub fn due(&self) -> bool {
+        Instant::now() >= self.next
+    }
+
+    /// While running: warns once per participant that brings a node of our name, and (rate
+    /// limited) about every topic in `publishers` (name, matched writers) with more than one.
+    /// Cheap to call every step: it looks at most once per period.
+    pub fn watch(&mut self, publishers: &[(&str, usize)]) {
+        let now = Instant::now();
+        if now < self.next {
+            return;
+        }
+        self.next = now + self.every;
+        for gid in self.duplicates() {
+            if self.warned.insert(gid) {
+                tracing::warn!(
+                    "another node named {} appeared on the domain (participant {gid:?}): a second graph without its own namespace? Its messages can mix with this graph's",
+                    self.name
+                );
+            }
+        }
+        let crowded: Vec<String> = publishers.iter().filter(|(_, n)| *n > 1).map(|(t, n)| format!("{t} ({n})")).collect();
+        if !crowded.is_empty() {
+            if let Some(more) = self.extra.line() {
+                tracing::warn!(
+                    "more than one publisher on {}; the graph has one each: a foreign participant writes them (intruder, bag replay, a second graph without --ns), and without DDS Security nothing stops it{more}",
+                    crowded.join(", ")
+                );
+            }
+        }
+    }
+}
