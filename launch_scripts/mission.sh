@@ -118,7 +118,7 @@ trap 'echo "mission.sh: stopping (SIGTERM)" >&2; stop_all; exit 143' TERM
 learner_args=(--episodes-out "$run_dir/episodes.jsonl" --save "${save:-$run_dir/checkpoint}")
 [ -n "$load" ] && learner_args+=(--load "$load")
 if [ -n "$bag" ]; then
-    start recorder "$bin/sarcoach-recorder" --output "$bag" "${ros[@]}"
+    start recorder "$bin/sarcoach-recorder" --output "$bag" "${ros[@]}" --ros-args -e /sarcoach/recorder
     # Wait until it has subscribed (after its graph.unique_check_s), then let it match before the
     # first messages; a recorder that failed is reported below.
     for _ in $(seq 600); do
@@ -128,10 +128,12 @@ if [ -n "$bag" ]; then
     done
     sleep 0.5
 fi
-start advisor "$bin/sarcoach-advisor" "${ros[@]}"
-start simulator "$bin/sarcoach-simulator" "${ros[@]}"
-start learner "$bin/sarcoach-learner" "${learner_args[@]}" "${ros[@]}"
-echo "mission.sh: $method on $task (ρ=$density, $mode, $episodes episodes, seed $seed${ns:+, namespace $ns}); logs in $run_dir" >&2
+# Each node in its SROS2 enclave (used when ROS_SECURITY_ENABLE=true; launch_scripts/keystore.sh).
+start advisor "$bin/sarcoach-advisor" "${ros[@]}" --ros-args -e /sarcoach/advisor
+start simulator "$bin/sarcoach-simulator" "${ros[@]}" --ros-args -e /sarcoach/simulator
+start learner "$bin/sarcoach-learner" "${learner_args[@]}" "${ros[@]}" --ros-args -e /sarcoach/learner
+secure=""; [ "${ROS_SECURITY_ENABLE:-}" = true ] && secure=", DDS Security (keystore ${ROS_SECURITY_KEYSTORE:-unset})"
+echo "mission.sh: $method on $task (ρ=$density, $mode, $episodes episodes, seed $seed${ns:+, namespace $ns}$secure); logs in $run_dir" >&2
 
 status=0 finished=0
 while [ $finished -lt 2 ]; do

@@ -15,6 +15,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use crate::guard::Guard;
+use crate::security;
 use crate::sync::Counted;
 use crate::ingress::{self, IngressPolicy};
 use crate::settings::Shared;
@@ -127,6 +128,7 @@ pub struct RosNode {
     ros: RosArgs,
     spinner: Option<std::thread::JoinHandle<()>>,
     guard: Guard,
+    enclave: Option<security::Enclave>,
 }
 
 impl RosNode {
@@ -141,7 +143,17 @@ impl RosNode {
         if local {
             builder = builder.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
         }
-        let participant = builder.build().map_err(|e| anyhow!("creating the DDS participant on domain {domain}: {e:?}"))?;
+        let enclave = security::enclave(ros, |k| std::env::var(k).ok())?;
+        if let Some(e) = &enclave {
+            builder = builder.builtin_security(security::config(e));
+        }
+        let participant = builder.build().map_err(|e| match &enclave {
+            Some(en) => anyhow!("creating the DDS participant on domain {domain} with DDS Security, enclave {} ({}): {e:?}", en.name, en.dir.display()),
+            None => anyhow!("creating the DDS participant on domain {domain}: {e:?}"),
+        })?;
+        if let Some(e) = &enclave {
+            tracing::info!("DDS Security on: enclave {} ({})", e.name, e.dir.display());
+        }
         if shared.ingress_filter {
             // The participant has made all its sockets; filter them before any node traffic.
             let policy = IngressPolicy { loopback_only: local, max_sample_bytes: u32::try_from(shared.max_sample_bytes).unwrap_or(u32::MAX) };
@@ -177,7 +189,7 @@ impl RosNode {
         let own = context.participant_entities_info().gid();
         let guard = Guard::new(&node, own, Duration::from_secs_f64(shared.log_every_s))?;
         guard.settle(Duration::from_secs_f64(shared.unique_check_s))?;
-        Ok(Self { node, context, ros: ros.clone(), spinner: Some(handle), guard })
+        Ok(Self { node, context, ros: ros.clone(), spinner: Some(handle), guard, enclave })
     }
 
     /// [`Guard::watch`]: duplicates of this node, and extra publishers on `inputs` (topics as the
@@ -190,6 +202,14 @@ impl RosNode {
         let counts: Vec<(String, usize)> = inputs.iter().map(|(t, s)| (self.topic_name(t), s.publishers(&self.node))).collect();
         let named: Vec<(&str, usize)> = counts.iter().map(|(t, n)| (t.as_str(), *n)).collect();
         self.guard.watch(&named);
+    }
+
+    /// Under DDS Security, which enclave's permissions refused an entity.
+    fn enclave_hint(&self) -> String {
+        match &self.enclave {
+            Some(e) => format!(" (DDS Security: the permissions of enclave {} in {})", e.name, e.dir.join("permissions.xml").display()),
+            None => String::new(),
+        }
     }
 
     /// The absolute name of `topic` after namespacing and remapping.
@@ -208,13 +228,13 @@ impl RosNode {
     /// A publisher of `M` on `topic`.
     pub fn publisher<M: Message>(&mut self, topic: &str, qos: QosProfile) -> Result<Publisher<M>> {
         let t = self.topic::<M>(topic, &qos)?;
-        self.node.create_publisher(&t, Some(qos)).map_err(|e| anyhow!("publisher on {}: {e:?}", self.topic_name(topic)))
+        self.node.create_publisher(&t, Some(qos)).map_err(|e| anyhow!("publisher on {}: {e:?}{}", self.topic_name(topic), self.enclave_hint()))
     }
 
     /// A subscription to `M` on `topic`.
     pub fn subscription<M: Message + 'static>(&mut self, topic: &str, qos: QosProfile) -> Result<Subscription<M>> {
         let t = self.topic::<M>(topic, &qos)?;
-        self.node.create_subscription(&t, Some(qos)).map_err(|e| anyhow!("subscription to {}: {e:?}", self.topic_name(topic)))
+        self.node.create_subscription(&t, Some(qos)).map_err(|e| anyhow!("subscription to {}: {e:?}{}", self.topic_name(topic), self.enclave_hint()))
     }
 
     /// Stops the spinner, then drops the node, then the context (the order ROS 2 peers need to

@@ -12,5 +12,6 @@ pub mod guard;
 pub mod ingress;
 pub mod logline;
 pub mod rosargs;
+pub mod security;
 pub mod settings;
 pub mod sync;

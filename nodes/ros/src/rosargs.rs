@@ -1,6 +1,6 @@
 //! The ROS 2 command-line arguments every node accepts (ros2-client parses none of them):
 //! `--ros-args [-p name:=value] [--params-file FILE] [-r from:=to] [-r __ns:=/ns] [-r __node:=name]
-//! [--]`. Everything outside the `--ros-args … --` span is the node's own arguments.
+//! [-e /enclave] [--log-level LEVEL] [--]`. Everything outside the `--ros-args … --` span is the node's own arguments.
 
 use std::path::PathBuf;
 
@@ -19,11 +19,14 @@ pub enum RosArgsError {
         value: String,
     },
     /// A flag this implementation does not know.
-    #[error("--ros-args: unknown argument `{0}` (known: -p, --param, --params-file, -r, --remap, --log-level)")]
+    #[error("--ros-args: unknown argument `{0}` (known: -p, --param, --params-file, -r, --remap, -e, --enclave, --log-level)")]
     Unknown(String),
     /// A namespace must be absolute.
     #[error("--ros-args: namespace `{0}` must start with `/` and contain only letters, digits, `_` and `/`")]
     BadNamespace(String),
+    /// An enclave must be an absolute path of ROS 2 name tokens.
+    #[error("--ros-args: enclave `{0}` must start with `/` and contain only letters, digits, `_` and `/` (like /sarcoach/learner)")]
+    BadEnclave(String),
     /// A node or topic name with characters ROS 2 does not allow.
     #[error("--ros-args: `{0}` is not a valid ROS 2 name")]
     BadName(String),
@@ -44,6 +47,8 @@ pub struct RosArgs {
     pub remaps: Vec<(String, String)>,
     /// `--log-level LEVEL`.
     pub log_level: Option<String>,
+    /// `-e /enclave`: the node's security enclave in the keystore (SROS2).
+    pub enclave: Option<String>,
 }
 
 fn valid_token(s: &str) -> bool {
@@ -96,6 +101,13 @@ pub fn split(args: impl IntoIterator<Item = String>) -> Result<(Vec<String>, Ros
             }
             "--params-file" => ros.params_files.push(PathBuf::from(value(&a)?)),
             "--log-level" => ros.log_level = Some(value(&a)?),
+            "-e" | "--enclave" => {
+                let v = value(&a)?;
+                if !valid_namespace(&v) {
+                    return Err(RosArgsError::BadEnclave(v));
+                }
+                ros.enclave = Some(v);
+            }
             "-r" | "--remap" => {
                 let v = value(&a)?;
                 let (from, to) = assignment(&a, &v)?;
@@ -193,5 +205,8 @@ mod tests {
         assert_eq!(split(args("--ros-args -r __ns:=/a//b")).unwrap_err(), RosArgsError::BadNamespace("/a//b".into()));
         assert_eq!(split(args("--ros-args -r scan:=la-ser")).unwrap_err(), RosArgsError::BadName("la-ser".into()));
         assert!(split(args("--ros-args -r __node:=9x")).is_err());
+        assert_eq!(split(args("--ros-args -e sarcoach")).unwrap_err(), RosArgsError::BadEnclave("sarcoach".into()));
+        assert_eq!(split(args("--ros-args -e /a/../b")).unwrap_err(), RosArgsError::BadEnclave("/a/../b".into()));
+        assert_eq!(split(args("--ros-args --enclave /sarcoach/learner")).unwrap().1.enclave.as_deref(), Some("/sarcoach/learner"));
     }
 }

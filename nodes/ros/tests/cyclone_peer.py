@@ -7,7 +7,7 @@ prints one JSON object with what it received and exits.
 
 The first command has frame_id `odom`, which the simulator must reject (one log line, hold).
 
-usage: cyclone_peer.py STEPS SPEED
+usage: cyclone_peer.py STEPS SPEED [SECONDS]   (gives up after SECONDS, default 60)
 
 With `forge SETS`: waits for one complete step of the graph (scan, odom, battery, mission with one
 stamp), then republishes it SETS times stamped far ahead (sec 1000000, 1000001, …), one set every
@@ -225,12 +225,13 @@ def main():
     if sys.argv[1] == "bad":
         return bad(float(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4]))
     steps, speed = int(sys.argv[1]), float(sys.argv[2])
+    seconds = float(sys.argv[3]) if len(sys.argv) > 3 else 60.0
     sensor, reliable, dp = graph_qos_and_participant()
     scans = DataReader(dp, Topic(dp, "rt/scan", LaserScan), qos=sensor)
     odoms = DataReader(dp, Topic(dp, "rt/odom", Odometry), qos=sensor)
     cmds = DataWriter(dp, Topic(dp, "rt/cmd_vel", TwistStamped), qos=reliable)
     seen_scan, seen_odom, answered = {}, {}, set()
-    deadline = time.time() + 60
+    deadline = time.time() + seconds
     while len(answered) < steps and time.time() < deadline:
         for s in scans.take(N=100):
             if isinstance(s, LaserScan):

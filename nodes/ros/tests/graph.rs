@@ -504,3 +504,76 @@ fn forged_steps_from_a_foreign_publisher_neither_freeze_nor_change_the_graph() {
     assert!(log.contains("dropped a message stamped 1000000.000000000 s"), "{log}");
     assert!(log.contains("more than one publisher on /scan (2)"), "{log}");
 }
+
+/// A keystore made by `launch_scripts/keystore.sh` in `dir/ks`; its path.
+fn keystore(dir: &Path) -> PathBuf {
+    let ks = dir.join("ks");
+    let o = Command::new("bash").arg(root().join("launch_scripts/keystore.sh")).arg(&ks).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    ks
+}
+
+/// The environment that turns DDS Security on with keystore `ks` (missing files are errors).
+fn secure_env(ks: &Path) -> String {
+    format!("ROS_SECURITY_ENABLE=true ROS_SECURITY_KEYSTORE={} ROS_SECURITY_STRATEGY=Enforce", ks.display())
+}
+
+/// Under DDS Security (SROS2 keystore from launch_scripts/keystore.sh: authentication, join
+/// access control, encrypted discovery and RTPS) the graph gives exactly the episodes it gives
+/// without; a node in an enclave whose permissions do not allow a topic cannot make it — the
+/// learner started with the advisor's enclave is refused its `advice` subscription and its
+/// `cmd_vel` publisher, with an error naming the topic and the enclave.
+#[test]
+fn secured_graph_runs_its_episodes_and_permissions_bind() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let ks = keystore(dir.path());
+    let d = dir.path().display();
+    let m = "launch_scripts/mission.sh --no-isolate --task moving-target --method hsac --episodes 2 --seed 4";
+    let env = secure_env(&ks);
+    let script = format!(
+        "{m} --run-dir {d}/plain > /dev/null || exit 1; env {env} {m} --run-dir {d}/secure > {d}/secure.out 2>&1 || {{ cat {d}/secure.out; exit 1; }}; \
+         env {env} timeout 20 {}/sarcoach-learner --no-save --ros-args -e /sarcoach/advisor > {d}/wrong.out 2>&1; echo $? > {d}/wrong.rc",
+        bin_dir().display()
+    );
+    let o = in_netns(&script, 63);
+    assert!(o.status.success(), "{}", text(&o));
+    let plain = lines(&dir.path().join("plain/episodes.jsonl"));
+    assert_eq!(plain.len(), 2);
+    assert_eq!(lines(&dir.path().join("secure/episodes.jsonl")), plain, "DDS Security changed the episodes");
+    for node in ["simulator", "advisor", "learner"] {
+        let log = read(dir.path(), &format!("secure/{node}.log"));
+        assert!(log.contains(&format!("DDS Security on: enclave /sarcoach/{node}")), "{node}: {log}");
+    }
+    assert_eq!(read(dir.path(), "wrong.rc").trim(), "1", "{}", read(dir.path(), "wrong.out"));
+    let wrong = read(dir.path(), "wrong.out");
+    assert!(wrong.contains("/advice") && wrong.contains("not allowed by security") && wrong.contains("/sarcoach/advisor"), "{wrong}");
+}
+
+/// A participant that is not enrolled (Eclipse Cyclone DDS without security) beside a secured
+/// simulator reads no scan or odometry and cannot move the vehicle: its command writer is never
+/// matched, and the simulator gives up on having no commander.
+#[test]
+fn an_unenrolled_participant_neither_reads_nor_commands_a_secured_graph() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let ks = keystore(dir.path());
+    let cfg = cyclone_config(dir.path());
+    let d = dir.path().display();
+    let script = format!(
+        "export CYCLONEDDS_URI=file://{}; env {} {}/sarcoach-simulator --ros-args -e /sarcoach/simulator -p graph.startup_timeout_s:=8 2> {d}/sim.log & SIM=$!; \
+         {} nodes/ros/tests/cyclone_peer.py 5 1.0 6 > {d}/peer.json; wait $SIM; echo $? > {d}/sim.rc",
+        cfg.display(),
+        secure_env(&ks),
+        bin_dir().display(),
+        python().display()
+    );
+    let o = in_netns(&script, 64);
+    assert!(o.status.success(), "{}", text(&o));
+    let peer: Value = serde_json::from_str(&read(dir.path(), "peer.json")).unwrap_or_else(|e| panic!("{e}: {}", read(dir.path(), "peer.json")));
+    assert_eq!(peer["steps"].as_array().map(Vec::len), Some(0), "the unenrolled peer read the secured graph: {peer}");
+    assert_eq!(peer["answered"], 0);
+    let log = read(dir.path(), "sim.log");
+    assert_eq!(read(dir.path(), "sim.rc").trim(), "1", "{log}");
+    assert!(log.contains("DDS Security on") && log.contains("no publisher on /cmd_vel"), "{log}");
+}
