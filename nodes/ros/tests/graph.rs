@@ -577,3 +577,59 @@ fn an_unenrolled_participant_neither_reads_nor_commands_a_secured_graph() {
     assert_eq!(read(dir.path(), "sim.rc").trim(), "1", "{log}");
     assert!(log.contains("DDS Security on") && log.contains("no publisher on /cmd_vel"), "{log}");
 }
+
+/// An enrolled participant of another implementation — Cyclone DDS's C library (Debian's
+/// libddsc0debian, which ships the DDS Security plugins), in an enclave with the learner's
+/// permissions — reads the secured simulator's scans and drives it with commands.
+#[test]
+#[ignore = "rustdds 0.15.1 and Cyclone DDS 0.10.2 do not complete the DDS Security handshake (docs/rustdds-security-interop.md); needs cyclonedds-dev, cyclonedds-tools, libddsc0debian"]
+fn enrolled_cyclone_peer_interoperates_under_dds_security() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let src = root().join("nodes/ros/tests/secure_peer");
+    let ok = |c: &mut Command| {
+        let o = c.output().unwrap();
+        assert!(o.status.success(), "{c:?}: {}", text(&o));
+    };
+    ok(Command::new("idlc").current_dir(dir.path()).arg(src.join("peer_types.idl")));
+    ok(Command::new("gcc").current_dir(dir.path()).args(["-O2", "-o", "peer"]).arg(src.join("peer.c")).args(["peer_types.c", "-I.", "-lddsc"]));
+    let ks = dir.path().join("ks");
+    ok(Command::new("bash").arg(root().join("launch_scripts/keystore.sh")).arg(&ks).args(["--enclave", "peer/learner:learner"]));
+    let (e, lib) = (ks.join("enclaves/peer/learner"), "/usr/lib/x86_64-linux-gnu/libddsc0debian");
+    let f = |name: &str| format!("file:{}", e.join(name).display());
+    let cfg = dir.path().join("cyclone-secure.xml");
+    std::fs::write(
+        &cfg,
+        format!(
+            "<CycloneDDS><Domain Id=\"any\"><General><AllowMulticast>false</AllowMulticast></General>\
+             <Discovery><ParticipantIndex>auto</ParticipantIndex><Peers><Peer Address=\"127.0.0.1\"/></Peers></Discovery><Security>\
+             <Authentication><Library path=\"{lib}/libdds_security_auth.so\" initFunction=\"init_authentication\" finalizeFunction=\"finalize_authentication\"/>\
+             <IdentityCA>{}</IdentityCA><IdentityCertificate>{}</IdentityCertificate><PrivateKey>{}</PrivateKey></Authentication>\
+             <AccessControl><Library path=\"{lib}/libdds_security_ac.so\" initFunction=\"init_access_control\" finalizeFunction=\"finalize_access_control\"/>\
+             <PermissionsCA>{}</PermissionsCA><Governance>{}</Governance><Permissions>{}</Permissions></AccessControl>\
+             <Cryptographic><Library path=\"{lib}/libdds_security_crypto.so\" initFunction=\"init_crypto\" finalizeFunction=\"finalize_crypto\"/></Cryptographic>\
+             </Security></Domain></CycloneDDS>",
+            f("identity_ca.cert.pem"),
+            f("cert.pem"),
+            f("key.pem"),
+            f("permissions_ca.cert.pem"),
+            f("governance.p7s"),
+            f("permissions.p7s")
+        ),
+    )
+    .unwrap();
+    let d = dir.path().display();
+    let script = format!(
+        "export CYCLONEDDS_URI=file://{}; env {} {}/sarcoach-simulator --ros-args -e /sarcoach/simulator 2> {d}/sim.log & SIM=$!; \
+         {d}/peer 20 1.0 30 > {d}/peer.json; kill -INT $SIM; wait $SIM",
+        cfg.display(),
+        secure_env(&ks),
+        bin_dir().display()
+    );
+    let o = in_netns(&script, 65);
+    assert!(o.status.success(), "{}\n{}", text(&o), read(dir.path(), "sim.log"));
+    let peer: Value = serde_json::from_str(&read(dir.path(), "peer.json")).unwrap_or_else(|e| panic!("{e}: {}", read(dir.path(), "peer.json")));
+    assert_eq!(peer["steps"], 20, "{peer}\n{}", read(dir.path(), "sim.log"));
+    assert_eq!(peer["rays"], 36);
+    assert_eq!(peer["answered"], 20);
+}
