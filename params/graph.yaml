@@ -28,3 +28,8 @@ learner:
       explore: true              # ε-greedy / stochastic actions (false: greedy deployment)
       learning: true             # online updates
       save_every_episodes: 0     # also checkpoint every this many episodes (0: only at shutdown)
+recorder:
+  ros__parameters:
+    graph:
+      chunk_bytes: 262144        # MCAP chunk size, bytes (uncompressed); a chunk reaches the file whole or not at all (§G13)
+      flush_every_s: 1.0         # end the chunk and flush at least this often: a recorder killed with SIGKILL loses at most this many seconds, `--reindex` recovers the rest (§G13)

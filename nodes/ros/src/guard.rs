@@ -122,13 +122,14 @@ impl Guard {
             }
         }
         let crowded: Vec<String> = publishers.iter().filter(|(_, n)| *n > 1).map(|(t, n)| format!("{t} ({n})")).collect();
-        if !crowded.is_empty() {
-            if let Some(more) = self.extra.line() {
-                tracing::warn!(
-                    "more than one publisher on {}; the graph has one each: a foreign participant writes them (intruder, bag replay, a second graph without --ns), and without DDS Security nothing stops it{more}",
-                    crowded.join(", ")
-                );
-            }
+        if crowded.is_empty() {
+            return;
+        }
+        if let Some(more) = self.extra.line() {
+            tracing::warn!(
+                "more than one publisher on {}; the graph has one each: a foreign participant writes them (intruder, bag replay, a second graph without --ns), and without DDS Security nothing stops it{more}",
+                crowded.join(", ")
+            );
         }
     }
 }

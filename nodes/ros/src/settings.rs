@@ -183,7 +183,31 @@ impl GraphSettings for LearnerGraph {
     }
 }
 
-/// Graph settings of nodes with nothing beyond the shared ones (advisor, recorder).
+/// The bag recorder's graph settings.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RecorderGraph {
+    /// Shared settings.
+    #[serde(flatten)]
+    pub shared: Shared,
+    /// MCAP chunk size, bytes (uncompressed).
+    pub chunk_bytes: u64,
+    /// End the chunk and flush at least this often, s.
+    pub flush_every_s: f64,
+}
+
+impl GraphSettings for RecorderGraph {
+    fn shared(&self) -> &Shared {
+        &self.shared
+    }
+    fn check_own(&self) -> Result<()> {
+        within("chunk_bytes", self.chunk_bytes as f64, 4096.0, (1u64 << 30) as f64, "bytes")?;
+        positive("flush_every_s", self.flush_every_s, false)?;
+        within("flush_every_s", self.flush_every_s, 0.01, 3600.0, "s")
+    }
+}
+
+/// Graph settings of nodes with nothing beyond the shared ones (the advisor).
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlainGraph {

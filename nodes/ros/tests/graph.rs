@@ -633,3 +633,53 @@ fn enrolled_cyclone_peer_interoperates_under_dds_security() {
     assert_eq!(peer["rays"], 36);
     assert_eq!(peer["answered"], 20);
 }
+
+/// A recorder killed with SIGKILL mid-run leaves a bag no standard reader opens (no summary,
+/// footer or metadata.yaml); `sarcoach-recorder --reindex` rewrites it from the flushed chunks,
+/// and then `rosbags` reads it: the mission state with no step missing, and nothing lost but the
+/// last `graph.flush_every_s` (0.5 s here) before the kill. The graph itself runs on untouched.
+#[test]
+fn a_bag_of_a_killed_recorder_is_reindexed_with_only_its_last_flush_period_lost() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().display();
+    let bin = bin_dir();
+    let script = format!(
+        "{b}/sarcoach-recorder --output {d}/bag --ros-args -p graph.flush_every_s:=0.5 2> {d}/rec.log & REC=$!; \
+         for i in $(seq 200); do grep -q 'recording ' {d}/rec.log && break; sleep 0.05; done; sleep 0.5; \
+         launch_scripts/mission.sh --no-isolate --task multi-goal --method advisor-only --episodes 40 --seed 6 --run-dir {d}/run > {d}/mission.out 2>&1 & M=$!; \
+         for i in $(seq 400); do [ $(stat -c %s {d}/bag/bag_0.mcap 2>/dev/null || echo 0) -gt 2000000 ] && break; sleep 0.05; done; \
+         date +%s%N > {d}/kill_ns; kill -9 $REC; wait $M; echo $? > {d}/mission.rc",
+        b = bin.display()
+    );
+    let o = in_netns(&script, 66);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(read(dir.path(), "mission.rc").trim(), "0", "{}", read(dir.path(), "mission.out"));
+    // The dead recorder held nothing back (a dead reliable reader stalled every reliable writer
+    // of the graph for rustdds's 50 s participant lease).
+    for node in ["simulator", "advisor", "learner"] {
+        let log = read(dir.path(), &format!("run/{node}.log"));
+        assert!(!log.contains("WouldBlock"), "{node} was held back by the killed recorder:\n{log}");
+    }
+    let bag = dir.path().join("bag");
+    assert!(!bag.join("metadata.yaml").exists());
+    let rosbags = |bag: &Path| Command::new(python()).arg(root().join("nodes/ros/tests/read_bag.py")).arg(bag).arg("--odom").output().unwrap();
+    assert!(!rosbags(&bag).status.success(), "a killed recorder's bag opened without reindexing");
+
+    let r = Command::new(bin.join("sarcoach-recorder")).arg("--reindex").arg(&bag).env("SARCOACH_PARAMS_DIR", root().join("params")).output().unwrap();
+    assert!(r.status.success(), "{}", text(&r));
+    assert!(String::from_utf8_lossy(&r.stdout).contains("reindexed"), "{}", text(&r));
+    assert!(bag.join("bag_0.mcap.damaged").exists());
+    let o = rosbags(&bag);
+    assert!(o.status.success(), "{}", text(&o));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let mission = &v["/mission"];
+    let n = mission["count"].as_u64().unwrap();
+    assert!(n > 500, "{n} mission states recovered");
+    assert_eq!(mission["stamps"].as_u64(), Some(n), "a mission state lost or repeated in the middle: {mission}");
+    assert_eq!(v["/map"]["count"].as_u64().map(|c| c >= 1), Some(true));
+    let kill_ns: u64 = read(dir.path(), "kill_ns").trim().parse().unwrap();
+    let last_ns = v["odom_samples"].as_array().unwrap().iter().map(|s| s[0].as_u64().unwrap()).max().unwrap();
+    let lost_s = (kill_ns as f64 - last_ns as f64) / 1e9;
+    assert!((0.0..1.5).contains(&lost_s), "{lost_s:.2} s before the kill lost (flush every 0.5 s)");
+}

@@ -1,7 +1,10 @@
 //! The bag recorder node: records chosen topics (default: every topic of the graph) into a
 //! rosbag2 bag with MCAP storage that `ros2 bag info/play`, the Python `rosbags` library and
 //! Foxglove read. Ctrl-C (SIGINT/SIGTERM) finishes the file and writes `metadata.yaml`, so the
-//! bag is complete and readable.
+//! bag is complete and readable. Killed outright (SIGKILL, the OOM killer) it leaves a file
+//! without summary, footer or metadata: every chunk flushed (at least every
+//! `graph.flush_every_s`) survives, and `sarcoach-recorder --reindex DIR` rewrites the bag from
+//! them (docs/design.md §G13).
 
 use anyhow::{bail, Result};
 use clap::Parser;
@@ -10,9 +13,9 @@ use ros2_client::Subscription;
 use sarcoach_msgs::{self as msg, Message};
 use sarcoach_ros::logline::{quoted, Throttle};
 use sarcoach_ros::app::{self, Boot};
-use sarcoach_ros::bag::{cdr_bytes, BagWriter, OfferedQos};
-use sarcoach_ros::dds::{self, latched_qos, reliable_qos, sensor_qos, RosNode};
-use sarcoach_ros::settings::PlainGraph;
+use sarcoach_ros::bag::{cdr_bytes, reindex, BagWriter, OfferedQos};
+use sarcoach_ros::dds::{self, latched_qos, sensor_qos, RosNode};
+use sarcoach_ros::settings::RecorderGraph;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -28,6 +31,10 @@ struct Args {
     /// Topics to record, comma-separated, relative to the namespace.
     #[arg(long, value_delimiter = ',', default_values_t = ALL.map(String::from))]
     topics: Vec<String>,
+    /// Record nothing: rewrite bag directory DIR from what its .mcap holds (after a recorder was
+    /// killed), like `ros2 bag reindex`; the damaged original is kept as `<file>.damaged`.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["output", "topics"])]
+    reindex: Option<PathBuf>,
 }
 
 /// A subscription of any of the graph's types, with the QoS its publisher offers.
@@ -76,9 +83,25 @@ fn now_ns() -> u64 {
 }
 
 fn run() -> Result<()> {
-    let Boot { own, ros, loaded } = app::boot::<PlainGraph>("recorder")?;
+    let Boot { own, ros, loaded } = app::boot::<RecorderGraph>("recorder")?;
     // clap prints its own usage errors (exit 2) and --help (exit 0).
     let args = Args::parse_from(&own);
+    if let Some(dir) = &args.reindex {
+        let r = reindex(dir)?;
+        let total: u64 = r.messages.values().sum();
+        let topics: Vec<String> = r.messages.iter().map(|(t, n)| format!("{t} {n}")).collect();
+        match (&r.kept_original, &r.stopped) {
+            (None, _) => println!("bag: {} was whole; rewritten with its metadata ({total} messages: {})", dir.display(), topics.join(", ")),
+            (Some(orig), why) => println!(
+                "bag: {} reindexed: {total} messages recovered ({}); the chunk being written when the recorder stopped is lost{}; the original is kept as {}",
+                dir.display(),
+                topics.join(", "),
+                why.as_ref().map(|w| format!(" (reading stopped at: {w})")).unwrap_or_default(),
+                orig.display()
+            ),
+        }
+        return Ok(());
+    }
     let stop = dds::shutdown_flag()?;
     let depth = loaded.graph.shared.history_depth;
     let output = args.output.clone().unwrap_or_else(|| {
@@ -86,7 +109,8 @@ fn run() -> Result<()> {
         PathBuf::from(format!("bags/sarcoach-{t}"))
     });
     let mut node = RosNode::start("recorder", &ros, &loaded.node_tree, &loaded.graph.shared)?;
-    let mut bag = BagWriter::create(&output)?;
+    let mut bag = BagWriter::create(&output, loaded.graph.chunk_bytes)?;
+    let flush_every = Duration::from_secs_f64(loaded.graph.flush_every_s);
     let mut subs = Vec::new();
     let sensor = OfferedQos { reliable: false, transient_local: false, depth };
     let reliable = OfferedQos { reliable: true, transient_local: false, depth };
@@ -101,10 +125,15 @@ fn run() -> Result<()> {
                 Sub::Map(node.subscription(t, latched_qos())?),
                 bag.add_topic::<msg::OccupancyGrid>(&name, OfferedQos { reliable: true, transient_local: true, depth: 1 })?,
             ),
-            "mission" => (Sub::Mission(node.subscription(t, reliable_qos(depth))?), bag.add_topic::<msg::MissionState>(&name, reliable)?),
-            "advice" => (Sub::Advice(node.subscription(t, reliable_qos(depth))?), bag.add_topic::<msg::Advice>(&name, reliable)?),
-            "cmd_vel" => (Sub::Cmd(node.subscription(t, reliable_qos(depth))?), bag.add_topic::<msg::TwistStamped>(&name, reliable)?),
-            "tf" => (Sub::Tf(node.subscription(t, reliable_qos(depth))?), bag.add_topic::<msg::TFMessage>(&name, reliable)?),
+            // The per-step reliable topics are read best effort (the bag still records the
+            // reliable QoS their publishers offer): a reliable reader that dies unannounced
+            // (SIGKILL) holds every reliable writer of rustdds 0.15.1 back until its participant's
+            // 50 s lease runs out, which stalled the whole graph; a best-effort one holds nothing
+            // back (docs/design.md §G13).
+            "mission" => (Sub::Mission(node.subscription(t, sensor_qos(depth))?), bag.add_topic::<msg::MissionState>(&name, reliable)?),
+            "advice" => (Sub::Advice(node.subscription(t, sensor_qos(depth))?), bag.add_topic::<msg::Advice>(&name, reliable)?),
+            "cmd_vel" => (Sub::Cmd(node.subscription(t, sensor_qos(depth))?), bag.add_topic::<msg::TwistStamped>(&name, reliable)?),
+            "tf" => (Sub::Tf(node.subscription(t, sensor_qos(depth))?), bag.add_topic::<msg::TFMessage>(&name, reliable)?),
             "tf_static" => (
                 Sub::Tf(node.subscription(t, latched_qos())?),
                 bag.add_topic::<msg::TFMessage>(&name, OfferedQos { reliable: true, transient_local: true, depth: 1 })?,
@@ -123,6 +152,7 @@ fn run() -> Result<()> {
     };
     let result: Result<()> = rt.block_on(async {
         let mut all = stream::select_all(subs.iter().map(|(s, c)| s.stream(*c)));
+        let mut flushed = std::time::Instant::now();
         while !dds::stopping(&stop) {
             tokio::select! {
                 Some((c, r)) = all.next() => match r {
@@ -130,6 +160,10 @@ fn run() -> Result<()> {
                     Err(e) => warn(&e),
                 },
                 _ = tokio::time::sleep(Duration::from_millis(100)) => {}
+            }
+            if flushed.elapsed() >= flush_every {
+                bag.flush()?;
+                flushed = std::time::Instant::now();
             }
         }
         // Stopping: what is already on its way still goes into the bag (until 200 ms of quiet,
