@@ -1,11 +1,12 @@
 """Writes the tables of results/README.md — ours beside the paper's — between the markers
 <!-- compare:begin --> and <!-- compare:end -->: Tables II–III and Fig. 1 (no pretraining) from
-`--deploy` (default results/study/default: the paper's counts), Tables IV–VI from `--train`
-(default results/quick). The paper's numbers (Tables II–VI of ../shared/paper.md) are below,
+`--deploy` (default results/study/default: the paper's counts), Tables IV–V from `--limited`
+(default results/paper: the paper's budgets) where that campaign has the table, else from
+`--train`, and Table VI from `--train` (default results/quick). The paper's numbers (Tables II–VI of ../shared/paper.md) are below,
 typed in once. Our cells: mean ± std over seeds, then the 95 % bootstrap interval where the CSV
 has one.
 
-usage: python3 results/compare.py [--deploy DIR] [--train DIR] [--readme results/README.md]
+usage: python3 results/compare.py [--deploy DIR] [--limited DIR] [--train DIR] [--readme results/README.md]
 """
 import argparse
 import csv
@@ -55,6 +56,7 @@ def paper(table, key):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--deploy", default="results/study/default")
+    ap.add_argument("--limited", default="results/paper")
     ap.add_argument("--train", default="results/quick")
     ap.add_argument("--readme", default="results/README.md")
     args = ap.parse_args()
@@ -80,14 +82,15 @@ def main():
     for r in rows(d, "fig1"):
         w(f"| {r['ρ']} | {r['Method']} | {pm(r, 'success')} | {pm(r, 'collision')} | {pm(r, 'battery_depletion')} | {pm(r, 'timeout')} | {n(r)} |")
     for name, title in (("table4", "Table IV — multi-goal, limited pretraining, ρ = 0.2"), ("table5", "Table V — moving target, limited pretraining, ρ = 0.2, v_tar = 2")):
-        w(f"\n### {title} (ours: `{t}`)\n")
-        w("| Episodes (ours / paper) | Method | Success | paper | Collision | paper |")
-        w("|---|---|---|---|---|---|")
-        budgets = sorted({int(r["Training episodes"]) for r in rows(t, name)})
-        for r in rows(t, name):
+        src = args.limited if (Path(args.limited) / f"{name}.csv").exists() else t
+        w(f"\n### {title} (ours: `{src}`)\n")
+        w("| Episodes (ours / paper) | Method | Success | paper | Collision | paper | episodes (seeds) |")
+        w("|---|---|---|---|---|---|---|")
+        budgets = sorted({int(r["Training episodes"]) for r in rows(src, name)})
+        for r in rows(src, name):
             rank = str(budgets.index(int(r["Training episodes"])) + 1)
             ps, pc = paper(name, (rank, r["Method"]))
-            w(f"| {r['Training episodes']} / {PAPER_BUDGET[rank]} | {r['Method']} | {pm(r, 'success')} | {ps} | {pm(r, 'collision')} | {pc} |")
+            w(f"| {r['Training episodes']} / {PAPER_BUDGET[rank]} | {r['Method']} | {pm(r, 'success')} | {ps} | {pm(r, 'collision')} | {pc} | {n(r)} |")
     w(f"\n### Table VI — after training (ours 60 episodes, paper 5000), shifted test (ρ 0.3; K 3 + terminal / v_tar 3; ours: `{t}`)\n")
     w("| Task | Method | Success | paper | Collision | paper | Timeout |")
     w("|---|---|---|---|---|---|---|")

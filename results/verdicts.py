@@ -1,6 +1,8 @@
 #!/usr/bin/env python3
 """Per-claim verdicts for the paper's no-pretraining claims (Tables II-III, Fig. 1), from the
-study's default variant at the paper's counts (results/study/default/runs.jsonl), written into
+study's default variant at the paper's counts (results/study/default/runs.jsonl), and for its
+limited-pretraining claims (Tables IV-V) from the paper-preset campaign (results/paper/runs.jsonl:
+the frozen evaluations after 1000 and 2000 training episodes on the 200 test maps), written into
 results/README.md between <!-- verdicts:begin --> and <!-- verdicts:end -->.
 
 Each claim is a difference between two cells that flew the same worlds (same seed and map:
@@ -8,12 +10,16 @@ world_seed(seed, map) does not depend on the method, and a v_tar changes only th
 so the test is a paired bootstrap of the mean difference (2000 resamples of the (seed, map) pairs,
 95 % percentile interval; fixed seed). The paper's difference is its table's value (or, for Fig. 1,
 its stated direction). Verdict:
-  holds        — the interval excludes 0 on the paper's side;
+  holds        — the interval excludes 0 on the paper's side (", smaller than the paper's" when it
+                 also lies below the paper's difference);
   fails        — the interval excludes 0 on the other side, or excludes the paper's difference
                  while containing 0 (no effect of the paper's size);
   cannot tell  — the interval contains both 0 and the paper's difference.
 
-    python3 results/verdicts.py [--runs results/study/default/runs.jsonl] [--readme results/README.md]
+In the limited-pretraining tables a pair is (training seed, test map): both methods trained with
+the same seed's worlds and were evaluated on the same test worlds.
+
+    python3 results/verdicts.py [--runs results/study/default/runs.jsonl] [--paper-runs results/paper/runs.jsonl] [--readme results/README.md]
 """
 import argparse
 import json
@@ -42,6 +48,7 @@ def cell_key(e):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", default="results/study/default/runs.jsonl")
+    ap.add_argument("--paper-runs", default="results/paper/runs.jsonl")
     ap.add_argument("--readme", default="results/README.md")
     a = ap.parse_args()
     cells = defaultdict(dict)
@@ -51,6 +58,14 @@ def main():
             if r.get("kind") == "deploy":
                 e = r["episode"]
                 cells[cell_key(e)][(e["seed"], e["map"])] = e
+    if Path(a.paper_runs).exists():
+        for line in open(a.paper_runs):
+            if line.strip():
+                r = json.loads(line)
+                if r.get("kind") == "train" and r.get("group", "").startswith("limited-"):
+                    for ev in r["evaluations"]:
+                        for e in ev["episodes"]:
+                            cells[("limited", e["task"], ev["after_episodes"], e["method"])][(r["seed"], e["map"])] = e
     rng = random.Random(20261216)
 
     def test(x, y, m, paper_diff, sign):
@@ -67,7 +82,9 @@ def main():
         mean = sum(d) / n
         lo_s, hi_s = (lo, hi) if sign > 0 else (-hi, -lo)  # in the paper's direction
         pd = abs(paper_diff) if paper_diff is not None else None
-        if lo_s > 0:
+        if lo_s > 0 and pd is not None and hi_s < pd:
+            v = "holds in direction, smaller than the paper's"
+        elif lo_s > 0:
             v = "holds"
         elif hi_s < 0:
             v = "fails (reversed)"
@@ -111,6 +128,21 @@ def main():
         # The product target of issue 11 (the paper's Fig. 1 has no advisor-only line): the
         # advised continuous learner no less safe than the (continuous) advisor alone.
         claims.append(("Fig. 1", f"ρ {rho}: HSAC collides less than the advisor alone", mg(rho, "hsac"), mg(rho, "advisor-only"), "collision", None, -1))
+    lim = lambda task, n, m: ("limited", task, n, m)
+    paper45 = {
+        ("Table IV", "multi-goal", "hdqn", "dqn"): {1000: ((0.62, 0.28), (0.74, 0.18)), 2000: ((0.78, 0.16), (0.87, 0.10))},
+        ("Table V", "moving-target", "hsac", "sac"): {1000: ((0.58, 0.30), (0.70, 0.20)), 2000: ((0.72, 0.18), (0.82, 0.11))},
+    }
+    for (src, task, h, b), by_n in paper45.items():
+        H, B = h.upper(), b.upper()
+        for n, ((bs, bc), (hs, hc)) in by_n.items():
+            claims += [
+                (src, f"{n} episodes: {H} succeeds more than {B}", lim(task, n, h), lim(task, n, b), "success", hs - bs, +1),
+                (src, f"{n} episodes: {H} collides less than {B}", lim(task, n, h), lim(task, n, b), "collision", hc - bc, -1),
+            ]
+        (_, _), (hs1, _) = by_n[1000]
+        (_, _), (hs2, _) = by_n[2000]
+        claims.append((src, f"{H} succeeds more after 2000 episodes than after 1000", lim(task, 2000, h), lim(task, 1000, h), "success", hs2 - hs1, +1))
     out = ["| claim | source | difference (ours) [95 % CI] | paper | pairs | verdict |", "|---|---|---|---|---|---|"]
     for src, text, x, y, m, pd, sign in claims:
         r = test(x, y, m, pd, sign)
