@@ -12,6 +12,7 @@
       network_wait_s: 5.0        # wait this long at start for an interface with an IPv4 address; a participant made before has no locator (§G7)
       ingress_filter: true       # in-kernel filter on the node's UDP sockets: drops non-RTPS datagrams, foreign sources under LOCALHOST, oversized DATA_FRAG claims (§G8)
       log_every_s: 1.0           # at most one log line per this many seconds per kind of rejected input, with a count of those left out (§G9)
+      resync_after_s: 1.0        # lockstep: a node that completed no step for this long takes the next complete step, whatever its stamp — back in step after forged or out-of-order steps (§G11)
       unique_check_s: 1.0        # at start, listen this long for another node of our name on the domain (ros_discovery_info) and refuse to start if there is one (§G11)
       max_sample_bytes: 65536    # largest sample a DATA_FRAG may claim past the filter, bytes: the 100×100 map is ~10 kB; the simulator refuses a map larger (§G8)
 simulator:

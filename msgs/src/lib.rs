@@ -449,6 +449,12 @@ pub struct MissionState {
     pub outcome: u8,
     /// Return so far.
     pub episode_return: f64,
+    /// No valid command was executed to get here (hold).
+    pub held: bool,
+    /// Stamp of the executed command.
+    pub executed_stamp: Time,
+    /// Twist of the executed command.
+    pub executed: Twist,
 }
 
 impl MissionState {
@@ -467,7 +473,7 @@ message!(
     MissionState,
     "sarcoach_msgs",
     "MissionState",
-    ["std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Point"],
+    ["std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Point", "geometry_msgs/Twist", "geometry_msgs/Vector3"],
     include_str!("../sarcoach_msgs/msg/MissionState.msg")
 );
 

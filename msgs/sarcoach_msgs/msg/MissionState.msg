@@ -21,3 +21,9 @@ geometry_msgs/Point target
 uint8 outcome
 # Undiscounted return so far.
 float64 episode_return
+# How the vehicle got here from the previous step: `held` when no valid command was in force (the
+# first step of an episode, the realtime watchdog), else the stamp and twist of the command it
+# executed, as received. A learner learns from a step only if that command is its own.
+bool held
+builtin_interfaces/Time executed_stamp
+geometry_msgs/Twist executed

@@ -218,8 +218,11 @@ pub fn outcome_from_code(c: u8) -> Result<Option<Outcome>, WireError> {
 }
 
 /// MissionState of observation `o` in episode `episode`.
-pub fn mission_msg(stamp: msg::Time, episode: u32, o: &Observation, outcome: Option<Outcome>, ret: f64) -> msg::MissionState {
+pub fn mission_msg(stamp: msg::Time, episode: u32, o: &Observation, outcome: Option<Outcome>, ret: f64, executed: Option<&msg::TwistStamped>) -> msg::MissionState {
     msg::MissionState {
+        held: executed.is_none(),
+        executed_stamp: executed.map(|c| c.header.stamp).unwrap_or_default(),
+        executed: executed.map(|c| c.twist).unwrap_or_default(),
         header: header(stamp, MAP_FRAME),
         episode,
         step: o.step,
@@ -515,7 +518,7 @@ mod tests {
                     &scan_msg(t, m, &p.common),
                     &odom_msg(t, &m.position, env.yaw().unwrap(), m.speed),
                     &battery_msg(t, m.battery),
-                    &mission_msg(t, 0, &obs, None, 0.0),
+                    &mission_msg(t, 0, &obs, None, 0.0, None),
                     &p.common,
                 )
                 .unwrap();

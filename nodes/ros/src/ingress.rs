@@ -171,20 +171,34 @@ fn load_u16(a: &mut Asm, off: u32) {
     });
 }
 
-/// Loads into A the 32-bit value at `[X + off]` in the submessage's byte order; leaves X = cursor.
-fn load_u32(a: &mut Asm, off: u32) {
-    by_byte_order(a, |a| a.op(LD | W | IND, off), |a| {
-        a.op(LD | B | IND, off + 3);
-        for byte in (0..3).rev() {
-            a.op(ALU | LSH | K, 8);
-            a.op(ST, M_TMP);
-            a.op(LDX | W | MEM, M_CURSOR);
-            a.op(LD | B | IND, off + byte);
-            a.op(MISC | TAX, 0);
-            a.op(LD | W | MEM, M_TMP);
-            a.op(ALU | OR | X, 0);
+/// Jumps to `over` if the 32-bit value at `[X + off]`, in the submessage's byte order, is greater
+/// than `limit`, else to `within`; X stays the cursor. Compared byte by byte from the most
+/// significant one, so the little-endian case needs no arithmetic (a quarter of the
+/// instructions of assembling the value, which matters for the kernel's option-memory limit).
+fn u32_greater(a: &mut Asm, off: u32, limit: u32, over: usize, within: usize) {
+    let (le_path, be_path) = (a.label(), a.label());
+    a.op(LD | B | IND, 1);
+    a.op(ALU | AND | K, 1);
+    a.jump(JMP | JEQ | K, 1, le_path, be_path);
+    a.bind(be_path);
+    a.op(LD | W | IND, off);
+    a.jump(JMP | JGT | K, limit, over, within);
+    a.bind(le_path);
+    let bytes = limit.to_be_bytes();
+    for (i, &m) in bytes.iter().enumerate() {
+        // Byte i of the limit (most significant first) is at off + 3 - i in little-endian order.
+        a.op(LD | B | IND, off + 3 - i as u32);
+        if i == 3 {
+            a.jump(JMP | JGT | K, u32::from(m), over, within);
+        } else {
+            let equal = a.label();
+            let not_greater = a.label();
+            a.jump(JMP | JGT | K, u32::from(m), over, not_greater);
+            a.bind(not_greater);
+            a.jump(JMP | JEQ | K, u32::from(m), equal, within);
+            a.bind(equal);
         }
-    });
+    }
 }
 
 /// Saves the cursor X and jumps to `yes` if a submessage header (4 bytes) is left from it, else to
@@ -200,6 +214,11 @@ fn header_left(a: &mut Asm, yes: usize, no: usize) {
 
 /// The filter program for `policy`, as `(code, jt, jf, k)` instructions.
 pub fn program(policy: &IngressPolicy) -> Vec<(u16, u8, u8, u32)> {
+    program_walking(policy, MAX_SUBMESSAGES)
+}
+
+/// The program walking at most `walk` submessages (more fail closed).
+fn program_walking(policy: &IngressPolicy, walk: usize) -> Vec<(u16, u8, u8, u32)> {
     let mut a = Asm::default();
     let (accept, drop) = (a.label(), a.label());
     if policy.loopback_only {
@@ -219,7 +238,7 @@ pub fn program(policy: &IngressPolicy) -> Vec<(u16, u8, u8, u32)> {
     a.op(RET | K, DROP);
     a.bind(rtps);
     a.op(LDX | IMM, UDP_HEADER + RTPS_HEADER);
-    for _ in 0..MAX_SUBMESSAGES {
+    for _ in 0..walk {
         // Per submessage, X = its offset. Local copies of the verdicts keep every conditional jump
         // short (8-bit offsets).
         let (here_accept, here_drop) = (a.label(), a.label());
@@ -233,8 +252,7 @@ pub fn program(policy: &IngressPolicy) -> Vec<(u16, u8, u8, u32)> {
         a.op(ST, M_ID);
         a.jump(JMP | JEQ | K, DATA_FRAG, frag, advance);
         a.bind(frag);
-        load_u32(&mut a, SAMPLE_SIZE_AT);
-        a.jump(JMP | JGT | K, policy.max_sample_bytes, here_drop, advance);
+        u32_greater(&mut a, SAMPLE_SIZE_AT, policy.max_sample_bytes, here_drop, advance);
         a.bind(advance);
         load_u16(&mut a, 2);
         a.jump(JMP | JEQ | K, 0, zero, step);
@@ -479,5 +497,22 @@ mod tests {
         let mut buf = [0u8; 2048];
         let n = s.recv(&mut buf).unwrap();
         assert_eq!(n, 20, "the forged datagram came through");
+    }
+}
+#[cfg(test)]
+mod measure_tmp {
+    #[test]
+    fn fit() {
+        use super::*;
+        for lo in [false, true] {
+            let p = IngressPolicy { loopback_only: lo, max_sample_bytes: 65536 };
+            let mut fits = 0;
+            for k in (4..=62).rev() {
+                let f: Vec<SockFilter> = program_walking(&p, k).into_iter().map(|(c, jt, jf, kk)| SockFilter::new(c, jt, jf, kk)).collect();
+                let s = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+                if SockRef::from(&s).attach_filter(&f).is_ok() { fits = k; break; }
+            }
+            eprintln!("MEASURE lo={lo} insns/sub={} largest walk attaching: {fits}", (program_walking(&p, 11).len() - program_walking(&p, 10).len()));
+        }
     }
 }

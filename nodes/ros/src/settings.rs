@@ -48,6 +48,9 @@ pub struct Shared {
     pub log_every_s: f64,
     /// Seconds a node listens at start for another node of its name before it joins (§G11).
     pub unique_check_s: f64,
+    /// Lockstep: seconds without a complete step after which a node takes the next complete step
+    /// whatever its stamp (§G11).
+    pub resync_after_s: f64,
 }
 
 /// `T` from the mapping under `key`, an error naming the offending key. The graph structs flatten
@@ -99,6 +102,8 @@ pub trait GraphSettings: for<'de> Deserialize<'de> {
         within("log_every_s", s.log_every_s, 0.0, 3600.0, "s")?;
         positive("unique_check_s", s.unique_check_s, true)?;
         within("unique_check_s", s.unique_check_s, 0.0, 60.0, "s")?;
+        positive("resync_after_s", s.resync_after_s, false)?;
+        within("resync_after_s", s.resync_after_s, 0.01, 3600.0, "s")?;
         if !(MIN_SAMPLE_BYTES..=MAX_SAMPLE_BYTES).contains(&s.max_sample_bytes) {
             bail!(
                 "graph.max_sample_bytes = {}: must be in {MIN_SAMPLE_BYTES}..={MAX_SAMPLE_BYTES} (at least the largest message of the graph, the map; at most what a DATA_FRAG can claim)",

@@ -10,7 +10,7 @@ use ros2_client::dds::Node;
 use ros2_client::Subscription;
 use sarcoach_msgs as msg;
 use std::collections::BTreeMap;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// The subscriptions to one step's measurements and mission state, which the advisor and the
 /// learner both need.
@@ -125,13 +125,19 @@ fn ns(k: &Key) -> i128 {
 /// node has completed step `k`, only `k` (a republished step) and `k + 1` are real; any other
 /// stamp is a foreign publisher's and is dropped (rate-limited log line), so that one forged
 /// message stamped far ahead can no longer freeze the graph. The first complete step anchors the
-/// sequence (a node may join a running graph). In realtime, where steps may be skipped, the rule
-/// is only "not older than the last completed step" (issue 14 brings a staleness rule).
+/// sequence (a node may join a running graph), and so does the first complete step after none has
+/// completed for `graph.resync_after_s`: a node that went out of step (a forged step taken for
+/// the newest, an intruder driving the simulator faster than the graph) is back in step within
+/// that time once the simulator republishes its current step. In realtime, where steps may be
+/// skipped, the rule is only "not older than the last completed step" (issue 14 brings a
+/// staleness rule).
 #[derive(Debug)]
 pub struct StampGate {
     step_ns: i128,
     lockstep: bool,
     last: Option<Key>,
+    done_at: Option<Instant>,
+    resync_after: Duration,
     dropped: Throttle,
 }
 
@@ -145,15 +151,25 @@ pub enum Admit {
 }
 
 impl StampGate {
-    /// A gate for steps of `dt_s` seconds in `mode`, logging dropped stamps once per `every`.
-    pub fn new(dt_s: f64, mode: Mode, every: Duration) -> Self {
-        Self { step_ns: ns(&key(&stamp(1, dt_s))), lockstep: mode == Mode::Lockstep, last: None, dropped: Throttle::new(every) }
+    /// A gate for steps of `dt_s` seconds in `mode` that resynchronises after `resync_after`
+    /// without a complete step, logging dropped stamps once per `every`.
+    pub fn new(dt_s: f64, mode: Mode, resync_after: Duration, every: Duration) -> Self {
+        Self { step_ns: ns(&key(&stamp(1, dt_s))), lockstep: mode == Mode::Lockstep, last: None, done_at: None, resync_after, dropped: Throttle::new(every) }
+    }
+
+    /// Lockstep, and no step completed for `resync_after`: the next complete step, whatever its
+    /// stamp, is taken (and a node must take it even if it is older than its last one).
+    pub fn stalled(&self) -> bool {
+        self.lockstep && self.done_at.is_some_and(|t| t.elapsed() >= self.resync_after)
     }
 
     /// Whether a message on `topic` stamped `k` may wait for its step; a line in the log (rate
     /// limited) when not.
     pub fn admit(&mut self, k: Key, topic: &str) -> Admit {
         let Some(last) = self.last else { return Admit::Yes };
+        if self.stalled() {
+            return Admit::Yes;
+        }
         let d = ns(&k) - ns(&last);
         let ok = if self.lockstep { d == 0 || d == self.step_ns } else { d >= 0 };
         if ok {
@@ -169,12 +185,13 @@ impl StampGate {
     /// Step `k` is complete.
     pub fn done(&mut self, k: Key) {
         self.last = Some(k);
+        self.done_at = Some(Instant::now());
     }
 
     /// The latest stamp that can still be admitted (lockstep: the next step's), for
     /// [`Pending::drop_after`]; `None` before the first step or in realtime.
     pub fn horizon(&self) -> Option<Key> {
-        let last = self.last.filter(|_| self.lockstep)?;
+        let last = self.last.filter(|_| self.lockstep && !self.stalled())?;
         let next = ns(&last) + self.step_ns;
         Some((i32::try_from(next / 1_000_000_000).ok()?, u32::try_from(next % 1_000_000_000).ok()?))
     }
@@ -187,7 +204,7 @@ mod tests {
     #[test]
     fn lockstep_admits_the_step_and_the_next_only() {
         // Δt = 0.1 s: step 41 is 4.1 s, step 42 is 4.2 s (hand-computed, not via `stamp`).
-        let mut g = StampGate::new(0.1, Mode::Lockstep, Duration::from_secs(1));
+        let mut g = StampGate::new(0.1, Mode::Lockstep, Duration::from_secs(3600), Duration::from_secs(1));
         assert_eq!(g.admit((1_000_000, 0), "scan"), Admit::Yes, "before the first step anything anchors");
         g.done((4, 100_000_000));
         assert_eq!(g.admit((4, 100_000_000), "scan"), Admit::Yes);
@@ -203,8 +220,23 @@ mod tests {
     }
 
     #[test]
+    fn lockstep_resynchronises_after_a_stall() {
+        let mut g = StampGate::new(0.1, Mode::Lockstep, Duration::from_millis(30), Duration::from_secs(1));
+        g.done((1_000_000, 0)); // a forged step taken as the first
+        assert_eq!(g.admit((4, 100_000_000), "scan"), Admit::No);
+        assert!(!g.stalled());
+        std::thread::sleep(Duration::from_millis(40));
+        assert!(g.stalled());
+        assert_eq!(g.admit((4, 100_000_000), "scan"), Admit::Yes, "after the stall any stamp is taken");
+        assert_eq!(g.horizon(), None, "nothing is trimmed while resynchronising");
+        g.done((4, 100_000_000));
+        assert!(!g.stalled());
+        assert_eq!(g.admit((1_000_001, 0), "scan"), Admit::No, "back in step");
+    }
+
+    #[test]
     fn realtime_admits_anything_not_older() {
-        let mut g = StampGate::new(0.1, Mode::Realtime, Duration::from_secs(1));
+        let mut g = StampGate::new(0.1, Mode::Realtime, Duration::from_secs(3600), Duration::from_secs(1));
         g.done((2, 0));
         assert_eq!(g.admit((2, 0), "scan"), Admit::Yes);
         assert_eq!(g.admit((3, 500_000_000), "scan"), Admit::Yes);

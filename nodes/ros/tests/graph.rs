@@ -683,3 +683,32 @@ fn a_bag_of_a_killed_recorder_is_reindexed_with_only_its_last_flush_period_lost(
     let lost_s = (kill_ns as f64 - last_ns as f64) / 1e9;
     assert!((0.0..1.5).contains(&lost_s), "{lost_s:.2} s before the kill lost (flush every 0.5 s)");
 }
+
+/// In realtime the simulator steps at its own rate with the newest valid command; when the
+/// learner's answer comes late the vehicle executes an older one (or holds). The mission state
+/// says which command was executed, and the learner learns from none of the steps whose command
+/// was not its own: its replay holds exactly its transitions less those it counted as not its
+/// own, and at 400 Hz against a learning HDQN there are some.
+#[test]
+fn the_learner_learns_only_from_steps_that_executed_its_own_command() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().display();
+    let fast = dir.path().join("fast.yaml");
+    std::fs::write(&fast, "simulator:\n  ros__parameters:\n    graph:\n      rate_hz: 400.0\n      watchdog_ms: 50\n").unwrap();
+    let o = in_netns(
+        &format!("launch_scripts/mission.sh --no-isolate --task multi-goal --method hdqn --mode realtime --episodes 1 --seed 3 --run-dir {d}/run -- --params-file {}", fast.display()),
+        67,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let log = read(dir.path(), "run/learner.log");
+    let stats: Value = log
+        .lines()
+        .find_map(|l| l.split_once("control loop: ").map(|(_, j)| serde_json::from_str(j).unwrap()))
+        .unwrap_or_else(|| panic!("no control-loop line:\n{log}"));
+    let (seen, not_ours) = (stats["transitions"].as_u64().unwrap(), stats["steps_not_ours"].as_u64().unwrap());
+    assert!(not_ours > 0 && not_ours < seen, "{stats}");
+    assert!(log.contains("not our command for step"), "{log}");
+    let ck: Value = serde_json::from_str(&read(dir.path(), "run/checkpoint/checkpoint.json")).unwrap();
+    assert_eq!(ck["counters"]["env_steps"].as_u64(), Some(seen - not_ours), "stored transitions: {stats}");
+}

@@ -23,6 +23,7 @@ fn run() -> Result<()> {
     let depth = loaded.graph.shared.history_depth;
     let graph_log_every_s = loaded.graph.shared.log_every_s;
     let mode = loaded.graph.shared.mode;
+    let resync_after_s = loaded.graph.shared.resync_after_s;
     let mut node = RosNode::start("advisor", &ros, &loaded.node_tree, &loaded.graph.shared)?;
     let subs = StepSubs::new(&mut node, depth)?;
     let advice_pub = node.publisher::<msg::Advice>("advice", reliable_qos(depth))?;
@@ -38,7 +39,7 @@ fn run() -> Result<()> {
         let mut episode: Option<u32> = None;
         let every = Duration::from_secs_f64(graph_log_every_s);
         let mut rejected = Throttle::new(every);
-        let mut gate = StampGate::new(params.common.uav.time_step_s, mode, every);
+        let mut gate = StampGate::new(params.common.uav.time_step_s, mode, Duration::from_secs_f64(resync_after_s), every);
         while !dds::stopping(&stop) {
             node.watch(&subs.counted());
             let k: Key = tokio::select! {
@@ -49,7 +50,8 @@ fn run() -> Result<()> {
                 _ = tokio::time::sleep(Duration::from_millis(100)) => continue,
             };
             if let Some((lk, a)) = &last {
-                if k <= *lk {
+                // Older than the last step: ignored, unless the gate is resynchronising.
+                if k == *lk || (k < *lk && !gate.stalled()) {
                     // A repeated step: the same advice again (once all of it has come again).
                     if k == *lk && scan.has(&k) && odom.has(&k) && battery.has(&k) && mission.has(&k) {
                         scan.take(&k); odom.take(&k); battery.take(&k); mission.take(&k);

@@ -20,6 +20,7 @@ use sarcoach_msgs as msg;
 use sarcoach_ros::app::{self, Boot};
 use sarcoach_ros::convert;
 use sarcoach_ros::dds::{self, reliable_qos, RosNode};
+use sarcoach_ros::logline::Throttle;
 use sarcoach_ros::settings::{LearnerGraph, Mode};
 use sarcoach_ros::sync::{key, Admit, Key, Pending, StampGate, StepSubs};
 use sarcoach_sim::{reward, reward_input, Observation, Outcome, RewardTerms, RewardView};
@@ -59,6 +60,10 @@ struct Timing {
     first: Option<std::time::Instant>,
     last: Option<std::time::Instant>,
     steps: u64,
+    /// Consecutive steps seen (transitions), learned from or not.
+    transitions: u64,
+    /// Transitions not learned from: the vehicle executed another command than ours.
+    not_ours: u64,
 }
 
 impl Timing {
@@ -83,6 +88,8 @@ impl Timing {
             "latency_us_p50": Self::percentile(&self.latencies_us, 0.5),
             "latency_us_p99": Self::percentile(&self.latencies_us, 0.99),
             "latency_samples": self.latencies_us.len(),
+            "transitions": self.transitions,
+            "steps_not_ours": self.not_ours,
         })
     }
 }
@@ -233,7 +240,8 @@ fn run() -> Result<()> {
         let (mut gap_warned, mut gaps) = (false, 0u32);
         let mut sim_seen = false;
         let timing = &mut timing;
-        let mut gate = StampGate::new(params.common.uav.time_step_s, graph.shared.mode, Duration::from_secs_f64(graph.shared.log_every_s));
+        let mut not_ours = Throttle::new(Duration::from_secs_f64(graph.shared.log_every_s));
+        let mut gate = StampGate::new(params.common.uav.time_step_s, graph.shared.mode, Duration::from_secs_f64(graph.shared.resync_after_s), Duration::from_secs_f64(graph.shared.log_every_s));
         while !dds::stopping(&stop) {
             {
                 let [a, b, c, d] = subs.counted();
@@ -243,7 +251,7 @@ fn run() -> Result<()> {
                 Some(Ok((m, _))) = scans.next() => { let k = key(&m.header.stamp); if gate.admit(k, "scan") == Admit::No { continue } scan.insert(k, m); k }
                 Some(Ok((m, _))) = odoms.next() => { let k = key(&m.header.stamp); if gate.admit(k, "odom") == Admit::No { continue } odom.insert(k, m); k }
                 Some(Ok((m, _))) = batteries.next() => { let k = key(&m.header.stamp); if gate.admit(k, "battery") == Admit::No { continue } battery.insert(k, m); k }
-                Some(Ok((m, _))) = missions.next() => { let k = key(&m.header.stamp); if gate.admit(k, "mission") == Admit::No { continue } mission.insert(k, m); k }
+                Some(Ok((m, _))) = missions.next() => { sim_seen = true; let k = key(&m.header.stamp); if gate.admit(k, "mission") == Admit::No { continue } mission.insert(k, m); k }
                 Some(Ok((m, _))) = advices.next() => { let k = key(&m.header.stamp); if gate.admit(k, "advice") == Admit::No { continue } advice.insert(k, m); k }
                 _ = tokio::time::sleep(Duration::from_millis(100)) => {
                     // The simulator left (its mission writer is gone): the run is over.
@@ -261,7 +269,8 @@ fn run() -> Result<()> {
             };
             let complete = |k: &Key| scan.has(k) && odom.has(k) && battery.has(k) && mission.has(k) && advice.has(k);
             if let Some((lk, c)) = &last {
-                if k <= *lk {
+                // Older than the last step: ignored, unless the gate is resynchronising.
+                if k == *lk || (k < *lk && !gate.stalled()) {
                     if k == *lk && complete(&k) {
                         scan.take(&k);
                         odom.take(&k);
@@ -304,7 +313,19 @@ fn run() -> Result<()> {
                     let t = reward::reward(&params.simulator.reward, &params.common.mission, params.simulator.scenario.task, &reward_input(&RewardView::of(&p.obs), &RewardView::of(&obs), outcome));
                     terms.accumulate(&t);
                     path.push(obs.measurement.position);
-                    if let (Some(ag), Some(d)) = (agent.as_mut(), p.decision) {
+                    // The transition is ours only if the vehicle executed our command for the
+                    // previous step (issue 15 §4): not a hold, not an older command (realtime),
+                    // not another publisher's.
+                    timing.transitions += 1;
+                    let ours = last.as_ref().is_some_and(|(_, c)| !m.held && m.executed_stamp == c.header.stamp && m.executed == c.twist);
+                    if !ours {
+                        timing.not_ours += 1;
+                        if let Some(more) = not_ours.line() {
+                            let what = if m.held { "held position".to_string() } else { format!("executed the command stamped {}.{:09} s", m.executed_stamp.sec, m.executed_stamp.nanosec) };
+                            tracing::warn!("episode {}, step {}: the vehicle {what}, not our command for step {}; not learned from{more}", m.episode, obs.step, p.obs.step);
+                        }
+                    }
+                    if let (Some(ag), Some(d), true) = (agent.as_mut(), p.decision, ours) {
                         let terminated = matches!(outcome, Some(x) if x != Outcome::Timeout);
                         match &threaded {
                             Some(th) => th.send(Work::Step(Box::new(Transition { obs: p.o, decision: d, reward: t.total(), next_obs: o2.clone(), terminated, meta: p.meta })))?,

@@ -48,6 +48,8 @@ struct StepOut {
     yaw: f64,
     outcome: Option<Outcome>,
     ret: f64,
+    /// The command executed to get here (`None`: held position).
+    executed: Option<msg::TwistStamped>,
 }
 
 fn publish<M: serde::Serialize + std::fmt::Debug>(p: &Publisher<M>, m: M, what: &str) {
@@ -67,7 +69,7 @@ impl Pubs {
         if let Some(p) = &s.obs.target {
             publish(&self.target, convert::target_msg(t, p), "target");
         }
-        publish(&self.mission, convert::mission_msg(t, s.episode, &s.obs, s.outcome, s.ret), "mission");
+        publish(&self.mission, convert::mission_msg(t, s.episode, &s.obs, s.outcome, s.ret, s.executed.as_ref()), "mission");
     }
 }
 
@@ -91,19 +93,19 @@ impl Sim {
         publish(&self.pubs.map, convert::map_msg(stamp(self.k, self.params.common.uav.time_step_s), world), "map");
         let yaw = self.env.yaw().context("no state after reset")?;
         tracing::info!("episode {}: world {ws:#018x}", self.episode);
-        Ok(StepOut { k: self.k, episode: self.episode as u32, obs, yaw, outcome: None, ret: 0.0 })
+        Ok(StepOut { k: self.k, episode: self.episode as u32, obs, yaw, outcome: None, ret: 0.0, executed: None })
     }
 
     fn advance(&mut self, cur: &StepOut, cmd: Option<&msg::TwistStamped>) -> Result<StepOut> {
-        let action = match cmd {
-            None => HOLD,
+        let (action, executed) = match cmd {
+            None => (HOLD, None),
             Some(c) => match convert::action_from_cmd(c, cur.yaw, &self.params.common.uav) {
-                Ok(a) => a,
+                Ok(a) => (a, Some(c.clone())),
                 Err(e) => {
                     if let Some(more) = self.rejected.line() {
                         tracing::warn!("step {}: rejected cmd_vel ({}); holding position{more}", cur.obs.step, quoted(&e.to_string()));
                     }
-                    HOLD
+                    (HOLD, None)
                 }
             },
         };
@@ -116,6 +118,7 @@ impl Sim {
             outcome: step.info.outcome,
             ret: cur.ret + step.reward,
             obs: step.observation,
+            executed,
         })
     }
 
