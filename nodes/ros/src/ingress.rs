@@ -475,6 +475,27 @@ mod tests {
         assert!(!passes(&p, &message(&many)));
     }
 
+    /// The claim is compared byte by byte in little-endian order: at limits whose bytes all
+    /// differ, claims one below, at and one above the limit, and claims that differ from it in one
+    /// byte only (each way), pass exactly when `claim <= limit` — in both byte orders.
+    #[test]
+    fn the_sample_size_limit_is_exact_in_both_byte_orders() {
+        for limit in [65_536u32, 0x0102_0304, 0x00FF_FF00, 0x7F00_00FF] {
+            let p = IngressPolicy { loopback_only: false, max_sample_bytes: limit };
+            let mut claims = vec![limit - 1, limit, limit + 1, u32::MAX, 0];
+            for shift in [0, 8, 16, 24] {
+                claims.push(limit.wrapping_add(1 << shift));
+                claims.push(limit.wrapping_sub(1 << shift));
+            }
+            for claim in claims {
+                for le in [true, false] {
+                    let m = message(&[sub(DATA_FRAG as u8, le, &datafrag(le, claim))]);
+                    assert_eq!(passes(&p, &m), claim <= limit, "limit {limit:#x}, claim {claim:#x}, little endian {le}");
+                }
+            }
+        }
+    }
+
     #[test]
     fn the_source_rule_follows_the_discovery_range() {
         // Over loopback every source is 127.0.0.1; the non-loopback case is exercised by the node
@@ -497,22 +518,5 @@ mod tests {
         let mut buf = [0u8; 2048];
         let n = s.recv(&mut buf).unwrap();
         assert_eq!(n, 20, "the forged datagram came through");
-    }
-}
-#[cfg(test)]
-mod measure_tmp {
-    #[test]
-    fn fit() {
-        use super::*;
-        for lo in [false, true] {
-            let p = IngressPolicy { loopback_only: lo, max_sample_bytes: 65536 };
-            let mut fits = 0;
-            for k in (4..=62).rev() {
-                let f: Vec<SockFilter> = program_walking(&p, k).into_iter().map(|(c, jt, jf, kk)| SockFilter::new(c, jt, jf, kk)).collect();
-                let s = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
-                if SockRef::from(&s).attach_filter(&f).is_ok() { fits = k; break; }
-            }
-            eprintln!("MEASURE lo={lo} insns/sub={} largest walk attaching: {fits}", (program_walking(&p, 11).len() - program_walking(&p, 10).len()));
-        }
     }
 }
