@@ -161,7 +161,13 @@ impl RosNode {
             // 128 KiB on recent kernels, 20 KiB on older ones, too little): without it the node
             // runs, unprotected, and says so.
             match ingress::attach_to_process(&policy) {
-                Ok(n) => tracing::debug!("ingress filter on {n} UDP sockets: {policy:?}"),
+                Ok(a) if a.walk == ingress::MAX_SUBMESSAGES => tracing::debug!("ingress filter on {} UDP sockets: {policy:?}", a.sockets),
+                Ok(a) if a.fails_closed => tracing::info!("ingress filter on {} UDP sockets, walking {} submessages (net.core.optmem_max too small for {}): longer messages are dropped", a.sockets, a.walk, ingress::MAX_SUBMESSAGES),
+                Ok(a) => tracing::warn!(
+                    "ingress filter on {} UDP sockets reduced to a walk of {} submessages by net.core.optmem_max: a message with more is let through unchecked beyond them, so a forged DATA_FRAG placed after them reaches rustdds; raise net.core.optmem_max (131072) for the full filter (docs/design.md §G8)",
+                    a.sockets,
+                    a.walk
+                ),
                 Err(e) => tracing::warn!("graph.ingress_filter: not attached ({e:#}); this node is open to forged DDS fragments (docs/design.md §G8; raise net.core.optmem_max)"),
             }
         }

@@ -214,11 +214,12 @@ fn header_left(a: &mut Asm, yes: usize, no: usize) {
 
 /// The filter program for `policy`, as `(code, jt, jf, k)` instructions.
 pub fn program(policy: &IngressPolicy) -> Vec<(u16, u8, u8, u32)> {
-    program_walking(policy, MAX_SUBMESSAGES)
+    program_walking(policy, MAX_SUBMESSAGES, false)
 }
 
-/// The program walking at most `walk` submessages (more fail closed).
-fn program_walking(policy: &IngressPolicy, walk: usize) -> Vec<(u16, u8, u8, u32)> {
+/// The program walking at most `walk` submessages; a message with more is dropped, or with
+/// `open_beyond` let through unchecked beyond the walk.
+fn program_walking(policy: &IngressPolicy, walk: usize, open_beyond: bool) -> Vec<(u16, u8, u8, u32)> {
     let mut a = Asm::default();
     let (accept, drop) = (a.label(), a.label());
     if policy.loopback_only {
@@ -277,8 +278,13 @@ fn program_walking(policy: &IngressPolicy, walk: usize) -> Vec<(u16, u8, u8, u32
         a.op(RET | K, DROP);
         a.bind(next);
     }
-    // The chain must end here: more submessages than the program can walk fail closed.
-    header_left(&mut a, drop, accept);
+    // The chain must end here: more submessages than the program can walk fail closed (or, in
+    // the reduced program of a small option memory, open).
+    if open_beyond {
+        a.ja(accept);
+    } else {
+        header_left(&mut a, drop, accept);
+    }
     a.bind(accept);
     a.op(RET | K, ACCEPT);
     a.bind(drop);
@@ -286,9 +292,32 @@ fn program_walking(policy: &IngressPolicy, walk: usize) -> Vec<(u16, u8, u8, u32
     a.finish()
 }
 
+/// The walks tried, longest first, when the option memory refuses the full program: down to
+/// [`MIN_CLOSED_WALK`] a longer message is dropped; below it (our graph's own datagrams carry up
+/// to 27 submessages, measured) it is let through unchecked beyond the walk.
+const FALLBACK_WALKS: [usize; 9] = [48, 40, 32, 24, 20, 16, 12, 8, 4];
+/// The shortest walk that still drops longer messages.
+pub const MIN_CLOSED_WALK: usize = 32;
+
+/// How the filter was attached to a process.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Attached {
+    /// IPv4 UDP sockets filtered.
+    pub sockets: usize,
+    /// Submessages walked (the shortest walk any socket got).
+    pub walk: usize,
+    /// Whether a message with more submessages than the walk is dropped (else let through).
+    pub fails_closed: bool,
+}
+
 /// The program as socket2 filters, checked against the kernel's size limit.
 fn filters(policy: &IngressPolicy) -> Result<Vec<SockFilter>> {
-    let p = program(policy);
+    walk_filters(policy, MAX_SUBMESSAGES)
+}
+
+/// [`filters`] walking `walk` submessages (open beyond it below [`MIN_CLOSED_WALK`]).
+fn walk_filters(policy: &IngressPolicy, walk: usize) -> Result<Vec<SockFilter>> {
+    let p = program_walking(policy, walk, walk < MIN_CLOSED_WALK);
     anyhow::ensure!(p.len() <= MAX_INSNS, "the ingress filter has {} instructions, more than the kernel's {MAX_INSNS}", p.len());
     Ok(p.into_iter().map(|(code, jt, jf, k)| SockFilter::new(code, jt, jf, k)).collect())
 }
@@ -303,8 +332,14 @@ pub fn attach(socket: SockRef<'_>, policy: &IngressPolicy) -> Result<()> {
 /// The descriptors are found in `/proc/self/fd` and duplicated with `pidfd_getfd(2)` (Linux ≥ 5.6),
 /// so no unsafe code is needed; a filter belongs to the socket, not to the descriptor, so the
 /// duplicate is closed again once it is attached.
-pub fn attach_to_process(policy: &IngressPolicy) -> Result<usize> {
-    let filters = filters(policy)?;
+///
+/// The kernel charges a filter to the socket's option memory (`net.core.optmem_max`); when the
+/// full program does not fit (20 KiB on kernels before 6.9: ENOMEM), shorter walks are tried
+/// ([`FALLBACK_WALKS`]) and the result says which one holds.
+pub fn attach_to_process(policy: &IngressPolicy) -> Result<Attached> {
+    let walks: Vec<usize> = std::iter::once(MAX_SUBMESSAGES).chain(FALLBACK_WALKS).collect();
+    let mut at = 0;
+    let mut filters = walk_filters(policy, walks[at])?;
     let me = rustix::process::pidfd_open(rustix::process::getpid(), rustix::process::PidfdFlags::empty()).context("pidfd_open(self)")?;
     let mut n = 0;
     for entry in std::fs::read_dir("/proc/self/fd").context("listing /proc/self/fd")? {
@@ -320,10 +355,21 @@ pub fn attach_to_process(policy: &IngressPolicy) -> Result<usize> {
         if sock.domain().ok() != Some(Domain::IPV4) || sock.r#type().ok() != Some(Type::DGRAM) {
             continue;
         }
-        sock.attach_filter(&filters).with_context(|| format!("attaching the ingress filter to descriptor {fd} (SO_ATTACH_FILTER)"))?;
+        loop {
+            match sock.attach_filter(&filters) {
+                Ok(()) => break,
+                Err(e) if e.raw_os_error() == Some(rustix::io::Errno::NOMEM.raw_os_error()) && at + 1 < walks.len() => {
+                    // Too big for the option memory: the next shorter walk, for this socket and
+                    // every one after it.
+                    at += 1;
+                    filters = walk_filters(policy, walks[at])?;
+                }
+                Err(e) => return Err(e).with_context(|| format!("attaching the ingress filter to descriptor {fd} (SO_ATTACH_FILTER, a walk of {} submessages)", walks[at])),
+            }
+        }
         n += 1;
     }
-    Ok(n)
+    Ok(Attached { sockets: n, walk: walks[at], fails_closed: walks[at] >= MIN_CLOSED_WALK })
 }
 
 #[cfg(test)]
@@ -496,6 +542,43 @@ mod tests {
         }
     }
 
+    /// Whether `datagram` arrives at a socket with the program walking `walk` submessages.
+    fn passes_walk(p: &IngressPolicy, walk: usize, datagram: &[u8]) -> bool {
+        let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+        let rx = UdpSocket::bind("127.0.0.1:0").unwrap();
+        SockRef::from(&rx).attach_filter(&walk_filters(p, walk).unwrap()).unwrap();
+        rx.set_read_timeout(Some(Duration::from_millis(200))).unwrap();
+        let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+        tx.send_to(datagram, rx.local_addr().unwrap()).unwrap();
+        let marker = message(&[]);
+        tx.send_to(&marker, rx.local_addr().unwrap()).unwrap();
+        let mut buf = vec![0u8; 70_000];
+        let n = rx.recv(&mut buf).unwrap();
+        buf[..n] != marker[..]
+    }
+
+    /// The reduced programs of a small option memory: a walk of at least [`MIN_CLOSED_WALK`]
+    /// still drops longer messages; a shorter one lets them through unchecked beyond the walk —
+    /// legitimate long ones, and (the documented weakness) a forged fragment placed after it —
+    /// while a forged fragment within the walk is still dropped.
+    #[test]
+    fn reduced_walks_fail_closed_down_to_the_minimum_then_open() {
+        let p = policy(false);
+        let pads = |n: usize| (0..n).map(|_| sub(0x01, true, &[])).collect::<Vec<_>>();
+        let forged = sub(DATA_FRAG as u8, true, &datafrag(true, u32::MAX));
+        let long = message(&pads(MIN_CLOSED_WALK + 1));
+        assert!(!passes_walk(&p, MIN_CLOSED_WALK, &long), "a closed walk drops a longer message");
+        assert!(passes_walk(&p, MIN_CLOSED_WALK, &message(&pads(MIN_CLOSED_WALK))));
+        assert!(passes_walk(&p, 16, &long), "an open walk lets a longer message through");
+        let mut after = pads(16);
+        after.push(forged.clone());
+        assert!(passes_walk(&p, 16, &message(&after)), "the open walk's weakness, as documented");
+        let mut within = pads(3);
+        within.push(forged);
+        within.extend(pads(20));
+        assert!(!passes_walk(&p, 16, &message(&within)), "a forged fragment within the walk is dropped");
+    }
+
     #[test]
     fn the_source_rule_follows_the_discovery_range() {
         // Over loopback every source is 127.0.0.1; the non-loopback case is exercised by the node
@@ -508,8 +591,12 @@ mod tests {
     fn attaches_to_this_process_sockets() {
         let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
         let s = UdpSocket::bind("127.0.0.1:0").unwrap();
-        let n = attach_to_process(&policy(false)).unwrap();
-        assert!(n >= 1, "found {n} UDP sockets");
+        let a = attach_to_process(&policy(false)).unwrap();
+        assert!(a.sockets >= 1, "found {a:?}");
+        let optmem: u64 = std::fs::read_to_string("/proc/sys/net/core/optmem_max").ok().and_then(|t| t.trim().parse().ok()).unwrap_or(0);
+        if optmem >= 131_072 {
+            assert_eq!((a.walk, a.fails_closed), (MAX_SUBMESSAGES, true), "the full program fits {optmem} bytes of option memory");
+        }
         // The socket now drops a forged fragment.
         s.set_read_timeout(Some(Duration::from_millis(200))).unwrap();
         let tx = UdpSocket::bind("127.0.0.1:0").unwrap();

@@ -712,3 +712,30 @@ fn the_learner_learns_only_from_steps_that_executed_its_own_command() {
     let ck: Value = serde_json::from_str(&read(dir.path(), "run/checkpoint/checkpoint.json")).unwrap();
     assert_eq!(ck["counters"]["env_steps"].as_u64(), Some(seen - not_ours), "stored transitions: {stats}");
 }
+
+/// With the option memory of older kernels (`net.core.optmem_max` = 20 KiB, set in the test's own
+/// namespace) the full ingress program does not fit; the node attaches the longest walk that does,
+/// says so, and the forged 1e9-byte fragment still costs it nothing.
+#[test]
+fn with_a_small_option_memory_the_filter_shrinks_and_still_stops_the_forged_fragment() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().display();
+    let script = format!(
+        r#"sysctl -w net.core.optmem_max=20480 >/dev/null
+rss() {{ awk '/VmRSS/{{print $2}}' /proc/$1/status; }}
+{adv} 2> {d}/adv.log & A=$!
+sleep 1.5; R0=$(rss $A)
+python3 {forge} $ROS_DOMAIN_ID claim 1 >/dev/null; sleep 1; R1=$(rss $A)
+kill -0 $A && echo "alive $R0 $R1"
+kill -INT $A; wait $A"#,
+        adv = bin_dir().join("sarcoach-advisor").display(),
+        forge = root().join("nodes/ros/tests/forge_rtps.py").display()
+    );
+    let o = in_netns(&script, 49);
+    let out = String::from_utf8_lossy(&o.stdout).to_string();
+    let log = read(dir.path(), "adv.log");
+    let row: Vec<f64> = out.lines().find(|l| l.starts_with("alive ")).unwrap_or_else(|| panic!("the node died\n{}\n{log}", text(&o))).split_whitespace().skip(1).map(|x| x.parse().unwrap()).collect();
+    assert!(row[1] - row[0] < 20_000.0, "the forged fragment cost {} kB", row[1] - row[0]);
+    assert!(log.contains("reduced to a walk of"), "{log}");
+}
