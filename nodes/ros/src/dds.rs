@@ -120,6 +120,18 @@ fn flatten(prefix: &str, m: &Mapping, out: &mut Vec<(String, ParameterValue)>) {
     }
 }
 
+/// A parameter validator that accepts every value until `started`, then refuses every change
+/// with the reason `ros2 param set` prints.
+fn read_only(started: Arc<AtomicBool>) -> Box<dyn Fn(&str, &ParameterValue) -> ros2_client::parameters::SetParametersResult + Send + Sync> {
+    Box::new(move |name: &str, _value: &ParameterValue| {
+        if started.load(Ordering::SeqCst) {
+            Err(format!("sarcoach nodes read their parameters once, at start: `{name}` stays as it is; restart the node with --ros-args -p {name}:=VALUE"))
+        } else {
+            Ok(())
+        }
+    })
+}
+
 /// A running ROS 2 node.
 pub struct RosNode {
     /// The ros2-client node (drop before the context).
@@ -177,11 +189,16 @@ impl RosNode {
         let node_name = NodeName::new(&ns, &name).map_err(|e| anyhow!("node name {ns} {name}: {e:?}"))?;
         let mut params = Vec::new();
         flatten("", tree, &mut params);
-        let mut options = NodeOptions::new().enable_rosout(false).start_parameter_services(true);
+        // Parameters are read once, at start (issue 13 §3): `ros2 param set` gets a refusal that
+        // says so, not "successful" and no effect. ros2-client validates the declared values
+        // when it makes the node, so the refusal starts once the node exists.
+        let started = Arc::new(AtomicBool::new(false));
+        let mut options = NodeOptions::new().enable_rosout(false).start_parameter_services(true).parameter_validator(read_only(Arc::clone(&started)));
         for (k, v) in params {
             options = options.declare_parameter(&k, v);
         }
         let mut node = context.new_node(node_name, options).map_err(|e| anyhow!("creating node {name}: {e:?}"))?;
+        started.store(true, Ordering::SeqCst);
         let spinner = node.spinner().map_err(|e| anyhow!("starting the spinner of {name}: {e:?}"))?;
         let handle = std::thread::Builder::new()
             .name("ros-spinner".into())
@@ -269,4 +286,20 @@ pub fn init_logging(level: Option<&str>) {
 /// Whether shutdown was requested.
 pub fn stopping(flag: &AtomicBool) -> bool {
     flag.load(Ordering::SeqCst)
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    #[test]
+    fn parameters_are_accepted_while_the_node_is_made_and_refused_after() {
+        let started = Arc::new(AtomicBool::new(false));
+        let v = read_only(Arc::clone(&started));
+        assert!(v("graph.seed", &ParameterValue::Integer(3)).is_ok(), "the declared values pass at creation");
+        started.store(true, Ordering::SeqCst);
+        let e = v("clearance.r_stop_m", &ParameterValue::Double(1.5)).unwrap_err();
+        assert!(e.contains("`clearance.r_stop_m`") && e.contains("-p clearance.r_stop_m:=VALUE"), "{e}");
+    }
 }
