@@ -428,9 +428,14 @@ mod tests {
 
     /// Whether `datagram`, sent over loopback to a socket with the filter, arrives.
     fn passes(p: &IngressPolicy, datagram: &[u8]) -> bool {
+        passes_walk(p, MAX_SUBMESSAGES, datagram)
+    }
+
+    /// Whether `datagram` arrives at a socket with the program walking `walk` submessages.
+    fn passes_walk(p: &IngressPolicy, walk: usize, datagram: &[u8]) -> bool {
         let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
         let rx = UdpSocket::bind("127.0.0.1:0").unwrap();
-        attach(SockRef::from(&rx), p).unwrap();
+        SockRef::from(&rx).attach_filter(&walk_filters(p, walk).unwrap()).unwrap();
         rx.set_read_timeout(Some(Duration::from_millis(200))).unwrap();
         let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
         tx.send_to(datagram, rx.local_addr().unwrap()).unwrap();
@@ -540,21 +545,6 @@ mod tests {
                 }
             }
         }
-    }
-
-    /// Whether `datagram` arrives at a socket with the program walking `walk` submessages.
-    fn passes_walk(p: &IngressPolicy, walk: usize, datagram: &[u8]) -> bool {
-        let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-        let rx = UdpSocket::bind("127.0.0.1:0").unwrap();
-        SockRef::from(&rx).attach_filter(&walk_filters(p, walk).unwrap()).unwrap();
-        rx.set_read_timeout(Some(Duration::from_millis(200))).unwrap();
-        let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
-        tx.send_to(datagram, rx.local_addr().unwrap()).unwrap();
-        let marker = message(&[]);
-        tx.send_to(&marker, rx.local_addr().unwrap()).unwrap();
-        let mut buf = vec![0u8; 70_000];
-        let n = rx.recv(&mut buf).unwrap();
-        buf[..n] != marker[..]
     }
 
     /// The reduced programs of a small option memory: a walk of at least [`MIN_CLOSED_WALK`]
