@@ -449,6 +449,12 @@ pub struct MissionState {
     pub outcome: u8,
     /// Return so far.
     pub episode_return: f64,
+    /// r_t of the step that led here (0 at step 0).
+    pub reward: f64,
+    /// That step ended the episode in a true terminal state.
+    pub terminated: bool,
+    /// That step ended the episode by the horizon.
+    pub truncated: bool,
     /// No valid command was executed to get here (hold).
     pub held: bool,
     /// Stamp of the executed command.

@@ -21,6 +21,12 @@ geometry_msgs/Point target
 uint8 outcome
 # Undiscounted return so far.
 float64 episode_return
+# The Gymnasium step contract: r_t of the step that led here (eqs. 11-13; 0 at step 0), and whether
+# that step ended the episode in a true terminal state (success, collision, battery depletion) or
+# by the horizon T_max (timeout). A learner stores (s_t, a_t, reward, s_{t+1}, terminated).
+float64 reward
+bool terminated
+bool truncated
 # How the vehicle got here from the previous step: `held` when no valid command was in force (the
 # first step of an episode, the realtime watchdog), else the stamp and twist of the command it
 # executed, as received. A learner learns from a step only if that command is its own.

@@ -22,7 +22,7 @@ use sarcoach_advisor::{ActionMask, Advice, Features, Regime, Weights};
 use sarcoach_core::goal::GoalRef;
 use sarcoach_core::{angle, Action, Cardinal, CommonParams, ContinuousAction, DiscreteAction, Measurement, Point2, UavParams};
 use sarcoach_msgs as msg;
-use sarcoach_sim::{Observation, Outcome, Task, World};
+use sarcoach_sim::{MissionStep, Observation, Outcome, Task, World};
 use std::f64::consts::TAU;
 
 /// `map` frame.
@@ -217,8 +217,39 @@ pub fn outcome_from_code(c: u8) -> Result<Option<Outcome>, WireError> {
     })
 }
 
-/// MissionState of observation `o` in episode `episode`.
-pub fn mission_msg(stamp: msg::Time, episode: u32, o: &Observation, outcome: Option<Outcome>, ret: f64, executed: Option<&msg::TwistStamped>) -> msg::MissionState {
+/// What a MissionState says of the step that led to it (the Gymnasium step contract).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepResult {
+    /// The episode's outcome, when the step ended it.
+    pub outcome: Option<Outcome>,
+    /// r_t.
+    pub reward: f64,
+    /// A true terminal state.
+    pub terminated: bool,
+    /// Cut by the horizon.
+    pub truncated: bool,
+    /// The return so far.
+    pub episode_return: f64,
+}
+
+/// The step result of a MissionState, checked: a finite reward and return, and `terminated` /
+/// `truncated` as the outcome implies (terminated: success, collision, depletion; truncated:
+/// timeout; neither while running).
+pub fn step_result_from(m: &msg::MissionState) -> Result<StepResult, WireError> {
+    let outcome = outcome_from_code(m.outcome)?;
+    let (terminated, truncated) = (outcome.is_some_and(Outcome::terminates), outcome == Some(Outcome::Timeout));
+    if (m.terminated, m.truncated) != (terminated, truncated) {
+        return Err(WireError::Inconsistent(format!(
+            "mission outcome code {} with terminated = {}, truncated = {} (expected {terminated}, {truncated})",
+            m.outcome, m.terminated, m.truncated
+        )));
+    }
+    Ok(StepResult { outcome, reward: finite("mission.reward", m.reward)?, terminated, truncated, episode_return: finite("mission.episode_return", m.episode_return)? })
+}
+
+/// MissionState of observation `o` in episode `episode`: `judged` is what the mission decided of
+/// the step that led here (`None` at step 0), `ret` the return so far.
+pub fn mission_msg(stamp: msg::Time, episode: u32, o: &Observation, judged: Option<&MissionStep>, ret: f64, executed: Option<&msg::TwistStamped>) -> msg::MissionState {
     msg::MissionState {
         held: executed.is_none(),
         executed_stamp: executed.map(|c| c.header.stamp).unwrap_or_default(),
@@ -231,8 +262,11 @@ pub fn mission_msg(stamp: msg::Time, episode: u32, o: &Observation, outcome: Opt
         terminal: point(&o.terminal),
         has_target: o.target.is_some(),
         target: o.target.as_ref().map(point).unwrap_or_default(),
-        outcome: outcome_code(outcome),
+        outcome: outcome_code(judged.and_then(|j| j.outcome)),
         episode_return: ret,
+        reward: judged.map_or(0.0, |j| j.reward),
+        terminated: judged.is_some_and(|j| j.terminated),
+        truncated: judged.is_some_and(|j| j.truncated),
     }
 }
 
@@ -533,6 +567,49 @@ mod tests {
                 obs = step.observation;
             }
         }
+    }
+
+    /// Reward, return, outcome and the terminated/truncated split survive MissionState exactly,
+    /// along whole episodes that end in each way the advisor reaches; inconsistent flags are refused.
+    #[test]
+    fn step_results_round_trip_and_inconsistent_flags_are_refused() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
+        let mut p = sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap();
+        p.common.mission.max_steps = 150;
+        let mut ends = std::collections::BTreeSet::new();
+        for (task, seed) in [(Task::MultiGoal, 1), (Task::MovingTarget, 2), (Task::MovingTarget, 5), (Task::MultiGoal, 7)] {
+            p.simulator.scenario.task = task;
+            let mut env = sarcoach_sim::Env::new(p.common.clone(), p.simulator.clone()).unwrap();
+            let mut advisor = sarcoach_advisor::Advisor::new(p.advisor.clone(), p.common.clone()).unwrap();
+            let mut obs = env.reset(seed).unwrap();
+            let mut sum = 0.0;
+            loop {
+                let advice = advisor.advise(&obs.measurement, &obs.task_view());
+                let step = env.step(&advisor.act(&advice, &obs.measurement, sarcoach_core::ActionSpace::Continuous)).unwrap();
+                let judged = step.mission_step();
+                let ret = env.mission().unwrap().episode_return();
+                sum += step.reward;
+                let back = step_result_from(&mission_msg(stamp(1, 0.5), 0, &step.observation, Some(&judged), ret, None)).unwrap();
+                assert_eq!(back, StepResult { outcome: judged.outcome, reward: step.reward, terminated: step.terminated, truncated: step.truncated, episode_return: ret });
+                if let Some(o) = judged.outcome {
+                    // The return on the wire is the term-by-term sum: the step sum up to rounding.
+                    assert!((ret - sum).abs() < 1e-9 * sum.abs().max(1.0), "{ret} vs {sum}");
+                    ends.insert(format!("{o:?}"));
+                    break;
+                }
+                obs = step.observation;
+            }
+        }
+        assert!(ends.len() >= 2, "the episodes end in one way only: {ends:?}");
+        let first = mission_msg(stamp(0, 0.5), 0, &sarcoach_sim::Env::new(p.common.clone(), p.simulator.clone()).unwrap().reset(3).unwrap(), None, 0.0, None);
+        assert_eq!(step_result_from(&first).unwrap(), StepResult { outcome: None, reward: 0.0, terminated: false, truncated: false, episode_return: 0.0 });
+        for (outcome, terminated, truncated) in [(msg::MissionState::RUNNING, true, false), (msg::MissionState::TIMEOUT, true, false), (msg::MissionState::COLLISION, false, false), (msg::MissionState::SUCCESS, true, true)] {
+            let bad = msg::MissionState { outcome, terminated, truncated, ..first.clone() };
+            let e = step_result_from(&bad).unwrap_err().to_string();
+            assert!(e.contains(&format!("outcome code {outcome} with terminated = {terminated}, truncated = {truncated}")), "{e}");
+        }
+        let e = step_result_from(&msg::MissionState { reward: f64::NAN, ..first }).unwrap_err().to_string();
+        assert!(e.contains("mission.reward"), "{e}");
     }
 
     #[test]

@@ -150,6 +150,9 @@ class MissionState(IdlStruct, typename="sarcoach_msgs::msg::dds_::MissionState_"
     target: Point
     outcome: uint8
     episode_return: float64
+    reward: float64
+    terminated: bool
+    truncated: bool
     held: bool
     executed_stamp: Time
     executed: Twist

@@ -4,42 +4,26 @@
 //!
 //! One step, in order: resolve the action into a heading and speed (`sarcoach_core::action`);
 //! move in a straight line along the new heading for Δt, stopping at the first contact if the
-//! swept disk hits an obstacle or the edge; update the battery (eqs. 2–3); move the target; mark
-//! the goals whose capture region now contains the vehicle; decide the outcome with the
-//! precedence collision > battery depletion > mission complete > timeout; scan; compute the reward
-//! (eqs. 11–13). Episode ends: collision, battery depletion (`b ≤ 0`) and mission completion are
-//! `terminated`; reaching T_max steps without one of them is `truncated` (timeout).
+//! swept disk hits an obstacle or the edge; update the battery (eqs. 2–3); move the target; scan;
+//! then the [`Mission`] judges the step from what the vehicle measures: it marks the goals whose
+//! capture region now contains the vehicle, decides the outcome with the precedence collision >
+//! battery depletion > mission complete > timeout, and computes the reward (eqs. 11–13). Episode
+//! ends: collision, battery depletion (`b ≤ 0`) and mission completion are `terminated`; reaching
+//! T_max steps without one of them is `truncated` (timeout).
 
 use crate::battery;
 use crate::collision;
 use crate::lidar::Lidar;
 use crate::params::{SimParams, Task};
-use crate::reward::{self, RewardInput, RewardTerms, TerminalEvent};
+pub use crate::mission::{reward_input, Outcome, RewardView};
+use crate::mission::{Mission, MissionError, MissionRules, MissionStep, Sensed};
+use crate::reward::RewardTerms;
 use crate::target::Target;
 use crate::world::{World, WorldError};
 use nalgebra::{Point2, Vector2};
 use sarcoach_core::action::ActionError;
 use sarcoach_core::measure::wire;
 use sarcoach_core::{Action, CommonParams, Measurement, Motion, ParamError, TaskView};
-
-/// How an episode ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Outcome {
-    /// Every goal and the terminal (or the target) reached.
-    Success,
-    /// The vehicle touched an obstacle or the workspace edge.
-    Collision,
-    /// b ≤ 0.
-    BatteryDepleted,
-    /// T_max steps without another outcome.
-    Timeout,
-}
-
-impl Outcome {
-    /// All outcomes in table order.
-    pub const ALL: [Outcome; 4] = [Outcome::Success, Outcome::Collision, Outcome::BatteryDepleted, Outcome::Timeout];
-}
 
 /// Summary of a finished episode.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -84,27 +68,6 @@ impl Observation {
     }
 }
 
-/// What the reward (eqs. 11–13) reads of one observation: measured quantities only.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RewardView {
-    /// Mission.
-    pub task: Task,
-    /// p, m.
-    pub position: Point2<f64>,
-    /// b (as measured).
-    pub battery: f64,
-    /// v, m/s.
-    pub speed: f64,
-    /// d_min of the scan, m.
-    pub d_min: f64,
-    /// The active goal (eq. 5 without the advisor's stuck switch, or the target).
-    pub active_goal: Point2<f64>,
-    /// Delivery goals visited so far.
-    pub visited: usize,
-    /// Observed target position.
-    pub target: Option<Point2<f64>>,
-}
-
 impl RewardView {
     /// The view of an observation (what the learner node rebuilds from messages).
     pub fn of(o: &Observation) -> Self {
@@ -118,36 +81,6 @@ impl RewardView {
             visited: o.visited.iter().filter(|&&v| v).count(),
             target: o.target,
         }
-    }
-}
-
-/// The reward's inputs for the step from `before` (s_t) to `after` (s_{t+1}) that ended with
-/// `outcome`: everything comes from what the two observations carry, so the learner node
-/// computes the same reward from the messages as the simulator does in-process (eqs. 11–13).
-/// Goals captured = delivery goals newly visited, plus the terminal or the target when the
-/// mission is complete (so a terminal reached on the step the battery dies is not paid: the
-/// outcome is battery depletion, by the precedence of the module docs).
-pub fn reward_input(before: &RewardView, after: &RewardView, outcome: Option<Outcome>) -> RewardInput {
-    // The goal active at t, where it is at t+1 (the target moves; goals do not).
-    let goal_after = match (before.task, after.target) {
-        (Task::MovingTarget, Some(t)) => t,
-        _ => before.active_goal,
-    };
-    let terminal = match outcome {
-        Some(Outcome::Collision) => Some(TerminalEvent::Collision),
-        Some(Outcome::BatteryDepleted) => Some(TerminalEvent::BatteryDepleted),
-        Some(Outcome::Success) => Some(TerminalEvent::MissionComplete),
-        Some(Outcome::Timeout) | None => None,
-    };
-    RewardInput {
-        d_min_before: before.d_min,
-        goal_distance_before: (before.active_goal - before.position).norm(),
-        goal_distance_after: (goal_after - after.position).norm(),
-        goals_captured: after.visited.saturating_sub(before.visited) as u32 + u32::from(outcome == Some(Outcome::Success)),
-        battery_before: before.battery,
-        battery_after: after.battery,
-        speed: after.speed,
-        terminal,
     }
 }
 
@@ -181,6 +114,14 @@ pub struct Step {
     pub info: StepInfo,
 }
 
+impl Step {
+    /// What the mission decided of this step.
+    pub fn mission_step(&self) -> MissionStep {
+        let i = &self.info;
+        MissionStep { terms: i.terms, reward: self.reward, outcome: i.outcome, captured: i.captured, terminated: self.terminated, truncated: self.truncated }
+    }
+}
+
 /// A step that could not be taken.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum StepError {
@@ -193,19 +134,33 @@ pub enum StepError {
     /// The action is invalid.
     #[error("invalid action: {0}")]
     Action(#[from] ActionError),
+    /// The mission could not judge the step.
+    #[error("{0}")]
+    Mission(#[from] MissionError),
 }
 
 #[derive(Debug, Clone)]
 struct State {
-    step: u32,
     position: Point2<f64>,
     heading: f64,
     speed: f64,
     battery: f64,
-    visited: Vec<bool>,
     target: Option<Target>,
     ranges: Vec<f64>,
-    done: bool,
+    mission: Mission,
+}
+
+impl State {
+    /// What the mission reads: the measured state.
+    fn sensed(&self) -> Sensed {
+        Sensed {
+            position: self.position,
+            battery: wire::f32_value(self.battery),
+            speed: self.speed,
+            d_min: self.ranges.iter().copied().fold(f64::INFINITY, f64::min),
+            target: self.target.as_ref().map(Target::position),
+        }
+    }
 }
 
 /// The simulator.
@@ -268,16 +223,23 @@ impl Env {
         };
         let mut ranges = self.lidar.scan(&world.grid, &world.start, world.start_heading);
         ranges.iter_mut().for_each(|r| *r = wire::f32_value(*r));
+        let first = Sensed {
+            position: world.start,
+            battery: wire::f32_value(self.params.battery.initial),
+            speed: 0.0,
+            d_min: ranges.iter().copied().fold(f64::INFINITY, f64::min),
+            target: target.as_ref().map(Target::position),
+        };
+        let rules = MissionRules { task: self.params.scenario.task, mission: self.common.mission.clone(), reward: self.params.reward.clone() };
+        let mission = Mission::new(rules, world.goals.clone(), world.terminal, &first).unwrap_or_else(|_| unreachable!("a moving-target world has a target"));
         self.state = Some(State {
-            step: 0,
             position: world.start,
             heading: world.start_heading,
             speed: 0.0,
             battery: self.params.battery.initial,
-            visited: vec![false; world.goals.len()],
             target,
             ranges,
-            done: false,
+            mission,
         });
         self.world = Some(world);
         self.observation().unwrap_or_else(|| unreachable!("state was just set"))
@@ -285,30 +247,19 @@ impl Env {
 
     /// [`RewardView::of`] the current observation, without building it (no allocation).
     pub fn reward_view(&self) -> Option<RewardView> {
-        let (s, w) = (self.state.as_ref()?, self.world.as_ref()?);
-        let task = self.params.scenario.task;
-        let target = s.target.as_ref().map(Target::position);
-        let active_goal = match target {
-            Some(t) => t,
-            None => TaskView::MultiGoal { goals: &w.goals, visited: &s.visited, terminal: w.terminal }.active_goal(&s.position),
-        };
-        Some(RewardView {
-            task,
-            position: s.position,
-            battery: wire::f32_value(s.battery),
-            speed: s.speed,
-            d_min: s.ranges.iter().copied().fold(f64::INFINITY, f64::min),
-            active_goal,
-            visited: s.visited.iter().filter(|&&v| v).count(),
-            target,
-        })
+        self.state.as_ref().map(|s| *s.mission.view())
+    }
+
+    /// The mission of the current episode, after a reset.
+    pub fn mission(&self) -> Option<&Mission> {
+        self.state.as_ref().map(|s| &s.mission)
     }
 
     /// The current observation, after a reset.
     pub fn observation(&self) -> Option<Observation> {
-        let (s, w) = (self.state.as_ref()?, self.world.as_ref()?);
+        let s = self.state.as_ref()?;
         Some(Observation {
-            step: s.step,
+            step: s.mission.steps(),
             measurement: Measurement {
                 position: s.position,
                 heading: wire::measured_yaw(s.heading),
@@ -317,9 +268,9 @@ impl Env {
                 ranges: s.ranges.clone(),
             },
             task: self.params.scenario.task,
-            goals: w.goals.clone(),
-            visited: s.visited.clone(),
-            terminal: w.terminal,
+            goals: s.mission.goals().to_vec(),
+            visited: s.mission.visited().to_vec(),
+            terminal: s.mission.terminal(),
             target: s.target.as_ref().map(Target::position),
         })
     }
@@ -329,19 +280,15 @@ impl Env {
         let Some(s) = self.state.as_ref() else {
             return Err(StepError::NotReset);
         };
-        if s.done {
+        if s.mission.outcome().is_some() {
             return Err(StepError::EpisodeOver);
         }
         let uav = &self.common.uav;
-        let mission = &self.common.mission;
         let dt = uav.time_step_s;
         let motion = action.motion(s.heading, uav)?;
-
-        let before = self.reward_view().ok_or(StepError::NotReset)?;
         let (Some(s), Some(w)) = (self.state.as_mut(), self.world.as_ref()) else {
             return Err(StepError::NotReset);
         };
-        let task = self.params.scenario.task;
 
         // Motion with swept collision.
         let (sin_h, cos_h) = motion.heading.sin_cos();
@@ -358,58 +305,18 @@ impl Env {
         if let Some(t) = s.target.as_mut() {
             t.advance(w);
         }
-        s.step += 1;
-
-        // Captures (none on a collision step: the vehicle has crashed).
-        let mut captured = 0;
-        let mut complete = false;
-        let d_cap = mission.capture_radius_m;
-        if contact.is_none() {
-            match &s.target {
-                Some(t) => {
-                    if (t.position() - end).norm() <= d_cap {
-                        captured += 1;
-                        complete = true;
-                    }
-                }
-                None => {
-                    for (g, v) in w.goals.iter().zip(s.visited.iter_mut()) {
-                        if !*v && (g - end).norm() <= d_cap {
-                            *v = true;
-                            captured += 1;
-                        }
-                    }
-                    if s.visited.iter().all(|&v| v) && (w.terminal - end).norm() <= d_cap {
-                        captured += 1;
-                        complete = true;
-                    }
-                }
-            }
-        }
-        let outcome = if contact.is_some() {
-            Some(Outcome::Collision)
-        } else if s.battery <= 0.0 {
-            Some(Outcome::BatteryDepleted)
-        } else if complete {
-            Some(Outcome::Success)
-        } else if s.step >= mission.max_steps {
-            Some(Outcome::Timeout)
-        } else {
-            None
-        };
-        s.done = outcome.is_some();
-
         self.lidar.scan_into(&w.grid, &s.position, s.heading, &mut s.ranges);
         s.ranges.iter_mut().for_each(|r| *r = wire::f32_value(*r));
-        let after = self.reward_view().ok_or(StepError::NotReset)?;
-        let terms = reward::reward(&self.params.reward, mission, task, &reward_input(&before, &after, outcome));
+
+        let sensed = s.sensed();
+        let judged = s.mission.step(&sensed, contact.is_some())?;
         let observation = self.observation().ok_or(StepError::NotReset)?;
         Ok(Step {
             observation,
-            reward: terms.total(),
-            terminated: matches!(outcome, Some(o) if o != Outcome::Timeout),
-            truncated: outcome == Some(Outcome::Timeout),
-            info: StepInfo { terms, outcome, captured, contact_fraction: contact, motion },
+            reward: judged.reward,
+            terminated: judged.terminated,
+            truncated: judged.truncated,
+            info: StepInfo { terms: judged.terms, outcome: judged.outcome, captured: judged.captured, contact_fraction: contact, motion },
         })
     }
 }

@@ -1,5 +1,7 @@
 //! The learner-controller node: subscribes to `scan`, `odom`, `battery`, `mission` and `advice`,
-//! rebuilds the observation and the reward from them with the core's own functions, acts with
+//! rebuilds the observation from them with the core's own functions, takes the reward and
+//! `terminated` from `mission` (the mission decides them, in the simulator or in
+//! `sarcoach-mission`), acts with
 //! the eq. (10) arbitration (or the advisor-only policy) and publishes `cmd_vel` stamped like the
 //! step it answers; learns online with candle (`sarcoach-learn`). One line per episode on stdout.
 //! `--load` a checkpoint (of `sarcoach train` too); one is saved at shutdown (`--save`) and every
@@ -23,7 +25,7 @@ use sarcoach_ros::dds::{self, reliable_qos, RosNode};
 use sarcoach_ros::logline::Throttle;
 use sarcoach_ros::settings::{LearnerGraph, Mode};
 use sarcoach_ros::sync::{key, Admit, Key, Pending, StampGate, StepSubs};
-use sarcoach_sim::{reward, reward_input, Observation, Outcome, RewardTerms, RewardView};
+use sarcoach_sim::Observation;
 use std::path::PathBuf;
 use std::sync::mpsc;
 use std::time::Duration;
@@ -233,11 +235,11 @@ fn run() -> Result<()> {
         let (mut scan, mut odom, mut battery, mut mission, mut advice) = (Pending::default(), Pending::default(), Pending::default(), Pending::default(), Pending::default());
         let mut last: Option<(Key, msg::TwistStamped)> = None;
         let mut prev: Option<Prev> = None;
-        let (mut terms, mut path, mut updates0) = (RewardTerms::default(), Vec::<Point2<f64>>::new(), 0u64);
+        let (mut path, mut updates0) = (Vec::<Point2<f64>>::new(), 0u64);
         let (mut o, mut o2) = (Vec::new(), Vec::new());
         let episodes = graph.shared.episodes;
         let mut finished = 0u64;
-        let (mut gap_warned, mut gaps) = (false, 0u32);
+        let mut gap_warned = false;
         let mut sim_seen = false;
         let timing = &mut timing;
         let mut not_ours = Throttle::new(Duration::from_secs_f64(graph.shared.log_every_s));
@@ -306,12 +308,11 @@ fn run() -> Result<()> {
             timing.steps += 1;
             let obs = convert::observation_from(&s, &od, &b, &m, &params.common).with_context(|| format!("episode {}, step {}", m.episode, m.step))?;
             let adv = convert::advice_from_msg(&a, &uav).with_context(|| format!("advice of episode {}, step {}", m.episode, m.step))?;
-            let outcome = convert::outcome_from_code(m.outcome)?;
+            let judged = convert::step_result_from(&m).with_context(|| format!("mission of episode {}, step {}", m.episode, m.step))?;
+            let outcome = judged.outcome;
             observe(&obs, &params, &mut o2);
             match prev.take() {
                 Some(p) if p.episode == m.episode && p.obs.step + 1 == obs.step => {
-                    let t = reward::reward(&params.simulator.reward, &params.common.mission, params.simulator.scenario.task, &reward_input(&RewardView::of(&p.obs), &RewardView::of(&obs), outcome));
-                    terms.accumulate(&t);
                     path.push(obs.measurement.position);
                     // The transition is ours only if the vehicle executed our command for the
                     // previous step (issue 15 §4): not a hold, not an older command (realtime),
@@ -326,11 +327,11 @@ fn run() -> Result<()> {
                         }
                     }
                     if let (Some(ag), Some(d), true) = (agent.as_mut(), p.decision, ours) {
-                        let terminated = matches!(outcome, Some(x) if x != Outcome::Timeout);
+                        let (reward, terminated) = (judged.reward, judged.terminated);
                         match &threaded {
-                            Some(th) => th.send(Work::Step(Box::new(Transition { obs: p.o, decision: d, reward: t.total(), next_obs: o2.clone(), terminated, meta: p.meta })))?,
+                            Some(th) => th.send(Work::Step(Box::new(Transition { obs: p.o, decision: d, reward, next_obs: o2.clone(), terminated, meta: p.meta })))?,
                             None => {
-                                ag.observe(&p.o, &d, t.total(), &o2, terminated, p.meta).with_context(|| format!("learning in episode {}, step {}", m.episode, m.step))?;
+                                ag.observe(&p.o, &d, reward, &o2, terminated, p.meta).with_context(|| format!("learning in episode {}, step {}", m.episode, m.step))?;
                             }
                         }
                     }
@@ -342,30 +343,22 @@ fn run() -> Result<()> {
                         tracing::warn!("episode {}: step {} followed step {}; steps taken without a command of ours are not learned from (logged once)", m.episode, obs.step, p.obs.step);
                         gap_warned = true;
                     }
-                    gaps += 1;
                     path.push(obs.measurement.position);
                 }
                 _ => {
                     if obs.step != 0 {
                         tracing::warn!("joined episode {} at step {}", m.episode, obs.step);
                     }
-                    terms = RewardTerms::default();
                     path = vec![obs.measurement.position];
                     updates0 = updates_of(&agent, &threaded);
-                    gaps = u32::from(obs.step != 0);
                 }
             }
             std::mem::swap(&mut o, &mut o2);
             let action = if let Some(outcome) = outcome {
-                // With steps we did not see (realtime), only the simulator knows the whole return.
-                let ret = if gaps == 0 { terms.total() } else { m.episode_return };
-                let line = EpisodeLine { episode: u64::from(m.episode), outcome, steps: obs.step, ret, updates: updates_of(&agent, &threaded) - updates0, path_hash: path_hash(&path) };
+                let line = EpisodeLine { episode: u64::from(m.episode), outcome, steps: obs.step, ret: judged.episode_return, updates: updates_of(&agent, &threaded) - updates0, path_hash: path_hash(&path) };
                 println!("{line}");
                 if let Some(out) = &args.episodes_out {
                     train::append_line(out, &line)?;
-                }
-                if gaps == 0 && (ret - m.episode_return).abs() > 1e-6 * ret.abs().max(1.0) {
-                    tracing::warn!("episode {}: return {ret} here, {} by the simulator", m.episode, m.episode_return);
                 }
                 finished += 1;
                 if graph.save_every_episodes > 0 && finished % graph.save_every_episodes == 0 {

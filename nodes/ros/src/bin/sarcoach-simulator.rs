@@ -25,7 +25,7 @@ use sarcoach_ros::convert::{self, stamp};
 use sarcoach_ros::dds::{self, latched_qos, reliable_qos, sensor_qos, RosNode};
 use sarcoach_ros::settings::{Mode, SimulatorGraph};
 use sarcoach_ros::sync::key;
-use sarcoach_sim::{Env, Observation, Outcome};
+use sarcoach_sim::{Env, MissionStep, Observation, Outcome};
 use std::time::{Duration, Instant};
 
 const HOLD: Action = Action::Continuous(ContinuousAction { speed_mps: 0.0, yaw_change_rad: 0.0 });
@@ -46,10 +46,17 @@ struct StepOut {
     episode: u32,
     obs: Observation,
     yaw: f64,
-    outcome: Option<Outcome>,
+    /// What the mission decided of the step that led here (`None` at step 0).
+    judged: Option<MissionStep>,
     ret: f64,
     /// The command executed to get here (`None`: held position).
     executed: Option<msg::TwistStamped>,
+}
+
+impl StepOut {
+    fn outcome(&self) -> Option<Outcome> {
+        self.judged.and_then(|j| j.outcome)
+    }
 }
 
 fn publish<M: serde::Serialize + std::fmt::Debug>(p: &Publisher<M>, m: M, what: &str) {
@@ -69,7 +76,7 @@ impl Pubs {
         if let Some(p) = &s.obs.target {
             publish(&self.target, convert::target_msg(t, p), "target");
         }
-        publish(&self.mission, convert::mission_msg(t, s.episode, &s.obs, s.outcome, s.ret, s.executed.as_ref()), "mission");
+        publish(&self.mission, convert::mission_msg(t, s.episode, &s.obs, s.judged.as_ref(), s.ret, s.executed.as_ref()), "mission");
     }
 }
 
@@ -93,7 +100,7 @@ impl Sim {
         publish(&self.pubs.map, convert::map_msg(stamp(self.k, self.params.common.uav.time_step_s), world), "map");
         let yaw = self.env.yaw().context("no state after reset")?;
         tracing::info!("episode {}: world {ws:#018x}", self.episode);
-        Ok(StepOut { k: self.k, episode: self.episode as u32, obs, yaw, outcome: None, ret: 0.0, executed: None })
+        Ok(StepOut { k: self.k, episode: self.episode as u32, obs, yaw, judged: None, ret: 0.0, executed: None })
     }
 
     fn advance(&mut self, cur: &StepOut, cmd: Option<&msg::TwistStamped>) -> Result<StepOut> {
@@ -115,8 +122,8 @@ impl Sim {
             k: self.k,
             episode: cur.episode,
             yaw: self.env.yaw().context("state vanished")?,
-            outcome: step.info.outcome,
-            ret: cur.ret + step.reward,
+            judged: Some(step.mission_step()),
+            ret: self.env.mission().context("state vanished")?.episode_return(),
             obs: step.observation,
             executed,
         })
@@ -178,8 +185,8 @@ async fn lockstep(sim: &mut Sim, node: &mut RosNode, cmds: &ros2_client::Subscri
                 }
             };
             commanded = true;
-            if cur.outcome.is_some() {
-                tracing::info!("episode {}: {:?} after {} steps, return {:.3}", sim.episode, cur.outcome, cur.obs.step, cur.ret);
+            if cur.outcome().is_some() {
+                tracing::info!("episode {}: {:?} after {} steps, return {:.3}", sim.episode, cur.outcome(), cur.obs.step, cur.ret);
                 break;
             }
             cur = sim.advance(&cur, Some(&cmd))?;
@@ -203,7 +210,7 @@ async fn realtime(sim: &mut Sim, node: &mut RosNode, cmds: &ros2_client::Subscri
     while sim.episodes_left() {
         let mut cur = sim.reset()?;
         sim.pubs.step(&cur, &sim.params);
-        while cur.outcome.is_none() {
+        while cur.outcome().is_none() {
             if dds::stopping(stop) {
                 return Ok(());
             }
@@ -237,7 +244,7 @@ async fn realtime(sim: &mut Sim, node: &mut RosNode, cmds: &ros2_client::Subscri
                 }
             }
         }
-        tracing::info!("episode {}: {:?} after {} steps, return {:.3}", sim.episode, cur.outcome, cur.obs.step, cur.ret);
+        tracing::info!("episode {}: {:?} after {} steps, return {:.3}", sim.episode, cur.outcome(), cur.obs.step, cur.ret);
         sim.episode += 1;
         sim.k += 1;
     }
