@@ -8,6 +8,7 @@
 #   launch_scripts/bench_graph.sh [--episodes 30] [--rate 100] [--seed 0] [-p KEY:=VALUE]...
 #
 # -p sets a parameter on every node (e.g. `-p graph.ingress_filter:=false` to measure the filter).
+# SARCOACH_BIN_DIR=DIR measures the node binaries in DIR instead of building this tree's.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 root="$(dirname "$here")"
@@ -27,8 +28,9 @@ if [ -z "${isolated:-}" ] && [ "$(id -u)" = 0 ]; then
 fi
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}" ROS_DISTRO=jazzy
 export RUST_LOG="${RUST_LOG:-warn,rustdds=off,ros2_client=off}" SARCOACH_PARAMS_DIR="$root/params"
-(cd "$root" && cargo build --release --locked -q -p sarcoach-ros)
-bin="$root/target/release"
+# SARCOACH_BIN_DIR: the node binaries to measure (e.g. another commit's, for an A/B run).
+bin="${SARCOACH_BIN_DIR:-$root/target/release}"
+[ -z "${SARCOACH_BIN_DIR:-}" ] && (cd "$root" && cargo build --release --locked -q -p sarcoach-ros)
 out="$(mktemp -d)"
 run() { # mode, then extra simulator arguments
     local mode="$1"; shift

@@ -29,6 +29,14 @@ learner:
       explore: true              # ε-greedy / stochastic actions (false: greedy deployment)
       learning: true             # online updates
       save_every_episodes: 0     # also checkpoint every this many episodes (0: only at shutdown)
+mission:
+  ros__parameters:
+    graph:                       # sarcoach-mission: the mission of a vehicle that is not our simulator (§G15, §G16)
+      task: multi_goal           # multi_goal | moving_target (the target comes on `target`)
+      goals_m: [10.0, 10.0]      # delivery goals g_1..g_K in the map frame, x, y pairs, m (multi-goal)
+      terminal_m: [20.0, 20.0]   # terminal destination g_f in the map frame, x, y, m (multi-goal)
+      collision_range_m: 0.3     # a scan return this close counts as a collision: the airframe disk (uav.body_radius_m 0.25) plus a margin for the 10° ray spacing (§G16)
+      watchdog_ms: 250           # realtime: the newest command is what the vehicle flew if it is younger than this, else it held position
 recorder:
   ros__parameters:
     graph:

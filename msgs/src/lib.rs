@@ -144,13 +144,7 @@ impl Default for PoseWithCovariance {
         PoseWithCovariance { pose: Pose::default(), covariance: [0.0; 36] }
     }
 }
-message!(
-    PoseWithCovariance,
-    "geometry_msgs",
-    "PoseWithCovariance",
-    ["geometry_msgs/Pose", "geometry_msgs/Point", "geometry_msgs/Quaternion"],
-    "Pose pose\nfloat64[36] covariance\n"
-);
+message!(PoseWithCovariance, "geometry_msgs", "PoseWithCovariance", ["geometry_msgs/Pose", "geometry_msgs/Point", "geometry_msgs/Quaternion"], "Pose pose\nfloat64[36] covariance\n");
 
 /// geometry_msgs/Vector3.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -199,13 +193,7 @@ pub struct TwistStamped {
     /// The command.
     pub twist: Twist,
 }
-message!(
-    TwistStamped,
-    "geometry_msgs",
-    "TwistStamped",
-    ["std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Twist", "geometry_msgs/Vector3"],
-    "std_msgs/Header header\nTwist twist\n"
-);
+message!(TwistStamped, "geometry_msgs", "TwistStamped", ["std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Twist", "geometry_msgs/Vector3"], "std_msgs/Header header\nTwist twist\n");
 
 /// geometry_msgs/PointStamped (the moving target).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -418,13 +406,7 @@ impl Advice {
     /// Regime constant.
     pub const NOMINAL: u8 = 2;
 }
-message!(
-    Advice,
-    "sarcoach_msgs",
-    "Advice",
-    ["std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Point"],
-    include_str!("../sarcoach_msgs/msg/Advice.msg")
-);
+message!(Advice, "sarcoach_msgs", "Advice", ["std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Point"], include_str!("../sarcoach_msgs/msg/Advice.msg"));
 
 /// sarcoach_msgs/MissionState (`msgs/sarcoach_msgs/msg/MissionState.msg`).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -491,9 +473,15 @@ pub struct Transform {
     /// Rotation.
     pub rotation: Quaternion,
 }
-message!(Transform, "geometry_msgs", "Transform", ["geometry_msgs/Vector3", "geometry_msgs/Quaternion"], "Vector3 translation
+message!(
+    Transform,
+    "geometry_msgs",
+    "Transform",
+    ["geometry_msgs/Vector3", "geometry_msgs/Quaternion"],
+    "Vector3 translation
 Quaternion rotation
-");
+"
+);
 
 /// geometry_msgs/TransformStamped: the pose of `child_frame_id` in `header.frame_id`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -535,8 +523,27 @@ pub fn definition(type_name: &str) -> Option<&'static str> {
         };
     }
     find!(
-        Time, Header, Point, Quaternion, Pose, PoseWithCovariance, Vector3, Twist, TwistWithCovariance, TwistStamped, PointStamped, LaserScan, BatteryState, Odometry, MapMetaData, OccupancyGrid, Advice,
-        MissionState, Transform, TransformStamped, TFMessage
+        Time,
+        Header,
+        Point,
+        Quaternion,
+        Pose,
+        PoseWithCovariance,
+        Vector3,
+        Twist,
+        TwistWithCovariance,
+        TwistStamped,
+        PointStamped,
+        LaserScan,
+        BatteryState,
+        Odometry,
+        MapMetaData,
+        OccupancyGrid,
+        Advice,
+        MissionState,
+        Transform,
+        TransformStamped,
+        TFMessage
     );
     None
 }

@@ -3,7 +3,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs, clippy::needless_range_loop)]
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{Criterion, criterion_group, criterion_main};
 use sarcoach_advisor::Advisor;
 use sarcoach_core::*;
 use sarcoach_sim::*;

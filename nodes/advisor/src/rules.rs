@@ -2,8 +2,8 @@
 
 use crate::params::{AdvisorParams, Weights};
 use nalgebra::Point2;
-use sarcoach_core::goal::{nearest_unvisited, GoalRef};
-use sarcoach_core::{angle, lidar, Action, ActionSpace, Cardinal, CommonParams, ContinuousAction, DiscreteAction, Measurement, ParamError, TaskView};
+use sarcoach_core::goal::{GoalRef, nearest_unvisited};
+use sarcoach_core::{Action, ActionSpace, Cardinal, CommonParams, ContinuousAction, DiscreteAction, Measurement, ParamError, TaskView, angle, lidar};
 use std::collections::VecDeque;
 
 /// Tolerance for comparing speeds against caps (m/s).
@@ -250,8 +250,7 @@ impl Advisor {
         if st.distances.len() > w + 1 {
             st.distances.pop_front();
         }
-        let stuck = st.distances.len() == w + 1
-            && st.distances.front().is_some_and(|&old| old - d < self.p.stuck.min_progress_m);
+        let stuck = st.distances.len() == w + 1 && st.distances.front().is_some_and(|&old| old - d < self.p.stuck.min_progress_m);
         if stuck && st.switched_to.is_none() {
             // Next-best unvisited delivery goal by current distance (ties: lower index).
             let alternative = goals
@@ -401,8 +400,7 @@ impl Advisor {
     /// obstacles seen in that direction (§A4: "steers into nearby obstacles").
     fn steers_into_obstacle(&self, m: &Measurement, world_heading: f64, speed: f64) -> bool {
         let travel = speed * self.common.uav.time_step_s;
-        speed > SPEED_EPS
-            && (self.clearance(m, world_heading) - travel < self.p.clearance.r_stop_m || travel > self.free_travel(m, world_heading))
+        speed > SPEED_EPS && (self.clearance(m, world_heading) - travel < self.p.clearance.r_stop_m || travel > self.free_travel(m, world_heading))
     }
 
     /// How far the swept body (radius + contact margin) can go along a world direction before it
@@ -421,8 +419,7 @@ impl Advisor {
         let uav = &self.common.uav;
         let levels = uav.discrete_speed_levels;
         let dev = |d: Cardinal| angle::distance(d.heading(), a.advised_heading);
-        let in_sector: Vec<Cardinal> =
-            Cardinal::ALL.into_iter().filter(|&d| dev(d) <= a.sector_half_width + ANGLE_EPS).collect();
+        let in_sector: Vec<Cardinal> = Cardinal::ALL.into_iter().filter(|&d| dev(d) <= a.sector_half_width + ANGLE_EPS).collect();
         // Clearance once per direction; each speed level then only compares its travel.
         let clearance = Cardinal::ALL.map(|d| self.clearance(m, d.heading()));
         let free = Cardinal::ALL.map(|d| self.free_travel(m, d.heading()));
@@ -466,10 +463,7 @@ impl Advisor {
         match action {
             Action::Discrete(d) => advice.recommended.contains(d.id(self.common.uav.discrete_speed_levels)),
             Action::Continuous(_) => match action.motion(m.heading, &self.common.uav) {
-                Ok(mo) => {
-                    mo.speed <= advice.speed_cap + SPEED_EPS
-                        && angle::distance(mo.heading, advice.advised_heading) <= advice.sector_half_width + ANGLE_EPS
-                }
+                Ok(mo) => mo.speed <= advice.speed_cap + SPEED_EPS && angle::distance(mo.heading, advice.advised_heading) <= advice.sector_half_width + ANGLE_EPS,
                 Err(_) => false,
             },
         }
@@ -488,12 +482,7 @@ impl Advisor {
 
     /// Replay metadata (§III-E) of taking `action` in state `m` under `advice`.
     pub fn metadata(&self, advice: &Advice, m: &Measurement, action: &Action) -> ReplayMeta {
-        ReplayMeta {
-            regime: advice.regime,
-            d_min: advice.features.d_min,
-            in_recommended: self.is_recommended(advice, m, action),
-            in_avoided: self.is_avoided(advice, m, action),
-        }
+        ReplayMeta { regime: advice.regime, d_min: advice.features.d_min, in_recommended: self.is_recommended(advice, m, action), in_avoided: self.is_avoided(advice, m, action) }
     }
 
     /// The advisor-only policy (§IV-B): executes the advice deterministically (§A7).
@@ -504,18 +493,12 @@ impl Advisor {
                 let levels = uav.discrete_speed_levels;
                 let rank = |d: &DiscreteAction| (angle::distance(d.direction.heading(), advice.advised_heading), -i32::from(d.level));
                 let pick = |allowed: &dyn Fn(usize) -> bool| {
-                    DiscreteAction::all(levels)
-                        .filter(|d| d.level >= 1 && allowed(d.id(levels)))
-                        .min_by(|a, b| rank(a).partial_cmp(&rank(b)).unwrap_or(std::cmp::Ordering::Equal))
+                    DiscreteAction::all(levels).filter(|d| d.level >= 1 && allowed(d.id(levels))).min_by(|a, b| rank(a).partial_cmp(&rank(b)).unwrap_or(std::cmp::Ordering::Equal))
                 };
-                let chosen = pick(&|id| advice.recommended.contains(id) && !advice.avoided.contains(id))
-                    .or_else(|| pick(&|id| !advice.avoided.contains(id)))
-                    .unwrap_or_else(|| {
-                        let toward = DiscreteAction::all(levels)
-                            .filter(|d| d.level == 0)
-                            .min_by(|a, b| rank(a).partial_cmp(&rank(b)).unwrap_or(std::cmp::Ordering::Equal));
-                        toward.unwrap_or(DiscreteAction { direction: Cardinal::Up, level: 0 })
-                    });
+                let chosen = pick(&|id| advice.recommended.contains(id) && !advice.avoided.contains(id)).or_else(|| pick(&|id| !advice.avoided.contains(id))).unwrap_or_else(|| {
+                    let toward = DiscreteAction::all(levels).filter(|d| d.level == 0).min_by(|a, b| rank(a).partial_cmp(&rank(b)).unwrap_or(std::cmp::Ordering::Equal));
+                    toward.unwrap_or(DiscreteAction { direction: Cardinal::Up, level: 0 })
+                });
                 Action::Discrete(chosen)
             }
             ActionSpace::Continuous => {

@@ -3,13 +3,13 @@
 //! learner meet in-process; the DDS nodes run the same core calls across processes.
 
 use anyhow::{Context, Result};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 use sarcoach_advisor::{Advisor, Regime, ReplayMeta};
 use sarcoach_config::Params;
 use sarcoach_core::{ActionSpace, Point2};
 use sarcoach_learn::obs::{build_observation, observation_len};
 use sarcoach_learn::{Agent, AgentSpec, Algorithm, Component, Guide, ReplayKind};
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use sarcoach_sim::{Env, Observation, Outcome, RewardTerms, World};
 
 /// The compared methods (§IV-B).
@@ -124,7 +124,7 @@ pub fn world_seed(seed: u64, map: u64) -> u64 {
 }
 
 /// Tag that separates the learners' generator seeds from the world seeds.
-const AGENT_STREAM: u64 = 0x5EED_0F_A6E4;
+const AGENT_STREAM: u64 = 0x5E_ED0F_A6E4;
 
 /// The learner's generator seed for run seed `seed` and unit `unit` (a map, or a training run).
 pub fn agent_seed(seed: u64, unit: u64) -> u64 {
@@ -278,9 +278,7 @@ pub fn run_episode(params: &Params, policy: Policy<'_>, world_seed: u64) -> Resu
         };
         observe(&step.observation, params, &mut o2);
         if let (Policy::Learner { agent, .. }, Some((decision, meta))) = (&mut policy, learned) {
-            agent
-                .observe(&o, &decision, step.reward, &o2, step.terminated, meta)
-                .with_context(|| format!("learning in world {world_seed}, step {}", step.observation.step))?;
+            agent.observe(&o, &decision, step.reward, &o2, step.terminated, meta).with_context(|| format!("learning in world {world_seed}, step {}", step.observation.step))?;
         }
         std::mem::swap(&mut o, &mut o2);
         terms.accumulate(&step.info.terms);

@@ -1,9 +1,9 @@
 //! `sarcoach map`: one world and one episode in it (advisor-only, or a learner deployed with no
 //! pretraining), drawn with plotters (PNG or SVG).
 
-use crate::episode::{self, Method, SpaceArg};
 use crate::ScenarioArgs;
-use anyhow::{bail, Context, Result};
+use crate::episode::{self, Method, SpaceArg};
+use anyhow::{Context, Result, bail};
 use clap::Args;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -67,9 +67,7 @@ where
     }
     let side = w.grid.side() as i64;
     let cells = (0..side).flat_map(|j| (0..side).map(move |i| (i, j))).filter(|&(i, j)| w.grid.is_occupied(i, j));
-    chart
-        .draw_series(cells.map(|(i, j)| Rectangle::new([(i as f64, j as f64), (i as f64 + 1.0, j as f64 + 1.0)], BLACK.mix(0.75).filled())))
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    chart.draw_series(cells.map(|(i, j)| Rectangle::new([(i as f64, j as f64), (i as f64 + 1.0, j as f64 + 1.0)], BLACK.mix(0.75).filled()))).map_err(|e| anyhow::anyhow!("{e}"))?;
     let to_xy = |p: &sarcoach_core::Point2<f64>| (p.x, p.y);
     if e.target_path.len() > 1 {
         chart.draw_series(LineSeries::new(e.target_path.iter().map(to_xy), MAGENTA.stroke_width(2))).map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -114,11 +112,6 @@ pub fn map(a: &MapArgs) -> Result<()> {
         _ => bail!("--out {}: the extension must be .png or .svg", a.out.display()),
     }
     .with_context(|| format!("drawing {}", a.out.display()))?;
-    println!(
-        "{}: start green, goals orange, terminal red, target path magenta, UAV path blue (x = end); {:?} after {} steps",
-        a.out.display(),
-        e.outcome,
-        e.steps
-    );
+    println!("{}: start green, goals orange, terminal red, target path magenta, UAV path blue (x = end); {:?} after {} steps", a.out.display(), e.outcome, e.steps);
     Ok(())
 }

@@ -2,7 +2,7 @@
 
 use crate::episode::Method;
 use crate::summary::Row;
-use anyhow::{anyhow, Context, Result};
+use anyhow::{Context, Result, anyhow};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use sarcoach_sim::Task;
@@ -75,13 +75,7 @@ pub fn fig1(out: &Path, series: &[(Method, f64, Row)]) -> Result<()> {
                 let hi = vals.iter().map(|v| v.0 + v.1).fold(f64::NEG_INFINITY, f64::max);
                 if lo.is_finite() && hi > lo { (lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo)) } else { (0.0, 1.0) }
             };
-            let mut chart = ChartBuilder::on(panel)
-                .caption(names[k], ("sans-serif", 16))
-                .margin(8)
-                .x_label_area_size(30)
-                .y_label_area_size(48)
-                .build_cartesian_2d(0.07..0.33, lo..hi)
-                .map_err(e)?;
+            let mut chart = ChartBuilder::on(panel).caption(names[k], ("sans-serif", 16)).margin(8).x_label_area_size(30).y_label_area_size(48).build_cartesian_2d(0.07..0.33, lo..hi).map_err(e)?;
             chart
                 .configure_mesh()
                 .x_desc("ρ")
@@ -93,15 +87,18 @@ pub fn fig1(out: &Path, series: &[(Method, f64, Row)]) -> Result<()> {
             for &m in &methods {
                 let c = colour(m);
                 let (cap_lo, cap_hi) = if k < 4 { (0.0, 1.0) } else { (f64::NEG_INFINITY, f64::INFINITY) };
-                let pts: Vec<(f64, f64, f64)> = series.iter().filter(|s| s.0 == m).map(|s| {
-                    let (mean, std) = value(&s.2, k);
-                    (s.1 + dodge(m), mean, std)
-                }).filter(|p| p.1.is_finite()).collect();
+                let pts: Vec<(f64, f64, f64)> = series
+                    .iter()
+                    .filter(|s| s.0 == m)
+                    .map(|s| {
+                        let (mean, std) = value(&s.2, k);
+                        (s.1 + dodge(m), mean, std)
+                    })
+                    .filter(|p| p.1.is_finite())
+                    .collect();
                 chart.draw_series(LineSeries::new(pts.iter().map(|p| (p.0, p.1)), c.stroke_width(2))).map_err(e)?;
                 chart.draw_series(pts.iter().map(|p| Circle::new((p.0, p.1), 3, c.filled()))).map_err(e)?;
-                chart
-                    .draw_series(pts.iter().map(|p| PathElement::new(vec![(p.0, (p.1 - p.2).max(cap_lo)), (p.0, (p.1 + p.2).min(cap_hi))], c.stroke_width(1))))
-                    .map_err(e)?;
+                chart.draw_series(pts.iter().map(|p| PathElement::new(vec![(p.0, (p.1 - p.2).max(cap_lo)), (p.0, (p.1 + p.2).min(cap_hi))], c.stroke_width(1)))).map_err(e)?;
             }
         }
         legend_strip(&strip, &methods)
@@ -174,14 +171,7 @@ pub fn fig2(out: &Path, curves: &[Curve]) -> Result<()> {
                 .y_label_area_size(40)
                 .build_cartesian_2d(0.0..(len.max(1) as f64), 0.0..1.0)
                 .map_err(e)?;
-            chart
-                .configure_mesh()
-                .x_desc("training episode")
-                .y_desc("success ratio")
-                .x_label_formatter(&|x| format!("{x:.0}"))
-                .y_label_formatter(&|y| format!("{y:.1}"))
-                .draw()
-                .map_err(e)?;
+            chart.configure_mesh().x_desc("training episode").y_desc("success ratio").x_label_formatter(&|x| format!("{x:.0}")).y_label_formatter(&|y| format!("{y:.1}")).draw().map_err(e)?;
             let mut methods: Vec<Method> = mine.iter().map(|c| c.method).collect();
             methods.sort();
             methods.dedup();
@@ -207,7 +197,6 @@ pub fn fig2(out: &Path, curves: &[Curve]) -> Result<()> {
     }
     both(out, "fig2", (1200, 540), &|r| draw(r, curves), &|r| draw(r, curves))
 }
-
 
 #[cfg(test)]
 mod tests {

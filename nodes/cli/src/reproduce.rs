@@ -6,8 +6,8 @@
 use crate::episode::{self, Method, Policy};
 use crate::run::{git_commit, params_hash, read_numbered_lines, repair_tail};
 use crate::summary::{self, EpisodeRecord, Row};
-use crate::{plots, ParamsArgs};
-use anyhow::{bail, Context, Result};
+use crate::{ParamsArgs, plots};
+use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -17,8 +17,8 @@ use sarcoach_sim::{Outcome, Task};
 use std::collections::{BTreeMap, HashMap, HashSet};
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// Count presets.
@@ -160,8 +160,7 @@ pub enum Group {
 }
 
 /// Every group.
-const ALL_GROUPS: [Group; 5] =
-    [Group::DeployMultiGoal, Group::DeployMovingTarget, Group::LimitedMultiGoal, Group::LimitedMovingTarget, Group::Generalization];
+const ALL_GROUPS: [Group; 5] = [Group::DeployMultiGoal, Group::DeployMovingTarget, Group::LimitedMultiGoal, Group::LimitedMovingTarget, Group::Generalization];
 
 /// Output names `--only` accepts (besides `all`).
 const OUTPUTS: [(&str, Group); 7] = [
@@ -176,9 +175,19 @@ const OUTPUTS: [(&str, Group); 7] = [
 
 #[derive(Debug, Clone, PartialEq)]
 enum Work {
-    Deploy { scenario: Scenario, map: u64 },
+    Deploy {
+        scenario: Scenario,
+        map: u64,
+    },
     /// `space`: the action space of an advisor-only row (the learners' is fixed by the method).
-    Train { train: Scenario, eval: Scenario, episodes: u64, eval_after: Vec<u64>, test_maps: u64, space: ActionSpace },
+    Train {
+        train: Scenario,
+        eval: Scenario,
+        episodes: u64,
+        eval_after: Vec<u64>,
+        test_maps: u64,
+        space: ActionSpace,
+    },
 }
 
 #[derive(Debug, Clone)]
@@ -213,9 +222,7 @@ impl Unit {
         match &self.work {
             Work::Deploy { .. } => 1,
             // The advisor-only policy trains nothing: only its evaluations run.
-            Work::Train { episodes, eval_after, test_maps, .. } => {
-                (if self.method == Method::AdvisorOnly { 0 } else { *episodes }) + eval_after.len() as u64 * test_maps
-            }
+            Work::Train { episodes, eval_after, test_maps, .. } => (if self.method == Method::AdvisorOnly { 0 } else { *episodes }) + eval_after.len() as u64 * test_maps,
         }
     }
 }
@@ -455,7 +462,7 @@ fn units(preset: &Preset, wanted: &HashSet<Group>, base: &Params) -> Vec<Unit> {
 
 /// Tag of the held-out test maps: test map j is world `world_seed(TEST_STREAM, j)` for every
 /// seed and method, and never a training world (checked).
-const TEST_STREAM: u64 = 0x7E57_5E7;
+const TEST_STREAM: u64 = 0x7E5_75E7;
 
 fn test_world(j: u64) -> u64 {
     episode::world_seed(TEST_STREAM, j)
@@ -615,18 +622,7 @@ fn run_unit(base: &Params, u: &Unit, hash: &str, bar: &ProgressBar, partial: &Pa
                     }
                 }
             }
-            Ok(Record::Train {
-                key,
-                group: u.group,
-                method: u.method,
-                seed: u.seed,
-                train: *train,
-                eval: *eval,
-                curve,
-                updates,
-                evaluations,
-                params_hash: hash.into(),
-            })
+            Ok(Record::Train { key, group: u.group, method: u.method, seed: u.seed, train: *train, eval: *eval, curve, updates, evaluations, params_hash: hash.into() })
         }
     }
 }
@@ -641,12 +637,9 @@ fn read_records(path: &Path) -> Result<Vec<Record>> {
     let mut repeated = 0;
     for (n, r) in read_numbered_lines::<Record>(path, "a run record")? {
         match &hash {
-            Some((m, h)) if h != r.params_hash() => bail!(
-                "{}: line {n} (`{}`) was made with params {}, line {m} with {h}: one runs.jsonl holds one parameter set; split them",
-                path.display(),
-                r.key(),
-                r.params_hash()
-            ),
+            Some((m, h)) if h != r.params_hash() => {
+                bail!("{}: line {n} (`{}`) was made with params {}, line {m} with {h}: one runs.jsonl holds one parameter set; split them", path.display(), r.key(), r.params_hash())
+            }
             Some(_) => {}
             None => hash = Some((n, r.params_hash().to_string())),
         }
@@ -751,8 +744,7 @@ pub fn reproduce(a: &ReproduceArgs) -> Result<()> {
             provenance["earlier"] = serde_json::Value::Array(earlier);
         }
         if !todo.is_empty() || !out.join("run.json").exists() {
-            std::fs::write(out.join("run.json"), serde_json::to_string_pretty(&provenance)? + "\n")
-                .with_context(|| format!("writing {}", out.join("run.json").display()))?;
+            std::fs::write(out.join("run.json"), serde_json::to_string_pretty(&provenance)? + "\n").with_context(|| format!("writing {}", out.join("run.json").display()))?;
         }
         let bar = ProgressBar::new(total).with_position(total - left);
         bar.set_style(ProgressStyle::with_template("reproduce {msg} [{bar:30}] {pos}/{len} episodes  {elapsed_precise} elapsed, ETA {eta_precise}")?.progress_chars("=> "));
@@ -817,12 +809,9 @@ pub fn merge(a: &MergeArgs) -> Result<()> {
         for (n, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
             let r: Record = serde_json::from_str(line).with_context(|| format!("{}:{}: not a run record", path.display(), n + 1))?;
             match &hash {
-                Some((h, from)) if h != r.params_hash() => bail!(
-                    "{}:{}: made with params {}, but {from} holds params {h}: shards of one sweep share their parameters; nothing was merged",
-                    path.display(),
-                    n + 1,
-                    r.params_hash()
-                ),
+                Some((h, from)) if h != r.params_hash() => {
+                    bail!("{}:{}: made with params {}, but {from} holds params {h}: shards of one sweep share their parameters; nothing was merged", path.display(), n + 1, r.params_hash())
+                }
                 Some(_) => {}
                 None => hash = Some((r.params_hash().to_string(), format!("{}:{}", path.display(), n + 1))),
             }
@@ -844,8 +833,7 @@ pub fn merge(a: &MergeArgs) -> Result<()> {
         "preset": preset,
         "merged_from": a.inputs,
     });
-    std::fs::write(a.out.join("merge.json"), serde_json::to_string_pretty(&provenance)? + "\n")
-        .with_context(|| format!("writing {}", a.out.join("merge.json").display()))?;
+    std::fs::write(a.out.join("merge.json"), serde_json::to_string_pretty(&provenance)? + "\n").with_context(|| format!("writing {}", a.out.join("merge.json").display()))?;
     render(&a.out, &preset, &groups(&["all".to_string()])?)
 }
 
@@ -938,7 +926,13 @@ fn render(out: &Path, preset: &Preset, wanted: &HashSet<Group>) -> Result<()> {
         write_table(out, "table3", "Table III — moving-target delivery, no pretraining, ρ = 0.20, by target speed", &["V_tar", "Method"], &rows, &mut doc)?;
     }
     for (group, name, title, task, methods) in [
-        (Group::LimitedMultiGoal, "table4", "Table IV — multi-goal delivery, test performance after limited pretraining, ρ = 0.20 (advisor-only: discrete actions)", Task::MultiGoal, vec![Dqn, Hdqn, AdvisorOnly]),
+        (
+            Group::LimitedMultiGoal,
+            "table4",
+            "Table IV — multi-goal delivery, test performance after limited pretraining, ρ = 0.20 (advisor-only: discrete actions)",
+            Task::MultiGoal,
+            vec![Dqn, Hdqn, AdvisorOnly],
+        ),
         (Group::LimitedMovingTarget, "table5", "Table V — moving-target delivery, test performance after limited pretraining, ρ = 0.20, v_tar = 2", Task::MovingTarget, vec![Sac, Hsac, AdvisorOnly]),
     ] {
         if !wanted.contains(&group) {
@@ -962,11 +956,8 @@ fn render(out: &Path, preset: &Preset, wanted: &HashSet<Group>) -> Result<()> {
             rows.extend(eval_rows(&t, task, n, &methods).into_iter().map(|(m, row)| (vec![section.to_string(), m.label().to_string()], row)));
         }
         write_table(out, "table6", &format!("Table VI — test performance after {n} training episodes, shifted test environment"), &["Task", "Method"], &rows, &mut doc)?;
-        let curves: Vec<plots::Curve> = t
-            .iter()
-            .filter(|x| !x.curve.is_empty())
-            .map(|x| plots::Curve { task: x.train.task, method: x.method, success: x.curve.iter().map(|e| e.outcome == Outcome::Success).collect() })
-            .collect();
+        let curves: Vec<plots::Curve> =
+            t.iter().filter(|x| !x.curve.is_empty()).map(|x| plots::Curve { task: x.train.task, method: x.method, success: x.curve.iter().map(|e| e.outcome == Outcome::Success).collect() }).collect();
         if !curves.is_empty() {
             plots::fig2(out, &curves)?;
             doc += "![Fig. 2](fig2.svg)\n\n";
@@ -1070,9 +1061,22 @@ mod tests {
         let path = dir.path().join("runs.jsonl");
         let ep = |steps: u32, hash: &str| {
             let mut e = EpisodeRecord {
-                task: "moving-target".into(), method: "sac".into(), action_space: "continuous".into(), density: 0.2, num_goals: 3,
-                target_speed_mps: 2.0, seed: 0, map: 0, world_seed: 1, outcome: Outcome::Collision, steps, ret: -200.0,
-                terms: Default::default(), params_hash: hash.into(), updates: 0, actions: Default::default(),
+                task: "moving-target".into(),
+                method: "sac".into(),
+                action_space: "continuous".into(),
+                density: 0.2,
+                num_goals: 3,
+                target_speed_mps: 2.0,
+                seed: 0,
+                map: 0,
+                world_seed: 1,
+                outcome: Outcome::Collision,
+                steps,
+                ret: -200.0,
+                terms: Default::default(),
+                params_hash: hash.into(),
+                updates: 0,
+                actions: Default::default(),
             };
             e.steps = steps;
             e

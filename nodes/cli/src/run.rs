@@ -1,9 +1,9 @@
 //! `sarcoach run`: seeds × maps episodes in parallel, resumable, with a progress bar.
 
-use crate::episode::{self, space_name, Method, SpaceArg};
-use crate::summary::{self, EpisodeRecord};
 use crate::ScenarioArgs;
-use anyhow::{bail, Context, Result};
+use crate::episode::{self, Method, SpaceArg, space_name};
+use crate::summary::{self, EpisodeRecord};
+use anyhow::{Context, Result, bail};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -54,18 +54,10 @@ pub fn params_hash(params: &Params) -> Result<String> {
     Ok(format!("{h:016x}"))
 }
 
-/// The commit of the working tree the command runs in (`-dirty` when it has changes).
+/// The commit this binary was built from (`-dirty` when tracked files differed from it), captured
+/// at build time by `build.rs`; `unknown` when built outside a git checkout.
 pub fn git_commit() -> String {
-    let out = |args: &[&str]| {
-        std::process::Command::new("git").args(args).output().ok().filter(|o| o.status.success()).map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-    };
-    match out(&["rev-parse", "HEAD"]) {
-        Some(c) if !c.is_empty() => {
-            let dirty = out(&["status", "--porcelain", "--untracked-files=no"]).is_some_and(|s| !s.is_empty());
-            if dirty { format!("{c}-dirty") } else { c }
-        }
-        _ => "unknown".into(),
-    }
+    env!("SARCOACH_GIT_COMMIT").to_string()
 }
 
 /// Reads the JSON lines already in `path` (empty if it does not exist); `what` names a line in
@@ -143,10 +135,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
     repair_tail(&jsonl)?;
     let existing = read_records(&jsonl)?;
     if let Some(r) = existing.iter().find(|r| r.params_hash != hash || r.method != a.method.name() || r.action_space != space_name(space) || r.task != task.name()) {
-        bail!(
-            "{} holds episodes of another configuration (seed {}, map {}: {} {} {}, params {}); use another --out",
-            jsonl.display(), r.seed, r.map, r.task, r.method, r.action_space, r.params_hash
-        );
+        bail!("{} holds episodes of another configuration (seed {}, map {}: {} {} {}, params {}); use another --out", jsonl.display(), r.seed, r.map, r.task, r.method, r.action_space, r.params_hash);
     }
     let done: HashSet<(u64, u64)> = existing.iter().map(|r| (r.seed, r.map)).collect();
     let seeds = a.first_seed..end;
@@ -160,14 +149,10 @@ pub fn run(a: &RunArgs) -> Result<()> {
         "params_hash": hash,
         "params": params,
     });
-    std::fs::write(out.join("run.json"), serde_json::to_string_pretty(&provenance)? + "\n")
-        .with_context(|| format!("writing {}", out.join("run.json").display()))?;
+    std::fs::write(out.join("run.json"), serde_json::to_string_pretty(&provenance)? + "\n").with_context(|| format!("writing {}", out.join("run.json").display()))?;
 
     let bar = ProgressBar::new(total).with_position(total - todo.len() as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} episodes  {elapsed_precise} elapsed, ETA {eta_precise}")?
-            .progress_chars("=> "),
-    );
+    bar.set_style(ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} episodes  {elapsed_precise} elapsed, ETA {eta_precise}")?.progress_chars("=> "));
     bar.set_message(format!("{} {} ρ={density}", task.name(), a.method.name()));
     let file = std::fs::OpenOptions::new().create(true).append(true).open(&jsonl).with_context(|| format!("opening {}", jsonl.display()))?;
     let writer = Mutex::new(file);

@@ -53,7 +53,18 @@ pub struct EpisodeRecord {
 
 impl EpisodeRecord {
     /// The record of episode `e` of `method` in map `map` of `seed`, simulated with `params`.
-    pub fn new(params: &sarcoach_config::Params, method: crate::episode::Method, space: sarcoach_core::ActionSpace, seed: u64, map: u64, world_seed: u64, e: &crate::episode::EpisodeResult, params_hash: &str) -> Self {
+    // Flat by design until the records are typed with the Method/Task enums (issue 13 §5).
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        params: &sarcoach_config::Params,
+        method: crate::episode::Method,
+        space: sarcoach_core::ActionSpace,
+        seed: u64,
+        map: u64,
+        world_seed: u64,
+        e: &crate::episode::EpisodeResult,
+        params_hash: &str,
+    ) -> Self {
         let sc = &params.simulator.scenario;
         EpisodeRecord {
             task: sc.task.name().into(),
@@ -273,14 +284,7 @@ mod tests {
     #[test]
     fn mean_and_std_across_seeds_by_hand() {
         // Seed 0: 1 success of 2 (rate 0.5, 100 steps); seed 1: 2 of 2 (rate 1.0, mean 200 steps).
-        let r = summarize(
-            &[
-                rec(0, Outcome::Success, 100, 10.0),
-                rec(0, Outcome::Collision, 5, -10.0),
-                rec(1, Outcome::Success, 150, 20.0),
-                rec(1, Outcome::Success, 250, 40.0),
-            ],
-        );
+        let r = summarize(&[rec(0, Outcome::Success, 100, 10.0), rec(0, Outcome::Collision, 5, -10.0), rec(1, Outcome::Success, 150, 20.0), rec(1, Outcome::Success, 250, 40.0)]);
         assert!((r.rates[0].mean - 0.75).abs() < 1e-12);
         assert!((r.rates[0].std - (0.125f64).sqrt()).abs() < 1e-12); // ((0.25² + 0.25²)/1)^½
         assert!((r.rates[1].mean - 0.25).abs() < 1e-12);

@@ -1,10 +1,10 @@
 //! `sarcoach train`: trains one learner for a number of episodes on one scenario, saving a
 //! checkpoint (safetensors + JSON) that `--load` resumes from and the learner node deploys.
 
+use crate::ScenarioArgs;
 use crate::episode::{self, Method, Policy};
 use crate::run::{git_commit, params_hash};
-use crate::ScenarioArgs;
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result, bail};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use sarcoach_learn::{Agent, Counters, ReplayState};
@@ -156,8 +156,7 @@ pub const REPLAY_FILE: &str = "replay.safetensors";
 /// `sarcoach train`.
 pub fn train(a: &TrainArgs) -> Result<()> {
     let params = a.scenario.params()?;
-    let mut agent = episode::new_agent(&params, a.method, episode::agent_seed(a.seed, u64::MAX))?
-        .with_context(|| format!("--method {}: nothing to train", a.method.name()))?;
+    let mut agent = episode::new_agent(&params, a.method, episode::agent_seed(a.seed, u64::MAX))?.with_context(|| format!("--method {}: nothing to train", a.method.name()))?;
     let mut done = 0;
     if let Some(dir) = &a.load {
         let meta = load(dir, &mut agent, a.method)?;

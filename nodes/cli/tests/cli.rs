@@ -6,11 +6,7 @@ use std::path::Path;
 use std::process::Command;
 
 fn sarcoach(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_sarcoach"))
-        .args(args)
-        .env("SARCOACH_PARAMS_DIR", concat!(env!("CARGO_MANIFEST_DIR"), "/../../params"))
-        .output()
-        .unwrap()
+    Command::new(env!("CARGO_BIN_EXE_sarcoach")).args(args).env("SARCOACH_PARAMS_DIR", concat!(env!("CARGO_MANIFEST_DIR"), "/../../params")).output().unwrap()
 }
 
 fn sorted_lines(p: &Path) -> Vec<String> {
@@ -67,9 +63,8 @@ fn episode_lines_count_components_and_advice() {
 fn resume_skips_finished_episodes_and_survives_a_truncated_line() {
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("r");
-    let args = |maps: &'static str| {
-        vec!["run".to_string(), "--task".into(), "moving-target".into(), "--seeds".into(), "1".into(), "--maps".into(), maps.into(), "--out".into(), out.to_str().unwrap().into()]
-    };
+    let args =
+        |maps: &'static str| vec!["run".to_string(), "--task".into(), "moving-target".into(), "--seeds".into(), "1".into(), "--maps".into(), maps.into(), "--out".into(), out.to_str().unwrap().into()];
     let run = |a: Vec<String>| sarcoach(&a.iter().map(String::as_str).collect::<Vec<_>>());
     assert!(run(args("3")).status.success());
     let first = sorted_lines(&out.join("episodes.jsonl"));
@@ -151,10 +146,7 @@ fn reproduce_smoke_every_output_and_shards_merge_to_the_same_tables() {
         assert!(len > 0, "{f} missing or empty");
     }
     let lines: Vec<serde_json::Value> = std::fs::read_to_string(full.join("runs.jsonl")).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
-    let methods: std::collections::HashSet<String> = lines
-        .iter()
-        .map(|r| r["episode"]["method"].as_str().or(r["method"].as_str()).unwrap().to_string())
-        .collect();
+    let methods: std::collections::HashSet<String> = lines.iter().map(|r| r["episode"]["method"].as_str().or(r["method"].as_str()).unwrap().to_string()).collect();
     for m in ["dqn", "hdqn", "sac", "hsac", "hsac-no-maer", "advisor-only"] {
         assert!(methods.contains(m), "{m} did not run: {methods:?}");
     }
@@ -271,4 +263,25 @@ fn train_saves_on_sigint_and_says_how_to_go_on() {
     assert!(err.contains(&format!("interrupted after {printed} episodes")) && err.contains("--load"), "{err}");
     let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(ck.join("checkpoint.json")).unwrap()).unwrap();
     assert_eq!(meta["episodes"].as_u64(), Some(printed));
+}
+
+/// A run records the commit the binary was built from, even when started outside any checkout
+/// (it used to ask git in the current directory, which gave another repository's or none).
+#[test]
+fn a_run_records_the_commit_it_was_built_from_wherever_it_runs() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    let head = Command::new("git").args(["-C", root, "rev-parse", "HEAD"]).output().unwrap();
+    let head = String::from_utf8_lossy(&head.stdout).trim().to_string();
+    let d = tempfile::tempdir().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_sarcoach"))
+        .args(["run", "--task", "multi-goal", "--seeds", "1", "--maps", "1", "--out", "out"])
+        .current_dir(d.path())
+        .env("SARCOACH_PARAMS_DIR", concat!(env!("CARGO_MANIFEST_DIR"), "/../../params"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let run: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.path().join("out/run.json")).unwrap()).unwrap();
+    let commit = run["git_commit"].as_str().unwrap();
+    assert_eq!(head.len(), 40, "the source tree is a git checkout");
+    assert!(commit == head || commit == format!("{head}-dirty"), "recorded {commit}, built from {head}");
 }

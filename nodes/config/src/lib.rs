@@ -129,8 +129,7 @@ pub fn parse(sources: &[(PathBuf, String)]) -> Result<Params, ConfigError> {
     let mut advisor = None;
     let mut learner = None;
     for (path, text) in sources {
-        let f: FileLayout =
-            serde_yaml_ng::from_str(text).map_err(|cause| ConfigError::Parse { path: path.clone(), cause })?;
+        let f: FileLayout = serde_yaml_ng::from_str(text).map_err(|cause| ConfigError::Parse { path: path.clone(), cause })?;
         put(&mut common, f.common, "/**", path)?;
         put(&mut simulator, f.simulator, "simulator", path)?;
         put(&mut advisor, f.advisor, "advisor", path)?;
@@ -145,9 +144,7 @@ pub fn parse(sources: &[(PathBuf, String)]) -> Result<Params, ConfigError> {
     let invalid = |origin: String| move |cause| ConfigError::Invalid { origin, cause };
     common.validate().map_err(invalid(common_path.display().to_string()))?;
     simulator.validate().map_err(invalid(sim_path.display().to_string()))?;
-    advisor
-        .validate(&common)
-        .map_err(invalid(format!("{} (with {})", adv_path.display(), common_path.display())))?;
+    advisor.validate(&common).map_err(invalid(format!("{} (with {})", adv_path.display(), common_path.display())))?;
     learner.validate().map_err(invalid(learner_path.display().to_string()))?;
     Ok(Params { common, simulator, advisor, learner })
 }

@@ -172,11 +172,7 @@ impl Action {
                 }
                 let max_turn = uav.yaw_change_max_rad();
                 let turn = a.yaw_change_rad.clamp(-max_turn, max_turn);
-                Ok(Motion {
-                    heading: angle::wrap(heading + turn),
-                    speed: a.speed_mps.clamp(0.0, uav.v_max_mps),
-                    yaw_change: turn,
-                })
+                Ok(Motion { heading: angle::wrap(heading + turn), speed: a.speed_mps.clamp(0.0, uav.v_max_mps), yaw_change: turn })
             }
         }
     }
@@ -187,13 +183,7 @@ mod tests {
     use super::*;
 
     fn uav() -> UavParams {
-        UavParams {
-            v_max_mps: 4.0,
-            yaw_change_max_deg: 30.0,
-            time_step_s: 0.5,
-            body_radius_m: 0.25,
-            discrete_speed_levels: 5,
-        }
+        UavParams { v_max_mps: 4.0, yaw_change_max_deg: 30.0, time_step_s: 0.5, body_radius_m: 0.25, discrete_speed_levels: 5 }
     }
 
     #[test]

@@ -63,10 +63,12 @@ pub fn clearance_along(ranges: &[f64], rel_bearing: f64, half_width: f64) -> f64
 /// Unit vectors `(cos, sin)` of the body-frame bearings of `num_rays` rays (a table for
 /// [`free_travel`]).
 pub fn ray_directions(num_rays: usize) -> Vec<(f64, f64)> {
-    (0..num_rays).map(|i| {
-        let (s, c) = bearing(i, num_rays).sin_cos();
-        (c, s)
-    }).collect()
+    (0..num_rays)
+        .map(|i| {
+            let (s, c) = bearing(i, num_rays).sin_cos();
+            (c, s)
+        })
+        .collect()
 }
 
 /// How far the vehicle can travel along body-frame direction `rel_bearing` before a disk of

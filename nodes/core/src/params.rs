@@ -60,25 +60,15 @@ impl UavParams {
         ensure(self.v_max_mps <= 100.0, "uav.v_max_mps <= 100", || format!("got {:?}", self.v_max_mps))?;
         ensure_positive(self.time_step_s, "uav.time_step_s > 0")?;
         ensure(self.time_step_s <= 10.0, "uav.time_step_s <= 10", || format!("got {:?}", self.time_step_s))?;
-        ensure(
-            self.yaw_change_max_deg.is_finite() && self.yaw_change_max_deg > 0.0 && self.yaw_change_max_deg <= 180.0,
-            "0 < uav.yaw_change_max_deg <= 180",
-            || format!("got {:?}", self.yaw_change_max_deg),
-        )?;
+        ensure(self.yaw_change_max_deg.is_finite() && self.yaw_change_max_deg > 0.0 && self.yaw_change_max_deg <= 180.0, "0 < uav.yaw_change_max_deg <= 180", || {
+            format!("got {:?}", self.yaw_change_max_deg)
+        })?;
         // A free cell's centre must be a collision-free pose, and the disk must fit through a
         // one-cell corridor (the world's 4-connectivity rule relies on both).
-        ensure(
-            self.body_radius_m.is_finite() && self.body_radius_m > 0.0 && self.body_radius_m < 0.5,
-            "0 < uav.body_radius_m < 0.5 (half a grid cell)",
-            || format!("got {:?}", self.body_radius_m),
-        )?;
-        ensure(self.discrete_speed_levels >= 2, "uav.discrete_speed_levels >= 2", || {
-            format!("got {:?}", self.discrete_speed_levels)
-        })?;
+        ensure(self.body_radius_m.is_finite() && self.body_radius_m > 0.0 && self.body_radius_m < 0.5, "0 < uav.body_radius_m < 0.5 (half a grid cell)", || format!("got {:?}", self.body_radius_m))?;
+        ensure(self.discrete_speed_levels >= 2, "uav.discrete_speed_levels >= 2", || format!("got {:?}", self.discrete_speed_levels))?;
         // 4 directions × the levels are the discrete action ids, kept in a 64-bit set.
-        ensure(self.discrete_speed_levels <= 16, "uav.discrete_speed_levels <= 16 (4 × 16 = 64 action ids)", || {
-            format!("got {:?}", self.discrete_speed_levels)
-        })
+        ensure(self.discrete_speed_levels <= 16, "uav.discrete_speed_levels <= 16 (4 × 16 = 64 action ids)", || format!("got {:?}", self.discrete_speed_levels))
     }
 }
 
@@ -128,20 +118,13 @@ impl MissionParams {
     /// Checks the constraints on these values.
     pub fn validate(&self) -> Result<(), ParamError> {
         ensure(
-            self.workspace_size_m.is_finite()
-                && self.workspace_size_m >= 4.0
-                && self.workspace_size_m <= 4096.0
-                && self.workspace_size_m.fract() == 0.0,
+            self.workspace_size_m.is_finite() && self.workspace_size_m >= 4.0 && self.workspace_size_m <= 4096.0 && self.workspace_size_m.fract() == 0.0,
             "mission.workspace_size_m is a whole number of cells in [4, 4096]",
             || format!("got {:?}", self.workspace_size_m),
         )?;
         ensure_positive(self.capture_radius_m, "mission.capture_radius_m > 0")?;
         ensure_positive(self.near_goal_distance_m, "mission.near_goal_distance_m > 0")?;
-        ensure(
-            self.near_goal_speed_mps.is_finite() && self.near_goal_speed_mps >= 0.0,
-            "mission.near_goal_speed_mps >= 0",
-            || format!("got {:?}", self.near_goal_speed_mps),
-        )?;
+        ensure(self.near_goal_speed_mps.is_finite() && self.near_goal_speed_mps >= 0.0, "mission.near_goal_speed_mps >= 0", || format!("got {:?}", self.near_goal_speed_mps))?;
         ensure(self.max_steps >= 1, "mission.max_steps >= 1", || format!("got {:?}", self.max_steps))?;
         ensure(self.max_steps <= 10_000_000, "mission.max_steps <= 10000000", || format!("got {:?}", self.max_steps))
     }
@@ -165,10 +148,8 @@ impl CommonParams {
         self.uav.validate()?;
         self.lidar.validate()?;
         self.mission.validate()?;
-        ensure(
-            self.mission.near_goal_speed_mps <= self.uav.v_max_mps,
-            "mission.near_goal_speed_mps <= uav.v_max_mps (eq. 4)",
-            || format!("{} > {}", self.mission.near_goal_speed_mps, self.uav.v_max_mps),
-        )
+        ensure(self.mission.near_goal_speed_mps <= self.uav.v_max_mps, "mission.near_goal_speed_mps <= uav.v_max_mps (eq. 4)", || {
+            format!("{} > {}", self.mission.near_goal_speed_mps, self.uav.v_max_mps)
+        })
     }
 }

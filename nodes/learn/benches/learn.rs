@@ -4,13 +4,13 @@
 
 use std::path::Path;
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{Criterion, criterion_group, criterion_main};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use sarcoach_learn::LearnerParams;
 use sarcoach_learn::dqn::Dqn;
 use sarcoach_learn::replay::Batch;
 use sarcoach_learn::sac::Sac;
-use sarcoach_learn::LearnerParams;
 
 /// The anchor benchmark's observation size (`../shared/bench/sb3_bench.py --obs-dim 44`); ours is 42.
 const OBS: usize = 44;

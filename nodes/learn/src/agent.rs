@@ -15,7 +15,7 @@ use crate::error::LearnError;
 use crate::nn::{Adam, Mlp};
 use crate::params::{LearnerParams, ScheduleParams};
 use crate::replay::{Batch, Replay, ReplayKind, ReplayState, Transition};
-use crate::sac::{Sac, ACTION_DIM};
+use crate::sac::{ACTION_DIM, Sac};
 
 /// Which learning algorithm.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -59,6 +59,8 @@ pub struct Decision {
     pub component: Option<Component>,
 }
 
+// One per agent, never moved on the hot path: boxing the larger variant would buy nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug)]
 enum Net {
     Dqn(Dqn),

@@ -16,10 +16,10 @@
 //!   discrete ε-greedy choice is made among the actions outside A_avoid, and an avoided
 //!   continuous sample goes through π_safe.
 
+use crate::params::ArbitrationParams;
 use rand::Rng;
 use sarcoach_advisor::{ActionMask, Advice, Advisor, Weights};
-use crate::params::ArbitrationParams;
-use sarcoach_core::{angle, Action, ContinuousAction, Measurement, UavParams};
+use sarcoach_core::{Action, ContinuousAction, Measurement, UavParams, angle};
 
 /// The component of eq. (10) that chose an action.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
@@ -82,9 +82,7 @@ pub fn continuous(raw: ContinuousAction, advice: &Advice, advisor: &Advisor, m: 
     let capped = raw.speed_mps.min(advice.speed_cap).max(0.0);
     match component {
         // π_exp kept out of the avoided region: an avoided sample goes through π_safe.
-        Component::Explore if ap.explore_outside_avoided && advisor.is_avoided(advice, m, &Action::Continuous(raw)) => {
-            continuous(raw, advice, advisor, m, Component::Safe, uav, ap)
-        }
+        Component::Explore if ap.explore_outside_avoided && advisor.is_avoided(advice, m, &Action::Continuous(raw)) => continuous(raw, advice, advisor, m, Component::Safe, uav, ap),
         Component::Explore => raw,
         Component::Recommend => {
             let heading = m.heading + raw.yaw_change_rad;
@@ -98,9 +96,7 @@ pub fn continuous(raw: ContinuousAction, advice: &Advice, advisor: &Advisor, m: 
             }
         }
         Component::Safe => {
-            let ok = |turn: f64| {
-                !advisor.is_avoided(advice, m, &Action::Continuous(ContinuousAction { speed_mps: capped, yaw_change_rad: turn }))
-            };
+            let ok = |turn: f64| !advisor.is_avoided(advice, m, &Action::Continuous(ContinuousAction { speed_mps: capped, yaw_change_rad: turn }));
             let base = raw.yaw_change_rad.clamp(-max_turn, max_turn);
             if ok(base) {
                 return ContinuousAction { speed_mps: capped, yaw_change_rad: base };

@@ -5,7 +5,7 @@ use candle_core::{DType, Device, Tensor};
 use rand::Rng;
 
 use crate::error::LearnError;
-use crate::nn::{first_non_finite, leaf_grad, Adam, Mlp};
+use crate::nn::{Adam, Mlp, first_non_finite, leaf_grad};
 use crate::params::LearnerParams;
 use crate::replay::Batch;
 

@@ -16,8 +16,8 @@ pub mod params;
 pub mod replay;
 pub mod sac;
 
+pub use agent::{Agent, AgentSpec, Algorithm, Counters, Decision, Guide, PolicySnapshot};
+pub use arbitration::{Component, from_continuous, to_continuous};
 pub use error::LearnError;
 pub use params::LearnerParams;
-pub use agent::{Agent, AgentSpec, Algorithm, Counters, Decision, Guide, PolicySnapshot};
-pub use arbitration::{from_continuous, to_continuous, Component};
 pub use replay::{ReplayKind, ReplayState};

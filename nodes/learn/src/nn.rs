@@ -78,12 +78,7 @@ impl Mlp {
 
     /// A second network with the same values (a target network).
     pub fn duplicate(&self, name: &str) -> Result<Self, LearnError> {
-        let layers = self
-            .layers
-            .iter()
-            .enumerate()
-            .map(|(k, p)| Param::new(format!("{name}.l{k}"), p.shape, p.data.clone()))
-            .collect::<Result<_, _>>()?;
+        let layers = self.layers.iter().enumerate().map(|(k, p)| Param::new(format!("{name}.l{k}"), p.shape, p.data.clone())).collect::<Result<_, _>>()?;
         Ok(Mlp { layers })
     }
 
@@ -221,12 +216,8 @@ impl candle_core::CustomOp2 for ReluGrad {
         z: &candle_core::CpuStorage,
         lz: &candle_core::Layout,
     ) -> candle_core::Result<(candle_core::CpuStorage, candle_core::Shape)> {
-        let (candle_core::CpuStorage::F32(g), candle_core::CpuStorage::F32(z)) = (g, z) else {
-            candle_core::bail!("relu-grad: f32 tensors expected")
-        };
-        let (Some((g0, g1)), Some((z0, z1))) = (lg.contiguous_offsets(), lz.contiguous_offsets()) else {
-            candle_core::bail!("relu-grad: contiguous tensors expected")
-        };
+        let (candle_core::CpuStorage::F32(g), candle_core::CpuStorage::F32(z)) = (g, z) else { candle_core::bail!("relu-grad: f32 tensors expected") };
+        let (Some((g0, g1)), Some((z0, z1))) = (lg.contiguous_offsets(), lz.contiguous_offsets()) else { candle_core::bail!("relu-grad: contiguous tensors expected") };
         if lg.shape() != lz.shape() {
             candle_core::bail!("relu-grad: shapes {:?} and {:?} differ", lg.shape(), lz.shape())
         }
@@ -251,13 +242,7 @@ pub struct Adam {
 impl Adam {
     /// Zero moments shaped like `params`.
     pub fn new(lr: f64, p: &AdamParams, params: &[Param]) -> Self {
-        Adam {
-            lr,
-            p: p.clone(),
-            t: 0,
-            m: params.iter().map(|q| vec![0.0; q.data.len()]).collect(),
-            v: params.iter().map(|q| vec![0.0; q.data.len()]).collect(),
-        }
+        Adam { lr, p: p.clone(), t: 0, m: params.iter().map(|q| vec![0.0; q.data.len()]).collect(), v: params.iter().map(|q| vec![0.0; q.data.len()]).collect() }
     }
 
     /// One step on `params` from the gradients `grads`, each already on the host; the gradient

@@ -35,14 +35,7 @@ pub fn build_observation(m: &Measurement, goal: &Point2<f64>, common: &CommonPar
     let forward = c * d.x + s * d.y;
     let left = -s * d.x + c * d.y;
     let scale = p.displacement_scale_m;
-    out.extend_from_slice(&[
-        (forward / scale) as f32,
-        (left / scale) as f32,
-        (m.speed / common.uav.v_max_mps) as f32,
-        s as f32,
-        c as f32,
-        m.battery as f32,
-    ]);
+    out.extend_from_slice(&[(forward / scale) as f32, (left / scale) as f32, (m.speed / common.uav.v_max_mps) as f32, s as f32, c as f32, m.battery as f32]);
 }
 
 #[cfg(test)]

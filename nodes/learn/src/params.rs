@@ -2,7 +2,7 @@
 //! DQN, SAC, Adam and the mode-aware replay (§III-E, §III-F). Values, units and sources are
 //! documented in the YAML file; here they are typed and checked.
 
-use sarcoach_core::params::{ensure, ensure_positive, ParamError};
+use sarcoach_core::params::{ParamError, ensure, ensure_positive};
 use serde::{Deserialize, Serialize};
 
 /// How measurements become the network input (see [`crate::obs`]).
@@ -187,27 +187,21 @@ impl LearnerParams {
     pub fn validate(&self) -> Result<(), ParamError> {
         ensure_positive(self.observation.displacement_scale_m, "observation.displacement_scale_m > 0")?;
         let n = &self.network;
-        ensure(n.hidden_units >= 1 && n.hidden_layers >= 1, "network.hidden_units >= 1 and network.hidden_layers >= 1", || {
-            format!("{} units × {} layers", n.hidden_units, n.hidden_layers)
-        })?;
+        ensure(n.hidden_units >= 1 && n.hidden_layers >= 1, "network.hidden_units >= 1 and network.hidden_layers >= 1", || format!("{} units × {} layers", n.hidden_units, n.hidden_layers))?;
         let a = &self.adam;
         ensure(unit_open(a.beta1) && unit_open(a.beta2), "0 < adam.beta1, adam.beta2 < 1", || format!("{} {}", a.beta1, a.beta2))?;
         ensure_positive(a.epsilon, "adam.epsilon > 0")?;
         let t = &self.training;
         ensure(t.gamma.is_finite() && (0.0..1.0).contains(&t.gamma), "0 <= training.gamma < 1", || format!("got {:?}", t.gamma))?;
         ensure(t.batch_size >= 1, "training.batch_size >= 1", || format!("got {:?}", t.batch_size))?;
-        ensure(t.replay_capacity >= t.batch_size, "training.replay_capacity >= training.batch_size", || {
-            format!("{} < {}", t.replay_capacity, t.batch_size)
-        })?;
+        ensure(t.replay_capacity >= t.batch_size, "training.replay_capacity >= training.batch_size", || format!("{} < {}", t.replay_capacity, t.batch_size))?;
         ensure_positive(t.grad_clip_norm, "training.grad_clip_norm > 0")?;
         ensure(t.tau.is_finite() && t.tau > 0.0 && t.tau <= 1.0, "0 < training.tau <= 1", || format!("got {:?}", t.tau))?;
         let d = &self.dqn;
         ensure_positive(d.learning_rate, "dqn.learning_rate > 0")?;
-        ensure(
-            (0.0..=1.0).contains(&d.epsilon_end) && (0.0..=1.0).contains(&d.epsilon_start) && d.epsilon_end <= d.epsilon_start,
-            "0 <= dqn.epsilon_end <= dqn.epsilon_start <= 1",
-            || format!("{} → {}", d.epsilon_start, d.epsilon_end),
-        )?;
+        ensure((0.0..=1.0).contains(&d.epsilon_end) && (0.0..=1.0).contains(&d.epsilon_start) && d.epsilon_end <= d.epsilon_start, "0 <= dqn.epsilon_end <= dqn.epsilon_start <= 1", || {
+            format!("{} → {}", d.epsilon_start, d.epsilon_end)
+        })?;
         d.schedule.validate("dqn.schedule: train_frequency >= 1 and gradient_steps >= 1")?;
         let s = &self.sac;
         ensure_positive(s.actor_learning_rate, "sac.actor_learning_rate > 0")?;
@@ -215,18 +209,14 @@ impl LearnerParams {
         ensure_positive(s.alpha_learning_rate, "sac.alpha_learning_rate > 0")?;
         ensure_positive(s.initial_alpha, "sac.initial_alpha > 0")?;
         ensure(s.target_entropy.is_finite(), "sac.target_entropy finite", || format!("got {:?}", s.target_entropy))?;
-        ensure(s.log_std_min.is_finite() && s.log_std_min < s.log_std_max && s.log_std_max.is_finite(), "sac.log_std_min < sac.log_std_max", || {
-            format!("{} >= {}", s.log_std_min, s.log_std_max)
-        })?;
+        ensure(s.log_std_min.is_finite() && s.log_std_min < s.log_std_max && s.log_std_max.is_finite(), "sac.log_std_min < sac.log_std_max", || format!("{} >= {}", s.log_std_min, s.log_std_max))?;
         s.schedule.validate("sac.schedule: train_frequency >= 1 and gradient_steps >= 1")?;
         let r = &self.replay;
         ensure(r.alpha.is_finite() && r.alpha >= 0.0, "replay.alpha >= 0", || format!("got {:?}", r.alpha))?;
         ensure_positive(r.epsilon, "replay.epsilon > 0")?;
-        ensure(
-            r.beta_start.is_finite() && r.beta_start >= 0.0 && r.beta_start <= r.beta_end && r.beta_end <= 1.0,
-            "0 <= replay.beta_start <= replay.beta_end <= 1",
-            || format!("{} → {}", r.beta_start, r.beta_end),
-        )?;
+        ensure(r.beta_start.is_finite() && r.beta_start >= 0.0 && r.beta_start <= r.beta_end && r.beta_end <= 1.0, "0 <= replay.beta_start <= replay.beta_end <= 1", || {
+            format!("{} → {}", r.beta_start, r.beta_end)
+        })?;
         let m = &r.mode_weights;
         for (w, name) in [(m.emergency, "replay.mode_weights.emergency > 0"), (m.avoidance, "replay.mode_weights.avoidance > 0"), (m.nominal, "replay.mode_weights.nominal > 0")] {
             ensure_positive(w, name)?;

@@ -489,10 +489,13 @@ mod tests {
         }
         let n = (draws * 32) as f64;
         // Pearson χ² with 4 degrees of freedom; 18.47 is the 0.999 quantile.
-        let chi2: f64 = (0..5).filter(|&i| p[i] / total > 1e-9).map(|i| {
-            let e = n * p[i] / total;
-            (counts[i] as f64 - e).powi(2) / e
-        }).sum();
+        let chi2: f64 = (0..5)
+            .filter(|&i| p[i] / total > 1e-9)
+            .map(|i| {
+                let e = n * p[i] / total;
+                (counts[i] as f64 - e).powi(2) / e
+            })
+            .sum();
         assert!(chi2 < 18.47, "χ² = {chi2}, counts {counts:?}, expected ∝ {p:?}");
         assert!(counts[0] < 10, "a near-zero priority is (almost) never drawn: {}", counts[0]);
     }

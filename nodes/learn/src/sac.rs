@@ -6,9 +6,9 @@ use candle_core::{Device, Tensor, Var};
 use rand::Rng;
 use rand_distr::StandardNormal;
 
-use crate::dqn::{layer_dims, UpdateStats};
+use crate::dqn::{UpdateStats, layer_dims};
 use crate::error::LearnError;
-use crate::nn::{first_non_finite, leaf_grad, Adam, Mlp, Param};
+use crate::nn::{Adam, Mlp, Param, first_non_finite, leaf_grad};
 use crate::params::LearnerParams;
 use crate::replay::Batch;
 
@@ -130,7 +130,13 @@ impl Sac {
                 lp += (-0.5 * eps * eps - log_std - LOG_SQRT_2PI) - (1.0 + SQUASH_EPS - a * a).ln();
                 q.action.push(a);
                 q.std.push(std);
-                q.clamp_slope.push(if raw > lo && raw < hi { 1.0 } else if raw == lo || raw == hi { 0.5 } else { 0.0 });
+                q.clamp_slope.push(if raw > lo && raw < hi {
+                    1.0
+                } else if raw == lo || raw == hi {
+                    0.5
+                } else {
+                    0.0
+                });
             }
             q.log_prob.push(lp);
         }
@@ -174,7 +180,15 @@ impl Sac {
         let inv_n = 1.0 / n as f32;
         let value = (0..n).map(|i| f64::from(alpha * cur.log_prob[i] - o1[i].min(o2[i]))).sum::<f64>() / n as f64;
         // dL/dQ_k: −1/n to the smaller critic, split half and half on a tie.
-        let share = |x: f32, y: f32| if x < y { 1.0 } else if x == y { 0.5 } else { 0.0 };
+        let share = |x: f32, y: f32| {
+            if x < y {
+                1.0
+            } else if x == y {
+                0.5
+            } else {
+                0.0
+            }
+        };
         let d1: Vec<f32> = (0..n).map(|i| -inv_n * share(o1[i], o2[i])).collect();
         let d2: Vec<f32> = (0..n).map(|i| -inv_n * share(o2[i], o1[i])).collect();
         let actions = self.obs_dim..self.obs_dim + ACTION_DIM;

@@ -76,10 +76,14 @@ fn dqn_td_errors_are_double_dqn_targets_computed_on_the_host() {
         assert!((stats.td[i] - want[i]).abs() < 1e-5, "{i}: {} vs {}", stats.td[i], want[i]);
     }
     // Huber loss by hand (δ = 1).
-    let h: f64 = want.iter().map(|&d| {
-        let a = f64::from(d.abs());
-        if a <= 1.0 { 0.5 * a * a } else { a - 0.5 }
-    }).sum::<f64>() / 8.0;
+    let h: f64 = want
+        .iter()
+        .map(|&d| {
+            let a = f64::from(d.abs());
+            if a <= 1.0 { 0.5 * a * a } else { a - 0.5 }
+        })
+        .sum::<f64>()
+        / 8.0;
     assert!((stats.loss - h).abs() < 1e-5, "{} vs {h}", stats.loss);
 }
 
@@ -279,7 +283,7 @@ fn discrete_agent_actions_are_valid_ids() {
 mod arbitration_rules {
     use super::*;
     use sarcoach_advisor::{ActionMask, Advisor, Weights};
-    use sarcoach_core::{angle, ContinuousAction, Measurement, Point2, TaskView};
+    use sarcoach_core::{ContinuousAction, Measurement, Point2, TaskView, angle};
     use sarcoach_learn::arbitration::{self, Component};
 
     /// Arbitration settings: π_safe's turn step in degrees·(π/180) as given, and the shield.

@@ -4,8 +4,8 @@
 //! messages as CDR with the 4-byte encapsulation header; and `metadata.yaml` (version 9) beside
 //! the `.mcap`, whose QoS text is the channel's (../shared/notes/dds.md lists what readers need).
 
-use anyhow::{bail, Context, Result};
-use sarcoach_msgs::{bag_schema, Message};
+use anyhow::{Context, Result, bail};
+use sarcoach_msgs::{Message, bag_schema};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -135,12 +135,7 @@ impl BagWriter {
     /// A bag in existing directory `dir` whose metadata names `file_name`, written to `path`.
     fn create_in(dir: &Path, path: &Path, file_name: &str, chunk_bytes: u64) -> Result<Self> {
         let file = File::create(path).with_context(|| format!("creating {}", path.display()))?;
-        let mcap = mcap::WriteOptions::new()
-            .profile("ros2")
-            .compression(None)
-            .chunk_size(Some(chunk_bytes))
-            .create(BufWriter::new(file))
-            .with_context(|| format!("starting {}", path.display()))?;
+        let mcap = mcap::WriteOptions::new().profile("ros2").compression(None).chunk_size(Some(chunk_bytes)).create(BufWriter::new(file)).with_context(|| format!("starting {}", path.display()))?;
         Ok(Self { dir: dir.to_path_buf(), file_name: file_name.to_string(), mcap, schemas: BTreeMap::new(), channels: Vec::new(), first_ns: None, last_ns: 0 })
     }
 
@@ -204,7 +199,13 @@ impl BagWriter {
                 .channels
                 .iter()
                 .map(|c| TopicCount {
-                    topic_metadata: TopicMetadata { name: c.topic.clone(), type_name: c.type_name.clone(), serialization_format: "cdr", offered_qos_profiles: c.qos.clone(), type_description_hash: String::new() },
+                    topic_metadata: TopicMetadata {
+                        name: c.topic.clone(),
+                        type_name: c.type_name.clone(),
+                        serialization_format: "cdr",
+                        offered_qos_profiles: c.qos.clone(),
+                        type_description_hash: String::new(),
+                    },
                     message_count: c.count,
                 })
                 .collect(),

@@ -20,9 +20,9 @@
 
 use sarcoach_advisor::{ActionMask, Advice, Features, Regime, Weights};
 use sarcoach_core::goal::GoalRef;
-use sarcoach_core::{angle, Action, Cardinal, CommonParams, ContinuousAction, DiscreteAction, Measurement, Point2, UavParams};
+use sarcoach_core::{Action, Cardinal, CommonParams, ContinuousAction, DiscreteAction, Measurement, Point2, UavParams, angle};
 use sarcoach_msgs as msg;
-use sarcoach_sim::{MissionStep, Observation, Outcome, Task, World};
+use sarcoach_sim::{Mission, MissionStep, Observation, Outcome, Task, World};
 use std::f64::consts::TAU;
 
 /// `map` frame.
@@ -136,11 +136,7 @@ pub fn ranges_from_scan(s: &msg::LaserScan, common: &CommonParams) -> Result<Vec
         .iter()
         .map(|&r| {
             let r = f64::from(r);
-            if r.is_nan() || r < 0.0 {
-                Err(WireError::NonFinite { field: "scan.ranges", value: r })
-            } else {
-                Ok(if r >= max { max } else { r })
-            }
+            if r.is_nan() || r < 0.0 { Err(WireError::NonFinite { field: "scan.ranges", value: r }) } else { Ok(if r >= max { max } else { r }) }
         })
         .collect()
 }
@@ -239,17 +235,44 @@ pub fn step_result_from(m: &msg::MissionState) -> Result<StepResult, WireError> 
     let outcome = outcome_from_code(m.outcome)?;
     let (terminated, truncated) = (outcome.is_some_and(Outcome::terminates), outcome == Some(Outcome::Timeout));
     if (m.terminated, m.truncated) != (terminated, truncated) {
-        return Err(WireError::Inconsistent(format!(
-            "mission outcome code {} with terminated = {}, truncated = {} (expected {terminated}, {truncated})",
-            m.outcome, m.terminated, m.truncated
-        )));
+        return Err(WireError::Inconsistent(format!("mission outcome code {} with terminated = {}, truncated = {} (expected {terminated}, {truncated})", m.outcome, m.terminated, m.truncated)));
     }
     Ok(StepResult { outcome, reward: finite("mission.reward", m.reward)?, terminated, truncated, episode_return: finite("mission.episode_return", m.episode_return)? })
 }
 
-/// MissionState of observation `o` in episode `episode`: `judged` is what the mission decided of
-/// the step that led here (`None` at step 0), `ret` the return so far.
-pub fn mission_msg(stamp: msg::Time, episode: u32, o: &Observation, judged: Option<&MissionStep>, ret: f64, executed: Option<&msg::TwistStamped>) -> msg::MissionState {
+/// What a MissionState says of the mission's progress, from an observation (the simulator) or a
+/// [`Mission`] (the mission node).
+#[derive(Debug, Clone, Copy)]
+pub struct MissionView<'a> {
+    /// Steps so far.
+    pub step: u32,
+    /// Delivery goals.
+    pub goals: &'a [Point2<f64>],
+    /// Visited flags.
+    pub visited: &'a [bool],
+    /// Terminal destination.
+    pub terminal: Point2<f64>,
+    /// Observed target.
+    pub target: Option<Point2<f64>>,
+}
+
+impl<'a> From<&'a Observation> for MissionView<'a> {
+    fn from(o: &'a Observation) -> Self {
+        MissionView { step: o.step, goals: &o.goals, visited: &o.visited, terminal: o.terminal, target: o.target }
+    }
+}
+
+impl<'a> MissionView<'a> {
+    /// The view of `m` with the target as last observed.
+    pub fn of(m: &'a Mission) -> Self {
+        MissionView { step: m.steps(), goals: m.goals(), visited: m.visited(), terminal: m.terminal(), target: m.view().target }
+    }
+}
+
+/// MissionState of mission `o` in episode `episode`: `judged` is what the mission decided of the
+/// step that led here (`None` at step 0), `ret` the return so far.
+pub fn mission_msg<'a>(stamp: msg::Time, episode: u32, o: impl Into<MissionView<'a>>, judged: Option<&MissionStep>, ret: f64, executed: Option<&msg::TwistStamped>) -> msg::MissionState {
+    let o = o.into();
     msg::MissionState {
         held: executed.is_none(),
         executed_stamp: executed.map(|c| c.header.stamp).unwrap_or_default(),
@@ -258,7 +281,7 @@ pub fn mission_msg(stamp: msg::Time, episode: u32, o: &Observation, judged: Opti
         episode,
         step: o.step,
         goals: o.goals.iter().map(point).collect(),
-        visited: o.visited.clone(),
+        visited: o.visited.to_vec(),
         terminal: point(&o.terminal),
         has_target: o.target.is_some(),
         target: o.target.as_ref().map(point).unwrap_or_default(),
@@ -280,29 +303,35 @@ pub fn map_msg(stamp: msg::Time, world: &World) -> msg::OccupancyGrid {
             data.push(if world.grid.is_occupied(i, j) { 100 } else { 0 });
         }
     }
-    msg::OccupancyGrid {
-        header: header(stamp, MAP_FRAME),
-        info: msg::MapMetaData { map_load_time: stamp, resolution: 1.0, width: n as u32, height: n as u32, origin: msg::Pose::default() },
-        data,
-    }
+    msg::OccupancyGrid { header: header(stamp, MAP_FRAME), info: msg::MapMetaData { map_load_time: stamp, resolution: 1.0, width: n as u32, height: n as u32, origin: msg::Pose::default() }, data }
 }
 
-/// The observation the advisor and learner act on, from one step's messages.
-pub fn observation_from(scan: &msg::LaserScan, odom: &msg::Odometry, battery: &msg::BatteryState, mission: &msg::MissionState, common: &CommonParams) -> Result<Observation, WireError> {
+/// The measured state of one step's scan, odometry and battery.
+pub fn measurement_from(scan: &msg::LaserScan, odom: &msg::Odometry, battery: &msg::BatteryState, common: &CommonParams) -> Result<Measurement, WireError> {
     let q = &odom.pose.pose.orientation;
     for (field, v) in [("odom.orientation", q.x), ("odom.orientation", q.y), ("odom.orientation", q.z), ("odom.orientation", q.w)] {
         finite(field, v)?;
     }
-    if mission.goals.len() != mission.visited.len() {
-        return Err(WireError::Inconsistent(format!("mission has {} goals but {} visited flags", mission.goals.len(), mission.visited.len())));
-    }
-    let measurement = Measurement {
+    Ok(Measurement {
         position: point2("odom.position", &odom.pose.pose.position)?,
         heading: q.yaw(),
         speed: finite("odom.twist.linear.x", odom.twist.twist.linear.x)?,
         battery: finite("battery.percentage", f64::from(battery.percentage))?,
         ranges: ranges_from_scan(scan, common)?,
-    };
+    })
+}
+
+/// The position of an observed target.
+pub fn target_from(t: &msg::PointStamped) -> Result<Point2<f64>, WireError> {
+    point2("target.point", &t.point)
+}
+
+/// The observation the advisor and learner act on, from one step's messages.
+pub fn observation_from(scan: &msg::LaserScan, odom: &msg::Odometry, battery: &msg::BatteryState, mission: &msg::MissionState, common: &CommonParams) -> Result<Observation, WireError> {
+    if mission.goals.len() != mission.visited.len() {
+        return Err(WireError::Inconsistent(format!("mission has {} goals but {} visited flags", mission.goals.len(), mission.visited.len())));
+    }
+    let measurement = measurement_from(scan, odom, battery, common)?;
     let goals = mission.goals.iter().map(|g| point2("mission.goals", g)).collect::<Result<Vec<_>, _>>()?;
     let target = if mission.has_target { Some(point2("mission.target", &mission.target)?) } else { None };
     Ok(Observation {
@@ -481,14 +510,7 @@ fn nearest_cardinal(heading: f64) -> Cardinal {
 pub fn action_from_cmd(t: &msg::TwistStamped, yaw: f64, uav: &UavParams) -> Result<Action, WireError> {
     let dt = uav.time_step_s;
     let tw = &t.twist;
-    for (field, v) in [
-        ("linear.x", tw.linear.x),
-        ("linear.y", tw.linear.y),
-        ("linear.z", tw.linear.z),
-        ("angular.x", tw.angular.x),
-        ("angular.y", tw.angular.y),
-        ("angular.z", tw.angular.z),
-    ] {
+    for (field, v) in [("linear.x", tw.linear.x), ("linear.y", tw.linear.y), ("linear.z", tw.linear.z), ("angular.x", tw.angular.x), ("angular.y", tw.angular.y), ("angular.z", tw.angular.z)] {
         finite(field, v)?;
     }
     let vmax = uav.v_max_mps;
@@ -603,7 +625,9 @@ mod tests {
         assert!(ends.len() >= 2, "the episodes end in one way only: {ends:?}");
         let first = mission_msg(stamp(0, 0.5), 0, &sarcoach_sim::Env::new(p.common.clone(), p.simulator.clone()).unwrap().reset(3).unwrap(), None, 0.0, None);
         assert_eq!(step_result_from(&first).unwrap(), StepResult { outcome: None, reward: 0.0, terminated: false, truncated: false, episode_return: 0.0 });
-        for (outcome, terminated, truncated) in [(msg::MissionState::RUNNING, true, false), (msg::MissionState::TIMEOUT, true, false), (msg::MissionState::COLLISION, false, false), (msg::MissionState::SUCCESS, true, true)] {
+        for (outcome, terminated, truncated) in
+            [(msg::MissionState::RUNNING, true, false), (msg::MissionState::TIMEOUT, true, false), (msg::MissionState::COLLISION, false, false), (msg::MissionState::SUCCESS, true, true)]
+        {
             let bad = msg::MissionState { outcome, terminated, truncated, ..first.clone() };
             let e = step_result_from(&bad).unwrap_err().to_string();
             assert!(e.contains(&format!("outcome code {outcome} with terminated = {terminated}, truncated = {truncated}")), "{e}");

@@ -4,21 +4,21 @@
 //! namespace and remappings, the QoS profiles of the graph, and shutdown on SIGINT/SIGTERM. The
 //! participant's UDP sockets get the ingress filter ([`ingress`], docs/design.md §G8).
 
+use crate::guard::Guard;
+use crate::ingress::{self, IngressPolicy};
 use crate::rosargs::RosArgs;
-use anyhow::{anyhow, bail, Context as _, Result};
+use crate::security;
+use crate::settings::Shared;
+use crate::sync::Counted;
+use anyhow::{Context as _, Result, anyhow, bail};
 use ros2_client::dds::rustdds;
 use ros2_client::{Context, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue, Publisher, Subscription};
 use sarcoach_msgs::Message;
 use serde_yaml_ng::{Mapping, Value};
 use std::net::{IpAddr, Ipv4Addr};
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
-use crate::guard::Guard;
-use crate::security;
-use crate::sync::Counted;
-use crate::ingress::{self, IngressPolicy};
-use crate::settings::Shared;
 
 pub use ros2_client::QosProfile;
 
@@ -64,11 +64,7 @@ pub fn localhost_only() -> Result<bool> {
 /// The IPv4 addresses a participant would announce now (rustdds' transport is IPv4 only; with
 /// `localhost_only`, 127.0.0.1 only).
 fn usable_ipv4(localhost_only: bool) -> Vec<Ipv4Addr> {
-    netdev::get_interfaces()
-        .iter()
-        .flat_map(|i| i.ipv4.iter().map(|n| n.addr()))
-        .filter(|a| !localhost_only || *a == Ipv4Addr::LOCALHOST)
-        .collect()
+    netdev::get_interfaces().iter().flat_map(|i| i.ipv4.iter().map(|n| n.addr())).filter(|a| !localhost_only || *a == Ipv4Addr::LOCALHOST).collect()
 }
 
 /// Waits until an interface has an IPv4 address to announce (docs/design.md §G7). rustdds reads
@@ -87,7 +83,10 @@ fn wait_for_ipv4(localhost_only: bool, timeout: Duration) -> Result<()> {
         }
         if start.elapsed() >= timeout {
             let want = if localhost_only { "127.0.0.1 (localhost only)" } else { "any IPv4 address" };
-            bail!("no network interface has {want} after {:.1} s (graph.network_wait_s): a DDS participant made now would be unreachable; is the interface up (`ip link set lo up`)?", timeout.as_secs_f64());
+            bail!(
+                "no network interface has {want} after {:.1} s (graph.network_wait_s): a DDS participant made now would be unreachable; is the interface up (`ip link set lo up`)?",
+                timeout.as_secs_f64()
+            );
         }
         std::thread::sleep(NETWORK_POLL);
     }
@@ -122,7 +121,10 @@ fn flatten(prefix: &str, m: &Mapping, out: &mut Vec<(String, ParameterValue)>) {
 
 /// A parameter validator that accepts every value until `started`, then refuses every change
 /// with the reason `ros2 param set` prints.
-fn read_only(started: Arc<AtomicBool>) -> Box<dyn Fn(&str, &ParameterValue) -> ros2_client::parameters::SetParametersResult + Send + Sync> {
+/// A parameter validator, as ros2-client takes it.
+type Validator = Box<dyn Fn(&str, &ParameterValue) -> ros2_client::parameters::SetParametersResult + Send + Sync>;
+
+fn read_only(started: Arc<AtomicBool>) -> Validator {
     Box::new(move |name: &str, _value: &ParameterValue| {
         if started.load(Ordering::SeqCst) {
             Err(format!("sarcoach nodes read their parameters once, at start: `{name}` stays as it is; restart the node with --ros-args -p {name}:=VALUE"))
@@ -174,7 +176,12 @@ impl RosNode {
             // runs, unprotected, and says so.
             match ingress::attach_to_process(&policy) {
                 Ok(a) if a.walk == ingress::MAX_SUBMESSAGES => tracing::debug!("ingress filter on {} UDP sockets: {policy:?}", a.sockets),
-                Ok(a) if a.fails_closed => tracing::info!("ingress filter on {} UDP sockets, walking {} submessages (net.core.optmem_max too small for {}): longer messages are dropped", a.sockets, a.walk, ingress::MAX_SUBMESSAGES),
+                Ok(a) if a.fails_closed => tracing::info!(
+                    "ingress filter on {} UDP sockets, walking {} submessages (net.core.optmem_max too small for {}): longer messages are dropped",
+                    a.sockets,
+                    a.walk,
+                    ingress::MAX_SUBMESSAGES
+                ),
                 Ok(a) => tracing::warn!(
                     "ingress filter on {} UDP sockets reduced to a walk of {} submessages by net.core.optmem_max: a message with more is let through unchecked beyond them, so a forged DATA_FRAG placed after them reaches rustdds; raise net.core.optmem_max (131072) for the full filter (docs/design.md §G8)",
                     a.sockets,
@@ -243,9 +250,7 @@ impl RosNode {
     fn topic<M: Message>(&mut self, topic: &str, qos: &QosProfile) -> Result<rustdds::Topic> {
         let full = self.topic_name(topic);
         let name = Name::parse(&full).map_err(|e| anyhow!("topic {full}: {e:?}"))?;
-        self.node
-            .create_topic(&name, MessageTypeName::new(M::PACKAGE, M::NAME), qos)
-            .map_err(|e| anyhow!("creating topic {full}: {e:?}"))
+        self.node.create_topic(&name, MessageTypeName::new(M::PACKAGE, M::NAME), qos).map_err(|e| anyhow!("creating topic {full}: {e:?}"))
     }
 
     /// A publisher of `M` on `topic`.

@@ -14,10 +14,10 @@
 //!   rate-limited, with the count. Without DDS Security nothing stops that writer; this makes it
 //!   visible.
 
-use crate::logline::{quoted, Throttle};
-use anyhow::{bail, Result};
-use ros2_client::gid::Gid;
+use crate::logline::{Throttle, quoted};
+use anyhow::{Result, bail};
 use ros2_client::dds::{Node, NodeEvent};
+use ros2_client::gid::Gid;
 use std::collections::{BTreeMap, BTreeSet};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -115,10 +115,7 @@ impl Guard {
         self.next = now + self.every;
         for gid in self.duplicates() {
             if self.warned.insert(gid) {
-                tracing::warn!(
-                    "another node named {} appeared on the domain (participant {gid:?}): a second graph without its own namespace? Its messages can mix with this graph's",
-                    self.name
-                );
+                tracing::warn!("another node named {} appeared on the domain (participant {gid:?}): a second graph without its own namespace? Its messages can mix with this graph's", self.name);
             }
         }
         let crowded: Vec<String> = publishers.iter().filter(|(_, n)| *n > 1).map(|(t, n)| format!("{t} ({n})")).collect();

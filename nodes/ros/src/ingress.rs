@@ -160,15 +160,19 @@ fn by_byte_order(a: &mut Asm, be: impl FnOnce(&mut Asm), le: impl FnOnce(&mut As
 
 /// Loads into A the 16-bit value at `[X + off]` in the submessage's byte order; leaves X = cursor.
 fn load_u16(a: &mut Asm, off: u32) {
-    by_byte_order(a, |a| a.op(LD | H | IND, off), |a| {
-        a.op(LD | B | IND, off + 1);
-        a.op(ALU | LSH | K, 8);
-        a.op(ST, M_TMP);
-        a.op(LD | B | IND, off);
-        a.op(MISC | TAX, 0);
-        a.op(LD | W | MEM, M_TMP);
-        a.op(ALU | OR | X, 0);
-    });
+    by_byte_order(
+        a,
+        |a| a.op(LD | H | IND, off),
+        |a| {
+            a.op(LD | B | IND, off + 1);
+            a.op(ALU | LSH | K, 8);
+            a.op(ST, M_TMP);
+            a.op(LD | B | IND, off);
+            a.op(MISC | TAX, 0);
+            a.op(LD | W | MEM, M_TMP);
+            a.op(ALU | OR | X, 0);
+        },
+    );
 }
 
 /// Jumps to `over` if the 32-bit value at `[X + off]`, in the submessage's byte order, is greater

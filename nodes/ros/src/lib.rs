@@ -5,11 +5,13 @@
 //! are the same library calls the in-process harness makes.
 
 pub mod app;
+pub mod assemble;
 pub mod bag;
 pub mod convert;
 pub mod dds;
 pub mod guard;
 pub mod ingress;
+pub mod judge;
 pub mod logline;
 pub mod rosargs;
 pub mod security;

@@ -52,10 +52,7 @@ pub struct RosArgs {
 }
 
 fn valid_token(s: &str) -> bool {
-    !s.is_empty()
-        && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
-        && s.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_')
-        && !s.contains("__")
+    !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') && s.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_') && !s.contains("__")
 }
 
 /// Whether `name` is a valid (relative or absolute) ROS 2 topic name.
@@ -175,10 +172,7 @@ mod tests {
 
     #[test]
     fn splits_own_and_ros_arguments() {
-        let (own, ros) = split(args(
-            "--episodes 3 --ros-args -p scenario.obstacle_density:=0.3 --params-file a.yaml -r __ns:=/uav1 -r __node:=sim -r scan:=laser -- --verbose",
-        ))
-        .unwrap();
+        let (own, ros) = split(args("--episodes 3 --ros-args -p scenario.obstacle_density:=0.3 --params-file a.yaml -r __ns:=/uav1 -r __node:=sim -r scan:=laser -- --verbose")).unwrap();
         assert_eq!(own, args("--episodes 3 --verbose"));
         assert_eq!(ros.params, vec![("scenario.obstacle_density".to_string(), "0.3".to_string())]);
         assert_eq!(ros.params_files, vec![PathBuf::from("a.yaml")]);

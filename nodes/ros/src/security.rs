@@ -16,7 +16,7 @@
 //! says.
 
 use crate::rosargs::RosArgs;
-use anyhow::{bail, Result};
+use anyhow::{Result, bail};
 use std::path::{Path, PathBuf};
 
 /// The files of one enclave, in rmw_dds_common's names.

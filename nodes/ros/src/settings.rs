@@ -8,7 +8,7 @@
 //! failing that, of `/**`.
 
 use crate::rosargs::RosArgs;
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{Context, Result, anyhow, bail};
 use sarcoach_config::Params;
 use serde::Deserialize;
 use serde_yaml_ng::{Mapping, Value};
@@ -68,8 +68,7 @@ fn typed<T: for<'de> Deserialize<'de>>(key: &str, m: &Mapping) -> Result<T> {
             Value::Number(n) => n.as_f64().map(|f| format!("floating point `{f}`")),
             _ => None,
         };
-        let culprits: Vec<String> =
-            m.iter().filter(|(_, v)| quoted(v).is_some_and(|q| msg.contains(&format!("invalid type: {q}")))).filter_map(|(k, _)| k.as_str().map(str::to_string)).collect();
+        let culprits: Vec<String> = m.iter().filter(|(_, v)| quoted(v).is_some_and(|q| msg.contains(&format!("invalid type: {q}")))).filter_map(|(k, _)| k.as_str().map(str::to_string)).collect();
         match culprits.as_slice() {
             [one] => anyhow!("{key}.{one}: {msg}"),
             _ => anyhow!("{key}: {msg}"),
@@ -212,6 +211,54 @@ impl GraphSettings for RecorderGraph {
     }
 }
 
+/// The mission node's graph settings: the mission it judges when the vehicle is not our
+/// simulator (which generates its missions itself).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MissionGraph {
+    /// Shared settings.
+    #[serde(flatten)]
+    pub shared: Shared,
+    /// Multi-goal or moving-target delivery.
+    pub task: sarcoach_sim::Task,
+    /// Delivery goals g_1..g_K in the map frame: x, y pairs, m.
+    pub goals_m: Vec<f64>,
+    /// Terminal destination g_f in the map frame: x, y, m.
+    pub terminal_m: Vec<f64>,
+    /// A scan return this close, m, counts as a collision.
+    pub collision_range_m: f64,
+    /// Realtime: a command older than this, ms, was not executed (the vehicle held position).
+    pub watchdog_ms: u64,
+}
+
+impl GraphSettings for MissionGraph {
+    fn shared(&self) -> &Shared {
+        &self.shared
+    }
+    fn check_own(&self) -> Result<()> {
+        if !self.goals_m.len().is_multiple_of(2) {
+            bail!("graph.goals_m has {} numbers: goals are x, y pairs", self.goals_m.len());
+        }
+        if self.terminal_m.len() != 2 {
+            bail!("graph.terminal_m has {} numbers: the terminal is one x, y pair", self.terminal_m.len());
+        }
+        for (i, v) in self.goals_m.iter().enumerate() {
+            if !v.is_finite() {
+                bail!("graph.goals_m[{i}] = {v}: must be finite");
+            }
+        }
+        for (i, v) in self.terminal_m.iter().enumerate() {
+            if !v.is_finite() {
+                bail!("graph.terminal_m[{i}] = {v}: must be finite");
+            }
+        }
+        positive("collision_range_m", self.collision_range_m, true)?;
+        within("collision_range_m", self.collision_range_m, 0.0, 10.0, "m")?;
+        positive("watchdog_ms", self.watchdog_ms as f64, false)?;
+        within("watchdog_ms", self.watchdog_ms as f64, 1.0, 60_000.0, "ms")
+    }
+}
+
 /// Graph settings of nodes with nothing beyond the shared ones (the advisor).
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -318,15 +365,15 @@ pub fn load<G: GraphSettings>(node: &str, dir: &Path, ros: &RosArgs) -> Result<L
         let value: Value = serde_yaml_ng::from_str(text).with_context(|| format!("-p {name}:={text}: not a YAML value"))?;
         let mut set = false;
         for b in [node, WILDCARD] {
-            if let Some(i) = tree.iter().position(|(n, _)| n == b) {
-                if let Some(slot) = lookup(&mut tree[i].1, name) {
-                    if slot.is_mapping() {
-                        bail!("-p {name}:=…: `{name}` is a group of parameters, not one");
-                    }
-                    *slot = value.clone();
-                    set = true;
-                    break;
+            if let Some(i) = tree.iter().position(|(n, _)| n == b)
+                && let Some(slot) = lookup(&mut tree[i].1, name)
+            {
+                if slot.is_mapping() {
+                    bail!("-p {name}:=…: `{name}` is a group of parameters, not one");
                 }
+                *slot = value.clone();
+                set = true;
+                break;
             }
         }
         if !set {
@@ -336,11 +383,12 @@ pub fn load<G: GraphSettings>(node: &str, dir: &Path, ros: &RosArgs) -> Result<L
     // Split off the graph settings: `/**` first, then the node's own.
     let mut graph = Mapping::new();
     for (n, m) in tree.iter_mut() {
-        if let Some(g) = m.remove("graph") {
-            if n == WILDCARD || n == node {
-                let Value::Mapping(g) = g else { bail!("`{n}.graph` is not a mapping") };
-                merge(&mut graph, g, false, Path::new("params/graph.yaml"), "graph")?;
-            }
+        // Every block loses its `graph` group; only `/**` and the node's own are kept.
+        if let Some(g) = m.remove("graph")
+            && (n == WILDCARD || n == node)
+        {
+            let Value::Mapping(g) = g else { bail!("`{n}.graph` is not a mapping") };
+            merge(&mut graph, g, false, Path::new("params/graph.yaml"), "graph")?;
         }
     }
     let label = std::iter::once(format!("{}/*.yaml", dir.display()))
@@ -393,16 +441,27 @@ mod tests {
         assert_eq!(l.graph.method, "hsac");
         assert_eq!(l.graph.shared.seed, s.graph.shared.seed);
         let _: Loaded<PlainGraph> = load("advisor", &shipped(), &RosArgs::default()).unwrap();
+        let m: Loaded<MissionGraph> = load("mission", &shipped(), &ros("--ros-args -p graph.goals_m:=[1.0,2.0,3.0,4.0] -p graph.task:=moving_target")).unwrap();
+        assert_eq!((m.graph.goals_m.len(), m.graph.task), (4, sarcoach_sim::Task::MovingTarget));
+    }
+
+    #[test]
+    fn a_mission_that_is_not_pairs_of_finite_numbers_is_refused() {
+        for (arg, says) in [
+            ("-p graph.goals_m:=[1.0,2.0,3.0]", "graph.goals_m has 3 numbers"),
+            ("-p graph.terminal_m:=[1.0]", "graph.terminal_m has 1 numbers"),
+            ("-p graph.goals_m:=[1.0,.nan]", "graph.goals_m[1] = NaN"),
+            ("-p graph.collision_range_m:=-1.0", "graph.collision_range_m = -1"),
+            ("-p graph.task:=fetch", "unknown variant `fetch`"),
+        ] {
+            let e = load::<MissionGraph>("mission", &shipped(), &ros(&format!("--ros-args {arg}"))).unwrap_err();
+            assert!(format!("{e:#}").contains(says), "{arg}: {e:#}");
+        }
     }
 
     #[test]
     fn overrides_reach_own_block_then_wildcard() {
-        let s: Loaded<SimulatorGraph> = load(
-            "simulator",
-            &shipped(),
-            &ros("--ros-args -p world.obstacle_density:=0.3 -p uav.v_max_mps:=5.0 -p graph.mode:=realtime -p graph.seed:=7"),
-        )
-        .unwrap();
+        let s: Loaded<SimulatorGraph> = load("simulator", &shipped(), &ros("--ros-args -p world.obstacle_density:=0.3 -p uav.v_max_mps:=5.0 -p graph.mode:=realtime -p graph.seed:=7")).unwrap();
         assert_eq!(s.params.simulator.world.obstacle_density, 0.3);
         assert_eq!(s.params.common.uav.v_max_mps, 5.0);
         assert_eq!(s.graph.shared.mode, Mode::Realtime);

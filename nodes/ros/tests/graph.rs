@@ -114,10 +114,7 @@ fn lockstep_over_dds_equals_in_process_training() {
     for (i, (task, method, seed)) in [("moving-target", "hsac", 3), ("multi-goal", "hdqn", 5)].into_iter().enumerate() {
         let dir = tempfile::tempdir().unwrap();
         let run = dir.path().join("run");
-        let o = in_netns(
-            &format!("launch_scripts/mission.sh --no-isolate --task {task} --method {method} --episodes 2 --seed {seed} --run-dir {}", run.display()),
-            20 + i as u16,
-        );
+        let o = in_netns(&format!("launch_scripts/mission.sh --no-isolate --task {task} --method {method} --episodes 2 --seed {seed} --run-dir {}", run.display()), 20 + i as u16);
         assert!(o.status.success(), "{}", text(&o));
         let stdout = String::from_utf8_lossy(&o.stdout);
         assert_eq!(stdout.lines().filter(|l| l.starts_with("episode ")).count(), 2, "{}", text(&o));
@@ -179,14 +176,7 @@ fn recorded_bag_reads_back_with_rosbags() {
     let py = python();
     let dir = tempfile::tempdir().unwrap();
     let (run, bag) = (dir.path().join("run"), dir.path().join("bag"));
-    let o = in_netns(
-        &format!(
-            "launch_scripts/record.sh --no-isolate --task multi-goal --method advisor-only --episodes 1 --seed 1 --run-dir {} --bag {}",
-            run.display(),
-            bag.display()
-        ),
-        30,
-    );
+    let o = in_netns(&format!("launch_scripts/record.sh --no-isolate --task multi-goal --method advisor-only --episodes 1 --seed 1 --run-dir {} --bag {}", run.display(), bag.display()), 30);
     assert!(o.status.success(), "{}", text(&o));
     let steps = lines(&run.join("episodes.jsonl"))[0]["steps"].as_u64().unwrap();
     let r = Command::new(py).arg(root().join("nodes/ros/tests/read_bag.py")).arg(&bag).output().unwrap();
@@ -269,12 +259,8 @@ fn realtime_watchdog_stops_the_vehicle_when_the_learner_dies() {
     let r = Command::new(py).arg(root().join("nodes/ros/tests/read_bag.py")).arg(dir.path().join("bag")).arg("--odom").output().unwrap();
     assert!(r.status.success(), "{}", text(&r));
     let v: Value = serde_json::from_slice(&r.stdout).unwrap();
-    let odom: Vec<(u64, f64, f64, f64)> = v["odom_samples"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|s| (s[0].as_u64().unwrap(), s[1].as_f64().unwrap(), s[2].as_f64().unwrap(), s[3].as_f64().unwrap()))
-        .collect();
+    let odom: Vec<(u64, f64, f64, f64)> =
+        v["odom_samples"].as_array().unwrap().iter().map(|s| (s[0].as_u64().unwrap(), s[1].as_f64().unwrap(), s[2].as_f64().unwrap(), s[3].as_f64().unwrap())).collect();
     assert!(odom.iter().any(|s| s.0 < killed && s.3 > 0.0), "the vehicle never moved before the kill:\n{}\n{}", read("lrn.log"), read("sim.log"));
     // Watchdog 200 ms, plus one 25 ms step and some slack for a loaded machine.
     let after: Vec<_> = odom.iter().filter(|s| s.0 > killed + 400_000_000).collect();
@@ -696,16 +682,11 @@ fn the_learner_learns_only_from_steps_that_executed_its_own_command() {
     let d = dir.path().display();
     let fast = dir.path().join("fast.yaml");
     std::fs::write(&fast, "simulator:\n  ros__parameters:\n    graph:\n      rate_hz: 400.0\n      watchdog_ms: 50\n").unwrap();
-    let o = in_netns(
-        &format!("launch_scripts/mission.sh --no-isolate --task multi-goal --method hdqn --mode realtime --episodes 1 --seed 3 --run-dir {d}/run -- --params-file {}", fast.display()),
-        67,
-    );
+    let o =
+        in_netns(&format!("launch_scripts/mission.sh --no-isolate --task multi-goal --method hdqn --mode realtime --episodes 1 --seed 3 --run-dir {d}/run -- --params-file {}", fast.display()), 67);
     assert!(o.status.success(), "{}", text(&o));
     let log = read(dir.path(), "run/learner.log");
-    let stats: Value = log
-        .lines()
-        .find_map(|l| l.split_once("control loop: ").map(|(_, j)| serde_json::from_str(j).unwrap()))
-        .unwrap_or_else(|| panic!("no control-loop line:\n{log}"));
+    let stats: Value = log.lines().find_map(|l| l.split_once("control loop: ").map(|(_, j)| serde_json::from_str(j).unwrap())).unwrap_or_else(|| panic!("no control-loop line:\n{log}"));
     let (seen, not_ours) = (stats["transitions"].as_u64().unwrap(), stats["steps_not_ours"].as_u64().unwrap());
     assert!(not_ours > 0 && not_ours < seen, "{stats}");
     assert!(log.contains("not our command for step"), "{log}");
@@ -738,4 +719,55 @@ kill -INT $A; wait $A"#,
     let row: Vec<f64> = out.lines().find(|l| l.starts_with("alive ")).unwrap_or_else(|| panic!("the node died\n{}\n{log}", text(&o))).split_whitespace().skip(1).map(|x| x.parse().unwrap()).collect();
     assert!(row[1] - row[0] < 20_000.0, "the forged fragment cost {} kB", row[1] - row[0]);
     assert!(log.contains("reduced to a walk of"), "{log}");
+}
+
+/// The goals and terminal of episode 0 of a graph run with `seed` on `task`, as `-p` values for
+/// the mission node: the world the simulator generates, generated here in-process.
+fn mission_node_args(task: &str, seed: u64) -> String {
+    let mut p = sarcoach_config::load(&sarcoach_config::default_files(&root().join("params"))).unwrap();
+    p.simulator.scenario.task = if task == "multi_goal" { sarcoach_sim::Task::MultiGoal } else { sarcoach_sim::Task::MovingTarget };
+    let w = sarcoach_sim::World::generate(&p.simulator, p.common.mission.grid_cells(), sarcoach_cli::episode::world_seed(seed, 0)).unwrap();
+    let goals: Vec<String> = w.goals.iter().flat_map(|g| [g.x, g.y]).map(|v| format!("{v:?}")).collect();
+    format!("-p graph.task:={task} -p graph.goals_m:=[{}] -p graph.terminal_m:=[{:?},{:?}]", goals.join(","), w.terminal.x, w.terminal.y)
+}
+
+/// `sarcoach-mission` judges a vehicle it knows only by its topics as the simulator judges
+/// itself: with the simulator's own mission moved aside (`-r mission:=mission_sim`) and the
+/// mission node publishing `mission` from the simulator's scan, odometry, battery, target and
+/// the learner's commands, a learning HDQN (multi-goal) and HSAC (moving target) episode is
+/// exactly the in-process one — outcome, steps, return bit for bit (so every reward), updates
+/// (so the learner learned from every step: the executed command was its own), trajectory.
+#[test]
+fn the_mission_node_judges_the_vehicle_as_the_simulator_does() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    for (i, (task, method, seed)) in [("multi_goal", "hdqn", 5u64), ("moving_target", "hsac", 3)].into_iter().enumerate() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        std::fs::write(
+            d.join("overrides.yaml"),
+            format!("/**:\n  ros__parameters:\n    graph:\n      seed: {seed}\n      episodes: 1\nsimulator:\n  ros__parameters:\n    scenario:\n      task: {task}\nlearner:\n  ros__parameters:\n    graph:\n      method: {method}\n"),
+        )
+        .unwrap();
+        let (b, p) = (bin_dir().display().to_string(), format!("--ros-args --params-file {}", d.join("overrides.yaml").display()));
+        let dd = d.display();
+        let script = format!(
+            "{b}/sarcoach-advisor {p} 2> {dd}/advisor.log & A=$!; \
+             {b}/sarcoach-mission {p} {} 2> {dd}/mission.log & M=$!; \
+             timeout -s INT 90 {b}/sarcoach-simulator {p} -r mission:=mission_sim 2> {dd}/sim.log & S=$!; \
+             {b}/sarcoach-learner --no-save --episodes-out {dd}/episodes.jsonl {p} 2> {dd}/learner.log; L=$?; \
+             wait $S; S=$?; sleep 0.5; kill -INT $A $M; wait $A; wait $M; M=$?; echo learner $L simulator $S mission $M",
+            mission_node_args(task, seed)
+        );
+        let o = in_netns(&script, 70 + i as u16);
+        let logs = format!("{}\nmission.log:\n{}\nlearner.log:\n{}\nsim.log:\n{}", text(&o), read(d, "mission.log"), read(d, "learner.log"), read(d, "sim.log"));
+        assert!(String::from_utf8_lossy(&o.stdout).contains("learner 0 simulator 0 mission 0"), "{logs}");
+        let inproc = d.join("in.jsonl");
+        let ck = d.join("ck");
+        train(&task.replace('_', "-"), method, 1, seed, &["--save".as_ref(), ck.as_os_str(), "--episodes-out".as_ref(), inproc.as_os_str()]);
+        let (graph, local) = (lines(&d.join("episodes.jsonl")), lines(&inproc));
+        assert_ne!(local[0]["outcome"], "collision", "{task}: pick a seed whose episode does not collide (the node's collision rule is the scan's, §G16)");
+        assert!(local[0]["updates"].as_u64().unwrap() > 0);
+        assert_eq!(graph, local, "{task} {method}: the mission node's episode differs from the in-process one\n{logs}");
+        assert!(read(d, "mission.log").contains("mission over after"), "{logs}");
+    }
 }

@@ -5,7 +5,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs, clippy::needless_range_loop)]
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{Criterion, criterion_group, criterion_main};
 use parry2d_f64::math::{Pose, Vector};
 use parry2d_f64::query::{Ray, RayCast};
 use parry2d_f64::shape::{Compound, SharedShape};
@@ -33,7 +33,7 @@ fn env_step(c: &mut Criterion) {
             let mut env = Env::new(common.clone(), sim.clone()).unwrap();
             env.reset(seed).unwrap();
             for k in 0..200u32 {
-                let a = Action::Continuous(ContinuousAction { speed_mps: 1.0, yaw_change_rad: if k % 7 == 0 { 0.5 } else { -0.05 } });
+                let a = Action::Continuous(ContinuousAction { speed_mps: 1.0, yaw_change_rad: if k.is_multiple_of(7) { 0.5 } else { -0.05 } });
                 snapshots.push((env.clone(), a));
                 match env.step(&a) {
                     Ok(s) if !(s.terminated || s.truncated) => {}
@@ -112,10 +112,17 @@ fn lidars(c: &mut Criterion) {
     // a scan from one fixed pose near obstacles has short rays.
     let side = world.grid.side();
     let step = (world.reachable.len() / 256).max(1);
-    let poses: Vec<(Point2<f64>, f64)> = world.reachable.iter().step_by(step).take(256).enumerate().map(|(k, &c)| {
-        let c = c as usize;
-        (Point2::new((c % side) as f64 + 0.3, (c / side) as f64 + 0.6), k as f64 * 0.77)
-    }).collect();
+    let poses: Vec<(Point2<f64>, f64)> = world
+        .reachable
+        .iter()
+        .step_by(step)
+        .take(256)
+        .enumerate()
+        .map(|(k, &c)| {
+            let c = c as usize;
+            (Point2::new((c % side) as f64 + 0.3, (c / side) as f64 + 0.6), k as f64 * 0.77)
+        })
+        .collect();
     let mut at = 0;
     c.bench_function("lidar/grid_traversal_36_many_poses", |b| {
         b.iter(|| {
@@ -152,7 +159,7 @@ fn env_step_steady(c: &mut Criterion) {
                     let mut done = false;
                     while left > 0 && !done {
                         k = k.wrapping_add(1);
-                        let a = Action::Continuous(ContinuousAction { speed_mps: 1.0, yaw_change_rad: if k % 7 == 0 { 0.5 } else { -0.05 } });
+                        let a = Action::Continuous(ContinuousAction { speed_mps: 1.0, yaw_change_rad: if k.is_multiple_of(7) { 0.5 } else { -0.05 } });
                         done = black_box(env.step(&a)).map_or(true, |s| s.terminated || s.truncated);
                         left -= 1;
                     }

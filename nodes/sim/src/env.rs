@@ -14,9 +14,9 @@
 use crate::battery;
 use crate::collision;
 use crate::lidar::Lidar;
-use crate::params::{SimParams, Task};
-pub use crate::mission::{reward_input, Outcome, RewardView};
 use crate::mission::{Mission, MissionError, MissionRules, MissionStep, Sensed};
+pub use crate::mission::{Outcome, RewardView, reward_input};
+use crate::params::{SimParams, Task};
 use crate::reward::RewardTerms;
 use crate::target::Target;
 use crate::world::{World, WorldError};
@@ -216,9 +216,7 @@ impl Env {
     /// Starts an episode in a given world (`seed` drives the target's waypoints).
     pub fn reset_in(&mut self, world: World, seed: u64) -> Observation {
         let target = match self.params.scenario.task {
-            Task::MovingTarget => {
-                Some(Target::new(&world, seed, self.params.scenario.target_speed_mps * self.common.uav.time_step_s))
-            }
+            Task::MovingTarget => Some(Target::new(&world, seed, self.params.scenario.target_speed_mps * self.common.uav.time_step_s)),
             Task::MultiGoal => None,
         };
         let mut ranges = self.lidar.scan(&world.grid, &world.start, world.start_heading);
@@ -232,15 +230,7 @@ impl Env {
         };
         let rules = MissionRules { task: self.params.scenario.task, mission: self.common.mission.clone(), reward: self.params.reward.clone() };
         let mission = Mission::new(rules, world.goals.clone(), world.terminal, &first).unwrap_or_else(|_| unreachable!("a moving-target world has a target"));
-        self.state = Some(State {
-            position: world.start,
-            heading: world.start_heading,
-            speed: 0.0,
-            battery: self.params.battery.initial,
-            target,
-            ranges,
-            mission,
-        });
+        self.state = Some(State { position: world.start, heading: world.start_heading, speed: 0.0, battery: self.params.battery.initial, target, ranges, mission });
         self.world = Some(world);
         self.observation().unwrap_or_else(|| unreachable!("state was just set"))
     }
@@ -260,13 +250,7 @@ impl Env {
         let s = self.state.as_ref()?;
         Some(Observation {
             step: s.mission.steps(),
-            measurement: Measurement {
-                position: s.position,
-                heading: wire::measured_yaw(s.heading),
-                speed: s.speed,
-                battery: wire::f32_value(s.battery),
-                ranges: s.ranges.clone(),
-            },
+            measurement: Measurement { position: s.position, heading: wire::measured_yaw(s.heading), speed: s.speed, battery: wire::f32_value(s.battery), ranges: s.ranges.clone() },
             task: self.params.scenario.task,
             goals: s.mission.goals().to_vec(),
             visited: s.mission.visited().to_vec(),
@@ -324,8 +308,8 @@ impl Env {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::world::tests::{common, params};
     use crate::world::Grid;
+    use crate::world::tests::{common, params};
     use sarcoach_core::{Cardinal, ContinuousAction, DiscreteAction};
 
     fn go(direction: Cardinal, level: u8) -> Action {
@@ -340,15 +324,8 @@ mod tests {
         let mut grid = Grid::empty(20);
         grid.set(12, 5, true);
         let reachable = grid.component((5, 5));
-        let world = World {
-            grid,
-            start: Point2::new(5.5, 5.5),
-            start_heading: 0.0,
-            goals: vec![Point2::new(9.5, 5.5)],
-            terminal: Point2::new(5.5, 9.5),
-            target_start: Point2::new(15.5, 15.5),
-            reachable,
-        };
+        let world =
+            World { grid, start: Point2::new(5.5, 5.5), start_heading: 0.0, goals: vec![Point2::new(9.5, 5.5)], terminal: Point2::new(5.5, 9.5), target_start: Point2::new(15.5, 15.5), reachable };
         (env, world)
     }
 

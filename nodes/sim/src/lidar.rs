@@ -100,8 +100,7 @@ impl Lanes {
         }
         for l in 0..LANES {
             if self.active[l] {
-                self.range[l] =
-                    walk_cells(cells, self.at[l], (self.di[l], self.dj[l]), (self.t_next_x[l], self.t_next_y[l]), (self.dt_x[l], self.dt_y[l]), max_range);
+                self.range[l] = walk_cells(cells, self.at[l], (self.di[l], self.dj[l]), (self.t_next_x[l], self.t_next_y[l]), (self.dt_x[l], self.dt_y[l]), max_range);
             }
         }
     }
@@ -242,10 +241,12 @@ pub struct Lidar {
 impl Lidar {
     /// A LiDAR of `num_rays` rays capped at `max_range` m.
     pub fn new(num_rays: usize, max_range: f64) -> Self {
-        let (cos, sin) = (0..num_rays).map(|k| {
-            let b = lidar::bearing(k, num_rays);
-            (b.cos(), b.sin())
-        }).unzip();
+        let (cos, sin) = (0..num_rays)
+            .map(|k| {
+                let b = lidar::bearing(k, num_rays);
+                (b.cos(), b.sin())
+            })
+            .unzip();
         Self { cos, sin, max_range, isa: Isa::detect() }
     }
 
@@ -347,9 +348,9 @@ mod tests {
                 let h: f64 = rng.random_range(-PI..PI);
                 let r = lidar.scan(&g, &p, h);
                 let (sh, ch) = h.sin_cos();
-                for k in 0..n {
+                for (k, rk) in r.iter().enumerate() {
                     let (dx, dy) = (ch * lidar.cos[k] - sh * lidar.sin[k], sh * lidar.cos[k] + ch * lidar.sin[k]);
-                    assert_eq!(r[k].to_bits(), cast(&g, &p, dx, dy, 10.0).to_bits(), "ray {k} of {n} at {p:?}, heading {h}");
+                    assert_eq!(rk.to_bits(), cast(&g, &p, dx, dy, 10.0).to_bits(), "ray {k} of {n} at {p:?}, heading {h}");
                 }
             }
         }

@@ -235,14 +235,7 @@ impl Mission {
         let terms = reward::reward(&self.rules.reward, &self.rules.mission, self.rules.task, &reward_input(&self.last, &after, outcome));
         self.last = after;
         self.terms.accumulate(&terms);
-        Ok(MissionStep {
-            terms,
-            reward: terms.total(),
-            outcome,
-            captured,
-            terminated: outcome.is_some_and(Outcome::terminates),
-            truncated: outcome == Some(Outcome::Timeout),
-        })
+        Ok(MissionStep { terms, reward: terms.total(), outcome, captured, terminated: outcome.is_some_and(Outcome::terminates), truncated: outcome == Some(Outcome::Timeout) })
     }
 
     /// The rules.

@@ -1,7 +1,7 @@
 //! Parameters of the `simulator` block (`params/simulator.yaml`). Units and sources are documented
 //! in the YAML file; here they are typed and checked.
 
-use sarcoach_core::params::{ensure, ensure_positive, ParamError};
+use sarcoach_core::params::{ParamError, ensure, ensure_positive};
 use serde::{Deserialize, Serialize};
 
 /// The mission to fly.
@@ -119,16 +119,10 @@ impl SimParams {
     /// Checks every constraint.
     pub fn validate(&self) -> Result<(), ParamError> {
         let w = &self.world;
-        ensure(
-            w.obstacle_density.is_finite() && (0.0..=0.5).contains(&w.obstacle_density),
-            "0 <= world.obstacle_density <= 0.5",
-            || format!("got {:?}", w.obstacle_density),
-        )?;
+        ensure(w.obstacle_density.is_finite() && (0.0..=0.5).contains(&w.obstacle_density), "0 <= world.obstacle_density <= 0.5", || format!("got {:?}", w.obstacle_density))?;
         ensure(w.obstacle_spacing_cells >= 1, "world.obstacle_spacing_cells >= 1", || format!("got {:?}", w.obstacle_spacing_cells))?;
         ensure_non_negative(w.min_separation_m, "world.min_separation_m >= 0")?;
-        ensure(w.max_generation_attempts >= 1, "world.max_generation_attempts >= 1", || {
-            format!("got {:?}", w.max_generation_attempts)
-        })?;
+        ensure(w.max_generation_attempts >= 1, "world.max_generation_attempts >= 1", || format!("got {:?}", w.max_generation_attempts))?;
         ensure(w.max_point_draws >= 1, "world.max_point_draws >= 1", || format!("got {:?}", w.max_point_draws))?;
         let s = &self.scenario;
         ensure(s.num_goals >= 1, "scenario.num_goals >= 1 (K >= 1)", || format!("got {:?}", s.num_goals))?;
@@ -137,11 +131,7 @@ impl SimParams {
         ensure(s.target_speed_mps <= 100.0, "scenario.target_speed_mps <= 100", || format!("got {:?}", s.target_speed_mps))?;
         let b = &self.battery;
         ensure_positive(b.capacity, "battery.capacity > 0")?;
-        ensure(
-            b.initial.is_finite() && b.initial > 0.0 && b.initial <= b.capacity,
-            "0 < battery.initial <= battery.capacity",
-            || format!("initial {}, capacity {}", b.initial, b.capacity),
-        )?;
+        ensure(b.initial.is_finite() && b.initial > 0.0 && b.initial <= b.capacity, "0 < battery.initial <= battery.capacity", || format!("initial {}, capacity {}", b.initial, b.capacity))?;
         ensure_non_negative(b.hover_rate_per_s, "battery.hover_rate_per_s >= 0")?;
         ensure_non_negative(b.speed_coeff_per_s_per_mps2, "battery.speed_coeff_per_s_per_mps2 >= 0")?;
         ensure_non_negative(b.turn_cost_per_rad, "battery.turn_cost_per_rad >= 0")?;

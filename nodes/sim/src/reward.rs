@@ -90,9 +90,7 @@ pub fn reward(p: &RewardParams, mission: &MissionParams, task: Task, x: &RewardI
         None => 0.0,
     };
     let near = match task {
-        Task::MovingTarget if x.goal_distance_before <= mission.near_goal_distance_m => {
-            -p.near_speed_penalty_per_mps * (x.speed - mission.near_goal_speed_mps).max(0.0)
-        }
+        Task::MovingTarget if x.goal_distance_before <= mission.near_goal_distance_m => -p.near_speed_penalty_per_mps * (x.speed - mission.near_goal_speed_mps).max(0.0),
         _ => 0.0,
     };
     RewardTerms {
@@ -117,16 +115,7 @@ mod tests {
         MissionParams { workspace_size_m: 100.0, capture_radius_m: 1.5, near_goal_distance_m: 3.0, near_goal_speed_mps: 1.0, max_steps: 800 }
     }
     fn quiet() -> RewardInput {
-        RewardInput {
-            d_min_before: 10.0,
-            goal_distance_before: 20.0,
-            goal_distance_after: 20.0,
-            goals_captured: 0,
-            battery_before: 0.5,
-            battery_after: 0.499,
-            speed: 2.0,
-            terminal: None,
-        }
+        RewardInput { d_min_before: 10.0, goal_distance_before: 20.0, goal_distance_after: 20.0, goals_captured: 0, battery_before: 0.5, battery_after: 0.499, speed: 2.0, terminal: None }
     }
 
     #[test]
@@ -158,11 +147,7 @@ mod tests {
 
     #[test]
     fn terminal_terms_eq12() {
-        for (ev, v) in [
-            (TerminalEvent::MissionComplete, 200.0),
-            (TerminalEvent::Collision, -200.0),
-            (TerminalEvent::BatteryDepleted, -200.0),
-        ] {
+        for (ev, v) in [(TerminalEvent::MissionComplete, 200.0), (TerminalEvent::Collision, -200.0), (TerminalEvent::BatteryDepleted, -200.0)] {
             let t = reward(&p(), &m(), Task::MultiGoal, &RewardInput { terminal: Some(ev), ..quiet() });
             assert_eq!(t.terminal, v);
         }

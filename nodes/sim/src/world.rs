@@ -267,8 +267,7 @@ impl World {
         };
         // Obstacle sites: every cell (spacing 1) or every s-th cell in both axes.
         let spacing = w.obstacle_spacing_cells.max(1) as usize;
-        let sites: Vec<u32> =
-            (0..side).step_by(spacing).flat_map(|j| (0..side).step_by(spacing).map(move |i| (j * side + i) as u32)).collect();
+        let sites: Vec<u32> = (0..side).step_by(spacing).flat_map(|j| (0..side).step_by(spacing).map(move |i| (j * side + i) as u32)).collect();
         let n_sites = sites.len();
         let n_occupied = ((w.obstacle_density * n_sites as f64).round() as usize).min(n_sites.saturating_sub(1));
         let mut order = sites;
@@ -310,23 +309,11 @@ impl World {
             };
             return Ok(World { grid, start, start_heading, goals, terminal, target_start, reachable });
         }
-        Err(WorldError::Infeasible {
-            attempts: w.max_generation_attempts,
-            density: w.obstacle_density,
-            points: points_after_start + 1,
-            separation: w.min_separation_m,
-        })
+        Err(WorldError::Infeasible { attempts: w.max_generation_attempts, density: w.obstacle_density, points: points_after_start + 1, separation: w.min_separation_m })
     }
 }
 
-fn draw_separated(
-    rng: &mut ChaCha8Rng,
-    cells: &[u32],
-    side: usize,
-    placed: &[Point2<f64>],
-    separation: f64,
-    draws: u32,
-) -> Option<Point2<f64>> {
+fn draw_separated(rng: &mut ChaCha8Rng, cells: &[u32], side: usize, placed: &[Point2<f64>], separation: f64, draws: u32) -> Option<Point2<f64>> {
     if cells.is_empty() {
         return None;
     }
@@ -477,7 +464,9 @@ pub(crate) mod tests {
     /// A plain breadth-first search over `is_occupied` in (i, j) coordinates, written apart from
     /// the bordered one: same neighbour order, so the same tree, the same paths and the same
     /// component order.
-    fn reference_bfs(g: &Grid, from: (i64, i64)) -> (Vec<(i64, i64)>, std::collections::HashMap<(i64, i64), (i64, i64)>) {
+    type Cell = (i64, i64);
+
+    fn reference_bfs(g: &Grid, from: Cell) -> (Vec<Cell>, std::collections::HashMap<Cell, Cell>) {
         let mut parent = std::collections::HashMap::new();
         let mut order = vec![from];
         let mut queue = std::collections::VecDeque::from([from]);

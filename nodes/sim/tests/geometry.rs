@@ -10,10 +10,10 @@ use parry2d_f64::shape::{Ball, Compound, Cuboid, SharedShape};
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use sarcoach_core::Point2;
+use sarcoach_sim::Grid;
 use sarcoach_sim::collision;
 use sarcoach_sim::lidar::Lidar;
-use sarcoach_sim::Grid;
-use sarcoach_core::Point2;
 
 const SIDE: usize = 40;
 

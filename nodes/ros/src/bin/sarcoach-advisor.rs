@@ -5,76 +5,65 @@
 //! when the simulator repeats a step, and resets when a new episode starts.
 
 use anyhow::Result;
-use futures::StreamExt;
 use sarcoach_advisor::Advisor;
 use sarcoach_msgs as msg;
 use sarcoach_ros::app::{self, Boot};
+use sarcoach_ros::assemble::{Assembled, Assembler, StepInputs, Topic, next_part};
 use sarcoach_ros::convert;
-use sarcoach_ros::logline::{quoted, Throttle};
-use sarcoach_ros::dds::{self, reliable_qos, RosNode};
+use sarcoach_ros::dds::{self, RosNode, reliable_qos};
+use sarcoach_ros::logline::{Throttle, quoted};
 use sarcoach_ros::settings::PlainGraph;
-use sarcoach_ros::sync::{key, Admit, Key, Pending, StampGate, StepSubs};
+use sarcoach_ros::sync::StampGate;
 use std::time::Duration;
+
+const INPUTS: [Topic; 4] = [Topic::Scan, Topic::Odom, Topic::Battery, Topic::Mission];
 
 fn run() -> Result<()> {
     let Boot { ros, loaded, .. } = app::boot::<PlainGraph>("advisor")?;
     let stop = dds::shutdown_flag()?;
-    let params = loaded.params;
-    let depth = loaded.graph.shared.history_depth;
-    let graph_log_every_s = loaded.graph.shared.log_every_s;
-    let mode = loaded.graph.shared.mode;
-    let resync_after_s = loaded.graph.shared.resync_after_s;
-    let mut node = RosNode::start("advisor", &ros, &loaded.node_tree, &loaded.graph.shared)?;
-    let subs = StepSubs::new(&mut node, depth)?;
-    let advice_pub = node.publisher::<msg::Advice>("advice", reliable_qos(depth))?;
+    let (params, shared) = (loaded.params, loaded.graph.shared);
+    let mut node = RosNode::start("advisor", &ros, &loaded.node_tree, &shared)?;
+    let inputs = StepInputs::new(&mut node, &INPUTS, shared.history_depth)?;
+    let advice_pub = node.publisher::<msg::Advice>("advice", reliable_qos(shared.history_depth))?;
     let mut advisor = Advisor::new(params.advisor.clone(), params.common.clone())?;
     tracing::info!("advisor on {}", node.topic_name("advice"));
 
+    let every = Duration::from_secs_f64(shared.log_every_s);
+    let gate = StampGate::new(params.common.uav.time_step_s, shared.mode, Duration::from_secs_f64(shared.resync_after_s), every);
+    let mut steps = Assembler::new(&INPUTS, gate);
+    let (mut rejected, mut undecodable) = (Throttle::new(every), Throttle::new(every));
     let rt = app::runtime()?;
     rt.block_on(async {
-        let (scans, odoms, batteries, missions) = (subs.scan.async_stream(), subs.odom.async_stream(), subs.battery.async_stream(), subs.mission.async_stream());
-        futures::pin_mut!(scans, odoms, batteries, missions);
-        let (mut scan, mut odom, mut battery, mut mission) = (Pending::default(), Pending::default(), Pending::default(), Pending::default());
-        let mut last: Option<(Key, msg::Advice)> = None;
+        let parts = inputs.stream();
+        futures::pin_mut!(parts);
+        let mut last: Option<msg::Advice> = None;
         let mut episode: Option<u32> = None;
-        let every = Duration::from_secs_f64(graph_log_every_s);
-        let mut rejected = Throttle::new(every);
-        let mut gate = StampGate::new(params.common.uav.time_step_s, mode, Duration::from_secs_f64(resync_after_s), every);
         while !dds::stopping(&stop) {
-            node.watch(&subs.counted());
-            let k: Key = tokio::select! {
-                Some(Ok((m, _))) = scans.next() => { let k = key(&m.header.stamp); if gate.admit(k, "scan") == Admit::No { continue } scan.insert(k, m); k }
-                Some(Ok((m, _))) = odoms.next() => { let k = key(&m.header.stamp); if gate.admit(k, "odom") == Admit::No { continue } odom.insert(k, m); k }
-                Some(Ok((m, _))) = batteries.next() => { let k = key(&m.header.stamp); if gate.admit(k, "battery") == Admit::No { continue } battery.insert(k, m); k }
-                Some(Ok((m, _))) = missions.next() => { let k = key(&m.header.stamp); if gate.admit(k, "mission") == Admit::No { continue } mission.insert(k, m); k }
-                _ = tokio::time::sleep(Duration::from_millis(100)) => continue,
-            };
-            if let Some((lk, a)) = &last {
-                // Older than the last step: ignored, unless the gate is resynchronising.
-                if k == *lk || (k < *lk && !gate.stalled()) {
-                    // A repeated step: the same advice again (once all of it has come again).
-                    if k == *lk && scan.has(&k) && odom.has(&k) && battery.has(&k) && mission.has(&k) {
-                        scan.take(&k); odom.take(&k); battery.take(&k); mission.take(&k);
-                        if let Err(e) = advice_pub.publish(a.clone()) { tracing::warn!("publishing advice: {e:?}"); }
+            node.watch(&inputs.counted());
+            let Some(part) = next_part(&mut parts, &mut undecodable, Duration::from_millis(100)).await else { continue };
+            let (s, o, b, m) = match steps.push(part) {
+                Assembled::Nothing => continue,
+                Assembled::Repeat(_) => {
+                    // A repeated step: the same advice again.
+                    if let Some(a) = &last
+                        && let Err(e) = advice_pub.publish(a.clone())
+                    {
+                        tracing::warn!("publishing advice: {e:?}");
                     }
                     continue;
                 }
-            }
-            if !(scan.has(&k) && odom.has(&k) && battery.has(&k) && mission.has(&k)) {
-                continue;
-            }
-            let (Some(s), Some(o), Some(b), Some(m)) = (scan.take(&k), odom.take(&k), battery.take(&k), mission.take(&k)) else { continue };
-            gate.done(k);
-            if let Some(h) = gate.horizon() {
-                // Whatever waits beyond the next step can never complete: a foreign publisher's.
-                scan.drop_after(&h); odom.drop_after(&h); battery.drop_after(&h); mission.drop_after(&h);
-            }
+                Assembled::Step(_, step) => match (step.scan, step.odom, step.battery, step.mission) {
+                    (Some(s), Some(o), Some(b), Some(m)) => (s, o, b, m),
+                    _ => continue,
+                },
+            };
             let obs = match convert::observation_from(&s, &o, &b, &m, &params.common) {
                 Ok(obs) => obs,
                 Err(e) => {
                     if let Some(more) = rejected.line() {
                         tracing::warn!("step {}: measurements rejected ({}); no advice{more}", m.step, quoted(&e.to_string()));
                     }
+                    last = None;
                     continue;
                 }
             };
@@ -87,10 +76,10 @@ fn run() -> Result<()> {
             if let Err(e) = advice_pub.publish(out.clone()) {
                 tracing::warn!("publishing advice: {e:?}");
             }
-            last = Some((k, out));
+            last = Some(out);
         }
     });
-    drop((subs, advice_pub));
+    drop((inputs, advice_pub));
     node.shutdown();
     Ok(())
 }

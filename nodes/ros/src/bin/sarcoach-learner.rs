@@ -12,23 +12,25 @@
 
 use anyhow::{Context, Result};
 use clap::{Parser, ValueEnum};
-use futures::StreamExt;
 use sarcoach_advisor::Advisor;
-use sarcoach_cli::episode::{agent_seed, new_agent, observe, Method};
-use sarcoach_cli::train::{self, path_hash, EpisodeLine};
+use sarcoach_cli::episode::{Method, agent_seed, new_agent, observe};
+use sarcoach_cli::train::{self, EpisodeLine, path_hash};
 use sarcoach_core::{Action, ActionSpace, ContinuousAction, Point2};
 use sarcoach_learn::{Agent, Decision, Guide, PolicySnapshot};
 use sarcoach_msgs as msg;
 use sarcoach_ros::app::{self, Boot};
+use sarcoach_ros::assemble::{Assembled, Assembler, StepInputs, Topic, next_part};
 use sarcoach_ros::convert;
-use sarcoach_ros::dds::{self, reliable_qos, RosNode};
+use sarcoach_ros::dds::{self, RosNode, reliable_qos};
 use sarcoach_ros::logline::Throttle;
 use sarcoach_ros::settings::{LearnerGraph, Mode};
-use sarcoach_ros::sync::{key, Admit, Key, Pending, StampGate, StepSubs};
+use sarcoach_ros::sync::StampGate;
 use sarcoach_sim::Observation;
 use std::path::PathBuf;
 use std::sync::mpsc;
 use std::time::Duration;
+
+const INPUTS: [Topic; 5] = [Topic::Scan, Topic::Odom, Topic::Battery, Topic::Mission, Topic::Advice];
 
 /// Arguments besides `--ros-args`.
 #[derive(Parser)]
@@ -181,9 +183,7 @@ fn run() -> Result<()> {
     if let Some(a) = agent.as_mut() {
         a.learning = graph.learning;
     }
-    let save_to = |a: &Agent, episodes: u64| -> Result<()> {
-        if args.no_save { Ok(()) } else { train::save(&args.save, a, method, seed, episodes, &params) }
-    };
+    let save_to = |a: &Agent, episodes: u64| -> Result<()> { if args.no_save { Ok(()) } else { train::save(&args.save, a, method, seed, episodes, &params) } };
     let mut threaded = None;
     let threaded_learning = graph.shared.mode == Mode::Realtime && graph.learning;
     if let Some(learner) = agent.take_if(|_| threaded_learning) {
@@ -221,19 +221,16 @@ fn run() -> Result<()> {
     let depth = graph.shared.history_depth;
 
     let mut node = RosNode::start("learner", &ros, &loaded.node_tree, &graph.shared)?;
-    let subs = StepSubs::new(&mut node, depth)?;
-    let advice_sub = node.subscription::<msg::Advice>("advice", reliable_qos(depth))?;
+    let inputs = StepInputs::new(&mut node, &INPUTS, depth)?;
     let cmd_pub = node.publisher::<msg::TwistStamped>("cmd_vel", reliable_qos(depth))?;
     tracing::info!("learner {} on {} (explore {}, learning {})", method.name(), node.topic_name("cmd_vel"), graph.explore, graph.learning);
 
     let rt = app::runtime()?;
     let mut timing = Timing::default();
     let result: Result<u64> = rt.block_on(async {
-        let streams = (subs.scan.async_stream(), subs.odom.async_stream(), subs.battery.async_stream(), subs.mission.async_stream(), advice_sub.async_stream());
-        let (scans, odoms, batteries, missions, advices) = streams;
-        futures::pin_mut!(scans, odoms, batteries, missions, advices);
-        let (mut scan, mut odom, mut battery, mut mission, mut advice) = (Pending::default(), Pending::default(), Pending::default(), Pending::default(), Pending::default());
-        let mut last: Option<(Key, msg::TwistStamped)> = None;
+        let parts = inputs.stream();
+        futures::pin_mut!(parts);
+        let mut last: Option<msg::TwistStamped> = None;
         let mut prev: Option<Prev> = None;
         let (mut path, mut updates0) = (Vec::<Point2<f64>>::new(), 0u64);
         let (mut o, mut o2) = (Vec::new(), Vec::new());
@@ -242,22 +239,17 @@ fn run() -> Result<()> {
         let mut gap_warned = false;
         let mut sim_seen = false;
         let timing = &mut timing;
-        let mut not_ours = Throttle::new(Duration::from_secs_f64(graph.shared.log_every_s));
-        let mut gate = StampGate::new(params.common.uav.time_step_s, graph.shared.mode, Duration::from_secs_f64(graph.shared.resync_after_s), Duration::from_secs_f64(graph.shared.log_every_s));
+        let every = Duration::from_secs_f64(graph.shared.log_every_s);
+        let (mut not_ours, mut undecodable) = (Throttle::new(every), Throttle::new(every));
+        let gate = StampGate::new(params.common.uav.time_step_s, graph.shared.mode, Duration::from_secs_f64(graph.shared.resync_after_s), every);
+        let mut steps = Assembler::new(&INPUTS, gate);
         while !dds::stopping(&stop) {
-            {
-                let [a, b, c, d] = subs.counted();
-                node.watch(&[a, b, c, d, ("advice", &advice_sub)]);
-            }
-            let k: Key = tokio::select! {
-                Some(Ok((m, _))) = scans.next() => { let k = key(&m.header.stamp); if gate.admit(k, "scan") == Admit::No { continue } scan.insert(k, m); k }
-                Some(Ok((m, _))) = odoms.next() => { let k = key(&m.header.stamp); if gate.admit(k, "odom") == Admit::No { continue } odom.insert(k, m); k }
-                Some(Ok((m, _))) = batteries.next() => { let k = key(&m.header.stamp); if gate.admit(k, "battery") == Admit::No { continue } battery.insert(k, m); k }
-                Some(Ok((m, _))) = missions.next() => { sim_seen = true; let k = key(&m.header.stamp); if gate.admit(k, "mission") == Admit::No { continue } mission.insert(k, m); k }
-                Some(Ok((m, _))) = advices.next() => { let k = key(&m.header.stamp); if gate.admit(k, "advice") == Admit::No { continue } advice.insert(k, m); k }
-                _ = tokio::time::sleep(Duration::from_millis(100)) => {
+            node.watch(&inputs.counted());
+            let part = match next_part(&mut parts, &mut undecodable, Duration::from_millis(100)).await {
+                Some(p) => p,
+                None => {
                     // The simulator left (its mission writer is gone): the run is over.
-                    let publishers = subs.mission.get_publisher_count(&node.node);
+                    let publishers = inputs.publishers(&node, Topic::Mission);
                     sim_seen |= publishers > 0;
                     if sim_seen && publishers == 0 {
                         if graph.shared.mode == Mode::Lockstep && episodes > 0 && finished < episodes {
@@ -269,36 +261,23 @@ fn run() -> Result<()> {
                     continue;
                 }
             };
-            let complete = |k: &Key| scan.has(k) && odom.has(k) && battery.has(k) && mission.has(k) && advice.has(k);
-            if let Some((lk, c)) = &last {
-                // Older than the last step: ignored, unless the gate is resynchronising.
-                if k == *lk || (k < *lk && !gate.stalled()) {
-                    if k == *lk && complete(&k) {
-                        scan.take(&k);
-                        odom.take(&k);
-                        battery.take(&k);
-                        mission.take(&k);
-                        advice.take(&k);
-                        if let Err(e) = cmd_pub.publish(c.clone()) {
-                            tracing::warn!("publishing cmd_vel: {e:?}");
-                        }
+            sim_seen |= part.topic() == Topic::Mission;
+            let (s, od, b, m, a) = match steps.push(part) {
+                Assembled::Nothing => continue,
+                Assembled::Repeat(_) => {
+                    // A repeated step: the same command again.
+                    if let Some(c) = &last
+                        && let Err(e) = cmd_pub.publish(c.clone())
+                    {
+                        tracing::warn!("publishing cmd_vel: {e:?}");
                     }
                     continue;
                 }
-            }
-            if !complete(&k) {
-                continue;
-            }
-            let (Some(s), Some(od), Some(b), Some(m), Some(a)) = (scan.take(&k), odom.take(&k), battery.take(&k), mission.take(&k), advice.take(&k)) else { continue };
-            gate.done(k);
-            if let Some(h) = gate.horizon() {
-                // Whatever waits beyond the next step can never complete: a foreign publisher's.
-                scan.drop_after(&h);
-                odom.drop_after(&h);
-                battery.drop_after(&h);
-                mission.drop_after(&h);
-                advice.drop_after(&h);
-            }
+                Assembled::Step(_, step) => match (step.scan, step.odom, step.battery, step.mission, step.advice) {
+                    (Some(s), Some(od), Some(b), Some(m), Some(a)) => (s, od, b, m, a),
+                    _ => continue,
+                },
+            };
             if let Some(t) = timing.sent.take() {
                 timing.latencies_us.push(t.elapsed().as_secs_f64() * 1e6);
             }
@@ -318,7 +297,7 @@ fn run() -> Result<()> {
                     // previous step (issue 15 §4): not a hold, not an older command (realtime),
                     // not another publisher's.
                     timing.transitions += 1;
-                    let ours = last.as_ref().is_some_and(|(_, c)| !m.held && m.executed_stamp == c.header.stamp && m.executed == c.twist);
+                    let ours = last.as_ref().is_some_and(|c| !m.held && m.executed_stamp == c.header.stamp && m.executed == c.twist);
                     if !ours {
                         timing.not_ours += 1;
                         if let Some(more) = not_ours.line() {
@@ -355,13 +334,14 @@ fn run() -> Result<()> {
             }
             std::mem::swap(&mut o, &mut o2);
             let action = if let Some(outcome) = outcome {
-                let line = EpisodeLine { episode: u64::from(m.episode), outcome, steps: obs.step, ret: judged.episode_return, updates: updates_of(&agent, &threaded) - updates0, path_hash: path_hash(&path) };
+                let line =
+                    EpisodeLine { episode: u64::from(m.episode), outcome, steps: obs.step, ret: judged.episode_return, updates: updates_of(&agent, &threaded) - updates0, path_hash: path_hash(&path) };
                 println!("{line}");
                 if let Some(out) = &args.episodes_out {
                     train::append_line(out, &line)?;
                 }
                 finished += 1;
-                if graph.save_every_episodes > 0 && finished % graph.save_every_episodes == 0 {
+                if graph.save_every_episodes > 0 && finished.is_multiple_of(graph.save_every_episodes) {
                     match (&threaded, &agent) {
                         (Some(th), _) => th.send(Work::Save(done + finished))?,
                         (None, Some(a)) => save_to(a, done + finished)?,
@@ -394,7 +374,7 @@ fn run() -> Result<()> {
             if outcome.is_none() {
                 timing.sent = Some(std::time::Instant::now());
             }
-            last = Some((k, cmd));
+            last = Some(cmd);
             if outcome.is_some() && episodes > 0 && finished >= episodes {
                 // Give the acknowledgement time to leave before the writer goes away.
                 tokio::time::sleep(Duration::from_millis(200)).await;
@@ -416,7 +396,7 @@ fn run() -> Result<()> {
         (Ok(finished), Some(a)) => save_to(a, done + finished),
         _ => Ok(()),
     };
-    drop((subs, advice_sub, cmd_pub));
+    drop((inputs, cmd_pub));
     node.shutdown();
     result.and(saved)?;
     Ok(())

@@ -6,15 +6,15 @@
 //! `graph.flush_every_s`) survives, and `sarcoach-recorder --reindex DIR` rewrites the bag from
 //! them (docs/design.md §G13).
 
-use anyhow::{bail, Result};
+use anyhow::{Result, bail};
 use clap::Parser;
 use futures::stream::{self, LocalBoxStream as BoxStream, StreamExt};
 use ros2_client::Subscription;
 use sarcoach_msgs::{self as msg, Message};
-use sarcoach_ros::logline::{quoted, Throttle};
 use sarcoach_ros::app::{self, Boot};
-use sarcoach_ros::bag::{cdr_bytes, reindex, BagWriter, OfferedQos};
-use sarcoach_ros::dds::{self, latched_qos, sensor_qos, RosNode};
+use sarcoach_ros::bag::{BagWriter, OfferedQos, cdr_bytes, reindex};
+use sarcoach_ros::dds::{self, RosNode, latched_qos, sensor_qos};
+use sarcoach_ros::logline::{Throttle, quoted};
 use sarcoach_ros::settings::RecorderGraph;
 use std::path::PathBuf;
 use std::time::Duration;
@@ -121,10 +121,7 @@ fn run() -> Result<()> {
             "odom" => (Sub::Odom(node.subscription(t, sensor_qos(depth))?), bag.add_topic::<msg::Odometry>(&name, sensor)?),
             "battery" => (Sub::Battery(node.subscription(t, sensor_qos(depth))?), bag.add_topic::<msg::BatteryState>(&name, sensor)?),
             "target" => (Sub::Target(node.subscription(t, sensor_qos(depth))?), bag.add_topic::<msg::PointStamped>(&name, sensor)?),
-            "map" => (
-                Sub::Map(node.subscription(t, latched_qos())?),
-                bag.add_topic::<msg::OccupancyGrid>(&name, OfferedQos { reliable: true, transient_local: true, depth: 1 })?,
-            ),
+            "map" => (Sub::Map(node.subscription(t, latched_qos())?), bag.add_topic::<msg::OccupancyGrid>(&name, OfferedQos { reliable: true, transient_local: true, depth: 1 })?),
             // The per-step reliable topics are read best effort (the bag still records the
             // reliable QoS their publishers offer): a reliable reader that dies unannounced
             // (SIGKILL) holds every reliable writer of rustdds 0.15.1 back until its participant's
@@ -134,10 +131,7 @@ fn run() -> Result<()> {
             "advice" => (Sub::Advice(node.subscription(t, sensor_qos(depth))?), bag.add_topic::<msg::Advice>(&name, reliable)?),
             "cmd_vel" => (Sub::Cmd(node.subscription(t, sensor_qos(depth))?), bag.add_topic::<msg::TwistStamped>(&name, reliable)?),
             "tf" => (Sub::Tf(node.subscription(t, sensor_qos(depth))?), bag.add_topic::<msg::TFMessage>(&name, reliable)?),
-            "tf_static" => (
-                Sub::Tf(node.subscription(t, latched_qos())?),
-                bag.add_topic::<msg::TFMessage>(&name, OfferedQos { reliable: true, transient_local: true, depth: 1 })?,
-            ),
+            "tf_static" => (Sub::Tf(node.subscription(t, latched_qos())?), bag.add_topic::<msg::TFMessage>(&name, OfferedQos { reliable: true, transient_local: true, depth: 1 })?),
             other => bail!("--topics: `{other}` is not a topic of the graph (known: {})", ALL.join(", ")),
         };
         subs.push((sub, channel));
