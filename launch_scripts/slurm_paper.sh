@@ -20,7 +20,7 @@ cd "${SLURM_SUBMIT_DIR:-$(dirname "$0")/..}"
 SHARDS=${SHARDS:-${SLURM_ARRAY_TASK_COUNT:-1}}
 BIN=target/release/sarcoach
 [ -x "$BIN" ] || cargo build --release --locked -p sarcoach-cli
-export RAYON_NUM_THREADS=1   # candle: one thread per learner (../shared/notes/candle.md)
+export RAYON_NUM_THREADS=1   # candle: one thread per learner (docs/platform-facts.md)
 export GLIBC_TUNABLES=glibc.malloc.mmap_threshold=33554432:glibc.malloc.trim_threshold=268435456
 if [ "${MERGE:-0}" = 1 ]; then
   exec "$BIN" merge --preset paper --out results/paper results/paper/shard-*

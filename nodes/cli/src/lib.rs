@@ -1,8 +1,9 @@
 //! `sarcoach`: the command line (this library holds it; `src/main.rs` only calls [`main`]; the
-//! learner node reuses its episode seeding and checkpoints). `run` evaluates a method over seeds × maps in parallel and writes
-//! one JSON line per episode plus the summary table; `map` draws one world and one advisor-only
-//! episode in it. Argument parsing and output only — the episodes run in `sarcoach-sim` and
-//! `sarcoach-advisor`.
+//! learner node reuses its episode seeding and checkpoints). `run` evaluates a method over seeds ×
+//! maps in parallel and writes one JSON line per episode plus the summary table; `train` trains
+//! one learner and checkpoints it; `reproduce` runs the paper's three regimes and renders Tables
+//! II–VI and Figs. 1–2 (`merge` joins its shards); `map` draws one world and one episode in it.
+//! The episodes run in `sarcoach-sim`, `sarcoach-advisor` and `sarcoach-learn`.
 
 pub mod episode;
 pub mod map;
@@ -17,6 +18,17 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use sarcoach_config::Params;
 use sarcoach_sim::Task;
 use std::path::PathBuf;
+
+/// FNV-1a (64 bits) of `bytes`: the fingerprint of the resolved parameters, of a trajectory and
+/// of a unit's key — stable across builds and platforms, unlike `std`'s hasher.
+pub fn fnv1a(bytes: impl IntoIterator<Item = u8>) -> u64 {
+    use std::hash::Hasher as _;
+    let mut h = fnv::FnvHasher::default();
+    for b in bytes {
+        h.write_u8(b);
+    }
+    h.finish()
+}
 
 /// The command line.
 #[derive(Parser)]
@@ -157,7 +169,7 @@ pub fn cores() -> usize {
 }
 
 /// candle's matrix products read `RAYON_NUM_THREADS` on every call and get slower with more than
-/// one thread on these shapes (../shared/notes/candle.md); the sweeps run one unit per core
+/// one thread on these shapes (docs/platform-facts.md); the sweeps run one unit per core
 /// instead. Without the variable the process replaces itself (`exec`: same PID, so signals reach
 /// it and nothing is orphaned) with a copy that has `RAYON_NUM_THREADS=1` (setting it in-process
 /// would need `unsafe`). Returns only if that is impossible (`None`: go on here), or elsewhere
@@ -202,5 +214,17 @@ pub fn main() -> std::process::ExitCode {
             eprintln!("error: {e:#}");
             std::process::ExitCode::FAILURE
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// The FNV-1a 64-bit test vectors of the algorithm's authors (Fowler, Noll, Vo), so that every
+    /// recorded fingerprint keeps its value.
+    #[test]
+    fn fnv1a_matches_the_reference_vectors() {
+        assert_eq!(super::fnv1a(*b""), 0xcbf2_9ce4_8422_2325);
+        assert_eq!(super::fnv1a(*b"a"), 0xaf63_dc4c_8601_ec8c);
+        assert_eq!(super::fnv1a(*b"foobar"), 0x8594_4171_f739_67e8);
     }
 }

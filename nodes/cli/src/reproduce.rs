@@ -390,7 +390,7 @@ fn parse_shard(s: &str) -> Result<(u64, u64)> {
 }
 
 fn fnv(s: &str) -> u64 {
-    s.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
+    crate::fnv1a(s.bytes())
 }
 
 fn multi(density: f64, num_goals: usize) -> Scenario {

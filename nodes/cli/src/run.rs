@@ -46,12 +46,7 @@ pub struct RunArgs {
 /// FNV-1a over the canonical JSON of the resolved parameters: a run's fingerprint.
 pub fn params_hash(params: &Params) -> Result<String> {
     let json = serde_json::to_string(params)?;
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in json.bytes() {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0100_0000_01b3);
-    }
-    Ok(format!("{h:016x}"))
+    Ok(format!("{:016x}", crate::fnv1a(json.bytes())))
 }
 
 /// The commit this binary was built from (`-dirty` when tracked files differed from it), captured

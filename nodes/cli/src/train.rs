@@ -64,14 +64,8 @@ impl std::fmt::Display for EpisodeLine {
 
 /// FNV-1a over the little-endian bits of x then y of every point.
 pub fn path_hash<'a>(points: impl IntoIterator<Item = &'a sarcoach_core::Point2<f64>>) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for p in points {
-        for b in p.x.to_bits().to_le_bytes().into_iter().chain(p.y.to_bits().to_le_bytes()) {
-            h ^= u64::from(b);
-            h = h.wrapping_mul(0x0100_0000_01b3);
-        }
-    }
-    format!("{h:016x}")
+    let bytes = points.into_iter().flat_map(|p| p.x.to_bits().to_le_bytes().into_iter().chain(p.y.to_bits().to_le_bytes()));
+    format!("{:016x}", crate::fnv1a(bytes))
 }
 
 /// Appends one JSON line to `out` (created if missing).

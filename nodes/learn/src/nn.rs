@@ -1,6 +1,6 @@
 //! Small MLPs on candle with weights initialised from the run's seeded generator, and a fused
 //! Adam step with global-norm clipping and soft target updates done in plain loops over the
-//! parameters (see `../shared/notes/candle.md`: candle's CPU generator cannot be seeded, and the
+//! parameters (see `docs/platform-facts.md`: candle's CPU generator cannot be seeded, and the
 //! elementwise optimiser ops are a large share of an update).
 //!
 //! Every linear layer keeps its bias as the last row of one `[in + 1, out]` matrix and multiplies

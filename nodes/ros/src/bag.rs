@@ -2,7 +2,7 @@
 //! `ros2`; one `ros2msg` schema per type holding the full text of the type and of every nested
 //! type; channels with `cdr` encoding and the `offered_qos_profiles` / `topic_type_hash` metadata;
 //! messages as CDR with the 4-byte encapsulation header; and `metadata.yaml` (version 9) beside
-//! the `.mcap`, whose QoS text is the channel's (../shared/notes/dds.md lists what readers need).
+//! the `.mcap`, whose QoS text is the channel's (docs/platform-facts.md lists what readers need).
 
 use anyhow::{Context, Result, bail};
 use sarcoach_msgs::{Message, bag_schema};

@@ -279,7 +279,7 @@ impl RosNode {
 }
 
 /// Logs to stderr; `RUST_LOG` overrides the default filter (which hides rustdds's loopback-only
-/// warnings, ../shared/notes/dds.md).
+/// warnings, docs/platform-facts.md).
 pub fn init_logging(level: Option<&str>) {
     let default = format!("{},rustdds=error,ros2_client=error", level.unwrap_or("info"));
     let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default));

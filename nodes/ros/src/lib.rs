@@ -1,5 +1,5 @@
 //! `sarcoach-ros`: the sarcoach node graph over DDS (ros2-client + rustdds, no ROS installation):
-//! the simulator, advisor and learner-controller nodes and the bag recorder, each its own binary
+//! the simulator, advisor, learner-controller and mission nodes and the bag recorder, each its own binary
 //! (`src/bin/`). A node parses its arguments, loads its parameters, translates messages to and
 //! from core types ([`convert`]) and keeps time; the world, the advisor's rules and the learning
 //! are the same library calls the in-process harness makes.
