@@ -38,7 +38,9 @@ impl Judge {
         let goals = graph.goals_m.chunks_exact(2).map(|p| Point2::new(p[0], p[1])).collect();
         let terminal = Point2::new(graph.terminal_m[0], graph.terminal_m[1]);
         let episode = u32::try_from(graph.shared.first_episode).unwrap_or(u32::MAX);
-        Judge { rules, common, goals, terminal, collision_range_m: graph.collision_range_m, episode, mission: None }
+        // Ranges arrive as float32: a return reading the threshold itself is within it.
+        let collision_range_m = f64::from(graph.collision_range_m as f32);
+        Judge { rules, common, goals, terminal, collision_range_m, episode, mission: None }
     }
 
     /// The mission so far (after the first step).
@@ -81,5 +83,62 @@ impl Judge {
         let out = convert::mission_msg(scan.header.stamp, self.episode, MissionView::of(&mission), judged.as_ref(), mission.episode_return(), executed);
         self.mission = Some(mission);
         Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::convert::{battery_msg, odom_msg, scan_msg, stamp, step_result_from};
+    use crate::rosargs::split;
+    use crate::settings::{Loaded, load};
+    use sarcoach_core::Measurement;
+
+    fn setup(args: &str) -> (Judge, CommonParams) {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
+        let ros = split(format!("--ros-args {args}").split_whitespace().map(String::from)).unwrap().1;
+        let l: Loaded<MissionGraph> = load("mission", &dir, &ros).unwrap();
+        let rules = MissionRules { task: l.graph.task, mission: l.params.common.mission.clone(), reward: l.params.simulator.reward.clone() };
+        (Judge::new(&l.graph, rules, l.params.common.clone()), l.params.common)
+    }
+
+    /// One step's MissionState: the vehicle at (x, y) with every ray at `range`.
+    fn step(j: &mut Judge, c: &CommonParams, k: u64, x: f64, y: f64, range: f64) -> msg::MissionState {
+        let m = Measurement { position: Point2::new(x, y), heading: 0.0, speed: 1.0, battery: 0.8, ranges: vec![range; c.lidar.num_rays] };
+        let t = stamp(k, c.uav.time_step_s);
+        j.judge(&scan_msg(t, &m, c), &odom_msg(t, &m.position, 0.0, 1.0), &battery_msg(t, 0.8), None, None).unwrap()
+    }
+
+    #[test]
+    fn goals_from_parameters_are_captured_and_a_near_return_is_a_collision() {
+        let (mut j, c) = setup("-p graph.goals_m:=[10.0,0.0] -p graph.terminal_m:=[20.0,0.0]");
+        let first = step(&mut j, &c, 0, 0.0, 0.0, 5.0);
+        assert_eq!((first.step, first.goals.len(), first.visited.clone(), first.reward), (0, 1, vec![false], 0.0));
+        // d_cap = 1.5 m: (9, 0) captures the goal at (10, 0), paid R_goal.
+        let s = step(&mut j, &c, 1, 9.0, 0.0, 5.0);
+        assert_eq!(s.visited, vec![true]);
+        assert!(s.reward > 49.0, "{}", s.reward);
+        // A return at 0.3 m (graph.collision_range_m): a collision, terminated, R_col.
+        let s = step(&mut j, &c, 2, 12.0, 0.0, 0.3);
+        let r = step_result_from(&s).unwrap();
+        assert_eq!((r.outcome, r.terminated, r.truncated), (Some(sarcoach_sim::Outcome::Collision), true, false));
+        assert!(j.over());
+        let m = Measurement { position: Point2::new(12.0, 0.0), heading: 0.0, speed: 0.0, battery: 0.8, ranges: vec![5.0; c.lidar.num_rays] };
+        let t = stamp(3, c.uav.time_step_s);
+        let e = j.judge(&scan_msg(t, &m, &c), &odom_msg(t, &m.position, 0.0, 0.0), &battery_msg(t, 0.8), None, None).unwrap_err().to_string();
+        assert!(e.contains("after the episode ended (Collision)"), "{e}");
+    }
+
+    #[test]
+    fn a_moving_target_mission_needs_the_target() {
+        let (mut j, c) = setup("-p graph.task:=moving_target");
+        let m = Measurement { position: Point2::new(0.0, 0.0), heading: 0.0, speed: 0.0, battery: 1.0, ranges: vec![5.0; c.lidar.num_rays] };
+        let t = stamp(0, c.uav.time_step_s);
+        let (scan, odom, bat) = (scan_msg(t, &m, &c), odom_msg(t, &m.position, 0.0, 0.0), battery_msg(t, 1.0));
+        let e = j.judge(&scan, &odom, &bat, None, None).unwrap_err().to_string();
+        assert!(e.contains("without a target"), "{e}");
+        let target = msg::PointStamped { point: msg::Point { x: 1.0, y: 0.0, z: 0.0 }, ..Default::default() };
+        let s = j.judge(&scan, &odom, &bat, Some(&target), None).unwrap();
+        assert!(s.has_target && s.target.x == 1.0);
     }
 }
