@@ -14,6 +14,7 @@
       log_every_s: 1.0           # at most one log line per this many seconds per kind of rejected input, with a count of those left out (§G9)
       resync_after_s: 1.0        # lockstep: a node that completed no step for this long takes the next complete step, whatever its stamp — back in step after forged or out-of-order steps (§G11)
       unique_check_s: 1.0        # at start, listen this long for another node of our name on the domain (ros_discovery_info) and refuse to start if there is one (§G11)
+      unobserved_range_m: 2.0    # a vehicle's scan: a 10° sector no valid ray falls in (outside the field of view, only NaN) reads this, m — r_safe, so that the advisor neither flies fast into it nor brakes for it (§G17)
       max_sample_bytes: 65536    # largest sample a DATA_FRAG may claim past the filter, bytes: the 100×100 map is ~10 kB; the simulator refuses a map larger (§G8)
 simulator:
   ros__parameters:

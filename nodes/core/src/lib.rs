@@ -12,6 +12,7 @@ pub mod goal;
 pub mod lidar;
 pub mod measure;
 pub mod params;
+pub mod scan;
 
 pub use action::{Action, ActionSpace, Cardinal, ContinuousAction, DiscreteAction, Motion};
 pub use measure::{Measurement, TaskView};

@@ -69,14 +69,12 @@ pub enum WireError {
         /// y velocity.
         vy: f64,
     },
-    /// A scan of the wrong size.
-    #[error("scan has {got} ranges, expected {expected}")]
-    ScanSize {
-        /// Ranges given.
-        got: usize,
-        /// Rays configured.
-        expected: usize,
-    },
+    /// A scan that cannot be read.
+    #[error(transparent)]
+    Scan(#[from] sarcoach_core::scan::ScanError),
+    /// A scan in a frame we cannot place on the body.
+    #[error("scan in frame `{0}`: only `base_link` scans are read until the nodes read tf (issue 14 §2)")]
+    ScanFrame(String),
     /// Goals and visited flags of different lengths, or an unknown code.
     #[error("{0}")]
     Inconsistent(String),
@@ -125,20 +123,21 @@ pub fn scan_msg(stamp: msg::Time, m: &Measurement, common: &CommonParams) -> msg
     }
 }
 
-/// The ranges of a LaserScan in the core's convention (+∞ or ≥ range_max → R_max).
-pub fn ranges_from_scan(s: &msg::LaserScan, common: &CommonParams) -> Result<Vec<f64>, WireError> {
-    let n = common.lidar.num_rays;
-    if s.ranges.len() != n {
-        return Err(WireError::ScanSize { got: s.ranges.len(), expected: n });
+/// The ranges of any LaserScan at the paper's N_θ bearings (`sarcoach_core::scan`, §G17):
+/// REP 117 readings, any number of rays and field of view; a sector no valid ray falls in reads
+/// `unobserved` m. Our own scans pass through unchanged.
+pub fn ranges_from_scan(s: &msg::LaserScan, common: &CommonParams, unobserved: f64) -> Result<Vec<f64>, WireError> {
+    if !(s.header.frame_id == BASE_FRAME || s.header.frame_id.is_empty()) {
+        return Err(WireError::ScanFrame(s.header.frame_id.clone()));
     }
-    let max = common.lidar.max_range_m;
-    s.ranges
-        .iter()
-        .map(|&r| {
-            let r = f64::from(r);
-            if r.is_nan() || r < 0.0 { Err(WireError::NonFinite { field: "scan.ranges", value: r }) } else { Ok(if r >= max { max } else { r }) }
-        })
-        .collect()
+    let g = sarcoach_core::scan::ScanGeometry {
+        angle_min: f64::from(s.angle_min),
+        angle_increment: f64::from(s.angle_increment),
+        range_min: f64::from(s.range_min),
+        range_max: f64::from(s.range_max),
+        mount_yaw: 0.0,
+    };
+    Ok(sarcoach_core::scan::to_sectors(&g, &s.ranges, common.lidar.num_rays, common.lidar.max_range_m, unobserved)?.ranges)
 }
 
 /// Odometry at `position` with true yaw `yaw` and forward speed `speed`.
@@ -307,7 +306,7 @@ pub fn map_msg(stamp: msg::Time, world: &World) -> msg::OccupancyGrid {
 }
 
 /// The measured state of one step's scan, odometry and battery.
-pub fn measurement_from(scan: &msg::LaserScan, odom: &msg::Odometry, battery: &msg::BatteryState, common: &CommonParams) -> Result<Measurement, WireError> {
+pub fn measurement_from(scan: &msg::LaserScan, odom: &msg::Odometry, battery: &msg::BatteryState, common: &CommonParams, unobserved: f64) -> Result<Measurement, WireError> {
     let q = &odom.pose.pose.orientation;
     for (field, v) in [("odom.orientation", q.x), ("odom.orientation", q.y), ("odom.orientation", q.z), ("odom.orientation", q.w)] {
         finite(field, v)?;
@@ -317,7 +316,7 @@ pub fn measurement_from(scan: &msg::LaserScan, odom: &msg::Odometry, battery: &m
         heading: q.yaw(),
         speed: finite("odom.twist.linear.x", odom.twist.twist.linear.x)?,
         battery: finite("battery.percentage", f64::from(battery.percentage))?,
-        ranges: ranges_from_scan(scan, common)?,
+        ranges: ranges_from_scan(scan, common, unobserved)?,
     })
 }
 
@@ -327,11 +326,18 @@ pub fn target_from(t: &msg::PointStamped) -> Result<Point2<f64>, WireError> {
 }
 
 /// The observation the advisor and learner act on, from one step's messages.
-pub fn observation_from(scan: &msg::LaserScan, odom: &msg::Odometry, battery: &msg::BatteryState, mission: &msg::MissionState, common: &CommonParams) -> Result<Observation, WireError> {
+pub fn observation_from(
+    scan: &msg::LaserScan,
+    odom: &msg::Odometry,
+    battery: &msg::BatteryState,
+    mission: &msg::MissionState,
+    common: &CommonParams,
+    unobserved: f64,
+) -> Result<Observation, WireError> {
     if mission.goals.len() != mission.visited.len() {
         return Err(WireError::Inconsistent(format!("mission has {} goals but {} visited flags", mission.goals.len(), mission.visited.len())));
     }
-    let measurement = measurement_from(scan, odom, battery, common)?;
+    let measurement = measurement_from(scan, odom, battery, common, unobserved)?;
     let goals = mission.goals.iter().map(|g| point2("mission.goals", g)).collect::<Result<Vec<_>, _>>()?;
     let target = if mission.has_target { Some(point2("mission.target", &mission.target)?) } else { None };
     Ok(Observation {
@@ -576,6 +582,7 @@ mod tests {
                     &battery_msg(t, m.battery),
                     &mission_msg(t, 0, &obs, None, 0.0, None),
                     &p.common,
+                    0.0,
                 )
                 .unwrap();
                 assert_eq!(back, obs, "{task:?} step {k}");
@@ -634,6 +641,26 @@ mod tests {
         }
         let e = step_result_from(&msg::MissionState { reward: f64::NAN, ..first }).unwrap_err().to_string();
         assert!(e.contains("mission.reward"), "{e}");
+    }
+
+    /// A vehicle's 720-ray scan with NaNs reaches the core at the paper's 36 bearings; a scan in
+    /// another frame than base_link is refused, naming it.
+    #[test]
+    fn a_dense_scan_is_read_at_the_papers_bearings_and_a_laser_frame_is_refused() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
+        let p = sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap();
+        let mut s = msg::LaserScan { angle_min: 0.0, angle_increment: (TAU / 720.0) as f32, range_min: 0.1, range_max: 20.0, ranges: vec![15.0; 720], ..Default::default() };
+        s.header.frame_id = BASE_FRAME.into();
+        s.ranges[180] = 3.5; // 90°: sector 9
+        for r in &mut s.ranges[400..420] {
+            *r = f32::NAN; // 200°..210°: sector 20 loses half its rays, still seen
+        }
+        let r = ranges_from_scan(&s, &p.common, 2.0).unwrap();
+        assert_eq!(r.len(), 36);
+        assert_eq!((r[9], r[20], r[0]), (3.5, 10.0, 10.0), "sector minimum, capped at R_max = 10");
+        s.header.frame_id = "laser".into();
+        let e = ranges_from_scan(&s, &p.common, 2.0).unwrap_err().to_string();
+        assert!(e.contains("scan in frame `laser`"), "{e}");
     }
 
     #[test]

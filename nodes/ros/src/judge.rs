@@ -28,6 +28,7 @@ pub struct Judge {
     goals: Vec<Point2<f64>>,
     terminal: Point2<f64>,
     collision_range_m: f64,
+    unobserved_range_m: f64,
     episode: u32,
     mission: Option<Mission>,
 }
@@ -40,7 +41,7 @@ impl Judge {
         let episode = u32::try_from(graph.shared.first_episode).unwrap_or(u32::MAX);
         // Ranges arrive as float32: a return reading the threshold itself is within it.
         let collision_range_m = f64::from(graph.collision_range_m as f32);
-        Judge { rules, common, goals, terminal, collision_range_m, episode, mission: None }
+        Judge { rules, common, goals, terminal, collision_range_m, unobserved_range_m: graph.shared.unobserved_range_m, episode, mission: None }
     }
 
     /// The mission so far (after the first step).
@@ -63,7 +64,7 @@ impl Judge {
         target: Option<&msg::PointStamped>,
         executed: Option<&msg::TwistStamped>,
     ) -> Result<msg::MissionState, JudgeError> {
-        let m = convert::measurement_from(scan, odom, battery, &self.common)?;
+        let m = convert::measurement_from(scan, odom, battery, &self.common, self.unobserved_range_m)?;
         let target = match (self.rules.task, target) {
             (Task::MovingTarget, Some(t)) => Some(convert::target_from(t)?),
             _ => None,

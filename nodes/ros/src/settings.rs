@@ -51,6 +51,8 @@ pub struct Shared {
     /// Lockstep: seconds without a complete step after which a node takes the next complete step
     /// whatever its stamp (§G11).
     pub resync_after_s: f64,
+    /// Range, m, of a LiDAR sector no valid ray of a vehicle's scan falls in (§G17).
+    pub unobserved_range_m: f64,
 }
 
 /// `T` from the mapping under `key`, an error naming the offending key. The graph structs flatten
@@ -102,6 +104,8 @@ pub trait GraphSettings: for<'de> Deserialize<'de> {
         positive("unique_check_s", s.unique_check_s, true)?;
         within("unique_check_s", s.unique_check_s, 0.0, 60.0, "s")?;
         positive("resync_after_s", s.resync_after_s, false)?;
+        positive("unobserved_range_m", s.unobserved_range_m, true)?;
+        within("unobserved_range_m", s.unobserved_range_m, 0.0, 1000.0, "m")?;
         within("resync_after_s", s.resync_after_s, 0.01, 3600.0, "s")?;
         if !(MIN_SAMPLE_BYTES..=MAX_SAMPLE_BYTES).contains(&s.max_sample_bytes) {
             bail!(

@@ -57,7 +57,7 @@ fn run() -> Result<()> {
                     _ => continue,
                 },
             };
-            let obs = match convert::observation_from(&s, &o, &b, &m, &params.common) {
+            let obs = match convert::observation_from(&s, &o, &b, &m, &params.common, shared.unobserved_range_m) {
                 Ok(obs) => obs,
                 Err(e) => {
                     if let Some(more) = rejected.line() {

@@ -285,7 +285,7 @@ fn run() -> Result<()> {
             timing.first.get_or_insert(now);
             timing.last = Some(now);
             timing.steps += 1;
-            let obs = convert::observation_from(&s, &od, &b, &m, &params.common).with_context(|| format!("episode {}, step {}", m.episode, m.step))?;
+            let obs = convert::observation_from(&s, &od, &b, &m, &params.common, graph.shared.unobserved_range_m).with_context(|| format!("episode {}, step {}", m.episode, m.step))?;
             let adv = convert::advice_from_msg(&a, &uav).with_context(|| format!("advice of episode {}, step {}", m.episode, m.step))?;
             let judged = convert::step_result_from(&m).with_context(|| format!("mission of episode {}, step {}", m.episode, m.step))?;
             let outcome = judged.outcome;
