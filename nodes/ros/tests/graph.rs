@@ -721,10 +721,14 @@ kill -INT $A; wait $A"#,
     assert!(log.contains("reduced to a walk of"), "{log}");
 }
 
-/// The goals and terminal of episode 0 of a graph run with `seed` on `task`, as `-p` values for
+/// The goals and terminal of episode 0 of a graph run with `seed` on `task` (at obstacle density
+/// `density`, the shipped one if `None`), as `-p` values for
 /// the mission node: the world the simulator generates, generated here in-process.
-fn mission_node_args(task: &str, seed: u64) -> String {
+fn mission_node_args(task: &str, seed: u64, density: Option<f64>) -> String {
     let mut p = sarcoach_config::load(&sarcoach_config::default_files(&root().join("params"))).unwrap();
+    if let Some(rho) = density {
+        p.simulator.world.obstacle_density = rho;
+    }
     p.simulator.scenario.task = if task == "multi_goal" { sarcoach_sim::Task::MultiGoal } else { sarcoach_sim::Task::MovingTarget };
     let w = sarcoach_sim::World::generate(&p.simulator, p.common.mission.grid_cells(), sarcoach_cli::episode::world_seed(seed, 0)).unwrap();
     let goals: Vec<String> = w.goals.iter().flat_map(|g| [g.x, g.y]).map(|v| format!("{v:?}")).collect();
@@ -756,7 +760,7 @@ fn the_mission_node_judges_the_vehicle_as_the_simulator_does() {
              timeout -s INT 90 {b}/sarcoach-simulator {p} -r mission:=mission_sim 2> {dd}/sim.log & S=$!; \
              {b}/sarcoach-learner --no-save --episodes-out {dd}/episodes.jsonl {p} 2> {dd}/learner.log; L=$?; \
              wait $S; S=$?; sleep 0.5; kill -INT $A $M; wait $A; wait $M; M=$?; echo learner $L simulator $S mission $M",
-            mission_node_args(task, seed)
+            mission_node_args(task, seed, None)
         );
         let o = in_netns(&script, 70 + i as u16);
         let logs = format!("{}\nmission.log:\n{}\nlearner.log:\n{}\nsim.log:\n{}", text(&o), read(d, "mission.log"), read(d, "learner.log"), read(d, "sim.log"));
@@ -770,4 +774,48 @@ fn the_mission_node_judges_the_vehicle_as_the_simulator_does() {
         assert_eq!(graph, local, "{task} {method}: the mission node's episode differs from the in-process one\n{logs}");
         assert!(read(d, "mission.log").contains("mission over after"), "{logs}");
     }
+}
+
+/// The mission node in realtime: the vehicle steps at its own rate, the node judges what it
+/// measures and takes the newest command as the executed one. An advisor-only episode in a world
+/// without obstacles (realtime trajectories vary from run to run, and a collision is judged by
+/// the scan in the node, by the swept disk in the simulator, §G16) ends as the simulator says it
+/// ended, at the same step.
+#[test]
+fn the_mission_node_judges_a_realtime_vehicle() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let (task, seed) = ("multi_goal", 5u64);
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(
+        d.join("overrides.yaml"),
+        format!("/**:\n  ros__parameters:\n    graph:\n      seed: {seed}\n      episodes: 1\n      mode: realtime\nsimulator:\n  ros__parameters:\n    world:\n      obstacle_density: 0.0\n    scenario:\n      task: {task}\n    graph:\n      rate_hz: 50.0\nlearner:\n  ros__parameters:\n    graph:\n      method: advisor-only\n"),
+    )
+    .unwrap();
+    let (b, p) = (bin_dir().display().to_string(), format!("--ros-args --params-file {}", d.join("overrides.yaml").display()));
+    let dd = d.display();
+    // Everyone subscribes (after graph.unique_check_s) before the vehicle's first step.
+    let script = format!(
+        "{b}/sarcoach-advisor {p} 2> {dd}/advisor.log & A=$!; \
+         {b}/sarcoach-mission {p} {} 2> {dd}/mission.log & M=$!; \
+         {b}/sarcoach-learner --no-save --episodes-out {dd}/episodes.jsonl {p} 2> {dd}/learner.log & L=$!; \
+         sleep 2.5; timeout -s INT 120 {b}/sarcoach-simulator {p} -r mission:=mission_sim 2> {dd}/sim.log; S=$?; \
+         wait $L; L=$?; sleep 0.5; kill -INT $A $M; wait $A; wait $M; M=$?; echo learner $L simulator $S mission $M",
+        mission_node_args(task, seed, Some(0.0))
+    );
+    let o = in_netns(&script, 72);
+    let logs = format!("{}\nmission.log:\n{}\nlearner.log:\n{}\nsim.log:\n{}", text(&o), read(d, "mission.log"), read(d, "learner.log"), read(d, "sim.log"));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("learner 0 simulator 0 mission 0"), "{logs}");
+    let graph: Vec<Value> = read(d, "episodes.jsonl").lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(graph.len(), 1, "{logs}");
+    let (outcome, steps) = (graph[0]["outcome"].as_str().unwrap().to_string(), graph[0]["steps"].as_u64().unwrap());
+    assert_ne!(outcome, "collision", "{logs}");
+    // The simulator's own line: "episode 0: Some(Success) after 111 steps, return …". Its first
+    // steps may go out before the node's readers have matched its writers (best effort, realtime:
+    // a subscriber joins a running vehicle), so the node may have judged a step or two fewer.
+    let sim = read(d, "sim.log");
+    let camel: String = outcome.split('_').map(|w| w[..1].to_uppercase() + &w[1..]).collect();
+    let tail = sim.split(&format!("episode 0: Some({camel}) after ")).nth(1).unwrap_or_else(|| panic!("the node ended {outcome}, the simulator otherwise\n{logs}"));
+    let sim_steps: u64 = tail.split(' ').next().unwrap().parse().unwrap();
+    assert!(steps <= sim_steps && sim_steps - steps <= 2, "the node ended after {steps} steps, the simulator after {sim_steps}\n{logs}");
 }
