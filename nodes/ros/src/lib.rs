@@ -12,6 +12,7 @@ pub mod dds;
 pub mod guard;
 pub mod ingress;
 pub mod judge;
+pub mod learning;
 pub mod logline;
 pub mod rosargs;
 pub mod security;

@@ -16,18 +16,18 @@ use sarcoach_advisor::Advisor;
 use sarcoach_cli::episode::{Method, agent_seed, new_agent, observe};
 use sarcoach_cli::train::{self, EpisodeLine, path_hash};
 use sarcoach_core::{Action, ActionSpace, ContinuousAction, Point2};
-use sarcoach_learn::{Agent, Decision, Guide, PolicySnapshot};
+use sarcoach_learn::{Agent, Decision, Guide};
 use sarcoach_msgs as msg;
 use sarcoach_ros::app::{self, Boot};
 use sarcoach_ros::assemble::{Assembled, Assembler, StepInputs, Topic, next_part};
 use sarcoach_ros::convert;
 use sarcoach_ros::dds::{self, RosNode, reliable_qos};
+use sarcoach_ros::learning::{Threaded, Transition, Work};
 use sarcoach_ros::logline::Throttle;
 use sarcoach_ros::settings::{LearnerGraph, Mode};
 use sarcoach_ros::sync::StampGate;
 use sarcoach_sim::Observation;
 use std::path::PathBuf;
-use std::sync::mpsc;
 use std::time::Duration;
 
 const INPUTS: [Topic; 5] = [Topic::Scan, Topic::Odom, Topic::Battery, Topic::Mission, Topic::Advice];
@@ -98,62 +98,6 @@ impl Timing {
     }
 }
 
-/// One executed transition, for the learning thread.
-struct Transition {
-    obs: Vec<f32>,
-    decision: Decision,
-    reward: f64,
-    next_obs: Vec<f32>,
-    terminated: bool,
-    meta: sarcoach_advisor::ReplayMeta,
-}
-
-/// Work for the learning thread (realtime mode).
-enum Work {
-    /// One executed transition.
-    Step(Box<Transition>),
-    /// Save a checkpoint after this many episodes.
-    Save(u64),
-}
-
-/// Realtime mode: the learner updates on its own thread; acting uses a copy whose acting
-/// network is refreshed from the learner's snapshot after every update, so an update never
-/// blocks a command (docs/design.md §G6).
-struct Threaded {
-    tx: Option<mpsc::Sender<Work>>,
-    snapshots: mpsc::Receiver<(PolicySnapshot, u64)>,
-    handle: std::thread::JoinHandle<Result<Agent>>,
-    updates: u64,
-}
-
-impl Threaded {
-    fn send(&self, w: Work) -> Result<()> {
-        match &self.tx {
-            Some(tx) => tx.send(w).map_err(|_| anyhow::anyhow!("the learning thread stopped")),
-            None => Ok(()),
-        }
-    }
-
-    /// Applies the newest snapshot, if one came, to the acting copy.
-    fn refresh(&mut self, actor: &mut Agent) -> Result<()> {
-        let mut latest = None;
-        while let Ok(s) = self.snapshots.try_recv() {
-            latest = Some(s);
-        }
-        if let Some((snap, updates)) = latest {
-            actor.apply_snapshot(&snap)?;
-            self.updates = updates;
-        }
-        Ok(())
-    }
-
-    /// Stops the thread and returns the learner.
-    fn finish(mut self) -> Result<Agent> {
-        self.tx = None;
-        self.handle.join().map_err(|_| anyhow::anyhow!("the learning thread panicked"))?
-    }
-}
-
 struct Prev {
     episode: u32,
     obs: Observation,
@@ -190,28 +134,8 @@ fn run() -> Result<()> {
         let mut actor = new_agent(&params, method, agent_seed(seed, u64::MAX - 1))?.context("no acting copy")?;
         actor.apply_snapshot(&learner.snapshot())?;
         actor.learning = false;
-        let updates = learner.updates();
-        let (tx, rx) = mpsc::channel::<Work>();
-        let (snap_tx, snapshots) = mpsc::channel();
         let (save_dir, no_save, p) = (args.save.clone(), args.no_save, params.clone());
-        let handle = std::thread::Builder::new().name("learning".into()).spawn(move || -> Result<Agent> {
-            let mut learner = learner;
-            for w in rx {
-                match w {
-                    Work::Step(t) => {
-                        let before = learner.updates();
-                        learner.observe(&t.obs, &t.decision, t.reward, &t.next_obs, t.terminated, t.meta)?;
-                        if learner.updates() != before && snap_tx.send((learner.snapshot(), learner.updates())).is_err() {
-                            break;
-                        }
-                    }
-                    Work::Save(n) if !no_save => train::save(&save_dir, &learner, method, seed, n, &p)?,
-                    Work::Save(_) => {}
-                }
-            }
-            Ok(learner)
-        })?;
-        threaded = Some(Threaded { tx: Some(tx), snapshots, handle, updates });
+        threaded = Some(Threaded::spawn(learner, move |a, n| if no_save { Ok(()) } else { train::save(&save_dir, a, method, seed, n, &p) })?);
         agent = Some(actor);
         tracing::info!("realtime: learning on its own thread, acting with a policy snapshot");
     }
@@ -404,7 +328,7 @@ fn run() -> Result<()> {
 
 fn updates_of(agent: &Option<Agent>, threaded: &Option<Threaded>) -> u64 {
     match (threaded, agent) {
-        (Some(th), _) => th.updates,
+        (Some(th), _) => th.updates(),
         (None, Some(a)) => a.updates(),
         (None, None) => 0,
     }
