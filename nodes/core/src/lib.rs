@@ -1,6 +1,7 @@
 //! `sarcoach-core`: the small set of pure types that every other sarcoach crate shares — the
 //! parameters common to all nodes (vehicle, LiDAR, mission geometry), the two action spaces and
-//! exactly how an action commands heading and speed, angle arithmetic, the LiDAR bearing layout,
+//! exactly how an action commands heading and speed, angle arithmetic, the LiDAR bearing layout
+//! and how any planar scan maps onto it (`scan`),
 //! the measured quantities a node can rebuild from messages, and the active-goal rule of eq. (5).
 //!
 //! It must stay pure: no DDS (ros2-client, rustdds), no async runtime, no clock and no file I/O
