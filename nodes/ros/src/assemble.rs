@@ -157,11 +157,6 @@ impl Assembler {
         Self { need: need.to_vec(), pending: BTreeMap::new(), gate, last: None }
     }
 
-    /// The topics a step needs.
-    pub fn needs(&self) -> &[Topic] {
-        &self.need
-    }
-
     fn complete(&self, k: &Key) -> bool {
         self.pending.get(k).is_some_and(|s| self.need.iter().all(|&t| s.has(t)))
     }

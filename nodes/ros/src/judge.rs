@@ -44,11 +44,6 @@ impl Judge {
         Judge { rules, common, goals, terminal, collision_range_m, unobserved_range_m: graph.shared.unobserved_range_m, episode, mission: None }
     }
 
-    /// The mission so far (after the first step).
-    pub fn mission(&self) -> Option<&Mission> {
-        self.mission.as_ref()
-    }
-
     /// Whether the mission has ended.
     pub fn over(&self) -> bool {
         self.mission.as_ref().is_some_and(|m| m.outcome().is_some())

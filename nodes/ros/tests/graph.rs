@@ -735,6 +735,27 @@ fn mission_node_args(task: &str, seed: u64, density: Option<f64>) -> String {
     format!("-p graph.task:={task} -p graph.goals_m:=[{}] -p graph.terminal_m:=[{:?},{:?}]", goals.join(","), w.terminal.x, w.terminal.y)
 }
 
+/// Advisor, mission node (with `mission_args`) and learner, then the simulator with its own
+/// `mission` moved to `mission_sim`, all reading `overrides` (a parameter file) in `d`, on
+/// `domain`. The simulator starts last, once everyone has subscribed (after graph.unique_check_s),
+/// so that a realtime vehicle's first steps find them; in lockstep it waits for the learner anyway.
+/// The exit codes are on stdout (`learner L simulator S mission M`); the second value is every log.
+fn simulator_beside_the_mission_node(d: &Path, overrides: &str, mission_args: &str, domain: u16) -> (Output, String) {
+    std::fs::write(d.join("overrides.yaml"), overrides).unwrap();
+    let (b, p) = (bin_dir().display().to_string(), format!("--ros-args --params-file {}", d.join("overrides.yaml").display()));
+    let dd = d.display();
+    let script = format!(
+        "{b}/sarcoach-advisor {p} 2> {dd}/advisor.log & A=$!; \
+         {b}/sarcoach-mission {p} {mission_args} 2> {dd}/mission.log & M=$!; \
+         {b}/sarcoach-learner --no-save --episodes-out {dd}/episodes.jsonl {p} 2> {dd}/learner.log & L=$!; \
+         sleep 2.5; timeout -s INT 120 {b}/sarcoach-simulator {p} -r mission:=mission_sim 2> {dd}/sim.log; S=$?; \
+         wait $L; L=$?; sleep 0.5; kill -INT $A $M; wait $A; wait $M; M=$?; echo learner $L simulator $S mission $M"
+    );
+    let o = in_netns(&script, domain);
+    let logs = format!("{}\nmission.log:\n{}\nlearner.log:\n{}\nsim.log:\n{}", text(&o), read(d, "mission.log"), read(d, "learner.log"), read(d, "sim.log"));
+    (o, logs)
+}
+
 /// `sarcoach-mission` judges a vehicle it knows only by its topics as the simulator judges
 /// itself: with the simulator's own mission moved aside (`-r mission:=mission_sim`) and the
 /// mission node publishing `mission` from the simulator's scan, odometry, battery, target and
@@ -747,23 +768,10 @@ fn the_mission_node_judges_the_vehicle_as_the_simulator_does() {
     for (i, (task, method, seed)) in [("multi_goal", "hdqn", 5u64), ("moving_target", "hsac", 3)].into_iter().enumerate() {
         let dir = tempfile::tempdir().unwrap();
         let d = dir.path();
-        std::fs::write(
-            d.join("overrides.yaml"),
-            format!("/**:\n  ros__parameters:\n    graph:\n      seed: {seed}\n      episodes: 1\nsimulator:\n  ros__parameters:\n    scenario:\n      task: {task}\nlearner:\n  ros__parameters:\n    graph:\n      method: {method}\n"),
-        )
-        .unwrap();
-        let (b, p) = (bin_dir().display().to_string(), format!("--ros-args --params-file {}", d.join("overrides.yaml").display()));
-        let dd = d.display();
-        let script = format!(
-            "{b}/sarcoach-advisor {p} 2> {dd}/advisor.log & A=$!; \
-             {b}/sarcoach-mission {p} {} 2> {dd}/mission.log & M=$!; \
-             timeout -s INT 90 {b}/sarcoach-simulator {p} -r mission:=mission_sim 2> {dd}/sim.log & S=$!; \
-             {b}/sarcoach-learner --no-save --episodes-out {dd}/episodes.jsonl {p} 2> {dd}/learner.log; L=$?; \
-             wait $S; S=$?; sleep 0.5; kill -INT $A $M; wait $A; wait $M; M=$?; echo learner $L simulator $S mission $M",
-            mission_node_args(task, seed, None)
+        let overrides = format!(
+            "/**:\n  ros__parameters:\n    graph:\n      seed: {seed}\n      episodes: 1\nsimulator:\n  ros__parameters:\n    scenario:\n      task: {task}\nlearner:\n  ros__parameters:\n    graph:\n      method: {method}\n"
         );
-        let o = in_netns(&script, 70 + i as u16);
-        let logs = format!("{}\nmission.log:\n{}\nlearner.log:\n{}\nsim.log:\n{}", text(&o), read(d, "mission.log"), read(d, "learner.log"), read(d, "sim.log"));
+        let (o, logs) = simulator_beside_the_mission_node(d, &overrides, &mission_node_args(task, seed, None), 70 + i as u16);
         assert!(String::from_utf8_lossy(&o.stdout).contains("learner 0 simulator 0 mission 0"), "{logs}");
         let inproc = d.join("in.jsonl");
         let ck = d.join("ck");
@@ -787,24 +795,10 @@ fn the_mission_node_judges_a_realtime_vehicle() {
     let (task, seed) = ("multi_goal", 5u64);
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    std::fs::write(
-        d.join("overrides.yaml"),
-        format!("/**:\n  ros__parameters:\n    graph:\n      seed: {seed}\n      episodes: 1\n      mode: realtime\nsimulator:\n  ros__parameters:\n    world:\n      obstacle_density: 0.0\n    scenario:\n      task: {task}\n    graph:\n      rate_hz: 50.0\nlearner:\n  ros__parameters:\n    graph:\n      method: advisor-only\n"),
-    )
-    .unwrap();
-    let (b, p) = (bin_dir().display().to_string(), format!("--ros-args --params-file {}", d.join("overrides.yaml").display()));
-    let dd = d.display();
-    // Everyone subscribes (after graph.unique_check_s) before the vehicle's first step.
-    let script = format!(
-        "{b}/sarcoach-advisor {p} 2> {dd}/advisor.log & A=$!; \
-         {b}/sarcoach-mission {p} {} 2> {dd}/mission.log & M=$!; \
-         {b}/sarcoach-learner --no-save --episodes-out {dd}/episodes.jsonl {p} 2> {dd}/learner.log & L=$!; \
-         sleep 2.5; timeout -s INT 120 {b}/sarcoach-simulator {p} -r mission:=mission_sim 2> {dd}/sim.log; S=$?; \
-         wait $L; L=$?; sleep 0.5; kill -INT $A $M; wait $A; wait $M; M=$?; echo learner $L simulator $S mission $M",
-        mission_node_args(task, seed, Some(0.0))
+    let overrides = format!(
+        "/**:\n  ros__parameters:\n    graph:\n      seed: {seed}\n      episodes: 1\n      mode: realtime\nsimulator:\n  ros__parameters:\n    world:\n      obstacle_density: 0.0\n    scenario:\n      task: {task}\n    graph:\n      rate_hz: 50.0\nlearner:\n  ros__parameters:\n    graph:\n      method: advisor-only\n"
     );
-    let o = in_netns(&script, 72);
-    let logs = format!("{}\nmission.log:\n{}\nlearner.log:\n{}\nsim.log:\n{}", text(&o), read(d, "mission.log"), read(d, "learner.log"), read(d, "sim.log"));
+    let (o, logs) = simulator_beside_the_mission_node(d, &overrides, &mission_node_args(task, seed, Some(0.0)), 72);
     assert!(String::from_utf8_lossy(&o.stdout).contains("learner 0 simulator 0 mission 0"), "{logs}");
     let graph: Vec<Value> = read(d, "episodes.jsonl").lines().map(|l| serde_json::from_str(l).unwrap()).collect();
     assert_eq!(graph.len(), 1, "{logs}");

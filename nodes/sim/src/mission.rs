@@ -161,27 +161,8 @@ impl Mission {
     /// of multi-goal delivery (a moving-target mission keeps them but captures only the target).
     pub fn new(rules: MissionRules, goals: Vec<Point2<f64>>, terminal: Point2<f64>, first: &Sensed) -> Result<Self, MissionError> {
         let visited = vec![false; goals.len()];
-        let mut m = Mission { rules, goals, terminal, visited, step: 0, outcome: None, terms: RewardTerms::default(), last: placeholder_view(first) };
-        m.last = m.view_of(first)?;
-        Ok(m)
-    }
-
-    fn view_of(&self, s: &Sensed) -> Result<RewardView, MissionError> {
-        let active_goal = match (self.rules.task, s.target) {
-            (Task::MovingTarget, Some(t)) => t,
-            (Task::MovingTarget, None) => return Err(MissionError::NoTarget),
-            (Task::MultiGoal, _) => TaskView::MultiGoal { goals: &self.goals, visited: &self.visited, terminal: self.terminal }.active_goal(&s.position),
-        };
-        Ok(RewardView {
-            task: self.rules.task,
-            position: s.position,
-            battery: s.battery,
-            speed: s.speed,
-            d_min: s.d_min,
-            active_goal,
-            visited: self.visited.iter().filter(|&&v| v).count(),
-            target: s.target,
-        })
+        let last = view_of(rules.task, &goals, &visited, terminal, first)?;
+        Ok(Mission { rules, goals, terminal, visited, step: 0, outcome: None, terms: RewardTerms::default(), last })
     }
 
     /// Judges one step: the vehicle moved, then sensed `s`; `collided` says whether it touched an
@@ -231,16 +212,11 @@ impl Mission {
             None
         };
         self.outcome = outcome;
-        let after = self.view_of(s)?;
+        let after = view_of(self.rules.task, &self.goals, &self.visited, self.terminal, s)?;
         let terms = reward::reward(&self.rules.reward, &self.rules.mission, self.rules.task, &reward_input(&self.last, &after, outcome));
         self.last = after;
         self.terms.accumulate(&terms);
         Ok(MissionStep { terms, reward: terms.total(), outcome, captured, terminated: outcome.is_some_and(Outcome::terminates), truncated: outcome == Some(Outcome::Timeout) })
-    }
-
-    /// The rules.
-    pub fn rules(&self) -> &MissionRules {
-        &self.rules
     }
 
     /// Steps judged so far.
@@ -284,8 +260,14 @@ impl Mission {
     }
 }
 
-fn placeholder_view(s: &Sensed) -> RewardView {
-    RewardView { task: Task::MultiGoal, position: s.position, battery: s.battery, speed: s.speed, d_min: s.d_min, active_goal: s.position, visited: 0, target: s.target }
+/// The reward's view of what was sensed, with the goals visited so far.
+fn view_of(task: Task, goals: &[Point2<f64>], visited: &[bool], terminal: Point2<f64>, s: &Sensed) -> Result<RewardView, MissionError> {
+    let active_goal = match (task, s.target) {
+        (Task::MovingTarget, Some(t)) => t,
+        (Task::MovingTarget, None) => return Err(MissionError::NoTarget),
+        (Task::MultiGoal, _) => TaskView::MultiGoal { goals, visited, terminal }.active_goal(&s.position),
+    };
+    Ok(RewardView { task, position: s.position, battery: s.battery, speed: s.speed, d_min: s.d_min, active_goal, visited: visited.iter().filter(|&&v| v).count(), target: s.target })
 }
 
 #[cfg(test)]
