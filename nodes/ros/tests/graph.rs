@@ -5,7 +5,7 @@
 //! `$SARCOACH_PYTHON`).
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
-use serde_json::Value;
+use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::{Mutex, OnceLock};
@@ -168,8 +168,16 @@ fn two_stacks_in_their_own_namespaces_do_not_interfere() {
     assert!(log.contains("/uav1/scan"), "{log}");
 }
 
-/// A bag recorded during a run is read back by `rosbags` with the expected topics, types and
-/// counts, custom Advice and MissionState included.
+/// The distinct stamps of a topic in `read_bag.py`'s summary are evenly spaced (to 1 ns of
+/// rounding): lockstep stamps step `k` at `k·dt`, so no step between the first and last is missing.
+fn assert_no_step_missing(t: &Value, topic: &str) {
+    let gap = t["gap_ns"].as_array().unwrap_or_else(|| panic!("{topic}: fewer than two stamps: {t}"));
+    let (lo, hi) = (gap[0].as_u64().unwrap(), gap[1].as_u64().unwrap());
+    assert!(lo > 0 && hi - lo <= 1, "{topic}: a step missing (gaps {lo}..{hi} ns): {t}");
+}
+
+/// A bag recorded during a run is read back by `rosbags` with the expected topics and types,
+/// every step once or more (republished copies identical), custom Advice and MissionState included.
 #[test]
 fn recorded_bag_reads_back_with_rosbags() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
@@ -192,11 +200,17 @@ fn recorded_bag_reads_back_with_rosbags() {
     ];
     for (topic, ty) in want {
         assert_eq!(v[topic]["type"], ty, "{topic}: {v}");
-        // Every step from 0 to the terminal one, once (lockstep, nothing lost or repeated).
-        assert_eq!(v[topic]["count"].as_u64(), Some(steps + 1), "{topic}: {v}");
+        // Every step from 0 to the terminal one (lockstep: nothing lost); a step the simulator
+        // republished while no command had come (graph.resend_ms, a loaded machine) is recorded
+        // again, as the same message byte for byte.
+        assert_eq!(v[topic]["stamps"].as_u64(), Some(steps + 1), "{topic}: {v}");
+        assert_no_step_missing(&v[topic], topic);
+        assert_eq!(v[topic]["differing"], json!([]), "{topic}: a republished step changed: {v}");
+        let repeats = v[topic]["count"].as_u64().unwrap() - (steps + 1);
+        assert!(repeats as usize >= v[topic]["repeated"].as_array().unwrap().len(), "{topic}: {v}");
     }
     assert_eq!(v["/tf"]["type"], "tf2_msgs/msg/TFMessage");
-    assert_eq!(v["/tf"]["count"].as_u64(), Some(steps + 1));
+    assert!(v["/tf"]["count"].as_u64().unwrap() >= steps + 1, "{v}");
     assert_eq!(v["/tf_static"]["count"], 1);
     assert_eq!(v["/map"]["count"], 1);
     assert_eq!(v["/map"]["last"]["cells"], 100 * 100);
@@ -662,7 +676,8 @@ fn a_bag_of_a_killed_recorder_is_reindexed_with_only_its_last_flush_period_lost(
     let mission = &v["/mission"];
     let n = mission["count"].as_u64().unwrap();
     assert!(n > 500, "{n} mission states recovered");
-    assert_eq!(mission["stamps"].as_u64(), Some(n), "a mission state lost or repeated in the middle: {mission}");
+    assert_no_step_missing(mission, "/mission");
+    assert_eq!(mission["differing"], json!([]), "a republished mission state changed: {mission}");
     assert_eq!(v["/map"]["count"].as_u64().map(|c| c >= 1), Some(true));
     let kill_ns: u64 = read(dir.path(), "kill_ns").trim().parse().unwrap();
     let last_ns = v["odom_samples"].as_array().unwrap().iter().map(|s| s[0].as_u64().unwrap()).max().unwrap();

@@ -1,6 +1,8 @@
 """Reads a rosbag2 bag with the `rosbags` library (independent of sarcoach) and prints, as JSON,
-per topic: its type, message count, the number of distinct header stamps and the steps seen more
+per topic: its type, message count, the number of distinct header stamps, the steps seen more
 than once (a step the simulator republished because no command had come yet, as sec.nanosec),
+the steps whose copies differ in any byte (a republished step must be the same message), the
+first and last stamp and the smallest and largest gap between consecutive distinct stamps (ns),
 and a few decoded fields of the last message.
 
 usage: read_bag.py BAG_DIR [--odom]   (--odom: also every odometry sample as [log_time_ns, x, y, speed])
@@ -28,7 +30,10 @@ def main():
             if hasattr(msg, "header"):
                 k = (msg.header.stamp.sec, msg.header.stamp.nanosec)
                 seen = stamps.setdefault(conn.topic, {})
-                seen[k] = seen.get(k, 0) + 1
+                first, n = seen.get(k, (bytes(raw), 0))
+                seen[k] = (first, n + 1)
+                if bytes(raw) != first:
+                    t.setdefault("differing", []).append(f"{k[0]}.{k[1]:09d}")
             if conn.msgtype == "sarcoach_msgs/msg/Advice":
                 t["last"] = {"regime": int(msg.regime), "w_sum": msg.w_avoid + msg.w_rec + msg.w_exp, "recommended": len(msg.recommended)}
             elif conn.msgtype == "sarcoach_msgs/msg/MissionState":
@@ -39,7 +44,12 @@ def main():
                 t["last"] = {"cells": len(msg.data), "width": int(msg.info.width)}
     for topic, seen in stamps.items():
         out[topic]["stamps"] = len(seen)
-        out[topic]["repeated"] = [f"{s}.{n:09d}" for (s, n), c in sorted(seen.items()) if c > 1]
+        out[topic]["repeated"] = [f"{s}.{n:09d}" for (s, n), (_, c) in sorted(seen.items()) if c > 1]
+        out[topic].setdefault("differing", [])
+        ns = sorted(sec * 1_000_000_000 + nsec for sec, nsec in seen)
+        out[topic]["span_ns"] = [ns[0], ns[-1]]
+        gaps = [b - a for a, b in zip(ns, ns[1:])]
+        out[topic]["gap_ns"] = [min(gaps), max(gaps)] if gaps else None
     if "--odom" in sys.argv:
         out["odom_samples"] = odom
     print(json.dumps(out))
