@@ -210,7 +210,7 @@ fn recorded_bag_reads_back_with_rosbags() {
         assert!(repeats as usize >= v[topic]["repeated"].as_array().unwrap().len(), "{topic}: {v}");
     }
     assert_eq!(v["/tf"]["type"], "tf2_msgs/msg/TFMessage");
-    assert!(v["/tf"]["count"].as_u64().unwrap() >= steps + 1, "{v}");
+    assert!(v["/tf"]["count"].as_u64().unwrap() > steps, "{v}");
     assert_eq!(v["/tf_static"]["count"], 1);
     assert_eq!(v["/map"]["count"], 1);
     assert_eq!(v["/map"]["last"]["cells"], 100 * 100);
