@@ -12,8 +12,8 @@
 #
 # Roles and what their permissions allow (topics under any namespace; DENY by default):
 #   simulator  publishes scan, odom, battery, target, mission, map, tf, tf_static; reads cmd_vel
-#   advisor    reads scan, odom, battery, mission; publishes advice
-#   learner    reads scan, odom, battery, mission, advice; publishes cmd_vel (the only one who may)
+#   advisor    reads scan, odom, battery, mission, tf, tf_static; publishes advice
+#   learner    reads scan, odom, battery, mission, advice, tf, tf_static; publishes cmd_vel (the only one who may)
 #   recorder   reads every topic of the graph
 #   observer   reads every topic of the graph (for `ros2 topic echo`, RViz, Foxglove with SROS2)
 # Every role may also use ROS 2's own topics (ros_discovery_info, parameter events and services,
@@ -100,8 +100,8 @@ sensors="scan odom battery target mission map tf tf_static"
 all="$sensors advice cmd_vel"
 # What each role publishes and reads (graph topics, relative names).
 pubs_of() { case "$1" in simulator) echo "$sensors" ;; advisor) echo advice ;; learner) echo cmd_vel ;; *) echo "" ;; esac; }
-subs_of() { case "$1" in simulator) echo cmd_vel ;; advisor) echo "scan odom battery mission" ;;
-    learner) echo "scan odom battery mission advice" ;; recorder|observer) echo "$all" ;; esac; }
+subs_of() { case "$1" in simulator) echo cmd_vel ;; advisor) echo "scan odom battery mission tf tf_static" ;;
+    learner) echo "scan odom battery mission advice tf tf_static" ;; recorder|observer) echo "$all" ;; esac; }
 # DDS topic names of graph topics: rt/<topic> at the root, rt/<ns…>/<topic> in a namespace.
 topics_xml() {
     for t in "$@"; do printf '          <topic>rt/%s</topic>\n          <topic>rt/*/%s</topic>\n' "$t" "$t"; done

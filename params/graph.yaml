@@ -23,6 +23,8 @@ simulator:
       watchdog_ms: 250           # realtime: no valid command for this long → hold position, log it (§G4)
       resend_ms: 200             # lockstep: republish the current step when no command has come (§G1)
       startup_timeout_s: 30.0    # lockstep: give up if no command ever comes
+      odom_in_map: [0.0, 0.0, 0.0]  # where the simulated odometry frame sits in the map, x m, y m, yaw deg (tf_static map → odom); non-zero acts out a vehicle whose odometry is offset from the map (§G18)
+      laser_yaw_deg: 0.0         # the simulated laser's yaw on the body, deg, a multiple of 360/N_θ; non-zero: scans in frame `laser`, tf_static base_link → laser (§G18)
 learner:
   ros__parameters:
     graph:

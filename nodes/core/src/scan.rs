@@ -1,6 +1,10 @@
 //! Any planar LaserScan (REP 117) to the paper's N_θ bearings (issue 14 §1, docs/design.md §G17).
 //!
-//! Ray `i` of a scan points at body-frame bearing `mount_yaw + angle_min + i·angle_increment`.
+//! Ray `i` of a scan points at body-frame bearing `mount_yaw + angle_min + i·angle_increment`
+//! from the laser's origin `(mount_x, mount_y)` on the body. A laser at the body origin reads
+//! body ranges directly; one mounted off it has each reading placed as a point on the body and
+//! read back as the bearing and distance of that point from the body origin (what the paper's
+//! rays, cast from the vehicle's centre, would measure).
 //! Sector `j` of the paper's layout is the half-open arc `[j·Δ − Δ/2, j·Δ + Δ/2)` around bearing
 //! `j·Δ`, Δ = 2π/N_θ, and its range is the minimum over the rays that fall in it of:
 //! a finite reading within `[range_min, range_max]` — that distance; `+∞` (no return within
@@ -29,6 +33,10 @@ pub struct ScanGeometry {
     pub range_max: f64,
     /// Yaw of the laser frame in the body frame, rad.
     pub mount_yaw: f64,
+    /// x of the laser's origin in the body frame, m.
+    pub mount_x: f64,
+    /// y of the laser's origin in the body frame, m.
+    pub mount_y: f64,
 }
 
 /// A scan that cannot be read.
@@ -70,6 +78,9 @@ pub fn to_sectors(g: &ScanGeometry, readings: &[f32], n: usize, r_max: f64, unob
     check("range_min", g.range_min, g.range_min.is_finite() && g.range_min >= 0.0, "must be finite and >= 0")?;
     check("range_max", g.range_max, g.range_max.is_finite() && g.range_max > g.range_min, "must be finite and above range_min")?;
     check("mount yaw", g.mount_yaw, g.mount_yaw.is_finite(), "must be finite")?;
+    check("mount x", g.mount_x, g.mount_x.is_finite(), "must be finite")?;
+    check("mount y", g.mount_y, g.mount_y.is_finite(), "must be finite")?;
+    let offset = g.mount_x != 0.0 || g.mount_y != 0.0;
     if readings.is_empty() || n == 0 {
         return Err(ScanError::Empty);
     }
@@ -87,7 +98,12 @@ pub fn to_sectors(g: &ScanGeometry, readings: &[f32], n: usize, r_max: f64, unob
         } else {
             continue;
         };
-        let bearing = g.mount_yaw + g.angle_min + i as f64 * g.angle_increment;
+        let mut bearing = g.mount_yaw + g.angle_min + i as f64 * g.angle_increment;
+        let mut value = value;
+        if offset {
+            let (x, y) = (g.mount_x + value * bearing.cos(), g.mount_y + value * bearing.sin());
+            (bearing, value) = (y.atan2(x), x.hypot(y));
+        }
         let j = (crate::angle::rem_euclid_tau(bearing + width / 2.0) / width) as usize % n;
         ranges[j] = ranges[j].min(value.min(r_max));
         observed[j] = true;
@@ -109,7 +125,7 @@ mod tests {
     const DEG: f64 = PI / 180.0;
 
     fn full(n_rays: usize) -> ScanGeometry {
-        ScanGeometry { angle_min: 0.0, angle_increment: (TAU / n_rays as f64) as f32 as f64, range_min: 0.0, range_max: 10.0, mount_yaw: 0.0 }
+        ScanGeometry { angle_min: 0.0, angle_increment: (TAU / n_rays as f64) as f32 as f64, range_min: 0.0, range_max: 10.0, mount_yaw: 0.0, mount_x: 0.0, mount_y: 0.0 }
     }
 
     /// Rays every `step_deg` from `from_deg` seeing a wall: range `near` within 14.5° either side
@@ -157,7 +173,7 @@ mod tests {
     #[test]
     fn a_270_degree_scan_leaves_the_rear_unobserved() {
         // Hokuyo-style: 1081 rays from −135° to +135°, ¼° apart, no return anywhere.
-        let g = ScanGeometry { angle_min: -135.0 * DEG, angle_increment: 0.25 * DEG, range_min: 0.02, range_max: 30.0, mount_yaw: 0.0 };
+        let g = ScanGeometry { angle_min: -135.0 * DEG, angle_increment: 0.25 * DEG, range_min: 0.02, range_max: 30.0, ..full(1) };
         let s = to_sectors(&g, &vec![f32::INFINITY; 1081], 36, 10.0, 2.0).unwrap();
         // Sector j covers [10j − 5°, 10j + 5°) and the rays [−135°, 135°] = [225°, 360°) ∪ [0°, 135°]:
         // sectors 0..=13 and 24..=35 are seen, 15..=22 (the rear) are not; 14 and 23 hold one edge
@@ -182,6 +198,23 @@ mod tests {
         let s = to_sectors(&g, &readings, 36, 10.0, 1.5).unwrap();
         assert_eq!(&s.ranges[..7], &[5.0, 0.0, 1.5, 1.5, 8.0, 1.5, 0.5]);
         assert_eq!(&s.observed[..7], &[true, true, false, false, true, false, true]);
+    }
+
+    /// By hand: a laser 0.5 m ahead of the body origin. Its ray to the left (90°) reading 2 m
+    /// hits the point (0.5, 2) of the body: bearing atan2(2, 0.5) = 75.96° (sector 8, which spans
+    /// [75°, 85°)), distance √4.25 = 2.0616 m. Its ray straight ahead reading 3 m hits (3.5, 0).
+    #[test]
+    fn a_laser_mounted_off_the_body_origin_reads_from_the_body_origin() {
+        let g = ScanGeometry { mount_x: 0.5, ..full(360) };
+        let mut readings = vec![9.0f32; 360];
+        readings[90] = 2.0;
+        readings[0] = 3.0;
+        let s = to_sectors(&g, &readings, 36, 10.0, 2.0).unwrap();
+        assert!((s.ranges[8] - 4.25f64.sqrt()).abs() < 1e-6, "{}", s.ranges[8]);
+        assert!((s.ranges[0] - 3.5).abs() < 1e-6, "{}", s.ranges[0]);
+        // Everywhere else the 9 m readings, seen from 0.5 m behind the laser: 8.5 to 9.5 m.
+        assert!(s.ranges.iter().enumerate().filter(|&(j, _)| j != 0 && j != 8).all(|(_, &r)| (8.5 - 1e-6..=9.5 + 1e-6).contains(&r)), "{:?}", s.ranges);
+        assert!(s.observed.iter().all(|&o| o));
     }
 
     #[test]

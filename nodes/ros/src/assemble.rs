@@ -3,10 +3,15 @@
 //! stamp, the stamp gate of §G11, repeat detection and completeness ([`Assembler`]). A node
 //! feeds each message to [`Assembler::push`] and acts on what comes back: a new complete step, or
 //! a repeat of the step it last completed (answer it again), or nothing yet.
+//!
+//! `tf` and `tf_static` come on the same stream: a step is complete when its messages have come
+//! *and* the transforms that place them in the map are known ([`crate::tf`], §G18); the step
+//! then carries its [`Placement`].
 
-use crate::dds::{RosNode, reliable_qos, sensor_qos};
+use crate::dds::{RosNode, latched_reader_qos, reliable_qos, sensor_qos};
 use crate::logline::Throttle;
 use crate::sync::{Admit, Counted, Key, StampGate, key};
+use crate::tf::{Frames, Pick, Placement};
 use futures::{Stream, StreamExt};
 use ros2_client::Subscription;
 use sarcoach_msgs as msg;
@@ -28,6 +33,10 @@ pub enum Topic {
     Mission,
     /// `advice` (sarcoach_msgs/Advice).
     Advice,
+    /// `tf` (tf2_msgs/TFMessage): not a step's message; read into the node's frames.
+    Tf,
+    /// `tf_static` (tf2_msgs/TFMessage, latched).
+    TfStatic,
 }
 
 impl Topic {
@@ -40,9 +49,15 @@ impl Topic {
             Topic::Target => "target",
             Topic::Mission => "mission",
             Topic::Advice => "advice",
+            Topic::Tf => "tf",
+            Topic::TfStatic => "tf_static",
         }
     }
 }
+
+/// Most stamps an [`Assembler`] keeps waiting: in lockstep at most two wait (the gate), in
+/// realtime incomplete steps would pile up while a transform is missing.
+const MAX_PENDING: usize = 64;
 
 /// One message of a step.
 // A scan is larger than a point, but each message is moved once on its way into its step.
@@ -61,6 +76,10 @@ pub enum Part {
     Mission(msg::MissionState),
     /// Advice.
     Advice(msg::Advice),
+    /// Transforms from `tf`.
+    Tf(msg::TFMessage),
+    /// Transforms from `tf_static`.
+    TfStatic(msg::TFMessage),
 }
 
 impl Part {
@@ -73,19 +92,22 @@ impl Part {
             Part::Target(_) => Topic::Target,
             Part::Mission(_) => Topic::Mission,
             Part::Advice(_) => Topic::Advice,
+            Part::Tf(_) => Topic::Tf,
+            Part::TfStatic(_) => Topic::TfStatic,
         }
     }
 
-    /// Its header stamp, the step key.
-    pub fn key(&self) -> Key {
-        key(match self {
+    /// Its header stamp, the step key (`None` for transforms, which belong to no step).
+    pub fn key(&self) -> Option<Key> {
+        Some(key(match self {
             Part::Scan(m) => &m.header.stamp,
             Part::Odom(m) => &m.header.stamp,
             Part::Battery(m) => &m.header.stamp,
             Part::Target(m) => &m.header.stamp,
             Part::Mission(m) => &m.header.stamp,
             Part::Advice(m) => &m.header.stamp,
-        })
+            Part::Tf(_) | Part::TfStatic(_) => return None,
+        }))
     }
 }
 
@@ -104,6 +126,8 @@ pub struct StepMsgs {
     pub mission: Option<msg::MissionState>,
     /// `advice`.
     pub advice: Option<msg::Advice>,
+    /// Where the step's messages are in the map (identities until the step is complete).
+    pub place: Placement,
 }
 
 impl StepMsgs {
@@ -115,6 +139,7 @@ impl StepMsgs {
             Part::Target(m) => self.target = Some(m),
             Part::Mission(m) => self.mission = Some(m),
             Part::Advice(m) => self.advice = Some(m),
+            Part::Tf(_) | Part::TfStatic(_) => {}
         }
     }
 
@@ -126,6 +151,7 @@ impl StepMsgs {
             Topic::Target => self.target.is_some(),
             Topic::Mission => self.mission.is_some(),
             Topic::Advice => self.advice.is_some(),
+            Topic::Tf | Topic::TfStatic => true,
         }
     }
 }
@@ -141,24 +167,45 @@ pub enum Assembled {
     Step(Key, Box<StepMsgs>),
 }
 
-/// Pending messages by stamp until every needed topic has delivered a stamp, behind the stamp
-/// gate of §G11 (lockstep: after step `k` only `k` and `k + 1`; resynchronising after a stall).
+/// Pending messages by stamp until every needed topic has delivered a stamp and the step's
+/// transforms are known, behind the stamp gate of §G11 (lockstep: after step `k` only `k` and
+/// `k + 1`; resynchronising after a stall).
 #[derive(Debug)]
 pub struct Assembler {
     need: Vec<Topic>,
     pending: BTreeMap<Key, StepMsgs>,
     gate: StampGate,
     last: Option<Key>,
+    frames: Frames,
+    tf_log: Throttle,
 }
 
 impl Assembler {
-    /// Assembles steps of the topics `need` behind `gate`.
+    /// Assembles steps of the topics `need` behind `gate`; dynamic transforms are read at the
+    /// step's stamp in lockstep and newest in realtime (§G18).
     pub fn new(need: &[Topic], gate: StampGate) -> Self {
-        Self { need: need.to_vec(), pending: BTreeMap::new(), gate, last: None }
+        let pick = if gate.lockstep() { Pick::AtStamp } else { Pick::Newest };
+        let tf_log = gate.throttle();
+        Self { need: need.to_vec(), pending: BTreeMap::new(), gate, last: None, frames: Frames::new(pick), tf_log }
     }
 
-    fn complete(&self, k: &Key) -> bool {
+    fn has_all(&self, k: &Key) -> bool {
         self.pending.get(k).is_some_and(|s| self.need.iter().all(|&t| s.has(t)))
+    }
+
+    /// The placement of the complete step `k`, or `None` (with a rate-limited line) while a
+    /// transform it needs has not come.
+    fn place(&mut self, k: &Key) -> Option<Placement> {
+        let s = self.pending.get(k)?;
+        match Placement::of(&self.frames, s.scan.as_ref(), s.odom.as_ref(), s.target.as_ref()) {
+            Ok(p) => Some(p),
+            Err(e) => {
+                if let Some(more) = self.tf_log.line() {
+                    tracing::warn!("step at {}.{:09} s waits for its transforms: {}{more}", k.0, k.1, crate::logline::quoted(&e.to_string()));
+                }
+                None
+            }
+        }
     }
 
     /// Removes step `k` and everything older.
@@ -168,31 +215,75 @@ impl Assembler {
         s
     }
 
+    fn take_tf(&mut self, m: &msg::TFMessage, fixed: bool) {
+        for e in self.frames.insert(m, fixed) {
+            if let Some(more) = self.tf_log.line() {
+                tracing::warn!("{}: {}{more}", if fixed { "tf_static" } else { "tf" }, crate::logline::quoted(&e.to_string()));
+            }
+        }
+    }
+
     /// Takes one message (a topic the step does not need is ignored).
     pub fn push(&mut self, p: Part) -> Assembled {
         let topic = p.topic();
+        match p {
+            Part::Tf(m) => {
+                self.take_tf(&m, false);
+                return self.retry();
+            }
+            Part::TfStatic(m) => {
+                self.take_tf(&m, true);
+                return self.retry();
+            }
+            _ => {}
+        }
         if !self.need.contains(&topic) {
             return Assembled::Nothing;
         }
-        let k = p.key();
+        let Some(k) = p.key() else { return Assembled::Nothing };
         if self.gate.admit(k, topic.name()) == Admit::No {
             return Assembled::Nothing;
         }
         self.pending.entry(k).or_default().put(p);
+        while self.pending.len() > MAX_PENDING {
+            // Realtime steps that never completed (a transform that never came): the oldest go.
+            self.pending.pop_first();
+        }
         if let Some(lk) = self.last {
             // Older than the last step: ignored, unless the gate is resynchronising.
             if k == lk || (k < lk && !self.gate.stalled()) {
-                if k == lk && self.complete(&k) {
+                if k == lk && self.has_all(&k) {
                     self.take(&k);
                     return Assembled::Repeat(k);
                 }
                 return Assembled::Nothing;
             }
         }
-        if !self.complete(&k) {
+        self.complete(k)
+    }
+
+    /// New transforms: the waiting step they complete — in lockstep the oldest (steps go in
+    /// order), in realtime the newest (the older ones are stale).
+    fn retry(&mut self) -> Assembled {
+        let mut keys: Vec<Key> = self.pending.keys().copied().filter(|k| self.last.is_none_or(|lk| *k > lk || self.gate.stalled())).collect();
+        if !self.gate.lockstep() {
+            keys.reverse();
+        }
+        for k in keys {
+            if self.has_all(&k) {
+                return self.complete(k);
+            }
+        }
+        Assembled::Nothing
+    }
+
+    fn complete(&mut self, k: Key) -> Assembled {
+        if !self.has_all(&k) {
             return Assembled::Nothing;
         }
-        let Some(step) = self.take(&k) else { return Assembled::Nothing };
+        let Some(place) = self.place(&k) else { return Assembled::Nothing };
+        let Some(mut step) = self.take(&k) else { return Assembled::Nothing };
+        step.place = place;
         self.gate.done(k);
         self.last = Some(k);
         if let Some(h) = self.gate.horizon() {
@@ -212,8 +303,11 @@ impl Assembler {
 }
 
 /// The subscriptions of a node's step inputs, with the graph's QoS: sensors and the target best
-/// effort, mission and advice reliable; KeepLast `depth` (§G3).
+/// effort, mission and advice reliable; KeepLast `depth` (§G3). A node that reads the scan,
+/// odometry or target also reads `tf` (reliable) and `tf_static` (reliable, transient local).
 pub struct StepInputs {
+    tf: Option<Subscription<msg::TFMessage>>,
+    tf_static: Option<Subscription<msg::TFMessage>>,
     scan: Option<Subscription<msg::LaserScan>>,
     odom: Option<Subscription<msg::Odometry>>,
     battery: Option<Subscription<msg::BatteryState>>,
@@ -250,7 +344,10 @@ impl StepInputs {
     /// Subscribes to `topics` on `node`.
     pub fn new(node: &mut RosNode, topics: &[Topic], depth: usize) -> anyhow::Result<Self> {
         let has = |t| topics.contains(&t);
+        let placed = has(Topic::Scan) || has(Topic::Odom) || has(Topic::Target);
         Ok(Self {
+            tf: if placed { Some(node.subscription("tf", reliable_qos(depth))?) } else { None },
+            tf_static: if placed { Some(node.subscription("tf_static", latched_reader_qos(depth))?) } else { None },
             scan: if has(Topic::Scan) { Some(node.subscription("scan", sensor_qos(depth))?) } else { None },
             odom: if has(Topic::Odom) { Some(node.subscription("odom", sensor_qos(depth))?) } else { None },
             battery: if has(Topic::Battery) { Some(node.subscription("battery", sensor_qos(depth))?) } else { None },
@@ -263,6 +360,12 @@ impl StepInputs {
     /// Every input's messages, merged into one stream.
     pub fn stream(&self) -> impl Stream<Item = Result<Part, Undecodable>> + '_ {
         let mut all: Vec<PartStream<'_>> = Vec::new();
+        if let Some(s) = &self.tf {
+            all.push(parts(Topic::Tf, s, Part::Tf));
+        }
+        if let Some(s) = &self.tf_static {
+            all.push(parts(Topic::TfStatic, s, Part::TfStatic));
+        }
         if let Some(s) = &self.scan {
             all.push(parts(Topic::Scan, s, Part::Scan));
         }
@@ -286,6 +389,7 @@ impl StepInputs {
 
     /// The subscriptions by topic name, for [`RosNode::watch`].
     pub fn counted(&self) -> Vec<(&'static str, &dyn Counted)> {
+        // Not tf and tf_static: on a vehicle several nodes broadcast transforms.
         let mut v: Vec<(&'static str, &dyn Counted)> = Vec::new();
         if let Some(s) = &self.scan {
             v.push(("scan", s));
@@ -318,6 +422,8 @@ impl StepInputs {
             Topic::Target => self.target.as_ref().map_or(0, |s| s.publishers(n)),
             Topic::Mission => self.mission.as_ref().map_or(0, |s| s.publishers(n)),
             Topic::Advice => self.advice.as_ref().map_or(0, |s| s.publishers(n)),
+            Topic::Tf => self.tf.as_ref().map_or(0, |s| s.publishers(n)),
+            Topic::TfStatic => self.tf_static.as_ref().map_or(0, |s| s.publishers(n)),
         }
     }
 }
@@ -409,6 +515,61 @@ mod tests {
         assert_eq!(kind(&a.push(odom(8))), "step 4.0");
         a.push(scan(9));
         assert_eq!(kind(&a.push(odom(9))), "step 4.500000000", "back in step");
+    }
+
+    fn odom_in(k: u64, frame: &str) -> Part {
+        let mut m = msg::Odometry::default();
+        m.header.stamp = stamp(k, DT);
+        m.header.frame_id = frame.into();
+        Part::Odom(m)
+    }
+
+    fn map_odom(k: u64, x: f64) -> msg::TFMessage {
+        msg::TFMessage {
+            transforms: vec![msg::TransformStamped {
+                header: msg::Header { stamp: stamp(k, DT), frame_id: "map".into() },
+                child_frame_id: "odom".into(),
+                transform: msg::Transform { translation: msg::Vector3 { x, y: 0.0, z: 0.0 }, ..Default::default() },
+            }],
+        }
+    }
+
+    /// A step whose odometry is in `odom` completes only once `map → odom` is known, whichever
+    /// comes first; in lockstep a moving `map → odom` is read at the step's own stamp.
+    #[test]
+    fn a_step_waits_for_its_transforms_and_carries_them() {
+        let mut a = Assembler::new(&[Topic::Scan, Topic::Odom], gate(Mode::Lockstep, 60_000));
+        a.push(scan(0));
+        assert_eq!(kind(&a.push(odom_in(0, "odom"))), "-", "no map → odom yet");
+        let Assembled::Step(_, s) = a.push(Part::TfStatic(map_odom(0, 3.0))) else { panic!("the transform completes step 0") };
+        assert_eq!(s.place.map_odom.x, 3.0);
+        // Now moving, on tf: step 1 takes the transform stamped 1, not the newer one of step 2.
+        a.push(Part::Tf(map_odom(1, 4.0)));
+        a.push(Part::Tf(map_odom(2, 5.0)));
+        a.push(scan(1));
+        let Assembled::Step(_, s) = a.push(odom_in(1, "odom")) else { panic!("step 1") };
+        assert_eq!(s.place.map_odom.x, 4.0);
+        // Step 3 comes before its transform: it waits, and the transform completes it.
+        a.push(scan(2));
+        assert!(matches!(a.push(odom_in(2, "odom")), Assembled::Step(..)));
+        a.push(scan(3));
+        assert_eq!(kind(&a.push(odom_in(3, "odom"))), "-");
+        let Assembled::Step(k, s) = a.push(Part::Tf(map_odom(3, 6.0))) else { panic!("step 3") };
+        assert_eq!((k, s.place.map_odom.x), ((1, 500_000_000), 6.0));
+    }
+
+    #[test]
+    fn realtime_steps_held_by_a_missing_transform_do_not_pile_up() {
+        let mut a = Assembler::new(&[Topic::Scan, Topic::Odom], gate(Mode::Realtime, 60_000));
+        for k in 0..500 {
+            a.push(scan(k));
+            assert_eq!(kind(&a.push(odom_in(k, "odom"))), "-");
+        }
+        assert_eq!(a.waiting(), MAX_PENDING);
+        // The transform comes (realtime: the newest, whatever its stamp): the newest step is taken
+        // and the stale ones dropped.
+        let Assembled::Step(k, s) = a.push(Part::Tf(map_odom(0, 1.0))) else { panic!("a step") };
+        assert_eq!((k, s.place.map_odom.x, a.waiting()), ((249, 500_000_000), 1.0, 0));
     }
 
     #[test]

@@ -18,6 +18,7 @@
 //! Anything else — NaN, speed above v_max, a turn above |Δψ|max, a velocity off the axes or
 //! between speed levels, another frame — is a [`WireError`].
 
+use crate::tf::{Placement, Pose2};
 use sarcoach_advisor::{ActionMask, Advice, Features, Regime, Weights};
 use sarcoach_core::goal::GoalRef;
 use sarcoach_core::{Action, Cardinal, CommonParams, ContinuousAction, DiscreteAction, Measurement, Point2, UavParams, angle};
@@ -31,6 +32,8 @@ pub const MAP_FRAME: &str = "map";
 pub const ODOM_FRAME: &str = "odom";
 /// `base_link` frame.
 pub const BASE_FRAME: &str = "base_link";
+/// The frame of a laser turned on the body (a simulator with `graph.laser_yaw_deg`).
+pub const LASER_FRAME: &str = "laser";
 
 /// Slack on the bounds of a command (m/s, rad): values this close to a bound are accepted.
 const BOUND_EPS: f64 = 1e-9;
@@ -72,9 +75,6 @@ pub enum WireError {
     /// A scan that cannot be read.
     #[error(transparent)]
     Scan(#[from] sarcoach_core::scan::ScanError),
-    /// A scan in a frame we cannot place on the body.
-    #[error("scan in frame `{0}`: only `base_link` scans are read until the nodes read tf (issue 14 §2)")]
-    ScanFrame(String),
     /// Goals and visited flags of different lengths, or an unknown code.
     #[error("{0}")]
     Inconsistent(String),
@@ -124,18 +124,18 @@ pub fn scan_msg(stamp: msg::Time, m: &Measurement, common: &CommonParams) -> msg
 }
 
 /// The ranges of any LaserScan at the paper's N_θ bearings (`sarcoach_core::scan`, §G17):
-/// REP 117 readings, any number of rays and field of view; a sector no valid ray falls in reads
-/// `unobserved` m. Our own scans pass through unchanged.
-pub fn ranges_from_scan(s: &msg::LaserScan, common: &CommonParams, unobserved: f64) -> Result<Vec<f64>, WireError> {
-    if !(s.header.frame_id == BASE_FRAME || s.header.frame_id.is_empty()) {
-        return Err(WireError::ScanFrame(s.header.frame_id.clone()));
-    }
+/// REP 117 readings, any number of rays and field of view, from a laser whose frame is at
+/// `base_laser` on the body (tf, §G18); a sector no valid ray falls in reads `unobserved` m. Our
+/// own scans pass through unchanged.
+pub fn ranges_from_scan(s: &msg::LaserScan, common: &CommonParams, unobserved: f64, base_laser: &Pose2) -> Result<Vec<f64>, WireError> {
     let g = sarcoach_core::scan::ScanGeometry {
         angle_min: f64::from(s.angle_min),
         angle_increment: f64::from(s.angle_increment),
         range_min: f64::from(s.range_min),
         range_max: f64::from(s.range_max),
-        mount_yaw: 0.0,
+        mount_yaw: base_laser.yaw,
+        mount_x: base_laser.x,
+        mount_y: base_laser.y,
     };
     Ok(sarcoach_core::scan::to_sectors(&g, &s.ranges, common.lidar.num_rays, common.lidar.max_range_m, unobserved)?.ranges)
 }
@@ -179,9 +179,52 @@ pub fn tf_msg(stamp: msg::Time, position: &Point2<f64>, yaw: f64) -> msg::TFMess
     }
 }
 
-/// `tf_static`: `map` → `odom`, the identity (the simulated odometry does not drift).
-pub fn tf_static_msg(stamp: msg::Time) -> msg::TFMessage {
-    msg::TFMessage { transforms: vec![msg::TransformStamped { header: header(stamp, MAP_FRAME), child_frame_id: ODOM_FRAME.to_string(), transform: msg::Transform::default() }] }
+fn transform(parent: &str, child: &str, stamp: msg::Time, p: &Pose2) -> msg::TransformStamped {
+    msg::TransformStamped {
+        header: header(stamp, parent),
+        child_frame_id: child.to_string(),
+        transform: msg::Transform { translation: msg::Vector3 { x: p.x, y: p.y, z: 0.0 }, rotation: msg::Quaternion::from_yaw(p.yaw) },
+    }
+}
+
+/// Where a simulated vehicle's frames are (simulator `graph.odom_in_map`, `graph.laser_yaw_deg`,
+/// §G18): its odometry frame in the map and its laser's yaw on the body, in whole rays.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SimFrames {
+    /// `map` → `odom`.
+    pub odom_in_map: Pose2,
+    /// The laser's yaw on the body, in rays of 2π/N_θ (0: scans in `base_link`).
+    pub laser_rays: usize,
+}
+
+impl SimFrames {
+    /// The pose `(position, yaw)` given in the map, in the odometry frame (exact for the identity).
+    pub fn in_odom(&self, position: &Point2<f64>, yaw: f64) -> (Point2<f64>, f64) {
+        let p = self.odom_in_map.inverse().then(&Pose2 { x: position.x, y: position.y, yaw });
+        (Point2::new(p.x, p.y), if self.odom_in_map.yaw == 0.0 { yaw } else { angle::wrap(p.yaw) })
+    }
+
+    /// The scan of `m` as its laser reads it: in `base_link`, or — turned by `laser_rays` — in
+    /// `laser`, ray `i` reading body bearing `i + laser_rays`.
+    pub fn scan_msg(&self, stamp: msg::Time, m: &Measurement, common: &CommonParams) -> msg::LaserScan {
+        let mut s = scan_msg(stamp, m, common);
+        if self.laser_rays != 0 {
+            s.header.frame_id = LASER_FRAME.to_string();
+            let n = s.ranges.len().max(1);
+            s.ranges.rotate_left(self.laser_rays % n);
+        }
+        s
+    }
+
+    /// `tf_static`: `map` → `odom`, and `base_link` → `laser` when the laser is turned.
+    pub fn tf_static_msg(&self, stamp: msg::Time, num_rays: usize) -> msg::TFMessage {
+        let mut transforms = vec![transform(MAP_FRAME, ODOM_FRAME, stamp, &self.odom_in_map)];
+        if self.laser_rays != 0 {
+            let yaw = self.laser_rays as f64 * TAU / num_rays.max(1) as f64;
+            transforms.push(transform(BASE_FRAME, LASER_FRAME, stamp, &Pose2 { yaw, ..Pose2::IDENTITY }));
+        }
+        msg::TFMessage { transforms }
+    }
 }
 
 /// PointStamped of the target.
@@ -305,24 +348,31 @@ pub fn map_msg(stamp: msg::Time, world: &World) -> msg::OccupancyGrid {
     msg::OccupancyGrid { header: header(stamp, MAP_FRAME), info: msg::MapMetaData { map_load_time: stamp, resolution: 1.0, width: n as u32, height: n as u32, origin: msg::Pose::default() }, data }
 }
 
-/// The measured state of one step's scan, odometry and battery.
-pub fn measurement_from(scan: &msg::LaserScan, odom: &msg::Odometry, battery: &msg::BatteryState, common: &CommonParams, unobserved: f64) -> Result<Measurement, WireError> {
+/// The measured state of one step's scan, odometry and battery, in the map (`place`: the step's
+/// transforms, §G18).
+pub fn measurement_from(scan: &msg::LaserScan, odom: &msg::Odometry, battery: &msg::BatteryState, common: &CommonParams, unobserved: f64, place: &Placement) -> Result<Measurement, WireError> {
     let q = &odom.pose.pose.orientation;
     for (field, v) in [("odom.orientation", q.x), ("odom.orientation", q.y), ("odom.orientation", q.z), ("odom.orientation", q.w)] {
         finite(field, v)?;
     }
+    let in_odom = point2("odom.position", &odom.pose.pose.position)?;
+    let (x, y) = place.map_odom.apply(in_odom.x, in_odom.y);
+    // The yaw is wrapped only when turned: wrapping an angle already in (−π, π] could round it.
+    let heading = if place.map_odom.yaw == 0.0 { q.yaw() } else { angle::wrap(place.map_odom.yaw + q.yaw()) };
     Ok(Measurement {
-        position: point2("odom.position", &odom.pose.pose.position)?,
-        heading: q.yaw(),
+        position: Point2::new(x, y),
+        heading,
         speed: finite("odom.twist.linear.x", odom.twist.twist.linear.x)?,
         battery: finite("battery.percentage", f64::from(battery.percentage))?,
-        ranges: ranges_from_scan(scan, common, unobserved)?,
+        ranges: ranges_from_scan(scan, common, unobserved, &place.base_laser)?,
     })
 }
 
-/// The position of an observed target.
-pub fn target_from(t: &msg::PointStamped) -> Result<Point2<f64>, WireError> {
-    point2("target.point", &t.point)
+/// The position of an observed target in the map.
+pub fn target_from(t: &msg::PointStamped, place: &Placement) -> Result<Point2<f64>, WireError> {
+    let p = point2("target.point", &t.point)?;
+    let (x, y) = place.map_target.apply(p.x, p.y);
+    Ok(Point2::new(x, y))
 }
 
 /// The observation the advisor and learner act on, from one step's messages.
@@ -333,11 +383,12 @@ pub fn observation_from(
     mission: &msg::MissionState,
     common: &CommonParams,
     unobserved: f64,
+    place: &Placement,
 ) -> Result<Observation, WireError> {
     if mission.goals.len() != mission.visited.len() {
         return Err(WireError::Inconsistent(format!("mission has {} goals but {} visited flags", mission.goals.len(), mission.visited.len())));
     }
-    let measurement = measurement_from(scan, odom, battery, common, unobserved)?;
+    let measurement = measurement_from(scan, odom, battery, common, unobserved, place)?;
     let goals = mission.goals.iter().map(|g| point2("mission.goals", g)).collect::<Result<Vec<_>, _>>()?;
     let target = if mission.has_target { Some(point2("mission.target", &mission.target)?) } else { None };
     Ok(Observation {
@@ -583,6 +634,7 @@ mod tests {
                     &mission_msg(t, 0, &obs, None, 0.0, None),
                     &p.common,
                     0.0,
+                    &Placement::default(),
                 )
                 .unwrap();
                 assert_eq!(back, obs, "{task:?} step {k}");
@@ -643,10 +695,10 @@ mod tests {
         assert!(e.contains("mission.reward"), "{e}");
     }
 
-    /// A vehicle's 720-ray scan with NaNs reaches the core at the paper's 36 bearings; a scan in
-    /// another frame than base_link is refused, naming it.
+    /// A vehicle's 720-ray scan with NaNs reaches the core at the paper's 36 bearings; the same
+    /// scan from a laser frame yawed 90° on the body (tf `base_link` → `laser`) lands 9 sectors on.
     #[test]
-    fn a_dense_scan_is_read_at_the_papers_bearings_and_a_laser_frame_is_refused() {
+    fn a_dense_scan_is_read_at_the_papers_bearings_and_a_laser_frame_is_placed_by_tf() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
         let p = sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap();
         let mut s = msg::LaserScan { angle_min: 0.0, angle_increment: (TAU / 720.0) as f32, range_min: 0.1, range_max: 20.0, ranges: vec![15.0; 720], ..Default::default() };
@@ -655,12 +707,57 @@ mod tests {
         for r in &mut s.ranges[400..420] {
             *r = f32::NAN; // 200°..210°: sector 20 loses half its rays, still seen
         }
-        let r = ranges_from_scan(&s, &p.common, 2.0).unwrap();
+        let r = ranges_from_scan(&s, &p.common, 2.0, &Pose2::IDENTITY).unwrap();
         assert_eq!(r.len(), 36);
         assert_eq!((r[9], r[20], r[0]), (3.5, 10.0, 10.0), "sector minimum, capped at R_max = 10");
         s.header.frame_id = "laser".into();
-        let e = ranges_from_scan(&s, &p.common, 2.0).unwrap_err().to_string();
-        assert!(e.contains("scan in frame `laser`"), "{e}");
+        let mut frames = crate::tf::Frames::new(crate::tf::Pick::AtStamp);
+        let odom = odom_msg(s.header.stamp, &Point2::new(0.0, 0.0), 0.0, 0.0);
+        let e = Placement::of(&frames, Some(&s), Some(&odom), None).unwrap_err().to_string();
+        assert!(e.contains("no transform from `odom` to `map`") && e.contains("frames known: none"), "{e}");
+        let mount = msg::TransformStamped {
+            header: header(s.header.stamp, BASE_FRAME),
+            child_frame_id: "laser".into(),
+            transform: msg::Transform { rotation: msg::Quaternion::from_yaw(std::f64::consts::FRAC_PI_2), ..Default::default() },
+        };
+        let map_odom = msg::TransformStamped { header: header(s.header.stamp, MAP_FRAME), child_frame_id: ODOM_FRAME.into(), transform: msg::Transform::default() };
+        frames.insert(&msg::TFMessage { transforms: vec![map_odom] }, true);
+        let e = Placement::of(&frames, Some(&s), Some(&odom), None).unwrap_err().to_string();
+        assert!(e.contains("no transform from `laser` to `base_link`"), "{e}");
+        frames.insert(&msg::TFMessage { transforms: vec![mount] }, true);
+        let place = Placement::of(&frames, Some(&s), Some(&odom), None).unwrap();
+        let r = ranges_from_scan(&s, &p.common, 2.0, &place.base_laser).unwrap();
+        assert_eq!((r[18], r[29], r[9]), (3.5, 10.0, 10.0));
+    }
+
+    /// A vehicle whose odometry frame sits at (7, −3), turned 30°, in the map (tf `map` → `odom`):
+    /// its odometry pose, computed by hand from the map pose, is placed back where it is.
+    #[test]
+    fn odometry_is_placed_in_the_map_by_map_to_odom() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
+        let p = sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap();
+        let (th, ox, oy) = (30f64.to_radians(), 7.0, -3.0);
+        // The vehicle at (10, 2) in the map, heading 100°: in odom, R(−30°)·((10, 2) − (7, −3)).
+        let (dx, dy) = (10.0 - ox, 2.0 - oy);
+        let in_odom = Point2::new(th.cos() * dx + th.sin() * dy, -th.sin() * dx + th.cos() * dy);
+        let t = stamp(4, p.common.uav.time_step_s);
+        let m = Measurement { position: Point2::new(10.0, 2.0), heading: 100f64.to_radians(), speed: 1.0, battery: 0.5, ranges: vec![5.0; 36] };
+        let odom = odom_msg(t, &in_odom, 70f64.to_radians(), 1.0);
+        let mut frames = crate::tf::Frames::new(crate::tf::Pick::AtStamp);
+        let tf = msg::TransformStamped {
+            header: header(t, MAP_FRAME),
+            child_frame_id: ODOM_FRAME.into(),
+            transform: msg::Transform { translation: msg::Vector3 { x: ox, y: oy, z: 0.0 }, rotation: msg::Quaternion::from_yaw(th) },
+        };
+        frames.insert(&msg::TFMessage { transforms: vec![tf] }, false);
+        let place = Placement::of(&frames, None, Some(&odom), None).unwrap();
+        let back = measurement_from(&scan_msg(t, &m, &p.common), &odom, &battery_msg(t, 0.5), &p.common, 2.0, &place).unwrap();
+        assert!((back.position - m.position).norm() < 1e-12, "{:?}", back.position);
+        assert!((back.heading - m.heading).abs() < 1e-12, "{}", back.heading);
+        // The target in the odometry frame, placed likewise.
+        let target = msg::PointStamped { header: header(t, ODOM_FRAME), point: msg::Point { x: in_odom.x, y: in_odom.y, z: 0.0 } };
+        let place = Placement::of(&frames, None, None, Some(&target)).unwrap();
+        assert!((target_from(&target, &place).unwrap() - m.position).norm() < 1e-12);
     }
 
     #[test]

@@ -37,6 +37,12 @@ pub fn latched_qos() -> QosProfile {
     QosProfile::publisher_default().durability(ros2_client::qos::Durability::TransientLocal).history(ros2_client::qos::History::KeepLast { depth: 1 })
 }
 
+/// The QoS of a `tf_static` reader: reliable, transient local, deep — every static broadcaster's
+/// latest transforms, as tf2's static listener keeps them.
+pub fn latched_reader_qos(depth: usize) -> QosProfile {
+    latched_qos().history(ros2_client::qos::History::KeepLast { depth })
+}
+
 /// The DDS domain: `ROS_DOMAIN_ID` (0–232), else 0.
 pub fn domain_id() -> Result<u16> {
     match std::env::var("ROS_DOMAIN_ID") {

@@ -5,6 +5,7 @@
 
 use crate::convert::{self, MissionView, WireError};
 use crate::settings::MissionGraph;
+use crate::tf::Placement;
 use sarcoach_core::{CommonParams, Point2};
 use sarcoach_msgs as msg;
 use sarcoach_sim::{Mission, MissionError, MissionRules, Sensed, Task};
@@ -50,7 +51,8 @@ impl Judge {
     }
 
     /// The MissionState of one step's messages, stamped like the scan; `executed` is the command
-    /// the vehicle flew to get here (`None`: it held position, or this is the first step).
+    /// the vehicle flew to get here (`None`: it held position, or this is the first step);
+    /// `place`: the step's transforms (§G18).
     pub fn judge(
         &mut self,
         scan: &msg::LaserScan,
@@ -58,10 +60,11 @@ impl Judge {
         battery: &msg::BatteryState,
         target: Option<&msg::PointStamped>,
         executed: Option<&msg::TwistStamped>,
+        place: &Placement,
     ) -> Result<msg::MissionState, JudgeError> {
-        let m = convert::measurement_from(scan, odom, battery, &self.common, self.unobserved_range_m)?;
+        let m = convert::measurement_from(scan, odom, battery, &self.common, self.unobserved_range_m, place)?;
         let target = match (self.rules.task, target) {
-            (Task::MovingTarget, Some(t)) => Some(convert::target_from(t)?),
+            (Task::MovingTarget, Some(t)) => Some(convert::target_from(t, place)?),
             _ => None,
         };
         let sensed = Sensed { position: m.position, battery: m.battery, speed: m.speed, d_min: m.d_min(), target };
@@ -102,7 +105,7 @@ mod tests {
     fn step(j: &mut Judge, c: &CommonParams, k: u64, x: f64, y: f64, range: f64) -> msg::MissionState {
         let m = Measurement { position: Point2::new(x, y), heading: 0.0, speed: 1.0, battery: 0.8, ranges: vec![range; c.lidar.num_rays] };
         let t = stamp(k, c.uav.time_step_s);
-        j.judge(&scan_msg(t, &m, c), &odom_msg(t, &m.position, 0.0, 1.0), &battery_msg(t, 0.8), None, None).unwrap()
+        j.judge(&scan_msg(t, &m, c), &odom_msg(t, &m.position, 0.0, 1.0), &battery_msg(t, 0.8), None, None, &Placement::default()).unwrap()
     }
 
     #[test]
@@ -121,7 +124,7 @@ mod tests {
         assert!(j.over());
         let m = Measurement { position: Point2::new(12.0, 0.0), heading: 0.0, speed: 0.0, battery: 0.8, ranges: vec![5.0; c.lidar.num_rays] };
         let t = stamp(3, c.uav.time_step_s);
-        let e = j.judge(&scan_msg(t, &m, &c), &odom_msg(t, &m.position, 0.0, 0.0), &battery_msg(t, 0.8), None, None).unwrap_err().to_string();
+        let e = j.judge(&scan_msg(t, &m, &c), &odom_msg(t, &m.position, 0.0, 0.0), &battery_msg(t, 0.8), None, None, &Placement::default()).unwrap_err().to_string();
         assert!(e.contains("after the episode ended (Collision)"), "{e}");
     }
 
@@ -131,10 +134,10 @@ mod tests {
         let m = Measurement { position: Point2::new(0.0, 0.0), heading: 0.0, speed: 0.0, battery: 1.0, ranges: vec![5.0; c.lidar.num_rays] };
         let t = stamp(0, c.uav.time_step_s);
         let (scan, odom, bat) = (scan_msg(t, &m, &c), odom_msg(t, &m.position, 0.0, 0.0), battery_msg(t, 1.0));
-        let e = j.judge(&scan, &odom, &bat, None, None).unwrap_err().to_string();
+        let e = j.judge(&scan, &odom, &bat, None, None, &Placement::default()).unwrap_err().to_string();
         assert!(e.contains("without a target"), "{e}");
         let target = msg::PointStamped { point: msg::Point { x: 1.0, y: 0.0, z: 0.0 }, ..Default::default() };
-        let s = j.judge(&scan, &odom, &bat, Some(&target), None).unwrap();
+        let s = j.judge(&scan, &odom, &bat, Some(&target), None, &Placement::default()).unwrap();
         assert!(s.has_target && s.target.x == 1.0);
     }
 }

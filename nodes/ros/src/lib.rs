@@ -18,3 +18,4 @@ pub mod rosargs;
 pub mod security;
 pub mod settings;
 pub mod sync;
+pub mod tf;

@@ -40,6 +40,11 @@ impl Throttle {
         Self { period, last: None, suppressed: 0 }
     }
 
+    /// Its period.
+    pub fn period(&self) -> Duration {
+        self.period
+    }
+
     /// Whether a line may be written at `now`: `Some(n)` with the number of lines left out since
     /// the last one, or `None` (counted).
     pub fn pass(&mut self, now: Instant) -> Option<u64> {

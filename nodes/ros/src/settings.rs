@@ -149,6 +149,10 @@ pub struct SimulatorGraph {
     pub resend_ms: u64,
     /// Lockstep: seconds to wait for a first command.
     pub startup_timeout_s: f64,
+    /// Where the simulated odometry frame sits in the map: x m, y m, yaw degrees (§G18).
+    pub odom_in_map: Vec<f64>,
+    /// Yaw of the simulated laser on the body, degrees; non-zero: scans in frame `laser` (§G18).
+    pub laser_yaw_deg: f64,
 }
 
 impl GraphSettings for SimulatorGraph {
@@ -164,7 +168,11 @@ impl GraphSettings for SimulatorGraph {
         positive("resend_ms", self.resend_ms as f64, false)?;
         within("resend_ms", self.resend_ms as f64, 1.0, 60_000.0, "ms")?;
         positive("startup_timeout_s", self.startup_timeout_s, false)?;
-        within("startup_timeout_s", self.startup_timeout_s, 0.0, 86_400.0, "s")
+        within("startup_timeout_s", self.startup_timeout_s, 0.0, 86_400.0, "s")?;
+        if self.odom_in_map.len() != 3 || !self.odom_in_map.iter().all(|v| v.is_finite()) {
+            bail!("graph.odom_in_map = {:?}: expected [x_m, y_m, yaw_deg], three finite numbers", self.odom_in_map);
+        }
+        within("laser_yaw_deg", self.laser_yaw_deg, 0.0, 359.999, "degrees")
     }
 }
 

@@ -74,6 +74,16 @@ impl StampGate {
         Self { step_ns: ns(&key(&stamp(1, dt_s))), lockstep: mode == Mode::Lockstep, last: None, done_at: None, resync_after, dropped: Throttle::new(every) }
     }
 
+    /// Whether the graph runs in lockstep.
+    pub fn lockstep(&self) -> bool {
+        self.lockstep
+    }
+
+    /// A throttle like the gate's own for other log lines of the same node.
+    pub fn throttle(&self) -> Throttle {
+        Throttle::new(self.dropped.period())
+    }
+
     /// Lockstep, and no step completed for `resync_after`: the next complete step, whatever its
     /// stamp, is taken (and a node must take it even if it is older than its last one).
     pub fn stalled(&self) -> bool {

@@ -150,6 +150,36 @@ fn lockstep_over_dds_equals_in_process_training() {
     }
 }
 
+/// A vehicle whose odometry frame is offset (and turned) in the map (tf_static `map` → `odom`)
+/// and whose laser is turned 90° on the body (scans in `laser`, tf_static `base_link` → `laser`):
+/// the advisor and learner place it back in the map through tf and fly the episodes they fly
+/// with identity frames — the same outcomes and steps, the return to rounding (the offset pose
+/// goes through a transform and back). The turned laser alone is exact (a permutation of rays).
+/// A turned odometry frame changes headings in the last bit, and that can flip a tie: moving
+/// target, seed 3, step 274, the advisor-only policy turns toward a heading ≈ 180° away, +60° with
+/// one rounding and −60° with the other, and the episodes part (measured); so the moving-target
+/// run shifts `odom` without turning it.
+#[test]
+fn nodes_place_the_vehicle_through_tf_frames() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    for (i, (task, seed, odom)) in [("moving-target", 3, "[8.0, -4.5, 0.0]"), ("multi-goal", 6, "[8.0, -4.5, 30.0]")].into_iter().enumerate() {
+        let frames = dir.path().join(format!("frames{i}.yaml"));
+        std::fs::write(&frames, format!("simulator:\n  ros__parameters:\n    graph:\n      odom_in_map: {odom}\n      laser_yaw_deg: 90.0\n")).unwrap();
+        let m = format!("launch_scripts/mission.sh --no-isolate --task {task} --method advisor-only --episodes 1 --seed {seed}");
+        let (a, b) = (dir.path().join(format!("plain{i}")), dir.path().join(format!("placed{i}")));
+        let o = in_netns(&format!("{m} --run-dir {} && {m} --run-dir {} -- --params-file {}", a.display(), b.display(), frames.display()), 74 + i as u16);
+        assert!(o.status.success(), "{}", text(&o));
+        let (plain, placed) = (lines(&a.join("episodes.jsonl")), lines(&b.join("episodes.jsonl")));
+        assert_eq!((plain.len(), placed.len()), (1, 1));
+        for key in ["outcome", "steps"] {
+            assert_eq!(plain[0][key], placed[0][key], "{task}: {key}\n{plain:?}\n{placed:?}");
+        }
+        let (r0, r1) = (plain[0]["return"].as_f64().unwrap(), placed[0]["return"].as_f64().unwrap());
+        assert!((r0 - r1).abs() <= 1e-9 * r0.abs().max(1.0), "{task}: return {r0} vs {r1}");
+    }
+}
+
 /// Two stacks side by side on one network, in namespaces /uav1 and /uav2: no cross-talk — each
 /// gives the episodes one stack alone gives.
 #[test]

@@ -41,7 +41,7 @@ fn run() -> Result<()> {
         while !dds::stopping(&stop) {
             node.watch(&inputs.counted());
             let Some(part) = next_part(&mut parts, &mut undecodable, Duration::from_millis(100)).await else { continue };
-            let (s, o, b, m) = match steps.push(part) {
+            let (s, o, b, m, place) = match steps.push(part) {
                 Assembled::Nothing => continue,
                 Assembled::Repeat(_) => {
                     // A repeated step: the same advice again.
@@ -53,11 +53,11 @@ fn run() -> Result<()> {
                     continue;
                 }
                 Assembled::Step(_, step) => match (step.scan, step.odom, step.battery, step.mission) {
-                    (Some(s), Some(o), Some(b), Some(m)) => (s, o, b, m),
+                    (Some(s), Some(o), Some(b), Some(m)) => (s, o, b, m, step.place),
                     _ => continue,
                 },
             };
-            let obs = match convert::observation_from(&s, &o, &b, &m, &params.common, shared.unobserved_range_m) {
+            let obs = match convert::observation_from(&s, &o, &b, &m, &params.common, shared.unobserved_range_m, &place) {
                 Ok(obs) => obs,
                 Err(e) => {
                     if let Some(more) = rejected.line() {

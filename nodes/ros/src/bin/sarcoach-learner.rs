@@ -186,7 +186,7 @@ fn run() -> Result<()> {
                 }
             };
             sim_seen |= part.topic() == Topic::Mission;
-            let (s, od, b, m, a) = match steps.push(part) {
+            let (s, od, b, m, a, place) = match steps.push(part) {
                 Assembled::Nothing => continue,
                 Assembled::Repeat(_) => {
                     // A repeated step: the same command again.
@@ -198,7 +198,7 @@ fn run() -> Result<()> {
                     continue;
                 }
                 Assembled::Step(_, step) => match (step.scan, step.odom, step.battery, step.mission, step.advice) {
-                    (Some(s), Some(od), Some(b), Some(m), Some(a)) => (s, od, b, m, a),
+                    (Some(s), Some(od), Some(b), Some(m), Some(a)) => (s, od, b, m, a, step.place),
                     _ => continue,
                 },
             };
@@ -209,7 +209,7 @@ fn run() -> Result<()> {
             timing.first.get_or_insert(now);
             timing.last = Some(now);
             timing.steps += 1;
-            let obs = convert::observation_from(&s, &od, &b, &m, &params.common, graph.shared.unobserved_range_m).with_context(|| format!("episode {}, step {}", m.episode, m.step))?;
+            let obs = convert::observation_from(&s, &od, &b, &m, &params.common, graph.shared.unobserved_range_m, &place).with_context(|| format!("episode {}, step {}", m.episode, m.step))?;
             let adv = convert::advice_from_msg(&a, &uav).with_context(|| format!("advice of episode {}, step {}", m.episode, m.step))?;
             let judged = convert::step_result_from(&m).with_context(|| format!("mission of episode {}, step {}", m.episode, m.step))?;
             let outcome = judged.outcome;

@@ -111,7 +111,7 @@ fn run() -> Result<()> {
                 continue;
             }
             let (Some(scan), Some(odom), Some(battery)) = (&s.scan, &s.odom, &s.battery) else { continue };
-            match judge.judge(scan, odom, battery, s.target.as_ref(), executed.as_ref()) {
+            match judge.judge(scan, odom, battery, s.target.as_ref(), executed.as_ref(), &s.place) {
                 Ok(m) => {
                     if m.outcome != msg::MissionState::RUNNING {
                         tracing::info!("mission over after {} steps: outcome code {}, return {:.3}", m.step, m.outcome, m.episode_return);

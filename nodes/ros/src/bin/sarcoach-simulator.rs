@@ -1,6 +1,8 @@
 //! The simulator node: runs the core world (`sarcoach-sim`) and publishes `scan`, `odom`,
-//! `battery`, `target`, `mission`, `tf` (odom → base_link), `tf_static` (map → odom) and `map`
-//! (transient local, once per world); obeys `cmd_vel`.
+//! `battery`, `target`, `mission`, `tf` (odom → base_link), `tf_static` (map → odom, and
+//! base_link → laser when `graph.laser_yaw_deg` turns the laser) and `map` (transient local,
+//! once per world); obeys `cmd_vel`. `graph.odom_in_map` puts the odometry frame elsewhere in the
+//! map, as on a vehicle (§G18).
 //!
 //! * lockstep: publishes step `k`, waits for the command stamped with step `k`'s stamp, steps,
 //!   publishes `k+1`; republishes step `k` every `graph.resend_ms` until the command comes
@@ -25,6 +27,7 @@ use sarcoach_ros::dds::{self, RosNode, latched_qos, reliable_qos, sensor_qos};
 use sarcoach_ros::logline::{Throttle, quoted};
 use sarcoach_ros::settings::{Mode, SimulatorGraph};
 use sarcoach_ros::sync::key;
+use sarcoach_ros::tf::Pose2;
 use sarcoach_sim::{Env, MissionStep, Observation, Outcome};
 use std::time::{Duration, Instant};
 
@@ -38,6 +41,7 @@ struct Pubs {
     mission: Publisher<msg::MissionState>,
     map: Publisher<msg::OccupancyGrid>,
     tf: Publisher<msg::TFMessage>,
+    frames: convert::SimFrames,
 }
 
 /// What is published for one step.
@@ -69,9 +73,10 @@ impl Pubs {
     fn step(&self, s: &StepOut, params: &Params) {
         let t = stamp(s.k, params.common.uav.time_step_s);
         let m = &s.obs.measurement;
-        publish(&self.scan, convert::scan_msg(t, m, &params.common), "scan");
-        publish(&self.odom, convert::odom_msg(t, &m.position, s.yaw, m.speed), "odom");
-        publish(&self.tf, convert::tf_msg(t, &m.position, s.yaw), "tf");
+        publish(&self.scan, self.frames.scan_msg(t, m, &params.common), "scan");
+        let (p, yaw) = self.frames.in_odom(&m.position, s.yaw);
+        publish(&self.odom, convert::odom_msg(t, &p, yaw, m.speed), "odom");
+        publish(&self.tf, convert::tf_msg(t, &p, yaw), "tf");
         publish(&self.battery, convert::battery_msg(t, m.battery), "battery");
         if let Some(p) = &s.obs.target {
             publish(&self.target, convert::target_msg(t, p), "target");
@@ -271,6 +276,13 @@ fn run() -> Result<()> {
             params.common.mission.workspace_size_m
         );
     }
+    let n_rays = params.common.lidar.num_rays;
+    let rays = graph.laser_yaw_deg * n_rays as f64 / 360.0;
+    if (rays - rays.round()).abs() > 1e-9 {
+        anyhow::bail!("graph.laser_yaw_deg = {}: must be a multiple of 360 / lidar.num_rays = {} degrees, so that the rays stay on the paper's bearings", graph.laser_yaw_deg, 360.0 / n_rays as f64);
+    }
+    let o = &graph.odom_in_map;
+    let frames = convert::SimFrames { odom_in_map: Pose2 { x: o[0], y: o[1], yaw: o[2].to_radians() }, laser_rays: rays.round() as usize };
     let mut node = RosNode::start("simulator", &ros, &loaded.node_tree, &graph.shared)?;
     let depth = graph.shared.history_depth;
     let pubs = Pubs {
@@ -281,9 +293,10 @@ fn run() -> Result<()> {
         mission: node.publisher("mission", reliable_qos(depth))?,
         map: node.publisher("map", latched_qos())?,
         tf: node.publisher("tf", reliable_qos(depth))?,
+        frames,
     };
     let tf_static = node.publisher::<msg::TFMessage>("tf_static", latched_qos())?;
-    publish(&tf_static, convert::tf_static_msg(stamp(0, params.common.uav.time_step_s)), "tf_static");
+    publish(&tf_static, frames.tf_static_msg(stamp(0, params.common.uav.time_step_s), n_rays), "tf_static");
     let cmds = node.subscription::<msg::TwistStamped>("cmd_vel", reliable_qos(depth))?;
     let env = Env::new(params.common.clone(), params.simulator.clone())?;
     tracing::info!("simulator on {} ({:?}, {} episodes, seed {})", node.topic_name("scan"), graph.shared.mode, graph.shared.episodes, graph.shared.seed);
