@@ -9,6 +9,7 @@
 #
 # -p sets a parameter on every node (e.g. `-p graph.ingress_filter:=false` to measure the filter).
 # SARCOACH_BIN_DIR=DIR measures the node binaries in DIR instead of building this tree's.
+# SARCOACH_PARAMS_DIR=DIR gives them the parameter files in DIR (older binaries: their own params/).
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 root="$(dirname "$here")"
@@ -27,7 +28,7 @@ if [ -z "${isolated:-}" ] && [ "$(id -u)" = 0 ]; then
     exec unshare -n -- bash -c 'ip link set lo up && exec "$0" "$@"' "${BASH_SOURCE[0]}" --episodes "$episodes" --rate "$rate" --seed "$seed" "${extra[@]}" --isolated
 fi
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}" ROS_DISTRO=jazzy
-export RUST_LOG="${RUST_LOG:-warn,rustdds=off,ros2_client=off}" SARCOACH_PARAMS_DIR="$root/params"
+export RUST_LOG="${RUST_LOG:-warn,rustdds=off,ros2_client=off}" SARCOACH_PARAMS_DIR="${SARCOACH_PARAMS_DIR:-$root/params}"
 # SARCOACH_BIN_DIR: the node binaries to measure (e.g. another commit's, for an A/B run).
 bin="${SARCOACH_BIN_DIR:-$root/target/release}"
 [ -z "${SARCOACH_BIN_DIR:-}" ] && (cd "$root" && cargo build --release --locked -q -p sarcoach-ros)
