@@ -165,8 +165,18 @@ impl Advisor {
 
     /// Evaluates the rules on one state. Advances the stuck detector by one step.
     pub fn advise(&mut self, m: &Measurement, task: &TaskView<'_>) -> Advice {
+        self.advise_seen(m, task, None)
+    }
+
+    /// [`Self::advise`] for a vehicle whose scan did not observe every sector (`observed[i]`:
+    /// a valid reading fell in sector `i`, `sarcoach_core::scan`; docs/design.md §G19). The
+    /// regime, d_min and the nearest-obstacle bearing (eqs. 6–7) are those of the observed
+    /// sectors: an unobserved one reads `graph.unobserved_range_m`, which must keep the vehicle
+    /// out of it (free-space heading, A_avoid) but must not hold it in the avoidance regime for
+    /// ever. With every sector observed, or none, it is [`Self::advise`].
+    pub fn advise_seen(&mut self, m: &Measurement, task: &TaskView<'_>, observed: Option<&[bool]>) -> Advice {
         let (goal, goal_ref, switched) = self.select_goal(m, task);
-        let features = self.features(m, &goal);
+        let features = self.features(m, &goal, observed);
         let c = &self.p.clearance;
         let regime = if features.d_min <= c.r_stop_m {
             Regime::Emergency
@@ -275,10 +285,22 @@ impl Advisor {
         (position_of(goal), Some(goal), switched)
     }
 
-    fn features(&self, m: &Measurement, goal: &Point2<f64>) -> Features {
+    fn features(&self, m: &Measurement, goal: &Point2<f64>, observed: Option<&[bool]>) -> Features {
         let n = m.ranges.len();
-        let nearest = m.nearest_ray();
-        let d_min = m.d_min();
+        let partial = observed.filter(|o| o.len() == n && o.contains(&true) && o.contains(&false));
+        let (nearest, d_min) = match partial {
+            None => (m.nearest_ray(), m.d_min()),
+            // The lowest index among equal minima, as `nearest_ray`.
+            Some(o) => {
+                let mut best = o.iter().position(|&seen| seen).unwrap_or(0);
+                for i in (best + 1..n).filter(|&i| o[i]) {
+                    if m.ranges[i] < m.ranges[best] {
+                        best = i;
+                    }
+                }
+                (best, m.ranges[best])
+            }
+        };
         let nearest_bearing = lidar::world_bearing(nearest, n, m.heading);
         let to_goal = goal - m.position;
         let goal_bearing = to_goal.y.atan2(to_goal.x);
@@ -561,6 +583,34 @@ mod tests {
 
     fn id(d: Cardinal, level: u8) -> usize {
         DiscreteAction { direction: d, level }.id(5)
+    }
+
+    /// A 270° vehicle: the rear quarter (sectors 14–22, body 140°–220°) unobserved at r_avoid =
+    /// 2 m. Told which sectors it saw, the advisor is in the regime of what it saw (nominal with
+    /// 10 m all round; emergency for a 0.9 m return ahead) and still heads away from the unseen;
+    /// not told, the unseen 2 m holds it in avoidance. Every sector observed: as `advise`.
+    #[test]
+    fn unobserved_sectors_do_not_set_the_regime() {
+        let rear = 14..=22;
+        let unseen: Vec<(usize, f64)> = rear.clone().map(|i| (i, 2.0)).collect();
+        let observed: Vec<bool> = (0..36).map(|i| !rear.contains(&i)).collect();
+        let goal = target(50.0, 70.0);
+        let blind = advisor().advise(&state(&unseen), &goal);
+        assert_eq!((blind.regime, blind.features.d_min), (Regime::Avoidance, 2.0));
+        let seen = advisor().advise_seen(&state(&unseen), &goal, Some(&observed));
+        assert_eq!((seen.regime, seen.features.d_min), (Regime::Nominal, 10.0));
+        // The goal north of it: advised straight there (nominal: ψ_g), not into the unseen rear.
+        assert!((seen.advised_heading - FRAC_PI_2).abs() < 1e-12, "{}", seen.advised_heading);
+        let mut close = unseen.clone();
+        close.push((3, 0.9));
+        let seen = advisor().advise_seen(&state(&close), &goal, Some(&observed));
+        assert_eq!((seen.regime, seen.features.d_min), (Regime::Emergency, 0.9));
+        assert!((seen.features.nearest_bearing - 30f64.to_radians()).abs() < 1e-12);
+        // All observed (and none): bit for bit `advise`.
+        for mask in [vec![true; 36], vec![false; 36]] {
+            let m = state(&close);
+            assert_eq!(advisor().advise_seen(&m, &goal, Some(&mask)), advisor().advise(&m, &goal));
+        }
     }
 
     #[test]

@@ -128,6 +128,12 @@ pub fn scan_msg(stamp: msg::Time, m: &Measurement, common: &CommonParams) -> msg
 /// `base_laser` on the body (tf, §G18); a sector no valid ray falls in reads `unobserved` m. Our
 /// own scans pass through unchanged.
 pub fn ranges_from_scan(s: &msg::LaserScan, common: &CommonParams, unobserved: f64, base_laser: &Pose2) -> Result<Vec<f64>, WireError> {
+    Ok(sectors_from_scan(s, common, unobserved, base_laser)?.ranges)
+}
+
+/// [`ranges_from_scan`] with which sectors a valid reading fell in (the advisor's regime is that
+/// of the observed ones, §G19).
+pub fn sectors_from_scan(s: &msg::LaserScan, common: &CommonParams, unobserved: f64, base_laser: &Pose2) -> Result<sarcoach_core::scan::Sectors, WireError> {
     let g = sarcoach_core::scan::ScanGeometry {
         angle_min: f64::from(s.angle_min),
         angle_increment: f64::from(s.angle_increment),
@@ -137,7 +143,7 @@ pub fn ranges_from_scan(s: &msg::LaserScan, common: &CommonParams, unobserved: f
         mount_x: base_laser.x,
         mount_y: base_laser.y,
     };
-    Ok(sarcoach_core::scan::to_sectors(&g, &s.ranges, common.lidar.num_rays, common.lidar.max_range_m, unobserved)?.ranges)
+    Ok(sarcoach_core::scan::to_sectors(&g, &s.ranges, common.lidar.num_rays, common.lidar.max_range_m, unobserved)?)
 }
 
 /// Odometry at `position` with true yaw `yaw` and forward speed `speed`.

@@ -71,7 +71,9 @@ fn run() -> Result<()> {
                 advisor.reset();
                 episode = Some(m.episode);
             }
-            let advice = advisor.advise(&obs.measurement, &obs.task_view());
+            // Which sectors the scan saw (a vehicle's narrower field of view, §G19); it decoded above.
+            let seen = convert::sectors_from_scan(&s, &params.common, shared.unobserved_range_m, &place.base_laser).map(|x| x.observed).ok();
+            let advice = advisor.advise_seen(&obs.measurement, &obs.task_view(), seen.as_deref());
             let out = convert::advice_msg(s.header.stamp, m.step, &advice);
             if let Err(e) = advice_pub.publish(out.clone()) {
                 tracing::warn!("publishing advice: {e:?}");
