@@ -15,6 +15,8 @@
       resync_after_s: 1.0        # lockstep: a node that completed no step for this long takes the next complete step, whatever its stamp — back in step after forged or out-of-order steps (§G11)
       unique_check_s: 1.0        # at start, listen this long for another node of our name on the domain (ros_discovery_info) and refuse to start if there is one (§G11)
       unobserved_range_m: 2.0    # a vehicle's scan: a 10° sector no valid ray falls in (outside the field of view, only NaN) reads this, m — r_safe, so that the advisor neither flies fast into it nor brakes for it (§G17)
+      sample_wait_ms: 10         # realtime: a step waits this long for the vehicle's scan/odom/battery/target of its own stamp, then takes the newest of each (drivers stamp independently) (§G20)
+      stale_after_ms: 500        # realtime: a vehicle input received longer ago than this is stale; a step with a stale input is not acted on and the learner commands a hold (§G20)
       max_sample_bytes: 65536    # largest sample a DATA_FRAG may claim past the filter, bytes: the 100×100 map is ~10 kB; the simulator refuses a map larger (§G8)
 simulator:
   ros__parameters:
@@ -24,6 +26,7 @@ simulator:
       resend_ms: 200             # lockstep: republish the current step when no command has come (§G1)
       startup_timeout_s: 30.0    # lockstep: give up if no command ever comes
       odom_in_map: [0.0, 0.0, 0.0]  # where the simulated odometry frame sits in the map, x m, y m, yaw deg (tf_static map → odom); non-zero acts out a vehicle whose odometry is offset from the map (§G18)
+      wall_stamps: false         # realtime: stamp each message with the wall clock as it goes out, as a vehicle's independent drivers do (the scan, odometry and battery of a step then differ; the mission goes with the scan) (§G20)
       laser_yaw_deg: 0.0         # the simulated laser's yaw on the body, deg, a multiple of 360/N_θ; non-zero: scans in frame `laser`, tf_static base_link → laser (§G18)
 learner:
   ros__parameters:

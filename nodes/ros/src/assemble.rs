@@ -165,7 +165,26 @@ pub enum Assembled {
     Repeat(Key),
     /// A new complete step, in stamp order.
     Step(Key, Box<StepMsgs>),
+    /// Realtime sampling: the step's own messages came, but a vehicle input it needs has not
+    /// come within `graph.stale_after_ms` — do not act on it (hold).
+    Stale(Key, Topic),
 }
+
+/// Realtime with a vehicle's drivers (§G20): the step is defined by the messages our nodes stamp
+/// from it (`mission`, `advice`; the scan for the mission node) and filled with the vehicle's
+/// inputs (scan, odometry, battery, target) of the same stamp if they come within `wait`, else
+/// the newest of each received within `stale`.
+#[derive(Debug)]
+struct Sampler {
+    sampled: Vec<Topic>,
+    recent: BTreeMap<Topic, std::collections::VecDeque<(Key, std::time::Instant, Part)>>,
+    armed: Option<(Key, std::time::Instant)>,
+    wait: std::time::Duration,
+    stale: std::time::Duration,
+}
+
+/// Messages of each sampled topic kept for a stamp match (a few steps of a fast driver).
+const RECENT: usize = 16;
 
 /// Pending messages by stamp until every needed topic has delivered a stamp and the step's
 /// transforms are known, behind the stamp gate of §G11 (lockstep: after step `k` only `k` and
@@ -178,6 +197,7 @@ pub struct Assembler {
     last: Option<Key>,
     frames: Frames,
     tf_log: Throttle,
+    sampler: Option<Sampler>,
 }
 
 impl Assembler {
@@ -186,11 +206,78 @@ impl Assembler {
     pub fn new(need: &[Topic], gate: StampGate) -> Self {
         let pick = if gate.lockstep() { Pick::AtStamp } else { Pick::Newest };
         let tf_log = gate.throttle();
-        Self { need: need.to_vec(), pending: BTreeMap::new(), gate, last: None, frames: Frames::new(pick), tf_log }
+        Self { need: need.to_vec(), pending: BTreeMap::new(), gate, last: None, frames: Frames::new(pick), tf_log, sampler: None }
+    }
+
+    /// Realtime only (lockstep ignores it): steps defined by `mission`/`advice` (or, with neither
+    /// needed, the scan) and filled with the vehicle's inputs of the same stamp within `wait`,
+    /// else the newest within `stale` (§G20).
+    pub fn sampling(mut self, wait: std::time::Duration, stale: std::time::Duration) -> Self {
+        if self.gate.lockstep() {
+            return self;
+        }
+        let own = |t: &Topic| matches!(t, Topic::Mission | Topic::Advice);
+        let keyed_scan = !self.need.iter().any(own);
+        let sampled = self.need.iter().copied().filter(|t| !(own(t) || keyed_scan && *t == Topic::Scan)).collect();
+        self.sampler = Some(Sampler { sampled, recent: BTreeMap::new(), armed: None, wait, stale });
+        self
     }
 
     fn has_all(&self, k: &Key) -> bool {
-        self.pending.get(k).is_some_and(|s| self.need.iter().all(|&t| s.has(t)))
+        let sampled = self.sampler.as_ref().map_or(&[][..], |s| &s.sampled[..]);
+        self.pending.get(k).is_some_and(|s| self.need.iter().filter(|t| !sampled.contains(t)).all(|&t| s.has(t)))
+    }
+
+    /// How long the node may wait for its next message before calling [`Self::poll`] (a step
+    /// waiting for same-stamp vehicle inputs).
+    pub fn wait_hint(&self, longest: std::time::Duration) -> std::time::Duration {
+        match self.sampler.as_ref().and_then(|s| s.armed.map(|(_, at)| s.wait.saturating_sub(at.elapsed()))) {
+            Some(left) => left.min(longest),
+            None => longest,
+        }
+    }
+
+    /// A waiting step whose same-stamp inputs did not all come in time, filled with the newest.
+    pub fn poll(&mut self) -> Assembled {
+        match self.sampler.as_ref().and_then(|s| s.armed) {
+            Some((k, _)) => self.complete(k),
+            None => Assembled::Nothing,
+        }
+    }
+
+    /// Sampling: puts the vehicle inputs of step `k` into it — the same stamp's, or after the
+    /// wait the newest fresh ones. `Err(None)`: wait longer; `Err(Some(t))`: `t` is stale.
+    fn fill(&mut self, k: Key) -> Result<(), Option<Topic>> {
+        let Some(sm) = self.sampler.as_mut() else { return Ok(()) };
+        let now = std::time::Instant::now();
+        let armed_at = match sm.armed {
+            Some((ak, at)) if ak == k => at,
+            _ => {
+                sm.armed = Some((k, now));
+                now
+            }
+        };
+        let waited = now.saturating_duration_since(armed_at) >= sm.wait;
+        let mut parts = Vec::new();
+        for &t in &sm.sampled {
+            let q = sm.recent.get(&t);
+            let exact = q.and_then(|q| q.iter().rev().find(|(key, _, _)| *key == k));
+            let chosen = match exact {
+                Some(e) => e,
+                None if !waited => return Err(None),
+                None => match q.and_then(|q| q.back()).filter(|(_, at, _)| now.saturating_duration_since(*at) <= sm.stale) {
+                    Some(e) => e,
+                    None => return Err(Some(t)),
+                },
+            };
+            parts.push(chosen.2.clone());
+        }
+        sm.armed = None;
+        let step = self.pending.entry(k).or_default();
+        for p in parts {
+            step.put(p);
+        }
+        Ok(())
     }
 
     /// The placement of the complete step `k`, or `None` (with a rate-limited line) while a
@@ -241,6 +328,20 @@ impl Assembler {
             return Assembled::Nothing;
         }
         let Some(k) = p.key() else { return Assembled::Nothing };
+        if let Some(sm) = self.sampler.as_mut()
+            && sm.sampled.contains(&topic)
+        {
+            // A vehicle input: kept by arrival, outside the stamp gate (its drivers stamp it).
+            let q = sm.recent.entry(topic).or_default();
+            q.push_back((k, std::time::Instant::now(), p));
+            while q.len() > RECENT {
+                q.pop_front();
+            }
+            return match sm.armed {
+                Some((ak, _)) if ak == k => self.complete(ak),
+                _ => Assembled::Nothing,
+            };
+        }
         if self.gate.admit(k, topic.name()) == Admit::No {
             return Assembled::Nothing;
         }
@@ -280,6 +381,19 @@ impl Assembler {
     fn complete(&mut self, k: Key) -> Assembled {
         if !self.has_all(&k) {
             return Assembled::Nothing;
+        }
+        match self.fill(k) {
+            Ok(()) => {}
+            Err(None) => return Assembled::Nothing,
+            Err(Some(t)) => {
+                self.take(&k);
+                if let Some(sm) = self.sampler.as_mut() {
+                    sm.armed = None;
+                }
+                self.gate.done(k);
+                self.last = Some(k);
+                return Assembled::Stale(k, t);
+            }
         }
         let Some(place) = self.place(&k) else { return Assembled::Nothing };
         let Some(mut step) = self.take(&k) else { return Assembled::Nothing };
@@ -464,6 +578,7 @@ mod tests {
             Assembled::Nothing => "-".into(),
             Assembled::Repeat(k) => format!("repeat {}.{}", k.0, k.1),
             Assembled::Step(k, _) => format!("step {}.{}", k.0, k.1),
+            Assembled::Stale(k, t) => format!("stale {}.{} {}", k.0, k.1, t.name()),
         }
     }
 
@@ -570,6 +685,63 @@ mod tests {
         // and the stale ones dropped.
         let Assembled::Step(k, s) = a.push(Part::Tf(map_odom(0, 1.0))) else { panic!("a step") };
         assert_eq!((k, s.place.map_odom.x, a.waiting()), ((249, 500_000_000), 1.0, 0));
+    }
+
+    fn battery(k: u64) -> Part {
+        let mut m = msg::BatteryState::default();
+        m.header.stamp = stamp(k, DT);
+        Part::Battery(m)
+    }
+
+    fn sampling(need: &[Topic]) -> Assembler {
+        Assembler::new(need, gate(Mode::Realtime, 60_000)).sampling(Duration::from_millis(30), Duration::from_millis(150))
+    }
+
+    /// Realtime sampling with our simulator's stamps: the step (defined by `mission`) takes the
+    /// sensors of its own stamp, whether they come before or after it.
+    #[test]
+    fn sampling_takes_same_stamp_inputs_when_they_come() {
+        let mut a = sampling(&[Topic::Scan, Topic::Odom, Topic::Battery, Topic::Mission]);
+        a.push(scan(4));
+        a.push(odom(4));
+        assert_eq!(kind(&a.push(mission(4, 4))), "-", "the battery of step 4 may still come");
+        let Assembled::Step(k, s) = a.push(battery(4)) else { panic!("step 4 is complete") };
+        assert_eq!((k, s.scan.unwrap().header.stamp, s.battery.is_some()), ((2, 0), stamp(4, DT), true));
+        // Mission 6 before its sensors; an older scan is there but not taken while 6's may come.
+        a.push(scan(5));
+        assert_eq!(kind(&a.push(mission(6, 6))), "-");
+        a.push(scan(6));
+        a.push(odom(6));
+        let Assembled::Step(_, s) = a.push(battery(6)) else { panic!("step 6") };
+        assert_eq!(s.scan.unwrap().header.stamp, stamp(6, DT));
+    }
+
+    /// A vehicle's drivers stamp on their own: after `sample_wait` the step takes the newest
+    /// of each input; an input received longer ago than `stale_after` makes the step stale.
+    #[test]
+    fn sampling_takes_the_newest_fresh_inputs_and_flags_stale_ones() {
+        let mut a = sampling(&[Topic::Scan, Topic::Odom, Topic::Battery]);
+        // The mission node's step is the scan's; odometry at its own rate and stamps.
+        a.push(battery(1));
+        a.push(odom(7));
+        a.push(odom(9));
+        assert_eq!(kind(&a.push(scan(10))), "-", "waits for same-stamp odometry first");
+        assert!(a.wait_hint(Duration::from_secs(1)) <= Duration::from_millis(30));
+        assert_eq!(kind(&a.poll()), "-", "not yet: the wait has not passed");
+        std::thread::sleep(Duration::from_millis(40));
+        let Assembled::Step(k, s) = a.poll() else { panic!("the newest inputs after the wait") };
+        assert_eq!((k, s.odom.unwrap().header.stamp, s.battery.unwrap().header.stamp), ((5, 0), stamp(9, DT), stamp(1, DT)));
+        // The battery goes quiet: 160 ms later a step is stale on it.
+        std::thread::sleep(Duration::from_millis(160));
+        a.push(odom(11));
+        a.push(scan(12));
+        std::thread::sleep(Duration::from_millis(40));
+        assert_eq!(kind(&a.poll()), "stale 6.0 battery");
+        // Lockstep ignores sampling: steps still need one stamp on every topic.
+        let mut l = Assembler::new(&[Topic::Scan, Topic::Odom], gate(Mode::Lockstep, 60_000)).sampling(Duration::ZERO, Duration::from_millis(1));
+        l.push(scan(3));
+        assert_eq!(kind(&l.push(odom(2))), "-");
+        assert_eq!(kind(&l.push(odom(3))), "step 1.500000000");
     }
 
     #[test]

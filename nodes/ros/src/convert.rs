@@ -80,6 +80,12 @@ pub enum WireError {
     Inconsistent(String),
 }
 
+/// The wall clock now, as a stamp (a vehicle's drivers stamp their messages so).
+pub fn wall_stamp() -> msg::Time {
+    let d = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
+    msg::Time { sec: i32::try_from(d.as_secs()).unwrap_or(i32::MAX), nanosec: d.subsec_nanos() }
+}
+
 /// The stamp of run step `k` (simulation time `k·Δt`, in whole nanoseconds).
 pub fn stamp(k: u64, dt: f64) -> msg::Time {
     let dt_ns = (dt * 1e9).round() as u64;
@@ -557,6 +563,12 @@ pub fn cmd_msg(stamp: msg::Time, action: &Action, yaw: f64, uav: &UavParams) -> 
         }
     }
     t
+}
+
+/// A hold: zero forward speed and yaw rate in `base_link`, which any vehicle — and our simulator,
+/// whatever its action space — reads as "stay where you are".
+pub fn hold_msg(stamp: msg::Time) -> msg::TwistStamped {
+    msg::TwistStamped { header: header(stamp, BASE_FRAME), ..Default::default() }
 }
 
 fn nearest_cardinal(heading: f64) -> Cardinal {

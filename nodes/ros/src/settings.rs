@@ -53,6 +53,23 @@ pub struct Shared {
     pub resync_after_s: f64,
     /// Range, m, of a LiDAR sector no valid ray of a vehicle's scan falls in (§G17).
     pub unobserved_range_m: f64,
+    /// Realtime: how long a step waits for the vehicle's inputs of its own stamp before taking
+    /// the newest ones, ms (§G20).
+    pub sample_wait_ms: u64,
+    /// Realtime: a vehicle input that arrived longer ago than this is stale, ms (§G20).
+    pub stale_after_ms: u64,
+}
+
+impl Shared {
+    /// [`Self::sample_wait_ms`] as a duration.
+    pub fn sample_wait(&self) -> std::time::Duration {
+        std::time::Duration::from_millis(self.sample_wait_ms)
+    }
+
+    /// [`Self::stale_after_ms`] as a duration.
+    pub fn stale_after(&self) -> std::time::Duration {
+        std::time::Duration::from_millis(self.stale_after_ms)
+    }
 }
 
 /// `T` from the mapping under `key`, an error naming the offending key. The graph structs flatten
@@ -107,6 +124,11 @@ pub trait GraphSettings: for<'de> Deserialize<'de> {
         positive("unobserved_range_m", s.unobserved_range_m, true)?;
         within("unobserved_range_m", s.unobserved_range_m, 0.0, 1000.0, "m")?;
         within("resync_after_s", s.resync_after_s, 0.01, 3600.0, "s")?;
+        within("sample_wait_ms", s.sample_wait_ms as f64, 0.0, 10_000.0, "ms")?;
+        within("stale_after_ms", s.stale_after_ms as f64, 1.0, 60_000.0, "ms")?;
+        if s.sample_wait_ms >= s.stale_after_ms {
+            bail!("graph.sample_wait_ms = {} must be below graph.stale_after_ms = {}: a step would wait for inputs that are stale by then", s.sample_wait_ms, s.stale_after_ms);
+        }
         if !(MIN_SAMPLE_BYTES..=MAX_SAMPLE_BYTES).contains(&s.max_sample_bytes) {
             bail!(
                 "graph.max_sample_bytes = {}: must be in {MIN_SAMPLE_BYTES}..={MAX_SAMPLE_BYTES} (at least the largest message of the graph, the map; at most what a DATA_FRAG can claim)",
@@ -153,6 +175,8 @@ pub struct SimulatorGraph {
     pub odom_in_map: Vec<f64>,
     /// Yaw of the simulated laser on the body, degrees; non-zero: scans in frame `laser` (§G18).
     pub laser_yaw_deg: f64,
+    /// Realtime: stamp every message with the wall clock as it goes out (§G20).
+    pub wall_stamps: bool,
 }
 
 impl GraphSettings for SimulatorGraph {

@@ -833,28 +833,33 @@ fn the_mission_node_judges_the_vehicle_as_the_simulator_does() {
 /// measures and takes the newest command as the executed one. An advisor-only episode in a world
 /// without obstacles (realtime trajectories vary from run to run, and a collision is judged by
 /// the scan in the node, by the swept disk in the simulator, §G16) ends as the simulator says it
-/// ended, at the same step.
+/// ended, at the same step. Twice: with the simulator's step stamps, and with every message
+/// stamped by the wall clock as it goes out (`graph.wall_stamps`, as a vehicle's independent
+/// drivers stamp: no two topics of a step share a stamp, so a step completes only by sampling,
+/// §G20). (A node may still log a stale input at its start: a step before its first scan.)
 #[test]
 fn the_mission_node_judges_a_realtime_vehicle() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let (task, seed) = ("multi_goal", 5u64);
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    let overrides = format!(
-        "/**:\n  ros__parameters:\n    graph:\n      seed: {seed}\n      episodes: 1\n      mode: realtime\nsimulator:\n  ros__parameters:\n    world:\n      obstacle_density: 0.0\n    scenario:\n      task: {task}\n    graph:\n      rate_hz: 50.0\nlearner:\n  ros__parameters:\n    graph:\n      method: advisor-only\n"
-    );
-    let (o, logs) = simulator_beside_the_mission_node(d, &overrides, &mission_node_args(task, seed, Some(0.0)), 72);
-    assert!(String::from_utf8_lossy(&o.stdout).contains("learner 0 simulator 0 mission 0"), "{logs}");
-    let graph: Vec<Value> = read(d, "episodes.jsonl").lines().map(|l| serde_json::from_str(l).unwrap()).collect();
-    assert_eq!(graph.len(), 1, "{logs}");
-    let (outcome, steps) = (graph[0]["outcome"].as_str().unwrap().to_string(), graph[0]["steps"].as_u64().unwrap());
-    assert_ne!(outcome, "collision", "{logs}");
-    // The simulator's own line: "episode 0: Some(Success) after 111 steps, return …". Its first
-    // steps may go out before the node's readers have matched its writers (best effort, realtime:
-    // a subscriber joins a running vehicle), so the node may have judged a step or two fewer.
-    let sim = read(d, "sim.log");
-    let camel: String = outcome.split('_').map(|w| w[..1].to_uppercase() + &w[1..]).collect();
-    let tail = sim.split(&format!("episode 0: Some({camel}) after ")).nth(1).unwrap_or_else(|| panic!("the node ended {outcome}, the simulator otherwise\n{logs}"));
-    let sim_steps: u64 = tail.split(' ').next().unwrap().parse().unwrap();
-    assert!(steps <= sim_steps && sim_steps - steps <= 2, "the node ended after {steps} steps, the simulator after {sim_steps}\n{logs}");
+    for (i, wall) in [false, true].into_iter().enumerate() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let overrides = format!(
+            "/**:\n  ros__parameters:\n    graph:\n      seed: {seed}\n      episodes: 1\n      mode: realtime\nsimulator:\n  ros__parameters:\n    world:\n      obstacle_density: 0.0\n    scenario:\n      task: {task}\n    graph:\n      rate_hz: 50.0\n      wall_stamps: {wall}\nlearner:\n  ros__parameters:\n    graph:\n      method: advisor-only\n"
+        );
+        let (o, logs) = simulator_beside_the_mission_node(d, &overrides, &mission_node_args(task, seed, Some(0.0)), 72 + 4 * i as u16);
+        assert!(String::from_utf8_lossy(&o.stdout).contains("learner 0 simulator 0 mission 0"), "wall stamps {wall}: {logs}");
+        let graph: Vec<Value> = read(d, "episodes.jsonl").lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+        assert_eq!(graph.len(), 1, "wall stamps {wall}: {logs}");
+        let (outcome, steps) = (graph[0]["outcome"].as_str().unwrap().to_string(), graph[0]["steps"].as_u64().unwrap());
+        assert_ne!(outcome, "collision", "wall stamps {wall}: {logs}");
+        // The simulator's own line: "episode 0: Some(Success) after 111 steps, return …". Its first
+        // steps may go out before the node's readers have matched its writers (best effort, realtime:
+        // a subscriber joins a running vehicle), so the node may have judged a step or two fewer.
+        let sim = read(d, "sim.log");
+        let camel: String = outcome.split('_').map(|w| w[..1].to_uppercase() + &w[1..]).collect();
+        let tail = sim.split(&format!("episode 0: Some({camel}) after ")).nth(1).unwrap_or_else(|| panic!("wall stamps {wall}: the node ended {outcome}, the simulator otherwise\n{logs}"));
+        let sim_steps: u64 = tail.split(' ').next().unwrap().parse().unwrap();
+        assert!(steps <= sim_steps && sim_steps - steps <= 2, "wall stamps {wall}: the node ended after {steps} steps, the simulator after {sim_steps}\n{logs}");
+    }
 }

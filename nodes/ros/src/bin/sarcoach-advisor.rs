@@ -30,7 +30,7 @@ fn run() -> Result<()> {
 
     let every = Duration::from_secs_f64(shared.log_every_s);
     let gate = StampGate::new(params.common.uav.time_step_s, shared.mode, Duration::from_secs_f64(shared.resync_after_s), every);
-    let mut steps = Assembler::new(&INPUTS, gate);
+    let mut steps = Assembler::new(&INPUTS, gate).sampling(shared.sample_wait(), shared.stale_after());
     let (mut rejected, mut undecodable) = (Throttle::new(every), Throttle::new(every));
     let rt = app::runtime()?;
     rt.block_on(async {
@@ -40,9 +40,19 @@ fn run() -> Result<()> {
         let mut episode: Option<u32> = None;
         while !dds::stopping(&stop) {
             node.watch(&inputs.counted());
-            let Some(part) = next_part(&mut parts, &mut undecodable, Duration::from_millis(100)).await else { continue };
-            let (s, o, b, m, place) = match steps.push(part) {
+            let got = match next_part(&mut parts, &mut undecodable, steps.wait_hint(Duration::from_millis(100))).await {
+                Some(part) => steps.push(part),
+                None => steps.poll(),
+            };
+            let (s, o, b, m, place) = match got {
                 Assembled::Nothing => continue,
+                Assembled::Stale(k, t) => {
+                    if let Some(more) = rejected.line() {
+                        tracing::warn!("step at {}.{:09} s: no {} within graph.stale_after_ms; no advice{more}", k.0, k.1, t.name());
+                    }
+                    last = None;
+                    continue;
+                }
                 Assembled::Repeat(_) => {
                     // A repeated step: the same advice again.
                     if let Some(a) = &last

@@ -166,28 +166,45 @@ fn run() -> Result<()> {
         let every = Duration::from_secs_f64(graph.shared.log_every_s);
         let (mut not_ours, mut undecodable) = (Throttle::new(every), Throttle::new(every));
         let gate = StampGate::new(params.common.uav.time_step_s, graph.shared.mode, Duration::from_secs_f64(graph.shared.resync_after_s), every);
-        let mut steps = Assembler::new(&INPUTS, gate);
+        let mut steps = Assembler::new(&INPUTS, gate).sampling(graph.shared.sample_wait(), graph.shared.stale_after());
         while !dds::stopping(&stop) {
             node.watch(&inputs.counted());
-            let part = match next_part(&mut parts, &mut undecodable, Duration::from_millis(100)).await {
-                Some(p) => p,
-                None => {
-                    // The simulator left (its mission writer is gone): the run is over.
-                    let publishers = inputs.publishers(&node, Topic::Mission);
-                    sim_seen |= publishers > 0;
-                    if sim_seen && publishers == 0 {
-                        if graph.shared.mode == Mode::Lockstep && episodes > 0 && finished < episodes {
-                            anyhow::bail!("the simulator left after {finished} of {episodes} episodes");
+            let got = match next_part(&mut parts, &mut undecodable, steps.wait_hint(Duration::from_millis(100))).await {
+                Some(p) => {
+                    sim_seen |= p.topic() == Topic::Mission;
+                    steps.push(p)
+                }
+                None => match steps.poll() {
+                    Assembled::Nothing => {
+                        // The simulator left (its mission writer is gone): the run is over.
+                        let publishers = inputs.publishers(&node, Topic::Mission);
+                        sim_seen |= publishers > 0;
+                        if sim_seen && publishers == 0 {
+                            if graph.shared.mode == Mode::Lockstep && episodes > 0 && finished < episodes {
+                                anyhow::bail!("the simulator left after {finished} of {episodes} episodes");
+                            }
+                            tracing::info!("the simulator left; stopping after {finished} episodes");
+                            break;
                         }
-                        tracing::info!("the simulator left; stopping after {finished} episodes");
-                        break;
+                        continue;
                     }
+                    other => other,
+                },
+            };
+            let (s, od, b, m, a, place) = match got {
+                Assembled::Nothing => continue,
+                Assembled::Stale(k, t) => {
+                    // A vehicle input went quiet: command a hold rather than act on old data.
+                    if let Some(more) = not_ours.line() {
+                        tracing::warn!("step at {}.{:09} s: no {} within graph.stale_after_ms; holding position{more}", k.0, k.1, t.name());
+                    }
+                    let hold = convert::hold_msg(msg::Time { sec: k.0, nanosec: k.1 });
+                    if let Err(e) = cmd_pub.publish(hold.clone()) {
+                        tracing::warn!("publishing cmd_vel: {e:?}");
+                    }
+                    last = Some(hold);
                     continue;
                 }
-            };
-            sim_seen |= part.topic() == Topic::Mission;
-            let (s, od, b, m, a, place) = match steps.push(part) {
-                Assembled::Nothing => continue,
                 Assembled::Repeat(_) => {
                     // A repeated step: the same command again.
                     if let Some(c) = &last

@@ -43,7 +43,7 @@ fn run() -> Result<()> {
     let every = Duration::from_secs_f64(shared.log_every_s);
     let dt = params.common.uav.time_step_s;
     let gate = StampGate::new(dt, shared.mode, Duration::from_secs_f64(shared.resync_after_s), every);
-    let mut steps = Assembler::new(inputs_of, gate);
+    let mut steps = Assembler::new(inputs_of, gate).sampling(shared.sample_wait(), shared.stale_after());
     let (mut rejected, mut undecodable, mut over) = (Throttle::new(every), Throttle::new(every), Throttle::new(every));
     let watchdog = Duration::from_millis(graph.watchdog_ms);
     let rt = app::runtime()?;
@@ -70,6 +70,7 @@ fn run() -> Result<()> {
                             }
                         }
                         Assembled::Step(k, s) => waiting = Some((k, s)),
+                        Assembled::Stale(k, t) => stale(k, t, &mut rejected),
                     },
                     Some(Err((topic, e))) => {
                         if let Some(more) = undecodable.line() {
@@ -82,7 +83,12 @@ fn run() -> Result<()> {
                     by_stamp.insert(key(&c.header.stamp), c.clone());
                     newest = Some((c, Instant::now()));
                 },
-                _ = tokio::time::sleep(Duration::from_millis(100)) => {
+                _ = tokio::time::sleep(steps.wait_hint(Duration::from_millis(100))) => {
+                    match steps.poll() {
+                        Assembled::Step(k, s) => waiting = Some((k, s)),
+                        Assembled::Stale(k, t) => stale(k, t, &mut rejected),
+                        _ => {}
+                    }
                     let publishers = inputs.publishers(&node, Topic::Scan);
                     vehicle_seen |= publishers > 0;
                     if vehicle_seen && publishers == 0 {
@@ -135,6 +141,13 @@ fn run() -> Result<()> {
 fn publish(p: &ros2_client::Publisher<msg::MissionState>, m: msg::MissionState) {
     if let Err(e) = p.publish(m) {
         tracing::warn!("publishing mission: {e:?}");
+    }
+}
+
+/// A step whose vehicle input `t` went stale: not judged (one line per log period).
+fn stale(k: Key, t: Topic, log: &mut Throttle) {
+    if let Some(more) = log.line() {
+        tracing::warn!("step stamped {}.{:09} s: no {} within graph.stale_after_ms; not judged{more}", k.0, k.1, t.name());
     }
 }
 

@@ -42,6 +42,8 @@ struct Pubs {
     map: Publisher<msg::OccupancyGrid>,
     tf: Publisher<msg::TFMessage>,
     frames: convert::SimFrames,
+    /// Realtime `graph.wall_stamps`: each message stamped with the wall clock as it goes out.
+    wall: bool,
 }
 
 /// What is published for one step.
@@ -72,16 +74,20 @@ fn publish<M: serde::Serialize + std::fmt::Debug>(p: &Publisher<M>, m: M, what: 
 impl Pubs {
     fn step(&self, s: &StepOut, params: &Params) {
         let t = stamp(s.k, params.common.uav.time_step_s);
+        // Like independent drivers: every message its own stamp; the mission goes with the scan.
+        let at = || if self.wall { convert::wall_stamp() } else { t };
         let m = &s.obs.measurement;
-        publish(&self.scan, self.frames.scan_msg(t, m, &params.common), "scan");
+        let t_scan = at();
+        publish(&self.scan, self.frames.scan_msg(t_scan, m, &params.common), "scan");
         let (p, yaw) = self.frames.in_odom(&m.position, s.yaw);
-        publish(&self.odom, convert::odom_msg(t, &p, yaw, m.speed), "odom");
-        publish(&self.tf, convert::tf_msg(t, &p, yaw), "tf");
-        publish(&self.battery, convert::battery_msg(t, m.battery), "battery");
+        let t_odom = at();
+        publish(&self.odom, convert::odom_msg(t_odom, &p, yaw, m.speed), "odom");
+        publish(&self.tf, convert::tf_msg(t_odom, &p, yaw), "tf");
+        publish(&self.battery, convert::battery_msg(at(), m.battery), "battery");
         if let Some(p) = &s.obs.target {
-            publish(&self.target, convert::target_msg(t, p), "target");
+            publish(&self.target, convert::target_msg(at(), p), "target");
         }
-        publish(&self.mission, convert::mission_msg(t, s.episode, &s.obs, s.judged.as_ref(), s.ret, s.executed.as_ref()), "mission");
+        publish(&self.mission, convert::mission_msg(t_scan, s.episode, &s.obs, s.judged.as_ref(), s.ret, s.executed.as_ref()), "mission");
     }
 }
 
@@ -276,6 +282,9 @@ fn run() -> Result<()> {
             params.common.mission.workspace_size_m
         );
     }
+    if graph.wall_stamps && graph.shared.mode == Mode::Lockstep {
+        anyhow::bail!("graph.wall_stamps = true needs graph.mode = realtime: lockstep steps are matched by their stamps k·Δt");
+    }
     let n_rays = params.common.lidar.num_rays;
     let rays = graph.laser_yaw_deg * n_rays as f64 / 360.0;
     if (rays - rays.round()).abs() > 1e-9 {
@@ -294,6 +303,7 @@ fn run() -> Result<()> {
         map: node.publisher("map", latched_qos())?,
         tf: node.publisher("tf", reliable_qos(depth))?,
         frames,
+        wall: graph.wall_stamps,
     };
     let tf_static = node.publisher::<msg::TFMessage>("tf_static", latched_qos())?;
     publish(&tf_static, frames.tf_static_msg(stamp(0, params.common.uav.time_step_s), n_rays), "tf_static");
