@@ -418,7 +418,9 @@ impl Assembler {
 
 /// The subscriptions of a node's step inputs, with the graph's QoS: sensors and the target best
 /// effort, mission and advice reliable; KeepLast `depth` (§G3). A node that reads the scan,
-/// odometry or target also reads `tf` (reliable) and `tf_static` (reliable, transient local).
+/// odometry or target also reads `tf` (best effort, like the sensors: no acknowledgements to
+/// send per step; a lost transform holds a lockstep step until the simulator republishes it) and
+/// `tf_static` (reliable, transient local).
 pub struct StepInputs {
     tf: Option<Subscription<msg::TFMessage>>,
     tf_static: Option<Subscription<msg::TFMessage>>,
@@ -460,7 +462,7 @@ impl StepInputs {
         let has = |t| topics.contains(&t);
         let placed = has(Topic::Scan) || has(Topic::Odom) || has(Topic::Target);
         Ok(Self {
-            tf: if placed { Some(node.subscription("tf", reliable_qos(depth))?) } else { None },
+            tf: if placed { Some(node.subscription("tf", sensor_qos(depth))?) } else { None },
             tf_static: if placed { Some(node.subscription("tf_static", latched_reader_qos(depth))?) } else { None },
             scan: if has(Topic::Scan) { Some(node.subscription("scan", sensor_qos(depth))?) } else { None },
             odom: if has(Topic::Odom) { Some(node.subscription("odom", sensor_qos(depth))?) } else { None },
