@@ -366,16 +366,12 @@ impl Assembler {
     /// New transforms: the waiting step they complete — in lockstep the oldest (steps go in
     /// order), in realtime the newest (the older ones are stale).
     fn retry(&mut self) -> Assembled {
-        let mut keys: Vec<Key> = self.pending.keys().copied().filter(|k| self.last.is_none_or(|lk| *k > lk || self.gate.stalled())).collect();
-        if !self.gate.lockstep() {
-            keys.reverse();
+        let ready = |k: &&Key| self.last.is_none_or(|lk| **k > lk || self.gate.stalled()) && self.has_all(k);
+        let first = if self.gate.lockstep() { self.pending.keys().find(ready) } else { self.pending.keys().rev().find(ready) };
+        match first.copied() {
+            Some(k) => self.complete(k),
+            None => Assembled::Nothing,
         }
-        for k in keys {
-            if self.has_all(&k) {
-                return self.complete(k);
-            }
-        }
-        Assembled::Nothing
     }
 
     fn complete(&mut self, k: Key) -> Assembled {

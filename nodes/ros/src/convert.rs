@@ -363,6 +363,11 @@ pub fn map_msg(stamp: msg::Time, world: &World) -> msg::OccupancyGrid {
 /// The measured state of one step's scan, odometry and battery, in the map (`place`: the step's
 /// transforms, §G18).
 pub fn measurement_from(scan: &msg::LaserScan, odom: &msg::Odometry, battery: &msg::BatteryState, common: &CommonParams, unobserved: f64, place: &Placement) -> Result<Measurement, WireError> {
+    Ok(measured(scan, odom, battery, common, unobserved, place)?.0)
+}
+
+/// [`measurement_from`] with the scan's observed mask (which sectors a valid reading fell in).
+fn measured(scan: &msg::LaserScan, odom: &msg::Odometry, battery: &msg::BatteryState, common: &CommonParams, unobserved: f64, place: &Placement) -> Result<(Measurement, Vec<bool>), WireError> {
     let q = &odom.pose.pose.orientation;
     for (field, v) in [("odom.orientation", q.x), ("odom.orientation", q.y), ("odom.orientation", q.z), ("odom.orientation", q.w)] {
         finite(field, v)?;
@@ -371,13 +376,10 @@ pub fn measurement_from(scan: &msg::LaserScan, odom: &msg::Odometry, battery: &m
     let (x, y) = place.map_odom.apply(in_odom.x, in_odom.y);
     // The yaw is wrapped only when turned: wrapping an angle already in (−π, π] could round it.
     let heading = if place.map_odom.yaw == 0.0 { q.yaw() } else { angle::wrap(place.map_odom.yaw + q.yaw()) };
-    Ok(Measurement {
-        position: Point2::new(x, y),
-        heading,
-        speed: finite("odom.twist.linear.x", odom.twist.twist.linear.x)?,
-        battery: finite("battery.percentage", f64::from(battery.percentage))?,
-        ranges: ranges_from_scan(scan, common, unobserved, &place.base_laser)?,
-    })
+    let speed = finite("odom.twist.linear.x", odom.twist.twist.linear.x)?;
+    let battery = finite("battery.percentage", f64::from(battery.percentage))?;
+    let sectors = sectors_from_scan(scan, common, unobserved, &place.base_laser)?;
+    Ok((Measurement { position: Point2::new(x, y), heading, speed, battery, ranges: sectors.ranges }, sectors.observed))
 }
 
 /// The position of an observed target in the map.
@@ -397,13 +399,26 @@ pub fn observation_from(
     unobserved: f64,
     place: &Placement,
 ) -> Result<Observation, WireError> {
+    Ok(observation_seen_from(scan, odom, battery, mission, common, unobserved, place)?.0)
+}
+
+/// [`observation_from`] with the scan's observed mask, for the advisor (§G19).
+pub fn observation_seen_from(
+    scan: &msg::LaserScan,
+    odom: &msg::Odometry,
+    battery: &msg::BatteryState,
+    mission: &msg::MissionState,
+    common: &CommonParams,
+    unobserved: f64,
+    place: &Placement,
+) -> Result<(Observation, Vec<bool>), WireError> {
     if mission.goals.len() != mission.visited.len() {
         return Err(WireError::Inconsistent(format!("mission has {} goals but {} visited flags", mission.goals.len(), mission.visited.len())));
     }
-    let measurement = measurement_from(scan, odom, battery, common, unobserved, place)?;
+    let (measurement, observed) = measured(scan, odom, battery, common, unobserved, place)?;
     let goals = mission.goals.iter().map(|g| point2("mission.goals", g)).collect::<Result<Vec<_>, _>>()?;
     let target = if mission.has_target { Some(point2("mission.target", &mission.target)?) } else { None };
-    Ok(Observation {
+    let obs = Observation {
         step: mission.step,
         measurement,
         task: if mission.has_target { Task::MovingTarget } else { Task::MultiGoal },
@@ -411,7 +426,8 @@ pub fn observation_from(
         visited: mission.visited.clone(),
         terminal: point2("mission.terminal", &mission.terminal)?,
         target,
-    })
+    };
+    Ok((obs, observed))
 }
 
 fn regime_code(r: Regime) -> u8 {

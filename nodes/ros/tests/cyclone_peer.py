@@ -1,4 +1,5 @@
-"""An independent DDS peer (Eclipse Cyclone DDS, pip `cyclonedds`) for the interoperability test.
+"""An independent DDS peer (Eclipse Cyclone DDS, pip `cyclonedds`) for the interoperability test,
+and the ROS 2 message types (IDL dataclasses) the Cyclone test scripts share.
 
 On the domain of ROS_DOMAIN_ID, it subscribes to rt/scan and rt/odom with the ROS 2 type names, answers each step with a
 geometry_msgs/TwistStamped on rt/cmd_vel (frame base_link: forward at SPEED m/s, no turn),
@@ -156,6 +157,24 @@ class MissionState(IdlStruct, typename="sarcoach_msgs::msg::dds_::MissionState_"
     held: bool
     executed_stamp: Time
     executed: Twist
+
+
+@dataclass
+class Transform(IdlStruct, typename="geometry_msgs::msg::dds_::Transform_"):
+    translation: Vector3
+    rotation: Quaternion
+
+
+@dataclass
+class TransformStamped(IdlStruct, typename="geometry_msgs::msg::dds_::TransformStamped_"):
+    header: Header
+    child_frame_id: str
+    transform: Transform
+
+
+@dataclass
+class TFMessage(IdlStruct, typename="tf2_msgs::msg::dds_::TFMessage_"):
+    transforms: sequence[TransformStamped]
 
 
 def graph_qos_and_participant():

@@ -15,35 +15,14 @@ import json
 import math
 import sys
 import time
-from dataclasses import dataclass
 
 from cyclonedds.core import Policy, Qos
-from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import sequence
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
-from cyclone_peer import (BatteryState, Header, LaserScan, MissionState, Odometry, Point, Pose, PoseWithCovariance, Quaternion, Time, Twist,
-                          TwistStamped, TwistWithCovariance, Vector3, graph_qos_and_participant)
-
-
-@dataclass
-class Transform(IdlStruct, typename="geometry_msgs::msg::dds_::Transform_"):
-    translation: Vector3
-    rotation: Quaternion
-
-
-@dataclass
-class TransformStamped(IdlStruct, typename="geometry_msgs::msg::dds_::TransformStamped_"):
-    header: Header
-    child_frame_id: str
-    transform: Transform
-
-
-@dataclass
-class TFMessage(IdlStruct, typename="tf2_msgs::msg::dds_::TFMessage_"):
-    transforms: sequence[TransformStamped]
+from cyclone_peer import (BatteryState, Header, LaserScan, MissionState, Odometry, Point, Pose, PoseWithCovariance, Quaternion, TFMessage, Time,
+                          Transform, TransformStamped, Twist, TwistStamped, TwistWithCovariance, Vector3, graph_qos_and_participant)
 
 
 ODOM_IN_MAP = (3.0, -2.0, math.radians(30.0))

@@ -67,8 +67,8 @@ fn run() -> Result<()> {
                     _ => continue,
                 },
             };
-            let obs = match convert::observation_from(&s, &o, &b, &m, &params.common, shared.unobserved_range_m, &place) {
-                Ok(obs) => obs,
+            let (obs, seen) = match convert::observation_seen_from(&s, &o, &b, &m, &params.common, shared.unobserved_range_m, &place) {
+                Ok(x) => x,
                 Err(e) => {
                     if let Some(more) = rejected.line() {
                         tracing::warn!("step {}: measurements rejected ({}); no advice{more}", m.step, quoted(&e.to_string()));
@@ -81,9 +81,8 @@ fn run() -> Result<()> {
                 advisor.reset();
                 episode = Some(m.episode);
             }
-            // Which sectors the scan saw (a vehicle's narrower field of view, §G19); it decoded above.
-            let seen = convert::sectors_from_scan(&s, &params.common, shared.unobserved_range_m, &place.base_laser).map(|x| x.observed).ok();
-            let advice = advisor.advise_seen(&obs.measurement, &obs.task_view(), seen.as_deref());
+            // The regime from the sectors the scan saw (a vehicle's narrower field of view, §G19).
+            let advice = advisor.advise_seen(&obs.measurement, &obs.task_view(), Some(&seen));
             let out = convert::advice_msg(s.header.stamp, m.step, &advice);
             if let Err(e) = advice_pub.publish(out.clone()) {
                 tracing::warn!("publishing advice: {e:?}");
