@@ -476,6 +476,8 @@ struct Partial<'a> {
     every: u64,
     /// Set by SIGINT/SIGTERM: a training unit checkpoints at the next episode and stops.
     stop: &'a AtomicBool,
+    /// `<out>/policies`: each learner's weights at each of its evaluations.
+    policies: PathBuf,
 }
 
 /// The progress of a training unit at a checkpoint (its learner is saved beside it).
@@ -538,6 +540,29 @@ impl Partial<'_> {
         std::fs::write(tmp.join("progress.json"), serde_json::to_string(p)? + "\n").with_context(|| format!("writing {}", tmp.display()))?;
         self.remove(&p.key)?;
         std::fs::rename(&tmp, &dir).with_context(|| format!("renaming {} to {}", tmp.display(), dir.display()))?;
+        Ok(())
+    }
+
+    /// Writes the learner of unit `key` as evaluated by `e` to `<policies>/<key>/after<N>/`:
+    /// weights and optimiser state without the replay buffer ([`crate::train::save_policy`]) and
+    /// `evaluation.json`, what the frozen evaluation measured. Reading the agent changes nothing.
+    fn export(&self, key: &str, agent: &sarcoach_learn::Agent, method: Method, seed: u64, params: &Params, e: &Evaluation) -> Result<()> {
+        let dir = self.policies.join(key).join(format!("after{}", e.after_episodes));
+        crate::train::save_policy(&dir, agent, method, seed, e.after_episodes, params)?;
+        let n = e.episodes.len().max(1) as f64;
+        let rate = |o: Outcome| e.episodes.iter().filter(|r| r.outcome == o).count() as f64 / n;
+        let summary = serde_json::json!({
+            "unit": key,
+            "after_episodes": e.after_episodes,
+            "test_maps": e.episodes.len(),
+            "success": rate(Outcome::Success),
+            "collision": rate(Outcome::Collision),
+            "battery": rate(Outcome::BatteryDepleted),
+            "timeout": rate(Outcome::Timeout),
+            "mean_return": e.episodes.iter().map(|r| r.ret).sum::<f64>() / n,
+        });
+        let file = dir.join("evaluation.json");
+        std::fs::write(&file, serde_json::to_string_pretty(&summary)? + "\n").with_context(|| format!("writing {}", file.display()))?;
         Ok(())
     }
 
@@ -610,7 +635,11 @@ fn run_unit(base: &Params, u: &Unit, hash: &str, bar: &ProgressBar, partial: &Pa
                 curve.push(TrainEpisode { outcome: e.outcome, steps: e.steps, ret: e.ret });
                 bar.inc(1);
                 if eval_after.contains(&(i + 1)) {
-                    evaluations.push(evaluate(&mut agent, i + 1)?);
+                    let e = evaluate(&mut agent, i + 1)?;
+                    if let Some(a) = &agent {
+                        partial.export(&key, a, u.method, u.seed, &pt, &e)?;
+                    }
+                    evaluations.push(e);
                 }
                 let done = i + 1;
                 let stopping = partial.stop.load(Ordering::SeqCst);
@@ -753,7 +782,7 @@ pub fn reproduce(a: &ReproduceArgs) -> Result<()> {
         let writer = Mutex::new(file);
         let started = Instant::now();
         let stop = crate::stop_on_signal()?;
-        let partial = Partial { dir: out.join("partial"), every: a.checkpoint_every.unwrap_or(preset.checkpoint_every), stop: &stop };
+        let partial = Partial { dir: out.join("partial"), every: a.checkpoint_every.unwrap_or(preset.checkpoint_every), stop: &stop, policies: out.join("policies") };
         // SIGINT/SIGTERM: no new unit starts, running training units checkpoint at their next
         // episode, and the sweep exits; rerun to go on.
         let pool = rayon::ThreadPoolBuilder::new().num_threads(a.jobs.unwrap_or_else(crate::cores)).build()?;
@@ -1007,10 +1036,10 @@ mod tests {
             let u = all.iter().find(|u| u.method == method && matches!(u.work, Work::Train { episodes: 5, .. })).unwrap();
             let dir = tempfile::tempdir().unwrap();
             let (go, halt) = (AtomicBool::new(false), AtomicBool::new(true));
-            let whole = run_unit(&base, u, &hash, &bar, &Partial { dir: dir.path().join("a"), every: 0, stop: &go }).unwrap();
+            let whole = run_unit(&base, u, &hash, &bar, &Partial { dir: dir.path().join("a"), every: 0, stop: &go, policies: dir.path().join("pa") }).unwrap();
             // Stop after the first episode (it checkpoints), then twice more from the checkpoint
             // (every 2 episodes it also checkpoints on its own), then finish.
-            let part = Partial { dir: dir.path().join("b"), every: 2, stop: &halt };
+            let part = Partial { dir: dir.path().join("b"), every: 2, stop: &halt, policies: dir.path().join("pb") };
             for _ in 0..3 {
                 let e = run_unit(&base, u, &hash, &bar, &part).unwrap_err();
                 assert!(e.root_cause().is::<Interrupted>(), "{e:#}");
@@ -1021,6 +1050,43 @@ mod tests {
             assert_eq!(resumed, whole, "{method:?}: resumed training differs from the uninterrupted run");
         }
     }
+
+    /// The policy a training unit exports at an evaluation is the learner that evaluation
+    /// measured: loaded into a fresh agent, it flies every test map to the same record.
+    #[test]
+    fn an_exported_policy_flies_its_evaluation_again() {
+        let p = sarcoach_config::load(&sarcoach_config::default_files(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../params")))).unwrap();
+        let mut preset = Preset::of(PresetName::Smoke);
+        preset.limited_budgets = vec![2, 4];
+        preset.test_maps = 2;
+        let base = adjusted(p, &preset);
+        let hash = params_hash(&base).unwrap();
+        let all = units(&preset, &groups(&["table5".into()]).unwrap(), &base);
+        let u = all.iter().find(|u| u.method == Method::Hsac).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let go = AtomicBool::new(false);
+        let part = Partial { dir: dir.path().join("partial"), every: 0, stop: &go, policies: dir.path().join("policies") };
+        let Record::Train { evaluations, .. } = run_unit(&base, u, &hash, &ProgressBar::hidden(), &part).unwrap() else { panic!("a training record") };
+        let Work::Train { eval, .. } = &u.work else { panic!("a training unit") };
+        let pe = eval.params(&base).unwrap();
+        assert_eq!(evaluations.len(), 2);
+        for e in &evaluations {
+            let at = part.policies.join(u.key()).join(format!("after{}", e.after_episodes));
+            assert!(!at.join(crate::train::REPLAY_FILE).exists(), "a policy ships without its replay buffer");
+            let mut agent = episode::new_agent(&pe, Method::Hsac, 12345).unwrap().unwrap();
+            let meta = crate::train::load(&at, &mut agent, Method::Hsac).unwrap();
+            assert_eq!((meta.episodes, meta.seed, meta.replay.is_none(), meta.params_hash.as_str()), (e.after_episodes, u.seed, true, hash.as_str()));
+            for (j, rec) in e.episodes.iter().enumerate() {
+                let ws = test_world(j as u64);
+                let again = episode::run_episode(&pe, Policy::Frozen { agent: &mut agent, seed: episode::eval_seed(u.seed, j as u64) }, ws).unwrap();
+                assert_eq!(EpisodeRecord::new(&pe, u.method, ActionSpace::Continuous, u.seed, j as u64, ws, &again, &hash), *rec, "after {} map {j}", e.after_episodes);
+            }
+            let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(at.join("evaluation.json")).unwrap()).unwrap();
+            let success = e.episodes.iter().filter(|r| r.outcome == Outcome::Success).count() as f64 / e.episodes.len() as f64;
+            assert_eq!((summary["test_maps"].as_u64(), summary["success"].as_f64()), (Some(2), Some(success)));
+        }
+    }
+
     #[test]
     fn frozen_evaluations_leave_training_untouched() {
         // Design E1: a training unit evaluated after 1, 3 and 5 episodes trains exactly as one
@@ -1042,7 +1108,7 @@ mod tests {
                 *eval_after = vec![5];
             }
             let dir = tempfile::tempdir().unwrap();
-            let part = |name: &str| Partial { dir: dir.path().join(name), every: 0, stop: &go };
+            let part = |name: &str| Partial { dir: dir.path().join(name), every: 0, stop: &go, policies: dir.path().join(name).join("policies") };
             let (Record::Train { curve: c3, updates: u3, evaluations: e3, .. }, Record::Train { curve: c1, updates: u1, evaluations: e1, .. }) =
                 (run_unit(&base, u, &hash, &bar, &part("a")).unwrap(), run_unit(&base, &once, &hash, &bar, &part("b")).unwrap())
             else {

@@ -119,6 +119,20 @@ pub fn save(dir: &Path, agent: &Agent, method: Method, seed: u64, episodes: u64,
     Ok(())
 }
 
+/// Writes `agent`'s networks and optimiser state (`dir/model.safetensors`) and its
+/// `checkpoint.json`, without the replay buffer: a trained policy to ship and deploy. Loaded
+/// with [`load`], the learner starts from these weights with an empty replay buffer.
+pub fn save_policy(dir: &Path, agent: &Agent, method: Method, seed: u64, episodes: u64, params: &sarcoach_config::Params) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let (tensors, counters) = agent.checkpoint()?;
+    let model = dir.join(MODEL_FILE);
+    candle_core::safetensors::save(&tensors, &model).with_context(|| format!("writing {}", model.display()))?;
+    let meta = CheckpointMeta { method, seed, episodes, counters, replay: None, params_hash: params_hash(params)?, params: params.clone(), git_commit: git_commit() };
+    let json = dir.join("checkpoint.json");
+    std::fs::write(&json, serde_json::to_string_pretty(&meta)? + "\n").with_context(|| format!("writing {}", json.display()))?;
+    Ok(())
+}
+
 /// Reads a checkpoint directory of a `method` learner into `agent`; returns its metadata.
 pub fn load(dir: &Path, agent: &mut Agent, method: Method) -> Result<CheckpointMeta> {
     let json = dir.join("checkpoint.json");
