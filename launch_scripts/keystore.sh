@@ -12,7 +12,7 @@
 #
 # Roles and what their permissions allow (topics under any namespace; DENY by default):
 #   simulator  publishes scan, odom, battery, target, mission, map, tf, tf_static; reads cmd_vel
-#   advisor    reads scan, odom, battery, mission, tf, tf_static; publishes advice
+#   advisor    reads scan, odom, battery, mission, tf, tf_static; publishes advice, markers
 #   learner    reads scan, odom, battery, mission, advice, tf, tf_static; publishes cmd_vel (the only one who may)
 #   recorder   reads every topic of the graph
 #   observer   reads every topic of the graph (for `ros2 topic echo`, RViz, Foxglove with SROS2)
@@ -97,9 +97,9 @@ XML
 sign "$ks/enclaves/governance.xml" "$ks/enclaves/governance.p7s"
 
 sensors="scan odom battery target mission map tf tf_static"
-all="$sensors advice cmd_vel"
+all="$sensors advice markers cmd_vel"
 # What each role publishes and reads (graph topics, relative names).
-pubs_of() { case "$1" in simulator) echo "$sensors" ;; advisor) echo advice ;; learner) echo cmd_vel ;; *) echo "" ;; esac; }
+pubs_of() { case "$1" in simulator) echo "$sensors" ;; advisor) echo "advice markers" ;; learner) echo cmd_vel ;; *) echo "" ;; esac; }
 subs_of() { case "$1" in simulator) echo cmd_vel ;; advisor) echo "scan odom battery mission tf tf_static" ;;
     learner) echo "scan odom battery mission advice tf tf_static" ;; recorder|observer) echo "$all" ;; esac; }
 # DDS topic names of graph topics: rt/<topic> at the root, rt/<ns…>/<topic> in a namespace.

@@ -28,6 +28,13 @@ simulator:
       odom_in_map: [0.0, 0.0, 0.0]  # where the simulated odometry frame sits in the map, x m, y m, yaw deg (tf_static map → odom); non-zero acts out a vehicle whose odometry is offset from the map (§G18)
       wall_stamps: false         # realtime: stamp each message with the wall clock as it goes out, as a vehicle's independent drivers do (the scan, odometry and battery of a step then differ; the mission goes with the scan) (§G20)
       laser_yaw_deg: 0.0         # the simulated laser's yaw on the body, deg, a multiple of 360/N_θ; non-zero: scans in frame `laser`, tf_static base_link → laser (§G18)
+advisor:
+  ros__parameters:
+    graph:
+      markers: true              # publish `markers` (visualization_msgs/MarkerArray, latched) beside each advice: goals, target, advised heading and sector, A_rec/A_avoid, regime (§G21)
+      marker_arrow_m: 4.0        # advised-heading arrow length and tolerated-sector radius, m (display only)
+      marker_line_m: 0.2         # marker line width, m (display only)
+      marker_text_m: 1.2         # regime text height, m (display only)
 learner:
   ros__parameters:
     graph:

@@ -515,6 +515,217 @@ message!(
     "geometry_msgs/TransformStamped[] transforms\n"
 );
 
+/// builtin_interfaces/Duration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct Duration {
+    /// Seconds.
+    pub sec: i32,
+    /// Nanoseconds in [0, 1e9).
+    pub nanosec: u32,
+}
+message!(Duration, "builtin_interfaces", "Duration", [], "int32 sec\nuint32 nanosec\n");
+
+/// std_msgs/ColorRGBA: components in [0, 1].
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct ColorRGBA {
+    /// Red.
+    pub r: f32,
+    /// Green.
+    pub g: f32,
+    /// Blue.
+    pub b: f32,
+    /// Opacity.
+    pub a: f32,
+}
+message!(ColorRGBA, "std_msgs", "ColorRGBA", [], "float32 r\nfloat32 g\nfloat32 b\nfloat32 a\n");
+
+/// sensor_msgs/CompressedImage (a field of Marker; the graph sends it empty).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct CompressedImage {
+    /// Header.
+    pub header: Header,
+    /// `jpeg`, `png`, ….
+    pub format: String,
+    /// The image.
+    pub data: Vec<u8>,
+}
+message!(CompressedImage, "sensor_msgs", "CompressedImage", ["std_msgs/Header", "builtin_interfaces/Time"], "std_msgs/Header header\nstring format\nuint8[] data\n");
+
+/// visualization_msgs/UVCoordinate (a texture coordinate of Marker).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct UVCoordinate {
+    /// u.
+    pub u: f32,
+    /// v.
+    pub v: f32,
+}
+message!(UVCoordinate, "visualization_msgs", "UVCoordinate", [], "float32 u\nfloat32 v\n");
+
+/// visualization_msgs/MeshFile (an embedded mesh of Marker; the graph sends it empty).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct MeshFile {
+    /// File name (its extension gives the format).
+    pub filename: String,
+    /// The file's bytes.
+    pub data: Vec<u8>,
+}
+message!(MeshFile, "visualization_msgs", "MeshFile", [], "string filename\nuint8[] data\n");
+
+/// visualization_msgs/Marker (ROS 2 Jazzy: with the texture and mesh-file fields).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Marker {
+    /// Frame and stamp.
+    pub header: Header,
+    /// Namespace; with `id`, what a later marker replaces.
+    pub ns: String,
+    /// Id within the namespace.
+    pub id: i32,
+    /// Shape (`Marker::ARROW`, …).
+    #[serde(rename = "type")]
+    pub kind: i32,
+    /// `Marker::ADD`, `DELETE`, `DELETEALL`.
+    pub action: i32,
+    /// Pose of the marker.
+    pub pose: Pose,
+    /// Size, m (per shape).
+    pub scale: Vector3,
+    /// Colour of the whole marker.
+    pub color: ColorRGBA,
+    /// How long the marker stays (0: until replaced or deleted).
+    pub lifetime: Duration,
+    /// Re-transform into the fixed frame every frame.
+    pub frame_locked: bool,
+    /// Points of list shapes.
+    pub points: Vec<Point>,
+    /// Per-point colours (empty: `color`).
+    pub colors: Vec<ColorRGBA>,
+    /// Texture URI.
+    pub texture_resource: String,
+    /// Embedded texture.
+    pub texture: CompressedImage,
+    /// Texture coordinates.
+    pub uv_coordinates: Vec<UVCoordinate>,
+    /// Text of TEXT_VIEW_FACING.
+    pub text: String,
+    /// Mesh URI.
+    pub mesh_resource: String,
+    /// Embedded mesh.
+    pub mesh_file: MeshFile,
+    /// Use the mesh's own materials.
+    pub mesh_use_embedded_materials: bool,
+}
+
+impl Marker {
+    /// Arrow shape.
+    pub const ARROW: i32 = 0;
+    /// Cube shape.
+    pub const CUBE: i32 = 1;
+    /// Sphere shape.
+    pub const SPHERE: i32 = 2;
+    /// Cylinder shape.
+    pub const CYLINDER: i32 = 3;
+    /// Connected line through `points`.
+    pub const LINE_STRIP: i32 = 4;
+    /// A line per pair of `points`.
+    pub const LINE_LIST: i32 = 5;
+    /// A sphere at each of `points`.
+    pub const SPHERE_LIST: i32 = 7;
+    /// Text facing the viewer.
+    pub const TEXT_VIEW_FACING: i32 = 9;
+    /// A triangle per three `points`.
+    pub const TRIANGLE_LIST: i32 = 11;
+    /// Add or replace.
+    pub const ADD: i32 = 0;
+    /// Delete one marker.
+    pub const DELETE: i32 = 2;
+    /// Delete every marker (of the namespace, or all when it is empty).
+    pub const DELETEALL: i32 = 3;
+}
+message!(
+    Marker,
+    "visualization_msgs",
+    "Marker",
+    [
+        "std_msgs/Header",
+        "builtin_interfaces/Time",
+        "geometry_msgs/Pose",
+        "geometry_msgs/Point",
+        "geometry_msgs/Quaternion",
+        "geometry_msgs/Vector3",
+        "std_msgs/ColorRGBA",
+        "builtin_interfaces/Duration",
+        "sensor_msgs/CompressedImage",
+        "visualization_msgs/UVCoordinate",
+        "visualization_msgs/MeshFile"
+    ],
+    "int32 ARROW=0
+int32 CUBE=1
+int32 SPHERE=2
+int32 CYLINDER=3
+int32 LINE_STRIP=4
+int32 LINE_LIST=5
+int32 CUBE_LIST=6
+int32 SPHERE_LIST=7
+int32 POINTS=8
+int32 TEXT_VIEW_FACING=9
+int32 MESH_RESOURCE=10
+int32 TRIANGLE_LIST=11
+int32 ARROW_STRIP=12
+
+int32 ADD=0
+int32 MODIFY=0
+int32 DELETE=2
+int32 DELETEALL=3
+
+std_msgs/Header header
+string ns
+int32 id
+int32 type
+int32 action
+geometry_msgs/Pose pose
+geometry_msgs/Vector3 scale
+std_msgs/ColorRGBA color
+builtin_interfaces/Duration lifetime
+bool frame_locked
+geometry_msgs/Point[] points
+std_msgs/ColorRGBA[] colors
+string texture_resource
+sensor_msgs/CompressedImage texture
+UVCoordinate[] uv_coordinates
+string text
+string mesh_resource
+MeshFile mesh_file
+bool mesh_use_embedded_materials
+"
+);
+
+/// visualization_msgs/MarkerArray (`markers`).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct MarkerArray {
+    /// Markers, applied in order.
+    pub markers: Vec<Marker>,
+}
+message!(
+    MarkerArray,
+    "visualization_msgs",
+    "MarkerArray",
+    [
+        "visualization_msgs/Marker",
+        "std_msgs/Header",
+        "builtin_interfaces/Time",
+        "geometry_msgs/Pose",
+        "geometry_msgs/Point",
+        "geometry_msgs/Quaternion",
+        "geometry_msgs/Vector3",
+        "std_msgs/ColorRGBA",
+        "builtin_interfaces/Duration",
+        "sensor_msgs/CompressedImage",
+        "visualization_msgs/UVCoordinate",
+        "visualization_msgs/MeshFile"
+    ],
+    "Marker[] markers\n"
+);
+
 /// The definition of `pkg/Name` among the types of this crate.
 pub fn definition(type_name: &str) -> Option<&'static str> {
     macro_rules! find {
@@ -543,7 +754,14 @@ pub fn definition(type_name: &str) -> Option<&'static str> {
         MissionState,
         Transform,
         TransformStamped,
-        TFMessage
+        TFMessage,
+        Duration,
+        ColorRGBA,
+        CompressedImage,
+        UVCoordinate,
+        MeshFile,
+        Marker,
+        MarkerArray
     );
     None
 }

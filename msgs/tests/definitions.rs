@@ -79,6 +79,13 @@ fn every_struct_matches_its_definition() {
     check::<Transform>();
     check::<TransformStamped>();
     check::<TFMessage>();
+    check::<Duration>();
+    check::<ColorRGBA>();
+    check::<CompressedImage>();
+    check::<UVCoordinate>();
+    check::<MeshFile>();
+    check::<Marker>();
+    check::<MarkerArray>();
 }
 
 #[test]

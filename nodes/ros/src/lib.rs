@@ -14,6 +14,7 @@ pub mod ingress;
 pub mod judge;
 pub mod learning;
 pub mod logline;
+pub mod markers;
 pub mod rosargs;
 pub mod security;
 pub mod settings;

@@ -295,18 +295,40 @@ impl GraphSettings for MissionGraph {
     }
 }
 
-/// Graph settings of nodes with nothing beyond the shared ones (the advisor).
+/// The advisor's graph settings: the shared ones and its markers.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct PlainGraph {
+pub struct AdvisorGraph {
     /// Shared settings.
     #[serde(flatten)]
     pub shared: Shared,
+    /// Publish `markers` (visualization_msgs/MarkerArray) beside each advice.
+    pub markers: bool,
+    /// Length of the advised-heading arrow and radius of the tolerated-sector fan, m.
+    pub marker_arrow_m: f64,
+    /// Marker line width, m.
+    pub marker_line_m: f64,
+    /// Height of the regime text, m.
+    pub marker_text_m: f64,
 }
 
-impl GraphSettings for PlainGraph {
+impl AdvisorGraph {
+    /// The marker sizes.
+    pub fn marker_style(&self) -> crate::markers::MarkerStyle {
+        crate::markers::MarkerStyle { arrow_m: self.marker_arrow_m, line_m: self.marker_line_m, text_m: self.marker_text_m }
+    }
+}
+
+impl GraphSettings for AdvisorGraph {
     fn shared(&self) -> &Shared {
         &self.shared
+    }
+    fn check_own(&self) -> Result<()> {
+        for (key, v) in [("marker_arrow_m", self.marker_arrow_m), ("marker_line_m", self.marker_line_m), ("marker_text_m", self.marker_text_m)] {
+            positive(key, v, false)?;
+            within(key, v, 0.001, 1000.0, "m")?;
+        }
+        Ok(())
     }
 }
 
@@ -476,7 +498,7 @@ mod tests {
         let l: Loaded<LearnerGraph> = load("learner", &shipped(), &RosArgs::default()).unwrap();
         assert_eq!(l.graph.method, "hsac");
         assert_eq!(l.graph.shared.seed, s.graph.shared.seed);
-        let _: Loaded<PlainGraph> = load("advisor", &shipped(), &RosArgs::default()).unwrap();
+        let _: Loaded<AdvisorGraph> = load("advisor", &shipped(), &RosArgs::default()).unwrap();
         let m: Loaded<MissionGraph> = load("mission", &shipped(), &ros("--ros-args -p graph.goals_m:=[1.0,2.0,3.0,4.0] -p graph.task:=moving_target")).unwrap();
         assert_eq!((m.graph.goals_m.len(), m.graph.task), (4, sarcoach_sim::Task::MovingTarget));
     }
@@ -541,14 +563,16 @@ mod tests {
         // A value of the wrong type names its key (serde's flatten drops the path), and no line
         // numbers of the internal merged document are given.
         for (node, arg, key) in [("advisor", "graph.history_depth:=abc", "graph.history_depth: invalid type"), ("advisor", "graph.ingress_filter:=1.5", "graph.ingress_filter: invalid type")] {
-            let msg = format!("{:#}", load::<PlainGraph>(node, &shipped(), &ros(&format!("--ros-args -p {arg}"))).unwrap_err());
+            let msg = format!("{:#}", load::<AdvisorGraph>(node, &shipped(), &ros(&format!("--ros-args -p {arg}"))).unwrap_err());
             assert!(msg.contains(key) && !msg.contains(" at line "), "{arg}: {msg}");
         }
         let msg = format!("{:#}", load::<SimulatorGraph>("simulator", &shipped(), &ros("--ros-args -p world.obstacle_density:=abc")).unwrap_err());
         assert!(msg.contains("world.obstacle_density: invalid type") && !msg.contains(" at line "), "{msg}");
-        let msg = format!("{:#}", load::<PlainGraph>("advisor", &shipped(), &ros("--ros-args -p graph.history_depth:=0")).unwrap_err());
+        let msg = format!("{:#}", load::<AdvisorGraph>("advisor", &shipped(), &ros("--ros-args -p graph.history_depth:=0")).unwrap_err());
         assert!(msg.contains("graph.history_depth = 0") && msg.contains("`advisor`"), "{msg}");
-        let ok: Loaded<PlainGraph> = load("advisor", &shipped(), &ros("--ros-args -p graph.network_wait_s:=0.0")).unwrap();
+        let msg = format!("{:#}", load::<AdvisorGraph>("advisor", &shipped(), &ros("--ros-args -p graph.marker_line_m:=0.0")).unwrap_err());
+        assert!(msg.contains("graph.marker_line_m = 0"), "{msg}");
+        let ok: Loaded<AdvisorGraph> = load("advisor", &shipped(), &ros("--ros-args -p graph.network_wait_s:=0.0")).unwrap();
         assert_eq!(ok.graph.shared.network_wait_s, 0.0);
     }
 

@@ -251,7 +251,8 @@ fn assert_no_step_missing(t: &Value, topic: &str) {
 }
 
 /// A bag recorded during a run is read back by `rosbags` with the expected topics and types,
-/// every step once or more (republished copies identical), custom Advice and MissionState included.
+/// every step once or more (republished copies identical), custom Advice and MissionState and the
+/// advisor's markers included.
 #[test]
 fn recorded_bag_reads_back_with_rosbags() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
@@ -270,6 +271,7 @@ fn recorded_bag_reads_back_with_rosbags() {
         ("/battery", "sensor_msgs/msg/BatteryState"),
         ("/mission", "sarcoach_msgs/msg/MissionState"),
         ("/advice", "sarcoach_msgs/msg/Advice"),
+        ("/markers", "visualization_msgs/msg/MarkerArray"),
         ("/cmd_vel", "geometry_msgs/msg/TwistStamped"),
     ];
     for (topic, ty) in want {
@@ -291,6 +293,10 @@ fn recorded_bag_reads_back_with_rosbags() {
     assert!(v.get("/target").is_none(), "no target in multi-goal delivery");
     assert_eq!(v["/scan"]["last"]["rays"], 36);
     assert!((v["/advice"]["last"]["w_sum"].as_f64().unwrap() - 1.0).abs() < 1e-12);
+    // The markers, decoded by rosbags' own Jazzy definition: the whole picture of each step.
+    assert_eq!(v["/markers"]["last"]["first_action"], 3, "DELETEALL first: {v}");
+    assert_eq!(v["/markers"]["last"]["frames"], json!(["map"]));
+    assert_eq!(v["/markers"]["ns_seen"], json!(["active_goal", "advice", "avoided", "goals", "recommended", "regime", "sector", "terminal"]), "{v}");
     assert_ne!(v["/mission"]["last"]["outcome"], 0, "the last mission state is terminal");
     assert_eq!(v["/mission"]["last"]["step"].as_u64(), Some(steps));
 }
@@ -722,7 +728,7 @@ fn a_bag_of_a_killed_recorder_is_reindexed_with_only_its_last_flush_period_lost(
         "{b}/sarcoach-recorder --output {d}/bag --ros-args -p graph.flush_every_s:=0.5 2> {d}/rec.log & REC=$!; \
          for i in $(seq 200); do grep -q 'recording ' {d}/rec.log && break; sleep 0.05; done; sleep 0.5; \
          launch_scripts/mission.sh --no-isolate --task multi-goal --method advisor-only --episodes 40 --seed 6 --run-dir {d}/run > {d}/mission.out 2>&1 & M=$!; \
-         for i in $(seq 400); do [ $(stat -c %s {d}/bag/bag_0.mcap 2>/dev/null || echo 0) -gt 2000000 ] && break; sleep 0.05; done; \
+         for i in $(seq 400); do [ $(stat -c %s {d}/bag/bag_0.mcap 2>/dev/null || echo 0) -gt 4000000 ] && break; sleep 0.05; done; \
          date +%s%N > {d}/kill_ns; kill -9 $REC; wait $M; echo $? > {d}/mission.rc",
         b = bin.display()
     );

@@ -3,7 +3,9 @@ per topic: its type, message count, the number of distinct header stamps, the st
 than once (a step the simulator republished because no command had come yet, as sec.nanosec),
 the steps whose copies differ in any byte (a republished step must be the same message), the
 first and last stamp and the smallest and largest gap between consecutive distinct stamps (ns),
-and a few decoded fields of the last message.
+and a few decoded fields of the last message. Markers (visualization_msgs/MarkerArray, which has
+no header) are decoded with rosbags' own ROS 2 Jazzy definition, not the schema the bag carries
+(so a layout that differs from Jazzy's fails here), and stamped by their first marker.
 
 usage: read_bag.py BAG_DIR [--odom]   (--odom: also every odometry sample as [log_time_ns, x, y, speed])
 """
@@ -19,16 +21,21 @@ def main():
     out = {}
     odom = []
     stamps = {}
+    jazzy = get_typestore(Stores.ROS2_JAZZY)
     with AnyReader([Path(sys.argv[1])], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
         for conn, log_time, raw in reader.messages():
-            msg = reader.deserialize(raw, conn.msgtype)
+            if conn.msgtype == "visualization_msgs/msg/MarkerArray":
+                msg = jazzy.deserialize_cdr(raw, conn.msgtype)
+            else:
+                msg = reader.deserialize(raw, conn.msgtype)
             if conn.msgtype == "nav_msgs/msg/Odometry":
                 p = msg.pose.pose.position
                 odom.append([log_time, p.x, p.y, msg.twist.twist.linear.x])
             t = out.setdefault(conn.topic, {"type": conn.msgtype, "count": 0})
             t["count"] += 1
-            if hasattr(msg, "header"):
-                k = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+            header = msg.markers[0].header if conn.msgtype == "visualization_msgs/msg/MarkerArray" else getattr(msg, "header", None)
+            if header is not None:
+                k = (header.stamp.sec, header.stamp.nanosec)
                 seen = stamps.setdefault(conn.topic, {})
                 first, n = seen.get(k, (bytes(raw), 0))
                 seen[k] = (first, n + 1)
@@ -38,6 +45,9 @@ def main():
                 t["last"] = {"regime": int(msg.regime), "w_sum": msg.w_avoid + msg.w_rec + msg.w_exp, "recommended": len(msg.recommended)}
             elif conn.msgtype == "sarcoach_msgs/msg/MissionState":
                 t["last"] = {"outcome": int(msg.outcome), "step": int(msg.step), "return": msg.episode_return}
+            elif conn.msgtype == "visualization_msgs/msg/MarkerArray":
+                t["last"] = {"first_action": int(msg.markers[0].action), "frames": sorted({m.header.frame_id for m in msg.markers})}
+                t["ns_seen"] = sorted(set(t.get("ns_seen", [])) | {m.ns for m in msg.markers[1:]})
             elif conn.msgtype == "sensor_msgs/msg/LaserScan":
                 t["last"] = {"rays": len(msg.ranges)}
             elif conn.msgtype == "nav_msgs/msg/OccupancyGrid":

@@ -1,6 +1,7 @@
 //! The advisor node: the fixed rule-based advisor (`sarcoach-advisor`) behind DDS. Subscribes to
 //! `scan`, `odom`, `battery` and `mission` (which carries the goals and the observed target) and
-//! publishes one `advice` (sarcoach_msgs/Advice) per step, stamped like the step's measurements.
+//! publishes one `advice` (sarcoach_msgs/Advice) per step, stamped like the step's measurements,
+//! and (`graph.markers`) the same step drawn as `markers` for RViz/Foxglove.
 //! The advisor is stateful (stuck detector): it advises each stamp once, republishes that advice
 //! when the simulator repeats a step, and resets when a new episode starts.
 
@@ -10,21 +11,24 @@ use sarcoach_msgs as msg;
 use sarcoach_ros::app::{self, Boot};
 use sarcoach_ros::assemble::{Assembled, Assembler, StepInputs, Topic, next_part};
 use sarcoach_ros::convert;
-use sarcoach_ros::dds::{self, RosNode, reliable_qos};
+use sarcoach_ros::dds::{self, RosNode, latched_qos, reliable_qos};
 use sarcoach_ros::logline::{Throttle, quoted};
-use sarcoach_ros::settings::PlainGraph;
+use sarcoach_ros::markers::markers_msg;
+use sarcoach_ros::settings::AdvisorGraph;
 use sarcoach_ros::sync::StampGate;
 use std::time::Duration;
 
 const INPUTS: [Topic; 4] = [Topic::Scan, Topic::Odom, Topic::Battery, Topic::Mission];
 
 fn run() -> Result<()> {
-    let Boot { ros, loaded, .. } = app::boot::<PlainGraph>("advisor")?;
+    let Boot { ros, loaded, .. } = app::boot::<AdvisorGraph>("advisor")?;
     let stop = dds::shutdown_flag()?;
-    let (params, shared) = (loaded.params, loaded.graph.shared);
+    let (params, style, shared) = (loaded.params, loaded.graph.marker_style(), loaded.graph.shared);
+    let show = loaded.graph.markers;
     let mut node = RosNode::start("advisor", &ros, &loaded.node_tree, &shared)?;
     let inputs = StepInputs::new(&mut node, &INPUTS, shared.history_depth)?;
     let advice_pub = node.publisher::<msg::Advice>("advice", reliable_qos(shared.history_depth))?;
+    let markers_pub = if show { Some(node.publisher::<msg::MarkerArray>("markers", latched_qos())?) } else { None };
     let mut advisor = Advisor::new(params.advisor.clone(), params.common.clone())?;
     tracing::info!("advisor on {}", node.topic_name("advice"));
 
@@ -87,10 +91,18 @@ fn run() -> Result<()> {
             if let Err(e) = advice_pub.publish(out.clone()) {
                 tracing::warn!("publishing advice: {e:?}");
             }
+            // After the advice, and only while something subscribes (a viewer, a recorder):
+            // publishing them costs lockstep ~13 % of its steps per second (README).
+            if let Some(p) = markers_pub.as_ref().filter(|p| p.get_subscription_count(&node.node) > 0) {
+                let at = obs.measurement.position;
+                if let Err(e) = p.publish(markers_msg(&out, &m, (at.x, at.y), &params.common, &style)) {
+                    tracing::warn!("publishing markers: {e:?}");
+                }
+            }
             last = Some(out);
         }
     });
-    drop((inputs, advice_pub));
+    drop((inputs, advice_pub, markers_pub));
     node.shutdown();
     Ok(())
 }

@@ -19,7 +19,7 @@ use sarcoach_ros::settings::RecorderGraph;
 use std::path::PathBuf;
 use std::time::Duration;
 
-const ALL: [&str; 10] = ["scan", "odom", "battery", "target", "map", "mission", "advice", "cmd_vel", "tf", "tf_static"];
+const ALL: [&str; 11] = ["scan", "odom", "battery", "target", "map", "mission", "advice", "markers", "cmd_vel", "tf", "tf_static"];
 
 /// Arguments besides `--ros-args`.
 #[derive(Parser)]
@@ -46,6 +46,7 @@ enum Sub {
     Map(Subscription<msg::OccupancyGrid>),
     Mission(Subscription<msg::MissionState>),
     Advice(Subscription<msg::Advice>),
+    Markers(Subscription<msg::MarkerArray>),
     Cmd(Subscription<msg::TwistStamped>),
     Tf(Subscription<msg::TFMessage>),
 }
@@ -72,6 +73,7 @@ impl Sub {
             Sub::Map(s) => bytes_of(i, s),
             Sub::Mission(s) => bytes_of(i, s),
             Sub::Advice(s) => bytes_of(i, s),
+            Sub::Markers(s) => bytes_of(i, s),
             Sub::Cmd(s) => bytes_of(i, s),
             Sub::Tf(s) => bytes_of(i, s),
         }
@@ -129,6 +131,7 @@ fn run() -> Result<()> {
             // back (docs/design.md §G13).
             "mission" => (Sub::Mission(node.subscription(t, sensor_qos(depth))?), bag.add_topic::<msg::MissionState>(&name, reliable)?),
             "advice" => (Sub::Advice(node.subscription(t, sensor_qos(depth))?), bag.add_topic::<msg::Advice>(&name, reliable)?),
+            "markers" => (Sub::Markers(node.subscription(t, sensor_qos(depth))?), bag.add_topic::<msg::MarkerArray>(&name, OfferedQos { reliable: true, transient_local: true, depth: 1 })?),
             "cmd_vel" => (Sub::Cmd(node.subscription(t, sensor_qos(depth))?), bag.add_topic::<msg::TwistStamped>(&name, reliable)?),
             "tf" => (Sub::Tf(node.subscription(t, sensor_qos(depth))?), bag.add_topic::<msg::TFMessage>(&name, reliable)?),
             "tf_static" => (Sub::Tf(node.subscription(t, latched_qos())?), bag.add_topic::<msg::TFMessage>(&name, OfferedQos { reliable: true, transient_local: true, depth: 1 })?),
