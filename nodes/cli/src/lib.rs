@@ -5,6 +5,7 @@
 //! II–VI and Figs. 1–2 (`merge` joins its shards); `map` draws one world and one episode in it.
 //! The episodes run in `sarcoach-sim`, `sarcoach-advisor` and `sarcoach-learn`.
 
+pub mod bagmap;
 pub mod episode;
 pub mod map;
 pub mod plots;

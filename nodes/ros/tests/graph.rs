@@ -299,6 +299,36 @@ fn recorded_bag_reads_back_with_rosbags() {
     assert_eq!(v["/markers"]["ns_seen"], json!(["active_goal", "advice", "avoided", "goals", "recommended", "regime", "sector", "terminal"]), "{v}");
     assert_ne!(v["/mission"]["last"]["outcome"], 0, "the last mission state is terminal");
     assert_eq!(v["/mission"]["last"]["step"].as_u64(), Some(steps));
+
+    // `sarcoach map --bag` reads the episode back: its path is the in-process episode's (lockstep
+    // flies it exactly), position for position, and what rosbags decodes from the same bag.
+    let b = sarcoach_cli::bagmap::read(&bag, None, "").unwrap();
+    let mut p = sarcoach_config::load(&sarcoach_config::default_files(&root().join("params"))).unwrap();
+    p.simulator.scenario.task = sarcoach_sim::Task::MultiGoal;
+    let e = sarcoach_cli::episode::deploy(&p, sarcoach_cli::episode::Method::AdvisorOnly, sarcoach_core::ActionSpace::Continuous, 1, 0).unwrap();
+    assert_eq!((b.episode, b.steps, u64::from(b.steps)), (0, e.steps, steps));
+    assert_eq!(b.path, e.path.iter().map(|q| (q.x, q.y)).collect::<Vec<_>>(), "the bag's path is not the episode's");
+    assert_eq!(b.goals.iter().map(|g| g.0).collect::<Vec<_>>(), e.world.goals.iter().map(|g| (g.x, g.y)).collect::<Vec<_>>());
+    assert_eq!(b.terminal, Some((e.world.terminal.x, e.world.terminal.y)));
+    assert!(b.regimes.iter().all(Option::is_some), "every step was advised");
+    let occupied = b.grid.as_ref().unwrap().occupied.iter().filter(|o| **o).count();
+    assert_eq!(occupied, e.world.grid.occupied_count());
+    let mut theirs: Vec<(f64, f64)> = Vec::new();
+    let r = Command::new(py).arg(root().join("nodes/ros/tests/read_bag.py")).arg(&bag).arg("--odom").output().unwrap();
+    for s in serde_json::from_slice::<Value>(&r.stdout).unwrap()["odom_samples"].as_array().unwrap() {
+        let q = (s[1].as_f64().unwrap(), s[2].as_f64().unwrap());
+        if theirs.last() != Some(&q) {
+            theirs.push(q);
+        }
+    }
+    let mut ours = b.path.clone();
+    ours.dedup();
+    assert_eq!(ours, theirs, "our bag reader and rosbags disagree");
+    let png = dir.path().join("flight.png");
+    let o = Command::new(bin_dir().join("sarcoach")).args(["map", "--bag"]).arg(&bag).arg("--out").arg(&png).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains(&format!("episode 0 of [0]: {} after {steps} steps", sarcoach_cli::bagmap::outcome_name(b.outcome))), "{}", text(&o));
+    assert!(std::fs::metadata(&png).unwrap().len() > 1000);
 }
 
 /// A node started before any interface has an IPv4 address would make a participant that announces
