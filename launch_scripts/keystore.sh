@@ -14,6 +14,7 @@
 #   simulator  publishes scan, odom, battery, target, mission, map, tf, tf_static; reads cmd_vel
 #   advisor    reads scan, odom, battery, mission, tf, tf_static; publishes advice, markers
 #   learner    reads scan, odom, battery, mission, advice, tf, tf_static; publishes cmd_vel (the only one who may)
+#   mission    reads scan, odom, battery, target, cmd_vel, tf, tf_static; publishes mission (a vehicle's run)
 #   recorder   reads every topic of the graph
 #   observer   reads every topic of the graph (for `ros2 topic echo`, RViz, Foxglove with SROS2)
 # Every role may also use ROS 2's own topics (ros_discovery_info, parameter events and services,
@@ -50,8 +51,8 @@ dmin="${BASH_REMATCH[1]}" dmax="${BASH_REMATCH[2]}"
 command -v openssl >/dev/null || { echo "keystore.sh: needs the openssl command (Debian: apt-get install openssl)" >&2; exit 1; }
 [ -e "$ks" ] && { echo "keystore.sh: $ks exists; remove it first (or choose another path)" >&2; exit 1; }
 for e in "${extra[@]}"; do
-    [[ "$e" =~ ^([A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*):(simulator|advisor|learner|recorder|observer)$ ]] ||
-        { echo "keystore.sh: --enclave must be NAME:ROLE (NAME like peer/learner, ROLE one of simulator, advisor, learner, recorder, observer), not '$e'" >&2; exit 2; }
+    [[ "$e" =~ ^([A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*):(simulator|advisor|learner|mission|recorder|observer)$ ]] ||
+        { echo "keystore.sh: --enclave must be NAME:ROLE (NAME like peer/learner, ROLE one of simulator, advisor, learner, mission, recorder, observer), not '$e'" >&2; exit 2; }
 done
 
 umask 077
@@ -99,9 +100,10 @@ sign "$ks/enclaves/governance.xml" "$ks/enclaves/governance.p7s"
 sensors="scan odom battery target mission map tf tf_static"
 all="$sensors advice markers cmd_vel"
 # What each role publishes and reads (graph topics, relative names).
-pubs_of() { case "$1" in simulator) echo "$sensors" ;; advisor) echo "advice markers" ;; learner) echo cmd_vel ;; *) echo "" ;; esac; }
+pubs_of() { case "$1" in simulator) echo "$sensors" ;; advisor) echo "advice markers" ;; learner) echo cmd_vel ;; mission) echo mission ;; *) echo "" ;; esac; }
 subs_of() { case "$1" in simulator) echo cmd_vel ;; advisor) echo "scan odom battery mission tf tf_static" ;;
-    learner) echo "scan odom battery mission advice tf tf_static" ;; recorder|observer) echo "$all" ;; esac; }
+    learner) echo "scan odom battery mission advice tf tf_static" ;; mission) echo "scan odom battery target cmd_vel tf tf_static" ;;
+    recorder|observer) echo "$all" ;; esac; }
 # DDS topic names of graph topics: rt/<topic> at the root, rt/<ns…>/<topic> in a namespace.
 topics_xml() {
     for t in "$@"; do printf '          <topic>rt/%s</topic>\n          <topic>rt/*/%s</topic>\n' "$t" "$t"; done
@@ -154,7 +156,7 @@ XML
     chmod 0600 "$dir/key.pem"
 }
 
-for role in simulator advisor learner recorder observer; do enclave "sarcoach/$role" "$role"; done
+for role in simulator advisor learner mission recorder observer; do enclave "sarcoach/$role" "$role"; done
 for e in "${extra[@]}"; do enclave "${e%%:*}" "${e##*:}"; done
 chmod 0644 "$ks/enclaves/governance."*
 echo "keystore.sh: keystore in $ks (enclaves: $(cd "$ks/enclaves" && find . -name cert.pem -printf '/%h ' | sed 's|/\./|/|g'))" >&2

@@ -6,6 +6,13 @@
 #   launch_scripts/mission.sh [--task moving-target|multi-goal] [--method hsac] [--density 0.2]
 #       [--target-speed 2] [--mode lockstep|realtime] [--episodes 3] [--seed 0] [--ns /uav1]
 #       [--load CKPT] [--save DIR] [--bag DIR] [--run-dir DIR] [--no-isolate] [-- ROS-ARGS…]
+#   launch_scripts/mission.sh --vehicle --goals X,Y[,X,Y…] --terminal X,Y [--task …] [--method …] …
+#
+# --vehicle flies a vehicle that is not our simulator (README "Deploying on a vehicle"): the
+# simulator is replaced by sarcoach-mission, which judges the mission of --goals/--terminal (map
+# frame, m; multi-goal) or of the vehicle's `target` topic (moving-target) from the vehicle's own
+# scan/odom/battery/tf; realtime, one mission, on the host network (no private namespace: the
+# vehicle is outside it). The run ends when the learner's episode ends or the vehicle leaves.
 #
 # ROS-ARGS go to every node (-p must name a key all nodes have; otherwise use --params-file).
 # Network: discovery stays on this host (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless set).
@@ -19,6 +26,7 @@ root="$(dirname "$here")"
 
 task=moving-target method=hsac density=0.2 target_speed=2.0 mode=lockstep episodes=3 seed=0
 ns="" load="" save="" bag="" run_dir="" isolate=auto extra=()
+vehicle=no goals="" terminal="" mode_given=no episodes_given=no
 usage() { sed -n '2,/^set -euo/p' "${BASH_SOURCE[0]}" | sed '$d' | sed 's/^# \{0,1\}//'; }
 while [ $# -gt 0 ]; do
     case "$1" in
@@ -26,8 +34,11 @@ while [ $# -gt 0 ]; do
         --method) method="$2"; shift 2 ;;
         --density) density="$2"; shift 2 ;;
         --target-speed) target_speed="$2"; shift 2 ;;
-        --mode) mode="$2"; shift 2 ;;
-        --episodes) episodes="$2"; shift 2 ;;
+        --mode) mode="$2"; mode_given=yes; shift 2 ;;
+        --episodes) episodes="$2"; episodes_given=yes; shift 2 ;;
+        --vehicle) vehicle=yes; shift ;;
+        --goals) goals="$2"; shift 2 ;;
+        --terminal) terminal="$2"; shift 2 ;;
         --seed) seed="$2"; shift 2 ;;
         --ns) ns="$2"; shift 2 ;;
         --load) load="$2"; shift 2 ;;
@@ -46,6 +57,24 @@ case "$task" in moving-target) task_param=moving_target ;; multi-goal) task_para
 case "$mode" in lockstep|realtime) ;; *) echo "mission.sh: --mode must be lockstep or realtime, not '$mode'" >&2; exit 2 ;; esac
 if [ -n "$ns" ] && [[ ! "$ns" =~ ^(/[A-Za-z_][A-Za-z0-9_]*)+$ ]]; then
     echo "mission.sh: --ns must look like /uav1, not '$ns'" >&2; exit 2
+fi
+
+num_list='^-?[0-9]+(\.[0-9]+)?(,-?[0-9]+(\.[0-9]+)?)*$'
+if [ $vehicle = yes ]; then
+    [ $mode_given = no ] && mode=realtime
+    if [ $episodes_given = yes ] && [ "$episodes" != 1 ]; then
+        echo "mission.sh: --vehicle flies one mission per run, not --episodes $episodes" >&2; exit 2
+    fi
+    episodes=1
+    [ "$isolate" = auto ] && isolate=no
+    if [ "$task" = multi-goal ]; then
+        [[ "$goals" =~ $num_list ]] && [ $(( $(tr -cd , <<<"$goals" | wc -c) % 2 )) = 1 ] \
+            || { echo "mission.sh: --vehicle --task multi-goal needs --goals X,Y[,X,Y…] (map frame, m), not '$goals'" >&2; exit 2; }
+        [[ "$terminal" =~ $num_list ]] && [ "$(tr -cd , <<<"$terminal" | wc -c)" = 1 ] \
+            || { echo "mission.sh: --vehicle --task multi-goal needs --terminal X,Y (map frame, m), not '$terminal'" >&2; exit 2; }
+    fi
+elif [ -n "$goals$terminal" ]; then
+    echo "mission.sh: --goals and --terminal are for --vehicle (the simulator draws its own)" >&2; exit 2
 fi
 
 # A private network namespace with only loopback, when we can make one.
@@ -90,6 +119,16 @@ learner:
     graph:
       method: $method
 YAML
+if [ $vehicle = yes ]; then
+    {
+        echo "mission:"
+        echo "  ros__parameters:"
+        echo "    graph:"
+        echo "      task: $task_param"
+        [ -n "$goals" ] && echo "      goals_m: [$goals]"
+        [ -n "$terminal" ] && echo "      terminal_m: [$terminal]"
+    } >> "$overrides"
+fi
 ros=(--ros-args --params-file "$overrides")
 [ -n "$ns" ] && ros+=(-r "__ns:=$ns")
 ros+=("${extra[@]}")
@@ -130,10 +169,18 @@ if [ -n "$bag" ]; then
 fi
 # Each node in its SROS2 enclave (used when ROS_SECURITY_ENABLE=true; launch_scripts/keystore.sh).
 start advisor "$bin/sarcoach-advisor" "${ros[@]}" --ros-args -e /sarcoach/advisor
-start simulator "$bin/sarcoach-simulator" "${ros[@]}" --ros-args -e /sarcoach/simulator
+if [ $vehicle = yes ]; then
+    start mission "$bin/sarcoach-mission" "${ros[@]}" --ros-args -e /sarcoach/mission
+else
+    start simulator "$bin/sarcoach-simulator" "${ros[@]}" --ros-args -e /sarcoach/simulator
+fi
 start learner "$bin/sarcoach-learner" "${learner_args[@]}" "${ros[@]}" --ros-args -e /sarcoach/learner
 secure=""; [ "${ROS_SECURITY_ENABLE:-}" = true ] && secure=", DDS Security (keystore ${ROS_SECURITY_KEYSTORE:-unset})"
-echo "mission.sh: $method on $task (ρ=$density, $mode, $episodes episodes, seed $seed${ns:+, namespace $ns}$secure); logs in $run_dir" >&2
+if [ $vehicle = yes ]; then
+    echo "mission.sh: $method on $task with a vehicle (${goals:+goals $goals, terminal $terminal, }$mode${ns:+, namespace $ns}$secure); logs in $run_dir" >&2
+else
+    echo "mission.sh: $method on $task (ρ=$density, $mode, $episodes episodes, seed $seed${ns:+, namespace $ns}$secure); logs in $run_dir" >&2
+fi
 
 status=0 finished=0
 while [ $finished -lt 2 ]; do
@@ -142,9 +189,11 @@ while [ $finished -lt 2 ]; do
     [ -z "$done_pid" ] && break
     for i in "${!pids[@]}"; do [ "${pids[$i]}" = "$done_pid" ] && name="${names[$i]}"; done
     case "$name" in
-        simulator|learner)
+        simulator|learner|mission)
             if [ $rc -ne 0 ]; then status=$rc; echo "mission.sh: $name failed (exit $rc):" >&2; tail -n 5 "$run_dir/$name.log" >&2; break; fi
-            finished=$((finished + 1)) ;;
+            finished=$((finished + 1))
+            # A vehicle's run ends with the learner's episode or when the vehicle leaves.
+            [ $vehicle = yes ] && break ;;
         recorder)
             # A recorder stopped on its own (its own SIGINT) has closed its bag cleanly: the
             # mission goes on without it; a recorder that failed fails the mission.

@@ -183,9 +183,9 @@ fn nodes_place_the_vehicle_through_tf_frames() {
 /// A vehicle that is not our simulator (`foreign_vehicle.py`, Cyclone DDS): 720-ray scans over
 /// 270° with NaNs in a `laser` frame mounted 0.1 m ahead and turned 45°, odometry in an `odom`
 /// frame at (3, −2), 30° in the map, every message stamped by the wall clock, at 20 Hz, in an
-/// obstacle-free world. `sarcoach-mission` + advisor + learner fly it: advisor-only to its goal
-/// and terminal (success, judged where the vehicle really is); HSAC (fresh, learning) with advice
-/// and commands flowing at the vehicle's rate.
+/// obstacle-free world. `mission.sh --vehicle` (`sarcoach-mission` + advisor + learner) flies it:
+/// advisor-only to its goal and terminal (success, judged where the vehicle really is); HSAC
+/// (fresh, learning) with advice and commands flowing at the vehicle's rate.
 #[test]
 fn the_graph_flies_a_foreign_vehicle() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
@@ -193,22 +193,27 @@ fn the_graph_flies_a_foreign_vehicle() {
         let dir = tempfile::tempdir().unwrap();
         let d = dir.path();
         let cfg = cyclone_config(d);
-        std::fs::write(d.join("p.yaml"), format!("/**:\n  ros__parameters:\n    graph:\n      episodes: 1\n      mode: realtime\nlearner:\n  ros__parameters:\n    graph:\n      method: {method}\n"))
-            .unwrap();
-        let (b, dd) = (bin_dir().display().to_string(), d.display());
+        let dd = d.display();
+        // The deployment launch: mission.sh --vehicle (sarcoach-mission in the simulator's place).
         let script = format!(
-            "export CYCLONEDDS_URI=file://{cfg}; P='--ros-args --params-file {dd}/p.yaml'; \
-             {b}/sarcoach-advisor $P 2> {dd}/advisor.log & A=$!; \
-             {b}/sarcoach-mission $P -p graph.task:=multi_goal -p 'graph.goals_m:=[16.0,10.0]' -p 'graph.terminal_m:=[16.0,16.0]' 2> {dd}/mission.log & M=$!; \
-             {b}/sarcoach-learner --no-save --episodes-out {dd}/episodes.jsonl $P 2> {dd}/learner.log & L=$!; \
-             sleep 2; timeout 90 {py} nodes/ros/tests/foreign_vehicle.py 10.0 10.0 20 {seconds} > {dd}/vehicle.json 2> {dd}/vehicle.log; \
-             sleep 0.5; kill -INT $A $M $L 2> /dev/null; wait $A; wait $M; wait $L; true",
+            "launch_scripts/mission.sh --vehicle --task multi-goal --goals 16,10 --terminal 16,16 --method {method} --run-dir {dd}/run > {dd}/launch.log 2>&1 & L=$!; \
+             sleep 2; CYCLONEDDS_URI=file://{cfg} timeout 90 {py} nodes/ros/tests/foreign_vehicle.py 10.0 10.0 20 {seconds} > {dd}/vehicle.json 2> {dd}/vehicle.log; \
+             wait $L; echo $? > {dd}/launch.rc",
             cfg = cfg.display(),
             py = python().display()
         );
         let o = in_netns(&script, 80 + i as u16);
-        let logs =
-            format!("{}\nvehicle: {}\nmission.log:\n{}\nadvisor.log:\n{}\nlearner.log:\n{}", text(&o), read(d, "vehicle.log"), read(d, "mission.log"), read(d, "advisor.log"), read(d, "learner.log"));
+        let logs = format!(
+            "{}\nlaunch: {}\nvehicle: {}\nmission.log:\n{}\nadvisor.log:\n{}\nlearner.log:\n{}",
+            text(&o),
+            read(d, "launch.log"),
+            read(d, "vehicle.log"),
+            read(d, "run/mission.log"),
+            read(d, "run/advisor.log"),
+            read(d, "run/learner.log")
+        );
+        // The run ends by itself (the learner's episode ends, or the vehicle leaves), cleanly.
+        assert_eq!(read(d, "launch.rc").trim(), "0", "{method}: {logs}");
         let v: Value = serde_json::from_str(&read(d, "vehicle.json")).unwrap_or_else(|e| panic!("{method}: {e}\n{logs}"));
         let (steps, cmds, judged) = (v["steps"].as_f64().unwrap(), v["cmds"].as_f64().unwrap(), v["judged"].as_f64().unwrap());
         // Nearly every step judged and answered (the first few go out before the readers match).
@@ -218,7 +223,7 @@ fn the_graph_flies_a_foreign_vehicle() {
             // Judged in the map: the vehicle is within the capture radius (1.5 m) of the terminal.
             let (x, y) = (v["x"].as_f64().unwrap(), v["y"].as_f64().unwrap());
             assert!(((x - 16.0).powi(2) + (y - 16.0).powi(2)).sqrt() <= 1.5 + 1.0, "{method}: ended at ({x}, {y})\n{logs}");
-            let ep = lines(&d.join("episodes.jsonl"));
+            let ep = lines(&d.join("run/episodes.jsonl"));
             assert_eq!(ep[0]["outcome"], "success", "{logs}");
         }
     }
