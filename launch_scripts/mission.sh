@@ -5,8 +5,13 @@
 #
 #   launch_scripts/mission.sh [--task moving-target|multi-goal] [--method hsac] [--density 0.2]
 #       [--target-speed 2] [--mode lockstep|realtime] [--episodes 3] [--seed 0] [--ns /uav1]
-#       [--load CKPT] [--save DIR] [--bag DIR] [--run-dir DIR] [--no-isolate] [-- ROS-ARGS…]
+#       [--load CKPT | --fresh] [--save DIR] [--bag DIR] [--run-dir DIR] [--no-isolate] [-- ROS-ARGS…]
 #   launch_scripts/mission.sh --vehicle --goals X,Y[,X,Y…] --terminal X,Y [--task …] [--method …] …
+#
+# HSAC on moving-target delivery deploys the shipped trained policy (results/policy/hsac-moving-target:
+# 1000 training episodes, weights only) and goes on learning online, as the paper's deployment
+# does; --fresh starts from an untrained learner instead (the no-pretraining regime), --load from
+# another checkpoint.
 #
 # --vehicle flies a vehicle that is not our simulator (README "Deploying on a vehicle"): the
 # simulator is replaced by sarcoach-mission, which judges the mission of --goals/--terminal (map
@@ -26,7 +31,7 @@ root="$(dirname "$here")"
 
 task=moving-target method=hsac density=0.2 target_speed=2.0 mode=lockstep episodes=3 seed=0
 ns="" load="" save="" bag="" run_dir="" isolate=auto extra=()
-vehicle=no goals="" terminal="" mode_given=no episodes_given=no
+vehicle=no goals="" terminal="" mode_given=no episodes_given=no fresh=no
 usage() { sed -n '2,/^set -euo/p' "${BASH_SOURCE[0]}" | sed '$d' | sed 's/^# \{0,1\}//'; }
 while [ $# -gt 0 ]; do
     case "$1" in
@@ -42,6 +47,7 @@ while [ $# -gt 0 ]; do
         --seed) seed="$2"; shift 2 ;;
         --ns) ns="$2"; shift 2 ;;
         --load) load="$2"; shift 2 ;;
+        --fresh) fresh=yes; shift ;;
         --save) save="$2"; shift 2 ;;
         --bag) bag="$2"; shift 2 ;;
         --run-dir) run_dir="$2"; shift 2 ;;
@@ -59,6 +65,13 @@ if [ -n "$ns" ] && [[ ! "$ns" =~ ^(/[A-Za-z_][A-Za-z0-9_]*)+$ ]]; then
     echo "mission.sh: --ns must look like /uav1, not '$ns'" >&2; exit 2
 fi
 
+policy="$root/results/policy/hsac-moving-target"
+if [ $fresh = yes ] && [ -n "$load" ]; then
+    echo "mission.sh: --fresh and --load exclude each other" >&2; exit 2
+fi
+if [ -z "$load" ] && [ $fresh = no ] && [ "$method" = hsac ] && [ "$task" = moving-target ]; then
+    load="$policy"
+fi
 num_list='^-?[0-9]+(\.[0-9]+)?(,-?[0-9]+(\.[0-9]+)?)*$'
 if [ $vehicle = yes ]; then
     [ $mode_given = no ] && mode=realtime
@@ -81,7 +94,7 @@ fi
 if [ "$isolate" = auto ] && [ "$(id -u)" = 0 ] && command -v unshare >/dev/null && command -v ip >/dev/null; then
     args=(--task "$task" --method "$method" --density "$density" --target-speed "$target_speed" --mode "$mode"
           --episodes "$episodes" --seed "$seed" --isolated)
-    [ -n "$ns" ] && args+=(--ns "$ns"); [ -n "$load" ] && args+=(--load "$load"); [ -n "$save" ] && args+=(--save "$save")
+    [ -n "$ns" ] && args+=(--ns "$ns"); [ -n "$load" ] && args+=(--load "$load"); [ $fresh = yes ] && args+=(--fresh); [ -n "$save" ] && args+=(--save "$save")
     [ -n "$bag" ] && args+=(--bag "$bag"); [ -n "$run_dir" ] && args+=(--run-dir "$run_dir")
     exec unshare -n -- bash -c 'ip link set lo up && exec "$0" "$@"' "${BASH_SOURCE[0]}" "${args[@]}" -- "${extra[@]}"
 fi
@@ -175,11 +188,12 @@ else
     start simulator "$bin/sarcoach-simulator" "${ros[@]}" --ros-args -e /sarcoach/simulator
 fi
 start learner "$bin/sarcoach-learner" "${learner_args[@]}" "${ros[@]}" --ros-args -e /sarcoach/learner
+learner_from=""; [ -n "$load" ] && learner_from=", from $load"; [ $fresh = yes ] && learner_from=", fresh"
 secure=""; [ "${ROS_SECURITY_ENABLE:-}" = true ] && secure=", DDS Security (keystore ${ROS_SECURITY_KEYSTORE:-unset})"
 if [ $vehicle = yes ]; then
-    echo "mission.sh: $method on $task with a vehicle (${goals:+goals $goals, terminal $terminal, }$mode${ns:+, namespace $ns}$secure); logs in $run_dir" >&2
+    echo "mission.sh: $method$learner_from on $task with a vehicle (${goals:+goals $goals, terminal $terminal, }$mode${ns:+, namespace $ns}$secure); logs in $run_dir" >&2
 else
-    echo "mission.sh: $method on $task (ρ=$density, $mode, $episodes episodes, seed $seed${ns:+, namespace $ns}$secure); logs in $run_dir" >&2
+    echo "mission.sh: $method$learner_from on $task (ρ=$density, $mode, $episodes episodes, seed $seed${ns:+, namespace $ns}$secure); logs in $run_dir" >&2
 fi
 
 status=0 finished=0

@@ -468,6 +468,33 @@ fn test_world(j: u64) -> u64 {
     episode::world_seed(TEST_STREAM, j)
 }
 
+/// The frozen evaluation of Tables IV–VI: `agent` (None: the advisor-only policy) of a unit of
+/// `method` and run seed `seed` flown, without learning, on the first `test_maps` held-out test
+/// maps (their worlds disjoint from every training world), one record per map; `tick` after each.
+#[allow(clippy::too_many_arguments)]
+pub fn frozen_evaluation(
+    params: &Params,
+    method: Method,
+    space: ActionSpace,
+    seed: u64,
+    mut agent: Option<&mut sarcoach_learn::Agent>,
+    test_maps: u64,
+    hash: &str,
+    mut tick: impl FnMut(),
+) -> Result<Vec<EpisodeRecord>> {
+    let mut out = Vec::new();
+    for j in 0..test_maps {
+        let ws = test_world(j);
+        let e = match agent.as_deref_mut() {
+            None => episode::run_episode(params, Policy::Advisor(space), ws)?,
+            Some(a) => episode::run_episode(params, Policy::Frozen { agent: a, seed: episode::eval_seed(seed, j) }, ws)?,
+        };
+        out.push(EpisodeRecord::new(params, method, space, seed, j, ws, &e, hash));
+        tick();
+    }
+    Ok(out)
+}
+
 /// Where and how often training units checkpoint, and the flag that stops them.
 struct Partial<'a> {
     /// `<out>/partial`.
@@ -598,17 +625,8 @@ fn run_unit(base: &Params, u: &Unit, hash: &str, bar: &ProgressBar, partial: &Pa
             let mut curve = Vec::with_capacity(*episodes as usize);
             let mut evaluations = Vec::new();
             let evaluate = |agent: &mut Option<sarcoach_learn::Agent>, after: u64| -> Result<Evaluation> {
-                let mut out = Vec::new();
-                for j in 0..*test_maps {
-                    let ws = test_world(j);
-                    let e = match agent.as_mut() {
-                        None => episode::run_episode(&pe, Policy::Advisor(space), ws)?,
-                        Some(a) => episode::run_episode(&pe, Policy::Frozen { agent: a, seed: episode::eval_seed(u.seed, j) }, ws)?,
-                    };
-                    out.push(EpisodeRecord::new(&pe, u.method, space, u.seed, j, ws, &e, hash));
-                    bar.inc(1);
-                }
-                Ok(Evaluation { after_episodes: after, episodes: out })
+                let episodes = frozen_evaluation(&pe, u.method, space, u.seed, agent.as_mut(), *test_maps, hash, || bar.inc(1))?;
+                Ok(Evaluation { after_episodes: after, episodes })
             };
             let mut updates = 0;
             let mut first = 0;
@@ -1085,6 +1103,32 @@ mod tests {
             let success = e.episodes.iter().filter(|r| r.outcome == Outcome::Success).count() as f64 / e.episodes.len() as f64;
             assert_eq!((summary["test_maps"].as_u64(), summary["success"].as_f64()), (Some(2), Some(success)));
         }
+    }
+
+    /// The policy shipped for the main job (`results/policy/hsac-moving-target/`) was trained with
+    /// the shipped parameters, and flown frozen on the paper's 200 test maps it gives exactly the
+    /// evaluation recorded beside it (so the weights are those the campaign evaluated).
+    #[test]
+    fn the_shipped_policy_is_the_one_its_evaluation_measured() {
+        let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."));
+        let dir = root.join("results/policy/hsac-moving-target");
+        let p = sarcoach_config::load(&sarcoach_config::default_files(&root.join("params"))).unwrap();
+        assert_eq!(p.simulator.scenario.task, Task::MovingTarget);
+        let hash = params_hash(&p).unwrap();
+        let mut agent = episode::new_agent(&p, Method::Hsac, 0).unwrap().unwrap();
+        let meta = crate::train::load(&dir, &mut agent, Method::Hsac).unwrap();
+        assert_eq!(meta.params_hash, hash, "the shipped policy was trained with other parameters than params/");
+        assert!(meta.replay.is_none() && !dir.join(crate::train::REPLAY_FILE).exists(), "weights only");
+        let want: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("evaluation.json")).unwrap()).unwrap();
+        let maps = want["test_maps"].as_u64().unwrap();
+        assert_eq!((maps, want["after_episodes"].as_u64()), (200, Some(meta.episodes)));
+        let recs = frozen_evaluation(&p, Method::Hsac, ActionSpace::Continuous, meta.seed, Some(&mut agent), maps, &hash, || {}).unwrap();
+        let rate = |o: Outcome| recs.iter().filter(|r| r.outcome == o).count() as f64 / maps as f64;
+        for (key, o) in [("success", Outcome::Success), ("collision", Outcome::Collision), ("battery", Outcome::BatteryDepleted), ("timeout", Outcome::Timeout)] {
+            assert_eq!(Some(rate(o)), want[key].as_f64(), "{key}");
+        }
+        let mean = recs.iter().map(|r| r.ret).sum::<f64>() / maps as f64;
+        assert!((mean - want["mean_return"].as_f64().unwrap()).abs() < 1e-9, "mean return {mean}");
     }
 
     #[test]

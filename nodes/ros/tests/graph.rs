@@ -114,7 +114,7 @@ fn lockstep_over_dds_equals_in_process_training() {
     for (i, (task, method, seed)) in [("moving-target", "hsac", 3), ("multi-goal", "hdqn", 5)].into_iter().enumerate() {
         let dir = tempfile::tempdir().unwrap();
         let run = dir.path().join("run");
-        let o = in_netns(&format!("launch_scripts/mission.sh --no-isolate --task {task} --method {method} --episodes 2 --seed {seed} --run-dir {}", run.display()), 20 + i as u16);
+        let o = in_netns(&format!("launch_scripts/mission.sh --no-isolate --fresh --task {task} --method {method} --episodes 2 --seed {seed} --run-dir {}", run.display()), 20 + i as u16);
         assert!(o.status.success(), "{}", text(&o));
         let stdout = String::from_utf8_lossy(&o.stdout);
         assert_eq!(stdout.lines().filter(|l| l.starts_with("episode ")).count(), 2, "{}", text(&o));
@@ -177,6 +177,32 @@ fn nodes_place_the_vehicle_through_tf_frames() {
         }
         let (r0, r1) = (plain[0]["return"].as_f64().unwrap(), placed[0]["return"].as_f64().unwrap());
         assert!((r0 - r1).abs() <= 1e-9 * r0.abs().max(1.0), "{task}: return {r0} vs {r1}");
+    }
+}
+
+/// The main job on its defaults (HSAC, moving-target delivery) deploys the shipped trained policy
+/// and learns on from it; `--fresh` starts from an untrained learner.
+#[test]
+fn the_main_job_deploys_the_shipped_policy_and_fresh_does_not() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().display();
+    let o = in_netns(
+        &format!(
+            "launch_scripts/mission.sh --no-isolate --episodes 1 --run-dir {d}/shipped 2> {d}/shipped.err && launch_scripts/mission.sh --no-isolate --fresh --episodes 1 --run-dir {d}/fresh 2> {d}/fresh.err"
+        ),
+        28,
+    );
+    assert!(o.status.success(), "{}\n{}", text(&o), read(dir.path(), "shipped.err"));
+    let launch = read(dir.path(), "shipped.err");
+    assert!(launch.contains("hsac, from ") && launch.contains("/results/policy/hsac-moving-target on moving-target"), "{launch}");
+    assert!(read(dir.path(), "shipped/learner.log").contains("loaded hsac after 1000 episodes"), "{}", read(dir.path(), "shipped/learner.log"));
+    assert!(read(dir.path(), "fresh.err").contains("hsac, fresh on moving-target"), "{}", read(dir.path(), "fresh.err"));
+    assert!(!read(dir.path(), "fresh/learner.log").contains("loaded"), "{}", read(dir.path(), "fresh/learner.log"));
+    for run in ["shipped", "fresh"] {
+        let e = lines(&dir.path().join(format!("{run}/episodes.jsonl")));
+        assert_eq!(e.len(), 1, "{run}");
+        assert!(e[0]["updates"].as_u64().unwrap() > 0, "{run}: it learns online");
     }
 }
 
