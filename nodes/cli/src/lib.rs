@@ -1,12 +1,11 @@
-//! `sarcoach`: the command line (this library holds it; `src/main.rs` only calls [`main`]; the
-//! learner node reuses its episode seeding and checkpoints). `run` evaluates a method over seeds ×
+//! `sarcoach`: the command line (this library holds it; `src/main.rs` only calls [`main`]). The
+//! episode loop, seeds, methods and checkpoints are `sarcoach-episode`'s, which the nodes share. `run` evaluates a method over seeds ×
 //! maps in parallel and writes one JSON line per episode plus the summary table; `train` trains
 //! one learner and checkpoints it; `reproduce` runs the paper's three regimes and renders Tables
 //! II–VI and Figs. 1–2 (`merge` joins its shards); `map` draws one world and one episode in it.
 //! The episodes run in `sarcoach-sim`, `sarcoach-advisor` and `sarcoach-learn`.
 
 pub mod bagmap;
-pub mod episode;
 pub mod map;
 pub mod plots;
 pub mod reproduce;
@@ -17,19 +16,9 @@ pub mod train;
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use sarcoach_config::Params;
+pub use sarcoach_episode::{cores, episode, fnv1a, reexec_single_threaded, stop_on_signal};
 use sarcoach_sim::Task;
 use std::path::PathBuf;
-
-/// FNV-1a (64 bits) of `bytes`: the fingerprint of the resolved parameters, of a trajectory and
-/// of a unit's key — stable across builds and platforms, unlike `std`'s hasher.
-pub fn fnv1a(bytes: impl IntoIterator<Item = u8>) -> u64 {
-    use std::hash::Hasher as _;
-    let mut h = fnv::FnvHasher::default();
-    for b in bytes {
-        h.write_u8(b);
-    }
-    h.finish()
-}
 
 /// The command line.
 #[derive(Parser)]
@@ -152,47 +141,6 @@ impl ScenarioArgs {
         }
         p.validate().context("command-line overrides (--density, --target-speed, --num-goals)")?;
         Ok(p)
-    }
-}
-
-/// A flag that SIGINT/SIGTERM (Ctrl-C, a batch system's time limit) sets, for work that stops
-/// at its next safe point. One handler per process: a second call is an error.
-pub fn stop_on_signal() -> Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {
-    let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-    let f = flag.clone();
-    ctrlc::set_handler(move || f.store(true, std::sync::atomic::Ordering::SeqCst)).context("installing the SIGINT/SIGTERM handler")?;
-    Ok(flag)
-}
-
-/// Cores of this machine: the default number of parallel units.
-pub fn cores() -> usize {
-    std::thread::available_parallelism().map_or(1, |n| n.get())
-}
-
-/// candle's matrix products read `RAYON_NUM_THREADS` on every call and get slower with more than
-/// one thread on these shapes (docs/platform-facts.md); the sweeps run one unit per core
-/// instead. Without the variable the process replaces itself (`exec`: same PID, so signals reach
-/// it and nothing is orphaned) with a copy that has `RAYON_NUM_THREADS=1` (setting it in-process
-/// would need `unsafe`). Returns only if that is impossible (`None`: go on here), or elsewhere
-/// than on Unix with the child's exit code.
-pub fn reexec_single_threaded() -> Option<std::process::ExitCode> {
-    if std::env::var_os("RAYON_NUM_THREADS").is_some() {
-        return None;
-    }
-    let exe = std::env::current_exe().ok()?;
-    let mut cmd = std::process::Command::new(exe);
-    cmd.args(std::env::args_os().skip(1)).env("RAYON_NUM_THREADS", "1");
-    #[cfg(unix)]
-    {
-        use std::os::unix::process::CommandExt;
-        let e = cmd.exec();
-        eprintln!("warning: could not re-run with RAYON_NUM_THREADS=1 ({e}); going on multi-threaded");
-        None
-    }
-    #[cfg(not(unix))]
-    {
-        let status = cmd.status().ok()?;
-        Some(std::process::ExitCode::from(status.code().map_or(1, |c| u8::try_from(c).unwrap_or(1))))
     }
 }
 

@@ -7,7 +7,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
-use sarcoach_config::Params;
+
 use sarcoach_core::ActionSpace;
 use std::collections::HashSet;
 use std::io::{BufRead, Write};
@@ -43,17 +43,7 @@ pub struct RunArgs {
     jobs: Option<usize>,
 }
 
-/// FNV-1a over the canonical JSON of the resolved parameters: a run's fingerprint.
-pub fn params_hash(params: &Params) -> Result<String> {
-    let json = serde_json::to_string(params)?;
-    Ok(format!("{:016x}", crate::fnv1a(json.bytes())))
-}
-
-/// The commit this binary was built from (`-dirty` when tracked files differed from it), captured
-/// at build time by `build.rs`; `unknown` when built outside a git checkout.
-pub fn git_commit() -> String {
-    env!("SARCOACH_GIT_COMMIT").to_string()
-}
+pub use sarcoach_episode::{git_commit, params_hash};
 
 /// Reads the JSON lines already in `path` (empty if it does not exist); `what` names a line in
 /// errors.

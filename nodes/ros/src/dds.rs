@@ -103,7 +103,7 @@ const NETWORK_POLL: Duration = Duration::from_millis(10);
 
 /// Set by SIGINT/SIGTERM.
 pub fn shutdown_flag() -> Result<Arc<AtomicBool>> {
-    sarcoach_cli::stop_on_signal()
+    sarcoach_episode::stop_on_signal()
 }
 
 fn flatten(prefix: &str, m: &Mapping, out: &mut Vec<(String, ParameterValue)>) {

@@ -105,7 +105,7 @@ impl Threaded {
 mod tests {
     use super::*;
     use sarcoach_advisor::Regime;
-    use sarcoach_cli::episode::{Method, new_agent};
+    use sarcoach_episode::episode::{Method, new_agent};
 
     /// Transitions sent to the thread are learned from in order, exactly as in-process: the
     /// learner that comes back has the updates and the weights of one fed the same transitions

@@ -720,7 +720,9 @@ fn forged_steps_from_a_foreign_publisher_neither_freeze_nor_change_the_graph() {
     let peer: Value = serde_json::from_str(&read(dir.path(), "peer.json")).unwrap_or_else(|e| panic!("{e}: {}", read(dir.path(), "peer.json")));
     assert_eq!(peer["sets"], 10, "the forger saw no complete step");
     let log = read(dir.path(), "a/advisor.log");
-    assert!(log.contains("dropped a message stamped 1000000.000000000 s"), "{log}");
+    // The forged stamps are 1000000 s + i; the first set may go out before the advisor's reader
+    // has matched the forger's writer (best effort, a loaded machine), so any of them will do.
+    assert!(log.contains("dropped a message stamped 100000"), "{log}");
     assert!(log.contains("more than one publisher on /scan (2)"), "{log}");
 }
 

@@ -13,9 +13,9 @@
 use anyhow::{Context, Result};
 use clap::{Parser, ValueEnum};
 use sarcoach_advisor::Advisor;
-use sarcoach_cli::episode::{Method, agent_seed, new_agent, observe};
-use sarcoach_cli::train::{self, EpisodeLine, path_hash};
 use sarcoach_core::{Action, ActionSpace, ContinuousAction, Point2};
+use sarcoach_episode::checkpoint::{self as train, EpisodeLine, path_hash};
+use sarcoach_episode::episode::{Method, agent_seed, new_agent, observe};
 use sarcoach_learn::{Agent, Decision, Guide};
 use sarcoach_msgs as msg;
 use sarcoach_ros::app::{self, Boot};
@@ -352,7 +352,7 @@ fn updates_of(agent: &Option<Agent>, threaded: &Option<Threaded>) -> u64 {
 }
 
 fn main() -> std::process::ExitCode {
-    if let Some(code) = sarcoach_cli::reexec_single_threaded() {
+    if let Some(code) = sarcoach_episode::reexec_single_threaded() {
         return code;
     }
     app::exit(run())

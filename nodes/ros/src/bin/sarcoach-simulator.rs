@@ -17,9 +17,9 @@
 use anyhow::{Context, Result};
 use futures::StreamExt;
 use ros2_client::Publisher;
-use sarcoach_cli::episode::world_seed;
 use sarcoach_config::Params;
 use sarcoach_core::{Action, ContinuousAction};
+use sarcoach_episode::episode::world_seed;
 use sarcoach_msgs as msg;
 use sarcoach_ros::app::{self, Boot};
 use sarcoach_ros::convert::{self, stamp};

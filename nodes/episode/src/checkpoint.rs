@@ -1,0 +1,133 @@
+//! Checkpoints and episode lines, shared by `sarcoach train`, `sarcoach reproduce` and the learner
+//! node: a learner saved as safetensors (networks, optimisers; the replay buffer beside them) plus
+//! `checkpoint.json` (counters, generator state, resolved parameters, commit), and the one JSON
+//! line per finished episode both report.
+
+use crate::episode::Method;
+use crate::{git_commit, params_hash};
+use anyhow::{Context, Result, bail};
+use sarcoach_learn::{Agent, Counters, ReplayState};
+use std::path::Path;
+
+/// One finished episode as `sarcoach train` and the learner node report it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EpisodeLine {
+    /// Episode index (its world is `world_seed(seed, episode)`).
+    pub episode: u64,
+    /// Outcome.
+    pub outcome: sarcoach_sim::Outcome,
+    /// Steps.
+    pub steps: u32,
+    /// Undiscounted return.
+    #[serde(rename = "return")]
+    pub ret: f64,
+    /// Gradient steps during the episode.
+    pub updates: u64,
+    /// FNV-1a of the bits of every vehicle position, start included: equal hashes, equal paths.
+    pub path_hash: String,
+}
+
+impl std::fmt::Display for EpisodeLine {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "episode {}: {:?} after {} steps, return {:.1}, {} updates", self.episode, self.outcome, self.steps, self.ret, self.updates)
+    }
+}
+
+/// FNV-1a over the little-endian bits of x then y of every point.
+pub fn path_hash<'a>(points: impl IntoIterator<Item = &'a sarcoach_core::Point2<f64>>) -> String {
+    let bytes = points.into_iter().flat_map(|p| p.x.to_bits().to_le_bytes().into_iter().chain(p.y.to_bits().to_le_bytes()));
+    format!("{:016x}", crate::fnv1a(bytes))
+}
+
+/// Appends one JSON line to `out` (created if missing).
+pub fn append_line(out: &Path, line: &EpisodeLine) -> Result<()> {
+    use std::io::Write;
+    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(out).with_context(|| format!("opening {}", out.display()))?;
+    writeln!(f, "{}", serde_json::to_string(line)?).with_context(|| format!("writing {}", out.display()))
+}
+
+/// What `checkpoint.json` holds besides the tensors.
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+pub struct CheckpointMeta {
+    /// Method trained.
+    pub method: Method,
+    /// Run seed.
+    pub seed: u64,
+    /// Training episodes so far.
+    pub episodes: u64,
+    /// Learner counters and generator state.
+    pub counters: Counters,
+    /// Ring state of the replay buffer saved in `replay.safetensors` (absent in checkpoints
+    /// written before replay was saved: those resume with an empty buffer).
+    #[serde(default)]
+    pub replay: Option<ReplayState>,
+    /// Fingerprint of the resolved parameters.
+    pub params_hash: String,
+    /// The resolved parameters.
+    pub params: sarcoach_config::Params,
+    /// Commit of the code that wrote it.
+    pub git_commit: String,
+}
+
+/// Writes `agent` to `dir/model.safetensors` (networks, optimisers), `dir/replay.safetensors`
+/// (the replay buffer, when not empty) and `dir/checkpoint.json`. Loaded with [`load`], training
+/// goes on exactly as if it had not stopped.
+pub fn save(dir: &Path, agent: &Agent, method: Method, seed: u64, episodes: u64, params: &sarcoach_config::Params) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let (tensors, counters) = agent.checkpoint()?;
+    let model = dir.join(MODEL_FILE);
+    candle_core::safetensors::save(&tensors, &model).with_context(|| format!("writing {}", model.display()))?;
+    let (replay, state) = agent.replay_checkpoint()?;
+    let replay_file = dir.join(REPLAY_FILE);
+    if state.len > 0 {
+        candle_core::safetensors::save(&replay, &replay_file).with_context(|| format!("writing {}", replay_file.display()))?;
+    } else if replay_file.exists() {
+        std::fs::remove_file(&replay_file).with_context(|| format!("removing the stale {}", replay_file.display()))?;
+    }
+    let meta = CheckpointMeta { method, seed, episodes, counters, replay: Some(state), params_hash: params_hash(params)?, params: params.clone(), git_commit: git_commit() };
+    let json = dir.join("checkpoint.json");
+    std::fs::write(&json, serde_json::to_string_pretty(&meta)? + "\n").with_context(|| format!("writing {}", json.display()))?;
+    Ok(())
+}
+
+/// Writes `agent`'s networks and optimiser state (`dir/model.safetensors`) and its
+/// `checkpoint.json`, without the replay buffer: a trained policy to ship and deploy. Loaded
+/// with [`load`], the learner starts from these weights with an empty replay buffer.
+pub fn save_policy(dir: &Path, agent: &Agent, method: Method, seed: u64, episodes: u64, params: &sarcoach_config::Params) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let (tensors, counters) = agent.checkpoint()?;
+    let model = dir.join(MODEL_FILE);
+    candle_core::safetensors::save(&tensors, &model).with_context(|| format!("writing {}", model.display()))?;
+    let meta = CheckpointMeta { method, seed, episodes, counters, replay: None, params_hash: params_hash(params)?, params: params.clone(), git_commit: git_commit() };
+    let json = dir.join("checkpoint.json");
+    std::fs::write(&json, serde_json::to_string_pretty(&meta)? + "\n").with_context(|| format!("writing {}", json.display()))?;
+    Ok(())
+}
+
+/// Reads a checkpoint directory of a `method` learner into `agent`; returns its metadata.
+pub fn load(dir: &Path, agent: &mut Agent, method: Method) -> Result<CheckpointMeta> {
+    let json = dir.join("checkpoint.json");
+    let text = std::fs::read_to_string(&json).with_context(|| format!("reading {}", json.display()))?;
+    let meta: CheckpointMeta = serde_json::from_str(&text).with_context(|| format!("{}: not a sarcoach checkpoint", json.display()))?;
+    if meta.method != method {
+        bail!("{}: a {} checkpoint, not {}", json.display(), meta.method.name(), method.name());
+    }
+    let model = dir.join(MODEL_FILE);
+    let tensors = candle_core::safetensors::load(&model, &candle_core::Device::Cpu).with_context(|| format!("reading {}", model.display()))?;
+    agent.restore(&tensors, &meta.counters).with_context(|| format!("loading {}", model.display()))?;
+    if let Some(state) = &meta.replay {
+        let file = dir.join(REPLAY_FILE);
+        let tensors = if state.len > 0 {
+            candle_core::safetensors::load(&file, &candle_core::Device::Cpu).with_context(|| format!("reading {} ({} transitions)", file.display(), state.len))?
+        } else {
+            Default::default()
+        };
+        agent.restore_replay(&tensors, state).with_context(|| format!("loading {}", file.display()))?;
+    }
+    Ok(meta)
+}
+
+/// Networks and optimiser state in a checkpoint directory.
+pub const MODEL_FILE: &str = "model.safetensors";
+/// The replay buffer in a checkpoint directory.
+pub const REPLAY_FILE: &str = "replay.safetensors";
