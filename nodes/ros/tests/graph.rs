@@ -507,7 +507,7 @@ fn fastdds_peer() -> PathBuf {
     let (idl, cpp) = (std::fs::read(src.join("ros_types.idl")).unwrap(), std::fs::read(src.join("peer.cpp")).unwrap());
     let installed = Command::new("sh").args(["-c", "command -v fastddsgen && command -v g++ && test -f /usr/include/fastdds/dds/domain/DomainParticipant.hpp"]).output().unwrap();
     assert!(installed.status.success(), "the Fast DDS test needs Debian's fastddsgen, libfastrtps-dev and g++ (apt-get install fastddsgen libfastrtps-dev g++, as .ci/run does)");
-    let key = idl.iter().chain(&cpp).fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3));
+    let key = sarcoach_cli::fnv1a(idl.iter().chain(&cpp).copied());
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("fastdds_peer-{key:016x}"));
     let peer = dir.join("peer");
     if !peer.exists() {
