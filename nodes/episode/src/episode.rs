@@ -131,6 +131,18 @@ pub fn agent_seed(seed: u64, unit: u64) -> u64 {
     mix(world_seed(seed, unit) ^ AGENT_STREAM)
 }
 
+/// The generator seed of the one learner a training run of run seed `seed` trains (`sarcoach
+/// train`, a limited-pretraining unit, the learner node): the unit past every map index.
+pub fn training_agent_seed(seed: u64) -> u64 {
+    agent_seed(seed, u64::MAX)
+}
+
+/// The generator seed of the learner node's acting copy in realtime (its weights follow the
+/// learning copy's; only its own generator comes from here).
+pub fn acting_copy_seed(seed: u64) -> u64 {
+    agent_seed(seed, u64::MAX - 1)
+}
+
 /// Tag of the frozen evaluations' arbitration generators.
 const EVAL_STREAM: u64 = 0x000E_7A1F_02E4;
 

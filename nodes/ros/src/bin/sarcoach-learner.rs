@@ -15,7 +15,7 @@ use clap::{Parser, ValueEnum};
 use sarcoach_advisor::Advisor;
 use sarcoach_core::{Action, ActionSpace, ContinuousAction, Point2};
 use sarcoach_episode::checkpoint::{self as train, EpisodeLine, path_hash};
-use sarcoach_episode::episode::{Method, agent_seed, new_agent, observe};
+use sarcoach_episode::episode::{Method, acting_copy_seed, new_agent, observe, training_agent_seed};
 use sarcoach_learn::{Agent, Decision, Guide};
 use sarcoach_msgs as msg;
 use sarcoach_ros::app::{self, Boot};
@@ -117,7 +117,7 @@ fn run() -> Result<()> {
         anyhow::anyhow!("graph.method = {}: expected one of {}", graph.method, names.join(", "))
     })?;
     let seed = graph.shared.seed;
-    let mut agent = new_agent(&params, method, agent_seed(seed, u64::MAX))?;
+    let mut agent = new_agent(&params, method, training_agent_seed(seed))?;
     let mut done: u64 = 0;
     if let (Some(dir), Some(a)) = (&args.load, agent.as_mut()) {
         let meta = train::load(dir, a, method)?;
@@ -131,7 +131,7 @@ fn run() -> Result<()> {
     let mut threaded = None;
     let threaded_learning = graph.shared.mode == Mode::Realtime && graph.learning;
     if let Some(learner) = agent.take_if(|_| threaded_learning) {
-        let mut actor = new_agent(&params, method, agent_seed(seed, u64::MAX - 1))?.context("no acting copy")?;
+        let mut actor = new_agent(&params, method, acting_copy_seed(seed))?.context("no acting copy")?;
         actor.apply_snapshot(&learner.snapshot())?;
         actor.learning = false;
         let (save_dir, no_save, p) = (args.save.clone(), args.no_save, params.clone());
