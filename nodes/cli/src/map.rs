@@ -75,13 +75,13 @@ impl Scene {
         let side = w.grid.side() as i64;
         let cells = (0..side).flat_map(|j| (0..side).map(move |i| (i, j))).filter(|&(i, j)| w.grid.is_occupied(i, j)).map(|(i, j)| [(i as f64, j as f64), (i as f64 + 1.0, j as f64 + 1.0)]).collect();
         let to_xy = |p: &sarcoach_core::Point2<f64>| (p.x, p.y);
-        let path: Vec<(f64, f64)> = e.path.iter().map(to_xy).collect();
+        let path: Vec<(f64, f64)> = e.episode.path.iter().map(to_xy).collect();
         Scene {
             extent: (0.0..n, 0.0..n),
             cells,
             segment_colours: vec![BLUE; path.len().saturating_sub(1)],
             path,
-            target_path: e.target_path.iter().map(to_xy).collect(),
+            target_path: e.episode.target_path.iter().map(to_xy).collect(),
             goals: w.goals.iter().map(|g| (to_xy(g), false)).collect(),
             terminal: (!w.goals.is_empty()).then(|| to_xy(&w.terminal)),
             start: Some(to_xy(&w.start)),
@@ -211,11 +211,11 @@ pub fn map(a: &MapArgs) -> Result<()> {
         params.simulator.world.obstacle_density,
         a.seed,
         a.map,
-        e.outcome,
-        e.steps,
-        e.ret
+        e.episode.outcome,
+        e.episode.steps,
+        e.episode.ret
     );
     render(a, &Scene::of_episode(&e), &caption)?;
-    println!("{}: start green, goals orange, terminal red, target path magenta, UAV path blue (x = end); {:?} after {} steps", a.out.display(), e.outcome, e.steps);
+    println!("{}: start green, goals orange, terminal red, target path magenta, UAV path blue (x = end); {:?} after {} steps", a.out.display(), e.episode.outcome, e.episode.steps);
     Ok(())
 }

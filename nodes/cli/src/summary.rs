@@ -76,13 +76,13 @@ impl EpisodeRecord {
             seed,
             map,
             world_seed,
-            outcome: e.outcome,
-            steps: e.steps,
-            ret: e.ret,
+            outcome: e.episode.outcome,
+            steps: e.episode.steps,
+            ret: e.episode.ret,
             terms: e.terms,
             params_hash: params_hash.into(),
-            updates: e.updates,
-            actions: e.actions,
+            updates: e.episode.updates,
+            actions: e.episode.actions,
         }
     }
 }

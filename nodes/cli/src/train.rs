@@ -56,7 +56,7 @@ pub fn train(a: &TrainArgs) -> Result<()> {
     for i in done..done + a.episodes {
         let ws = episode::world_seed(a.seed, i);
         let e = episode::run_episode(&params, Policy::Learner { agent: &mut agent, explore: true }, ws).with_context(|| format!("training episode {i}"))?;
-        let line = EpisodeLine { episode: i, outcome: e.outcome, steps: e.steps, ret: e.ret, updates: e.updates, path_hash: path_hash(&e.path) };
+        let line = EpisodeLine::of(i, &e.episode);
         bar.suspend(|| println!("{line}"));
         if let Some(out) = &a.episodes_out {
             append_line(out, &line)?;

@@ -27,6 +27,13 @@ pub struct EpisodeLine {
     pub path_hash: String,
 }
 
+impl EpisodeLine {
+    /// The line of episode `index`, `e`.
+    pub fn of(index: u64, e: &crate::controller::Episode) -> Self {
+        EpisodeLine { episode: index, outcome: e.outcome, steps: e.steps, ret: e.ret, updates: e.updates, path_hash: path_hash(&e.path) }
+    }
+}
+
 impl std::fmt::Display for EpisodeLine {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "episode {}: {:?} after {} steps, return {:.1}, {} updates", self.episode, self.outcome, self.steps, self.ret, self.updates)

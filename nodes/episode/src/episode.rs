@@ -1,16 +1,16 @@
 //! One episode: a world from the seed, a policy (advisor-only or a learner, learning or frozen),
 //! the loop to the end. The loop is the only place where the simulator, the advisor and the
-//! learner meet in-process; the DDS nodes run the same core calls across processes.
+//! learner meet in-process; the DDS nodes run the same core calls across processes, and the same
+//! [`Controller`] decides and learns in both.
 
+pub use crate::controller::{Controller, Episode, Policy};
 use anyhow::{Context, Result};
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use sarcoach_advisor::{Advisor, Regime, ReplayMeta};
 use sarcoach_config::Params;
-use sarcoach_core::{ActionSpace, Point2};
+use sarcoach_core::ActionSpace;
 use sarcoach_learn::obs::{build_observation, observation_len};
-use sarcoach_learn::{Agent, AgentSpec, Algorithm, Component, Guide, ReplayKind};
-use sarcoach_sim::{Env, Observation, Outcome, RewardTerms, World};
+use sarcoach_learn::{Agent, AgentSpec, Algorithm, Component, ReplayKind};
+use sarcoach_sim::{Env, Observation, RewardTerms, World};
 
 /// The compared methods (§IV-B).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
@@ -152,27 +152,16 @@ pub fn eval_seed(seed: u64, map: u64) -> u64 {
     mix(world_seed(seed, map) ^ EVAL_STREAM)
 }
 
-/// What one episode produced.
+/// What one in-process episode produced: the controller's record and what only the simulator
+/// knows.
 #[derive(Debug, Clone)]
 pub struct EpisodeResult {
-    /// Outcome.
-    pub outcome: Outcome,
-    /// Steps.
-    pub steps: u32,
-    /// Undiscounted return.
-    pub ret: f64,
-    /// Return by term.
+    /// The episode as the controller saw it.
+    pub episode: Episode,
+    /// Return by term (`episode.ret` is their sum).
     pub terms: RewardTerms,
-    /// Gradient steps taken during the episode.
-    pub updates: u64,
-    /// How the executed actions relate to the advice.
-    pub actions: ActionCounts,
     /// The world flown in.
     pub world: World,
-    /// Vehicle positions, start included.
-    pub path: Vec<Point2<f64>>,
-    /// Target positions (moving target), start included.
-    pub target_path: Vec<Point2<f64>>,
 }
 
 /// Steps of an episode by the eq. (10) component that chose the action, by how the executed
@@ -196,7 +185,7 @@ pub struct ActionCounts {
 }
 
 impl ActionCounts {
-    fn count(&mut self, component: Option<Component>, meta: &ReplayMeta) {
+    pub(crate) fn count(&mut self, component: Option<Component>, meta: &ReplayMeta) {
         match component {
             Some(Component::Recommend) => self.recommend += 1,
             Some(Component::Safe) => self.safe += 1,
@@ -208,27 +197,6 @@ impl ActionCounts {
         self.emergency += u32::from(meta.regime == Regime::Emergency);
         self.avoidance += u32::from(meta.regime == Regime::Avoidance);
     }
-}
-
-/// The policy of an episode.
-pub enum Policy<'a> {
-    /// The advisor-only baseline in this action space.
-    Advisor(ActionSpace),
-    /// A learner; `explore`: ε-greedy / stochastic sampling and online updates.
-    Learner {
-        /// The learner.
-        agent: &'a mut Agent,
-        /// Exploration on.
-        explore: bool,
-    },
-    /// A frozen learner (design E1): greedy, no updates, its eq. (10) draws from a generator
-    /// seeded with `seed`, so the learner itself is left untouched.
-    Frozen {
-        /// The learner.
-        agent: &'a Agent,
-        /// Seed of the episode's arbitration generator ([`eval_seed`]).
-        seed: u64,
-    },
 }
 
 /// The learner's input vector of an observation (one builder for the harness and the learner node).
@@ -246,64 +214,28 @@ pub fn new_agent(params: &Params, method: Method, seed: u64) -> Result<Option<Ag
 
 /// Runs one episode of `policy` in the world of `world_seed` (simulator params from `params`).
 pub fn run_episode(params: &Params, policy: Policy<'_>, world_seed: u64) -> Result<EpisodeResult> {
+    run_with(&mut Controller::new(params, policy), params, world_seed, world_seed)
+}
+
+/// Runs episode `episode` (its world from `world_seed`) with `controller`, which may go on to
+/// further episodes (`sarcoach train`, the training units).
+pub fn run_with(controller: &mut Controller<'_>, params: &Params, episode: u64, world_seed: u64) -> Result<EpisodeResult> {
     let mut env = Env::new(params.common.clone(), params.simulator.clone())?;
     let mut advisor = Advisor::new(params.advisor.clone(), params.common.clone())?;
     let mut obs = env.reset(world_seed).with_context(|| format!("generating world {world_seed}"))?;
     advisor.reset();
-    let mut path = vec![obs.measurement.position];
-    let mut target_path: Vec<_> = obs.target.into_iter().collect();
     let mut terms = RewardTerms::default();
-    let mut actions = ActionCounts::default();
-    let (mut o, mut o2) = (Vec::new(), Vec::new());
-    let mut policy = policy;
-    let updates0 = match &policy {
-        Policy::Learner { agent, .. } => agent.updates(),
-        Policy::Advisor(_) | Policy::Frozen { .. } => 0,
-    };
-    let mut frozen_rng = match &policy {
-        Policy::Frozen { seed, .. } => Some(ChaCha8Rng::seed_from_u64(*seed)),
-        _ => None,
-    };
-    observe(&obs, params, &mut o);
+    controller.begin(episode, &obs);
     loop {
         let advice = advisor.advise(&obs.measurement, &obs.task_view());
-        let (step, learned) = match &mut policy {
-            Policy::Advisor(space) => {
-                let action = advisor.act(&advice, &obs.measurement, *space);
-                actions.count(None, &advisor.metadata(&advice, &obs.measurement, &action));
-                (env.step(&action)?, None)
-            }
-            Policy::Learner { agent, explore } => {
-                let guide = Guide { advice: &advice, advisor: &advisor, measurement: &obs.measurement };
-                let decision = agent.act(&o, Some(guide), *explore)?;
-                let meta = advisor.metadata(&advice, &obs.measurement, &decision.action);
-                actions.count(decision.component, &meta);
-                (env.step(&decision.action)?, Some((decision, meta)))
-            }
-            Policy::Frozen { agent, .. } => {
-                let guide = Guide { advice: &advice, advisor: &advisor, measurement: &obs.measurement };
-                let rng = frozen_rng.as_mut().context("a frozen policy without its generator")?;
-                let decision = agent.act_frozen(&o, Some(guide), rng)?;
-                actions.count(decision.component, &advisor.metadata(&advice, &obs.measurement, &decision.action));
-                (env.step(&decision.action)?, None)
-            }
-        };
-        observe(&step.observation, params, &mut o2);
-        if let (Policy::Learner { agent, .. }, Some((decision, meta))) = (&mut policy, learned) {
-            agent.observe(&o, &decision, step.reward, &o2, step.terminated, meta).with_context(|| format!("learning in world {world_seed}, step {}", step.observation.step))?;
-        }
-        std::mem::swap(&mut o, &mut o2);
+        let action = controller.decide(&obs, &advice, &advisor)?;
+        let step = env.step(&action)?;
+        controller.follow(&step.observation, step.reward, step.terminated, true).with_context(|| format!("in world {world_seed}"))?;
         terms.accumulate(&step.info.terms);
         obs = step.observation;
-        path.push(obs.measurement.position);
-        target_path.extend(obs.target);
         if let Some(outcome) = step.info.outcome {
             let world = env.world().cloned().context("world vanished after reset")?;
-            let updates = match &policy {
-                Policy::Learner { agent, .. } => agent.updates() - updates0,
-                Policy::Advisor(_) | Policy::Frozen { .. } => 0,
-            };
-            return Ok(EpisodeResult { outcome, steps: obs.step, ret: terms.total(), terms, updates, actions, world, path, target_path });
+            return Ok(EpisodeResult { episode: controller.end(outcome, terms.total()), terms, world });
         }
     }
 }

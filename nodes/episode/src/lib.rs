@@ -5,7 +5,9 @@
 //! signal, single-threaded candle). Both depend on it; neither on the other.
 
 pub mod checkpoint;
+pub mod controller;
 pub mod episode;
+pub mod threaded;
 
 use anyhow::{Context, Result};
 use sarcoach_config::Params;

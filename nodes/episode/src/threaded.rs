@@ -1,4 +1,4 @@
-//! Realtime learning on its own thread (docs/design.md §G6): the learner-controller node acts with
+//! Learning on its own thread (docs/design.md §G6), for the realtime learner node: it acts with
 //! a copy of the learner whose acting network is refreshed from the learner's snapshot after every
 //! update, so an update never holds a command back. The node sends each executed transition and
 //! each checkpoint request; the thread learns and saves.
@@ -104,8 +104,8 @@ impl Threaded {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::episode::{Method, new_agent};
     use sarcoach_advisor::Regime;
-    use sarcoach_episode::episode::{Method, new_agent};
 
     /// Transitions sent to the thread are learned from in order, exactly as in-process: the
     /// learner that comes back has the updates and the weights of one fed the same transitions

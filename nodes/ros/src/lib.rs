@@ -12,7 +12,6 @@ pub mod dds;
 pub mod guard;
 pub mod ingress;
 pub mod judge;
-pub mod learning;
 pub mod logline;
 pub mod markers;
 pub mod rosargs;

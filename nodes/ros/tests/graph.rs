@@ -337,8 +337,8 @@ fn recorded_bag_reads_back_with_rosbags() {
     let mut p = sarcoach_config::load(&sarcoach_config::default_files(&root().join("params"))).unwrap();
     p.simulator.scenario.task = sarcoach_sim::Task::MultiGoal;
     let e = sarcoach_cli::episode::deploy(&p, sarcoach_cli::episode::Method::AdvisorOnly, sarcoach_core::ActionSpace::Continuous, 1, 0).unwrap();
-    assert_eq!((b.episode, b.steps, u64::from(b.steps)), (0, e.steps, steps));
-    assert_eq!(b.path, e.path.iter().map(|q| (q.x, q.y)).collect::<Vec<_>>(), "the bag's path is not the episode's");
+    assert_eq!((b.episode, b.steps, u64::from(b.steps)), (0, e.episode.steps, steps));
+    assert_eq!(b.path, e.episode.path.iter().map(|q| (q.x, q.y)).collect::<Vec<_>>(), "the bag's path is not the episode's");
     assert_eq!(b.goals.iter().map(|g| g.0).collect::<Vec<_>>(), e.world.goals.iter().map(|g| (g.x, g.y)).collect::<Vec<_>>());
     assert_eq!(b.terminal, Some((e.world.terminal.x, e.world.terminal.y)));
     assert!(b.regimes.iter().all(Option::is_some), "every step was advised");

@@ -13,6 +13,12 @@ pub struct TrainEpisode {
     pub ret: f64,
 }
 
+impl From<&crate::episode::Episode> for TrainEpisode {
+    fn from(e: &crate::episode::Episode) -> Self {
+        TrainEpisode { outcome: e.outcome, steps: e.steps, ret: e.ret }
+    }
+}
+
 /// The frozen evaluation after a training budget.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Evaluation {

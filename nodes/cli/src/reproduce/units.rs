@@ -191,8 +191,8 @@ pub(super) fn run_unit(base: &Params, u: &Unit, hash: &str, bar: &ProgressBar, p
                     None => episode::run_episode(&pt, Policy::Advisor(space), ws)?,
                     Some(a) => episode::run_episode(&pt, Policy::Learner { agent: a, explore: true }, ws)?,
                 };
-                updates += e.updates;
-                curve.push(TrainEpisode { outcome: e.outcome, steps: e.steps, ret: e.ret });
+                updates += e.episode.updates;
+                curve.push(TrainEpisode::from(&e.episode));
                 bar.inc(1);
                 if eval_after.contains(&(i + 1)) {
                     let e = evaluate(&mut agent, i + 1)?;

@@ -13,20 +13,20 @@
 use anyhow::{Context, Result};
 use clap::{Parser, ValueEnum};
 use sarcoach_advisor::Advisor;
-use sarcoach_core::{Action, ActionSpace, ContinuousAction, Point2};
-use sarcoach_episode::checkpoint::{self as train, EpisodeLine, path_hash};
-use sarcoach_episode::episode::{Method, acting_copy_seed, new_agent, observe, training_agent_seed};
-use sarcoach_learn::{Agent, Decision, Guide};
+use sarcoach_core::{Action, ActionSpace, ContinuousAction};
+use sarcoach_episode::checkpoint::{self as train, EpisodeLine};
+use sarcoach_episode::controller::{Controller, Place, Policy};
+use sarcoach_episode::episode::{Method, acting_copy_seed, new_agent, training_agent_seed};
+use sarcoach_episode::threaded::Threaded;
+use sarcoach_learn::Agent;
 use sarcoach_msgs as msg;
 use sarcoach_ros::app::{self, Boot};
 use sarcoach_ros::assemble::{Assembled, Assembler, StepInputs, Topic, next_part};
 use sarcoach_ros::convert;
 use sarcoach_ros::dds::{self, RosNode, reliable_qos};
-use sarcoach_ros::learning::{Threaded, Transition, Work};
 use sarcoach_ros::logline::Throttle;
 use sarcoach_ros::settings::{LearnerGraph, Mode};
 use sarcoach_ros::sync::StampGate;
-use sarcoach_sim::Observation;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -98,14 +98,6 @@ impl Timing {
     }
 }
 
-struct Prev {
-    episode: u32,
-    obs: Observation,
-    o: Vec<f32>,
-    decision: Option<Decision>,
-    meta: sarcoach_advisor::ReplayMeta,
-}
-
 fn run() -> Result<()> {
     let Boot { own, ros, loaded } = app::boot::<LearnerGraph>("learner")?;
     // clap prints its own usage errors (exit 2) and --help (exit 0).
@@ -139,7 +131,6 @@ fn run() -> Result<()> {
         agent = Some(actor);
         tracing::info!("realtime: learning on its own thread, acting with a policy snapshot");
     }
-    let space = method.space(ActionSpace::Continuous);
     let advisor = Advisor::new(params.advisor.clone(), params.common.clone())?;
     let uav = params.common.uav.clone();
     let depth = graph.shared.history_depth;
@@ -151,13 +142,16 @@ fn run() -> Result<()> {
 
     let rt = app::runtime()?;
     let mut timing = Timing::default();
+    let policy = match (agent.as_mut(), threaded.as_mut()) {
+        (Some(actor), Some(learner)) => Policy::Threaded { actor, learner, explore: graph.explore },
+        (Some(agent), None) => Policy::Learner { agent, explore: graph.explore },
+        (None, _) => Policy::Advisor(method.space(ActionSpace::Continuous)),
+    };
+    let mut ctl = Controller::new(&params, policy);
     let result: Result<u64> = rt.block_on(async {
         let parts = inputs.stream();
         futures::pin_mut!(parts);
         let mut last: Option<msg::TwistStamped> = None;
-        let mut prev: Option<Prev> = None;
-        let (mut path, mut updates0) = (Vec::<Point2<f64>>::new(), 0u64);
-        let (mut o, mut o2) = (Vec::new(), Vec::new());
         let episodes = graph.shared.episodes;
         let mut finished = 0u64;
         let mut gap_warned = false;
@@ -229,11 +223,9 @@ fn run() -> Result<()> {
             let obs = convert::observation_from(&s, &od, &b, &m, &params.common, graph.shared.unobserved_range_m, &place).with_context(|| format!("episode {}, step {}", m.episode, m.step))?;
             let adv = convert::advice_from_msg(&a, &uav).with_context(|| format!("advice of episode {}, step {}", m.episode, m.step))?;
             let judged = convert::step_result_from(&m).with_context(|| format!("mission of episode {}, step {}", m.episode, m.step))?;
-            let outcome = judged.outcome;
-            observe(&obs, &params, &mut o2);
-            match prev.take() {
-                Some(p) if p.episode == m.episode && p.obs.step + 1 == obs.step => {
-                    path.push(obs.measurement.position);
+            let episode = u64::from(m.episode);
+            match ctl.place(episode, obs.step) {
+                Place::Next => {
                     // The transition is ours only if the vehicle executed our command for the
                     // previous step (issue 15 §4): not a hold, not an older command (realtime),
                     // not another publisher's.
@@ -243,80 +235,52 @@ fn run() -> Result<()> {
                         timing.not_ours += 1;
                         if let Some(more) = not_ours.line() {
                             let what = if m.held { "held position".to_string() } else { format!("executed the command stamped {}.{:09} s", m.executed_stamp.sec, m.executed_stamp.nanosec) };
-                            tracing::warn!("episode {}, step {}: the vehicle {what}, not our command for step {}; not learned from{more}", m.episode, obs.step, p.obs.step);
+                            tracing::warn!("episode {}, step {}: the vehicle {what}, not our command for step {}; not learned from{more}", m.episode, obs.step, obs.step - 1);
                         }
                     }
-                    if let (Some(ag), Some(d), true) = (agent.as_mut(), p.decision, ours) {
-                        let (reward, terminated) = (judged.reward, judged.terminated);
-                        match &threaded {
-                            Some(th) => th.send(Work::Step(Box::new(Transition { obs: p.o, decision: d, reward, next_obs: o2.clone(), terminated, meta: p.meta })))?,
-                            None => {
-                                ag.observe(&p.o, &d, reward, &o2, terminated, p.meta).with_context(|| format!("learning in episode {}, step {}", m.episode, m.step))?;
-                            }
-                        }
-                    }
+                    ctl.follow(&obs, judged.reward, judged.terminated, ours).with_context(|| format!("episode {}", m.episode))?;
                 }
-                Some(p) if p.episode == m.episode && p.obs.step < obs.step => {
+                Place::Later => {
                     // Realtime: the simulator stepped without waiting for us. The actions between
                     // were not all ours, so there is no transition to learn from; go on from here.
                     if !gap_warned {
-                        tracing::warn!("episode {}: step {} followed step {}; steps taken without a command of ours are not learned from (logged once)", m.episode, obs.step, p.obs.step);
+                        let before = ctl.held().map_or(0, |(_, s)| s);
+                        tracing::warn!("episode {}: step {} followed step {before}; steps taken without a command of ours are not learned from (logged once)", m.episode, obs.step);
                         gap_warned = true;
                     }
-                    path.push(obs.measurement.position);
+                    ctl.skip(&obs);
                 }
-                _ => {
+                Place::Other => {
                     if obs.step != 0 {
                         tracing::warn!("joined episode {} at step {}", m.episode, obs.step);
                     }
-                    path = vec![obs.measurement.position];
-                    updates0 = updates_of(&agent, &threaded);
+                    ctl.begin(episode, &obs);
                 }
             }
-            std::mem::swap(&mut o, &mut o2);
-            let action = if let Some(outcome) = outcome {
-                let line =
-                    EpisodeLine { episode: u64::from(m.episode), outcome, steps: obs.step, ret: judged.episode_return, updates: updates_of(&agent, &threaded) - updates0, path_hash: path_hash(&path) };
+            let action = if let Some(outcome) = judged.outcome {
+                let line = EpisodeLine::of(episode, &ctl.end(outcome, judged.episode_return));
                 println!("{line}");
                 if let Some(out) = &args.episodes_out {
                     train::append_line(out, &line)?;
                 }
                 finished += 1;
                 if graph.save_every_episodes > 0 && finished.is_multiple_of(graph.save_every_episodes) {
-                    match (&threaded, &agent) {
-                        (Some(th), _) => th.send(Work::Save(done + finished))?,
-                        (None, Some(a)) => save_to(a, done + finished)?,
-                        (None, None) => {}
-                    }
+                    ctl.checkpoint(done + finished, save_to)?;
                 }
                 // Acknowledge the terminal step: the simulator starts the next episode.
                 Action::Continuous(ContinuousAction { speed_mps: 0.0, yaw_change_rad: 0.0 })
             } else {
-                if let (Some(th), Some(ag)) = (threaded.as_mut(), agent.as_mut()) {
-                    th.refresh(ag)?;
-                }
-                let (decision, action) = match agent.as_mut() {
-                    Some(ag) => {
-                        let guide = Guide { advice: &adv, advisor: &advisor, measurement: &obs.measurement };
-                        let d = ag.act(&o, Some(guide), graph.explore)?;
-                        let act = d.action;
-                        (Some(d), act)
-                    }
-                    None => (None, advisor.act(&adv, &obs.measurement, space)),
-                };
-                let meta = advisor.metadata(&adv, &obs.measurement, &action);
-                prev = Some(Prev { episode: m.episode, obs: obs.clone(), o: o.clone(), decision, meta });
-                action
+                ctl.decide(&obs, &adv, &advisor)?
             };
             let cmd = convert::cmd_msg(s.header.stamp, &action, obs.measurement.heading, &uav);
             if let Err(e) = cmd_pub.publish(cmd.clone()) {
                 tracing::warn!("publishing cmd_vel: {e:?}");
             }
-            if outcome.is_none() {
+            if judged.outcome.is_none() {
                 timing.sent = Some(std::time::Instant::now());
             }
             last = Some(cmd);
-            if outcome.is_some() && episodes > 0 && finished >= episodes {
+            if judged.outcome.is_some() && episodes > 0 && finished >= episodes {
                 // Give the acknowledgement time to leave before the writer goes away.
                 tokio::time::sleep(Duration::from_millis(200)).await;
                 break;
@@ -324,6 +288,7 @@ fn run() -> Result<()> {
         }
         Ok(finished)
     });
+    drop(ctl);
     let stats = timing.report();
     tracing::info!("control loop: {stats}");
     if let Some(p) = &args.stats_out {
@@ -341,14 +306,6 @@ fn run() -> Result<()> {
     node.shutdown();
     result.and(saved)?;
     Ok(())
-}
-
-fn updates_of(agent: &Option<Agent>, threaded: &Option<Threaded>) -> u64 {
-    match (threaded, agent) {
-        (Some(th), _) => th.updates(),
-        (None, Some(a)) => a.updates(),
-        (None, None) => 0,
-    }
 }
 
 fn main() -> std::process::ExitCode {
