@@ -12,6 +12,7 @@ pub mod dds;
 pub mod guard;
 pub mod ingress;
 pub mod judge;
+pub mod learner;
 pub mod logline;
 pub mod markers;
 pub mod rosargs;
