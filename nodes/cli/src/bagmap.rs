@@ -10,6 +10,7 @@
 //! at or before it). A step the simulator republished is taken once.
 
 use anyhow::{Context, Result, bail};
+use sarcoach_core::pose::Pose2;
 use sarcoach_msgs::{self as msg, Message};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -97,7 +98,7 @@ pub fn read(bag: &Path, episode: Option<u32>, ns: &str) -> Result<BagEpisode> {
     let mut odom: BTreeMap<i64, (f64, f64)> = BTreeMap::new();
     let mut advice: BTreeMap<i64, u8> = BTreeMap::new();
     let mut missions: Vec<msg::MissionState> = Vec::new();
-    let mut map_odom = (0.0, 0.0, 0.0);
+    let mut map_odom = Pose2::IDENTITY;
     let stream = mcap::MessageStream::new(&bytes).with_context(|| format!("{}: not an MCAP file", file.display()))?;
     for m in stream {
         let m = m.with_context(|| format!("{}: unreadable after this point (a killed recorder's bag: run `sarcoach-recorder --reindex {}` first)", file.display(), bag.display()))?;
@@ -122,7 +123,7 @@ pub fn read(bag: &Path, episode: Option<u32>, ns: &str) -> Result<BagEpisode> {
             want(msg::TFMessage::type_name())?;
             let tf: msg::TFMessage = decode(&m.data)?;
             for t in tf.transforms.iter().filter(|t| t.header.frame_id == "map" && t.child_frame_id == "odom") {
-                map_odom = (t.transform.translation.x, t.transform.translation.y, t.transform.rotation.yaw());
+                map_odom = Pose2 { x: t.transform.translation.x, y: t.transform.translation.y, yaw: t.transform.rotation.yaw() };
             }
         } else if name == t_odom {
             want(msg::Odometry::type_name())?;
@@ -153,9 +154,7 @@ pub fn read(bag: &Path, episode: Option<u32>, ns: &str) -> Result<BagEpisode> {
     let (Some((&t0, _)), Some((&t1, last))) = (states.first_key_value(), states.last_key_value()) else {
         bail!("{}: no episode {e} (the bag holds {})", file.display(), episodes.iter().map(u32::to_string).collect::<Vec<_>>().join(", "))
     };
-    let (tx, ty, yaw) = map_odom;
-    let (c, s) = (yaw.cos(), yaw.sin());
-    let points: Vec<(i64, (f64, f64))> = odom.range(t0..=t1).map(|(&t, &(x, y))| (t, (tx + c * x - s * y, ty + s * x + c * y))).collect();
+    let points: Vec<(i64, (f64, f64))> = odom.range(t0..=t1).map(|(&t, &(x, y))| (t, map_odom.apply(x, y))).collect();
     let regimes = points.iter().map(|(t, _)| advice.range(..=*t).next_back().map(|(_, &r)| r)).collect();
     let target_path = if last.has_target { states.values().map(|s| (s.target.x, s.target.y)).collect() } else { Vec::new() };
     Ok(BagEpisode {

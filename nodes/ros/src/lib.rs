@@ -18,5 +18,6 @@ pub mod markers;
 pub mod rosargs;
 pub mod security;
 pub mod settings;
+pub mod simulator;
 pub mod sync;
 pub mod tf;

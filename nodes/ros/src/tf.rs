@@ -27,43 +27,11 @@ const HISTORY: usize = 128;
 /// Longest chain of frames followed up to a root (a tf tree is shallow; a longer one is a cycle).
 const MAX_DEPTH: usize = 32;
 
-/// A planar rigid transform: the pose of a child frame in its parent (x, y in m, yaw in rad).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Pose2 {
-    /// x of the child's origin in the parent, m.
-    pub x: f64,
-    /// y of the child's origin in the parent, m.
-    pub y: f64,
-    /// Yaw of the child's axes in the parent, rad.
-    pub yaw: f64,
-}
+pub use sarcoach_core::pose::Pose2;
 
-impl Pose2 {
-    /// The identity.
-    pub const IDENTITY: Pose2 = Pose2 { x: 0.0, y: 0.0, yaw: 0.0 };
-
-    /// `self ∘ b`: the pose in `self`'s parent of a frame whose pose in `self`'s child is `b`.
-    pub fn then(&self, b: &Pose2) -> Pose2 {
-        let (s, c) = self.yaw.sin_cos();
-        Pose2 { x: self.x + (c * b.x - s * b.y), y: self.y + (s * b.x + c * b.y), yaw: self.yaw + b.yaw }
-    }
-
-    /// The parent's pose in the child.
-    pub fn inverse(&self) -> Pose2 {
-        let (s, c) = self.yaw.sin_cos();
-        Pose2 { x: -(c * self.x + s * self.y), y: -(c * self.y - s * self.x), yaw: -self.yaw }
-    }
-
-    /// A point given in the child frame, in the parent frame.
-    pub fn apply(&self, x: f64, y: f64) -> (f64, f64) {
-        let p = self.then(&Pose2 { x, y, yaw: 0.0 });
-        (p.x, p.y)
-    }
-
-    /// The planar part of a ROS transform.
-    pub fn of(t: &msg::Transform) -> Pose2 {
-        Pose2 { x: t.translation.x, y: t.translation.y, yaw: t.rotation.yaw() }
-    }
+/// The planar part of a ROS transform.
+pub fn pose_of(t: &msg::Transform) -> Pose2 {
+    Pose2 { x: t.translation.x, y: t.translation.y, yaw: t.rotation.yaw() }
 }
 
 /// A transform that cannot be found (yet).
@@ -165,7 +133,7 @@ impl Frames {
                 refused.push(TfRejected::Invalid { parent, child, why });
                 continue;
             }
-            let pose = Pose2::of(&t.transform);
+            let pose = pose_of(&t.transform);
             let e = self.edges.entry(child).or_default();
             if e.parent != parent {
                 *e = Edge { parent, ..Edge::default() };
