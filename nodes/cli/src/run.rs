@@ -119,8 +119,17 @@ pub fn run(a: &RunArgs) -> Result<()> {
     let jsonl = out.join("episodes.jsonl");
     repair_tail(&jsonl)?;
     let existing = read_records(&jsonl)?;
-    if let Some(r) = existing.iter().find(|r| r.params_hash != hash || r.method != a.method.name() || r.action_space != space_name(space) || r.task != task.name()) {
-        bail!("{} holds episodes of another configuration (seed {}, map {}: {} {} {}, params {}); use another --out", jsonl.display(), r.seed, r.map, r.task, r.method, r.action_space, r.params_hash);
+    if let Some(r) = existing.iter().find(|r| r.params_hash != hash || r.method != a.method || r.action_space != space || r.task != task) {
+        bail!(
+            "{} holds episodes of another configuration (seed {}, map {}: {} {} {}, params {}); use another --out",
+            jsonl.display(),
+            r.seed,
+            r.map,
+            r.task.name(),
+            r.method.name(),
+            space_name(r.action_space),
+            r.params_hash
+        );
     }
     let done: HashSet<(u64, u64)> = existing.iter().map(|r| (r.seed, r.map)).collect();
     let seeds = a.first_seed..end;

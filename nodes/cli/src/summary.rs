@@ -7,18 +7,34 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use sarcoach_sim::{Outcome, RewardTerms};
+use sarcoach_sim::{Outcome, RewardTerms, Task};
+
+/// A record's task by its name on the command line (`multi-goal`), as the result files have
+/// always written it (the parameter files spell it `multi_goal`).
+mod task_name {
+    use sarcoach_sim::Task;
+
+    pub fn serialize<S: serde::Serializer>(t: &Task, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(t.name())
+    }
+
+    pub fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Task, D::Error> {
+        let name = <std::borrow::Cow<'de, str> as serde::Deserialize>::deserialize(d)?;
+        [Task::MultiGoal, Task::MovingTarget].into_iter().find(|t| t.name() == name).ok_or_else(|| serde::de::Error::custom(format!("unknown task {name:?}: expected multi-goal or moving-target")))
+    }
+}
 use std::collections::BTreeMap;
 
 /// One JSON line of `episodes.jsonl`.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EpisodeRecord {
-    /// Mission (`multi-goal` / `moving-target`).
-    pub task: String,
-    /// Method (`advisor-only`, …).
-    pub method: String,
+    /// Mission (`multi-goal` / `moving-target` in the file).
+    #[serde(with = "task_name")]
+    pub task: Task,
+    /// Method (`advisor-only`, … in the file).
+    pub method: crate::episode::Method,
     /// `discrete` / `continuous`.
-    pub action_space: String,
+    pub action_space: sarcoach_core::ActionSpace,
     /// ρ.
     pub density: f64,
     /// K.
@@ -67,9 +83,9 @@ impl EpisodeRecord {
     ) -> Self {
         let sc = &params.simulator.scenario;
         EpisodeRecord {
-            task: sc.task.name().into(),
-            method: method.name().into(),
-            action_space: crate::episode::space_name(space).into(),
+            task: sc.task,
+            method,
+            action_space: space,
             density: params.simulator.world.obstacle_density,
             num_goals: sc.num_goals,
             target_speed_mps: sc.target_speed_mps,
@@ -262,9 +278,9 @@ mod tests {
 
     fn rec(seed: u64, outcome: Outcome, steps: u32, ret: f64) -> EpisodeRecord {
         EpisodeRecord {
-            task: "multi-goal".into(),
-            method: "advisor-only".into(),
-            action_space: "continuous".into(),
+            task: Task::MultiGoal,
+            method: crate::episode::Method::AdvisorOnly,
+            action_space: sarcoach_core::ActionSpace::Continuous,
             density: 0.2,
             num_goals: 3,
             target_speed_mps: 2.0,
@@ -279,6 +295,23 @@ mod tests {
             updates: 0,
             actions: Default::default(),
         }
+    }
+
+    /// Typed records keep the files' names: kebab-case task and method, snake-case action space
+    /// (what the committed results and the Python scripts read); a task spelled otherwise is
+    /// refused by name.
+    #[test]
+    fn records_write_and_read_the_names_of_the_result_files() {
+        let mut r = rec(3, Outcome::Success, 10, 1.5);
+        r.task = Task::MovingTarget;
+        r.method = crate::episode::Method::HsacNoMaer;
+        let json = serde_json::to_value(&r).unwrap();
+        assert_eq!((json["task"].as_str(), json["method"].as_str(), json["action_space"].as_str()), (Some("moving-target"), Some("hsac-no-maer"), Some("continuous")));
+        assert_eq!(serde_json::from_value::<EpisodeRecord>(json.clone()).unwrap(), r);
+        let mut bad = json;
+        bad["task"] = serde_json::json!("moving_target");
+        let e = serde_json::from_value::<EpisodeRecord>(bad).unwrap_err().to_string();
+        assert!(e.contains("unknown task \"moving_target\""), "{e}");
     }
 
     #[test]

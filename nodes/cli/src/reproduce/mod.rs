@@ -428,9 +428,9 @@ mod tests {
         let path = dir.path().join("runs.jsonl");
         let ep = |steps: u32, hash: &str| {
             let mut e = EpisodeRecord {
-                task: "moving-target".into(),
-                method: "sac".into(),
-                action_space: "continuous".into(),
+                task: sarcoach_sim::Task::MovingTarget,
+                method: Method::Sac,
+                action_space: ActionSpace::Continuous,
                 density: 0.2,
                 num_goals: 3,
                 target_speed_mps: 2.0,

@@ -5,7 +5,7 @@ pub(super) fn deploy_rows(recs: &[&EpisodeRecord], scenario: impl Fn(&EpisodeRec
     methods
         .iter()
         .filter_map(|m| {
-            let r: Vec<EpisodeRecord> = recs.iter().filter(|e| e.method == m.name() && scenario(e)).map(|e| (*e).clone()).collect();
+            let r: Vec<EpisodeRecord> = recs.iter().filter(|e| e.method == *m && scenario(e)).map(|e| (*e).clone()).collect();
             (!r.is_empty()).then(|| (*m, summary::summarize(&r)))
         })
         .collect()
@@ -67,7 +67,7 @@ pub(super) fn render(out: &Path, preset: &Preset, wanted: &HashSet<Group>) -> Re
         let mut rows = Vec::new();
         let mut series = Vec::new();
         for rho in [0.1, 0.2, 0.3] {
-            let r = deploy_rows(&deploys, |e| e.task == "multi-goal" && e.density == rho, &methods);
+            let r = deploy_rows(&deploys, |e| e.task == Task::MultiGoal && e.density == rho, &methods);
             for (m, row) in &r {
                 series.push((*m, rho, row.clone()));
             }
@@ -80,11 +80,11 @@ pub(super) fn render(out: &Path, preset: &Preset, wanted: &HashSet<Group>) -> Re
         }
     }
     if wanted.contains(&Group::DeployMovingTarget) {
-        let r = deploy_rows(&deploys, |e| e.task == "moving-target" && e.density == 0.2 && e.target_speed_mps == 2.0, &[Sac, Hsac, AdvisorOnly, HsacNoMaer]);
+        let r = deploy_rows(&deploys, |e| e.task == Task::MovingTarget && e.density == 0.2 && e.target_speed_mps == 2.0, &[Sac, Hsac, AdvisorOnly, HsacNoMaer]);
         write_table(out, "table2", "Table II — moving-target delivery, no pretraining, ρ = 0.20, v_tar = 2", &["Method"], &label(r), &mut doc)?;
         let mut rows = Vec::new();
         for v in [1.0, 2.0, 3.0] {
-            let r = deploy_rows(&deploys, |e| e.task == "moving-target" && e.density == 0.2 && e.target_speed_mps == v, &[Sac, Hsac]);
+            let r = deploy_rows(&deploys, |e| e.task == Task::MovingTarget && e.density == 0.2 && e.target_speed_mps == v, &[Sac, Hsac]);
             rows.extend(r.into_iter().map(|(m, row)| (vec![v.to_string(), m.label().to_string()], row)));
         }
         write_table(out, "table3", "Table III — moving-target delivery, no pretraining, ρ = 0.20, by target speed", &["V_tar", "Method"], &rows, &mut doc)?;
