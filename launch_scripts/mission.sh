@@ -112,6 +112,9 @@ fi
 run_dir="${run_dir:-$root/runs/mission-$(date +%Y%m%d-%H%M%S)-$$}"
 mkdir -p "$run_dir"
 overrides="$run_dir/overrides.yaml"
+# Lockstep with a recorder: step 0 waits until the advisor, the learner and the recorder all read
+# `mission`, so the bag starts at step 0 however slowly discovery goes.
+mission_readers=0; [ -n "$bag" ] && mission_readers=3
 cat > "$overrides" <<YAML
 # Written by launch_scripts/mission.sh; every node reads it after the shipped params/*.yaml.
 /**:
@@ -122,6 +125,8 @@ cat > "$overrides" <<YAML
       mode: $mode
 simulator:
   ros__parameters:
+    graph:
+      min_mission_readers: $mission_readers
     scenario:
       task: $task_param
       target_speed_mps: $target_speed

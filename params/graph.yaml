@@ -25,6 +25,7 @@ simulator:
       watchdog_ms: 250           # realtime: no valid command for this long → hold position, log it (§G4)
       resend_ms: 200             # lockstep: republish the current step when no command has come (§G1)
       startup_timeout_s: 30.0    # lockstep: give up if no command ever comes
+      min_mission_readers: 0     # lockstep: before step 0 also wait (up to startup_timeout_s) for this many readers of `mission` (mission.sh --bag sets advisor + learner + recorder = 3, so the bag starts at step 0)
       odom_in_map: [0.0, 0.0, 0.0]  # where the simulated odometry frame sits in the map, x m, y m, yaw deg (tf_static map → odom); non-zero acts out a vehicle whose odometry is offset from the map (§G18)
       wall_stamps: false         # realtime: stamp each message with the wall clock as it goes out, as a vehicle's independent drivers do (the scan, odometry and battery of a step then differ; the mission goes with the scan) (§G20)
       laser_yaw_deg: 0.0         # the simulated laser's yaw on the body, deg, a multiple of 360/N_θ; non-zero: scans in frame `laser`, tf_static base_link → laser (§G18)

@@ -171,6 +171,9 @@ pub struct SimulatorGraph {
     pub resend_ms: u64,
     /// Lockstep: seconds to wait for a first command.
     pub startup_timeout_s: f64,
+    /// Lockstep: before step 0, also wait (up to `startup_timeout_s`) until this many readers
+    /// matched `mission` — a recorder's among them, so that its bag holds step 0.
+    pub min_mission_readers: u64,
     /// Where the simulated odometry frame sits in the map: x m, y m, yaw degrees (§G18).
     pub odom_in_map: Vec<f64>,
     /// Yaw of the simulated laser on the body, degrees; non-zero: scans in frame `laser` (§G18).

@@ -176,12 +176,23 @@ pub async fn lockstep(sim: &mut Sim, node: &mut RosNode, cmds: &ros2_client::Sub
     let started = Instant::now();
     // Step 0 waits for a commander (the learner's cmd_vel writer, made after its subscriptions),
     // so that it is not republished before anyone could answer it.
-    while cmds.get_publisher_count(&node.node) == 0 {
+    // Also for the readers `graph.min_mission_readers` names (a recorder's: its bag must hold
+    // step 0, and discovery on a loaded machine can take longer than the launcher waits).
+    let want = sim.graph.min_mission_readers;
+    while cmds.get_publisher_count(&node.node) == 0 || (sim.pubs.mission.get_subscription_count(&node.node) as u64) < want {
         if dds::stopping(stop) {
             return Ok(());
         }
         if started.elapsed().as_secs_f64() > sim.graph.startup_timeout_s {
-            anyhow::bail!("no publisher on {} within graph.startup_timeout_s = {} s", node.topic_name("cmd_vel"), sim.graph.startup_timeout_s);
+            if cmds.get_publisher_count(&node.node) == 0 {
+                anyhow::bail!("no publisher on {} within graph.startup_timeout_s = {} s", node.topic_name("cmd_vel"), sim.graph.startup_timeout_s);
+            }
+            anyhow::bail!(
+                "{} of graph.min_mission_readers = {want} readers matched {} within graph.startup_timeout_s = {} s",
+                sim.pubs.mission.get_subscription_count(&node.node),
+                node.topic_name("mission"),
+                sim.graph.startup_timeout_s
+            );
         }
         tokio::time::sleep(Duration::from_millis(10)).await;
     }
