@@ -396,9 +396,10 @@ mod tests {
         l
     }
 
-    /// The stepper fed the messages the simulator and advisor nodes would publish (their own
-    /// `convert` functions and rules, a full scan in `base_link`, identity frames), its commands
-    /// decoded as the simulator decodes them.
+    /// The stepper fed the messages the simulator and advisor nodes would publish (the
+    /// simulator's `convert` functions, a full scan in `base_link`, identity frames; the advisor
+    /// node's own [`crate::advising::AdviceStepper`]), its commands decoded as the simulator
+    /// decodes them.
     fn fly_stepper(l: &Loaded<LearnerGraph>, method: Method, seed: u64, episodes: u64) -> Vec<EpisodeLine> {
         let p = &l.params;
         let mut agent = new_agent(p, method, training_agent_seed(seed)).unwrap();
@@ -413,12 +414,11 @@ mod tests {
         };
         let mut st = Stepper::new(p, policy, &l.graph.shared, 1, 0, &save).unwrap();
         let mut env = Env::new(p.common.clone(), p.simulator.clone()).unwrap();
-        let mut advisor = Advisor::new(p.advisor.clone(), p.common.clone()).unwrap();
-        let (dt, uav, unobserved) = (p.common.uav.time_step_s, &p.common.uav, l.graph.shared.unobserved_range_m);
+        let mut adviser = crate::advising::AdviceStepper::new(p, &l.graph.shared).unwrap();
+        let (dt, uav) = (p.common.uav.time_step_s, &p.common.uav);
         let (mut lines, mut k) = (Vec::new(), 0u64);
         for i in 0..episodes {
             let mut obs = env.reset(world_seed(seed, i)).unwrap();
-            advisor.reset();
             let (mut judged, mut ret, mut executed) = (None, 0.0, None::<msg::TwistStamped>);
             loop {
                 let t = convert::stamp(k, dt);
@@ -429,9 +429,7 @@ mod tests {
                 let b = convert::battery_msg(t, m.battery);
                 let ms = convert::mission_msg(t, i as u32, &obs, judged.as_ref(), ret, executed.as_ref());
                 let place = Placement::default();
-                let (seen_obs, seen) = convert::observation_seen_from(&s, &od, &b, &ms, &p.common, unobserved, &place).unwrap();
-                let advice = advisor.advise_seen(&seen_obs.measurement, &seen_obs.task_view(), Some(&seen));
-                let a = convert::advice_msg(t, ms.step, &advice);
+                let (a, _) = adviser.step(&s, &od, &b, &ms, &place).unwrap();
                 let answer = st.step(&s, &od, &b, &ms, &a, &place).unwrap();
                 assert_eq!(answer.cmd.header.stamp, t, "the command is stamped like the step it answers");
                 if let Some(line) = answer.line {

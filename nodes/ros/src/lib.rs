@@ -4,6 +4,7 @@
 //! from core types ([`convert`]) and keeps time; the world, the advisor's rules and the learning
 //! are the same library calls the in-process harness makes.
 
+pub mod advising;
 pub mod app;
 pub mod assemble;
 pub mod bag;
