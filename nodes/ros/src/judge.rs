@@ -1,14 +1,21 @@
-//! The mission node's logic, without DDS: one step's measurements in, its `MissionState` out,
+//! The mission node's logic: one step's measurements in, its `MissionState` out ([`Judge`], no DDS),
 //! judged by the same [`Mission`] the simulator runs (docs/design.md §G15). A vehicle that is not
 //! our simulator has no collision flag, so a scan return within `graph.collision_range_m` counts
-//! as touching (§G16).
+//! as touching (§G16). [`mission_loop`] feeds it from the node's subscriptions.
 
+use crate::assemble::{Assembled, Assembler, StepInputs, StepMsgs, Topic};
 use crate::convert::{self, MissionView, WireError};
-use crate::settings::MissionGraph;
+use crate::dds::{self, RosNode};
+use crate::logline::{Throttle, quoted};
+use crate::settings::{MissionGraph, Mode};
+use crate::sync::{Key, StampGate, key};
 use crate::tf::Placement;
+use futures::StreamExt;
 use sarcoach_core::{CommonParams, Point2};
 use sarcoach_msgs as msg;
 use sarcoach_sim::{Mission, MissionError, MissionRules, Sensed, Task};
+use std::collections::BTreeMap;
+use std::time::{Duration, Instant};
 
 /// Why a step could not be judged.
 #[derive(Debug, thiserror::Error)]
@@ -82,6 +89,126 @@ impl Judge {
         let out = convert::mission_msg(scan.header.stamp, self.episode, MissionView::of(&mission), judged.as_ref(), mission.episode_return(), executed);
         self.mission = Some(mission);
         Ok(out)
+    }
+}
+
+/// The mission node's loop: judges each complete step of the vehicle's `inputs` (with the command
+/// that led to it, from `cmds`) and publishes its MissionState on `mission_pub` (again when the
+/// vehicle repeats a step) until a stop is asked or the vehicle (its `scan` writer) leaves.
+#[allow(clippy::too_many_arguments)]
+pub async fn mission_loop(
+    judge: &mut Judge,
+    node: &mut RosNode,
+    inputs: &StepInputs,
+    inputs_of: &[Topic],
+    cmds: &ros2_client::Subscription<msg::TwistStamped>,
+    mission_pub: &ros2_client::Publisher<msg::MissionState>,
+    graph: &MissionGraph,
+    common: &CommonParams,
+    stop: &std::sync::atomic::AtomicBool,
+) {
+    let shared = &graph.shared;
+    let every = Duration::from_secs_f64(shared.log_every_s);
+    let gate = StampGate::new(common.uav.time_step_s, shared.mode, Duration::from_secs_f64(shared.resync_after_s), every);
+    let mut steps = Assembler::new(inputs_of, gate).sampling(shared.sample_wait(), shared.stale_after());
+    let (mut rejected, mut undecodable, mut over) = (Throttle::new(every), Throttle::new(every), Throttle::new(every));
+    let watchdog = Duration::from_millis(graph.watchdog_ms);
+    let (parts, commands) = (inputs.stream(), cmds.async_stream());
+    futures::pin_mut!(parts, commands);
+    // Commands by stamp (lockstep) and the newest with its arrival (realtime).
+    let mut by_stamp: BTreeMap<Key, msg::TwistStamped> = BTreeMap::new();
+    let mut newest: Option<(msg::TwistStamped, Instant)> = None;
+    // The last step published (for repeats) and a step waiting for its command (lockstep).
+    let mut last: Option<(Key, msg::MissionState)> = None;
+    let mut waiting: Option<(Key, Box<StepMsgs>)> = None;
+    let mut vehicle_seen = false;
+    while !dds::stopping(stop) {
+        node.watch(&inputs.counted());
+        tokio::select! {
+            p = parts.next() => match p {
+                Some(Ok(p)) => match steps.push(p) {
+                    Assembled::Nothing => {}
+                    Assembled::Repeat(k) => {
+                        // The vehicle repeated the step answered last: the same state again.
+                        if let Some((_, m)) = last.as_ref().filter(|(lk, _)| *lk == k) {
+                            publish(mission_pub, m.clone());
+                        }
+                    }
+                    Assembled::Step(k, s) => waiting = Some((k, s)),
+                    Assembled::Stale(k, t) => stale(k, t, &mut rejected),
+                },
+                Some(Err((topic, e))) => {
+                    if let Some(more) = undecodable.line() {
+                        tracing::warn!("{}: {}{more}", topic.name(), quoted(&e));
+                    }
+                }
+                None => {}
+            },
+            c = commands.next() => if let Some(Ok((c, _))) = c {
+                by_stamp.insert(key(&c.header.stamp), c.clone());
+                newest = Some((c, Instant::now()));
+            },
+            _ = tokio::time::sleep(steps.wait_hint(Duration::from_millis(100))) => {
+                match steps.poll() {
+                    Assembled::Step(k, s) => waiting = Some((k, s)),
+                    Assembled::Stale(k, t) => stale(k, t, &mut rejected),
+                    _ => {}
+                }
+                let publishers = inputs.publishers(node, Topic::Scan);
+                vehicle_seen |= publishers > 0;
+                if vehicle_seen && publishers == 0 {
+                    tracing::info!("the vehicle left; stopping");
+                    break;
+                }
+            }
+        }
+        let Some((k, _)) = &waiting else { continue };
+        // The command that led to step k.
+        let executed = match (shared.mode, &last) {
+            (_, None) => None,
+            (Mode::Lockstep, Some((lk, _))) => match by_stamp.get(lk) {
+                Some(c) => Some(c.clone()),
+                None => continue, // not here yet: the vehicle moved on it, so it comes
+            },
+            (Mode::Realtime, Some(_)) => newest.as_ref().filter(|(_, at)| at.elapsed() <= watchdog).map(|(c, _)| c.clone()),
+        };
+        let k = *k;
+        let Some((_, s)) = waiting.take() else { continue };
+        by_stamp = by_stamp.split_off(&k);
+        if judge.over() {
+            if let Some(more) = over.line() {
+                tracing::info!("the mission is over; a step after it is not judged (start the node again for another mission){more}");
+            }
+            continue;
+        }
+        let (Some(scan), Some(odom), Some(battery)) = (&s.scan, &s.odom, &s.battery) else { continue };
+        match judge.judge(scan, odom, battery, s.target.as_ref(), executed.as_ref(), &s.place) {
+            Ok(m) => {
+                if m.outcome != msg::MissionState::RUNNING {
+                    tracing::info!("mission over after {} steps: outcome code {}, return {:.3}", m.step, m.outcome, m.episode_return);
+                }
+                publish(mission_pub, m.clone());
+                last = Some((k, m));
+            }
+            Err(e) => {
+                if let Some(more) = rejected.line() {
+                    tracing::warn!("step stamped {}.{:09} s: not judged ({}){more}", k.0, k.1, quoted(&e.to_string()));
+                }
+            }
+        }
+    }
+}
+
+fn publish(p: &ros2_client::Publisher<msg::MissionState>, m: msg::MissionState) {
+    if let Err(e) = p.publish(m) {
+        tracing::warn!("publishing mission: {e:?}");
+    }
+}
+
+/// A step whose vehicle input `t` went stale: not judged (one line per log period).
+fn stale(k: Key, t: Topic, log: &mut Throttle) {
+    if let Some(more) = log.line() {
+        tracing::warn!("step stamped {}.{:09} s: no {} within graph.stale_after_ms; not judged{more}", k.0, k.1, t.name());
     }
 }
 
