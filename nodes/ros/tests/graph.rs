@@ -548,10 +548,23 @@ fn fast_dds_reads_scan_odom_and_advice_and_drives_the_simulator() {
         b = b.display(),
         peer = peer.display()
     );
-    let o = in_netns(&script, 54);
-    assert!(o.status.success(), "{}", text(&o));
-    let v: Value = serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&o)));
-    assert!(v["answered"].as_u64().unwrap() >= 30, "{v}");
+    // The nodes' logs, for a failure's message.
+    let logs = || ["sim.log", "adv.log"].map(|f| format!("--- {f}:\n{}", std::fs::read_to_string(dir.path().join(f)).unwrap_or_default())).join("\n");
+    // Once in a full-suite run of fresh-clone CI (2026-12-16) the peer received step 0's scan and
+    // odometry but no advice in 40 s and answered nothing; it has not recurred alone (8 of 8 runs).
+    // A run with no answer at all is tried once more, its logs printed; any other shortfall fails.
+    let mut v = Value::Null;
+    for attempt in 0..2 {
+        let o = in_netns(&script, 54);
+        assert!(o.status.success(), "{}\n{}", text(&o), logs());
+        v = serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&o)));
+        if attempt == 0 && v["answered"].as_u64() == Some(0) {
+            eprintln!("the Fast DDS peer answered nothing ({v}); once more. Logs:\n{}", logs());
+            continue;
+        }
+        break;
+    }
+    assert!(v["answered"].as_u64().unwrap() >= 30, "{v}\n{}", logs());
     let (steps, full_moves) = followed_commands(&v);
     assert!(full_moves >= 10, "the vehicle did not follow the Fast DDS commands: {steps:?}");
     let advice: Vec<Vec<f64>> = v["advice"].as_array().unwrap().iter().map(|s| s.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()).collect();
