@@ -92,6 +92,15 @@ impl Judge {
     }
 }
 
+/// The vehicle topics a mission step of `task` is made of (the target's only for moving-target
+/// delivery).
+pub fn mission_inputs(task: Task) -> &'static [Topic] {
+    match task {
+        Task::MultiGoal => &[Topic::Scan, Topic::Odom, Topic::Battery],
+        Task::MovingTarget => &[Topic::Scan, Topic::Odom, Topic::Battery, Topic::Target],
+    }
+}
+
 /// The mission node's loop: judges each complete step of the vehicle's `inputs` (with the command
 /// that led to it, from `cmds`) and publishes its MissionState on `mission_pub` (again when the
 /// vehicle repeats a step) until a stop is asked or the vehicle (its `scan` writer) leaves.
@@ -100,7 +109,6 @@ pub async fn mission_loop(
     judge: &mut Judge,
     node: &mut RosNode,
     inputs: &StepInputs,
-    inputs_of: &[Topic],
     cmds: &ros2_client::Subscription<msg::TwistStamped>,
     mission_pub: &ros2_client::Publisher<msg::MissionState>,
     graph: &MissionGraph,
@@ -110,7 +118,7 @@ pub async fn mission_loop(
     let shared = &graph.shared;
     let every = Duration::from_secs_f64(shared.log_every_s);
     let gate = StampGate::new(common.uav.time_step_s, shared.mode, Duration::from_secs_f64(shared.resync_after_s), every);
-    let mut steps = Assembler::new(inputs_of, gate).sampling(shared.sample_wait(), shared.stale_after());
+    let mut steps = Assembler::new(mission_inputs(graph.task), gate).sampling(shared.sample_wait(), shared.stale_after());
     let (mut rejected, mut undecodable, mut over) = (Throttle::new(every), Throttle::new(every), Throttle::new(every));
     let watchdog = Duration::from_millis(graph.watchdog_ms);
     let (parts, commands) = (inputs.stream(), cmds.async_stream());

@@ -445,12 +445,8 @@ mod tests {
                 k += 1;
             }
         }
-        assert_eq!(saves.get(), if agent_learns(method) { episodes } else { 0 }, "one checkpoint per episode at save_every 1, none without a learner");
+        assert_eq!(saves.get(), if method.spec().is_some() { episodes } else { 0 }, "one checkpoint per episode at save_every 1, none without a learner");
         lines
-    }
-
-    fn agent_learns(method: Method) -> bool {
-        method.spec().is_some()
     }
 
     /// What the stepper does with the node's messages is what the in-process harness does: the

@@ -115,9 +115,7 @@ impl Sim {
     pub fn graph(&self) -> &SimulatorGraph {
         &self.graph
     }
-}
 
-impl Sim {
     fn reset(&mut self) -> Result<StepOut> {
         let ws = world_seed(self.graph.shared.seed, self.episode);
         let obs = self.env.reset(ws).with_context(|| format!("generating the world of episode {}", self.episode))?;

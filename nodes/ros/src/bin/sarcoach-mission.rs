@@ -12,30 +12,26 @@
 use anyhow::Result;
 use sarcoach_msgs as msg;
 use sarcoach_ros::app::{self, Boot};
-use sarcoach_ros::assemble::{StepInputs, Topic};
+use sarcoach_ros::assemble::StepInputs;
 use sarcoach_ros::dds::{self, RosNode, reliable_qos};
-use sarcoach_ros::judge::{Judge, mission_loop};
+use sarcoach_ros::judge::{Judge, mission_inputs, mission_loop};
 use sarcoach_ros::settings::MissionGraph;
-use sarcoach_sim::{MissionRules, Task};
+use sarcoach_sim::MissionRules;
 
 fn run() -> Result<()> {
     let Boot { ros, loaded, .. } = app::boot::<MissionGraph>("mission")?;
     let stop = dds::shutdown_flag()?;
     let (params, graph) = (loaded.params, loaded.graph);
     let shared = graph.shared.clone();
-    let inputs_of: &[Topic] = match graph.task {
-        Task::MultiGoal => &[Topic::Scan, Topic::Odom, Topic::Battery],
-        Task::MovingTarget => &[Topic::Scan, Topic::Odom, Topic::Battery, Topic::Target],
-    };
     let rules = MissionRules { task: graph.task, mission: params.common.mission.clone(), reward: params.simulator.reward.clone() };
     let mut judge = Judge::new(&graph, rules, params.common.clone());
     let mut node = RosNode::start("mission", &ros, &loaded.node_tree, &shared)?;
-    let inputs = StepInputs::new(&mut node, inputs_of, shared.history_depth)?;
+    let inputs = StepInputs::new(&mut node, mission_inputs(graph.task), shared.history_depth)?;
     let cmds = node.subscription::<msg::TwistStamped>("cmd_vel", reliable_qos(shared.history_depth))?;
     let mission_pub = node.publisher::<msg::MissionState>("mission", reliable_qos(shared.history_depth))?;
     tracing::info!("mission node on {} ({:?}, {} goals)", node.topic_name("mission"), graph.task, graph.goals_m.len() / 2);
 
-    app::runtime()?.block_on(mission_loop(&mut judge, &mut node, &inputs, inputs_of, &cmds, &mission_pub, &graph, &params.common, &stop));
+    app::runtime()?.block_on(mission_loop(&mut judge, &mut node, &inputs, &cmds, &mission_pub, &graph, &params.common, &stop));
     drop((inputs, cmds, mission_pub));
     node.shutdown();
     Ok(())
