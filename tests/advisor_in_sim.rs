@@ -24,15 +24,15 @@ fn episode(task: Task, space: ActionSpace, seed: u64) -> (Outcome, u32, f64, Vec
     let p = params(task);
     let mut env = Env::new(p.common.clone(), p.simulator.clone()).unwrap();
     let mut adv = Advisor::new(p.advisor.clone(), p.common.clone()).unwrap();
-    let mut ctl = Controller::new(&p, Policy::Advisor(space));
+    let mut ctl = Controller::new(&p.common, &p.learner, Policy::Advisor(space));
     let mut obs = env.reset(seed).unwrap();
     ctl.begin(seed, &obs);
     let (mut ret, mut path, mut avoided_picks) = (0.0, vec![obs.measurement.position], 0);
     loop {
         let advice = adv.advise(&obs.measurement, &obs.task_view());
-        let action = ctl.decide(&obs, &advice, &adv).unwrap();
-        assert_eq!(action, adv.act(&advice, &obs.measurement, space), "the controller's advisor-only policy is the advisor's");
-        let meta = adv.metadata(&advice, &obs.measurement, &action);
+        let action = ctl.decide(&obs, &advice).unwrap();
+        assert_eq!(action, adv.reader().act(&advice, &obs.measurement, space), "the controller's advisor-only policy is the advisor's");
+        let meta = adv.reader().metadata(&advice, &obs.measurement, &action);
         avoided_picks += u32::from(meta.in_avoided);
         // The advisor-only policy never picks an avoided action when it has a choice.
         if let Action::Discrete(_) = action {

@@ -396,6 +396,14 @@ pub struct Advice {
     pub active_goal_index: i32,
     /// Stuck-detector switch active.
     pub goal_switched: bool,
+    /// r_stop of the avoided-set test, m.
+    pub r_stop: f64,
+    /// Half-width of the rays judged together for one direction, rad.
+    pub clearance_window_half_width: f64,
+    /// Radius of the swept disk (airframe + contact margin), m.
+    pub swept_radius: f64,
+    /// MA-ER's risk argument ∈ [0, 1].
+    pub risk: f64,
 }
 
 impl Advice {

@@ -41,3 +41,13 @@ float64 discrete_speed_cap
 int32 active_goal_index
 # Whether the stuck detector has switched to the next-best goal (T_cool).
 bool goal_switched
+# The clearance geometry A_avoid was computed under (docs/design.md A4, A8), so that a learner
+# applies the advisor's own test to a continuous action with none of its parameters: the
+# stopping distance r_stop (m), the half-width of the rays judged together for one direction
+# (rad), and the radius of the swept disk, airframe plus contact margin (m).
+float64 r_stop
+float64 clearance_window_half_width
+float64 swept_radius
+# The argument of mode-aware replay's risk weight (section III-E, docs/design.md L4), decided
+# here: clamp((r_avoid - d_min) / (r_avoid - r_stop), 0, 1).
+float64 risk

@@ -23,7 +23,7 @@ fn bench(c: &mut Criterion) {
     let mut states = vec![obs.clone()];
     loop {
         let adv = advisor.advise(&obs.measurement, &obs.task_view());
-        let s = env.step(&advisor.act(&adv, &obs.measurement, ActionSpace::Continuous)).unwrap();
+        let s = env.step(&advisor.reader().act(&adv, &obs.measurement, ActionSpace::Continuous)).unwrap();
         obs = s.observation;
         states.push(obs.clone());
         if s.terminated || s.truncated {

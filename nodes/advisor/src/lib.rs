@@ -11,7 +11,9 @@
 //! `TaskView`), never the simulator's internals, so it runs unchanged behind DDS or on a vehicle.
 
 pub mod params;
+mod reading;
 mod rules;
 
 pub use params::{AdvisorParams, Weights};
+pub use reading::{AdviceReader, Envelope};
 pub use rules::{ActionMask, Advice, Advisor, Features, Regime, ReplayMeta};

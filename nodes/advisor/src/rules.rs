@@ -1,15 +1,12 @@
 //! The advisory rules. Decisions where the paper is silent are in docs/design.md (§A1–§A7).
 
 use crate::params::{AdvisorParams, Weights};
+use crate::reading::{ANGLE_EPS, AdviceReader, Envelope, SPEED_EPS};
 use nalgebra::Point2;
 use sarcoach_core::goal::{GoalRef, nearest_unvisited};
-use sarcoach_core::{Action, ActionSpace, Cardinal, CommonParams, ContinuousAction, DiscreteAction, Measurement, ParamError, TaskView, angle, lidar};
+use sarcoach_core::{Cardinal, CommonParams, DiscreteAction, Measurement, ParamError, TaskView, angle, lidar};
 use std::collections::VecDeque;
 
-/// Tolerance for comparing speeds against caps (m/s).
-const SPEED_EPS: f64 = 1e-9;
-/// Tolerance for comparing headings against sector bounds (rad).
-const ANGLE_EPS: f64 = 1e-9;
 /// Scans up to this many rays keep the free-space scratch on the stack.
 const STACK_RAYS: usize = 64;
 /// Free-space scores (§A2) are compared in buckets of this size: two rays whose scores fall in
@@ -111,6 +108,10 @@ pub struct Advice {
     pub recommended: ActionMask,
     /// A_avoid for the discrete action set.
     pub avoided: ActionMask,
+    /// The clearance geometry A_avoid was computed under, for the continuous test (§A4, §A8).
+    pub envelope: Envelope,
+    /// w_risk's argument (§III-E, §L4): clamp((r_avoid − d_min)/(r_avoid − r_stop), 0, 1).
+    pub risk: f64,
 }
 
 /// Replay metadata of §III-E.
@@ -120,6 +121,8 @@ pub struct ReplayMeta {
     pub regime: Regime,
     /// d_min(s_t).
     pub d_min: f64,
+    /// w_risk's argument, decided by the advisor ([`Advice::risk`]).
+    pub risk: f64,
     /// a_t ∈ A_rec(s_t).
     pub in_recommended: bool,
     /// a_t ∈ A_avoid(s_t).
@@ -140,8 +143,8 @@ pub struct Advisor {
     p: AdvisorParams,
     common: CommonParams,
     stuck: StuckState,
-    /// (cos, sin) of each ray's body bearing, for the swept-disk test.
-    ray_dirs: Vec<(f64, f64)>,
+    envelope: Envelope,
+    reader: AdviceReader,
 }
 
 impl Advisor {
@@ -149,8 +152,18 @@ impl Advisor {
     pub fn new(params: AdvisorParams, common: CommonParams) -> Result<Self, ParamError> {
         common.validate()?;
         params.validate(&common)?;
-        let ray_dirs = lidar::ray_directions(common.lidar.num_rays);
-        Ok(Self { p: params, common, stuck: StuckState::default(), ray_dirs })
+        let envelope = Envelope {
+            r_stop: params.clearance.r_stop_m,
+            window_half_width: params.free_space.window_half_width_deg.to_radians(),
+            swept_radius: common.uav.body_radius_m + params.clearance.contact_margin_m,
+        };
+        let reader = AdviceReader::new(&common);
+        Ok(Self { p: params, common, stuck: StuckState::default(), envelope, reader })
+    }
+
+    /// Applies this advisor's advice to actions (the same reader a learner builds from `/**`).
+    pub fn reader(&self) -> &AdviceReader {
+        &self.reader
     }
 
     /// Parameters.
@@ -207,6 +220,7 @@ impl Advisor {
         let step = self.common.uav.speed_level_step_mps();
         // §A5: a cap below the slowest moving level still lets the discrete vehicle creep.
         let discrete_speed_cap = cap.max(step);
+        let risk = ((c.r_avoid_m - features.d_min) / (c.r_avoid_m - c.r_stop_m)).clamp(0.0, 1.0);
         let mut advice = Advice {
             features,
             regime,
@@ -220,6 +234,8 @@ impl Advisor {
             weights,
             recommended: ActionMask::default(),
             avoided: ActionMask::default(),
+            envelope: self.envelope,
+            risk,
         };
         self.discrete_sets(m, &mut advice);
         advice
@@ -358,8 +374,8 @@ impl Advisor {
         // bound: cos(ψ − ψ_g + bearing_i) by the angle-addition formula with the ray direction
         // table is within 1e-13 of the exact cosine, so `margin` brackets every exact score.
         let table;
-        let dirs: &[(f64, f64)] = if n == self.ray_dirs.len() {
-            &self.ray_dirs
+        let dirs: &[(f64, f64)] = if n == self.reader.ray_dirs.len() {
+            &self.reader.ray_dirs
         } else {
             table = lidar::ray_directions(n);
             &table
@@ -415,25 +431,7 @@ impl Advisor {
 
     /// Clearance along a world direction from the current scan.
     fn clearance(&self, m: &Measurement, world_heading: f64) -> f64 {
-        lidar::clearance_along(&m.ranges, world_heading - m.heading, self.p.free_space.window_half_width_deg.to_radians())
-    }
-
-    /// Whether moving at `speed` along `world_heading` for one step ends within r_stop of the
-    /// obstacles seen in that direction (§A4: "steers into nearby obstacles").
-    fn steers_into_obstacle(&self, m: &Measurement, world_heading: f64, speed: f64) -> bool {
-        let travel = speed * self.common.uav.time_step_s;
-        speed > SPEED_EPS && (self.clearance(m, world_heading) - travel < self.p.clearance.r_stop_m || travel > self.free_travel(m, world_heading))
-    }
-
-    /// How far the swept body (radius + contact margin) can go along a world direction before it
-    /// touches a scanned obstacle point (§A4).
-    fn free_travel(&self, m: &Measurement, world_heading: f64) -> f64 {
-        let radius = self.common.uav.body_radius_m + self.p.clearance.contact_margin_m;
-        if m.ranges.len() == self.ray_dirs.len() {
-            lidar::free_travel(&m.ranges, &self.ray_dirs, world_heading - m.heading, radius, self.common.lidar.max_range_m)
-        } else {
-            lidar::free_travel(&m.ranges, &lidar::ray_directions(m.ranges.len()), world_heading - m.heading, radius, self.common.lidar.max_range_m)
-        }
+        self.reader.clearance(&self.envelope, m, world_heading)
     }
 
     /// A_rec and A_avoid for the discrete action set (§A3, §A4).
@@ -444,7 +442,7 @@ impl Advisor {
         let in_sector: Vec<Cardinal> = Cardinal::ALL.into_iter().filter(|&d| dev(d) <= a.sector_half_width + ANGLE_EPS).collect();
         // Clearance once per direction; each speed level then only compares its travel.
         let clearance = Cardinal::ALL.map(|d| self.clearance(m, d.heading()));
-        let free = Cardinal::ALL.map(|d| self.free_travel(m, d.heading()));
+        let free = Cardinal::ALL.map(|d| self.reader.free_travel(&self.envelope, m, d.heading()));
         // No cardinal inside a narrow sector: of the cardinals within 90° of ψ_adv, the clearer
         // (clearance counted up to r_clear), then the closer, then the lower index (§A3).
         let rec_dirs = if in_sector.is_empty() {
@@ -463,7 +461,7 @@ impl Advisor {
         } else {
             in_sector
         };
-        let r_stop = self.p.clearance.r_stop_m;
+        let r_stop = self.envelope.r_stop;
         for act in DiscreteAction::all(levels) {
             let v = act.speed(uav);
             let id = act.id(levels);
@@ -479,67 +477,13 @@ impl Advisor {
             }
         }
     }
-
-    /// Whether `action` lies in the recommended set/region of `advice` for the state `m`.
-    pub fn is_recommended(&self, advice: &Advice, m: &Measurement, action: &Action) -> bool {
-        match action {
-            Action::Discrete(d) => advice.recommended.contains(d.id(self.common.uav.discrete_speed_levels)),
-            Action::Continuous(_) => match action.motion(m.heading, &self.common.uav) {
-                Ok(mo) => mo.speed <= advice.speed_cap + SPEED_EPS && angle::distance(mo.heading, advice.advised_heading) <= advice.sector_half_width + ANGLE_EPS,
-                Err(_) => false,
-            },
-        }
-    }
-
-    /// Whether `action` lies in the avoided set of `advice` for the state `m`.
-    pub fn is_avoided(&self, advice: &Advice, m: &Measurement, action: &Action) -> bool {
-        match action {
-            Action::Discrete(d) => advice.avoided.contains(d.id(self.common.uav.discrete_speed_levels)),
-            Action::Continuous(_) => match action.motion(m.heading, &self.common.uav) {
-                Ok(mo) => mo.speed > advice.speed_cap + SPEED_EPS || self.steers_into_obstacle(m, mo.heading, mo.speed),
-                Err(_) => true,
-            },
-        }
-    }
-
-    /// Replay metadata (§III-E) of taking `action` in state `m` under `advice`.
-    pub fn metadata(&self, advice: &Advice, m: &Measurement, action: &Action) -> ReplayMeta {
-        ReplayMeta { regime: advice.regime, d_min: advice.features.d_min, in_recommended: self.is_recommended(advice, m, action), in_avoided: self.is_avoided(advice, m, action) }
-    }
-
-    /// The advisor-only policy (§IV-B): executes the advice deterministically (§A7).
-    pub fn act(&self, advice: &Advice, m: &Measurement, space: ActionSpace) -> Action {
-        let uav = &self.common.uav;
-        match space {
-            ActionSpace::Discrete => {
-                let levels = uav.discrete_speed_levels;
-                let rank = |d: &DiscreteAction| (angle::distance(d.direction.heading(), advice.advised_heading), -i32::from(d.level));
-                let pick = |allowed: &dyn Fn(usize) -> bool| {
-                    DiscreteAction::all(levels).filter(|d| d.level >= 1 && allowed(d.id(levels))).min_by(|a, b| rank(a).partial_cmp(&rank(b)).unwrap_or(std::cmp::Ordering::Equal))
-                };
-                let chosen = pick(&|id| advice.recommended.contains(id) && !advice.avoided.contains(id)).or_else(|| pick(&|id| !advice.avoided.contains(id))).unwrap_or_else(|| {
-                    let toward = DiscreteAction::all(levels).filter(|d| d.level == 0).min_by(|a, b| rank(a).partial_cmp(&rank(b)).unwrap_or(std::cmp::Ordering::Equal));
-                    toward.unwrap_or(DiscreteAction { direction: Cardinal::Up, level: 0 })
-                });
-                Action::Discrete(chosen)
-            }
-            ActionSpace::Continuous => {
-                let max_turn = uav.yaw_change_max_rad();
-                let turn = angle::diff(advice.advised_heading, m.heading).clamp(-max_turn, max_turn);
-                let heading = angle::wrap(m.heading + turn);
-                let room = (self.clearance(m, heading) - self.p.clearance.r_stop_m).min(self.free_travel(m, heading));
-                let speed = advice.speed_cap.min((room / uav.time_step_s).max(0.0));
-                Action::Continuous(ContinuousAction { speed_mps: speed, yaw_change_rad: turn })
-            }
-        }
-    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::params::*;
-    use sarcoach_core::{CommonParams, LidarParams, MissionParams, UavParams};
+    use sarcoach_core::{Action, ActionSpace, CommonParams, ContinuousAction, LidarParams, MissionParams, UavParams};
     use std::f64::consts::{FRAC_PI_2, PI};
 
     fn common() -> CommonParams {
@@ -793,6 +737,21 @@ mod tests {
         assert!(!adv.goal_switched);
     }
 
+    /// The advice carries Table I's clearance geometry (r_stop 1 m, the 10° window, the 0.25 m
+    /// airframe plus 0.1 m margin) and MA-ER's risk, by hand: clamp((2 − d_min)/(2 − 1), 0, 1).
+    #[test]
+    fn advice_carries_its_envelope_and_risk() {
+        let goal = target(50.0, 80.0);
+        for (d_min, risk) in [(0.8, 1.0), (1.0, 1.0), (1.5, 0.5), (1.75, 0.25), (2.0, 0.0), (4.0, 0.0)] {
+            let adv = advisor().advise(&state(&[(18, d_min)]), &goal);
+            assert_eq!(adv.features.d_min, d_min);
+            assert!((adv.risk - risk).abs() < 1e-12, "d_min {d_min}: risk {}", adv.risk);
+        }
+        let e = advisor().advise(&state(&[]), &goal).envelope;
+        assert_eq!((e.r_stop, e.swept_radius), (1.0, 0.35));
+        assert!((e.window_half_width - 10f64.to_radians()).abs() < 1e-15);
+    }
+
     #[test]
     fn continuous_region_metadata_and_advisor_only_policy() {
         let mut a = advisor();
@@ -800,21 +759,21 @@ mod tests {
         let adv = a.advise(&m, &target(50.0, 80.0)); // goal north, ψ_adv = 90°
         let cont = |v, dpsi| Action::Continuous(ContinuousAction { speed_mps: v, yaw_change_rad: dpsi });
         // Turning the full 30° toward 90° leaves the heading 60° off the sector: not recommended.
-        assert!(!a.is_recommended(&adv, &m, &cont(2.0, PI / 6.0)));
+        assert!(!a.reader().is_recommended(&adv, &m, &cont(2.0, PI / 6.0)));
         // From a heading of 85°, a 5° turn lands on ψ_adv.
         let m85 = Measurement { heading: 85f64.to_radians(), ..m.clone() };
         let adv85 = a.advise(&m85, &target(50.0, 80.0));
-        assert!(a.is_recommended(&adv85, &m85, &cont(3.0, 5f64.to_radians())));
-        assert!(!a.is_recommended(&adv85, &m85, &cont(4.5, 5f64.to_radians())) || adv85.speed_cap >= 4.0);
-        let meta = a.metadata(&adv85, &m85, &cont(3.0, 5f64.to_radians()));
-        assert_eq!(meta, ReplayMeta { regime: Regime::Nominal, d_min: 4.0, in_recommended: true, in_avoided: false });
+        assert!(a.reader().is_recommended(&adv85, &m85, &cont(3.0, 5f64.to_radians())));
+        assert!(!a.reader().is_recommended(&adv85, &m85, &cont(4.5, 5f64.to_radians())) || adv85.speed_cap >= 4.0);
+        let meta = a.reader().metadata(&adv85, &m85, &cont(3.0, 5f64.to_radians()));
+        assert_eq!(meta, ReplayMeta { regime: Regime::Nominal, d_min: 4.0, risk: 0.0, in_recommended: true, in_avoided: false });
         // Discrete metadata reads the masks.
         let up4 = Action::Discrete(DiscreteAction { direction: Cardinal::Up, level: 4 });
-        assert!(a.metadata(&adv, &m, &up4).in_recommended);
+        assert!(a.reader().metadata(&adv, &m, &up4).in_recommended);
         // Advisor-only, discrete: fastest recommended, not avoided action toward ψ_adv.
-        assert_eq!(a.act(&adv, &m, ActionSpace::Discrete), up4);
+        assert_eq!(a.reader().act(&adv, &m, ActionSpace::Discrete), up4);
         // Advisor-only, continuous: turn clamped to |Δψ|max, speed at the cap.
-        match a.act(&adv, &m, ActionSpace::Continuous) {
+        match a.reader().act(&adv, &m, ActionSpace::Continuous) {
             Action::Continuous(c) => {
                 assert!((c.yaw_change_rad - PI / 6.0).abs() < 1e-12);
                 assert_eq!(c.speed_mps, 4.0);
@@ -825,7 +784,7 @@ mod tests {
         // ends r_stop away: (2.2 − 1.0) / 0.5 = 2.4 m/s.
         let blocked = state(&[(3, 2.2)]); // ray 3 = 30°
         let adv = a.advise(&blocked, &target(50.0, 80.0));
-        match a.act(&adv, &blocked, ActionSpace::Continuous) {
+        match a.reader().act(&adv, &blocked, ActionSpace::Continuous) {
             Action::Continuous(c) => assert!((c.speed_mps - 2.4).abs() < 1e-9, "{c:?}"),
             other => panic!("{other:?}"),
         }

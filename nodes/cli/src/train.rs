@@ -41,7 +41,7 @@ pub use sarcoach_episode::checkpoint::{CheckpointMeta, EpisodeLine, MODEL_FILE, 
 /// `sarcoach train`.
 pub fn train(a: &TrainArgs) -> Result<()> {
     let params = a.scenario.params()?;
-    let mut agent = episode::new_agent(&params, a.method, episode::training_agent_seed(a.seed))?.with_context(|| format!("--method {}: nothing to train", a.method.name()))?;
+    let mut agent = episode::new_agent(&params.common, &params.learner, a.method, episode::training_agent_seed(a.seed))?.with_context(|| format!("--method {}: nothing to train", a.method.name()))?;
     let mut done = 0;
     if let Some(dir) = &a.load {
         let meta = load(dir, &mut agent, a.method)?;

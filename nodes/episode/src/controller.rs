@@ -16,10 +16,9 @@ use crate::threaded::{Threaded, Transition, Work};
 use anyhow::{Context, Result};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use sarcoach_advisor::{Advice, Advisor, ReplayMeta};
-use sarcoach_config::Params;
-use sarcoach_core::{Action, ActionSpace, Point2};
-use sarcoach_learn::{Agent, Decision, Guide};
+use sarcoach_advisor::{Advice, AdviceReader, ReplayMeta};
+use sarcoach_core::{Action, ActionSpace, CommonParams, Point2};
+use sarcoach_learn::{Agent, Decision, Guide, LearnerParams};
 use sarcoach_sim::{Observation, Outcome};
 
 /// The policy of a run.
@@ -94,7 +93,9 @@ struct Pending {
 
 /// The episode controller (see the module docs).
 pub struct Controller<'a> {
-    params: &'a Params,
+    common: &'a CommonParams,
+    learner: &'a LearnerParams,
+    reader: AdviceReader,
     policy: Policy<'a>,
     frozen_rng: Option<ChaCha8Rng>,
     /// (episode, step) of the step held.
@@ -110,13 +111,29 @@ pub struct Controller<'a> {
 }
 
 impl<'a> Controller<'a> {
-    /// A controller of `policy` (observation and arbitration settings from `params`).
-    pub fn new(params: &'a Params, policy: Policy<'a>) -> Self {
+    /// A controller of `policy`: the observation from `/**` and `learner` (§L1); the advice read
+    /// with `/**` alone (it carries the rest, §A8).
+    pub fn new(common: &'a CommonParams, learner: &'a LearnerParams, policy: Policy<'a>) -> Self {
         let frozen_rng = match &policy {
             Policy::Frozen { seed, .. } => Some(ChaCha8Rng::seed_from_u64(*seed)),
             _ => None,
         };
-        Controller { params, policy, frozen_rng, at: None, o: Vec::new(), o2: Vec::new(), pending: None, actions: ActionCounts::default(), path: Vec::new(), target_path: Vec::new(), updates0: 0 }
+        let reader = AdviceReader::new(common);
+        Controller {
+            common,
+            learner,
+            reader,
+            policy,
+            frozen_rng,
+            at: None,
+            o: Vec::new(),
+            o2: Vec::new(),
+            pending: None,
+            actions: ActionCounts::default(),
+            path: Vec::new(),
+            target_path: Vec::new(),
+            updates0: 0,
+        }
     }
 
     /// The learner's gradient steps so far (the learning thread's as of its last snapshot
@@ -152,7 +169,7 @@ impl<'a> Controller<'a> {
         self.path = vec![obs.measurement.position];
         self.target_path = obs.target.into_iter().collect();
         self.updates0 = self.updates();
-        observe(obs, self.params, &mut self.o);
+        observe(obs, self.common, self.learner, &mut self.o);
     }
 
     /// Holds `obs`, the step after the one held: the pending decision led to it with `reward`
@@ -160,7 +177,7 @@ impl<'a> Controller<'a> {
     /// decision, not a hold or another command).
     pub fn follow(&mut self, obs: &Observation, reward: f64, terminated: bool, executed: bool) -> Result<()> {
         self.advance(obs);
-        observe(obs, self.params, &mut self.o2);
+        observe(obs, self.common, self.learner, &mut self.o2);
         if let (Some(p), true) = (self.pending.take(), executed) {
             match &mut self.policy {
                 Policy::Learner { agent, .. } => {
@@ -182,7 +199,7 @@ impl<'a> Controller<'a> {
     pub fn skip(&mut self, obs: &Observation) {
         self.advance(obs);
         self.pending = None;
-        observe(obs, self.params, &mut self.o);
+        observe(obs, self.common, self.learner, &mut self.o);
     }
 
     fn advance(&mut self, obs: &Observation) {
@@ -193,13 +210,14 @@ impl<'a> Controller<'a> {
         self.target_path.extend(obs.target);
     }
 
-    /// The action at the step held, `obs`, under `advice` (`advisor`: its rules, for the
-    /// advisor-only policy, the continuous avoided-set test and the replay metadata).
-    pub fn decide(&mut self, obs: &Observation, advice: &Advice, advisor: &Advisor) -> Result<Action> {
+    /// The action at the step held, `obs`, under `advice` (all the advisor-only policy, the
+    /// continuous avoided-set test and the replay metadata need: it is self-sufficient, §A8).
+    pub fn decide(&mut self, obs: &Observation, advice: &Advice) -> Result<Action> {
         let measurement = &obs.measurement;
-        let guide = Guide { advice, advisor, measurement };
+        let reader = &self.reader;
+        let guide = Guide { advice, reader, measurement };
         let (action, decision) = match &mut self.policy {
-            Policy::Advisor(space) => (advisor.act(advice, measurement, *space), None),
+            Policy::Advisor(space) => (reader.act(advice, measurement, *space), None),
             Policy::Learner { agent, explore } => {
                 let d = agent.act(&self.o, Some(guide), *explore)?;
                 (d.action, Some(d))
@@ -215,7 +233,7 @@ impl<'a> Controller<'a> {
                 (d.action, Some(d))
             }
         };
-        let meta = advisor.metadata(advice, measurement, &action);
+        let meta = reader.metadata(advice, measurement, &action);
         self.actions.count(decision.as_ref().and_then(|d| d.component), &meta);
         let learns = matches!(self.policy, Policy::Learner { .. } | Policy::Threaded { .. });
         self.pending = decision.filter(|_| learns).map(|decision| Pending { decision, meta });

@@ -7,9 +7,9 @@ pub use crate::controller::{Controller, Episode, Policy};
 use anyhow::{Context, Result};
 use sarcoach_advisor::{Advisor, Regime, ReplayMeta};
 use sarcoach_config::Params;
-use sarcoach_core::ActionSpace;
+use sarcoach_core::{ActionSpace, CommonParams};
 use sarcoach_learn::obs::{build_observation, observation_len};
-use sarcoach_learn::{Agent, AgentSpec, Algorithm, Component, ReplayKind};
+use sarcoach_learn::{Agent, AgentSpec, Algorithm, Component, LearnerParams, ReplayKind};
 use sarcoach_sim::{Env, Observation, RewardTerms, World};
 
 /// The compared methods (§IV-B).
@@ -200,21 +200,21 @@ impl ActionCounts {
 }
 
 /// The learner's input vector of an observation (one builder for the harness and the learner node).
-pub fn observe(o: &Observation, params: &Params, out: &mut Vec<f32>) {
-    build_observation(&o.measurement, &o.active_goal(), &params.common, &params.learner.observation, out);
+pub fn observe(o: &Observation, common: &CommonParams, learner: &LearnerParams, out: &mut Vec<f32>) {
+    build_observation(&o.measurement, &o.active_goal(), common, &learner.observation, out);
 }
 
 /// A fresh learner of `method` (if it learns), seeded with `seed`.
-pub fn new_agent(params: &Params, method: Method, seed: u64) -> Result<Option<Agent>> {
+pub fn new_agent(common: &CommonParams, learner: &LearnerParams, method: Method, seed: u64) -> Result<Option<Agent>> {
     match method.spec() {
         None => Ok(None),
-        Some(spec) => Ok(Some(Agent::new(spec, observation_len(&params.common), &params.learner, &params.common, &params.advisor, seed)?)),
+        Some(spec) => Ok(Some(Agent::new(spec, observation_len(common), learner, common, seed)?)),
     }
 }
 
 /// Runs one episode of `policy` in the world of `world_seed` (simulator params from `params`).
 pub fn run_episode(params: &Params, policy: Policy<'_>, world_seed: u64) -> Result<EpisodeResult> {
-    run_with(&mut Controller::new(params, policy), params, world_seed, world_seed)
+    run_with(&mut Controller::new(&params.common, &params.learner, policy), params, world_seed, world_seed)
 }
 
 /// Runs episode `episode` (its world from `world_seed`) with `controller`, which may go on to
@@ -228,7 +228,7 @@ pub fn run_with(controller: &mut Controller<'_>, params: &Params, episode: u64, 
     controller.begin(episode, &obs);
     loop {
         let advice = advisor.advise(&obs.measurement, &obs.task_view());
-        let action = controller.decide(&obs, &advice, &advisor)?;
+        let action = controller.decide(&obs, &advice)?;
         let step = env.step(&action)?;
         controller.follow(&step.observation, step.reward, step.terminated, true).with_context(|| format!("in world {world_seed}"))?;
         terms.accumulate(&step.info.terms);
@@ -244,7 +244,7 @@ pub fn run_with(controller: &mut Controller<'_>, params: &Params, episode: u64, 
 /// map `map` of seed `seed`, updating online during it.
 pub fn deploy(params: &Params, method: Method, space: ActionSpace, seed: u64, map: u64) -> Result<EpisodeResult> {
     let ws = world_seed(seed, map);
-    match new_agent(params, method, agent_seed(seed, map))? {
+    match new_agent(&params.common, &params.learner, method, agent_seed(seed, map))? {
         None => run_episode(params, Policy::Advisor(method.space(space)), ws),
         Some(mut agent) => run_episode(params, Policy::Learner { agent: &mut agent, explore: true }, ws),
     }

@@ -114,7 +114,7 @@ mod tests {
     fn the_thread_learns_what_in_process_learning_learns_and_snapshots_reach_the_actor() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
         let p = sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap();
-        let fresh = || new_agent(&p, Method::Dqn, 7).unwrap().unwrap();
+        let fresh = || new_agent(&p.common, &p.learner, Method::Dqn, 7).unwrap().unwrap();
         let (mut direct, learner, mut actor) = (fresh(), fresh(), fresh());
         actor.learning = false;
         let saved = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
@@ -125,7 +125,7 @@ mod tests {
         })
         .unwrap();
         let len = sarcoach_learn::obs::observation_len(&p.common);
-        let meta = ReplayMeta { regime: Regime::Nominal, d_min: 5.0, in_recommended: false, in_avoided: false };
+        let meta = ReplayMeta { regime: Regime::Nominal, d_min: 5.0, risk: 0.0, in_recommended: false, in_avoided: false };
         let mut chooser = fresh();
         for k in 0..400usize {
             let obs: Vec<f32> = (0..len).map(|i| ((i * 7 + k) % 13) as f32 / 13.0).collect();

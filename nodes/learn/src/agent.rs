@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use candle_core::{Device, Tensor};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use sarcoach_advisor::{ActionMask, Advice, Advisor, AdvisorParams, ReplayMeta};
+use sarcoach_advisor::{ActionMask, Advice, AdviceReader, ReplayMeta};
 use sarcoach_core::{Action, CommonParams, DiscreteAction, Measurement};
 
 use crate::arbitration::{self, Component};
@@ -42,8 +42,8 @@ pub struct AgentSpec {
 pub struct Guide<'a> {
     /// The advice for this state.
     pub advice: &'a Advice,
-    /// The advisor (for continuous avoided-set tests).
-    pub advisor: &'a Advisor,
+    /// Applies the advice to continuous actions (its avoided-set test, §A4).
+    pub reader: &'a AdviceReader,
     /// The measured state.
     pub measurement: &'a Measurement,
 }
@@ -112,7 +112,7 @@ pub struct Agent {
 
 impl Agent {
     /// A fresh learner; every weight is drawn from the generator seeded with `seed`.
-    pub fn new(spec: AgentSpec, obs_dim: usize, p: &LearnerParams, common: &CommonParams, advisor: &AdvisorParams, seed: u64) -> Result<Self, LearnError> {
+    pub fn new(spec: AgentSpec, obs_dim: usize, p: &LearnerParams, common: &CommonParams, seed: u64) -> Result<Self, LearnError> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let (net, act_dim) = match spec.algorithm {
             Algorithm::Dqn => {
@@ -121,7 +121,7 @@ impl Agent {
             }
             Algorithm::Sac => (Net::Sac(Sac::new(obs_dim, p, &mut rng)?), ACTION_DIM),
         };
-        let replay = Replay::new(spec.replay, &p.replay, advisor.clearance.r_stop_m, advisor.clearance.r_avoid_m, p.training.replay_capacity, obs_dim, act_dim);
+        let replay = Replay::new(spec.replay, &p.replay, p.training.replay_capacity, obs_dim, act_dim);
         Ok(Agent { spec, p: p.clone(), common: common.clone(), net, replay, rng, env_steps: 0, obs_dim, batch: Batch::default(), scratch: [Vec::new(), Vec::new()], learning: true })
     }
 
@@ -383,7 +383,7 @@ fn decide(
             let raw = arbitration::to_continuous(a, &common.uav);
             match (guide, component) {
                 (Some(g), Some(c)) => {
-                    let chosen = arbitration::continuous(raw, g.advice, g.advisor, g.measurement, c, &common.uav, &p.arbitration);
+                    let chosen = arbitration::continuous(raw, g.advice, g.reader, g.measurement, c, &common.uav, &p.arbitration);
                     let encoded = if c == Component::Explore && chosen == raw { a } else { arbitration::from_continuous(&chosen, &common.uav) };
                     Ok(Decision { action: Action::Continuous(chosen), encoded, component })
                 }

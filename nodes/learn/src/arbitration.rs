@@ -18,7 +18,7 @@
 
 use crate::params::ArbitrationParams;
 use rand::Rng;
-use sarcoach_advisor::{ActionMask, Advice, Advisor, Weights};
+use sarcoach_advisor::{ActionMask, Advice, AdviceReader, Weights};
 use sarcoach_core::{Action, ContinuousAction, Measurement, UavParams, angle};
 
 /// The component of eq. (10) that chose an action.
@@ -77,26 +77,22 @@ pub fn discrete(q: &[f32], advice: &Advice, component: Component, explore: usize
 
 /// The continuous action of `component` for the raw learner action `raw` in state `m`, with the
 /// arbitration settings `ap` (design L2).
-pub fn continuous(raw: ContinuousAction, advice: &Advice, advisor: &Advisor, m: &Measurement, component: Component, uav: &UavParams, ap: &ArbitrationParams) -> ContinuousAction {
+pub fn continuous(raw: ContinuousAction, advice: &Advice, reader: &AdviceReader, m: &Measurement, component: Component, uav: &UavParams, ap: &ArbitrationParams) -> ContinuousAction {
     let max_turn = uav.yaw_change_max_rad();
     let capped = raw.speed_mps.min(advice.speed_cap).max(0.0);
     match component {
         // π_exp kept out of the avoided region: an avoided sample goes through π_safe.
-        Component::Explore if ap.explore_outside_avoided && advisor.is_avoided(advice, m, &Action::Continuous(raw)) => continuous(raw, advice, advisor, m, Component::Safe, uav, ap),
+        Component::Explore if ap.explore_outside_avoided && reader.is_avoided(advice, m, &Action::Continuous(raw)) => continuous(raw, advice, reader, m, Component::Safe, uav, ap),
         Component::Explore => raw,
         Component::Recommend => {
             let heading = m.heading + raw.yaw_change_rad;
             let off = angle::diff(heading, advice.advised_heading).clamp(-advice.sector_half_width, advice.sector_half_width);
             let turn = angle::diff(advice.advised_heading + off, m.heading).clamp(-max_turn, max_turn);
             let projected = ContinuousAction { speed_mps: capped, yaw_change_rad: turn };
-            if ap.recommend_falls_back_to_safe && advisor.is_avoided(advice, m, &Action::Continuous(projected)) {
-                continuous(projected, advice, advisor, m, Component::Safe, uav, ap)
-            } else {
-                projected
-            }
+            if ap.recommend_falls_back_to_safe && reader.is_avoided(advice, m, &Action::Continuous(projected)) { continuous(projected, advice, reader, m, Component::Safe, uav, ap) } else { projected }
         }
         Component::Safe => {
-            let ok = |turn: f64| !advisor.is_avoided(advice, m, &Action::Continuous(ContinuousAction { speed_mps: capped, yaw_change_rad: turn }));
+            let ok = |turn: f64| !reader.is_avoided(advice, m, &Action::Continuous(ContinuousAction { speed_mps: capped, yaw_change_rad: turn }));
             let base = raw.yaw_change_rad.clamp(-max_turn, max_turn);
             if ok(base) {
                 return ContinuousAction { speed_mps: capped, yaw_change_rad: base };

@@ -3,7 +3,9 @@
 //!
 //! Priority of transition i (eq. 14): `p_i = (|δ_i| + ε)^α · w_mode(m_i) · w_risk(d_min,i)`, with
 //! `w_risk(d) = 1 + (w_max − 1)·clamp((r_avoid − d)/(r_avoid − r_stop), 0, 1)`: `w_max` at or
-//! inside the emergency radius, falling linearly to 1 at the avoidance radius (design §L4); with
+//! inside the emergency radius, falling linearly to 1 at the avoidance radius (design §L4). The
+//! clamp is the advisor's (`ReplayMeta::risk`, from its r_stop and r_avoid, §A8); the learner
+//! applies only `w_max`. With
 //! `avoided_action_full_risk`, a transition whose action was in A_avoid(s_t) gets `w_max`.
 //! Sampling is proportional, `P(i) = p_i / Σ p_j`, stratified over the batch (one draw per equal
 //! slice of the total); importance weights `w_i = (N·P(i))^(−β)` are divided by the largest in
@@ -120,8 +122,6 @@ pub struct Batch {
 pub struct Replay {
     kind: ReplayKind,
     p: ReplayParams,
-    r_stop: f64,
-    r_avoid: f64,
     capacity: usize,
     obs_dim: usize,
     act_dim: usize,
@@ -138,14 +138,11 @@ pub struct Replay {
 }
 
 impl Replay {
-    /// An empty buffer. `r_stop`, `r_avoid`: the advisor's clearance thresholds, which bound
-    /// w_risk. Storage grows as transitions arrive, up to `capacity`.
-    pub fn new(kind: ReplayKind, p: &ReplayParams, r_stop: f64, r_avoid: f64, capacity: usize, obs_dim: usize, act_dim: usize) -> Self {
+    /// An empty buffer. Storage grows as transitions arrive, up to `capacity`.
+    pub fn new(kind: ReplayKind, p: &ReplayParams, capacity: usize, obs_dim: usize, act_dim: usize) -> Self {
         Replay {
             kind,
             p: p.clone(),
-            r_stop,
-            r_avoid,
             capacity,
             obs_dim,
             act_dim,
@@ -187,15 +184,15 @@ impl Replay {
         }
     }
 
-    /// w_risk(d_min) ∈ [1, w_max].
-    pub fn risk_weight(&self, d_min: f64) -> f64 {
-        let x = ((self.r_avoid - d_min) / (self.r_avoid - self.r_stop)).clamp(0.0, 1.0);
-        1.0 + (self.p.risk_weight_max - 1.0) * x
+    /// w_risk ∈ [1, w_max] of the advisor's `risk` ∈ [0, 1] (its clamp of d_min between r_avoid
+    /// and r_stop).
+    pub fn risk_weight(&self, risk: f64) -> f64 {
+        1.0 + (self.p.risk_weight_max - 1.0) * risk
     }
 
     /// Eq. (14) for TD error `td` and metadata `meta`.
     pub fn priority(&self, td: f64, meta: &ReplayMeta) -> f64 {
-        let risk = if self.p.avoided_action_full_risk && meta.in_avoided { self.p.risk_weight_max } else { self.risk_weight(meta.d_min) };
+        let risk = if self.p.avoided_action_full_risk && meta.in_avoided { self.p.risk_weight_max } else { self.risk_weight(meta.risk) };
         (td.abs() + self.p.epsilon).powf(self.p.alpha) * self.mode_weight(meta.regime) * risk
     }
 
@@ -316,9 +313,11 @@ impl Replay {
         let regime: Vec<u8> = self.meta.iter().map(|m| regime_code(m.regime)).collect();
         let flags: Vec<u8> = self.meta.iter().map(|m| u8::from(m.in_recommended) | (u8::from(m.in_avoided) << 1)).collect();
         let d_min: Vec<f64> = self.meta.iter().map(|m| m.d_min).collect();
+        let risk: Vec<f64> = self.meta.iter().map(|m| m.risk).collect();
         map.insert("replay.regime".into(), Tensor::from_slice(&regime, n, cpu)?);
         map.insert("replay.flags".into(), Tensor::from_slice(&flags, n, cpu)?);
         map.insert("replay.d_min".into(), Tensor::from_slice(&d_min, n, cpu)?);
+        map.insert("replay.risk".into(), Tensor::from_slice(&risk, n, cpu)?);
         if let Some(tree) = &self.tree {
             let p: Vec<f64> = (0..n).map(|i| tree.get(i)).collect();
             map.insert("replay.priorities".into(), Tensor::from_slice(&p, n, cpu)?);
@@ -353,10 +352,17 @@ impl Replay {
             let regime: Vec<u8> = get(map, "replay.regime", DType::U8, n)?;
             let flags: Vec<u8> = get(map, "replay.flags", DType::U8, n)?;
             let d_min: Vec<f64> = get(map, "replay.d_min", DType::F64, n)?;
+            if !map.contains_key("replay.risk") {
+                return Err(bad("tensor `replay.risk` is missing: a buffer saved before the advice carried its risk (§A8) cannot be resumed; start a fresh buffer".into()));
+            }
+            let risk: Vec<f64> = get(map, "replay.risk", DType::F64, n)?;
+            if risk.iter().any(|r| !(0.0..=1.0).contains(r)) {
+                return Err(bad("a risk outside [0, 1]".into()));
+            }
             let mut meta = Vec::with_capacity(n);
-            for ((r, f), d) in regime.iter().zip(&flags).zip(&d_min) {
+            for (((r, f), d), risk) in regime.iter().zip(&flags).zip(&d_min).zip(&risk) {
                 let regime = regime_of(*r).ok_or_else(|| bad(format!("regime code {r}")))?;
-                meta.push(ReplayMeta { regime, d_min: *d, in_recommended: f & 1 != 0, in_avoided: f & 2 != 0 });
+                meta.push(ReplayMeta { regime, d_min: *d, risk: *risk, in_recommended: f & 1 != 0, in_avoided: f & 2 != 0 });
             }
             let priorities: Vec<f64> = if self.tree.is_some() { get(map, "replay.priorities", DType::F64, n)? } else { Vec::new() };
             if priorities.iter().any(|p| !(p.is_finite() && *p > 0.0)) {
@@ -431,8 +437,9 @@ mod tests {
         }
     }
 
+    /// Metadata at `d_min` from an advisor with r_stop = 1 m, r_avoid = 2 m (its risk by hand).
     fn meta(regime: Regime, d_min: f64) -> ReplayMeta {
-        ReplayMeta { regime, d_min, in_recommended: false, in_avoided: false }
+        ReplayMeta { regime, d_min, risk: (2.0 - d_min).clamp(0.0, 1.0), in_recommended: false, in_avoided: false }
     }
 
     fn push(r: &mut Replay, reward: f32, m: ReplayMeta) {
@@ -442,25 +449,26 @@ mod tests {
 
     #[test]
     fn priority_is_eq14_by_hand() {
-        let r = Replay::new(ReplayKind::ModeAware, &params(), 1.0, 2.0, 8, 2, 1);
+        let r = Replay::new(ReplayKind::ModeAware, &params(), 8, 2, 1);
         // |δ| = 2: (2 + 1e-6)^0.6 · 1.5 (emergency) · 1.5 (d_min 0.8 ≤ r_stop).
         let want = (2.0f64 + 1e-6).powf(0.6) * 1.5 * 1.5;
         assert!((r.priority(-2.0, &meta(Regime::Emergency, 0.8)) - want).abs() < 1e-12);
-        // Halfway between r_stop and r_avoid → w_risk 1.25; nominal w_mode 1.
-        assert!((r.risk_weight(1.5) - 1.25).abs() < 1e-12);
-        assert_eq!(r.risk_weight(5.0), 1.0);
+        // Halfway between r_stop and r_avoid (risk 0.5) → w_risk 1.25; nominal w_mode 1.
+        assert!((r.risk_weight(0.5) - 1.25).abs() < 1e-12);
+        assert_eq!(r.risk_weight(0.0), 1.0);
+        assert!((r.priority(0.0, &meta(Regime::Nominal, 1.5)) - 1e-6f64.powf(0.6) * 1.25).abs() < 1e-15);
         assert!((r.priority(0.0, &meta(Regime::Avoidance, 3.0)) - 1e-6f64.powf(0.6) * 1.2).abs() < 1e-15);
         // The A_avoid flag counts only with `avoided_action_full_risk`: then w_risk = 1.5 at any d_min.
         let flagged = ReplayMeta { in_avoided: true, ..meta(Regime::Nominal, 9.0) };
         assert!((r.priority(1.0, &flagged) - (1.0f64 + 1e-6).powf(0.6)).abs() < 1e-12);
-        let r = Replay::new(ReplayKind::ModeAware, &ReplayParams { avoided_action_full_risk: true, ..params() }, 1.0, 2.0, 8, 2, 1);
+        let r = Replay::new(ReplayKind::ModeAware, &ReplayParams { avoided_action_full_risk: true, ..params() }, 8, 2, 1);
         assert!((r.priority(1.0, &flagged) - (1.0f64 + 1e-6).powf(0.6) * 1.5).abs() < 1e-12);
         assert!((r.priority(1.0, &meta(Regime::Nominal, 9.0)) - (1.0f64 + 1e-6).powf(0.6)).abs() < 1e-12);
     }
 
     #[test]
     fn beta_anneals_linearly_and_saturates() {
-        let r = Replay::new(ReplayKind::ModeAware, &params(), 1.0, 2.0, 8, 2, 1);
+        let r = Replay::new(ReplayKind::ModeAware, &params(), 8, 2, 1);
         assert!((r.beta(0) - 0.4).abs() < 1e-12);
         assert!((r.beta(500) - 0.7).abs() < 1e-12);
         assert!((r.beta(1000) - 1.0).abs() < 1e-12);
@@ -469,7 +477,7 @@ mod tests {
 
     #[test]
     fn sampling_frequencies_follow_priorities() {
-        let mut r = Replay::new(ReplayKind::ModeAware, &params(), 1.0, 2.0, 16, 2, 1);
+        let mut r = Replay::new(ReplayKind::ModeAware, &params(), 16, 2, 1);
         for k in 0..5 {
             push(&mut r, k as f32, meta(Regime::Nominal, 9.0));
         }
@@ -502,7 +510,7 @@ mod tests {
 
     #[test]
     fn updates_change_priorities_and_new_entries_take_the_maximum() {
-        let mut r = Replay::new(ReplayKind::ModeAware, &params(), 1.0, 2.0, 16, 2, 1);
+        let mut r = Replay::new(ReplayKind::ModeAware, &params(), 16, 2, 1);
         push(&mut r, 0.0, meta(Regime::Emergency, 0.5));
         push(&mut r, 1.0, meta(Regime::Nominal, 9.0));
         assert_eq!(r.priority_of(0), Some(1.0));
@@ -516,7 +524,7 @@ mod tests {
 
     #[test]
     fn importance_weights_are_normalised_by_the_batch_maximum() {
-        let mut r = Replay::new(ReplayKind::ModeAware, &params(), 1.0, 2.0, 4, 2, 1);
+        let mut r = Replay::new(ReplayKind::ModeAware, &params(), 4, 2, 1);
         push(&mut r, 0.0, meta(Regime::Nominal, 9.0));
         push(&mut r, 1.0, meta(Regime::Nominal, 9.0));
         r.update_priorities(&[0, 1], &[1.0, 15.0]);
@@ -543,7 +551,7 @@ mod tests {
     #[test]
     fn capacity_wraps_around_overwriting_the_oldest() {
         for kind in [ReplayKind::Uniform, ReplayKind::ModeAware] {
-            let mut r = Replay::new(kind, &params(), 1.0, 2.0, 3, 2, 1);
+            let mut r = Replay::new(kind, &params(), 3, 2, 1);
             for k in 0..5 {
                 push(&mut r, k as f32, meta(Regime::Nominal, 9.0));
             }
@@ -562,7 +570,7 @@ mod tests {
 
     #[test]
     fn uniform_replay_has_unit_weights_and_covers_every_slot() {
-        let mut r = Replay::new(ReplayKind::Uniform, &params(), 1.0, 2.0, 10, 2, 1);
+        let mut r = Replay::new(ReplayKind::Uniform, &params(), 10, 2, 1);
         for k in 0..10 {
             push(&mut r, k as f32, meta(Regime::Emergency, 0.1));
         }
@@ -600,10 +608,10 @@ mod tests {
     #[test]
     fn save_and_restore_give_the_same_buffer_wrapped_or_not() {
         for (kind, pushes) in [(ReplayKind::ModeAware, 5), (ReplayKind::ModeAware, 13), (ReplayKind::Uniform, 13), (ReplayKind::ModeAware, 0)] {
-            let mut a = Replay::new(kind, &params(), 1.0, 2.0, 8, 2, 1);
+            let mut a = Replay::new(kind, &params(), 8, 2, 1);
             let regimes = [Regime::Emergency, Regime::Avoidance, Regime::Nominal];
             for k in 0..pushes {
-                let m = ReplayMeta { regime: regimes[k % 3], d_min: 0.5 + 0.3 * k as f64, in_recommended: k % 2 == 0, in_avoided: k % 5 == 0 };
+                let m = ReplayMeta { in_recommended: k % 2 == 0, in_avoided: k % 5 == 0, ..meta(regimes[k % 3], 0.5 + 0.3 * k as f64) };
                 push(&mut a, k as f32, m);
             }
             if pushes > 0 {
@@ -617,7 +625,7 @@ mod tests {
             // Through a real safetensors file.
             let dir = tempfile::tempdir().unwrap();
             let f = dir.path().join("replay.safetensors");
-            let mut b = Replay::new(kind, &params(), 1.0, 2.0, 8, 2, 1);
+            let mut b = Replay::new(kind, &params(), 8, 2, 1);
             if !tensors.is_empty() {
                 candle_core::safetensors::save(&tensors, &f).unwrap();
                 b.restore(&candle_core::safetensors::load(&f, &Device::Cpu).unwrap(), &state).unwrap();
@@ -632,24 +640,32 @@ mod tests {
 
     #[test]
     fn restore_rejects_a_buffer_that_does_not_fit() {
-        let mut a = Replay::new(ReplayKind::ModeAware, &params(), 1.0, 2.0, 8, 2, 1);
+        let mut a = Replay::new(ReplayKind::ModeAware, &params(), 8, 2, 1);
         for k in 0..3 {
             push(&mut a, k as f32, meta(Regime::Nominal, 3.0));
         }
         let (tensors, state) = a.save().unwrap();
         let err = |r: Result<(), LearnError>| r.unwrap_err().to_string();
-        let mut uniform = Replay::new(ReplayKind::Uniform, &params(), 1.0, 2.0, 8, 2, 1);
+        let mut uniform = Replay::new(ReplayKind::Uniform, &params(), 8, 2, 1);
         assert!(err(uniform.restore(&tensors, &state)).contains("ModeAware buffer"));
-        let mut wide = Replay::new(ReplayKind::ModeAware, &params(), 1.0, 2.0, 8, 3, 1);
+        let mut wide = Replay::new(ReplayKind::ModeAware, &params(), 8, 3, 1);
         assert!(err(wide.restore(&tensors, &state)).contains("replay.obs"));
-        let mut small = Replay::new(ReplayKind::ModeAware, &params(), 1.0, 2.0, 2, 2, 1);
+        let mut small = Replay::new(ReplayKind::ModeAware, &params(), 2, 2, 1);
         assert!(err(small.restore(&tensors, &state)).contains("ring of 2"));
         let mut missing = tensors.clone();
         missing.remove("replay.priorities");
-        let mut b = Replay::new(ReplayKind::ModeAware, &params(), 1.0, 2.0, 8, 2, 1);
+        let mut b = Replay::new(ReplayKind::ModeAware, &params(), 8, 2, 1);
         assert!(err(b.restore(&missing, &state)).contains("`replay.priorities` is missing"));
         let mut bad = tensors.clone();
         bad.insert("replay.regime".into(), Tensor::from_slice(&[0u8, 7, 1], 3, &Device::Cpu).unwrap());
         assert!(err(b.restore(&bad, &state)).contains("regime code 7"));
+        // A buffer of an older checkpoint (no risk tensor) is refused, naming why; a risk
+        // outside [0, 1] is refused too.
+        let mut old = tensors.clone();
+        old.remove("replay.risk");
+        assert!(err(b.restore(&old, &state)).contains("`replay.risk` is missing"));
+        let mut bad = tensors.clone();
+        bad.insert("replay.risk".into(), Tensor::from_slice(&[0.0f64, 1.5, 0.0], 3, &Device::Cpu).unwrap());
+        assert!(err(b.restore(&bad, &state)).contains("risk outside [0, 1]"));
     }
 }

@@ -30,7 +30,7 @@ fn small(batch: usize) -> LearnerParams {
 }
 
 fn meta() -> ReplayMeta {
-    ReplayMeta { regime: Regime::Nominal, d_min: 9.0, in_recommended: false, in_avoided: false }
+    ReplayMeta { regime: Regime::Nominal, d_min: 9.0, risk: 0.0, in_recommended: false, in_avoided: false }
 }
 
 #[test]
@@ -94,7 +94,7 @@ fn dqn_learns_a_contextual_bandit() {
     p.dqn.learning_rate = 1e-3;
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     let mut dqn = Dqn::new(1, 2, &p, &mut rng).unwrap();
-    let mut replay = Replay::new(ReplayKind::Uniform, &p.replay, 1.0, 2.0, 1000, 1, 1);
+    let mut replay = Replay::new(ReplayKind::Uniform, &p.replay, 1000, 1, 1);
     for _ in 0..400 {
         let x: f32 = rng.random_range(-1.0..1.0);
         let a = rng.random_range(0..2usize);
@@ -123,7 +123,7 @@ fn sac_moves_the_policy_to_the_best_action_and_tunes_alpha() {
     p.sac.alpha_learning_rate = 3e-3;
     let mut rng = ChaCha8Rng::seed_from_u64(8);
     let mut sac = Sac::new(1, &p, &mut rng).unwrap();
-    let mut replay = Replay::new(ReplayKind::Uniform, &p.replay, 1.0, 2.0, 5000, 1, 2);
+    let mut replay = Replay::new(ReplayKind::Uniform, &p.replay, 5000, 1, 2);
     let sc = &mut [Vec::new(), Vec::new()];
     let alpha0 = sac.alpha();
     let mut b = Batch::default();
@@ -158,13 +158,13 @@ fn feed(agent: &mut Agent, n: usize, d: usize, rng: &mut ChaCha8Rng) {
 
 #[test]
 fn same_seed_same_run_bit_for_bit_and_checkpoints_round_trip() {
-    let (_, common, advisor) = shipped();
+    let (_, common, _) = shipped();
     let mut p = small(16);
     p.dqn.schedule.learning_starts = 16;
     p.sac.schedule.learning_starts = 16;
     for alg in [Algorithm::Dqn, Algorithm::Sac] {
         let run = |seed: u64| {
-            let mut a = Agent::new(spec(alg, ReplayKind::ModeAware), 5, &p, &common, &advisor, seed).unwrap();
+            let mut a = Agent::new(spec(alg, ReplayKind::ModeAware), 5, &p, &common, seed).unwrap();
             feed(&mut a, 80, 5, &mut ChaCha8Rng::seed_from_u64(99));
             a
         };
@@ -183,7 +183,7 @@ fn same_seed_same_run_bit_for_bit_and_checkpoints_round_trip() {
         }
         assert!(differs, "another seed gives other weights");
         // Restore into a fresh agent: the same greedy actions and the same counters.
-        let mut r = Agent::new(spec(alg, ReplayKind::ModeAware), 5, &p, &common, &advisor, 77).unwrap();
+        let mut r = Agent::new(spec(alg, ReplayKind::ModeAware), 5, &p, &common, 77).unwrap();
         r.restore(&ta, &ca).unwrap();
         let (tr, cr) = r.checkpoint().unwrap();
         assert_eq!(cr, ca);
@@ -199,7 +199,7 @@ fn same_seed_same_run_bit_for_bit_and_checkpoints_round_trip() {
         // A stochastic act continues the same generator stream after a restore.
         assert_eq!(a.act(&[0.3; 5], None, true).unwrap().action, r.act(&[0.3; 5], None, true).unwrap().action);
         // A checkpoint of another shape is refused with a message naming the tensor.
-        let mut wrong = Agent::new(spec(alg, ReplayKind::ModeAware), 6, &p, &common, &advisor, 1).unwrap();
+        let mut wrong = Agent::new(spec(alg, ReplayKind::ModeAware), 6, &p, &common, 1).unwrap();
         let e = wrong.restore(&ta, &ca).unwrap_err().to_string();
         assert!(e.contains("values, expected"), "{e}");
     }
@@ -209,15 +209,15 @@ fn same_seed_same_run_bit_for_bit_and_checkpoints_round_trip() {
 /// seed, and follows the learner's ε schedule; a snapshot of the other algorithm is refused.
 #[test]
 fn policy_snapshot_makes_an_acting_copy_act_like_the_learner() {
-    let (_, common, advisor) = shipped();
+    let (_, common, _) = shipped();
     let mut p = small(16);
     p.dqn.schedule.learning_starts = 16;
     p.sac.schedule.learning_starts = 16;
     for alg in [Algorithm::Dqn, Algorithm::Sac] {
-        let mut learner = Agent::new(spec(alg, ReplayKind::ModeAware), 5, &p, &common, &advisor, 1).unwrap();
+        let mut learner = Agent::new(spec(alg, ReplayKind::ModeAware), 5, &p, &common, 1).unwrap();
         feed(&mut learner, 80, 5, &mut ChaCha8Rng::seed_from_u64(5));
         assert!(learner.updates() > 0);
-        let mut actor = Agent::new(spec(alg, ReplayKind::Uniform), 5, &p, &common, &advisor, 42).unwrap();
+        let mut actor = Agent::new(spec(alg, ReplayKind::Uniform), 5, &p, &common, 42).unwrap();
         actor.learning = false;
         let differs_before = (0..8).any(|i| {
             let s = [0.13 * i as f32; 5];
@@ -233,18 +233,18 @@ fn policy_snapshot_makes_an_acting_copy_act_like_the_learner() {
             assert_eq!(learner.act(&s, None, false).unwrap().action, actor.act(&s, None, false).unwrap().action, "{alg:?}");
         }
         let other = if alg == Algorithm::Dqn { Algorithm::Sac } else { Algorithm::Dqn };
-        let mut wrong = Agent::new(spec(other, ReplayKind::Uniform), 5, &p, &common, &advisor, 1).unwrap();
+        let mut wrong = Agent::new(spec(other, ReplayKind::Uniform), 5, &p, &common, 1).unwrap();
         assert!(wrong.apply_snapshot(&snap).is_err());
     }
 }
 
 #[test]
 fn non_finite_reward_stops_training_with_the_term_and_step() {
-    let (_, common, advisor) = shipped();
+    let (_, common, _) = shipped();
     let mut p = small(4);
     p.dqn.schedule.learning_starts = 4;
     p.dqn.schedule.train_frequency = 1;
-    let mut a = Agent::new(spec(Algorithm::Dqn, ReplayKind::Uniform), 2, &p, &common, &advisor, 3).unwrap();
+    let mut a = Agent::new(spec(Algorithm::Dqn, ReplayKind::Uniform), 2, &p, &common, 3).unwrap();
     let s = [0.5f32, 0.5];
     let mut err = None;
     for _ in 0..4 {
@@ -265,9 +265,9 @@ fn non_finite_reward_stops_training_with_the_term_and_step() {
 
 #[test]
 fn discrete_agent_actions_are_valid_ids() {
-    let (_, common, advisor) = shipped();
+    let (_, common, _) = shipped();
     let p = small(8);
-    let mut a = Agent::new(spec(Algorithm::Dqn, ReplayKind::Uniform), 3, &p, &common, &advisor, 4).unwrap();
+    let mut a = Agent::new(spec(Algorithm::Dqn, ReplayKind::Uniform), 3, &p, &common, 4).unwrap();
     let mut seen = std::collections::HashSet::new();
     for i in 0..400 {
         match a.act(&[i as f32 * 0.01, 0.0, 1.0], None, true).unwrap().action {
@@ -341,16 +341,16 @@ mod arbitration_rules {
         // Goal due north: ψ_adv = π/2, nominal sector ±10°, cap 4 (open space).
         assert!((advice.advised_heading - std::f64::consts::FRAC_PI_2).abs() < 1e-9, "{}", advice.advised_heading);
         let raw = ContinuousAction { speed_mps: 4.0, yaw_change_rad: -0.3 };
-        let a = arbitration::continuous(raw, &advice, &adv, &m, Component::Recommend, &common.uav, &arb(5f64.to_radians(), false));
+        let a = arbitration::continuous(raw, &advice, adv.reader(), &m, Component::Recommend, &common.uav, &arb(5f64.to_radians(), false));
         // From heading 0 the sector [80°, 100°] is out of reach; the turn saturates at +30°.
         assert!((a.yaw_change_rad - 30f64.to_radians()).abs() < 1e-9, "{}", a.yaw_change_rad);
         assert!(a.speed_mps <= advice.speed_cap + 1e-12);
         // Facing 85°, a raw turn of +20° lands at 105° and is projected back to the edge, 100°.
         let m85 = Measurement { heading: 85f64.to_radians(), ..m.clone() };
-        let a = arbitration::continuous(ContinuousAction { speed_mps: 1.0, yaw_change_rad: 20f64.to_radians() }, &advice, &adv, &m85, Component::Recommend, &common.uav, &arb(0.1, false));
+        let a = arbitration::continuous(ContinuousAction { speed_mps: 1.0, yaw_change_rad: 20f64.to_radians() }, &advice, adv.reader(), &m85, Component::Recommend, &common.uav, &arb(0.1, false));
         let h = angle::wrap(m85.heading + a.yaw_change_rad);
         assert!((h - 100f64.to_radians()).abs() < 1e-9, "{}", h.to_degrees());
-        assert!(adv.is_recommended(&advice, &m85, &Action::Continuous(a)));
+        assert!(adv.reader().is_recommended(&advice, &m85, &Action::Continuous(a)));
     }
 
     #[test]
@@ -362,19 +362,19 @@ mod arbitration_rules {
         }
         let (adv, m, advice, common) = setup(r);
         let raw = ContinuousAction { speed_mps: 4.0, yaw_change_rad: 0.0 };
-        assert!(adv.is_avoided(&advice, &m, &Action::Continuous(raw)));
-        let a = arbitration::continuous(raw, &advice, &adv, &m, Component::Safe, &common.uav, &arb(5f64.to_radians(), false));
-        assert!(!adv.is_avoided(&advice, &m, &Action::Continuous(a)), "{a:?}");
+        assert!(adv.reader().is_avoided(&advice, &m, &Action::Continuous(raw)));
+        let a = arbitration::continuous(raw, &advice, adv.reader(), &m, Component::Safe, &common.uav, &arb(5f64.to_radians(), false));
+        assert!(!adv.reader().is_avoided(&advice, &m, &Action::Continuous(a)), "{a:?}");
         assert!(a.speed_mps <= advice.speed_cap + 1e-12);
-        let same = arbitration::continuous(raw, &advice, &adv, &m, Component::Explore, &common.uav, &arb(5f64.to_radians(), false));
+        let same = arbitration::continuous(raw, &advice, adv.reader(), &m, Component::Explore, &common.uav, &arb(5f64.to_radians(), false));
         assert_eq!(same, raw);
         // π_exp kept out of the avoided region (design L2): the avoided sample goes through
         // π_safe; a sample that is not avoided (slow, turning away) is executed as it is.
-        let shielded = arbitration::continuous(raw, &advice, &adv, &m, Component::Explore, &common.uav, &arb(5f64.to_radians(), true));
+        let shielded = arbitration::continuous(raw, &advice, adv.reader(), &m, Component::Explore, &common.uav, &arb(5f64.to_radians(), true));
         assert_eq!(shielded, a);
         let away = ContinuousAction { speed_mps: 0.5, yaw_change_rad: 30f64.to_radians() };
-        assert!(!adv.is_avoided(&advice, &m, &Action::Continuous(away)));
-        assert_eq!(arbitration::continuous(away, &advice, &adv, &m, Component::Explore, &common.uav, &arb(5f64.to_radians(), true)), away);
+        assert!(!adv.reader().is_avoided(&advice, &m, &Action::Continuous(away)));
+        assert_eq!(arbitration::continuous(away, &advice, adv.reader(), &m, Component::Explore, &common.uav, &arb(5f64.to_radians(), true)), away);
     }
 
     #[test]
@@ -391,8 +391,8 @@ mod arbitration_rules {
         for shield in [true, false] {
             let mut p = small(8);
             p.arbitration.explore_outside_avoided = shield;
-            let mut agent = Agent::new(spec, 42, &p, &common, &ap, 3).unwrap();
-            let guide = sarcoach_learn::Guide { advice: &advice, advisor: &advisor, measurement: &m };
+            let mut agent = Agent::new(spec, 42, &p, &common, 3).unwrap();
+            let guide = sarcoach_learn::Guide { advice: &advice, reader: advisor.reader(), measurement: &m };
             let mut seen = std::collections::BTreeSet::new();
             for _ in 0..400 {
                 let d = agent.act(&[0.1; 42], Some(guide), true).unwrap();

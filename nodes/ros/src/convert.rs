@@ -19,7 +19,7 @@
 //! between speed levels, another frame — is a [`WireError`].
 
 use crate::tf::{Placement, Pose2};
-use sarcoach_advisor::{ActionMask, Advice, Features, Regime, Weights};
+use sarcoach_advisor::{ActionMask, Advice, Envelope, Features, Regime, Weights};
 use sarcoach_core::goal::GoalRef;
 use sarcoach_core::{Action, Cardinal, CommonParams, ContinuousAction, DiscreteAction, Measurement, Point2, UavParams, angle};
 use sarcoach_msgs as msg;
@@ -482,6 +482,10 @@ pub fn advice_msg(stamp: msg::Time, step: u32, a: &Advice) -> msg::Advice {
             None => -2,
         },
         goal_switched: a.goal_switched,
+        r_stop: a.envelope.r_stop,
+        clearance_window_half_width: a.envelope.window_half_width,
+        swept_radius: a.envelope.swept_radius,
+        risk: a.risk,
     }
 }
 
@@ -504,6 +508,18 @@ pub fn advice_from_msg(m: &msg::Advice, uav: &UavParams) -> Result<Advice, WireE
         ("advice.w_exp", m.w_exp),
     ] {
         finite(field, v)?;
+    }
+    // The envelope and the risk steer the learner's avoided-set test and replay: a value that
+    // no advisor can have is refused, not flown.
+    for (field, v, ok) in [
+        ("advice.r_stop", m.r_stop, m.r_stop > 0.0 && m.r_stop.is_finite()),
+        ("advice.clearance_window_half_width", m.clearance_window_half_width, (0.0..=std::f64::consts::PI).contains(&m.clearance_window_half_width)),
+        ("advice.swept_radius", m.swept_radius, m.swept_radius > 0.0 && m.swept_radius.is_finite()),
+        ("advice.risk", m.risk, (0.0..=1.0).contains(&m.risk)),
+    ] {
+        if !ok {
+            return Err(WireError::Inconsistent(format!("{field} = {v} is out of range")));
+        }
     }
     Ok(Advice {
         features: Features {
@@ -529,6 +545,8 @@ pub fn advice_from_msg(m: &msg::Advice, uav: &UavParams) -> Result<Advice, WireE
         weights: Weights { avoid: m.w_avoid, recommend: m.w_rec, explore: m.w_exp },
         recommended: mask("recommended", &m.recommended, n)?,
         avoided: mask("avoided", &m.avoided, n)?,
+        envelope: Envelope { r_stop: m.r_stop, window_half_width: m.clearance_window_half_width, swept_radius: m.swept_radius },
+        risk: m.risk,
     })
 }
 
@@ -674,13 +692,55 @@ mod tests {
                 assert_eq!(back, obs, "{task:?} step {k}");
                 let advice = advisor.advise(&obs.measurement, &obs.task_view());
                 assert_eq!(advice_from_msg(&advice_msg(t, obs.step, &advice), &p.common.uav).unwrap(), advice);
-                let action = advisor.act(&advice, &obs.measurement, sarcoach_core::ActionSpace::Continuous);
+                let action = advisor.reader().act(&advice, &obs.measurement, sarcoach_core::ActionSpace::Continuous);
                 let step = env.step(&action).unwrap();
                 if step.info.outcome.is_some() {
                     break;
                 }
                 obs = step.observation;
             }
+        }
+    }
+
+    /// The advice's envelope and risk reach the learner: an advisor with r_stop 1.5 m (a `-p` on
+    /// the advisor node alone) gives a learner-side reader that avoids what that advisor avoids,
+    /// not what Table I's 1.0 m would; values no advisor can have are refused, named.
+    #[test]
+    fn the_envelope_travels_and_impossible_ones_are_refused() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
+        let p = sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap();
+        let mut ap = p.advisor.clone();
+        ap.clearance.r_stop_m = 1.5;
+        let mut advisor = sarcoach_advisor::Advisor::new(ap, p.common.clone()).unwrap();
+        // Heading east, something 3.2 m ahead: 3 m/s straight on ends 1.7 m from it — clear of
+        // r_stop = 1.5 at the advisor, so allowed; at 3.6 m/s it ends 1.4 m away: avoided under
+        // 1.5, allowed under 1.0 (Table I).
+        let mut ranges = vec![10.0; 36];
+        ranges[0] = 3.2;
+        let m = sarcoach_core::Measurement { position: sarcoach_core::Point2::new(50.0, 50.0), heading: 0.0, speed: 0.0, battery: 1.0, ranges };
+        let advice = advisor.advise(&m, &sarcoach_core::TaskView::MovingTarget { target: sarcoach_core::Point2::new(90.0, 50.0) });
+        let wire = advice_msg(stamp(3, 0.5), 3, &advice);
+        assert_eq!((wire.r_stop, wire.risk), (1.5, 0.0));
+        let back = advice_from_msg(&wire, &p.common.uav).unwrap();
+        let reader = sarcoach_advisor::AdviceReader::new(&p.common);
+        let straight = |v: f64| Action::Continuous(ContinuousAction { speed_mps: v, yaw_change_rad: 0.0 });
+        assert!(!reader.is_avoided(&back, &m, &straight(3.0)));
+        assert!(reader.is_avoided(&back, &m, &straight(3.6)));
+        let mut table1 = back;
+        table1.envelope.r_stop = 1.0;
+        assert!(!reader.is_avoided(&table1, &m, &straight(3.6)), "the test reads the advice's r_stop");
+        for (field, set) in [
+            ("advice.r_stop", (|w: &mut msg::Advice| w.r_stop = 0.0) as fn(&mut msg::Advice)),
+            ("advice.r_stop", |w| w.r_stop = f64::NAN),
+            ("advice.clearance_window_half_width", |w| w.clearance_window_half_width = -0.1),
+            ("advice.swept_radius", |w| w.swept_radius = f64::INFINITY),
+            ("advice.risk", |w| w.risk = 1.5),
+            ("advice.risk", |w| w.risk = f64::NAN),
+        ] {
+            let mut bad = wire.clone();
+            set(&mut bad);
+            let e = advice_from_msg(&bad, &p.common.uav).unwrap_err().to_string();
+            assert!(e.contains(field), "{field}: {e}");
         }
     }
 
@@ -700,7 +760,7 @@ mod tests {
             let mut sum = 0.0;
             loop {
                 let advice = advisor.advise(&obs.measurement, &obs.task_view());
-                let step = env.step(&advisor.act(&advice, &obs.measurement, sarcoach_core::ActionSpace::Continuous)).unwrap();
+                let step = env.step(&advisor.reader().act(&advice, &obs.measurement, sarcoach_core::ActionSpace::Continuous)).unwrap();
                 let judged = step.mission_step();
                 let ret = env.mission().unwrap().episode_return();
                 sum += step.reward;

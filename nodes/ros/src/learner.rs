@@ -13,7 +13,6 @@ use crate::logline::Throttle;
 use crate::settings::{Mode, Shared};
 use crate::sync::{Key, StampGate};
 use anyhow::{Context, Result};
-use sarcoach_advisor::Advisor;
 use sarcoach_config::Params;
 use sarcoach_core::{Action, ContinuousAction};
 use sarcoach_episode::checkpoint::EpisodeLine;
@@ -98,7 +97,6 @@ pub struct Answer {
 pub struct Stepper<'a> {
     params: &'a Params,
     ctl: Controller<'a>,
-    advisor: Advisor,
     unobserved_range_m: f64,
     save_every: u64,
     save: Save<'a>,
@@ -114,14 +112,14 @@ pub struct Stepper<'a> {
 }
 
 impl<'a> Stepper<'a> {
-    /// A stepper of `policy`; the advisor's rules (for the advisor-only policy, the continuous
-    /// avoided-set test and the replay metadata) from `params`. `save` runs every `save_every`
-    /// finished episodes (0: never here), told `done` + the episodes finished.
+    /// A stepper of `policy` (it needs none of the advisor's parameters: the advice carries what
+    /// the advisor-only policy, the avoided-set test and the replay metadata need, §A8). `save`
+    /// runs every `save_every` finished episodes (0: never here), told `done` + the episodes
+    /// finished.
     pub fn new(params: &'a Params, policy: Policy<'a>, shared: &Shared, save_every: u64, done: u64, save: Save<'a>) -> Result<Self> {
         Ok(Stepper {
             params,
-            ctl: Controller::new(params, policy),
-            advisor: Advisor::new(params.advisor.clone(), params.common.clone())?,
+            ctl: Controller::new(&params.common, &params.learner, policy),
             unobserved_range_m: shared.unobserved_range_m,
             save_every,
             save,
@@ -193,7 +191,7 @@ impl<'a> Stepper<'a> {
                 // Acknowledge the terminal step: the simulator starts the next episode.
                 (Action::Continuous(ContinuousAction { speed_mps: 0.0, yaw_change_rad: 0.0 }), Some(line))
             }
-            None => (self.ctl.decide(&obs, &adv, &self.advisor)?, None),
+            None => (self.ctl.decide(&obs, &adv)?, None),
         };
         let cmd = convert::cmd_msg(s.header.stamp, &action, obs.measurement.heading, uav);
         self.last = Some(cmd.clone());
@@ -340,7 +338,7 @@ impl Learning {
         save: impl FnMut(&Agent, u64) -> Result<()> + Send + 'static,
     ) -> Result<Self> {
         use sarcoach_episode::episode::{acting_copy_seed, new_agent, training_agent_seed};
-        let mut agent = new_agent(params, method, training_agent_seed(seed))?;
+        let mut agent = new_agent(&params.common, &params.learner, method, training_agent_seed(seed))?;
         let mut done = 0;
         if let (Some(dir), Some(a)) = (load, agent.as_mut()) {
             let meta = sarcoach_episode::checkpoint::load(dir, a, method)?;
@@ -352,7 +350,7 @@ impl Learning {
         }
         let mut on_thread = None;
         if let Some(learner) = agent.take_if(|_| threaded && learning) {
-            let mut actor = new_agent(params, method, acting_copy_seed(seed))?.context("no acting copy")?;
+            let mut actor = new_agent(&params.common, &params.learner, method, acting_copy_seed(seed))?.context("no acting copy")?;
             actor.apply_snapshot(&learner.snapshot())?;
             actor.learning = false;
             on_thread = Some(sarcoach_episode::threaded::Threaded::spawn(learner, save)?);
@@ -402,7 +400,7 @@ mod tests {
     /// decodes them.
     fn fly_stepper(l: &Loaded<LearnerGraph>, method: Method, seed: u64, episodes: u64) -> Vec<EpisodeLine> {
         let p = &l.params;
-        let mut agent = new_agent(p, method, training_agent_seed(seed)).unwrap();
+        let mut agent = new_agent(&p.common, &p.learner, method, training_agent_seed(seed)).unwrap();
         let policy = match agent.as_mut() {
             Some(agent) => Policy::Learner { agent, explore: true },
             None => Policy::Advisor(method.space(sarcoach_core::ActionSpace::Continuous)),
@@ -459,7 +457,7 @@ mod tests {
         l.params.learner.dqn.schedule.learning_starts = 8;
         for (method, episodes) in [(Method::Dqn, 3), (Method::AdvisorOnly, 2)] {
             let seed = 5;
-            let mut agent = new_agent(&l.params, method, training_agent_seed(seed)).unwrap();
+            let mut agent = new_agent(&l.params.common, &l.params.learner, method, training_agent_seed(seed)).unwrap();
             let harness: Vec<EpisodeLine> = (0..episodes)
                 .map(|i| {
                     let policy = match agent.as_mut() {
@@ -483,16 +481,16 @@ mod tests {
     fn a_held_step_is_not_learned_from() {
         let l = shipped(Task::MultiGoal);
         let p = &l.params;
-        let mut agent = new_agent(p, Method::Dqn, 1).unwrap().unwrap();
+        let mut agent = new_agent(&p.common, &p.learner, Method::Dqn, 1).unwrap().unwrap();
         let save = |_: &Agent, _: u64| Ok(());
         let before = agent.env_steps();
         {
             let mut st = Stepper::new(p, Policy::Learner { agent: &mut agent, explore: true }, &l.graph.shared, 0, 0, &save).unwrap();
             let mut env = Env::new(p.common.clone(), p.simulator.clone()).unwrap();
-            let mut advisor = Advisor::new(p.advisor.clone(), p.common.clone()).unwrap();
+            let mut advisor = sarcoach_advisor::Advisor::new(p.advisor.clone(), p.common.clone()).unwrap();
             let obs0 = env.reset(world_seed(1, 0)).unwrap();
             let dt = p.common.uav.time_step_s;
-            let msgs = |k: u64, obs: &sarcoach_sim::Observation, executed: Option<&msg::TwistStamped>, advisor: &mut Advisor| {
+            let msgs = |k: u64, obs: &sarcoach_sim::Observation, executed: Option<&msg::TwistStamped>, advisor: &mut sarcoach_advisor::Advisor| {
                 let t = convert::stamp(k, dt);
                 let m = &obs.measurement;
                 let yaw = m.heading;

@@ -348,7 +348,7 @@ mod tests {
         for e in &evaluations {
             let at = part.policies.join(u.key()).join(format!("after{}", e.after_episodes));
             assert!(!at.join(crate::train::REPLAY_FILE).exists(), "a policy ships without its replay buffer");
-            let mut agent = episode::new_agent(&pe, Method::Hsac, 12345).unwrap().unwrap();
+            let mut agent = episode::new_agent(&pe.common, &pe.learner, Method::Hsac, 12345).unwrap().unwrap();
             let meta = crate::train::load(&at, &mut agent, Method::Hsac).unwrap();
             assert_eq!((meta.episodes, meta.seed, meta.replay.is_none(), meta.params_hash.as_str()), (e.after_episodes, u.seed, true, hash.as_str()));
             for (j, rec) in e.episodes.iter().enumerate() {
@@ -372,7 +372,7 @@ mod tests {
         let p = sarcoach_config::load(&sarcoach_config::default_files(&root.join("params"))).unwrap();
         assert_eq!(p.simulator.scenario.task, Task::MovingTarget);
         let hash = params_hash(&p).unwrap();
-        let mut agent = episode::new_agent(&p, Method::Hsac, 0).unwrap().unwrap();
+        let mut agent = episode::new_agent(&p.common, &p.learner, Method::Hsac, 0).unwrap().unwrap();
         let meta = crate::train::load(&dir, &mut agent, Method::Hsac).unwrap();
         assert_eq!(meta.params_hash, hash, "the shipped policy was trained with other parameters than params/");
         assert!(meta.replay.is_none() && !dir.join(crate::train::REPLAY_FILE).exists(), "weights only");

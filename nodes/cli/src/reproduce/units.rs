@@ -163,7 +163,7 @@ pub(super) fn run_unit(base: &Params, u: &Unit, hash: &str, bar: &ProgressBar, p
             if let Some(j) = (0..*test_maps).find(|&j| train_worlds.contains(&test_world(j))) {
                 bail!("test map {j} coincides with a training world of seed {}", u.seed);
             }
-            let mut agent = episode::new_agent(&pt, u.method, episode::training_agent_seed(u.seed))?;
+            let mut agent = episode::new_agent(&pt.common, &pt.learner, u.method, episode::training_agent_seed(u.seed))?;
             let mut curve = Vec::with_capacity(*episodes as usize);
             let mut evaluations = Vec::new();
             let evaluate = |agent: &mut Option<sarcoach_learn::Agent>, after: u64| -> Result<Evaluation> {
