@@ -3,7 +3,9 @@
 //! core crates, and validates them.
 //!
 //! Blocks: `/**` (parameters every node reads: [`CommonParams`]), `simulator` ([`SimParams`]), `learner` ([`LearnerParams`]) and
-//! `advisor` ([`AdvisorParams`]). Each block must be given exactly once across the files; an unknown
+//! `advisor` ([`AdvisorParams`]). The in-process harness reads them all ([`Params`]); a node
+//! process reads `/**` and its own ([`SimulatorSide`], [`AdvisorSide`], [`LearnerSide`]). Each
+//! block must be given exactly once across the files; an unknown
 //! block or key, a missing key, a value of the wrong type or a broken constraint is an error that
 //! names the file (and, from the YAML parser, the key path and line). This crate does file I/O and
 //! is therefore not part of the pure core.
@@ -35,6 +37,11 @@ impl Params {
         self.simulator.validate()?;
         self.advisor.validate(&self.common)?;
         self.learner.validate()
+    }
+
+    /// The learner's part of the set (what the learner node would load).
+    pub fn learner_side(&self) -> LearnerSide {
+        LearnerSide { common: self.common.clone(), learner: self.learner.clone() }
     }
 }
 
@@ -122,8 +129,31 @@ fn put<T>(slot: &mut Option<(T, PathBuf)>, value: Option<Block<T>>, block: &'sta
     Ok(())
 }
 
-/// Parses parameter-file texts `(name, text)`; `name` is used in messages.
-pub fn parse(sources: &[(PathBuf, String)]) -> Result<Params, ConfigError> {
+/// The blocks a set of parameter files gives, each validated (`advisor` together with `/**`).
+/// A node process takes `/**` and its own block from it ([`SimulatorSide`], [`AdvisorSide`],
+/// [`LearnerSide`]); the in-process harness takes them all ([`parse`]).
+#[derive(Debug, Clone)]
+pub struct Blocks {
+    /// `/**` (always required).
+    pub common: CommonParams,
+    /// `simulator`, if given.
+    pub simulator: Option<SimParams>,
+    /// `advisor`, if given.
+    pub advisor: Option<AdvisorParams>,
+    /// `learner`, if given.
+    pub learner: Option<LearnerParams>,
+    files: String,
+}
+
+impl Blocks {
+    fn missing(&self, block: &'static str) -> ConfigError {
+        ConfigError::Missing { block, files: self.files.clone() }
+    }
+}
+
+/// Parses parameter-file texts `(name, text)` (`name` is used in messages): `/**` is required,
+/// the other blocks are validated when given.
+pub fn parse_blocks(sources: &[(PathBuf, String)]) -> Result<Blocks, ConfigError> {
     let mut common = None;
     let mut simulator = None;
     let mut advisor = None;
@@ -135,18 +165,88 @@ pub fn parse(sources: &[(PathBuf, String)]) -> Result<Params, ConfigError> {
         put(&mut advisor, f.advisor, "advisor", path)?;
         put(&mut learner, f.learner, "learner", path)?;
     }
-    let files = || sources.iter().map(|(p, _)| p.display().to_string()).collect::<Vec<_>>().join(", ");
-    let missing = |block| ConfigError::Missing { block, files: files() };
-    let (common, common_path) = common.ok_or_else(|| missing("/**"))?;
-    let (simulator, sim_path) = simulator.ok_or_else(|| missing("simulator"))?;
-    let (advisor, adv_path) = advisor.ok_or_else(|| missing("advisor"))?;
-    let (learner, learner_path) = learner.ok_or_else(|| missing("learner"))?;
+    let files = sources.iter().map(|(p, _)| p.display().to_string()).collect::<Vec<_>>().join(", ");
+    let (common, common_path) = common.ok_or_else(|| ConfigError::Missing { block: "/**", files: files.clone() })?;
     let invalid = |origin: String| move |cause| ConfigError::Invalid { origin, cause };
     common.validate().map_err(invalid(common_path.display().to_string()))?;
-    simulator.validate().map_err(invalid(sim_path.display().to_string()))?;
-    advisor.validate(&common).map_err(invalid(format!("{} (with {})", adv_path.display(), common_path.display())))?;
-    learner.validate().map_err(invalid(learner_path.display().to_string()))?;
-    Ok(Params { common, simulator, advisor, learner })
+    if let Some((s, path)) = &simulator {
+        s.validate().map_err(invalid(path.display().to_string()))?;
+    }
+    if let Some((a, path)) = &advisor {
+        a.validate(&common).map_err(invalid(format!("{} (with {})", path.display(), common_path.display())))?;
+    }
+    if let Some((l, path)) = &learner {
+        l.validate().map_err(invalid(path.display().to_string()))?;
+    }
+    Ok(Blocks { common, simulator: simulator.map(|b| b.0), advisor: advisor.map(|b| b.0), learner: learner.map(|b| b.0), files })
+}
+
+/// Parses parameter-file texts `(name, text)` into a run's whole set; every block is required.
+pub fn parse(sources: &[(PathBuf, String)]) -> Result<Params, ConfigError> {
+    let b = parse_blocks(sources)?;
+    let simulator = b.simulator.clone().ok_or_else(|| b.missing("simulator"))?;
+    let advisor = b.advisor.clone().ok_or_else(|| b.missing("advisor"))?;
+    let learner = b.learner.clone().ok_or_else(|| b.missing("learner"))?;
+    Ok(Params { common: b.common, simulator, advisor, learner })
+}
+
+/// What the simulator node loads: `/**` and `simulator`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SimulatorSide {
+    /// `/**` block.
+    pub common: CommonParams,
+    /// `simulator` block.
+    pub simulator: SimParams,
+}
+
+/// What the advisor node loads: `/**` and `advisor`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct AdvisorSide {
+    /// `/**` block.
+    pub common: CommonParams,
+    /// `advisor` block.
+    pub advisor: AdvisorParams,
+}
+
+/// What the learner node loads: `/**` and `learner` (no advisor parameter: the advice carries
+/// what the learner needs of the advisor, docs/design.md §A8).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct LearnerSide {
+    /// `/**` block.
+    pub common: CommonParams,
+    /// `learner` block.
+    pub learner: LearnerParams,
+}
+
+impl TryFrom<Blocks> for SimulatorSide {
+    type Error = ConfigError;
+    fn try_from(b: Blocks) -> Result<Self, ConfigError> {
+        let simulator = b.simulator.clone().ok_or_else(|| b.missing("simulator"))?;
+        Ok(SimulatorSide { common: b.common, simulator })
+    }
+}
+
+impl TryFrom<Blocks> for AdvisorSide {
+    type Error = ConfigError;
+    fn try_from(b: Blocks) -> Result<Self, ConfigError> {
+        let advisor = b.advisor.clone().ok_or_else(|| b.missing("advisor"))?;
+        Ok(AdvisorSide { common: b.common, advisor })
+    }
+}
+
+impl TryFrom<Blocks> for LearnerSide {
+    type Error = ConfigError;
+    fn try_from(b: Blocks) -> Result<Self, ConfigError> {
+        let learner = b.learner.clone().ok_or_else(|| b.missing("learner"))?;
+        Ok(LearnerSide { common: b.common, learner })
+    }
+}
+
+impl TryFrom<Blocks> for CommonParams {
+    type Error = ConfigError;
+    fn try_from(b: Blocks) -> Result<Self, ConfigError> {
+        Ok(b.common)
+    }
 }
 
 /// `params` with one parameter replaced: `key` is `block.path.to.key` with block `common` (the

@@ -70,8 +70,10 @@ pub struct CheckpointMeta {
     pub replay: Option<ReplayState>,
     /// Fingerprint of the resolved parameters.
     pub params_hash: String,
-    /// The resolved parameters.
-    pub params: sarcoach_config::Params,
+    /// The resolved parameters of the process that wrote it: a run's whole set
+    /// (`sarcoach_config::Params`: `sarcoach train`, `reproduce`), or the learner node's `/**` and
+    /// `learner` blocks (`sarcoach_config::LearnerSide`: it loads no other node's).
+    pub params: serde_json::Value,
     /// Commit of the code that wrote it.
     pub git_commit: String,
 }
@@ -79,7 +81,7 @@ pub struct CheckpointMeta {
 /// Writes `agent` to `dir/model.safetensors` (networks, optimisers), `dir/replay.safetensors`
 /// (the replay buffer, when not empty) and `dir/checkpoint.json`. Loaded with [`load`], training
 /// goes on exactly as if it had not stopped.
-pub fn save(dir: &Path, agent: &Agent, method: Method, seed: u64, episodes: u64, params: &sarcoach_config::Params) -> Result<()> {
+pub fn save(dir: &Path, agent: &Agent, method: Method, seed: u64, episodes: u64, params: &impl serde::Serialize) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let (tensors, counters) = agent.checkpoint()?;
     let model = dir.join(MODEL_FILE);
@@ -91,7 +93,7 @@ pub fn save(dir: &Path, agent: &Agent, method: Method, seed: u64, episodes: u64,
     } else if replay_file.exists() {
         std::fs::remove_file(&replay_file).with_context(|| format!("removing the stale {}", replay_file.display()))?;
     }
-    let meta = CheckpointMeta { method, seed, episodes, counters, replay: Some(state), params_hash: params_hash(params)?, params: params.clone(), git_commit: git_commit() };
+    let meta = CheckpointMeta { method, seed, episodes, counters, replay: Some(state), params_hash: params_hash(params)?, params: serde_json::to_value(params)?, git_commit: git_commit() };
     let json = dir.join("checkpoint.json");
     std::fs::write(&json, serde_json::to_string_pretty(&meta)? + "\n").with_context(|| format!("writing {}", json.display()))?;
     Ok(())
@@ -100,12 +102,12 @@ pub fn save(dir: &Path, agent: &Agent, method: Method, seed: u64, episodes: u64,
 /// Writes `agent`'s networks and optimiser state (`dir/model.safetensors`) and its
 /// `checkpoint.json`, without the replay buffer: a trained policy to ship and deploy. Loaded
 /// with [`load`], the learner starts from these weights with an empty replay buffer.
-pub fn save_policy(dir: &Path, agent: &Agent, method: Method, seed: u64, episodes: u64, params: &sarcoach_config::Params) -> Result<()> {
+pub fn save_policy(dir: &Path, agent: &Agent, method: Method, seed: u64, episodes: u64, params: &impl serde::Serialize) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let (tensors, counters) = agent.checkpoint()?;
     let model = dir.join(MODEL_FILE);
     candle_core::safetensors::save(&tensors, &model).with_context(|| format!("writing {}", model.display()))?;
-    let meta = CheckpointMeta { method, seed, episodes, counters, replay: None, params_hash: params_hash(params)?, params: params.clone(), git_commit: git_commit() };
+    let meta = CheckpointMeta { method, seed, episodes, counters, replay: None, params_hash: params_hash(params)?, params: serde_json::to_value(params)?, git_commit: git_commit() };
     let json = dir.join("checkpoint.json");
     std::fs::write(&json, serde_json::to_string_pretty(&meta)? + "\n").with_context(|| format!("writing {}", json.display()))?;
     Ok(())

@@ -10,7 +10,6 @@ pub mod episode;
 pub mod threaded;
 
 use anyhow::{Context, Result};
-use sarcoach_config::Params;
 
 /// FNV-1a (64 bits) of `bytes`: the fingerprint of the resolved parameters, of a trajectory and
 /// of a unit's key — stable across builds and platforms, unlike `std`'s hasher.
@@ -23,8 +22,9 @@ pub fn fnv1a(bytes: impl IntoIterator<Item = u8>) -> u64 {
     h.finish()
 }
 
-/// FNV-1a over the canonical JSON of the resolved parameters: a run's fingerprint.
-pub fn params_hash(params: &Params) -> Result<String> {
+/// FNV-1a over the canonical JSON of the resolved parameters: a run's fingerprint (of a whole
+/// [`sarcoach_config::Params`], or of the part a node loads).
+pub fn params_hash(params: &impl serde::Serialize) -> Result<String> {
     let json = serde_json::to_string(params)?;
     Ok(format!("{:016x}", fnv1a(json.bytes())))
 }

@@ -14,7 +14,7 @@ use crate::sync::StampGate;
 use crate::tf::Placement;
 use anyhow::Result;
 use sarcoach_advisor::Advisor;
-use sarcoach_config::Params;
+use sarcoach_config::AdvisorSide;
 use sarcoach_msgs as msg;
 use std::time::Duration;
 
@@ -23,7 +23,7 @@ pub const INPUTS: [Topic; 4] = [Topic::Scan, Topic::Odom, Topic::Battery, Topic:
 
 /// One complete step's measurements and mission in, its advice out.
 pub struct AdviceStepper<'a> {
-    params: &'a Params,
+    params: &'a AdvisorSide,
     advisor: Advisor,
     unobserved_range_m: f64,
     /// The episode advised last.
@@ -33,7 +33,7 @@ pub struct AdviceStepper<'a> {
 
 impl<'a> AdviceStepper<'a> {
     /// The advisor of `params`, reading scans as `shared` says.
-    pub fn new(params: &'a Params, shared: &Shared) -> Result<Self> {
+    pub fn new(params: &'a AdvisorSide, shared: &Shared) -> Result<Self> {
         Ok(AdviceStepper {
             params,
             advisor: Advisor::new(params.advisor.clone(), params.common.clone())?,

@@ -6,7 +6,7 @@ use crate::settings::{self, GraphSettings, Loaded};
 use anyhow::Result;
 
 /// A node's configuration.
-pub struct Boot<G> {
+pub struct Boot<G: GraphSettings> {
     /// The node's own arguments, program name first (for clap).
     pub own: Vec<String>,
     /// The ROS arguments.

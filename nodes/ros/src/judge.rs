@@ -7,7 +7,7 @@ use crate::assemble::{Assembled, Assembler, StepInputs, StepMsgs, Topic};
 use crate::convert::{self, MissionView, WireError};
 use crate::dds::{self, RosNode};
 use crate::logline::{Throttle, quoted};
-use crate::settings::{MissionGraph, Mode};
+use crate::settings::{MissionGraph, MissionSide, Mode};
 use crate::sync::{Key, StampGate, key};
 use crate::tf::Placement;
 use futures::StreamExt;
@@ -42,8 +42,11 @@ pub struct Judge {
 }
 
 impl Judge {
-    /// A judge for the mission of `graph` (goals, terminal, task) by the rules of `params`.
-    pub fn new(graph: &MissionGraph, rules: MissionRules, common: CommonParams) -> Self {
+    /// A judge for the mission of `graph` (goals, terminal, task) by the rules of `params` (the
+    /// capture and near-goal radii of `/**`, its `reward`).
+    pub fn new(graph: &MissionGraph, params: &MissionSide) -> Self {
+        let rules = MissionRules { task: graph.task, mission: params.common.mission.clone(), reward: params.reward.clone() };
+        let common = params.common.clone();
         let goals = graph.goals_m.chunks_exact(2).map(|p| Point2::new(p[0], p[1])).collect();
         let terminal = Point2::new(graph.terminal_m[0], graph.terminal_m[1]);
         let episode = u32::try_from(graph.shared.first_episode).unwrap_or(u32::MAX);
@@ -232,8 +235,7 @@ mod tests {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
         let ros = split(format!("--ros-args {args}").split_whitespace().map(String::from)).unwrap().1;
         let l: Loaded<MissionGraph> = load("mission", &dir, &ros).unwrap();
-        let rules = MissionRules { task: l.graph.task, mission: l.params.common.mission.clone(), reward: l.params.simulator.reward.clone() };
-        (Judge::new(&l.graph, rules, l.params.common.clone()), l.params.common)
+        (Judge::new(&l.graph, &l.params), l.params.common)
     }
 
     /// One step's MissionState: the vehicle at (x, y) with every ray at `range`.

@@ -13,7 +13,7 @@ use crate::logline::Throttle;
 use crate::settings::{Mode, Shared};
 use crate::sync::{Key, StampGate};
 use anyhow::{Context, Result};
-use sarcoach_config::Params;
+use sarcoach_config::LearnerSide;
 use sarcoach_core::{Action, ContinuousAction};
 use sarcoach_episode::checkpoint::EpisodeLine;
 use sarcoach_episode::controller::{Controller, Place, Policy};
@@ -95,7 +95,7 @@ pub struct Answer {
 
 /// One complete step's messages in, one command out (see the module docs).
 pub struct Stepper<'a> {
-    params: &'a Params,
+    params: &'a LearnerSide,
     ctl: Controller<'a>,
     unobserved_range_m: f64,
     save_every: u64,
@@ -116,7 +116,7 @@ impl<'a> Stepper<'a> {
     /// the advisor-only policy, the avoided-set test and the replay metadata need, §A8). `save`
     /// runs every `save_every` finished episodes (0: never here), told `done` + the episodes
     /// finished.
-    pub fn new(params: &'a Params, policy: Policy<'a>, shared: &Shared, save_every: u64, done: u64, save: Save<'a>) -> Result<Self> {
+    pub fn new(params: &'a LearnerSide, policy: Policy<'a>, shared: &Shared, save_every: u64, done: u64, save: Save<'a>) -> Result<Self> {
         Ok(Stepper {
             params,
             ctl: Controller::new(&params.common, &params.learner, policy),
@@ -329,7 +329,7 @@ impl Learning {
     /// checkpoint in `load` if given; `learning`: online updates on; `threaded`: learn on a
     /// thread of its own, where `save` runs for each checkpoint.
     pub fn new(
-        params: &Params,
+        params: &LearnerSide,
         method: sarcoach_episode::episode::Method,
         seed: u64,
         load: Option<&std::path::Path>,
@@ -384,21 +384,30 @@ mod tests {
     use crate::rosargs::RosArgs;
     use crate::settings::{LearnerGraph, Loaded, load};
     use crate::tf::Placement;
+    use sarcoach_config::Params;
     use sarcoach_episode::episode::{Method, Policy, new_agent, run_episode, training_agent_seed, world_seed};
     use sarcoach_sim::{Env, Task};
 
-    fn shipped(task: Task) -> Loaded<LearnerGraph> {
+    /// The learner node's configuration and the harness's whole set (`task` set): the node loads
+    /// the harness's `/**` and `learner` and nothing else.
+    fn shipped(task: Task) -> (Loaded<LearnerGraph>, Params) {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
-        let mut l: Loaded<LearnerGraph> = load("learner", &dir, &RosArgs::default()).unwrap();
-        l.params.simulator.scenario.task = task;
-        l
+        let l: Loaded<LearnerGraph> = load("learner", &dir, &RosArgs::default()).unwrap();
+        let mut full = sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap();
+        full.simulator.scenario.task = task;
+        assert_eq!(l.params, full.learner_side());
+        (l, full)
+    }
+
+    fn advisor_side(full: &Params) -> sarcoach_config::AdvisorSide {
+        sarcoach_config::AdvisorSide { common: full.common.clone(), advisor: full.advisor.clone() }
     }
 
     /// The stepper fed the messages the simulator and advisor nodes would publish (the
     /// simulator's `convert` functions, a full scan in `base_link`, identity frames; the advisor
     /// node's own [`crate::advising::AdviceStepper`]), its commands decoded as the simulator
     /// decodes them.
-    fn fly_stepper(l: &Loaded<LearnerGraph>, method: Method, seed: u64, episodes: u64) -> Vec<EpisodeLine> {
+    fn fly_stepper(l: &Loaded<LearnerGraph>, full: &Params, method: Method, seed: u64, episodes: u64) -> Vec<EpisodeLine> {
         let p = &l.params;
         let mut agent = new_agent(&p.common, &p.learner, method, training_agent_seed(seed)).unwrap();
         let policy = match agent.as_mut() {
@@ -411,8 +420,9 @@ mod tests {
             Ok(())
         };
         let mut st = Stepper::new(p, policy, &l.graph.shared, 1, 0, &save).unwrap();
-        let mut env = Env::new(p.common.clone(), p.simulator.clone()).unwrap();
-        let mut adviser = crate::advising::AdviceStepper::new(p, &l.graph.shared).unwrap();
+        let mut env = Env::new(p.common.clone(), full.simulator.clone()).unwrap();
+        let sides = advisor_side(full);
+        let mut adviser = crate::advising::AdviceStepper::new(&sides, &l.graph.shared).unwrap();
         let (dt, uav) = (p.common.uav.time_step_s, &p.common.uav);
         let (mut lines, mut k) = (Vec::new(), 0u64);
         for i in 0..episodes {
@@ -452,9 +462,10 @@ mod tests {
     /// learning DQN and for the advisor alone, and it learns exactly as much.
     #[test]
     fn the_stepper_fed_the_nodes_messages_flies_the_harness_episodes() {
-        let mut l = shipped(Task::MultiGoal);
+        let (mut l, mut full) = shipped(Task::MultiGoal);
         // Updates from the first steps on, so that the short episodes compared include learning.
-        l.params.learner.dqn.schedule.learning_starts = 8;
+        full.learner.dqn.schedule.learning_starts = 8;
+        l.params = full.learner_side();
         for (method, episodes) in [(Method::Dqn, 3), (Method::AdvisorOnly, 2)] {
             let seed = 5;
             let mut agent = new_agent(&l.params.common, &l.params.learner, method, training_agent_seed(seed)).unwrap();
@@ -464,10 +475,10 @@ mod tests {
                         Some(agent) => Policy::Learner { agent, explore: true },
                         None => Policy::Advisor(method.space(sarcoach_core::ActionSpace::Continuous)),
                     };
-                    EpisodeLine::of(i, &run_episode(&l.params, policy, world_seed(seed, i)).unwrap().episode)
+                    EpisodeLine::of(i, &run_episode(&full, policy, world_seed(seed, i)).unwrap().episode)
                 })
                 .collect();
-            let stepped = fly_stepper(&l, method, seed, episodes);
+            let stepped = fly_stepper(&l, &full, method, seed, episodes);
             assert_eq!(stepped, harness, "{method:?}");
             if method == Method::Dqn {
                 assert!(harness.iter().map(|e| e.updates).sum::<u64>() > 0, "the DQN learned during the episodes compared");
@@ -479,15 +490,15 @@ mod tests {
     /// learned from: the stepper's learner takes no transition for it.
     #[test]
     fn a_held_step_is_not_learned_from() {
-        let l = shipped(Task::MultiGoal);
+        let (l, full) = shipped(Task::MultiGoal);
         let p = &l.params;
         let mut agent = new_agent(&p.common, &p.learner, Method::Dqn, 1).unwrap().unwrap();
         let save = |_: &Agent, _: u64| Ok(());
         let before = agent.env_steps();
         {
             let mut st = Stepper::new(p, Policy::Learner { agent: &mut agent, explore: true }, &l.graph.shared, 0, 0, &save).unwrap();
-            let mut env = Env::new(p.common.clone(), p.simulator.clone()).unwrap();
-            let mut advisor = sarcoach_advisor::Advisor::new(p.advisor.clone(), p.common.clone()).unwrap();
+            let mut env = Env::new(p.common.clone(), full.simulator.clone()).unwrap();
+            let mut advisor = sarcoach_advisor::Advisor::new(full.advisor.clone(), p.common.clone()).unwrap();
             let obs0 = env.reset(world_seed(1, 0)).unwrap();
             let dt = p.common.uav.time_step_s;
             let msgs = |k: u64, obs: &sarcoach_sim::Observation, executed: Option<&msg::TwistStamped>, advisor: &mut sarcoach_advisor::Advisor| {

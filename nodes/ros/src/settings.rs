@@ -5,11 +5,15 @@
 //!
 //! Files given with `--params-file` may only set keys that exist in the shipped files (an unknown
 //! key is an error naming the file and the key); `-p` names a key of the node's own block or,
-//! failing that, of `/**`.
+//! failing that, of `/**`. A node then keeps `/**` and its own block only ([`NodeParams`];
+//! docs/design.md §G22): the learner loads no advisor or simulator parameter, so no copy of
+//! another node's parameters can silently differ from that node's.
 
 use crate::rosargs::RosArgs;
 use anyhow::{Context, Result, anyhow, bail};
-use sarcoach_config::Params;
+use sarcoach_config::{AdvisorSide, Blocks, LearnerSide, SimulatorSide};
+use sarcoach_core::CommonParams;
+use sarcoach_sim::RewardParams;
 use serde::Deserialize;
 use serde_yaml_ng::{Mapping, Value};
 use std::path::{Path, PathBuf};
@@ -102,6 +106,8 @@ pub const MAX_SAMPLE_BYTES: u64 = u32::MAX as u64;
 
 /// The graph settings of one node: the shared ones, checked together with its own.
 pub trait GraphSettings: for<'de> Deserialize<'de> {
+    /// The experiment parameters this node loads.
+    type Params: NodeParams;
     /// The shared settings.
     fn shared(&self) -> &Shared;
     /// Rejects values of the node's own settings it cannot run with.
@@ -183,6 +189,7 @@ pub struct SimulatorGraph {
 }
 
 impl GraphSettings for SimulatorGraph {
+    type Params = SimulatorSide;
     fn shared(&self) -> &Shared {
         &self.shared
     }
@@ -221,6 +228,7 @@ pub struct LearnerGraph {
 }
 
 impl GraphSettings for LearnerGraph {
+    type Params = LearnerSide;
     fn shared(&self) -> &Shared {
         &self.shared
     }
@@ -240,6 +248,7 @@ pub struct RecorderGraph {
 }
 
 impl GraphSettings for RecorderGraph {
+    type Params = CommonParams;
     fn shared(&self) -> &Shared {
         &self.shared
     }
@@ -271,6 +280,7 @@ pub struct MissionGraph {
 }
 
 impl GraphSettings for MissionGraph {
+    type Params = MissionSide;
     fn shared(&self) -> &Shared {
         &self.shared
     }
@@ -323,6 +333,7 @@ impl AdvisorGraph {
 }
 
 impl GraphSettings for AdvisorGraph {
+    type Params = AdvisorSide;
     fn shared(&self) -> &Shared {
         &self.shared
     }
@@ -335,11 +346,52 @@ impl GraphSettings for AdvisorGraph {
     }
 }
 
+/// The experiment parameters of one node, from its merged `/**` and own blocks (the typed
+/// blocks of `sarcoach-config`, and `own`: the node's own tree without `graph`).
+pub trait NodeParams: Sized {
+    /// This node's parameters; an error names what is missing or wrong.
+    fn from_blocks(blocks: Blocks, own: &Mapping) -> Result<Self>;
+}
+
+macro_rules! side {
+    ($($t:ty),*) => {$(
+        impl NodeParams for $t {
+            fn from_blocks(blocks: Blocks, _: &Mapping) -> Result<Self> {
+                Ok(<$t>::try_from(blocks)?)
+            }
+        }
+    )*};
+}
+side!(SimulatorSide, AdvisorSide, LearnerSide, CommonParams);
+
+/// What the mission node loads: `/**` and the reward of eqs. 11–13 (its `reward` group, which
+/// defaults to the simulator's: the mission node stands in for the simulator's mission half, and
+/// the numbers live once; docs/design.md §G22).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MissionSide {
+    /// `/**` block.
+    pub common: CommonParams,
+    /// `reward` group of the node's block.
+    pub reward: RewardParams,
+}
+
+impl NodeParams for MissionSide {
+    fn from_blocks(blocks: Blocks, own: &Mapping) -> Result<Self> {
+        let tree = match own.get("reward") {
+            Some(Value::Mapping(m)) => m,
+            _ => bail!("the mission node has no `reward` group (it defaults to `simulator.reward` of params/simulator.yaml)"),
+        };
+        let reward: RewardParams = typed("reward", tree)?;
+        reward.validate().map_err(|e| anyhow!("reward: {e}"))?;
+        Ok(MissionSide { common: blocks.common, reward })
+    }
+}
+
 /// Everything a node was configured with.
 #[derive(Debug, Clone)]
-pub struct Loaded<G> {
-    /// The experiment parameters (the same struct the harness uses).
-    pub params: Params,
+pub struct Loaded<G: GraphSettings> {
+    /// The experiment parameters this node loads (`/**` and its own block).
+    pub params: G::Params,
     /// The graph settings of this node.
     pub graph: G,
     /// The merged tree of this node's block (for `ros2 param`-style declaration and the logs).
@@ -348,6 +400,10 @@ pub struct Loaded<G> {
 
 const SHIPPED: [&str; 5] = ["common.yaml", "simulator.yaml", "advisor.yaml", "learner.yaml", "graph.yaml"];
 const WILDCARD: &str = "/**";
+const SIMULATOR: &str = "simulator";
+const MISSION: &str = "mission";
+/// The blocks `sarcoach-config` types (the others hold only `graph`, or the mission's `reward`).
+const CONFIG_BLOCKS: [&str; 3] = [SIMULATOR, "advisor", "learner"];
 
 fn merge(dst: &mut Mapping, src: Mapping, strict: bool, origin: &Path, prefix: &str) -> Result<()> {
     for (k, v) in src {
@@ -394,8 +450,9 @@ fn lookup<'a>(m: &'a mut Mapping, dotted: &str) -> Option<&'a mut Value> {
     Some(cur)
 }
 
-/// Loads the parameters of node `node` (its block name: `simulator`, `advisor`, `learner` or
-/// `recorder`) from `dir` (the shipped files) and the ROS arguments.
+/// Loads the parameters of node `node` (its block name: `simulator`, `advisor`, `learner`,
+/// `mission` or `recorder`) from `dir` (the shipped files) and the ROS arguments: `/**` and the
+/// node's own block, nothing of another node's.
 pub fn load<G: GraphSettings>(node: &str, dir: &Path, ros: &RosArgs) -> Result<Loaded<G>> {
     let mut tree: Vec<(String, Mapping)> = Vec::new();
     let block = |tree: &mut Vec<(String, Mapping)>, name: &str| -> usize {
@@ -413,6 +470,14 @@ pub fn load<G: GraphSettings>(node: &str, dir: &Path, ros: &RosArgs) -> Result<L
             let i = block(&mut tree, &n);
             merge(&mut tree[i].1, m, false, &path, "")?;
         }
+    }
+    // The mission node's reward defaults to the simulator's (§G22): its own `reward` group, which
+    // `--params-file` (`mission: reward: …`) and `-p reward.KEY:=…` then set.
+    if node == MISSION
+        && let Some(reward) = tree.iter().find(|(n, _)| n == SIMULATOR).and_then(|(_, m)| m.get("reward")).cloned()
+    {
+        let i = block(&mut tree, MISSION);
+        tree[i].1.insert("reward".into(), reward);
     }
     for path in &ros.params_files {
         for (n, m) in read_blocks(path)? {
@@ -462,14 +527,15 @@ pub fn load<G: GraphSettings>(node: &str, dir: &Path, ros: &RosArgs) -> Result<L
     let node_tree = tree.iter().find(|(n, _)| n == node).map(|(_, m)| m.clone()).unwrap_or_default();
     let mut doc = Mapping::new();
     for (n, m) in tree {
-        if !m.is_empty() {
+        // `/**` and the node's own block, if it is one `sarcoach-config` types.
+        if !m.is_empty() && (n == WILDCARD || (n == node && CONFIG_BLOCKS.contains(&node))) {
             let mut b = Mapping::new();
             b.insert("ros__parameters".into(), Value::Mapping(m));
             doc.insert(n.into(), Value::Mapping(b));
         }
     }
     let text = serde_yaml_ng::to_string(&doc)?;
-    let params = sarcoach_config::parse(&[(PathBuf::from(format!("`{node}` ({label})")), text)]).map_err(|e| match e {
+    let blocks = sarcoach_config::parse_blocks(&[(PathBuf::from(format!("`{node}` ({label})")), text)]).map_err(|e| match e {
         // The text is the merged document built here: its line numbers would mislead.
         sarcoach_config::ConfigError::Parse { path, cause } => {
             let msg = cause.to_string();
@@ -477,6 +543,7 @@ pub fn load<G: GraphSettings>(node: &str, dir: &Path, ros: &RosArgs) -> Result<L
         }
         other => other.into(),
     })?;
+    let params = G::Params::from_blocks(blocks, &node_tree).with_context(|| format!("parameters of `{node}` ({label})"))?;
     Ok(Loaded { params, graph, node_tree })
 }
 
@@ -590,5 +657,52 @@ mod tests {
         assert_eq!(s.params.simulator.world.obstacle_density, 0.1);
         let e = load::<SimulatorGraph>("simulator", &shipped(), &ros(&format!("--ros-args --params-file {}", bad.display()))).unwrap_err().to_string();
         assert!(e.contains("bad.yaml") && e.contains("world.obstacle_densit"), "{e}");
+    }
+
+    /// Each node keeps `/**` and its own block (§G22): one graph-wide file that sets every
+    /// node's block reaches each node with its own values only — a simulator value no simulator
+    /// can run with stops the simulator, not the advisor — and the learner has no advisor
+    /// parameter to be told.
+    #[test]
+    fn a_node_loads_its_own_block_and_no_other() {
+        let dir = tempfile::tempdir().unwrap();
+        let graph = dir.path().join("graph-wide.yaml");
+        std::fs::write(
+            &graph,
+            "simulator:\n  ros__parameters:\n    world:\n      obstacle_density: 0.9\nadvisor:\n  ros__parameters:\n    clearance:\n      r_stop_m: 1.5\nlearner:\n  ros__parameters:\n    training:\n      gamma: 0.95\n",
+        )
+        .unwrap();
+        let args = ros(&format!("--ros-args --params-file {}", graph.display()));
+        let a: Loaded<AdvisorGraph> = load("advisor", &shipped(), &args).unwrap();
+        assert_eq!(a.params.advisor.clearance.r_stop_m, 1.5);
+        let l: Loaded<LearnerGraph> = load("learner", &shipped(), &args).unwrap();
+        assert_eq!(l.params.learner.training.gamma, 0.95);
+        let e = format!("{:#}", load::<SimulatorGraph>("simulator", &shipped(), &args).unwrap_err());
+        assert!(e.contains("0 <= world.obstacle_density <= 0.5"), "{e}");
+        let e = format!("{:#}", load::<LearnerGraph>("learner", &shipped(), &ros("--ros-args -p clearance.r_stop_m:=1.5")).unwrap_err());
+        assert!(e.contains("node `learner` has no parameter `clearance.r_stop_m`"), "{e}");
+    }
+
+    /// The mission node's reward is its own `reward` group, defaulting to the simulator's
+    /// (params/simulator.yaml), set by `-p reward.KEY:=…` or a `mission:` block; a value the
+    /// reward cannot have is refused with its key.
+    #[test]
+    fn the_mission_node_has_its_own_reward_defaulting_to_the_simulators() {
+        let s: Loaded<SimulatorGraph> = load("simulator", &shipped(), &RosArgs::default()).unwrap();
+        let m: Loaded<MissionGraph> = load("mission", &shipped(), &RosArgs::default()).unwrap();
+        assert_eq!(m.params.reward, s.params.simulator.reward);
+        assert_eq!(m.params.common, s.params.common);
+        assert!(m.node_tree.get("reward").is_some(), "`ros2 param` shows the mission's reward");
+        let m: Loaded<MissionGraph> = load("mission", &shipped(), &ros("--ros-args -p reward.goal_reward:=60.0")).unwrap();
+        assert_eq!((m.params.reward.goal_reward, m.params.reward.mission_reward), (60.0, s.params.simulator.reward.mission_reward));
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("vehicle.yaml");
+        std::fs::write(&file, "mission:\n  ros__parameters:\n    reward:\n      collision_penalty: 150.0\n").unwrap();
+        let m: Loaded<MissionGraph> = load("mission", &shipped(), &ros(&format!("--ros-args --params-file {}", file.display()))).unwrap();
+        assert_eq!(m.params.reward.collision_penalty, 150.0);
+        let e = format!("{:#}", load::<MissionGraph>("mission", &shipped(), &ros("--ros-args -p reward.goal_reward:=-1.0")).unwrap_err());
+        assert!(e.contains("reward.goal_reward >= 0"), "{e}");
+        let e = format!("{:#}", load::<MissionGraph>("mission", &shipped(), &ros("--ros-args -p world.obstacle_density:=0.3")).unwrap_err());
+        assert!(e.contains("node `mission` has no parameter `world.obstacle_density`"), "{e}");
     }
 }

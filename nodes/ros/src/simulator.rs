@@ -11,7 +11,7 @@ use crate::tf::Pose2;
 use anyhow::{Context, Result};
 use futures::StreamExt;
 use ros2_client::Publisher;
-use sarcoach_config::Params;
+use sarcoach_config::SimulatorSide;
 use sarcoach_core::{Action, ContinuousAction};
 use sarcoach_episode::episode::world_seed;
 use sarcoach_msgs as msg;
@@ -70,7 +70,7 @@ pub fn publish<M: serde::Serialize + std::fmt::Debug>(p: &Publisher<M>, m: M, wh
 }
 
 impl Pubs {
-    fn step(&self, s: &StepOut, params: &Params) {
+    fn step(&self, s: &StepOut, params: &SimulatorSide) {
         let t = stamp(s.k, params.common.uav.time_step_s);
         // Like independent drivers: every message its own stamp; the mission goes with the scan.
         let at = || if self.wall { convert::wall_stamp() } else { t };
@@ -91,7 +91,7 @@ impl Pubs {
 
 /// The simulated vehicle and its mission, stepped by the commands received.
 pub struct Sim {
-    params: Params,
+    params: SimulatorSide,
     graph: SimulatorGraph,
     env: Env,
     pubs: Pubs,
@@ -105,7 +105,7 @@ pub struct Sim {
 impl Sim {
     /// The simulator of `env` under `params`/`graph`, publishing with `pubs`, from episode
     /// `graph.first_episode`.
-    pub fn new(params: Params, graph: SimulatorGraph, env: Env, pubs: Pubs) -> Self {
+    pub fn new(params: SimulatorSide, graph: SimulatorGraph, env: Env, pubs: Pubs) -> Self {
         let every = Duration::from_secs_f64(graph.shared.log_every_s);
         let episode = graph.shared.first_episode;
         Sim { params, graph, env, pubs, k: 0, episode, rejected: Throttle::new(every), undecodable: Throttle::new(every) }
@@ -297,7 +297,7 @@ const MAP_HEADER_BYTES: usize = 1024;
 
 /// The simulated vehicle's frames from the simulator's settings, checked against the parameters:
 /// the map fits the ingress filter, wall stamps only in realtime, the laser turned by whole rays.
-pub fn frames(params: &Params, graph: &SimulatorGraph) -> Result<convert::SimFrames> {
+pub fn frames(params: &SimulatorSide, graph: &SimulatorGraph) -> Result<convert::SimFrames> {
     // The map is the largest sample of the graph; the subscribers' ingress filter must let it in.
     let cells = params.common.mission.grid_cells();
     let map_bytes = (cells * cells + MAP_HEADER_BYTES) as u64;

@@ -135,7 +135,14 @@ impl SimParams {
         ensure_non_negative(b.hover_rate_per_s, "battery.hover_rate_per_s >= 0")?;
         ensure_non_negative(b.speed_coeff_per_s_per_mps2, "battery.speed_coeff_per_s_per_mps2 >= 0")?;
         ensure_non_negative(b.turn_cost_per_rad, "battery.turn_cost_per_rad >= 0")?;
-        let r = &self.reward;
+        self.reward.validate()
+    }
+}
+
+impl RewardParams {
+    /// Checks every constraint (the mission node validates its `reward` group alone).
+    pub fn validate(&self) -> Result<(), ParamError> {
+        let r = self;
         for (v, c) in [
             (r.step_penalty, "reward.step_penalty >= 0"),
             (r.obstacle_penalty_per_m, "reward.obstacle_penalty_per_m >= 0"),

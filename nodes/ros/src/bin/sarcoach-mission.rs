@@ -16,15 +16,13 @@ use sarcoach_ros::assemble::StepInputs;
 use sarcoach_ros::dds::{self, RosNode, reliable_qos};
 use sarcoach_ros::judge::{Judge, mission_inputs, mission_loop};
 use sarcoach_ros::settings::MissionGraph;
-use sarcoach_sim::MissionRules;
 
 fn run() -> Result<()> {
     let Boot { ros, loaded, .. } = app::boot::<MissionGraph>("mission")?;
     let stop = dds::shutdown_flag()?;
     let (params, graph) = (loaded.params, loaded.graph);
     let shared = graph.shared.clone();
-    let rules = MissionRules { task: graph.task, mission: params.common.mission.clone(), reward: params.simulator.reward.clone() };
-    let mut judge = Judge::new(&graph, rules, params.common.clone());
+    let mut judge = Judge::new(&graph, &params);
     let mut node = RosNode::start("mission", &ros, &loaded.node_tree, &shared)?;
     let inputs = StepInputs::new(&mut node, mission_inputs(graph.task), shared.history_depth)?;
     let cmds = node.subscription::<msg::TwistStamped>("cmd_vel", reliable_qos(shared.history_depth))?;
