@@ -16,6 +16,7 @@ pub mod judge;
 pub mod learner;
 pub mod logline;
 pub mod markers;
+pub mod recording;
 pub mod rosargs;
 pub mod security;
 pub mod settings;
