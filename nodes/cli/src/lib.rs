@@ -11,6 +11,7 @@ pub mod plots;
 pub mod reproduce;
 pub mod run;
 pub mod summary;
+pub mod sweep;
 pub mod train;
 
 use anyhow::{Context, Result};

@@ -2,10 +2,9 @@
 //! checkpoint (safetensors + JSON) that `--load` resumes from and the learner node deploys.
 
 use crate::ScenarioArgs;
-use crate::episode::{self, Method, Policy};
+use crate::episode::{self, Method};
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 
 /// Arguments of `sarcoach train`.
@@ -50,12 +49,9 @@ pub fn train(a: &TrainArgs) -> Result<()> {
     }
     // SIGINT/SIGTERM: finish the episode, save, stop.
     let stop = crate::stop_on_signal()?;
-    let bar = ProgressBar::new(a.episodes);
-    bar.set_style(ProgressStyle::with_template("train {msg} [{bar:30}] {pos}/{len} episodes  {elapsed_precise} elapsed, ETA {eta_precise}")?.progress_chars("=> "));
-    bar.set_message(a.method.name());
+    let bar = crate::sweep::progress("train ", a.method.name().to_string(), a.episodes, 0)?;
     for i in done..done + a.episodes {
-        let ws = episode::world_seed(a.seed, i);
-        let e = episode::run_episode(&params, Policy::Learner { agent: &mut agent, explore: true }, ws).with_context(|| format!("training episode {i}"))?;
+        let e = episode::train_episode(&params, &mut agent, a.seed, i)?;
         let line = EpisodeLine::of(i, &e.episode);
         bar.suspend(|| println!("{line}"));
         if let Some(out) = &a.episodes_out {

@@ -217,6 +217,13 @@ pub fn run_episode(params: &Params, policy: Policy<'_>, world_seed: u64) -> Resu
     run_with(&mut Controller::new(&params.common, &params.learner, policy), params, world_seed, world_seed)
 }
 
+/// Training episode `i` of run seed `seed`: `agent` explores and learns online in world
+/// `world_seed(seed, i)` — the one training loop body of `sarcoach train` and the
+/// limited-pretraining units, numbered as the learner node numbers its episodes.
+pub fn train_episode(params: &Params, agent: &mut Agent, seed: u64, i: u64) -> Result<EpisodeResult> {
+    run_episode(params, Policy::Learner { agent, explore: true }, world_seed(seed, i)).with_context(|| format!("training episode {i} of seed {seed}"))
+}
+
 /// Runs episode `episode` (its world from `world_seed`) with `controller`, which may go on to
 /// further episodes (`sarcoach train`, the training units).
 pub fn run_with(controller: &mut Controller<'_>, params: &Params, episode: u64, world_seed: u64) -> Result<EpisodeResult> {

@@ -4,20 +4,18 @@
 //! shardable across machines, and rendered into Tables II–VI and Figs. 1–2.
 
 use crate::episode::{self, Method, Policy};
-use crate::run::{git_commit, params_hash, read_numbered_lines, repair_tail};
 use crate::summary::{self, EpisodeRecord, Row};
+use crate::sweep::{self, Sink, git_commit, params_hash, read_numbered_lines, repair_tail};
 use crate::{ParamsArgs, plots};
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
-use indicatif::{ProgressBar, ProgressStyle};
-use rayon::prelude::*;
+use indicatif::ProgressBar;
 use sarcoach_config::Params;
 use sarcoach_core::ActionSpace;
 use sarcoach_sim::{Outcome, Task};
 use std::collections::{BTreeMap, HashMap, HashSet};
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
@@ -151,23 +149,11 @@ pub fn reproduce(a: &ReproduceArgs) -> Result<()> {
         let total: u64 = all.iter().map(Unit::weight).sum();
         let todo: Vec<Unit> = all.into_iter().filter(|u| !done.contains(&u.key())).collect();
         let left: u64 = todo.iter().map(Unit::weight).sum();
-        let provenance = serde_json::json!({
-            "command": std::env::args().collect::<Vec<_>>(),
-            "git_commit": git_commit(),
-            "sarcoach_version": env!("CARGO_PKG_VERSION"),
-            "preset": preset,
-            "only": a.only,
-            "methods": a.methods,
-            "scenarios": a.scenarios,
-            "shard": a.shard,
-            "params_files": a.source.files(),
-            "params_hash": hash,
-            "params": base,
-        });
+        let asked = serde_json::json!({ "preset": preset, "only": a.only, "methods": a.methods, "scenarios": a.scenarios, "shard": a.shard });
         // A rerun with nothing left to do keeps the provenance and timing of the run that did it;
         // one that adds units (other methods, scenarios or counts) keeps the earlier runs'
         // provenance under `earlier`.
-        let mut provenance = provenance;
+        let mut provenance = sweep::provenance(&a.source.files(), &hash, &base, asked)?;
         if let Ok(text) = std::fs::read_to_string(out.join("run.json"))
             && let Ok(mut old) = serde_json::from_str::<serde_json::Value>(&text)
         {
@@ -180,45 +166,32 @@ pub fn reproduce(a: &ReproduceArgs) -> Result<()> {
             provenance["earlier"] = serde_json::Value::Array(earlier);
         }
         if !todo.is_empty() || !out.join("run.json").exists() {
-            std::fs::write(out.join("run.json"), serde_json::to_string_pretty(&provenance)? + "\n").with_context(|| format!("writing {}", out.join("run.json").display()))?;
+            sweep::write_json(&out.join("run.json"), &provenance)?;
         }
-        let bar = ProgressBar::new(total).with_position(total - left);
-        bar.set_style(ProgressStyle::with_template("reproduce {msg} [{bar:30}] {pos}/{len} episodes  {elapsed_precise} elapsed, ETA {eta_precise}")?.progress_chars("=> "));
-        bar.set_message(name.clone());
-        let file = std::fs::OpenOptions::new().create(true).append(true).open(&jsonl).with_context(|| format!("opening {}", jsonl.display()))?;
-        let writer = Mutex::new(file);
+        let bar = sweep::progress("reproduce ", name.clone(), total, total - left)?;
+        let sink = Sink::open(&jsonl)?;
         let started = Instant::now();
         let stop = crate::stop_on_signal()?;
         let partial = Partial { dir: out.join("partial"), every: a.checkpoint_every.unwrap_or(preset.checkpoint_every), stop: &stop, policies: out.join("policies") };
         // SIGINT/SIGTERM: no new unit starts, running training units checkpoint at their next
         // episode, and the sweep exits; rerun to go on.
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(a.jobs.unwrap_or_else(crate::cores)).build()?;
-        let result = pool.install(|| {
-            todo.par_iter().with_max_len(1).try_for_each(|u| -> Result<()> {
-                if partial.stop.load(Ordering::SeqCst) {
-                    return Err(Interrupted.into());
-                }
-                let rec = run_unit(&base, u, &hash, &bar, &partial).with_context(|| format!("unit {}", u.key()))?;
-                let line = serde_json::to_string(&rec)? + "\n";
-                let mut f = writer.lock().map_err(|_| anyhow::anyhow!("record writer poisoned"))?;
-                f.write_all(line.as_bytes()).with_context(|| format!("writing {}", jsonl.display()))?;
-                f.flush()?;
-                drop(f);
-                partial.remove(&u.key())
-            })
+        let result = sweep::run_all(a.jobs, &todo, |u| {
+            if partial.stop.load(Ordering::SeqCst) {
+                return Err(Interrupted.into());
+            }
+            sink.append(&run_unit(&base, u, &hash, &bar, &partial).with_context(|| format!("unit {}", u.key()))?)?;
+            partial.remove(&u.key())
         });
         let interrupted = matches!(&result, Err(e) if e.root_cause().is::<Interrupted>());
-        if !interrupted {
-            result?;
-        }
+        let jobs = if interrupted { 0 } else { result? };
         bar.finish_and_clear();
         if interrupted {
             bail!("interrupted: finished units are in {}, unfinished training saved under {}; run the same command again to go on", jsonl.display(), partial.dir.display());
         }
         let wall = started.elapsed().as_secs_f64();
         if !todo.is_empty() {
-            let timing = serde_json::json!({ "units_run": todo.len(), "episodes_run": left, "wall_s": wall, "jobs": pool.current_num_threads() });
-            std::fs::write(out.join("timing.json"), serde_json::to_string_pretty(&timing)? + "\n")?;
+            let timing = serde_json::json!({ "units_run": todo.len(), "episodes_run": left, "wall_s": wall, "jobs": jobs });
+            sweep::write_json(&out.join("timing.json"), &timing)?;
         }
         eprintln!("ran {} units ({left} episodes) in {wall:.0} s", todo.len());
     }
@@ -269,7 +242,7 @@ pub fn merge(a: &MergeArgs) -> Result<()> {
         "preset": preset,
         "merged_from": a.inputs,
     });
-    std::fs::write(a.out.join("merge.json"), serde_json::to_string_pretty(&provenance)? + "\n").with_context(|| format!("writing {}", a.out.join("merge.json").display()))?;
+    sweep::write_json(&a.out.join("merge.json"), &provenance)?;
     render(&a.out, &preset, &groups(&["all".to_string()])?)
 }
 

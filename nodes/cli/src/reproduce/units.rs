@@ -186,11 +186,8 @@ pub(super) fn run_unit(base: &Params, u: &Unit, hash: &str, bar: &ProgressBar, p
                 first
             };
             for i in first..*episodes {
-                let ws = episode::world_seed(u.seed, i);
-                let e = match agent.as_mut() {
-                    None => episode::run_episode(&pt, Policy::Advisor(space), ws)?,
-                    Some(a) => episode::run_episode(&pt, Policy::Learner { agent: a, explore: true }, ws)?,
-                };
+                let a = agent.as_mut().context("a training unit without a learner")?;
+                let e = episode::train_episode(&pt, a, u.seed, i)?;
                 updates += e.episode.updates;
                 curve.push(TrainEpisode::from(&e.episode));
                 bar.inc(1);
