@@ -118,8 +118,9 @@ impl Partial<'_> {
     pub(super) fn export(&self, key: &str, agent: &sarcoach_learn::Agent, method: Method, seed: u64, params: &Params, e: &Evaluation) -> Result<()> {
         let dir = self.policies.join(key).join(format!("after{}", e.after_episodes));
         crate::train::save_policy(&dir, agent, method, seed, e.after_episodes, params)?;
-        let n = e.episodes.len().max(1) as f64;
-        let rate = |o: Outcome| e.episodes.iter().filter(|r| r.outcome == o).count() as f64 / n;
+        // One seed: each rate is that seed's count over its maps, the return its mean.
+        let row = crate::summary::summarize(&e.episodes);
+        let rate = |o: Outcome| Outcome::ALL.iter().position(|&k| k == o).map_or(f64::NAN, |k| row.rates[k].mean);
         let summary = serde_json::json!({
             "unit": key,
             "after_episodes": e.after_episodes,
@@ -128,11 +129,9 @@ impl Partial<'_> {
             "collision": rate(Outcome::Collision),
             "battery": rate(Outcome::BatteryDepleted),
             "timeout": rate(Outcome::Timeout),
-            "mean_return": e.episodes.iter().map(|r| r.ret).sum::<f64>() / n,
+            "mean_return": row.ret.mean,
         });
-        let file = dir.join("evaluation.json");
-        std::fs::write(&file, serde_json::to_string_pretty(&summary)? + "\n").with_context(|| format!("writing {}", file.display()))?;
-        Ok(())
+        crate::sweep::write_json(&dir.join("evaluation.json"), &summary)
     }
 
     /// Drops the checkpoint of `key` (its record is written).
