@@ -218,7 +218,7 @@ pub struct LearnerGraph {
     #[serde(flatten)]
     pub shared: Shared,
     /// Method (as `sarcoach --method`).
-    pub method: String,
+    pub method: sarcoach_episode::episode::Method,
     /// Exploration on.
     pub explore: bool,
     /// Online updates on.
@@ -566,7 +566,9 @@ mod tests {
         assert_eq!(s.graph.shared.mode, Mode::Lockstep);
         assert_eq!(s.params.common.lidar.num_rays, 36);
         let l: Loaded<LearnerGraph> = load("learner", &shipped(), &RosArgs::default()).unwrap();
-        assert_eq!(l.graph.method, "hsac");
+        assert_eq!(l.graph.method, sarcoach_episode::episode::Method::Hsac);
+        let e = format!("{:#}", load::<LearnerGraph>("learner", &shipped(), &ros("--ros-args -p graph.method:=hsacc")).unwrap_err());
+        assert!(e.contains("unknown variant `hsacc`") && e.contains("advisor-only"), "{e}");
         assert_eq!(l.graph.shared.seed, s.graph.shared.seed);
         let _: Loaded<AdvisorGraph> = load("advisor", &shipped(), &RosArgs::default()).unwrap();
         let m: Loaded<MissionGraph> = load("mission", &shipped(), &ros("--ros-args -p graph.goals_m:=[1.0,2.0,3.0,4.0] -p graph.task:=moving_target")).unwrap();

@@ -11,9 +11,8 @@
 //! the same episodes as `sarcoach train --seed S` in-process (tests/ros_graph.rs checks it).
 
 use anyhow::{Context, Result};
-use clap::{Parser, ValueEnum};
+use clap::Parser;
 use sarcoach_episode::checkpoint as train;
-use sarcoach_episode::episode::Method;
 use sarcoach_learn::Agent;
 use sarcoach_msgs as msg;
 use sarcoach_ros::app::{self, Boot};
@@ -51,11 +50,7 @@ fn run() -> Result<()> {
     let args = Args::parse_from(&own);
     let stop = dds::shutdown_flag()?;
     let (params, graph) = (loaded.params, loaded.graph);
-    let method = Method::from_str(&graph.method, true).map_err(|_| {
-        let names: Vec<_> = Method::value_variants().iter().map(|m| m.name()).collect();
-        anyhow::anyhow!("graph.method = {}: expected one of {}", graph.method, names.join(", "))
-    })?;
-    let seed = graph.shared.seed;
+    let (method, seed) = (graph.method, graph.shared.seed);
     let (dir, no_save, p) = (args.save.clone(), args.no_save, params.clone());
     let save = move |a: &Agent, n: u64| if no_save { Ok(()) } else { train::save(&dir, a, method, seed, n, &p) };
     let realtime = graph.shared.mode == Mode::Realtime;
