@@ -1067,3 +1067,39 @@ fn the_mission_node_judges_a_realtime_vehicle() {
         assert!(steps <= sim_steps && sim_steps - steps <= 2, "wall stamps {wall}: the node ended after {steps} steps, the simulator after {sim_steps}\n{logs}");
     }
 }
+
+/// `ros2 param get/set` over the nodes' own parameter services (rcl_interfaces, as ros2-client
+/// serves them), from another participant (`examples/param_client.rs`): a running node shows the
+/// values it loaded and refuses every change with the reason, and the value stays (§G14); the
+/// learner has no advisor parameter to show (§G22: it loads `/**` and its own block).
+#[test]
+fn running_nodes_show_their_parameters_and_refuse_changes() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let client = bin_dir().join("examples/param_client");
+    assert!(client.exists(), "{} is missing: the tests build the examples of sarcoach-ros", client.display());
+    let dir = tempfile::tempdir().unwrap();
+    let (b, d, c) = (bin_dir().display().to_string(), dir.path().display(), client.display());
+    let script = format!(
+        "{b}/sarcoach-advisor 2> {d}/adv.log & ADV=$!; {b}/sarcoach-learner --no-save -p graph.method:=hdqn 2> {d}/lrn.log & LRN=$!; \
+         until grep -q 'advisor on' {d}/adv.log && grep -q 'learner hdqn on' {d}/lrn.log; do sleep 0.1; done; \
+         {c} advisor get clearance.r_stop_m && {c} advisor set clearance.r_stop_m:=1.5 && {c} advisor get clearance.r_stop_m && \
+         {c} learner set training.gamma:=0.5 && {c} learner get training.gamma clearance.r_stop_m; R=$?; kill -INT $ADV $LRN; wait $ADV $LRN; exit $R"
+    );
+    let o = in_netns(&script.replace("-p graph", "--ros-args -p graph"), 68);
+    assert!(o.status.success(), "{}\nadvisor:\n{}\nlearner:\n{}", text(&o), read(dir.path(), "adv.log"), read(dir.path(), "lrn.log"));
+    let got: Vec<Value> = String::from_utf8_lossy(&o.stdout).lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let refused = |name: &str| json!({ "name": name, "successful": false, "reason": format!("sarcoach nodes read their parameters once, at start: `{name}` stays as it is; restart the node with --ros-args -p {name}:=VALUE") });
+    assert_eq!(
+        got,
+        vec![
+            json!({ "name": "clearance.r_stop_m", "value": 1.0 }),
+            refused("clearance.r_stop_m"),
+            json!({ "name": "clearance.r_stop_m", "value": 1.0 }),
+            refused("training.gamma"),
+            json!({ "name": "training.gamma", "value": 0.99 }),
+            json!({ "name": "clearance.r_stop_m", "value": "NotSet" }),
+        ],
+        "{}",
+        text(&o)
+    );
+}
