@@ -1,16 +1,20 @@
 //! The simulator node's work, apart from its process wiring (`src/bin/sarcoach-simulator.rs`):
-//! the world stepped by the commands it receives ([`Sim`]), what one step publishes ([`Pubs`]),
-//! and the two loops, [`lockstep`] and [`realtime`] (see the binary's docs for what each does).
+//! the world stepped by the commands it receives ([`Sim`]), what one step sends ([`Out`]), and
+//! the two loops, [`lockstep`] and [`realtime`] (see the binary's docs for what each does). The
+//! loops read any stream of commands and send through any [`Outlet`]: the node's publishers
+//! ([`NodeOutlet`]), or a test's fake (tests below: lockstep without DDS flies the harness's
+//! episodes, republishes an unanswered step, ignores stale commands).
 
 use crate::convert::{self, stamp};
 use crate::dds::{self, RosNode};
 use crate::logline::{Throttle, quoted};
 use crate::settings::{Mode, SimulatorGraph};
+use crate::sync::Counted;
 use crate::sync::key;
 use crate::tf::Pose2;
 use anyhow::{Context, Result};
-use futures::StreamExt;
-use ros2_client::Publisher;
+use futures::{Stream, StreamExt};
+use ros2_client::{Publisher, Subscription};
 use sarcoach_config::SimulatorSide;
 use sarcoach_core::{Action, ContinuousAction};
 use sarcoach_episode::episode::world_seed;
@@ -37,10 +41,95 @@ pub struct Pubs {
     pub map: Publisher<msg::OccupancyGrid>,
     /// `tf`.
     pub tf: Publisher<msg::TFMessage>,
-    /// Where the vehicle's frames are.
-    pub frames: convert::SimFrames,
-    /// Realtime `graph.wall_stamps`: each message stamped with the wall clock as it goes out.
-    pub wall: bool,
+}
+
+/// One message the simulator sends.
+// An `Out` is made and sent at once, never stored in bulk: the odometry's covariances stay inline
+// rather than cost an allocation per step.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone)]
+pub enum Out {
+    /// On `scan`.
+    Scan(msg::LaserScan),
+    /// On `odom`.
+    Odom(msg::Odometry),
+    /// On `tf`.
+    Tf(msg::TFMessage),
+    /// On `battery`.
+    Battery(msg::BatteryState),
+    /// On `target`.
+    Target(msg::PointStamped),
+    /// On `mission` (the last message of a step).
+    Mission(msg::MissionState),
+    /// On `map` (at every episode's start).
+    Map(msg::OccupancyGrid),
+}
+
+/// Where the simulator's messages go and what it knows of its peers.
+pub trait Outlet {
+    /// Sends `m` (an error is logged, not returned: a lost message is republished or superseded).
+    fn send(&mut self, m: Out);
+    /// Writers matched on `cmd_vel`.
+    fn commanders(&self) -> usize;
+    /// Readers matched on `mission`.
+    fn mission_readers(&self) -> usize;
+    /// The node's periodic graph checks (duplicates of it, extra commanders).
+    fn watch(&mut self) {}
+    /// Topic `name` as resolved in the node's namespace (for messages).
+    fn topic(&self, name: &str) -> String {
+        name.to_string()
+    }
+}
+
+/// The node's outlet: its publishers, its node's graph and its `cmd_vel` subscription.
+pub struct NodeOutlet<'a> {
+    /// The publishers.
+    pub pubs: Pubs,
+    /// The node.
+    pub node: &'a mut RosNode,
+    /// `cmd_vel`.
+    pub cmds: &'a Subscription<msg::TwistStamped>,
+}
+
+impl Outlet for NodeOutlet<'_> {
+    fn send(&mut self, m: Out) {
+        let p = &self.pubs;
+        match m {
+            Out::Scan(m) => publish(&p.scan, m, "scan"),
+            Out::Odom(m) => publish(&p.odom, m, "odom"),
+            Out::Tf(m) => publish(&p.tf, m, "tf"),
+            Out::Battery(m) => publish(&p.battery, m, "battery"),
+            Out::Target(m) => publish(&p.target, m, "target"),
+            Out::Mission(m) => publish(&p.mission, m, "mission"),
+            Out::Map(m) => publish(&p.map, m, "map"),
+        }
+    }
+    fn commanders(&self) -> usize {
+        self.cmds.publishers(&self.node.node)
+    }
+    fn mission_readers(&self) -> usize {
+        self.pubs.mission.get_subscription_count(&self.node.node)
+    }
+    fn watch(&mut self) {
+        self.node.watch(&[("cmd_vel", self.cmds)]);
+    }
+    fn topic(&self, name: &str) -> String {
+        self.node.topic_name(name)
+    }
+}
+
+/// The commands of a `cmd_vel` subscription as the loops read them.
+pub fn commands(cmds: &Subscription<msg::TwistStamped>) -> impl Stream<Item = Result<msg::TwistStamped, String>> + '_ {
+    cmds.async_stream().map(|r| r.map(|(c, _)| c).map_err(|e| format!("{e:?}")))
+}
+
+/// Runs the simulator in its mode on the node's outlet until the episodes are flown or `stop`.
+pub async fn fly(sim: &mut Sim, out: &mut NodeOutlet<'_>, stop: &std::sync::atomic::AtomicBool) -> Result<()> {
+    let cmds = commands(out.cmds);
+    match sim.graph.shared.mode {
+        Mode::Lockstep => lockstep(sim, out, cmds, stop).await,
+        Mode::Realtime => realtime(sim, out, cmds, stop).await,
+    }
 }
 
 /// What is published for one step.
@@ -69,23 +158,26 @@ pub fn publish<M: serde::Serialize + std::fmt::Debug>(p: &Publisher<M>, m: M, wh
     }
 }
 
-impl Pubs {
-    fn step(&self, s: &StepOut, params: &SimulatorSide) {
-        let t = stamp(s.k, params.common.uav.time_step_s);
+impl Sim {
+    /// Sends the messages of step `s`.
+    fn send_step(&self, s: &StepOut, out: &mut impl Outlet) {
+        let common = &self.params.common;
+        let t = stamp(s.k, common.uav.time_step_s);
         // Like independent drivers: every message its own stamp; the mission goes with the scan.
-        let at = || if self.wall { convert::wall_stamp() } else { t };
+        let wall = self.graph.wall_stamps;
+        let at = || if wall { convert::wall_stamp() } else { t };
         let m = &s.obs.measurement;
         let t_scan = at();
-        publish(&self.scan, self.frames.scan_msg(t_scan, m, &params.common), "scan");
+        out.send(Out::Scan(self.frames.scan_msg(t_scan, m, common)));
         let (p, yaw) = self.frames.in_odom(&m.position, s.yaw);
         let t_odom = at();
-        publish(&self.odom, convert::odom_msg(t_odom, &p, yaw, m.speed), "odom");
-        publish(&self.tf, convert::tf_msg(t_odom, &p, yaw), "tf");
-        publish(&self.battery, convert::battery_msg(at(), m.battery), "battery");
+        out.send(Out::Odom(convert::odom_msg(t_odom, &p, yaw, m.speed)));
+        out.send(Out::Tf(convert::tf_msg(t_odom, &p, yaw)));
+        out.send(Out::Battery(convert::battery_msg(at(), m.battery)));
         if let Some(p) = &s.obs.target {
-            publish(&self.target, convert::target_msg(at(), p), "target");
+            out.send(Out::Target(convert::target_msg(at(), p)));
         }
-        publish(&self.mission, convert::mission_msg(t_scan, s.episode, &s.obs, s.judged.as_ref(), s.ret, s.executed.as_ref()), "mission");
+        out.send(Out::Mission(convert::mission_msg(t_scan, s.episode, &s.obs, s.judged.as_ref(), s.ret, s.executed.as_ref())));
     }
 }
 
@@ -94,7 +186,7 @@ pub struct Sim {
     params: SimulatorSide,
     graph: SimulatorGraph,
     env: Env,
-    pubs: Pubs,
+    frames: convert::SimFrames,
     k: u64,
     episode: u64,
     /// Rejected commands and undecodable messages: rate-limited log lines.
@@ -103,12 +195,12 @@ pub struct Sim {
 }
 
 impl Sim {
-    /// The simulator of `env` under `params`/`graph`, publishing with `pubs`, from episode
+    /// The simulator of `env` under `params`/`graph`, its vehicle's frames `frames`, from episode
     /// `graph.first_episode`.
-    pub fn new(params: SimulatorSide, graph: SimulatorGraph, env: Env, pubs: Pubs) -> Self {
+    pub fn new(params: SimulatorSide, graph: SimulatorGraph, env: Env, frames: convert::SimFrames) -> Self {
         let every = Duration::from_secs_f64(graph.shared.log_every_s);
         let episode = graph.shared.first_episode;
-        Sim { params, graph, env, pubs, k: 0, episode, rejected: Throttle::new(every), undecodable: Throttle::new(every) }
+        Sim { params, graph, env, frames, k: 0, episode, rejected: Throttle::new(every), undecodable: Throttle::new(every) }
     }
 
     /// Its settings.
@@ -116,11 +208,11 @@ impl Sim {
         &self.graph
     }
 
-    fn reset(&mut self) -> Result<StepOut> {
+    fn reset(&mut self, out: &mut impl Outlet) -> Result<StepOut> {
         let ws = world_seed(self.graph.shared.seed, self.episode);
         let obs = self.env.reset(ws).with_context(|| format!("generating the world of episode {}", self.episode))?;
         let world = self.env.world().context("no world after reset")?;
-        publish(&self.pubs.map, convert::map_msg(stamp(self.k, self.params.common.uav.time_step_s), world), "map");
+        out.send(Out::Map(convert::map_msg(stamp(self.k, self.params.common.uav.time_step_s), world)));
         let yaw = self.env.yaw().context("no state after reset")?;
         tracing::info!("episode {}: world {ws:#018x}", self.episode);
         Ok(StepOut { k: self.k, episode: self.episode as u32, obs, yaw, judged: None, ret: 0.0, executed: None })
@@ -166,8 +258,8 @@ impl Sim {
 
 /// Lockstep: publish step k, wait for the command stamped like it (republishing every
 /// `graph.resend_ms`), step; a terminal step is acknowledged too, then the next episode starts.
-pub async fn lockstep(sim: &mut Sim, node: &mut RosNode, cmds: &ros2_client::Subscription<msg::TwistStamped>, stop: &std::sync::atomic::AtomicBool) -> Result<()> {
-    let stream = cmds.async_stream();
+pub async fn lockstep<E: std::fmt::Debug>(sim: &mut Sim, out: &mut impl Outlet, cmds: impl Stream<Item = Result<msg::TwistStamped, E>>, stop: &std::sync::atomic::AtomicBool) -> Result<()> {
+    let stream = cmds;
     futures::pin_mut!(stream);
     let resend = Duration::from_millis(sim.graph.resend_ms.max(1));
     let dt = sim.params.common.uav.time_step_s;
@@ -177,18 +269,18 @@ pub async fn lockstep(sim: &mut Sim, node: &mut RosNode, cmds: &ros2_client::Sub
     // Also for the readers `graph.min_mission_readers` names (a recorder's: its bag must hold
     // step 0, and discovery on a loaded machine can take longer than the launcher waits).
     let want = sim.graph.min_mission_readers;
-    while cmds.get_publisher_count(&node.node) == 0 || (sim.pubs.mission.get_subscription_count(&node.node) as u64) < want {
+    while out.commanders() == 0 || (out.mission_readers() as u64) < want {
         if dds::stopping(stop) {
             return Ok(());
         }
         if started.elapsed().as_secs_f64() > sim.graph.startup_timeout_s {
-            if cmds.get_publisher_count(&node.node) == 0 {
-                anyhow::bail!("no publisher on {} within graph.startup_timeout_s = {} s", node.topic_name("cmd_vel"), sim.graph.startup_timeout_s);
+            if out.commanders() == 0 {
+                anyhow::bail!("no publisher on {} within graph.startup_timeout_s = {} s", out.topic("cmd_vel"), sim.graph.startup_timeout_s);
             }
             anyhow::bail!(
                 "{} of graph.min_mission_readers = {want} readers matched {} within graph.startup_timeout_s = {} s",
-                sim.pubs.mission.get_subscription_count(&node.node),
-                node.topic_name("mission"),
+                out.mission_readers(),
+                out.topic("mission"),
                 sim.graph.startup_timeout_s
             );
         }
@@ -196,27 +288,27 @@ pub async fn lockstep(sim: &mut Sim, node: &mut RosNode, cmds: &ros2_client::Sub
     }
     let mut commanded = false;
     while sim.episodes_left() {
-        let mut cur = sim.reset()?;
+        let mut cur = sim.reset(out)?;
         loop {
-            sim.pubs.step(&cur, &sim.params);
+            sim.send_step(&cur, out);
             let want = key(&stamp(cur.k, dt));
             // Wait for the command of this step, republishing now and then.
             let cmd = loop {
                 if dds::stopping(stop) {
                     return Ok(());
                 }
-                node.watch(&[("cmd_vel", cmds)]);
+                out.watch();
                 match tokio::time::timeout(resend, stream.next()).await {
                     Err(_) => {
                         if !commanded && started.elapsed().as_secs_f64() > sim.graph.startup_timeout_s {
                             anyhow::bail!("no command on {} within graph.startup_timeout_s = {} s", "cmd_vel", sim.graph.startup_timeout_s);
                         }
                         tracing::debug!("step {}: no command yet, republishing", cur.obs.step);
-                        sim.pubs.step(&cur, &sim.params);
+                        sim.send_step(&cur, out);
                     }
                     Ok(None) => anyhow::bail!("cmd_vel stream ended"),
                     Ok(Some(Err(e))) => sim.undecodable(&e),
-                    Ok(Some(Ok((c, _)))) if key(&c.header.stamp) == want => break c,
+                    Ok(Some(Ok(c))) if key(&c.header.stamp) == want => break c,
                     Ok(Some(Ok(_))) => {} // a stale or repeated command
                 }
             };
@@ -235,8 +327,8 @@ pub async fn lockstep(sim: &mut Sim, node: &mut RosNode, cmds: &ros2_client::Sub
 
 /// Realtime: step at `graph.rate_hz` with the latest valid command, holding position when none
 /// came within `graph.watchdog_ms`.
-pub async fn realtime(sim: &mut Sim, node: &mut RosNode, cmds: &ros2_client::Subscription<msg::TwistStamped>, stop: &std::sync::atomic::AtomicBool) -> Result<()> {
-    let stream = cmds.async_stream();
+pub async fn realtime<E: std::fmt::Debug>(sim: &mut Sim, out: &mut impl Outlet, cmds: impl Stream<Item = Result<msg::TwistStamped, E>>, stop: &std::sync::atomic::AtomicBool) -> Result<()> {
+    let stream = cmds;
     futures::pin_mut!(stream);
     let period = Duration::from_secs_f64(1.0 / sim.graph.rate_hz);
     let watchdog = Duration::from_millis(sim.graph.watchdog_ms);
@@ -246,18 +338,18 @@ pub async fn realtime(sim: &mut Sim, node: &mut RosNode, cmds: &ros2_client::Sub
     let mut tick = tokio::time::interval(period);
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     while sim.episodes_left() {
-        let mut cur = sim.reset()?;
-        sim.pubs.step(&cur, &sim.params);
+        let mut cur = sim.reset(out)?;
+        sim.send_step(&cur, out);
         while cur.outcome().is_none() {
             if dds::stopping(stop) {
                 return Ok(());
             }
-            node.watch(&[("cmd_vel", cmds)]);
+            out.watch();
             tokio::select! {
                 m = stream.next() => match m {
                     // Only a valid command replaces the last one: a rejected one must not displace
                     // it before the watchdog says so (issue 15 §4).
-                    Some(Ok((c, _))) => match convert::action_from_cmd(&c, cur.yaw, &sim.params.common.uav) {
+                    Some(Ok(c)) => match convert::action_from_cmd(&c, cur.yaw, &sim.params.common.uav) {
                         Ok(_) => latest = Some((c, Instant::now())),
                         Err(e) => {
                             if let Some(more) = sim.rejected.line() {
@@ -278,7 +370,7 @@ pub async fn realtime(sim: &mut Sim, node: &mut RosNode, cmds: &ros2_client::Sub
                     holding = fresh.is_none();
                     let cmd = fresh.cloned();
                     cur = sim.advance(&cur, cmd.as_ref())?;
-                    sim.pubs.step(&cur, &sim.params);
+                    sim.send_step(&cur, out);
                 }
             }
         }
@@ -318,4 +410,122 @@ pub fn frames(params: &SimulatorSide, graph: &SimulatorGraph) -> Result<convert:
     }
     let o = &graph.odom_in_map;
     Ok(convert::SimFrames { odom_in_map: Pose2 { x: o[0], y: o[1], yaw: o[2].to_radians() }, laser_rays: rays.round() as usize })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::advising::AdviceStepper;
+    use crate::learner::Stepper;
+    use crate::rosargs::split;
+    use crate::settings::{Loaded, load};
+    use crate::tf::Placement;
+    use futures::channel::mpsc;
+    use sarcoach_config::{AdvisorSide, LearnerSide};
+    use sarcoach_core::ActionSpace;
+    use sarcoach_episode::checkpoint::EpisodeLine;
+    use sarcoach_episode::episode::{Policy, run_episode};
+    use sarcoach_learn::Agent;
+    use std::sync::atomic::AtomicBool;
+
+    /// The rest of the graph, in process: what the simulator sends goes through the advisor
+    /// node's and the learner node's own steppers (advisor-only), whose command comes back on
+    /// the simulator's command stream. `ignore` mission messages go unanswered; with `stale`,
+    /// each answer is preceded by a hold stamped for another step.
+    struct FakeGraph<'a> {
+        adviser: AdviceStepper<'a>,
+        learner: Stepper<'a>,
+        scan: Option<msg::LaserScan>,
+        odom: Option<msg::Odometry>,
+        battery: Option<msg::BatteryState>,
+        tx: mpsc::UnboundedSender<Result<msg::TwistStamped, String>>,
+        lines: Vec<EpisodeLine>,
+        /// (episode, step) of every mission message sent.
+        sent: Vec<(u32, u32)>,
+        maps: usize,
+        ignore: usize,
+        stale: bool,
+    }
+
+    impl Outlet for FakeGraph<'_> {
+        fn send(&mut self, m: Out) {
+            match m {
+                Out::Scan(s) => self.scan = Some(s),
+                Out::Odom(o) => self.odom = Some(o),
+                Out::Battery(b) => self.battery = Some(b),
+                Out::Map(_) => self.maps += 1,
+                Out::Tf(_) | Out::Target(_) => {}
+                Out::Mission(ms) => {
+                    self.sent.push((ms.episode, ms.step));
+                    if self.ignore > 0 {
+                        self.ignore -= 1;
+                        return;
+                    }
+                    let (s, o, b) = (self.scan.as_ref().unwrap(), self.odom.as_ref().unwrap(), self.battery.as_ref().unwrap());
+                    let place = Placement::default();
+                    let (advice, _) = self.adviser.step(s, o, b, &ms, &place).unwrap();
+                    let answer = self.learner.step(s, o, b, &ms, &advice, &place).unwrap();
+                    if self.stale {
+                        let mut old = answer.cmd.clone();
+                        old.header.stamp.sec += 7;
+                        old.twist = msg::Twist::default();
+                        self.tx.unbounded_send(Ok(old)).unwrap();
+                    }
+                    self.lines.extend(answer.line);
+                    self.tx.unbounded_send(Ok(answer.cmd)).unwrap();
+                }
+            }
+        }
+        fn commanders(&self) -> usize {
+            1
+        }
+        fn mission_readers(&self) -> usize {
+            0
+        }
+    }
+
+    /// Lockstep without DDS: the simulator's own loop, answered by the advisor's and learner's
+    /// steppers, flies exactly the harness's advisor-only episodes (outcome, steps, return, the
+    /// bits of every position), a map per episode, every step sent once; an unanswered step is
+    /// republished after `graph.resend_ms` and a command stamped for another step is ignored,
+    /// with the same episodes.
+    #[test]
+    fn lockstep_flies_the_harness_episodes_republishes_and_ignores_stale_commands() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
+        let ros = split("--ros-args -p graph.episodes:=2 -p graph.seed:=4 -p graph.resend_ms:=20".split_whitespace().map(String::from)).unwrap().1;
+        let sim_l: Loaded<SimulatorGraph> = load("simulator", &dir, &ros).unwrap();
+        let full = sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap();
+        assert_eq!(sim_l.params.simulator, full.simulator);
+        let harness: Vec<EpisodeLine> = (0..2).map(|i| EpisodeLine::of(i, &run_episode(&full, Policy::Advisor(ActionSpace::Continuous), world_seed(4, i)).unwrap().episode)).collect();
+        let (adv_p, lrn_p) = (AdvisorSide { common: full.common.clone(), advisor: full.advisor.clone() }, LearnerSide { common: full.common.clone(), learner: full.learner.clone() });
+        let shared = sim_l.graph.shared.clone();
+        for (ignore, stale) in [(0, false), (1, true)] {
+            let save = |_: &Agent, _: u64| Ok(());
+            let (tx, rx) = mpsc::unbounded();
+            let mut graph = FakeGraph {
+                adviser: AdviceStepper::new(&adv_p, &shared).unwrap(),
+                learner: Stepper::new(&lrn_p, Policy::Advisor(ActionSpace::Continuous), &shared, 0, 0, &save).unwrap(),
+                scan: None,
+                odom: None,
+                battery: None,
+                tx,
+                lines: Vec::new(),
+                sent: Vec::new(),
+                maps: 0,
+                ignore,
+                stale,
+            };
+            let env = Env::new(sim_l.params.common.clone(), sim_l.params.simulator.clone()).unwrap();
+            let mut sim = Sim::new(sim_l.params.clone(), sim_l.graph.clone(), env, frames(&sim_l.params, &sim_l.graph).unwrap());
+            let rt = tokio::runtime::Builder::new_current_thread().enable_time().build().unwrap();
+            rt.block_on(lockstep(&mut sim, &mut graph, rx, &AtomicBool::new(false))).unwrap();
+            assert_eq!(graph.lines, harness, "ignore {ignore}, stale {stale}");
+            assert_eq!(graph.maps, 2);
+            // Every step of both episodes, terminal steps included, sent once — step 0 of the
+            // first episode once more for each message left unanswered.
+            let steps: usize = harness.iter().map(|l| l.steps as usize + 1).sum();
+            assert_eq!(graph.sent.len(), steps + ignore, "ignore {ignore}");
+            assert_eq!(graph.sent.iter().filter(|&&s| s == (0, 0)).count(), 1 + ignore);
+        }
+    }
 }

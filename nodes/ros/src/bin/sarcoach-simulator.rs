@@ -19,8 +19,8 @@ use sarcoach_msgs as msg;
 use sarcoach_ros::app::{self, Boot};
 use sarcoach_ros::convert::stamp;
 use sarcoach_ros::dds::{self, RosNode, latched_qos, reliable_qos, sensor_qos};
-use sarcoach_ros::settings::{Mode, SimulatorGraph};
-use sarcoach_ros::simulator::{self, Pubs, Sim, publish};
+use sarcoach_ros::settings::SimulatorGraph;
+use sarcoach_ros::simulator::{self, NodeOutlet, Pubs, Sim, publish};
 use sarcoach_sim::Env;
 
 fn run() -> Result<()> {
@@ -38,21 +38,16 @@ fn run() -> Result<()> {
         mission: node.publisher("mission", reliable_qos(depth))?,
         map: node.publisher("map", latched_qos())?,
         tf: node.publisher("tf", reliable_qos(depth))?,
-        frames,
-        wall: graph.wall_stamps,
     };
     let tf_static = node.publisher::<msg::TFMessage>("tf_static", latched_qos())?;
     publish(&tf_static, frames.tf_static_msg(stamp(0, params.common.uav.time_step_s), params.common.lidar.num_rays), "tf_static");
     let cmds = node.subscription::<msg::TwistStamped>("cmd_vel", reliable_qos(depth))?;
     let env = Env::new(params.common.clone(), params.simulator.clone())?;
     tracing::info!("simulator on {} ({:?}, {} episodes, seed {})", node.topic_name("scan"), graph.shared.mode, graph.shared.episodes, graph.shared.seed);
-    let mut sim = Sim::new(params, graph, env, pubs);
-    let result = app::runtime()?.block_on(async {
-        match sim.graph().shared.mode {
-            Mode::Lockstep => simulator::lockstep(&mut sim, &mut node, &cmds, &stop).await,
-            Mode::Realtime => simulator::realtime(&mut sim, &mut node, &cmds, &stop).await,
-        }
-    });
+    let mut sim = Sim::new(params, graph, env, frames);
+    let mut out = NodeOutlet { pubs, node: &mut node, cmds: &cmds };
+    let result = app::runtime()?.block_on(simulator::fly(&mut sim, &mut out, &stop));
+    drop(out);
     drop((cmds, tf_static, sim));
     node.shutdown();
     result
