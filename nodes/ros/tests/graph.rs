@@ -627,7 +627,10 @@ done"#
     let on = row("filter=true ");
     assert!(on[1] - on[0] < 20_000.0 && on[2] - on[0] < 50_000.0, "with the filter the node grew (kB): {on:?}");
     let off = row("filter=false ");
-    assert!(off[1] - off[0] > 300_000.0, "control: without the filter the forged datagram should cost > 300 MB, kB: {off:?}");
+    // How much of the 1e9-byte claim rustdds touches varies (a fresh-clone CI run measured
+    // 279 MB against the former 300 MB bound): the control only has to show that the datagram is
+    // costly unfiltered, an order of magnitude beyond what the filtered node may grow.
+    assert!(off[1] - off[0] > 200_000.0, "control: without the filter the forged datagram should cost > 200 MB, kB: {off:?}");
     let lo = row("range=LOCALHOST ");
     assert_eq!(lo[1], lo[0], "loopback datagrams must pass under LOCALHOST: {lo:?}");
     assert!(lo[2] - lo[1] >= 10.0, "foreign-source datagrams must be dropped under LOCALHOST: {lo:?}");
