@@ -39,7 +39,7 @@ pub struct RunArgs {
     jobs: Option<usize>,
 }
 
-pub use crate::sweep::{git_commit, params_hash, read_lines, read_numbered_lines, repair_tail};
+use crate::sweep::{params_hash, read_lines};
 
 /// Reads the episode records already in `path` (empty if it does not exist).
 pub fn read_records(path: &Path) -> Result<Vec<EpisodeRecord>> {

@@ -43,6 +43,11 @@ impl Params {
     pub fn learner_side(&self) -> LearnerSide {
         LearnerSide { common: self.common.clone(), learner: self.learner.clone() }
     }
+
+    /// The advisor's part of the set (what the advisor node would load).
+    pub fn advisor_side(&self) -> AdvisorSide {
+        AdvisorSide { common: self.common.clone(), advisor: self.advisor.clone() }
+    }
 }
 
 /// A parameter-file problem.

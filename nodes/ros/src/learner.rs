@@ -399,10 +399,6 @@ mod tests {
         (l, full)
     }
 
-    fn advisor_side(full: &Params) -> sarcoach_config::AdvisorSide {
-        sarcoach_config::AdvisorSide { common: full.common.clone(), advisor: full.advisor.clone() }
-    }
-
     /// The stepper fed the messages the simulator and advisor nodes would publish (the
     /// simulator's `convert` functions, a full scan in `base_link`, identity frames; the advisor
     /// node's own [`crate::advising::AdviceStepper`]), its commands decoded as the simulator
@@ -421,7 +417,7 @@ mod tests {
         };
         let mut st = Stepper::new(p, policy, &l.graph.shared, 1, 0, &save).unwrap();
         let mut env = Env::new(p.common.clone(), full.simulator.clone()).unwrap();
-        let sides = advisor_side(full);
+        let sides = full.advisor_side();
         let mut adviser = crate::advising::AdviceStepper::new(&sides, &l.graph.shared).unwrap();
         let (dt, uav) = (p.common.uav.time_step_s, &p.common.uav);
         let (mut lines, mut k) = (Vec::new(), 0u64);

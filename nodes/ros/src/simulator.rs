@@ -421,7 +421,6 @@ mod tests {
     use crate::settings::{Loaded, load};
     use crate::tf::Placement;
     use futures::channel::mpsc;
-    use sarcoach_config::{AdvisorSide, LearnerSide};
     use sarcoach_core::ActionSpace;
     use sarcoach_episode::checkpoint::EpisodeLine;
     use sarcoach_episode::episode::{Policy, run_episode};
@@ -497,7 +496,7 @@ mod tests {
         let full = sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap();
         assert_eq!(sim_l.params.simulator, full.simulator);
         let harness: Vec<EpisodeLine> = (0..2).map(|i| EpisodeLine::of(i, &run_episode(&full, Policy::Advisor(ActionSpace::Continuous), world_seed(4, i)).unwrap().episode)).collect();
-        let (adv_p, lrn_p) = (AdvisorSide { common: full.common.clone(), advisor: full.advisor.clone() }, LearnerSide { common: full.common.clone(), learner: full.learner.clone() });
+        let (adv_p, lrn_p) = (full.advisor_side(), full.learner_side());
         let shared = sim_l.graph.shared.clone();
         for (ignore, stale) in [(0, false), (1, true)] {
             let save = |_: &Agent, _: u64| Ok(());
