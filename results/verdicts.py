@@ -7,8 +7,14 @@ results/README.md between <!-- verdicts:begin --> and <!-- verdicts:end -->.
 
 Each claim is a difference between two cells that flew the same worlds (same seed and map:
 world_seed(seed, map) does not depend on the method, and a v_tar changes only the target's speed),
-so the test is a paired bootstrap of the mean difference (2000 resamples of the (seed, map) pairs,
-95 % percentile interval; fixed seed). The paper's difference is its table's value (or, for Fig. 1,
+so the test is a bootstrap of the mean difference (2000 resamples, 95 % percentile interval; fixed
+seed) at the level at which the worlds are shared. No pretraining: every (seed, map) pair is its own
+world and its own fresh learner, so the pairs are resampled. Limited pretraining: a pair is
+(training seed, test map), and both are shared — every seed is evaluated on the same test maps and
+every map sees the same seed's network — so seeds and maps are resampled separately (crossed
+bootstrap: each resample draws the seeds and the maps with replacement and averages the difference
+over the drawn seed × map grid). A cell flown by one seed only (the advisor alone, which does not
+train) is compared map by map with every seed of the other. The paper's difference is its table's value (or, for Fig. 1,
 its stated direction). Verdict:
   holds        — the interval excludes 0 on the paper's side (", smaller than the paper's" when it
                  also lies below the paper's difference);
@@ -16,8 +22,8 @@ its stated direction). Verdict:
                  while containing 0 (no effect of the paper's size);
   cannot tell  — the interval contains both 0 and the paper's difference.
 
-In the limited-pretraining tables a pair is (training seed, test map): both methods trained with
-the same seed's worlds and were evaluated on the same test worlds.
+In the limited-pretraining tables both methods trained with the same seed's worlds and were
+evaluated on the same test worlds.
 
     python3 results/verdicts.py [--runs results/study/default/runs.jsonl] [--paper-runs results/paper/runs.jsonl] [--readme results/README.md]
 """
@@ -29,8 +35,32 @@ from collections import defaultdict
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "study"))
-from render import paired  # noqa: E402  (the study's paired bootstrap, one implementation)
+from render import RESAMPLES, paired  # noqa: E402  (the study's paired bootstrap, one implementation)
 OUTCOME = {"success": "success", "collision": "collision", "battery": "battery_depleted", "timeout": "timeout"}
+
+
+def crossed(d, rng):
+    """95 % CI of the mean of d[(seed, map)] over a seed x map grid, seeds and maps resampled
+    separately (the grid may have holes: each resample averages over the cells it holds)."""
+    seeds = sorted({s for s, _ in d})
+    maps = sorted({m for _, m in d})
+    rows = [[d.get((s, m)) for m in maps] for s in seeds]
+    stats = []
+    for _ in range(RESAMPLES):
+        wm = [0] * len(maps)
+        for k in rng.choices(range(len(maps)), k=len(maps)):
+            wm[k] += 1
+        tot = n = 0.0
+        for row in rng.choices(rows, k=len(rows)):
+            for w, x in zip(wm, row):
+                if w and x is not None:
+                    tot += w * x
+                    n += w
+        if n:
+            stats.append(tot / n)
+    stats.sort()
+    k = len(stats)
+    return stats[int(0.025 * k)], stats[int(0.975 * k) - 1]
 
 
 def metric(e, m):
@@ -73,13 +103,26 @@ def main():
         cx, cy = cells.get(x), cells.get(y)
         if not cx or not cy:
             return None
-        pairs = sorted(set(cx) & set(cy))
-        if not pairs:
-            return None
-        d = [metric(cx[p], m) - metric(cy[p], m) for p in pairs]
-        n = len(d)
-        lo, hi = paired(d, rng)
-        mean = sum(d) / n
+        if x[0] == "limited":
+            # A cell of one seed (the advisor alone) is the same policy under every seed.
+            one = lambda c: {k[1]: v for k, v in c.items()} if len({k[0] for k in c}) == 1 else None
+            ox, oy = one(cx), one(cy)
+            keys = set(cx) | set(cy)
+            get = lambda c, o, k: o.get(k[1]) if o is not None else c.get(k)
+            d = {k: metric(a, m) - metric(b, m) for k in keys if (a := get(cx, ox, k)) is not None and (b := get(cy, oy, k)) is not None}
+            if not d:
+                return None
+            n = len(d)
+            lo, hi = crossed(d, rng)
+            mean = sum(d.values()) / n
+        else:
+            pairs = sorted(set(cx) & set(cy))
+            if not pairs:
+                return None
+            d = [metric(cx[p], m) - metric(cy[p], m) for p in pairs]
+            n = len(d)
+            lo, hi = paired(d, rng)
+            mean = sum(d) / n
         lo_s, hi_s = (lo, hi) if sign > 0 else (-hi, -lo)  # in the paper's direction
         pd = abs(paper_diff) if paper_diff is not None else None
         if lo_s > 0 and pd is not None and hi_s < pd:
@@ -143,6 +186,10 @@ def main():
         (_, _), (hs1, _) = by_n[1000]
         (_, _), (hs2, _) = by_n[2000]
         claims.append((src, f"{H} succeeds more after 2000 episodes than after 1000", lim(task, 2000, h), lim(task, 1000, h), "success", hs2 - hs1, +1))
+        # Not a claim of the paper (its Tables IV-V have no advisor-only row) but the question
+        # coaching must answer: does the coached learner beat its coach?
+        for n in (1000, 2000):
+            claims.append((src, f"{n} episodes: {H} succeeds more than the advisor alone", lim(task, n, h), lim(task, n, "advisor-only"), "success", None, +1))
     out = ["| claim | source | difference (ours) [95 % CI] | paper | pairs | verdict |", "|---|---|---|---|---|---|"]
     for src, text, x, y, m, pd, sign in claims:
         r = test(x, y, m, pd, sign)

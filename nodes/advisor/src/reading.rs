@@ -88,6 +88,16 @@ impl AdviceReader {
         }
     }
 
+    /// Whether `action` steers into an obstacle under the clearance envelope of `advice` (§A4's
+    /// r_stop and swept-disk tests) whatever its speed: A_avoid without the speed cap, the test of
+    /// the collision-only shield (docs/design.md §L8). Hovering never collides.
+    pub fn collides(&self, advice: &Advice, m: &Measurement, action: &Action) -> bool {
+        match action.motion(m.heading, &self.uav) {
+            Ok(mo) => self.steers_into_obstacle(&advice.envelope, m, mo.heading, mo.speed),
+            Err(_) => true,
+        }
+    }
+
     /// Replay metadata (§III-E) of taking `action` in state `m` under `advice`.
     pub fn metadata(&self, advice: &Advice, m: &Measurement, action: &Action) -> ReplayMeta {
         ReplayMeta { regime: advice.regime, d_min: advice.features.d_min, risk: advice.risk, in_recommended: self.is_recommended(advice, m, action), in_avoided: self.is_avoided(advice, m, action) }

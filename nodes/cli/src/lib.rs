@@ -6,6 +6,7 @@
 //! The episodes run in `sarcoach-sim`, `sarcoach-advisor` and `sarcoach-learn`.
 
 pub mod bagmap;
+pub mod evaluate;
 pub mod map;
 pub mod plots;
 pub mod reproduce;
@@ -43,6 +44,8 @@ pub enum Command {
     Merge(reproduce::MergeArgs),
     /// Train one learner on one scenario and save a checkpoint (resumable with --load).
     Train(train::TrainArgs),
+    /// Fly trained policies frozen on a map set under each of several executions.
+    Evaluate(evaluate::EvaluateArgs),
 }
 
 /// Mission names on the command line.
@@ -157,6 +160,7 @@ pub fn main() -> std::process::ExitCode {
         Command::Reproduce(a) => reproduce::reproduce(&a),
         Command::Merge(a) => reproduce::merge(&a),
         Command::Train(a) => train::train(&a),
+        Command::Evaluate(a) => evaluate::evaluate(&a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

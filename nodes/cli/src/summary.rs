@@ -1,8 +1,10 @@
 //! Per-episode records and the paper-style summary: rates, steps-to-success and return as
 //! mean ± std across seeds (each seed's value is taken over its maps first, as in §IV), and a
-//! 95 % confidence interval of the rates and the return from a two-stage bootstrap (seeds with
-//! replacement, then the maps within each drawn seed; percentile interval of
-//! [`BOOTSTRAP_RESAMPLES`] resamples, from a fixed seed so the tables are reproducible).
+//! 95 % confidence interval of the rates and the return from a bootstrap at the level at which
+//! the worlds are shared: two-stage (seeds with replacement, then the maps within each drawn
+//! seed) where each seed has worlds of its own, crossed (seeds and maps drawn separately) where
+//! every seed flies the same maps; percentile interval of [`BOOTSTRAP_RESAMPLES`] resamples, from
+//! a fixed seed so the tables are reproducible.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -156,12 +158,54 @@ pub fn bootstrap_ci(per_seed: &[Vec<f64>], rng: &mut impl Rng) -> (f64, f64) {
     (stats[BOOTSTRAP_RESAMPLES * 25 / 1000], stats[BOOTSTRAP_RESAMPLES * 975 / 1000 - 1])
 }
 
+/// 95 % percentile interval of the mean of `cells` — one value per (seed, map), maps shared by
+/// every seed (the test maps of Tables IV–VI) — by the crossed bootstrap: each resample draws the
+/// seeds and the maps with replacement, separately, and averages over the drawn seed × map grid
+/// (the cells it holds, if the grid has holes). Neither seeds nor maps are independent draws on
+/// their own there: a map is flown by every seed, a seed's network flies every map.
+/// `(NaN, NaN)` when there is nothing.
+pub fn crossed_ci(cells: &BTreeMap<(u64, u64), f64>, rng: &mut impl Rng) -> (f64, f64) {
+    let seeds: Vec<u64> = cells.keys().map(|k| k.0).collect::<std::collections::BTreeSet<_>>().into_iter().collect();
+    let maps: Vec<u64> = cells.keys().map(|k| k.1).collect::<std::collections::BTreeSet<_>>().into_iter().collect();
+    if cells.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let grid: Vec<Vec<Option<f64>>> = seeds.iter().map(|&s| maps.iter().map(|&m| cells.get(&(s, m)).copied()).collect()).collect();
+    let mut weight = vec![0u32; maps.len()];
+    let mut stats = Vec::with_capacity(BOOTSTRAP_RESAMPLES);
+    for _ in 0..BOOTSTRAP_RESAMPLES {
+        weight.iter_mut().for_each(|w| *w = 0);
+        for _ in 0..maps.len() {
+            weight[rng.random_range(0..maps.len())] += 1;
+        }
+        let (mut sum, mut n) = (0.0, 0.0);
+        for _ in 0..seeds.len() {
+            for (w, x) in weight.iter().zip(&grid[rng.random_range(0..seeds.len())]) {
+                if let (true, Some(x)) = (*w > 0, x) {
+                    sum += f64::from(*w) * x;
+                    n += f64::from(*w);
+                }
+            }
+        }
+        if n > 0.0 {
+            stats.push(sum / n);
+        }
+    }
+    if stats.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    stats.sort_by(f64::total_cmp);
+    let k = stats.len();
+    (stats[k * 25 / 1000], stats[k * 975 / 1000 - 1])
+}
+
 /// One row of a results table.
 #[derive(Debug, Clone)]
 pub struct Row {
     /// Rate of each outcome, in [`Outcome::ALL`] order.
     pub rates: [MeanStd; 4],
-    /// 95 % bootstrap interval of each rate (over all episodes, seeds then maps resampled).
+    /// 95 % bootstrap interval of each rate (over all episodes: seeds then maps within each, or
+    /// seeds and maps separately where the maps are shared, [`crossed_ci`]).
     pub rate_ci: [(f64, f64); 4],
     /// Steps to success (seeds without a success are left out).
     pub steps_to_success: MeanStd,
@@ -198,9 +242,22 @@ pub fn summarize(records: &[EpisodeRecord]) -> Row {
         lengths.push(eps.iter().map(|e| f64::from(e.steps)).sum::<f64>() / n);
     }
     let mut rng = ChaCha8Rng::seed_from_u64(0xB007_57A9);
-    let per_seed = |f: &dyn Fn(&EpisodeRecord) -> f64| by_seed.values().map(|eps| eps.iter().map(|e| f(e)).collect()).collect::<Vec<Vec<f64>>>();
-    let rate_ci = Outcome::ALL.map(|o| bootstrap_ci(&per_seed(&|e| f64::from(u8::from(e.outcome == o))), &mut rng));
-    let ret_ci = bootstrap_ci(&per_seed(&|e| e.ret), &mut rng);
+    // Worlds flown under more than one seed (the shared test maps): the crossed bootstrap;
+    // otherwise every seed has worlds of its own and the maps nest in the seeds.
+    let mut seeds_of_world: BTreeMap<u64, std::collections::BTreeSet<u64>> = BTreeMap::new();
+    for r in records {
+        seeds_of_world.entry(r.world_seed).or_default().insert(r.seed);
+    }
+    let shared = seeds_of_world.values().any(|s| s.len() > 1);
+    let mut ci = |f: &dyn Fn(&EpisodeRecord) -> f64| {
+        if shared {
+            crossed_ci(&records.iter().map(|e| ((e.seed, e.world_seed), f(e))).collect(), &mut rng)
+        } else {
+            bootstrap_ci(&by_seed.values().map(|eps| eps.iter().map(|e| f(e)).collect()).collect::<Vec<Vec<f64>>>(), &mut rng)
+        }
+    };
+    let rate_ci = Outcome::ALL.map(|o| ci(&|e| f64::from(u8::from(e.outcome == o))));
+    let ret_ci = ci(&|e| e.ret);
     Row {
         rates: [MeanStd::of(&rates[0]), MeanStd::of(&rates[1]), MeanStd::of(&rates[2]), MeanStd::of(&rates[3])],
         rate_ci,
@@ -229,7 +286,7 @@ fn cells(r: &Row) -> Vec<String> {
 }
 
 /// What the cells of [`markdown`] mean (for the text above a table).
-pub const CELL_LEGEND: &str = "Cells: mean ± std over seeds (each seed's rate over its maps first; the paper's ± is over its evaluation runs), then the 95 % bootstrap interval [lo, hi] (seeds resampled, then maps within each).";
+pub const CELL_LEGEND: &str = "Cells: mean ± std over seeds (each seed's rate over its maps first; the paper's ± is over its evaluation runs), then the 95 % bootstrap interval [lo, hi] (seeds resampled, then maps within each; where every seed flew the same maps, as on the test maps, seeds and maps resampled separately).";
 
 /// Markdown table with leading columns `lead` (e.g. `["Method"]` or `["ρ", "V_tar", "Method"]`).
 pub fn markdown(lead: &[&str], rows: &[(Vec<String>, Row)]) -> String {
@@ -330,6 +387,34 @@ mod tests {
         assert!(md.contains("| x | 0.75 ± 0.35 ["), "{md}");
         assert!(md.contains("| 150 ± 71 | 15 ± 21 ["), "{md}");
         assert!(md.ends_with("| 4 (2) |\n"), "{md}");
+    }
+
+    #[test]
+    fn shared_maps_give_the_crossed_interval_of_their_number() {
+        // 5 seeds × the same 50 maps, the outcome a property of the map alone (rate 0.3): the
+        // seeds add no information, so the 95 % interval is the binomial one of 50 maps,
+        // 0.3 ± 1.96·√(0.21/50) = ±0.127, not of 250 episodes (±0.057, what nesting the maps in
+        // the seeds would claim).
+        let cells: BTreeMap<(u64, u64), f64> = (0..5).flat_map(|s| (0..50u64).map(move |m| ((s, m), f64::from(u8::from(m % 10 < 3))))).collect();
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        let (lo, hi) = crossed_ci(&cells, &mut rng);
+        let half = 1.96 * (0.3f64 * 0.7 / 50.0).sqrt();
+        assert!(lo < 0.3 && hi > 0.3, "{lo} {hi}");
+        assert!((hi - lo - 2.0 * half).abs() < 0.03, "width {} vs {}", hi - lo, 2.0 * half);
+        // summarize picks it when worlds repeat across seeds, and nests otherwise.
+        let rows = |shared: bool| -> Vec<EpisodeRecord> {
+            cells
+                .iter()
+                .map(|(&(s, m), &x)| {
+                    let mut r = rec(s, if x > 0.5 { Outcome::Success } else { Outcome::Timeout }, 10, 0.0);
+                    r.world_seed = if shared { m } else { s * 1000 + m };
+                    r
+                })
+                .collect()
+        };
+        let (wide, narrow) = (summarize(&rows(true)).rate_ci[0], summarize(&rows(false)).rate_ci[0]);
+        assert!(wide.1 - wide.0 > 0.2 && narrow.1 - narrow.0 < 0.14, "shared {wide:?}, own worlds {narrow:?}");
+        assert!(crossed_ci(&BTreeMap::new(), &mut rng).0.is_nan());
     }
 
     #[test]

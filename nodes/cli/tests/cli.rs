@@ -285,3 +285,61 @@ fn a_run_records_the_commit_it_was_built_from_wherever_it_runs() {
     assert_eq!(head.len(), 40, "the source tree is a git checkout");
     assert!(commit == head || commit == format!("{head}-dirty"), "recorded {commit}, built from {head}");
 }
+
+/// `sarcoach evaluate` flies the shipped policy frozen: on the test maps under its own execution
+/// it gives exactly the campaign's frozen evaluation (the records of `results/paper/runs.jsonl`
+/// for that unit, map by map); on the validation maps the collision shield never executes an
+/// action in A_avoid's collision part, and the learner alone is never arbitrated; a rerun resumes
+/// and adds nothing; a policy directory that is not one is refused by name.
+#[test]
+fn evaluate_reproduces_the_campaign_and_flies_each_execution() {
+    let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."));
+    let policy = root.join("results/policy/hsac-moving-target");
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("test");
+    let maps = 12;
+    let o = sarcoach(&["evaluate", "--policy", policy.to_str().unwrap(), "--map-set", "test", "--maps", &maps.to_string(), "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // The campaign's records of the exported unit after 1000 episodes.
+    let runs = std::fs::read_to_string(root.join("results/paper/runs.jsonl")).unwrap();
+    let unit = runs.lines().map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()).find(|r| r["method"] == "hsac" && r["seed"] == 2).expect("HSAC seed 2 in the campaign");
+    let eval = unit["evaluations"].as_array().unwrap().iter().find(|e| e["after_episodes"] == 1000).unwrap();
+    let mut got: Vec<serde_json::Value> = sorted_lines(&out.join("episodes.jsonl")).iter().map(|l| serde_json::from_str(l).unwrap()).collect();
+    got.sort_by_key(|l| l["episode"]["map"].as_u64());
+    assert_eq!(got.len(), maps);
+    for (g, want) in got.iter().zip(eval["episodes"].as_array().unwrap()) {
+        let e = &g["episode"];
+        assert_eq!(g["execution"], "arbitrated");
+        for k in ["map", "world_seed", "outcome", "steps", "return"] {
+            assert_eq!(e[k], want[k], "map {}: {k}", e["map"]);
+        }
+    }
+    let val = d.path().join("val");
+    let args = ["evaluate", "--policy", policy.to_str().unwrap(), "--advisor", "--execution", "learner,collision-shield", "--maps", "4", "--out", val.to_str().unwrap()];
+    let o = sarcoach(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let lines = sorted_lines(&val.join("episodes.jsonl"));
+    assert_eq!(lines.len(), 12);
+    for l in &lines {
+        let v: serde_json::Value = serde_json::from_str(l).unwrap();
+        let a = &v["episode"]["actions"];
+        assert_eq!(v["map_set"], "validation");
+        assert_ne!(v["episode"]["world_seed"], got[0]["episode"]["world_seed"]);
+        match v["execution"].as_str() {
+            Some("learner") => assert_eq!(a["recommend"].as_u64().unwrap() + a["safe"].as_u64().unwrap() + a["explore"].as_u64().unwrap(), 0, "{a}"),
+            Some("collision-shield") => assert_eq!(a["recommend"], 0, "{a}"),
+            None => assert_eq!(v["policy"], "advisor-only"),
+            other => panic!("execution {other:?}"),
+        }
+    }
+    let summary = std::fs::read_to_string(val.join("summary.md")).unwrap();
+    assert!(summary.contains("| HSAC | learner |") && summary.contains("| HSAC | collision-shield |") && summary.contains("| Advisor-only | – |"), "{summary}");
+    let o = sarcoach(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(sorted_lines(&val.join("episodes.jsonl")), lines);
+    let o = sarcoach(&["evaluate", "--policy", d.path().to_str().unwrap(), "--out", val.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("checkpoint.json"), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = sarcoach(&["evaluate", "--policy", policy.to_str().unwrap(), "--execution", "shield", "--out", val.to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("unknown execution `shield`"), "{}", String::from_utf8_lossy(&o.stderr));
+}

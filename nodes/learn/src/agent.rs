@@ -9,7 +9,7 @@ use rand_chacha::ChaCha8Rng;
 use sarcoach_advisor::{ActionMask, Advice, AdviceReader, ReplayMeta};
 use sarcoach_core::{Action, CommonParams, DiscreteAction, Measurement};
 
-use crate::arbitration::{self, Component};
+use crate::arbitration::{self, Component, Execution};
 use crate::dqn::{Dqn, UpdateStats};
 use crate::error::LearnError;
 use crate::nn::{Adam, Mlp};
@@ -35,6 +35,13 @@ pub struct AgentSpec {
     pub advised: bool,
     /// Uniform replay or MA-ER.
     pub replay: ReplayKind,
+}
+
+impl AgentSpec {
+    /// The execution of the method: eq. (10) when advised, the learner's own action otherwise.
+    pub fn execution(self) -> Execution {
+        if self.advised { Execution::Arbitrated } else { Execution::Learner }
+    }
 }
 
 /// The advisor's view of the current step, for arbitration.
@@ -108,6 +115,9 @@ pub struct Agent {
     scratch: [Vec<f32>; 2],
     /// When false, `observe` stores nothing and never updates (frozen evaluation).
     pub learning: bool,
+    /// How its actions are executed: the method's own ([`AgentSpec::execution`]) unless an
+    /// evaluation sets another (docs/design.md §L8).
+    pub execution: Execution,
 }
 
 impl Agent {
@@ -122,7 +132,8 @@ impl Agent {
             Algorithm::Sac => (Net::Sac(Sac::new(obs_dim, p, &mut rng)?), ACTION_DIM),
         };
         let replay = Replay::new(spec.replay, &p.replay, p.training.replay_capacity, obs_dim, act_dim);
-        Ok(Agent { spec, p: p.clone(), common: common.clone(), net, replay, rng, env_steps: 0, obs_dim, batch: Batch::default(), scratch: [Vec::new(), Vec::new()], learning: true })
+        let execution = spec.execution();
+        Ok(Agent { spec, p: p.clone(), common: common.clone(), net, replay, rng, env_steps: 0, obs_dim, batch: Batch::default(), scratch: [Vec::new(), Vec::new()], learning: true, execution })
     }
 
     /// The configuration.
@@ -159,7 +170,7 @@ impl Agent {
     /// ε-greedy / stochastic sampling (off: greedy Q / the policy mean). `guide`: the advisor for
     /// arbitration; ignored unless the spec is advised, required when it is.
     pub fn act(&mut self, obs: &[f32], guide: Option<Guide<'_>>, explore: bool) -> Result<Decision, LearnError> {
-        decide(self.spec, &self.net, &self.p, &self.common, self.env_steps, obs, guide, explore, &mut self.rng, &mut self.scratch)
+        decide(self.execution, &self.net, &self.p, &self.common, self.env_steps, obs, guide, explore, &mut self.rng, &mut self.scratch)
     }
 
     /// The frozen policy's action (design E1): greedy Q / the policy mean, with the eq. (10)
@@ -167,7 +178,7 @@ impl Agent {
     /// learner leaves its training exactly as it would have been without the evaluation.
     pub fn act_frozen(&self, obs: &[f32], guide: Option<Guide<'_>>, rng: &mut impl Rng) -> Result<Decision, LearnError> {
         let mut scratch = [Vec::new(), Vec::new()];
-        decide(self.spec, &self.net, &self.p, &self.common, self.env_steps, obs, guide, false, rng, &mut scratch)
+        decide(self.execution, &self.net, &self.p, &self.common, self.env_steps, obs, guide, false, rng, &mut scratch)
     }
 
     /// Stores the executed transition and runs the updates that are due. Returns the last
@@ -338,7 +349,7 @@ impl Agent {
 /// comes from `rng`.
 #[allow(clippy::too_many_arguments)]
 fn decide(
-    spec: AgentSpec,
+    execution: Execution,
     net: &Net,
     p: &LearnerParams,
     common: &CommonParams,
@@ -349,10 +360,12 @@ fn decide(
     rng: &mut impl Rng,
     scratch: &mut [Vec<f32>; 2],
 ) -> Result<Decision, LearnError> {
-    let guide = if spec.advised { guide } else { None };
-    let component = guide.map(|g| arbitration::draw_component(&g.advice.weights, rng));
+    let guide = if execution == Execution::Learner { None } else { guide };
+    let component = guide.filter(|_| execution.draws_components()).map(|g| arbitration::draw_component(&g.advice.weights, rng));
     let levels = common.uav.discrete_speed_levels;
     let shield = p.arbitration.explore_outside_avoided;
+    // The actions π_exp stays out of: A_avoid, or under the soft cap only the colliding ones.
+    let outside = |g: Guide<'_>| if execution == Execution::CapsInShield { arbitration::colliding(g.advice, g.reader, g.measurement, levels) } else { g.advice.avoided };
     match net {
         Net::Dqn(dqn) => {
             let q = dqn.q_values(obs, scratch)?;
@@ -360,7 +373,8 @@ fn decide(
             // The ε-greedy choice; when π_exp is kept out of A_avoid (design L2) and drawn, it
             // explores among the actions outside A_avoid (all of them if none is left).
             let avoided = match (guide, component) {
-                (Some(g), Some(Component::Explore)) if shield && g.advice.avoided.len() < q.len() => g.advice.avoided,
+                (Some(g), Some(Component::Explore)) if shield && outside(g).len() < q.len() => outside(g),
+                (Some(g), None) if execution == Execution::CollisionShield => arbitration::colliding(g.advice, g.reader, g.measurement, levels),
                 _ => ActionMask::default(),
             };
             let own = if rng.random::<f64>() < eps {
@@ -371,9 +385,11 @@ fn decide(
             } else {
                 arbitration::greedy_outside(&q, avoided)
             };
-            let id = match (guide, component) {
-                (Some(g), Some(c)) => arbitration::discrete(&q, g.advice, c, own),
-                _ => own,
+            let (id, component) = match (guide, component) {
+                (Some(g), Some(c)) => (arbitration::discrete(&q, g.advice, c, own), component),
+                // The shield's choice: the learner's own when it was allowed, else π_safe's.
+                (Some(_), None) => (own, Some(if avoided.contains(arbitration::greedy(&q)) { Component::Safe } else { Component::Explore })),
+                _ => (own, component),
             };
             let d = DiscreteAction::from_id(id, levels).ok_or(LearnError::ActionId { id, count: q.len() })?;
             Ok(Decision { action: Action::Discrete(d), encoded: [id as f32, 0.0], component })
@@ -382,8 +398,13 @@ fn decide(
             let a = sac.act(obs, !explore, rng, scratch)?;
             let raw = arbitration::to_continuous(a, &common.uav);
             match (guide, component) {
+                (Some(g), None) => {
+                    let (chosen, replaced) = arbitration::collision_shield(raw, g.advice, g.reader, g.measurement, &common.uav, &p.arbitration);
+                    let (encoded, c) = if replaced { (arbitration::from_continuous(&chosen, &common.uav), Component::Safe) } else { (a, Component::Explore) };
+                    Ok(Decision { action: Action::Continuous(chosen), encoded, component: Some(c) })
+                }
                 (Some(g), Some(c)) => {
-                    let chosen = arbitration::continuous(raw, g.advice, g.reader, g.measurement, c, &common.uav, &p.arbitration);
+                    let chosen = arbitration::continuous_as(raw, g.advice, g.reader, g.measurement, c, &common.uav, &p.arbitration, execution);
                     let encoded = if c == Component::Explore && chosen == raw { a } else { arbitration::from_continuous(&chosen, &common.uav) };
                     Ok(Decision { action: Action::Continuous(chosen), encoded, component })
                 }

@@ -32,6 +32,56 @@ pub enum Component {
     Explore,
 }
 
+/// How a learner's action becomes the executed one (docs/design.md §L8). A method has its own
+/// (advised: [`Execution::Arbitrated`], else [`Execution::Learner`]); an evaluation may fly a
+/// trained learner under another.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Execution {
+    /// Eq. (10) as the H-methods train with it: π_rec, π_safe or π_exp drawn with ω(s); the speed
+    /// cap is part of A_avoid.
+    Arbitrated,
+    /// The learner's own action, no advice.
+    Learner,
+    /// The learner's own action unless it steers into an obstacle (A_avoid's clearance and
+    /// swept-disk tests without the speed cap); then the nearest yaw change that does not at the
+    /// same speed (discrete: the best action that does not), hovering when none does.
+    CollisionShield,
+    /// Eq. (10), but the speed cap binds only π_rec and π_safe: π_exp's action is replaced only
+    /// when it steers into an obstacle (the cap as a soft bias).
+    CapsInShield,
+}
+
+impl Execution {
+    /// Every execution, in the order of the tables.
+    pub const ALL: [Execution; 4] = [Execution::Arbitrated, Execution::Learner, Execution::CollisionShield, Execution::CapsInShield];
+
+    /// Name on the command line and in the records.
+    pub fn name(self) -> &'static str {
+        match self {
+            Execution::Arbitrated => "arbitrated",
+            Execution::Learner => "learner",
+            Execution::CollisionShield => "collision-shield",
+            Execution::CapsInShield => "caps-in-shield",
+        }
+    }
+
+    /// Whether eq. (10)'s components are drawn.
+    pub fn draws_components(self) -> bool {
+        matches!(self, Execution::Arbitrated | Execution::CapsInShield)
+    }
+}
+
+impl std::str::FromStr for Execution {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Execution::ALL.into_iter().find(|e| e.name() == s).ok_or_else(|| {
+            let known: Vec<&str> = Execution::ALL.iter().map(|e| e.name()).collect();
+            format!("unknown execution `{s}` (known: {})", known.join(", "))
+        })
+    }
+}
+
 /// Draws the component from ω(s) (weights need not be normalised).
 pub fn draw_component(w: &Weights, rng: &mut impl Rng) -> Component {
     let total = w.avoid + w.recommend + w.explore;
@@ -78,11 +128,28 @@ pub fn discrete(q: &[f32], advice: &Advice, component: Component, explore: usize
 /// The continuous action of `component` for the raw learner action `raw` in state `m`, with the
 /// arbitration settings `ap` (design L2).
 pub fn continuous(raw: ContinuousAction, advice: &Advice, reader: &AdviceReader, m: &Measurement, component: Component, uav: &UavParams, ap: &ArbitrationParams) -> ContinuousAction {
+    continuous_as(raw, advice, reader, m, component, uav, ap, Execution::Arbitrated)
+}
+
+/// [`continuous`] under `execution` ([`Execution::Arbitrated`] or [`Execution::CapsInShield`]):
+/// under the latter π_exp's sample is replaced only when it steers into an obstacle.
+#[allow(clippy::too_many_arguments)]
+pub fn continuous_as(
+    raw: ContinuousAction,
+    advice: &Advice,
+    reader: &AdviceReader,
+    m: &Measurement,
+    component: Component,
+    uav: &UavParams,
+    ap: &ArbitrationParams,
+    execution: Execution,
+) -> ContinuousAction {
     let max_turn = uav.yaw_change_max_rad();
     let capped = raw.speed_mps.min(advice.speed_cap).max(0.0);
+    let explore_replaced = |a: &Action| if execution == Execution::CapsInShield { reader.collides(advice, m, a) } else { reader.is_avoided(advice, m, a) };
     match component {
         // π_exp kept out of the avoided region: an avoided sample goes through π_safe.
-        Component::Explore if ap.explore_outside_avoided && reader.is_avoided(advice, m, &Action::Continuous(raw)) => continuous(raw, advice, reader, m, Component::Safe, uav, ap),
+        Component::Explore if ap.explore_outside_avoided && explore_replaced(&Action::Continuous(raw)) => continuous(raw, advice, reader, m, Component::Safe, uav, ap),
         Component::Explore => raw,
         Component::Recommend => {
             let heading = m.heading + raw.yaw_change_rad;
@@ -91,25 +158,53 @@ pub fn continuous(raw: ContinuousAction, advice: &Advice, reader: &AdviceReader,
             let projected = ContinuousAction { speed_mps: capped, yaw_change_rad: turn };
             if ap.recommend_falls_back_to_safe && reader.is_avoided(advice, m, &Action::Continuous(projected)) { continuous(projected, advice, reader, m, Component::Safe, uav, ap) } else { projected }
         }
-        Component::Safe => {
-            let ok = |turn: f64| !reader.is_avoided(advice, m, &Action::Continuous(ContinuousAction { speed_mps: capped, yaw_change_rad: turn }));
-            let base = raw.yaw_change_rad.clamp(-max_turn, max_turn);
-            if ok(base) {
-                return ContinuousAction { speed_mps: capped, yaw_change_rad: base };
+        Component::Safe => nearest_turn(raw.yaw_change_rad, capped, uav, ap, |a| !reader.is_avoided(advice, m, a)),
+    }
+}
+
+/// At `speed`, the yaw change nearest `turn` (searched outward in `safe_turn_step_deg` steps
+/// within |Δψ|max) whose action is `ok`; hovering with the clamped `turn` when none is.
+fn nearest_turn(turn: f64, speed: f64, uav: &UavParams, ap: &ArbitrationParams, ok: impl Fn(&Action) -> bool) -> ContinuousAction {
+    let max_turn = uav.yaw_change_max_rad();
+    let at = |turn: f64| ContinuousAction { speed_mps: speed, yaw_change_rad: turn };
+    let base = turn.clamp(-max_turn, max_turn);
+    if ok(&Action::Continuous(at(base))) {
+        return at(base);
+    }
+    let step = ap.safe_turn_step_deg.to_radians();
+    let steps = if step > 0.0 { (2.0 * max_turn / step).ceil() as i64 } else { 0 };
+    for k in 1..=steps {
+        for sign in [1.0, -1.0] {
+            let turn = base + sign * k as f64 * step;
+            if turn.abs() <= max_turn + 1e-12 && ok(&Action::Continuous(at(turn))) {
+                return at(turn);
             }
-            let step = ap.safe_turn_step_deg.to_radians();
-            let steps = if step > 0.0 { (2.0 * max_turn / step).ceil() as i64 } else { 0 };
-            for k in 1..=steps {
-                for sign in [1.0, -1.0] {
-                    let turn = base + sign * k as f64 * step;
-                    if turn.abs() <= max_turn + 1e-12 && ok(turn) {
-                        return ContinuousAction { speed_mps: capped, yaw_change_rad: turn };
-                    }
-                }
-            }
-            ContinuousAction { speed_mps: 0.0, yaw_change_rad: base }
         }
     }
+    ContinuousAction { speed_mps: 0.0, yaw_change_rad: base }
+}
+
+/// The collision-only shield ([`Execution::CollisionShield`]) on a continuous action: `raw`
+/// itself unless it steers into an obstacle, else the nearest yaw change at the same speed that
+/// does not, else a hover. The flag says whether the shield replaced `raw`.
+pub fn collision_shield(raw: ContinuousAction, advice: &Advice, reader: &AdviceReader, m: &Measurement, uav: &UavParams, ap: &ArbitrationParams) -> (ContinuousAction, bool) {
+    let ok = |a: &Action| !reader.collides(advice, m, a);
+    if ok(&Action::Continuous(raw)) {
+        return (raw, false);
+    }
+    (nearest_turn(raw.yaw_change_rad, raw.speed_mps.max(0.0), uav, ap, ok), true)
+}
+
+/// The discrete actions (ids) that steer into an obstacle under `advice` (A_avoid without the
+/// speed cap); hovering is never among them.
+pub fn colliding(advice: &Advice, reader: &AdviceReader, m: &Measurement, levels: u8) -> ActionMask {
+    let mut mask = ActionMask::default();
+    for d in sarcoach_core::DiscreteAction::all(levels) {
+        if reader.collides(advice, m, &Action::Discrete(d)) {
+            mask.insert(d.id(levels));
+        }
+    }
+    mask
 }
 
 /// Network action in [−1, 1]² → (v, Δψ).

@@ -17,7 +17,7 @@ pub mod replay;
 pub mod sac;
 
 pub use agent::{Agent, AgentSpec, Algorithm, Counters, Decision, Guide, PolicySnapshot};
-pub use arbitration::{Component, from_continuous, to_continuous};
+pub use arbitration::{Component, Execution, from_continuous, to_continuous};
 pub use error::LearnError;
 pub use params::LearnerParams;
 pub use replay::{ReplayKind, ReplayState};

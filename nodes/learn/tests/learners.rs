@@ -378,6 +378,82 @@ mod arbitration_rules {
     }
 
     #[test]
+    fn the_collision_shield_ignores_the_cap_and_replaces_only_what_steers_into_an_obstacle() {
+        // A wall 1.5 m to the left (rays 80°–100°): the avoidance regime caps the speed at
+        // v_avoid = 2 m/s, but 4 m/s straight ahead steers into nothing. A post 2.5 m ahead (rays
+        // within ±10° of the nose): 4 m/s travels 2 m and ends 0.5 m from it, inside r_stop.
+        for (rays, wall, collides) in [(vec![8, 9, 10], 1.5, false), (vec![35, 0, 1], 2.5, true)] {
+            let mut r = vec![10.0; 36];
+            for i in rays {
+                r[i] = wall;
+            }
+            let (adv, m, advice, common) = setup(r);
+            let fast = ContinuousAction { speed_mps: 4.0, yaw_change_rad: 0.0 };
+            // A_avoid has the fast action either way: over the cap, or into the wall.
+            assert!(collides || advice.speed_cap < 4.0, "cap {}", advice.speed_cap);
+            assert!(adv.reader().is_avoided(&advice, &m, &Action::Continuous(fast)));
+            assert_eq!(adv.reader().collides(&advice, &m, &Action::Continuous(fast)), collides, "wall at {wall} m");
+            let (a, replaced) = arbitration::collision_shield(fast, &advice, adv.reader(), &m, &common.uav, &arb(5f64.to_radians(), true));
+            assert_eq!(replaced, collides);
+            if collides {
+                // Turned away at the same speed: the nearest yaw change whose step clears the wall.
+                assert_eq!(a.speed_mps, 4.0);
+                assert!(a.yaw_change_rad.abs() > 0.0 && a.yaw_change_rad.abs() <= 30f64.to_radians() + 1e-9, "{a:?}");
+                assert!(!adv.reader().collides(&advice, &m, &Action::Continuous(a)));
+            } else {
+                assert_eq!(a, fast);
+            }
+            // Under the soft cap π_exp keeps the collision-free fast sample; the paper's
+            // arbitration sends it through π_safe, which caps it.
+            let soft = arbitration::continuous_as(fast, &advice, adv.reader(), &m, Component::Explore, &common.uav, &arb(5f64.to_radians(), true), arbitration::Execution::CapsInShield);
+            let hard = arbitration::continuous(fast, &advice, adv.reader(), &m, Component::Explore, &common.uav, &arb(5f64.to_radians(), true));
+            assert!(hard.speed_mps <= advice.speed_cap + 1e-12);
+            if collides {
+                assert_eq!(soft, hard);
+            } else {
+                assert_eq!(soft, fast);
+            }
+        }
+        // Hovering never collides, even touching a wall.
+        let (adv, m, advice, _) = setup(vec![0.3; 36]);
+        assert!(!adv.reader().collides(&advice, &m, &Action::Continuous(ContinuousAction { speed_mps: 0.0, yaw_change_rad: 0.2 })));
+        let mask = arbitration::colliding(&advice, adv.reader(), &m, 5);
+        for d in sarcoach_core::DiscreteAction::all(5) {
+            assert_eq!(mask.contains(d.id(5)), d.level > 0, "{d:?}");
+        }
+    }
+
+    #[test]
+    fn an_agents_execution_chooses_how_its_action_is_executed() {
+        // A wall 2.5 m ahead; the SAC mean of a fresh network is whatever it is: under `learner`
+        // it is executed raw (no component), under `collision-shield` it never steers into the
+        // wall, under the method's own (arbitrated) one of eq. (10)'s components chose it.
+        let mut r = vec![10.0; 36];
+        for i in [0, 1, 2, 3, 33, 34, 35] {
+            r[i] = 2.5;
+        }
+        let (adv, m, advice, common) = setup(r);
+        let p = small(8);
+        let spec = AgentSpec { algorithm: Algorithm::Sac, advised: true, replay: ReplayKind::ModeAware };
+        let mut agent = Agent::new(spec, 42, &p, &common, 5).unwrap();
+        assert_eq!(agent.execution, arbitration::Execution::Arbitrated);
+        let guide = sarcoach_learn::Guide { advice: &advice, reader: adv.reader(), measurement: &m };
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let obs = [0.2f32; 42];
+        agent.execution = arbitration::Execution::Learner;
+        let own = agent.act_frozen(&obs, Some(guide), &mut rng).unwrap();
+        assert_eq!(own.component, None);
+        agent.execution = arbitration::Execution::CollisionShield;
+        let shielded = agent.act_frozen(&obs, Some(guide), &mut rng).unwrap();
+        assert!(!adv.reader().collides(&advice, &m, &shielded.action));
+        assert_eq!(shielded.action == own.action, shielded.component == Some(Component::Explore));
+        agent.execution = arbitration::Execution::Arbitrated;
+        assert!(agent.act_frozen(&obs, Some(guide), &mut rng).unwrap().component.is_some());
+        assert_eq!("caps-in-shield".parse::<arbitration::Execution>(), Ok(arbitration::Execution::CapsInShield));
+        assert!("shield".parse::<arbitration::Execution>().unwrap_err().contains("known: arbitrated, learner, collision-shield, caps-in-shield"));
+    }
+
+    #[test]
     fn shielded_discrete_exploration_stays_outside_the_avoided_set() {
         // ω_exp = 1, ε = 1 (step 0): every action is a uniform exploration draw. With the shield
         // it is drawn among the actions outside A_avoid = everything but {2, 5}; without, it

@@ -29,8 +29,8 @@ pub use preset::{Group, Preset, PresetName, Scenario};
 use records::*;
 pub use records::{Evaluation, Record, TrainEpisode};
 use render::*;
-pub use units::frozen_evaluation;
 use units::*;
+pub use units::{frozen_evaluation, test_world};
 
 /// Arguments of `sarcoach reproduce`.
 #[derive(Debug, Args)]

@@ -6,7 +6,8 @@ use super::*;
 /// seed and method, and never a training world (checked).
 pub(super) const TEST_STREAM: u64 = 0x7E5_75E7;
 
-pub(super) fn test_world(j: u64) -> u64 {
+/// World seed of held-out test map `j`.
+pub fn test_world(j: u64) -> u64 {
     episode::world_seed(TEST_STREAM, j)
 }
 
