@@ -70,6 +70,9 @@ pub struct EvaluateArgs {
     /// Also fly the advisor-only policy (continuous actions) on the same maps, as a reference.
     #[arg(long)]
     advisor: bool,
+    /// Also fly the full-map planner on the same maps (the task's ceiling).
+    #[arg(long)]
+    planner: bool,
     /// Executions to fly each policy under (comma-separated): arbitrated, learner,
     /// collision-shield, caps-in-shield; `own` = the method's own.
     #[arg(long, value_delimiter = ',', default_value = "own")]
@@ -91,7 +94,7 @@ pub struct EvaluateArgs {
 /// One JSON line of `episodes.jsonl`.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct EvaluationLine {
-    /// The policy directory as given (`advisor-only` for the advisor's row).
+    /// The policy directory as given (`advisor-only`, `planner` for those rows).
     pub policy: String,
     /// The execution it flew under (`None` for the advisor).
     pub execution: Option<Execution>,
@@ -114,8 +117,8 @@ struct Loaded {
 
 /// `sarcoach evaluate`.
 pub fn evaluate(a: &EvaluateArgs) -> Result<()> {
-    if a.policies.is_empty() && !a.advisor {
-        bail!("nothing to evaluate: give --policy DIR (repeatable) or --advisor");
+    if a.policies.is_empty() && !a.advisor && !a.planner {
+        bail!("nothing to evaluate: give --policy DIR (repeatable), --advisor or --planner");
     }
     let params = a.scenario.params()?;
     let hash = params_hash(&params)?;
@@ -157,6 +160,9 @@ pub fn evaluate(a: &EvaluateArgs) -> Result<()> {
     if a.advisor {
         loaded.push(Loaded { label: "advisor-only".into(), method: Method::AdvisorOnly, seed: 0, trained_hash: String::new(), execution: None, agent: None });
     }
+    if a.planner {
+        loaded.push(Loaded { label: "planner".into(), method: Method::Planner, seed: 0, trained_hash: String::new(), execution: None, agent: None });
+    }
     let mut todo: Vec<(usize, u64)> = (0..loaded.len()).flat_map(|k| (0..a.maps).map(move |j| (k, j))).collect();
 
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
@@ -168,7 +174,7 @@ pub fn evaluate(a: &EvaluateArgs) -> Result<()> {
     let done: HashSet<(String, Option<Execution>, u64)> = existing.iter().map(|l| (l.policy.clone(), l.execution, l.episode.map)).collect();
     let total = todo.len() as u64;
     todo.retain(|&(k, j)| !done.contains(&(loaded[k].label.clone(), loaded[k].execution, j)));
-    let asked_json = serde_json::json!({ "policies": a.policies, "advisor": a.advisor, "execution": a.execution, "map_set": a.map_set, "maps": a.maps });
+    let asked_json = serde_json::json!({ "policies": a.policies, "advisor": a.advisor, "planner": a.planner, "execution": a.execution, "map_set": a.map_set, "maps": a.maps });
     sweep::write_json(&a.out.join("run.json"), &sweep::provenance(&a.scenario.files(), &hash, &params, asked_json)?)?;
     let bar = sweep::progress("", "evaluate".into(), total, total - todo.len() as u64)?;
     let sink = Sink::open(&jsonl)?;
@@ -178,7 +184,7 @@ pub fn evaluate(a: &EvaluateArgs) -> Result<()> {
         let space = p.method.space(ActionSpace::Continuous);
         let e = match &p.agent {
             Some(agent) => episode::run_episode(&params, Policy::Frozen { agent, seed: a.map_set.eval_seed(p.seed, j) }, ws),
-            None => episode::run_episode(&params, Policy::Advisor(space), ws),
+            None => episode::run_episode(&params, p.method.fixed_policy(space).context("a method with neither a learner nor a fixed policy")?, ws),
         }
         .with_context(|| format!("{} on {} map {j}", p.label, a.map_set.name()))?;
         let episode = EpisodeRecord::new(&params, p.method, space, p.seed, j, ws, &e, &hash);

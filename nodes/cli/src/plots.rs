@@ -18,6 +18,11 @@ fn colour(m: Method) -> RGBColor {
         Method::Hsac => RGBColor(214, 39, 40),
         Method::HsacNoMaer => RGBColor(148, 103, 189),
         Method::AdvisorOnly => RGBColor(90, 90, 90),
+        Method::Planner => RGBColor(0, 0, 0),
+        Method::DqnShield => RGBColor(23, 190, 207),
+        Method::SacShield => RGBColor(140, 86, 75),
+        Method::HdqnSoftCap => RGBColor(227, 119, 194),
+        Method::HsacSoftCap => RGBColor(127, 127, 127),
     }
 }
 

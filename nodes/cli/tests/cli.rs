@@ -147,14 +147,15 @@ fn reproduce_smoke_every_output_and_shards_merge_to_the_same_tables() {
     }
     let lines: Vec<serde_json::Value> = std::fs::read_to_string(full.join("runs.jsonl")).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
     let methods: std::collections::HashSet<String> = lines.iter().map(|r| r["episode"]["method"].as_str().or(r["method"].as_str()).unwrap().to_string()).collect();
-    for m in ["dqn", "hdqn", "sac", "hsac", "hsac-no-maer", "advisor-only"] {
+    for m in ["dqn", "hdqn", "sac", "hsac", "hsac-no-maer", "advisor-only", "planner"] {
         assert!(methods.contains(m), "{m} did not run: {methods:?}");
     }
     let trains: Vec<&serde_json::Value> = lines.iter().filter(|r| r["kind"] == "train").collect();
     assert!(!trains.is_empty() && trains.iter().all(|t| !t["evaluations"].as_array().unwrap().is_empty()));
-    // Table II has the paper's four rows; CSV rows parse as numbers.
+    // Table II has the paper's four rows and the planner's; CSV rows parse as numbers.
     let t2 = std::fs::read_to_string(full.join("table2.csv")).unwrap();
-    assert_eq!(t2.lines().count(), 5, "{t2}");
+    assert_eq!(t2.lines().count(), 6, "{t2}");
+    assert!(t2.contains("Planner (full map)"), "{t2}");
     for row in t2.lines().skip(1) {
         let cells: Vec<&str> = row.split(',').collect();
         assert!(cells[1].parse::<f64>().is_ok(), "{row}");
@@ -342,4 +343,25 @@ fn evaluate_reproduces_the_campaign_and_flies_each_execution() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("checkpoint.json"), "{}", String::from_utf8_lossy(&o.stderr));
     let o = sarcoach(&["evaluate", "--policy", policy.to_str().unwrap(), "--execution", "shield", "--out", val.to_str().unwrap()]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("unknown execution `shield`"), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// The full-map planner flies both missions to success on every one of a handful of worlds at the
+/// densest setting, never touching an obstacle, with the vehicle's own limits (the simulator
+/// judges it exactly as any policy); `map` draws it.
+#[test]
+fn the_planner_succeeds_where_the_map_allows() {
+    let d = tempfile::tempdir().unwrap();
+    for task in ["multi-goal", "moving-target"] {
+        let out = d.path().join(task);
+        let o = sarcoach(&["run", "--task", task, "--method", "planner", "--density", "0.3", "--seeds", "2", "--maps", "6", "--out", out.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        for line in sorted_lines(&out.join("episodes.jsonl")) {
+            let v: serde_json::Value = serde_json::from_str(&line).unwrap();
+            assert_eq!(v["outcome"], "success", "{task}: {line}");
+            assert_eq!(v["updates"], 0);
+        }
+    }
+    let png = d.path().join("p.png");
+    let o = sarcoach(&["map", "--task", "multi-goal", "--method", "planner", "--out", png.to_str().unwrap(), "--size-px", "200"]);
+    assert!(o.status.success() && String::from_utf8_lossy(&o.stdout).contains("Success"), "{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
 }

@@ -19,12 +19,16 @@ use rand_chacha::ChaCha8Rng;
 use sarcoach_advisor::{Advice, AdviceReader, ReplayMeta};
 use sarcoach_core::{Action, ActionSpace, CommonParams, Point2};
 use sarcoach_learn::{Agent, Decision, Guide, LearnerParams};
-use sarcoach_sim::{Observation, Outcome};
+use sarcoach_sim::planner::Planner;
+use sarcoach_sim::{Grid, Observation, Outcome};
 
 /// The policy of a run.
 pub enum Policy<'a> {
     /// The advisor-only baseline in this action space.
     Advisor(ActionSpace),
+    /// The full-map planner (`sarcoach_sim::planner`): the task's ceiling, in-process only, where
+    /// the world is known ([`Controller::set_world`]).
+    Planner,
     /// A learner; `explore`: ε-greedy / stochastic sampling; it learns from every executed
     /// transition (as far as its `learning` flag lets it).
     Learner {
@@ -98,6 +102,7 @@ pub struct Controller<'a> {
     reader: AdviceReader,
     policy: Policy<'a>,
     frozen_rng: Option<ChaCha8Rng>,
+    planner: Option<Planner>,
     /// (episode, step) of the step held.
     at: Option<(u64, u32)>,
     /// Observation vector of the step held, and scratch for the next one.
@@ -125,6 +130,7 @@ impl<'a> Controller<'a> {
             reader,
             policy,
             frozen_rng,
+            planner: None,
             at: None,
             o: Vec::new(),
             o2: Vec::new(),
@@ -142,7 +148,7 @@ impl<'a> Controller<'a> {
         match &self.policy {
             Policy::Learner { agent, .. } => agent.updates(),
             Policy::Threaded { learner, .. } => learner.updates(),
-            Policy::Advisor(_) | Policy::Frozen { .. } => 0,
+            Policy::Advisor(_) | Policy::Planner | Policy::Frozen { .. } => 0,
         }
     }
 
@@ -157,6 +163,14 @@ impl<'a> Controller<'a> {
             Some((e, s)) if e == episode && s + 1 == step => Place::Next,
             Some((e, s)) if e == episode && s < step => Place::Later,
             _ => Place::Other,
+        }
+    }
+
+    /// The world of the episode about to begin, for the planner (which knows the map); nothing
+    /// for every other policy.
+    pub fn set_world(&mut self, grid: &Grid) {
+        if matches!(self.policy, Policy::Planner) {
+            self.planner = Some(Planner::new(grid, &self.common.uav, self.learner.arbitration.safe_turn_step_deg.to_radians()));
         }
     }
 
@@ -187,7 +201,7 @@ impl<'a> Controller<'a> {
                     let t = Transition { obs: self.o.clone(), decision: p.decision, reward, next_obs: self.o2.clone(), terminated, meta: p.meta };
                     learner.send(Work::Step(Box::new(t)))?;
                 }
-                Policy::Advisor(_) | Policy::Frozen { .. } => {}
+                Policy::Advisor(_) | Policy::Planner | Policy::Frozen { .. } => {}
             }
         }
         std::mem::swap(&mut self.o, &mut self.o2);
@@ -218,6 +232,10 @@ impl<'a> Controller<'a> {
         let guide = Guide { advice, reader, measurement };
         let (action, decision) = match &mut self.policy {
             Policy::Advisor(space) => (reader.act(advice, measurement, *space), None),
+            Policy::Planner => {
+                let planner = self.planner.as_mut().context("the planner flies only where the world is known (in-process)")?;
+                (Action::Continuous(planner.act(measurement, &obs.task_view())), None)
+            }
             Policy::Learner { agent, explore } => {
                 let d = agent.act(&self.o, Some(guide), *explore)?;
                 (d.action, Some(d))
@@ -247,7 +265,7 @@ impl<'a> Controller<'a> {
         match &self.policy {
             Policy::Learner { agent, .. } => save(agent, episodes),
             Policy::Threaded { learner, .. } => learner.send(Work::Save(episodes)),
-            Policy::Advisor(_) | Policy::Frozen { .. } => Ok(()),
+            Policy::Advisor(_) | Policy::Planner | Policy::Frozen { .. } => Ok(()),
         }
     }
 

@@ -9,7 +9,7 @@ use sarcoach_advisor::{Advisor, Regime, ReplayMeta};
 use sarcoach_config::Params;
 use sarcoach_core::{ActionSpace, CommonParams};
 use sarcoach_learn::obs::{build_observation, observation_len};
-use sarcoach_learn::{Agent, AgentSpec, Algorithm, Component, LearnerParams, ReplayKind};
+use sarcoach_learn::{Agent, AgentSpec, Algorithm, Component, Execution, LearnerParams, ReplayKind};
 use sarcoach_sim::{Env, Observation, RewardTerms, World};
 
 /// The compared methods (§IV-B).
@@ -30,6 +30,18 @@ pub enum Method {
     HsacNoMaer,
     /// The deterministic advisor executed without learning.
     AdvisorOnly,
+    /// Not a method of the paper: the full-map planner, the task's ceiling (docs/design.md §D12).
+    Planner,
+    /// Beyond the paper: Double DQN under the collision-only shield (docs/design.md §L8), uniform
+    /// replay; it learns from the executed actions.
+    DqnShield,
+    /// Beyond the paper: SAC under the collision-only shield, uniform replay.
+    SacShield,
+    /// Beyond the paper's default reading: HDQN with the speed cap binding only π_rec and π_safe
+    /// (the cap as a soft bias), MA-ER.
+    HdqnSoftCap,
+    /// Beyond the paper's default reading: HSAC with the cap as a soft bias, MA-ER.
+    HsacSoftCap,
 }
 
 impl Method {
@@ -43,6 +55,11 @@ impl Method {
             Method::Hsac => "HSAC",
             Method::HsacNoMaer => "HSAC (No MA-ER)",
             Method::AdvisorOnly => "Advisor-only",
+            Method::Planner => "Planner (full map)",
+            Method::DqnShield => "DQN + collision shield",
+            Method::SacShield => "SAC + collision shield",
+            Method::HdqnSoftCap => "HDQN (soft cap)",
+            Method::HsacSoftCap => "HSAC (soft cap)",
         }
     }
 
@@ -56,29 +73,51 @@ impl Method {
             Method::Hsac => "hsac",
             Method::HsacNoMaer => "hsac-no-maer",
             Method::AdvisorOnly => "advisor-only",
+            Method::Planner => "planner",
+            Method::DqnShield => "dqn-shield",
+            Method::SacShield => "sac-shield",
+            Method::HdqnSoftCap => "hdqn-soft-cap",
+            Method::HsacSoftCap => "hsac-soft-cap",
         }
     }
 
     /// The learner configuration (`None` for advisor-only).
     pub fn spec(self) -> Option<AgentSpec> {
-        let s = |algorithm, advised, replay| Some(AgentSpec { algorithm, advised, replay });
+        let s = |algorithm, execution, replay| Some(AgentSpec { algorithm, execution, replay });
+        let (own, arb, shield, soft) = (Execution::Learner, Execution::Arbitrated, Execution::CollisionShield, Execution::CapsInShield);
         match self {
-            Method::Dqn => s(Algorithm::Dqn, false, ReplayKind::Uniform),
-            Method::Hdqn => s(Algorithm::Dqn, true, ReplayKind::ModeAware),
-            Method::HdqnNoMaer => s(Algorithm::Dqn, true, ReplayKind::Uniform),
-            Method::Sac => s(Algorithm::Sac, false, ReplayKind::Uniform),
-            Method::Hsac => s(Algorithm::Sac, true, ReplayKind::ModeAware),
-            Method::HsacNoMaer => s(Algorithm::Sac, true, ReplayKind::Uniform),
-            Method::AdvisorOnly => None,
+            Method::Dqn => s(Algorithm::Dqn, own, ReplayKind::Uniform),
+            Method::Hdqn => s(Algorithm::Dqn, arb, ReplayKind::ModeAware),
+            Method::HdqnNoMaer => s(Algorithm::Dqn, arb, ReplayKind::Uniform),
+            Method::Sac => s(Algorithm::Sac, own, ReplayKind::Uniform),
+            Method::Hsac => s(Algorithm::Sac, arb, ReplayKind::ModeAware),
+            Method::HsacNoMaer => s(Algorithm::Sac, arb, ReplayKind::Uniform),
+            Method::AdvisorOnly | Method::Planner => None,
+            Method::DqnShield => s(Algorithm::Dqn, shield, ReplayKind::Uniform),
+            Method::SacShield => s(Algorithm::Sac, shield, ReplayKind::Uniform),
+            Method::HdqnSoftCap => s(Algorithm::Dqn, soft, ReplayKind::ModeAware),
+            Method::HsacSoftCap => s(Algorithm::Sac, soft, ReplayKind::ModeAware),
         }
     }
 
-    /// The action space: fixed by the learner, `fallback` for advisor-only.
+    /// The action space: fixed by the learner (and continuous for the planner), `fallback` for
+    /// advisor-only.
     pub fn space(self, fallback: ActionSpace) -> ActionSpace {
         match self.spec().map(|s| s.algorithm) {
             Some(Algorithm::Dqn) => ActionSpace::Discrete,
             Some(Algorithm::Sac) => ActionSpace::Continuous,
+            None if self == Method::Planner => ActionSpace::Continuous,
             None => fallback,
+        }
+    }
+
+    /// The policy of a method that does not learn (advisor-only, the planner) in `space`;
+    /// `None` for a learner.
+    pub fn fixed_policy(self, space: ActionSpace) -> Option<Policy<'static>> {
+        match self {
+            Method::AdvisorOnly => Some(Policy::Advisor(self.space(space))),
+            Method::Planner => Some(Policy::Planner),
+            _ => None,
         }
     }
 }
@@ -231,6 +270,7 @@ pub fn run_with(controller: &mut Controller<'_>, params: &Params, episode: u64, 
     let mut advisor = Advisor::new(params.advisor.clone(), params.common.clone())?;
     let mut obs = env.reset(world_seed).with_context(|| format!("generating world {world_seed}"))?;
     advisor.reset();
+    controller.set_world(&env.world().context("no world after reset")?.grid);
     let mut terms = RewardTerms::default();
     controller.begin(episode, &obs);
     loop {
@@ -252,7 +292,7 @@ pub fn run_with(controller: &mut Controller<'_>, params: &Params, episode: u64, 
 pub fn deploy(params: &Params, method: Method, space: ActionSpace, seed: u64, map: u64) -> Result<EpisodeResult> {
     let ws = world_seed(seed, map);
     match new_agent(&params.common, &params.learner, method, agent_seed(seed, map))? {
-        None => run_episode(params, Policy::Advisor(method.space(space)), ws),
+        None => run_episode(params, method.fixed_policy(space).context("a method with neither a learner nor a fixed policy")?, ws),
         Some(mut agent) => run_episode(params, Policy::Learner { agent: &mut agent, explore: true }, ws),
     }
 }

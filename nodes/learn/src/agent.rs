@@ -26,21 +26,23 @@ pub enum Algorithm {
     Sac,
 }
 
-/// A learner configuration: the methods of §IV-B are combinations of these.
+/// A learner configuration: the methods of §IV-B are combinations of these (and the methods
+/// beyond the paper, docs/design.md §L8).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct AgentSpec {
     /// DQN or SAC.
     pub algorithm: Algorithm,
-    /// Whether eq. (10) arbitration with the advisor picks the executed action.
-    pub advised: bool,
+    /// How the executed action comes from the learner's: eq. (10) arbitration with the advisor
+    /// for the H-methods, the learner's own action for the unadvised ones.
+    pub execution: Execution,
     /// Uniform replay or MA-ER.
     pub replay: ReplayKind,
 }
 
 impl AgentSpec {
-    /// The execution of the method: eq. (10) when advised, the learner's own action otherwise.
+    /// The execution of the method.
     pub fn execution(self) -> Execution {
-        if self.advised { Execution::Arbitrated } else { Execution::Learner }
+        self.execution
     }
 }
 

@@ -143,7 +143,7 @@ fn sac_moves_the_policy_to_the_best_action_and_tunes_alpha() {
 }
 
 fn spec(algorithm: Algorithm, replay: ReplayKind) -> AgentSpec {
-    AgentSpec { algorithm, advised: false, replay }
+    AgentSpec { algorithm, execution: sarcoach_learn::Execution::Learner, replay }
 }
 
 /// Feeds `agent` `n` random transitions of dimension `d` from `rng`.
@@ -434,7 +434,7 @@ mod arbitration_rules {
         }
         let (adv, m, advice, common) = setup(r);
         let p = small(8);
-        let spec = AgentSpec { algorithm: Algorithm::Sac, advised: true, replay: ReplayKind::ModeAware };
+        let spec = AgentSpec { algorithm: Algorithm::Sac, execution: sarcoach_learn::Execution::Arbitrated, replay: ReplayKind::ModeAware };
         let mut agent = Agent::new(spec, 42, &p, &common, 5).unwrap();
         assert_eq!(agent.execution, arbitration::Execution::Arbitrated);
         let guide = sarcoach_learn::Guide { advice: &advice, reader: adv.reader(), measurement: &m };
@@ -463,7 +463,7 @@ mod arbitration_rules {
         let advisor = Advisor::new(ap.clone(), common.clone()).unwrap();
         advice.weights = Weights { avoid: 0.0, recommend: 0.0, explore: 1.0 };
         advice.avoided = ActionMask(((1u64 << 20) - 1) & !((1 << 2) | (1 << 5)));
-        let spec = AgentSpec { algorithm: Algorithm::Dqn, advised: true, replay: ReplayKind::ModeAware };
+        let spec = AgentSpec { algorithm: Algorithm::Dqn, execution: sarcoach_learn::Execution::Arbitrated, replay: ReplayKind::ModeAware };
         for shield in [true, false] {
             let mut p = small(8);
             p.arbitration.explore_outside_avoided = shield;

@@ -338,6 +338,9 @@ impl Learning {
         save: impl FnMut(&Agent, u64) -> Result<()> + Send + 'static,
     ) -> Result<Self> {
         use sarcoach_episode::episode::{acting_copy_seed, new_agent, training_agent_seed};
+        if method == sarcoach_episode::episode::Method::Planner {
+            anyhow::bail!("graph.method planner: the full-map planner flies only in-process (sarcoach run / reproduce), where the world is known; the learner node sees only the vehicle's topics");
+        }
         let mut agent = new_agent(&params.common, &params.learner, method, training_agent_seed(seed))?;
         let mut done = 0;
         if let (Some(dir), Some(a)) = (load, agent.as_mut()) {

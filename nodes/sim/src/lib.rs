@@ -15,6 +15,7 @@ pub mod env;
 pub mod lidar;
 pub mod mission;
 pub mod params;
+pub mod planner;
 pub mod reward;
 pub mod target;
 pub mod world;

@@ -202,7 +202,7 @@ impl Unit {
         match &self.work {
             Work::Deploy { .. } => 1,
             // The advisor-only policy trains nothing: only its evaluations run.
-            Work::Train { episodes, eval_after, test_maps, .. } => (if self.method == Method::AdvisorOnly { 0 } else { *episodes }) + eval_after.len() as u64 * test_maps,
+            Work::Train { episodes, eval_after, test_maps, .. } => (if self.method.spec().is_none() { 0 } else { *episodes }) + eval_after.len() as u64 * test_maps,
         }
     }
 }
@@ -267,11 +267,12 @@ pub(super) fn units(preset: &Preset, wanted: &HashSet<Group>, base: &Params) -> 
         }
     };
     // Every learner of a table, then the advisor-only policy beside them (the frozen H-policies
-    // keep its arbitration, design L2): deterministic and flown on the same test maps whatever
-    // the seed, so one seed of it, and nothing to train.
+    // keep its arbitration, design L2) and the full-map planner (the task's ceiling, design D12):
+    // deterministic and flown on the same test maps whatever the seed, so one seed of each, and
+    // nothing to train.
     let train = |out: &mut Vec<Unit>, group, tr: Scenario, ev: Scenario, episodes: u64, eval_after: Vec<u64>, methods: &[Method], advisor: ActionSpace| {
-        for &method in methods.iter().chain([&AdvisorOnly]) {
-            let seeds = if method == AdvisorOnly { 1 } else { preset.train_seeds };
+        for &method in methods.iter().chain([&AdvisorOnly, &Planner]) {
+            let seeds = if method.spec().is_none() { 1 } else { preset.train_seeds };
             for seed in 0..seeds {
                 let space = method.space(advisor);
                 let work = Work::Train { train: complete(tr, base), eval: complete(ev, base), episodes, eval_after: eval_after.clone(), test_maps: preset.test_maps, space };
@@ -294,13 +295,13 @@ pub(super) fn units(preset: &Preset, wanted: &HashSet<Group>, base: &Params) -> 
     }
     if wanted.contains(&Group::DeployMultiGoal) {
         for rho in [0.1, 0.2, 0.3] {
-            deploy(&mut out, Group::DeployMultiGoal, multi(rho, 3), &[Dqn, Hdqn, Sac, Hsac, AdvisorOnly]);
+            deploy(&mut out, Group::DeployMultiGoal, multi(rho, 3), &[Dqn, Hdqn, Sac, Hsac, AdvisorOnly, Planner]);
         }
     }
     if wanted.contains(&Group::DeployMovingTarget) {
-        deploy(&mut out, Group::DeployMovingTarget, moving(0.2, 2.0), &[Sac, Hsac, AdvisorOnly, HsacNoMaer]);
+        deploy(&mut out, Group::DeployMovingTarget, moving(0.2, 2.0), &[Sac, Hsac, AdvisorOnly, HsacNoMaer, Planner]);
         for v in [1.0, 3.0] {
-            deploy(&mut out, Group::DeployMovingTarget, moving(0.2, v), &[Sac, Hsac]);
+            deploy(&mut out, Group::DeployMovingTarget, moving(0.2, v), &[Sac, Hsac, Planner]);
         }
     }
     out

@@ -63,7 +63,7 @@ pub(super) fn render(out: &Path, preset: &Preset, wanted: &HashSet<Group>) -> Re
     let label = |rows: Vec<(Method, Row)>| rows.into_iter().map(|(m, r)| (vec![m.label().to_string()], r)).collect::<Vec<_>>();
     use Method::*;
     if wanted.contains(&Group::DeployMultiGoal) {
-        let methods = [Dqn, Hdqn, Sac, Hsac, AdvisorOnly];
+        let methods = [Dqn, Hdqn, Sac, Hsac, AdvisorOnly, Planner];
         let mut rows = Vec::new();
         let mut series = Vec::new();
         for rho in [0.1, 0.2, 0.3] {
@@ -80,11 +80,11 @@ pub(super) fn render(out: &Path, preset: &Preset, wanted: &HashSet<Group>) -> Re
         }
     }
     if wanted.contains(&Group::DeployMovingTarget) {
-        let r = deploy_rows(&deploys, |e| e.task == Task::MovingTarget && e.density == 0.2 && e.target_speed_mps == 2.0, &[Sac, Hsac, AdvisorOnly, HsacNoMaer]);
+        let r = deploy_rows(&deploys, |e| e.task == Task::MovingTarget && e.density == 0.2 && e.target_speed_mps == 2.0, &[Sac, Hsac, AdvisorOnly, HsacNoMaer, Planner]);
         write_table(out, "table2", "Table II — moving-target delivery, no pretraining, ρ = 0.20, v_tar = 2", &["Method"], &label(r), &mut doc)?;
         let mut rows = Vec::new();
         for v in [1.0, 2.0, 3.0] {
-            let r = deploy_rows(&deploys, |e| e.task == Task::MovingTarget && e.density == 0.2 && e.target_speed_mps == v, &[Sac, Hsac]);
+            let r = deploy_rows(&deploys, |e| e.task == Task::MovingTarget && e.density == 0.2 && e.target_speed_mps == v, &[Sac, Hsac, Planner]);
             rows.extend(r.into_iter().map(|(m, row)| (vec![v.to_string(), m.label().to_string()], row)));
         }
         write_table(out, "table3", "Table III — moving-target delivery, no pretraining, ρ = 0.20, by target speed", &["V_tar", "Method"], &rows, &mut doc)?;
@@ -95,9 +95,15 @@ pub(super) fn render(out: &Path, preset: &Preset, wanted: &HashSet<Group>) -> Re
             "table4",
             "Table IV — multi-goal delivery, test performance after limited pretraining, ρ = 0.20 (advisor-only: discrete actions)",
             Task::MultiGoal,
-            vec![Dqn, Hdqn, AdvisorOnly],
+            vec![Dqn, Hdqn, AdvisorOnly, Planner],
         ),
-        (Group::LimitedMovingTarget, "table5", "Table V — moving-target delivery, test performance after limited pretraining, ρ = 0.20, v_tar = 2", Task::MovingTarget, vec![Sac, Hsac, AdvisorOnly]),
+        (
+            Group::LimitedMovingTarget,
+            "table5",
+            "Table V — moving-target delivery, test performance after limited pretraining, ρ = 0.20, v_tar = 2",
+            Task::MovingTarget,
+            vec![Sac, Hsac, AdvisorOnly, Planner],
+        ),
     ] {
         if !wanted.contains(&group) {
             continue;
@@ -114,8 +120,8 @@ pub(super) fn render(out: &Path, preset: &Preset, wanted: &HashSet<Group>) -> Re
         let n = preset.generalization_episodes;
         let mut rows = Vec::new();
         for (task, section, methods) in [
-            (Task::MultiGoal, "multi-goal (train ρ 0.2, K 2 → test ρ 0.3, K 3 + terminal)", vec![Dqn, Hdqn, Sac, Hsac, AdvisorOnly]),
-            (Task::MovingTarget, "moving target (train ρ 0.2, v 2 → test ρ 0.3, v 3)", vec![Sac, Hsac, HsacNoMaer, AdvisorOnly]),
+            (Task::MultiGoal, "multi-goal (train ρ 0.2, K 2 → test ρ 0.3, K 3 + terminal)", vec![Dqn, Hdqn, Sac, Hsac, AdvisorOnly, Planner]),
+            (Task::MovingTarget, "moving target (train ρ 0.2, v 2 → test ρ 0.3, v 3)", vec![Sac, Hsac, HsacNoMaer, AdvisorOnly, Planner]),
         ] {
             rows.extend(eval_rows(&t, task, n, &methods).into_iter().map(|(m, row)| (vec![section.to_string(), m.label().to_string()], row)));
         }

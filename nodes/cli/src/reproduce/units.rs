@@ -29,7 +29,7 @@ pub fn frozen_evaluation(
     for j in 0..test_maps {
         let ws = test_world(j);
         let e = match agent.as_deref_mut() {
-            None => episode::run_episode(params, Policy::Advisor(space), ws)?,
+            None => episode::run_episode(params, method.fixed_policy(space).context("a method with neither a learner nor a fixed policy")?, ws)?,
             Some(a) => episode::run_episode(params, Policy::Frozen { agent: a, seed: episode::eval_seed(seed, j) }, ws)?,
         };
         out.push(EpisodeRecord::new(params, method, space, seed, j, ws, &e, hash));
