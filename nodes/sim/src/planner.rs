@@ -7,9 +7,10 @@
 //! - multi-goal: the order of the unvisited goals (then the terminal) with the shortest tour by
 //!   those path lengths, chosen anew each step; moving target: the field from the observed
 //!   target position, recomputed each step (pursuit of where the target is seen);
-//! - each step, among the candidate actions (the discrete speed levels × yaw changes within
-//!   |Δψ|max in π_safe's turn step), the one whose end point has the lowest cost to go, among
-//!   those the simulator's own swept-disk test says are free; hovering when none is.
+//! - each step, among the candidate actions (speeds in steps of one body radius of travel per
+//!   step up to v_max × yaw changes within |Δψ|max in π_safe's turn step), the one whose end point
+//!   has the lowest cost to go, among those the simulator's own swept-disk test says are free;
+//!   when none lowers it, a turn in place toward the best neighbouring cell.
 //!
 //! Its numbers are the vehicle's (`/**`) and the action resolution of the harness; it has no
 //! parameter of its own.
@@ -107,8 +108,13 @@ impl Planner {
     /// A planner for the occupancy `grid`, the vehicle `uav` and yaw changes in steps of
     /// `turn_step_rad` (at least one step each way).
     pub fn new(grid: &Grid, uav: &UavParams, turn_step_rad: f64) -> Self {
-        let levels = usize::from(uav.discrete_speed_levels.max(2));
-        let speeds = (0..levels).rev().map(|k| uav.v_max_mps * k as f64 / (levels - 1) as f64).collect();
+        // Speeds in steps of one body radius of travel per step, up to v_max (and v_max itself).
+        let unit = (uav.body_radius_m / uav.time_step_s).min(uav.v_max_mps);
+        let count = (uav.v_max_mps / unit).floor() as usize;
+        let mut speeds: Vec<f64> = (1..=count).rev().map(|k| k as f64 * unit).collect();
+        if speeds.first().is_none_or(|&v| v < uav.v_max_mps) {
+            speeds.insert(0, uav.v_max_mps);
+        }
         let max_turn = uav.yaw_change_max_rad();
         let steps = if turn_step_rad > 0.0 { ((max_turn / turn_step_rad).floor() as i64).max(1) } else { 1 };
         let step = max_turn / steps as f64;
@@ -197,9 +203,6 @@ impl Planner {
             let heading = m.heading + turn;
             let dir = Vector2::new(heading.cos(), heading.sin());
             for &v in &self.speeds {
-                if v <= 0.0 {
-                    continue;
-                }
                 let end = m.position + dir * (v * dt);
                 let cost = cost_at(&self.grid, field, &end, r);
                 if cost < best.0 && first_contact(&self.grid, &m.position, &end, r).is_none() {
