@@ -41,15 +41,20 @@ for v in "${ORDER[@]}"; do
   done_eps=0
   [ -f "$ckpt/checkpoint.json" ] && done_eps=$(python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['episodes'])" "$ckpt/checkpoint.json")
   if [ "$done_eps" -lt "$EPISODES" ]; then
-    # A line per training episode; a resumed run first drops the lines past its checkpoint.
-    if [ -f "$dir/train.jsonl" ]; then
-      python3 -c "import json,sys; p,n=sys.argv[1],int(sys.argv[2]); L=[l for l in open(p) if l.strip() and json.loads(l)['episode']<n]; open(p,'w').writelines(L)" "$dir/train.jsonl" "$done_eps"
+    # A line per training episode, kept beside the checkpoint (not committed) until the variant
+    # is trained; a resumed run first drops the lines past its checkpoint.
+    lines="$ckpt/train.jsonl"
+    mkdir -p "$ckpt"
+    [ -f "$lines" ] || { [ -f "$dir/train.jsonl" ] && cp "$dir/train.jsonl" "$lines"; } || true
+    if [ -f "$lines" ]; then
+      python3 -c "import json,sys; p,n=sys.argv[1],int(sys.argv[2]); L=[l for l in open(p) if l.strip() and json.loads(l)['episode']<n]; open(p,'w').writelines(L)" "$lines" "$done_eps"
     fi
     load=()
     [ "$done_eps" -gt 0 ] && load=(--load "$ckpt")
     echo "== $v: train $method from episode $done_eps to $EPISODES"
     RAYON_NUM_THREADS=1 "$BIN" train --method "$method" --seed "$SEED" --episodes $((EPISODES - done_eps)) "${load[@]}" \
-      --save "$ckpt" --save-every 50 --episodes-out "$dir/train.jsonl" "${extra[@]}" >/dev/null
+      --save "$ckpt" --save-every 50 --episodes-out "$lines" "${extra[@]}" >/dev/null
+    cp "$lines" "$dir/train.jsonl"
   fi
   echo "== $v: evaluate on $MAPS validation maps"
   RAYON_NUM_THREADS=1 "$BIN" evaluate --policy "$ckpt" --map-set validation --maps "$MAPS" --jobs 1 --out "$dir/eval" "${extra[@]}" >/dev/null
