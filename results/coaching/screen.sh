@@ -28,7 +28,9 @@ V[dqn]="dqn multi-goal"
 V[hdqn]="hdqn multi-goal"
 V[dqn-shield-margin0.3]="dqn-shield multi-goal advisor.clearance.contact_margin_m=0.3"
 V[hdqn-soft-cap]="hdqn-soft-cap multi-goal"
-ORDER=(sac-shield-margin0.3 sac hsac hsac-soft-cap sac-shield hsac-margin0.3 dqn hdqn dqn-shield-margin0.3 hdqn-soft-cap)
+V[sac-jsrl]="sac-jsrl moving-target"
+V[dqn-jsrl]="dqn-jsrl multi-goal"
+ORDER=(sac-shield-margin0.3 sac hsac sac-jsrl hsac-soft-cap sac-shield hsac-margin0.3 dqn hdqn dqn-jsrl dqn-shield-margin0.3 hdqn-soft-cap)
 [ $# -gt 0 ] && ORDER=("$@")
 for v in "${ORDER[@]}"; do
   [ -n "${V[$v]+x}" ] || { echo "unknown variant $v (known: ${!V[*]})" >&2; exit 2; }

@@ -23,6 +23,8 @@ fn colour(m: Method) -> RGBColor {
         Method::SacShield => RGBColor(140, 86, 75),
         Method::HdqnSoftCap => RGBColor(227, 119, 194),
         Method::HsacSoftCap => RGBColor(127, 127, 127),
+        Method::SacJsrl => RGBColor(44, 100, 44),
+        Method::DqnJsrl => RGBColor(31, 70, 120),
     }
 }
 

@@ -365,3 +365,65 @@ fn the_planner_succeeds_where_the_map_allows() {
     let o = sarcoach(&["map", "--task", "multi-goal", "--method", "planner", "--out", png.to_str().unwrap(), "--size-px", "200"]);
     assert!(o.status.success() && String::from_utf8_lossy(&o.stdout).contains("Success"), "{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
 }
+
+/// The jump-start hand-over: a training episode shorter than h is the advisor-only policy's own
+/// flight in the same world (outcome, steps and return exactly), learned from; a run stopped and
+/// resumed goes on exactly as the uninterrupted one, schedule included; a resumed jump-start run
+/// without its schedule is refused.
+#[test]
+fn jump_start_hands_over_from_the_advisor_and_resumes_exactly() {
+    let d = tempfile::tempdir().unwrap();
+    let adv = d.path().join("adv");
+    let o = sarcoach(&["run", "--method", "advisor-only", "--seeds", "8", "--maps", "1", "--out", adv.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let h: u64 = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../params/coaching.yaml"))
+        .unwrap()
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("initial_steps:"))
+        .unwrap()
+        .split('#')
+        .next()
+        .unwrap()
+        .trim()
+        .parse()
+        .unwrap();
+    let short: serde_json::Value = sorted_lines(&adv.join("episodes.jsonl"))
+        .iter()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .find(|e| e["steps"].as_u64().unwrap() < h)
+        .expect("an advisor flight shorter than h");
+    let seed = short["seed"].as_u64().unwrap().to_string();
+    let train = |dir: &Path, n: &str, load: Option<&Path>| {
+        let mut args = vec!["train", "--method", "sac-jsrl", "--seed", &seed, "--episodes", n, "--save", dir.to_str().unwrap()];
+        if let Some(l) = load {
+            args.extend(["--load", l.to_str().unwrap()]);
+        }
+        let o = sarcoach(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout).lines().filter(|l| l.starts_with("episode")).map(String::from).collect::<Vec<_>>()
+    };
+    let (whole, half) = (d.path().join("whole"), d.path().join("half"));
+    let all = train(&whole, "3", None);
+    let first = format!(
+        "episode 0: {} after {} steps, return {:.1}, ",
+        match short["outcome"].as_str().unwrap() {
+            "success" => "Success",
+            "collision" => "Collision",
+            "battery_depleted" => "BatteryDepleted",
+            _ => "Timeout",
+        },
+        short["steps"],
+        short["return"].as_f64().unwrap()
+    );
+    assert!(all[0].starts_with(&first), "{} vs {first}", all[0]);
+    assert!(!all[0].ends_with(" 0 updates"), "the guided steps are learned from: {}", all[0]);
+    let mut resumed = train(&half, "1", None);
+    resumed.extend(train(&half, "2", Some(&half)));
+    assert_eq!(resumed, all);
+    for f in ["model.safetensors", "replay.safetensors", "jump_start.json"] {
+        assert_eq!(std::fs::read(whole.join(f)).unwrap(), std::fs::read(half.join(f)).unwrap(), "{f}");
+    }
+    std::fs::remove_file(half.join("jump_start.json")).unwrap();
+    let o = sarcoach(&["train", "--method", "sac-jsrl", "--episodes", "1", "--load", half.to_str().unwrap(), "--save", half.to_str().unwrap()]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("jump_start.json"), "{}", String::from_utf8_lossy(&o.stderr));
+}

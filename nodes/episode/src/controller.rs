@@ -103,6 +103,8 @@ pub struct Controller<'a> {
     policy: Policy<'a>,
     frozen_rng: Option<ChaCha8Rng>,
     planner: Option<Planner>,
+    /// Jump-start hand-over: the advisor flies the steps before this one (0: none).
+    guide_steps: u32,
     /// (episode, step) of the step held.
     at: Option<(u64, u32)>,
     /// Observation vector of the step held, and scratch for the next one.
@@ -131,6 +133,7 @@ impl<'a> Controller<'a> {
             policy,
             frozen_rng,
             planner: None,
+            guide_steps: 0,
             at: None,
             o: Vec::new(),
             o2: Vec::new(),
@@ -172,6 +175,13 @@ impl<'a> Controller<'a> {
         if matches!(self.policy, Policy::Planner) {
             self.planner = Some(Planner::new(grid, &self.common.uav, self.learner.arbitration.safe_turn_step_deg.to_radians()));
         }
+    }
+
+    /// The jump-start hand-over of the episodes to come (docs/design.md §L9): a learner's steps
+    /// before step `h` execute the advisor-only policy's action, and the learner learns from
+    /// them as from its own.
+    pub fn set_guide_steps(&mut self, h: u32) {
+        self.guide_steps = h;
     }
 
     /// Holds `obs`, step `obs.step` of episode `episode`, as the start of an episode: a new path,
@@ -235,6 +245,11 @@ impl<'a> Controller<'a> {
             Policy::Planner => {
                 let planner = self.planner.as_mut().context("the planner flies only where the world is known (in-process)")?;
                 (Action::Continuous(planner.act(measurement, &obs.task_view())), None)
+            }
+            Policy::Learner { agent, .. } if obs.step < self.guide_steps => {
+                let space = if agent.spec().algorithm == sarcoach_learn::Algorithm::Dqn { ActionSpace::Discrete } else { ActionSpace::Continuous };
+                let d = agent.adopt(reader.act(advice, measurement, space))?;
+                (d.action, Some(d))
             }
             Policy::Learner { agent, explore } => {
                 let d = agent.act(&self.o, Some(guide), *explore)?;

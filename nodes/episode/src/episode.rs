@@ -42,6 +42,11 @@ pub enum Method {
     HdqnSoftCap,
     /// Beyond the paper's default reading: HSAC with the cap as a soft bias, MA-ER.
     HsacSoftCap,
+    /// Beyond the paper: SAC trained with the jump-start hand-over (the advisor flies the first h
+    /// steps of each training episode, docs/design.md §L9), uniform replay; alone when frozen.
+    SacJsrl,
+    /// Beyond the paper: Double DQN with the jump-start hand-over, uniform replay.
+    DqnJsrl,
 }
 
 impl Method {
@@ -60,6 +65,8 @@ impl Method {
             Method::SacShield => "SAC + collision shield",
             Method::HdqnSoftCap => "HDQN (soft cap)",
             Method::HsacSoftCap => "HSAC (soft cap)",
+            Method::SacJsrl => "SAC + jump start",
+            Method::DqnJsrl => "DQN + jump start",
         }
     }
 
@@ -78,6 +85,8 @@ impl Method {
             Method::SacShield => "sac-shield",
             Method::HdqnSoftCap => "hdqn-soft-cap",
             Method::HsacSoftCap => "hsac-soft-cap",
+            Method::SacJsrl => "sac-jsrl",
+            Method::DqnJsrl => "dqn-jsrl",
         }
     }
 
@@ -97,6 +106,8 @@ impl Method {
             Method::SacShield => s(Algorithm::Sac, shield, ReplayKind::Uniform),
             Method::HdqnSoftCap => s(Algorithm::Dqn, soft, ReplayKind::ModeAware),
             Method::HsacSoftCap => s(Algorithm::Sac, soft, ReplayKind::ModeAware),
+            Method::SacJsrl => s(Algorithm::Sac, own, ReplayKind::Uniform),
+            Method::DqnJsrl => s(Algorithm::Dqn, own, ReplayKind::Uniform),
         }
     }
 
@@ -109,6 +120,11 @@ impl Method {
             None if self == Method::Planner => ActionSpace::Continuous,
             None => fallback,
         }
+    }
+
+    /// Whether its training episodes start with the jump-start hand-over (docs/design.md §L9).
+    pub fn jump_starts(self) -> bool {
+        matches!(self, Method::SacJsrl | Method::DqnJsrl)
     }
 
     /// The policy of a method that does not learn (advisor-only, the planner) in `space`;
@@ -260,7 +276,16 @@ pub fn run_episode(params: &Params, policy: Policy<'_>, world_seed: u64) -> Resu
 /// `world_seed(seed, i)` — the one training loop body of `sarcoach train` and the
 /// limited-pretraining units, numbered as the learner node numbers its episodes.
 pub fn train_episode(params: &Params, agent: &mut Agent, seed: u64, i: u64) -> Result<EpisodeResult> {
-    run_episode(params, Policy::Learner { agent, explore: true }, world_seed(seed, i)).with_context(|| format!("training episode {i} of seed {seed}"))
+    guided_training_episode(params, agent, seed, i, 0)
+}
+
+/// [`train_episode`] with the jump-start hand-over: the advisor flies its first `guide_steps`
+/// steps (docs/design.md §L9).
+pub fn guided_training_episode(params: &Params, agent: &mut Agent, seed: u64, i: u64, guide_steps: u32) -> Result<EpisodeResult> {
+    let ws = world_seed(seed, i);
+    let mut controller = Controller::new(&params.common, &params.learner, Policy::Learner { agent, explore: true });
+    controller.set_guide_steps(guide_steps);
+    run_with(&mut controller, params, ws, ws).with_context(|| format!("training episode {i} of seed {seed}"))
 }
 
 /// Runs episode `episode` (its world from `world_seed`) with `controller`, which may go on to
@@ -291,6 +316,9 @@ pub fn run_with(controller: &mut Controller<'_>, params: &Params, episode: u64, 
 /// map `map` of seed `seed`, updating online during it.
 pub fn deploy(params: &Params, method: Method, space: ActionSpace, seed: u64, map: u64) -> Result<EpisodeResult> {
     let ws = world_seed(seed, map);
+    if method.jump_starts() {
+        anyhow::bail!("{}: the jump-start hand-over needs training episodes (sarcoach train), not one deployment", method.name());
+    }
     match new_agent(&params.common, &params.learner, method, agent_seed(seed, map))? {
         None => run_episode(params, method.fixed_policy(space).context("a method with neither a learner nor a fixed policy")?, ws),
         Some(mut agent) => run_episode(params, Policy::Learner { agent: &mut agent, explore: true }, ws),

@@ -7,6 +7,7 @@
 pub mod checkpoint;
 pub mod controller;
 pub mod episode;
+pub mod jump_start;
 pub mod threaded;
 
 use anyhow::{Context, Result};

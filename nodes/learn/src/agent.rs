@@ -183,6 +183,18 @@ impl Agent {
         decide(self.execution, &self.net, &self.p, &self.common, self.env_steps, obs, guide, false, rng, &mut scratch)
     }
 
+    /// The decision that executes `action` chosen by someone else (the advisor of a jump-start
+    /// hand-over): its network encoding, as stored in replay, and `component` (none of eq. 10's:
+    /// `None`).
+    pub fn adopt(&self, action: Action) -> Result<Decision, LearnError> {
+        let encoded = match (self.spec.algorithm, action) {
+            (Algorithm::Dqn, Action::Discrete(d)) => [d.id(self.common.uav.discrete_speed_levels) as f32, 0.0],
+            (Algorithm::Sac, Action::Continuous(c)) => arbitration::from_continuous(&c, &self.common.uav),
+            (algorithm, _) => return Err(LearnError::Checkpoint(format!("a {algorithm:?} learner cannot adopt an action of the other space"))),
+        };
+        Ok(Decision { action, encoded, component: None })
+    }
+
     /// Stores the executed transition and runs the updates that are due. Returns the last
     /// update's statistics, if any ran.
     #[allow(clippy::too_many_arguments)]
