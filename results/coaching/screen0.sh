@@ -4,8 +4,8 @@
 # with the shipped swept-disk margin (advisor.clearance.contact_margin_m 0.1) and wider ones
 # (0.2, 0.3), beside the advisor alone and the full-map planner. Policies: the shipped HSAC (seed 2
 # after 1000 training episodes of the Table V campaign) and, when present, SAC seed 0 after 1000
-# (`results/coaching/policies/sac-seed0-after1000`, made by `sarcoach train --method sac --seed 0
-# --episodes 1000`, which trains exactly the campaign's unit). Seconds per run; resumable.
+# (`results/coaching/policies/sac-seed0-after1000`: `sarcoach train --method sac --seed 0
+# --episodes 1000`, the campaign's unit; see its README). Seconds per run; resumable.
 #
 #   bash results/coaching/screen0.sh
 set -euo pipefail
