@@ -40,6 +40,7 @@ learner:
   ros__parameters:
     graph:
       method: hsac               # dqn | hdqn | hdqn-no-maer | sac | hsac | hsac-no-maer | advisor-only; beyond the paper: sac-shield | dqn-shield | hsac-soft-cap | hdqn-soft-cap | sac-jsrl | dqn-jsrl (docs/design.md §L8, §L9)
+      execution: own             # how its actions are executed: own (the method's) | arbitrated | learner | collision-shield | caps-in-shield (docs/design.md §L8)
       explore: true              # ε-greedy / stochastic actions (false: greedy deployment)
       learning: true             # online updates
       save_every_episodes: 0     # also checkpoint every this many episodes (0: only at shutdown)

@@ -326,11 +326,14 @@ pub struct Learning {
 
 impl Learning {
     /// The learner of `method` for run seed `seed` (seeded as `sarcoach train` seeds it), from the
-    /// checkpoint in `load` if given; `learning`: online updates on; `threaded`: learn on a
-    /// thread of its own, where `save` runs for each checkpoint.
+    /// checkpoint in `load` if given, executing its actions under `execution` (`None`: the
+    /// method's own); `learning`: online updates on; `threaded`: learn on a thread of its own,
+    /// where `save` runs for each checkpoint.
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         params: &LearnerSide,
         method: sarcoach_episode::episode::Method,
+        execution: Option<sarcoach_learn::Execution>,
         seed: u64,
         load: Option<&std::path::Path>,
         learning: bool,
@@ -350,12 +353,16 @@ impl Learning {
         }
         if let Some(a) = agent.as_mut() {
             a.learning = learning;
+            if let Some(x) = execution {
+                a.execution = x;
+            }
         }
         let mut on_thread = None;
         if let Some(learner) = agent.take_if(|_| threaded && learning) {
             let mut actor = new_agent(&params.common, &params.learner, method, acting_copy_seed(seed))?.context("no acting copy")?;
             actor.apply_snapshot(&learner.snapshot())?;
             actor.learning = false;
+            actor.execution = learner.execution;
             on_thread = Some(sarcoach_episode::threaded::Threaded::spawn(learner, save)?);
             agent = Some(actor);
             tracing::info!("realtime: learning on its own thread, acting with a policy snapshot");

@@ -210,6 +210,36 @@ impl GraphSettings for SimulatorGraph {
     }
 }
 
+/// How the learner node executes its learner's actions (`graph.execution`, docs/design.md §L8).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ExecutionSetting {
+    /// The method's own (eq. 10 for the H-methods, the learner's action for the others).
+    Own,
+    /// Eq. (10) arbitration.
+    Arbitrated,
+    /// The learner's own action.
+    Learner,
+    /// The collision-only shield.
+    CollisionShield,
+    /// Eq. (10) with the cap binding only π_rec and π_safe.
+    CapsInShield,
+}
+
+impl ExecutionSetting {
+    /// The execution, `None` for the method's own.
+    pub fn execution(self) -> Option<sarcoach_learn::Execution> {
+        use sarcoach_learn::Execution as E;
+        match self {
+            ExecutionSetting::Own => None,
+            ExecutionSetting::Arbitrated => Some(E::Arbitrated),
+            ExecutionSetting::Learner => Some(E::Learner),
+            ExecutionSetting::CollisionShield => Some(E::CollisionShield),
+            ExecutionSetting::CapsInShield => Some(E::CapsInShield),
+        }
+    }
+}
+
 /// The learner-controller's graph settings.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -219,6 +249,8 @@ pub struct LearnerGraph {
     pub shared: Shared,
     /// Method (as `sarcoach --method`).
     pub method: sarcoach_episode::episode::Method,
+    /// How its actions are executed (`own`: the method's).
+    pub execution: ExecutionSetting,
     /// Exploration on.
     pub explore: bool,
     /// Online updates on.
@@ -569,6 +601,11 @@ mod tests {
         assert_eq!(l.graph.method, sarcoach_episode::episode::Method::Hsac);
         let e = format!("{:#}", load::<LearnerGraph>("learner", &shipped(), &ros("--ros-args -p graph.method:=hsacc")).unwrap_err());
         assert!(e.contains("unknown variant `hsacc`") && e.contains("advisor-only"), "{e}");
+        assert_eq!((l.graph.execution, l.graph.execution.execution()), (ExecutionSetting::Own, None));
+        let x: Loaded<LearnerGraph> = load("learner", &shipped(), &ros("--ros-args -p graph.execution:=collision-shield")).unwrap();
+        assert_eq!(x.graph.execution.execution(), Some(sarcoach_learn::Execution::CollisionShield));
+        let e = format!("{:#}", load::<LearnerGraph>("learner", &shipped(), &ros("--ros-args -p graph.execution:=shield")).unwrap_err());
+        assert!(e.contains("unknown variant `shield`") && e.contains("collision-shield"), "{e}");
         assert_eq!(l.graph.shared.seed, s.graph.shared.seed);
         let _: Loaded<AdvisorGraph> = load("advisor", &shipped(), &RosArgs::default()).unwrap();
         let m: Loaded<MissionGraph> = load("mission", &shipped(), &ros("--ros-args -p graph.goals_m:=[1.0,2.0,3.0,4.0] -p graph.task:=moving_target")).unwrap();
