@@ -13,7 +13,7 @@
 # does; --fresh starts from an untrained learner instead (the no-pretraining regime), --load from
 # another checkpoint.
 #
-# --vehicle flies a vehicle that is not our simulator (README "Deploying on a vehicle"): the
+# --vehicle flies a vehicle that is not our simulator (docs/vehicle.md): the
 # simulator is replaced by sarcoach-mission, which judges the mission of --goals/--terminal (map
 # frame, m; multi-goal) or of the vehicle's `target` topic (moving-target) from the vehicle's own
 # scan/odom/battery/tf; realtime, one mission, on the host network (no private namespace: the

@@ -76,7 +76,7 @@ impl<'a> AdviceStepper<'a> {
 
 /// Feeds `stepper` from `inputs` until a stop is asked, publishing each step's advice on
 /// `advice_pub` (again when a step repeats) and, after it and only while a reader is matched,
-/// its markers on `markers` (publishing them costs lockstep ~13 % of its steps per second, README).
+/// its markers on `markers` (publishing them costs lockstep ~13 % of its steps per second, CHANGELOG.md).
 pub async fn advise_loop(
     stepper: &mut AdviceStepper<'_>,
     node: &mut RosNode,
