@@ -4,13 +4,15 @@
 //! job; the merged tables must equal those of an unsharded run byte for byte.
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
+use sarcoach_tests::{Need, can_run};
 use std::path::Path;
 use std::process::Command;
 
 #[test]
 fn the_slurm_job_array_and_its_merge_give_the_unsharded_tables() {
-    let have = Command::new("sh").args(["-c", "command -v slurmctld && command -v slurmd && command -v sbatch && command -v munged && command -v unshare"]).output().unwrap();
-    assert!(have.status.success(), "the Slurm test needs Debian's slurm-wlm and munge (apt-get install slurm-wlm munge, as .ci/run does) and util-linux");
+    if !can_run(&[Need::Slurm, Need::Netns]) {
+        return;
+    }
     let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../..")).canonicalize().unwrap();
     let bin = env!("CARGO_BIN_EXE_sarcoach");
     let dir = tempfile::tempdir().unwrap();

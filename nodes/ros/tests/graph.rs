@@ -8,6 +8,7 @@
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+use sarcoach_tests::{Need, can_run};
 use std::sync::{Mutex, OnceLock};
 
 /// One graph at a time: the machine has two cores and the realtime test measures time.
@@ -108,6 +109,9 @@ fn lines(p: &Path) -> Vec<Value> {
 /// checkpoint trained in-process continues in the graph as it does in-process.
 #[test]
 fn lockstep_over_dds_equals_in_process_training() {
+    if !can_run(&[Need::Netns]) {
+        return;
+    }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let cli = bin_dir().join("sarcoach");
     assert!(cli.exists(), "{} is missing: run the tests with --workspace so that sarcoach-cli is built", cli.display());
@@ -161,6 +165,9 @@ fn lockstep_over_dds_equals_in_process_training() {
 /// run shifts `odom` without turning it.
 #[test]
 fn nodes_place_the_vehicle_through_tf_frames() {
+    if !can_run(&[Need::Netns]) {
+        return;
+    }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     for (i, (task, seed, odom)) in [("moving-target", 3, "[8.0, -4.5, 0.0]"), ("multi-goal", 6, "[8.0, -4.5, 30.0]")].into_iter().enumerate() {
@@ -184,6 +191,9 @@ fn nodes_place_the_vehicle_through_tf_frames() {
 /// and learns on from it; `--fresh` starts from an untrained learner.
 #[test]
 fn the_main_job_deploys_the_shipped_policy_and_fresh_does_not() {
+    if !can_run(&[Need::Netns]) {
+        return;
+    }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path().display();
@@ -214,6 +224,9 @@ fn the_main_job_deploys_the_shipped_policy_and_fresh_does_not() {
 /// (fresh, learning) with advice and commands flowing at the vehicle's rate.
 #[test]
 fn the_graph_flies_a_foreign_vehicle() {
+    if !can_run(&[Need::Netns, Need::Python]) {
+        return;
+    }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     for (i, (method, seconds)) in [("advisor-only", 40), ("hsac", 6)].into_iter().enumerate() {
         let dir = tempfile::tempdir().unwrap();
@@ -259,6 +272,9 @@ fn the_graph_flies_a_foreign_vehicle() {
 /// gives the episodes one stack alone gives.
 #[test]
 fn two_stacks_in_their_own_namespaces_do_not_interfere() {
+    if !can_run(&[Need::Netns]) {
+        return;
+    }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path().display();
@@ -286,6 +302,9 @@ fn assert_no_step_missing(t: &Value, topic: &str) {
 /// advisor's markers included.
 #[test]
 fn recorded_bag_reads_back_with_rosbags() {
+    if !can_run(&[Need::Netns, Need::Python]) {
+        return;
+    }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let py = python();
     let dir = tempfile::tempdir().unwrap();
@@ -367,6 +386,9 @@ fn recorded_bag_reads_back_with_rosbags() {
 /// wrong (here: loopback down in a fresh namespace). With loopback up it starts at once.
 #[test]
 fn a_node_without_network_waits_then_says_so() {
+    if !can_run(&[Need::Netns]) {
+        return;
+    }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let adv = bin_dir().join("sarcoach-advisor");
     let o = Command::new("unshare")
@@ -388,6 +410,9 @@ fn a_node_without_network_waits_then_says_so() {
 /// time, and the simulator keeps publishing.
 #[test]
 fn realtime_watchdog_stops_the_vehicle_when_the_learner_dies() {
+    if !can_run(&[Need::Netns, Need::Python]) {
+        return;
+    }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let py = python();
     let dir = tempfile::tempdir().unwrap();
@@ -433,6 +458,9 @@ fn realtime_watchdog_stops_the_vehicle_when_the_learner_dies() {
 /// updates.
 #[test]
 fn realtime_learning_runs_beside_acting() {
+    if !can_run(&[Need::Netns]) {
+        return;
+    }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path().display();
@@ -463,6 +491,9 @@ fn realtime_learning_runs_beside_acting() {
 /// A command in an unknown frame is rejected with one log line and the simulator goes on.
 #[test]
 fn cyclone_dds_reads_the_simulator_and_drives_it() {
+    if !can_run(&[Need::Netns, Need::Python]) {
+        return;
+    }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let o = simulator_with_cyclone_peer(dir.path(), "-p graph.episodes:=0", "20 1.0", 50);
@@ -537,6 +568,9 @@ fn fastdds_peer() -> PathBuf {
 /// weights summing to 1, a known regime, the step counter going up by one within an episode.
 #[test]
 fn fast_dds_reads_scan_odom_and_advice_and_drives_the_simulator() {
+    if !can_run(&[Need::Netns, Need::FastDds]) {
+        return;
+    }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let peer = fastdds_peer();
     let dir = tempfile::tempdir().unwrap();
@@ -592,6 +626,9 @@ fn fast_dds_reads_scan_odom_and_advice_and_drives_the_simulator() {
 /// address on lo) are dropped in the kernel (counted in /proc/net/udp), and not under SUBNET.
 #[test]
 fn forged_fragments_and_foreign_sources_do_not_reach_rustdds() {
+    if !can_run(&[Need::Netns, Need::Python]) {
+        return;
+    }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let adv = bin_dir().join("sarcoach-advisor");
     let forge = root().join("nodes/ros/tests/forge_rtps.py");
@@ -642,6 +679,9 @@ done"#
 /// shell reports it; it used to say 130, SIGINT's), leaving no node behind.
 #[test]
 fn mission_script_stops_on_sigterm_with_its_exit_code() {
+    if !can_run(&[Need::Netns]) {
+        return;
+    }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");
@@ -666,6 +706,9 @@ fn mission_script_stops_on_sigterm_with_its_exit_code() {
 /// with the count of the others, the peer's text escaped and cut, no forged line.
 #[test]
 fn a_bad_publisher_neither_displaces_valid_commands_nor_floods_the_log() {
+    if !can_run(&[Need::Netns, Need::Python]) {
+        return;
+    }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let o = simulator_with_cyclone_peer(dir.path(), "-p graph.mode:=realtime -p graph.episodes:=0 -p world.obstacle_density:=0.0", "bad 4 50 1.0", 51);
@@ -707,6 +750,9 @@ fn alone_then_beside(dir: &Path, mission: &str, beside: &str, domain: u16, what:
 /// `ROS_DOMAIN_ID`), and the graph already running gives exactly the episodes it gives alone.
 #[test]
 fn a_second_graph_without_its_own_namespace_is_refused() {
+    if !can_run(&[Need::Netns]) {
+        return;
+    }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path().display();
@@ -728,6 +774,9 @@ fn a_second_graph_without_its_own_namespace_is_refused() {
 /// that its inputs have a second publisher.
 #[test]
 fn forged_steps_from_a_foreign_publisher_neither_freeze_nor_change_the_graph() {
+    if !can_run(&[Need::Netns, Need::Python]) {
+        return;
+    }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let m = "launch_scripts/mission.sh --no-isolate --task multi-goal --method advisor-only --episodes 10 --seed 6";
@@ -762,6 +811,9 @@ fn secure_env(ks: &Path) -> String {
 /// `cmd_vel` publisher, with an error naming the topic and the enclave.
 #[test]
 fn secured_graph_runs_its_episodes_and_permissions_bind() {
+    if !can_run(&[Need::Netns]) {
+        return;
+    }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let ks = keystore(dir.path());
@@ -792,6 +844,9 @@ fn secured_graph_runs_its_episodes_and_permissions_bind() {
 /// matched, and the simulator gives up on having no commander.
 #[test]
 fn an_unenrolled_participant_neither_reads_nor_commands_a_secured_graph() {
+    if !can_run(&[Need::Netns, Need::Python]) {
+        return;
+    }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let ks = keystore(dir.path());
@@ -821,6 +876,9 @@ fn an_unenrolled_participant_neither_reads_nor_commands_a_secured_graph() {
 #[test]
 #[ignore = "rustdds 0.15.1 and Cyclone DDS 0.10.2 do not complete the DDS Security handshake (docs/rustdds-security-interop.md); needs cyclonedds-dev, cyclonedds-tools, libddsc0debian"]
 fn enrolled_cyclone_peer_interoperates_under_dds_security() {
+    if !can_run(&[Need::Netns, Need::Python]) {
+        return;
+    }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let src = root().join("nodes/ros/tests/secure_peer");
@@ -877,6 +935,9 @@ fn enrolled_cyclone_peer_interoperates_under_dds_security() {
 /// last `graph.flush_every_s` (0.5 s here) before the kill. The graph itself runs on untouched.
 #[test]
 fn a_bag_of_a_killed_recorder_is_reindexed_with_only_its_last_flush_period_lost() {
+    if !can_run(&[Need::Netns, Need::Python]) {
+        return;
+    }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path().display();
@@ -929,6 +990,9 @@ fn a_bag_of_a_killed_recorder_is_reindexed_with_only_its_last_flush_period_lost(
 /// own, and at 400 Hz against a learning HDQN there are some.
 #[test]
 fn the_learner_learns_only_from_steps_that_executed_its_own_command() {
+    if !can_run(&[Need::Netns]) {
+        return;
+    }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path().display();
@@ -951,6 +1015,9 @@ fn the_learner_learns_only_from_steps_that_executed_its_own_command() {
 /// says so, and the forged 1e9-byte fragment still costs it nothing.
 #[test]
 fn with_a_small_option_memory_the_filter_shrinks_and_still_stops_the_forged_fragment() {
+    if !can_run(&[Need::Netns, Need::Python]) {
+        return;
+    }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path().display();
@@ -1016,6 +1083,9 @@ fn simulator_beside_the_mission_node(d: &Path, overrides: &str, mission_args: &s
 /// (so the learner learned from every step: the executed command was its own), trajectory.
 #[test]
 fn the_mission_node_judges_the_vehicle_as_the_simulator_does() {
+    if !can_run(&[Need::Netns]) {
+        return;
+    }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     for (i, (task, method, seed)) in [("multi_goal", "hdqn", 5u64), ("moving_target", "hsac", 3)].into_iter().enumerate() {
         let dir = tempfile::tempdir().unwrap();
@@ -1046,6 +1116,9 @@ fn the_mission_node_judges_the_vehicle_as_the_simulator_does() {
 /// §G20). (A node may still log a stale input at its start: a step before its first scan.)
 #[test]
 fn the_mission_node_judges_a_realtime_vehicle() {
+    if !can_run(&[Need::Netns]) {
+        return;
+    }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let (task, seed) = ("multi_goal", 5u64);
     for (i, wall) in [false, true].into_iter().enumerate() {
@@ -1077,6 +1150,9 @@ fn the_mission_node_judges_a_realtime_vehicle() {
 /// learner has no advisor parameter to show (§G22: it loads `/**` and its own block).
 #[test]
 fn running_nodes_show_their_parameters_and_refuse_changes() {
+    if !can_run(&[Need::Netns]) {
+        return;
+    }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let client = bin_dir().join("examples/param_client");
     assert!(client.exists(), "{} is missing: the tests build the examples of sarcoach-ros", client.display());
