@@ -5,10 +5,10 @@
 //! `$SARCOACH_PYTHON`).
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
+use sarcoach_tests::{Need, can_run};
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-use sarcoach_tests::{Need, can_run};
 use std::sync::{Mutex, OnceLock};
 
 /// One graph at a time: the machine has two cores and the realtime test measures time.
