@@ -3,14 +3,22 @@
 # bag recorder) — as separate processes talking over DDS, for one mission and method. Stops every
 # child cleanly on Ctrl-C or as soon as one of them fails; exits non-zero on failure.
 #
-#   launch_scripts/mission.sh [--task moving-target|multi-goal] [--method hsac] [--density 0.2]
+#   launch_scripts/mission.sh [--task moving-target|multi-goal] [--method sac] [--execution X] [--density 0.2]
 #       [--target-speed 2] [--mode lockstep|realtime] [--episodes 3] [--seed 0] [--ns /uav1]
-#       [--load CKPT | --fresh] [--save DIR] [--bag DIR] [--run-dir DIR] [--no-isolate] [-- ROS-ARGS…]
+#       [--load CKPT | --fresh] [--learning online|frozen] [--save DIR] [--bag DIR] [--run-dir DIR] [--no-isolate] [-- ROS-ARGS…]
 #   launch_scripts/mission.sh --vehicle --goals X,Y[,X,Y…] --terminal X,Y [--task …] [--method …] …
 #
-# HSAC on moving-target delivery deploys the shipped trained policy (results/policy/hsac-moving-target:
-# 1000 training episodes, weights only) and goes on learning online, as the paper's deployment
-# does; --fresh starts from an untrained learner instead (the no-pretraining regime), --load from
+# On its defaults it deploys the best coached policy found (results/coaching/README.md): SAC trained
+# without the advisor for 1000 episodes (results/coaching/policies/sac-seed0-after1000, weights
+# only), flown under the advisor's collision-only shield (--execution collision-shield: the
+# learner's action unless the advisor's obstacle tests say it steers into an obstacle; not the
+# paper's method), greedy and frozen (--learning frozen: online learning from an empty replay
+# buffer degrades this policy, results/coaching/README.md). --learning online learns on, as the
+# paper's deployment does (the default for every other method and for --fresh). --method hsac
+# deploys the paper's method (results/policy/hsac-moving-target, eq. 10 arbitration, online).
+# --execution: own (the method's: eq. 10 for the H-methods, none for SAC/DQN) | arbitrated |
+# learner | collision-shield | caps-in-shield; default collision-shield for sac/dqn, own for the
+# others. --fresh starts from an untrained learner (the no-pretraining regime), --load from
 # another checkpoint.
 #
 # --vehicle flies a vehicle that is not our simulator (docs/vehicle.md): the
@@ -29,7 +37,7 @@ set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 root="$(dirname "$here")"
 
-task=moving-target method=hsac density=0.2 target_speed=2.0 mode=lockstep episodes=3 seed=0
+task=moving-target method=sac execution="" learning="" density=0.2 target_speed=2.0 mode=lockstep episodes=3 seed=0
 ns="" load="" save="" bag="" run_dir="" isolate=auto extra=()
 vehicle=no goals="" terminal="" mode_given=no episodes_given=no fresh=no
 usage() { sed -n '2,/^set -euo/p' "${BASH_SOURCE[0]}" | sed '$d' | sed 's/^# \{0,1\}//'; }
@@ -37,6 +45,8 @@ while [ $# -gt 0 ]; do
     case "$1" in
         --task) task="$2"; shift 2 ;;
         --method) method="$2"; shift 2 ;;
+        --execution) execution="$2"; shift 2 ;;
+        --learning) learning="$2"; shift 2 ;;
         --density) density="$2"; shift 2 ;;
         --target-speed) target_speed="$2"; shift 2 ;;
         --mode) mode="$2"; mode_given=yes; shift 2 ;;
@@ -65,12 +75,26 @@ if [ -n "$ns" ] && [[ ! "$ns" =~ ^(/[A-Za-z_][A-Za-z0-9_]*)+$ ]]; then
     echo "mission.sh: --ns must look like /uav1, not '$ns'" >&2; exit 2
 fi
 
-policy="$root/results/policy/hsac-moving-target"
+case "$method" in
+    sac|dqn) execution="${execution:-collision-shield}" ;;
+    *) execution="${execution:-own}" ;;
+esac
+case "$execution" in own|arbitrated|learner|collision-shield|caps-in-shield) ;;
+    *) echo "mission.sh: --execution must be own, arbitrated, learner, collision-shield or caps-in-shield, not '$execution'" >&2; exit 2 ;; esac
 if [ $fresh = yes ] && [ -n "$load" ]; then
     echo "mission.sh: --fresh and --load exclude each other" >&2; exit 2
 fi
-if [ -z "$load" ] && [ $fresh = no ] && [ "$method" = hsac ] && [ "$task" = moving-target ]; then
-    load="$policy"
+if [ -z "$load" ] && [ $fresh = no ] && [ "$task" = moving-target ]; then
+    case "$method" in
+        sac) load="$root/results/coaching/policies/sac-seed0-after1000"; learning="${learning:-frozen}" ;;
+        hsac) load="$root/results/policy/hsac-moving-target" ;;
+    esac
+fi
+learning="${learning:-online}"
+case "$learning" in online) explore=true learn=true ;; frozen) explore=false learn=false ;;
+    *) echo "mission.sh: --learning must be online or frozen, not '$learning'" >&2; exit 2 ;; esac
+if [ $fresh = yes ] && [ $learning = frozen ]; then
+    echo "mission.sh: --fresh with --learning frozen would fly an untrained policy that never learns" >&2; exit 2
 fi
 num_list='^-?[0-9]+(\.[0-9]+)?(,-?[0-9]+(\.[0-9]+)?)*$'
 if [ $vehicle = yes ]; then
@@ -92,7 +116,7 @@ fi
 
 # A private network namespace with only loopback, when we can make one.
 if [ "$isolate" = auto ] && [ "$(id -u)" = 0 ] && command -v unshare >/dev/null && command -v ip >/dev/null; then
-    args=(--task "$task" --method "$method" --density "$density" --target-speed "$target_speed" --mode "$mode"
+    args=(--task "$task" --method "$method" --execution "$execution" --learning "$learning" --density "$density" --target-speed "$target_speed" --mode "$mode"
           --episodes "$episodes" --seed "$seed" --isolated)
     [ -n "$ns" ] && args+=(--ns "$ns"); [ -n "$load" ] && args+=(--load "$load"); [ $fresh = yes ] && args+=(--fresh); [ -n "$save" ] && args+=(--save "$save")
     [ -n "$bag" ] && args+=(--bag "$bag"); [ -n "$run_dir" ] && args+=(--run-dir "$run_dir")
@@ -136,6 +160,9 @@ learner:
   ros__parameters:
     graph:
       method: $method
+      execution: $execution
+      explore: $explore
+      learning: $learn
 YAML
 if [ $vehicle = yes ]; then
     {
@@ -194,6 +221,8 @@ else
 fi
 start learner "$bin/sarcoach-learner" "${learner_args[@]}" "${ros[@]}" --ros-args -e /sarcoach/learner
 learner_from=""; [ -n "$load" ] && learner_from=", from $load"; [ $fresh = yes ] && learner_from=", fresh"
+[ "$execution" != own ] && learner_from="$learner_from, execution $execution"
+learner_from="$learner_from, $learning"
 secure=""; [ "${ROS_SECURITY_ENABLE:-}" = true ] && secure=", DDS Security (keystore ${ROS_SECURITY_KEYSTORE:-unset})"
 if [ $vehicle = yes ]; then
     echo "mission.sh: $method$learner_from on $task with a vehicle (${goals:+goals $goals, terminal $terminal, }$mode${ns:+, namespace $ns}$secure); logs in $run_dir" >&2

@@ -212,8 +212,11 @@ impl Agent {
         self.replay.push(&Transition { obs, action, reward: reward as f32, next_obs, done: terminated, meta });
         self.env_steps += 1;
         let s = self.schedule().clone();
-        // Minibatches are drawn with replacement, so an update needs only a non-empty buffer.
-        let due = self.env_steps >= s.learning_starts.max(1) && self.env_steps.is_multiple_of(s.train_frequency);
+        // Updates start once the replay buffer holds `learning_starts` transitions (minibatches
+        // are drawn with replacement, so at least one). From scratch and after a checkpoint with
+        // its buffer that is the step count; a policy loaded without its buffer (weights only)
+        // first collects them instead of updating on one transition (design L3).
+        let due = self.replay.len() as u64 >= s.learning_starts.max(1) && self.env_steps.is_multiple_of(s.train_frequency);
         if !due {
             return Ok(None);
         }

@@ -205,6 +205,34 @@ fn same_seed_same_run_bit_for_bit_and_checkpoints_round_trip() {
     }
 }
 
+/// A policy restored without its replay buffer (weights only, as a deployment loads it) collects
+/// `learning_starts` transitions before its first update, although its step counter is far past
+/// `learning_starts`; from scratch the first update comes at step `learning_starts`.
+#[test]
+fn a_policy_loaded_without_its_buffer_collects_learning_starts_transitions_before_updating() {
+    let (_, common, _) = shipped();
+    let mut p = small(8);
+    p.dqn.schedule.learning_starts = 12;
+    p.dqn.schedule.train_frequency = 1;
+    p.sac.schedule.learning_starts = 12;
+    for alg in [Algorithm::Dqn, Algorithm::Sac] {
+        let mut trained = Agent::new(spec(alg, ReplayKind::ModeAware), 5, &p, &common, 3).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        feed(&mut trained, 11, 5, &mut rng);
+        assert_eq!(trained.updates(), 0, "{alg:?}: no update before learning_starts");
+        feed(&mut trained, 9, 5, &mut rng);
+        assert_eq!(trained.updates(), 9, "{alg:?}: one update per step from step 12 on");
+        let (tensors, counters) = trained.checkpoint().unwrap();
+        let mut deployed = Agent::new(spec(alg, ReplayKind::ModeAware), 5, &p, &common, 4).unwrap();
+        deployed.restore(&tensors, &counters).unwrap();
+        assert_eq!((deployed.env_steps(), deployed.updates()), (20, 9));
+        feed(&mut deployed, 11, 5, &mut rng);
+        assert_eq!(deployed.updates(), 9, "{alg:?}: 11 transitions in an empty buffer are not enough");
+        feed(&mut deployed, 3, 5, &mut rng);
+        assert_eq!(deployed.updates(), 12, "{alg:?}: updates from the 12th transition on");
+    }
+}
+
 /// An acting copy with the learner's snapshot acts as the learner does (greedy), whatever its own
 /// seed, and follows the learner's ε schedule; a snapshot of the other algorithm is refused.
 #[test]

@@ -187,8 +187,11 @@ fn nodes_place_the_vehicle_through_tf_frames() {
     }
 }
 
-/// The main job on its defaults (HSAC, moving-target delivery) deploys the shipped trained policy
-/// and learns on from it; `--fresh` starts from an untrained learner.
+/// The main job on its defaults deploys the shipped SAC policy frozen under the collision-only
+/// shield; `--method hsac` deploys the shipped HSAC policy and learns on from it, `--fresh` starts
+/// from an untrained learner. Learning online from a policy loaded without its replay buffer, or
+/// from scratch, the first update comes with the 100th transition (`learning_starts`, one update
+/// per step): an episode of n steps makes max(0, n − 99) updates.
 #[test]
 fn the_main_job_deploys_the_shipped_policy_and_fresh_does_not() {
     if !can_run(&[Need::Netns]) {
@@ -199,20 +202,25 @@ fn the_main_job_deploys_the_shipped_policy_and_fresh_does_not() {
     let d = dir.path().display();
     let o = in_netns(
         &format!(
-            "launch_scripts/mission.sh --no-isolate --episodes 1 --run-dir {d}/shipped 2> {d}/shipped.err && launch_scripts/mission.sh --no-isolate --fresh --episodes 1 --run-dir {d}/fresh 2> {d}/fresh.err"
+            "launch_scripts/mission.sh --no-isolate --episodes 1 --run-dir {d}/shipped 2> {d}/shipped.err && launch_scripts/mission.sh --no-isolate --method hsac --episodes 1 --run-dir {d}/hsac 2> {d}/hsac.err && launch_scripts/mission.sh --no-isolate --fresh --episodes 1 --run-dir {d}/fresh 2> {d}/fresh.err"
         ),
         28,
     );
-    assert!(o.status.success(), "{}\n{}", text(&o), read(dir.path(), "shipped.err"));
+    assert!(o.status.success(), "{}\n{}\n{}\n{}", text(&o), read(dir.path(), "shipped.err"), read(dir.path(), "hsac.err"), read(dir.path(), "fresh.err"));
     let launch = read(dir.path(), "shipped.err");
-    assert!(launch.contains("hsac, from ") && launch.contains("/results/policy/hsac-moving-target on moving-target"), "{launch}");
-    assert!(read(dir.path(), "shipped/learner.log").contains("loaded hsac after 1000 episodes"), "{}", read(dir.path(), "shipped/learner.log"));
-    assert!(read(dir.path(), "fresh.err").contains("hsac, fresh on moving-target"), "{}", read(dir.path(), "fresh.err"));
+    assert!(launch.contains("sac, from ") && launch.contains("/results/coaching/policies/sac-seed0-after1000, execution collision-shield, frozen on moving-target"), "{launch}");
+    assert!(read(dir.path(), "shipped/learner.log").contains("loaded sac after 1000 episodes"), "{}", read(dir.path(), "shipped/learner.log"));
+    let launch = read(dir.path(), "hsac.err");
+    assert!(launch.contains("hsac, from ") && launch.contains("/results/policy/hsac-moving-target, online on moving-target"), "{launch}");
+    assert!(read(dir.path(), "hsac/learner.log").contains("loaded hsac after 1000 episodes"), "{}", read(dir.path(), "hsac/learner.log"));
+    assert!(read(dir.path(), "fresh.err").contains("sac, fresh, execution collision-shield, online on moving-target"), "{}", read(dir.path(), "fresh.err"));
     assert!(!read(dir.path(), "fresh/learner.log").contains("loaded"), "{}", read(dir.path(), "fresh/learner.log"));
-    for run in ["shipped", "fresh"] {
+    for (run, learns) in [("shipped", false), ("hsac", true), ("fresh", true)] {
         let e = lines(&dir.path().join(format!("{run}/episodes.jsonl")));
         assert_eq!(e.len(), 1, "{run}");
-        assert!(e[0]["updates"].as_u64().unwrap() > 0, "{run}: it learns online");
+        let (steps, updates) = (e[0]["steps"].as_u64().unwrap(), e[0]["updates"].as_u64().unwrap());
+        let want = if learns { steps.saturating_sub(99) } else { 0 };
+        assert_eq!(updates, want, "{run}: {steps} steps");
     }
 }
 

@@ -1,0 +1,95 @@
+#!/usr/bin/env python3
+"""Renders the confirmation of the coaching study (results/coaching/confirm/, made by
+confirm.sh) into confirm.md and confirm.csv.
+
+Each row is a method flown frozen under one execution on the paper's 200 test maps: the trained
+policies of one method (one per training seed) pooled, the advisor alone and the planner (no
+training seed). Rates are the mean over seeds of each seed's rate over the maps, with the 95 %
+crossed-bootstrap interval (seeds and maps resampled separately, as every seed flies the same
+maps: results/verdicts.py). The differences pair the two executions on the same (seed, map).
+Standard library only.
+
+    python3 results/coaching/confirm.py [--dir results/coaching/confirm]
+"""
+import argparse
+import csv
+import json
+import random
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+from verdicts import crossed  # noqa: E402
+
+OUTCOMES = ["success", "collision", "battery_depleted", "timeout"]
+SEED = 20261222
+
+
+def label(rec):
+    ep = rec["episode"]
+    if rec["execution"] is None:
+        return ep["method"], "own"
+    return ep["method"], rec["execution"]
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--dir", default="results/coaching/confirm")
+    a = ap.parse_args()
+    root = Path(a.dir)
+    cells = defaultdict(dict)  # (method, execution) -> {(seed, map): episode}
+    with open(root / "episodes.jsonl") as f:
+        for line in f:
+            if line.strip():
+                r = json.loads(line)
+                ep = r["episode"]
+                cells[label(r)][(ep["seed"], ep["map"])] = ep
+    rng = random.Random(SEED)
+    md = [
+        "# Confirmation on the test maps",
+        "",
+        "Made by `python3 results/coaching/confirm.py` from `confirm/episodes.jsonl` (`bash results/coaching/confirm.sh`). "
+        "Frozen policies on the paper's 200 test maps; rate = mean over training seeds [95 % crossed-bootstrap interval, seeds and maps resampled separately]. "
+        "Executions: `learner` = the learner's own action, `collision-shield` = the learner's action unless it steers into an obstacle (A_avoid's obstacle tests without the speed cap), "
+        "`arbitrated` = the paper's eq. (10) with the advisor's weights (docs/design.md §L8).",
+        "",
+        "| method | execution | seeds | success | collision | battery | timeout | steps |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    rows = []
+    for (method, execution), d in sorted(cells.items()):
+        seeds = sorted({s for s, _ in d})
+        out = []
+        for o in OUTCOMES:
+            x = {k: float(e["outcome"] == o) for k, e in d.items()}
+            per_seed = [sum(v for (s, _), v in x.items() if s == seed) / sum(1 for (s, _) in x if s == seed) for seed in seeds]
+            mean = sum(per_seed) / len(per_seed)
+            lo, hi = crossed(x, rng)
+            out.append((mean, lo, hi))
+        steps = sum(e["steps"] for e in d.values()) / len(d)
+        md.append(f"| {method} | {execution} | {len(seeds)} | " + " | ".join(f"{m:.3f} [{lo:.3f}, {hi:.3f}]" for m, lo, hi in out) + f" | {steps:.0f} |")
+        rows.append([method, execution, len(seeds), len(d), *[m for m, _, _ in out], *[v for _, lo, hi in out for v in (lo, hi)], steps])
+    md += ["", "Paired differences (same training seed, same map):", "", "| method | executions | success | collision |", "|---|---|---|---|"]
+    for method in sorted({m for m, _ in cells}):
+        for a_ex, b_ex in [("collision-shield", "learner"), ("collision-shield", "arbitrated")]:
+            a_d, b_d = cells.get((method, a_ex)), cells.get((method, b_ex))
+            if not a_d or not b_d:
+                continue
+            keys = a_d.keys() & b_d.keys()
+            diffs = []
+            for o in ("success", "collision"):
+                x = {k: float(a_d[k]["outcome"] == o) - float(b_d[k]["outcome"] == o) for k in keys}
+                lo, hi = crossed(x, rng)
+                diffs.append(f"{sum(x.values()) / len(x):+.3f} [{lo:+.3f}, {hi:+.3f}]")
+            md.append(f"| {method} | {a_ex} − {b_ex} | {diffs[0]} | {diffs[1]} |")
+    (root / "confirm.md").write_text("\n".join(md) + "\n")
+    with open(root / "confirm.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["method", "execution", "seeds", "episodes", *OUTCOMES, *[f"{o}_{b}" for o in OUTCOMES for b in ("lo", "hi")], "steps"])
+        w.writerows(rows)
+    print("\n".join(md))
+
+
+if __name__ == "__main__":
+    main()
