@@ -370,13 +370,14 @@ mod tests {
 
     #[test]
     fn broken_constraints_name_the_constraint() {
-        let cases: [(usize, &str, &str, &str); 6] = [
+        let cases: [(usize, &str, &str, &str); 7] = [
             (2, "r_avoid_m: 2.0", "r_avoid_m: 6.0", "r_stop_m < r_avoid_m < r_clear_m"),
             (2, "v_avoid_mps: 2.0", "v_avoid_mps: 0.1", "v_stop <= v_avoid <= v_clear <= v_max (eq. 4)"),
             (2, "critical: 0.05", "critical: 0.3", "b_warn > b_crit"),
             (2, "nominal: { avoid: 0.15", "nominal: { avoid: 0.25", "weights.nominal in [0,1] summing to 1"),
             (1, "obstacle_density: 0.2", "obstacle_density: 0.6", "0 <= world.obstacle_density <= 0.5"),
             (1, "num_goals: 3", "num_goals: 0", "scenario.num_goals >= 1"),
+            (1, "capacity: 1.0", "capacity: 2.0", "battery.capacity <= 1"),
         ];
         for (file, from, to, constraint) in cases {
             let e = parse(&edit(file, from, to)).unwrap_err();

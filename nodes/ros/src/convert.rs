@@ -377,7 +377,13 @@ fn measured(scan: &msg::LaserScan, odom: &msg::Odometry, battery: &msg::BatteryS
     // The yaw is wrapped only when turned: wrapping an angle already in (−π, π] could round it.
     let heading = if place.map_odom.yaw == 0.0 { q.yaw() } else { angle::wrap(place.map_odom.yaw + q.yaw()) };
     let speed = finite("odom.twist.linear.x", odom.twist.twist.linear.x)?;
+    // BatteryState: NaN is "unknown" (no state of charge to act on: refused like any unusable
+    // input); a percentage outside [0, 1] no battery reports (2.0 would read as full, −1 as
+    // depleted).
     let battery = finite("battery.percentage", f64::from(battery.percentage))?;
+    if !(0.0..=1.0).contains(&battery) {
+        return Err(WireError::OutOfBounds { field: "battery.percentage", value: battery, min: 0.0, max: 1.0 });
+    }
     let sectors = sectors_from_scan(scan, common, unobserved, &place.base_laser)?;
     Ok((Measurement { position: Point2::new(x, y), heading, speed, battery, ranges: sectors.ranges }, sectors.observed))
 }
@@ -848,6 +854,14 @@ mod tests {
         let back = measurement_from(&scan_msg(t, &m, &p.common), &odom, &battery_msg(t, 0.5), &p.common, 2.0, &place).unwrap();
         assert!((back.position - m.position).norm() < 1e-12, "{:?}", back.position);
         assert!((back.heading - m.heading).abs() < 1e-12, "{}", back.heading);
+        // A state of charge outside [0, 1] or unknown (NaN) is refused, naming the field; 0 and 1 are not.
+        for b in [0.0, 1.0] {
+            assert_eq!(measurement_from(&scan_msg(t, &m, &p.common), &odom, &battery_msg(t, b), &p.common, 2.0, &place).unwrap().battery, b);
+        }
+        for b in [2.0, -1.0, 1.0001, f64::NAN] {
+            let e = measurement_from(&scan_msg(t, &m, &p.common), &odom, &battery_msg(t, b), &p.common, 2.0, &place).unwrap_err().to_string();
+            assert!(e.starts_with("battery.percentage"), "{b}: {e}");
+        }
         // The target in the odometry frame, placed likewise.
         let target = msg::PointStamped { header: header(t, ODOM_FRAME), point: msg::Point { x: in_odom.x, y: in_odom.y, z: 0.0 } };
         let place = Placement::of(&frames, None, None, Some(&target)).unwrap();

@@ -1,15 +1,15 @@
-//! DDS Security the SROS2 way (issue 15 §2, docs/design.md §G12). The environment decides, as in
-//! ROS 2's rcl:
+//! DDS Security the SROS2 way (docs/design.md §G12). The environment decides, as in ROS 2's rcl,
+//! except that a value rcl would ignore is refused:
 //!
-//! * `ROS_SECURITY_ENABLE=true` turns it on (any other value leaves it off; one that looks meant
-//!   to enable it, such as `1`, is an error rather than a silent off);
+//! * `ROS_SECURITY_ENABLE=true` turns it on, `false` or unset leaves it off; any other value
+//!   (`1`, `Yes`, `ON`, `y`, …) is an error naming it, never a silent off;
 //! * `ROS_SECURITY_KEYSTORE` is the keystore (made by `launch_scripts/keystore.sh`);
 //! * the node's enclave is `ROS_SECURITY_ENCLAVE_OVERRIDE`, else `--ros-args -e /name`, else `/`;
 //!   its files are `KEYSTORE/enclaves/<enclave>/` with the names rmw_dds_common gives them
 //!   (identity_ca.cert.pem, cert.pem, key.pem, permissions_ca.cert.pem, governance.p7s,
 //!   permissions.p7s);
-//! * `ROS_SECURITY_STRATEGY=Enforce` makes missing files an error; otherwise (Permissive) the
-//!   node warns and runs without security.
+//! * `ROS_SECURITY_STRATEGY=Enforce` makes missing files an error; `Permissive` or unset makes
+//!   the node warn and run without security; any other value (`enforce`, …) is an error.
 //!
 //! rustdds's builtin plugins then authenticate every participant against the identity CA, check
 //! its signed permissions against the permissions CA, and sign/encrypt as the signed governance
@@ -37,12 +37,13 @@ pub fn enclave(ros: &RosArgs, var: impl Fn(&str) -> Option<String>) -> Result<Op
     match enable.trim() {
         "true" => {}
         "" | "false" => return Ok(None),
-        v if ["1", "yes", "on", "True", "TRUE", "enable", "enabled"].contains(&v) => {
-            bail!("ROS_SECURITY_ENABLE={v}: ROS 2 turns security on only for `true` (and off for anything else); set it to true or false")
-        }
-        _ => return Ok(None),
+        v => bail!("ROS_SECURITY_ENABLE={v}: ROS 2 turns security on only for `true` (and off for anything else); set it to true or false"),
     }
-    let enforce = var("ROS_SECURITY_STRATEGY").is_some_and(|s| s.trim() == "Enforce");
+    let enforce = match var("ROS_SECURITY_STRATEGY").unwrap_or_default().trim() {
+        "Enforce" => true,
+        "" | "Permissive" => false,
+        v => bail!("ROS_SECURITY_STRATEGY={v}: ROS 2 knows only `Enforce` and `Permissive` (case matters)"),
+    };
     let permissive = |problem: String| -> Result<Option<Enclave>> {
         if enforce {
             bail!("{problem} (ROS_SECURITY_STRATEGY=Enforce)");
@@ -97,8 +98,15 @@ mod tests {
         let ros = RosArgs::default();
         assert_eq!(enclave(&ros, env(&[])).unwrap(), None);
         assert_eq!(enclave(&ros, env(&[("ROS_SECURITY_ENABLE", "false")])).unwrap(), None);
-        let e = enclave(&ros, env(&[("ROS_SECURITY_ENABLE", "1")])).unwrap_err().to_string();
-        assert!(e.contains("ROS_SECURITY_ENABLE=1") && e.contains("`true`"), "{e}");
+        for v in ["1", "Yes", "ON", "y", "True", "enable", "tru"] {
+            let e = enclave(&ros, env(&[("ROS_SECURITY_ENABLE", v)])).unwrap_err().to_string();
+            assert!(e.contains(&format!("ROS_SECURITY_ENABLE={v}:")) && e.contains("`true`"), "{e}");
+        }
+        // A strategy rcl would not recognise (it is case-sensitive) is refused, not run unsecured.
+        for v in ["enforce", "ENFORCE", "strict"] {
+            let e = enclave(&ros, env(&[("ROS_SECURITY_ENABLE", "true"), ("ROS_SECURITY_STRATEGY", v)])).unwrap_err().to_string();
+            assert!(e.contains(&format!("ROS_SECURITY_STRATEGY={v}:")) && e.contains("`Enforce`"), "{e}");
+        }
     }
 
     #[test]

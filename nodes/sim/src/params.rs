@@ -131,6 +131,8 @@ impl SimParams {
         ensure(s.target_speed_mps <= 100.0, "scenario.target_speed_mps <= 100", || format!("got {:?}", s.target_speed_mps))?;
         let b = &self.battery;
         ensure_positive(b.capacity, "battery.capacity > 0")?;
+        // b is the state of charge the graph publishes as BatteryState.percentage, in [0, 1].
+        ensure(b.capacity <= 1.0, "battery.capacity <= 1 (b is published as BatteryState.percentage, in [0, 1])", || format!("got {:?}", b.capacity))?;
         ensure(b.initial.is_finite() && b.initial > 0.0 && b.initial <= b.capacity, "0 < battery.initial <= battery.capacity", || format!("initial {}, capacity {}", b.initial, b.capacity))?;
         ensure_non_negative(b.hover_rate_per_s, "battery.hover_rate_per_s >= 0")?;
         ensure_non_negative(b.speed_coeff_per_s_per_mps2, "battery.speed_coeff_per_s_per_mps2 >= 0")?;
