@@ -168,7 +168,7 @@ def main():
                 ("Fig. 1", f"ρ {rho}: {H} has a higher return than {B}", mg(rho, h), mg(rho, b), "return", None, +1),
                 ("Fig. 1", f"ρ {rho}: {H}'s failures shift to battery/timeout", mg(rho, h), mg(rho, b), "stopped", None, +1),
             ]
-        # The product target of issue 11 (the paper's Fig. 1 has no advisor-only line): the
+        # A product target (the paper's Fig. 1 has no advisor-only line): the
         # advised continuous learner no less safe than the (continuous) advisor alone.
         claims.append(("Fig. 1", f"ρ {rho}: HSAC collides less than the advisor alone", mg(rho, "hsac"), mg(rho, "advisor-only"), "collision", None, -1))
     lim = lambda task, n, m: ("limited", task, n, m)

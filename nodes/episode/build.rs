@@ -1,6 +1,6 @@
 //! Captures the git commit of the source tree at build time (`SARCOACH_GIT_COMMIT`, with
 //! `-dirty` when tracked files differ from it), so that a binary records the commit it was built
-//! from wherever it runs — not that of whatever directory it is started in (issue 13 §6).
+//! from wherever it runs — not that of whatever directory it is started in.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The no-pretraining study of issue 11 (§2): every open choice, one at a time against the
+# The no-pretraining study: every open choice, one at a time against the
 # defaults, at the paper's counts (5 seeds × 50 maps per row; Fig. 1 at ρ 0.1/0.2/0.3, Tables
 # II–III at v_tar 1/2/3). Each variant runs only the methods it can change; the others are the
 # `default` variant's rows (the behaviour is the same bit for bit: e.g. SAC never reads the advice).

@@ -194,7 +194,7 @@ def main():
                 row += [f"{x:.6g}" for x in st[key]] + ([f"{x:.6g}" for x in dl[key]] if key in dl else ["", "", ""])
             w.writerow(row)
     # Markdown
-    lines = ["# No-pretraining study (issue 11 §2)", "",
+    lines = ["# No-pretraining study", "",
              "Made by `bash results/study/make.sh` then `python3 results/study/render.py`. Each variant changes the",
              f"parameters below against the reference `{a.reference}`; every cell is one deployment episode per (seed,",
              "map), 95 % CIs in brackets (two-stage bootstrap over seeds, then maps). Δ columns: the paired",

@@ -71,7 +71,7 @@ pub struct EpisodeRecord {
 
 impl EpisodeRecord {
     /// The record of episode `e` of `method` in map `map` of `seed`, simulated with `params`.
-    // Flat by design until the records are typed with the Method/Task enums (issue 13 §5).
+    // Flat by design until the records are typed with the Method/Task enums.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         params: &sarcoach_config::Params,

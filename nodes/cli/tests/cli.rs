@@ -91,7 +91,7 @@ fn bad_input_gets_a_clear_error() {
     let o = sarcoach(&["run", "--params-file", "/nonexistent.yaml"]);
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("/nonexistent.yaml"), "{e}");
-    // The cause once, not twice (issue 15 §8).
+    // The cause once, not twice.
     assert_eq!(e.matches("No such file or directory").count(), 1, "{e}");
     // A negative number is a value, refused by its range, not an unknown option.
     let dir = tempfile::tempdir().unwrap();

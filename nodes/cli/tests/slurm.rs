@@ -1,4 +1,4 @@
-//! `launch_scripts/slurm_paper.sh` run under Slurm (issue 12): a one-node cluster started by the
+//! `launch_scripts/slurm_paper.sh` run under Slurm: a one-node cluster started by the
 //! test (Debian's slurm-wlm and munge, `slurm_cluster.sh`) in a private network namespace with only
 //! loopback, the script submitted as a job array of 3 shards over the smoke preset, then its merge
 //! job; the merged tables must equal those of an unsharded run byte for byte.

@@ -1,4 +1,4 @@
-//! Any planar LaserScan (REP 117) to the paper's N_θ bearings (issue 14 §1, docs/design.md §G17).
+//! Any planar LaserScan (REP 117) to the paper's N_θ bearings (docs/design.md §G17).
 //!
 //! Ray `i` of a scan points at body-frame bearing `mount_yaw + angle_min + i·angle_increment`
 //! from the laser's origin `(mount_x, mount_y)` on the body. A laser at the body origin reads

@@ -1,4 +1,4 @@
-//! One step's messages from several topics, assembled once for every node (issue 13 §4): the
+//! One step's messages from several topics, assembled once for every node: the
 //! stream of every input topic merged into one ([`StepInputs::stream`]), the pending messages by
 //! stamp, the stamp gate of §G11, repeat detection and completeness ([`Assembler`]). A node
 //! feeds each message to [`Assembler::push`] and acts on what comes back: a new complete step, or

@@ -202,7 +202,7 @@ impl RosNode {
         let node_name = NodeName::new(&ns, &name).map_err(|e| anyhow!("node name {ns} {name}: {e:?}"))?;
         let mut params = Vec::new();
         flatten("", tree, &mut params);
-        // Parameters are read once, at start (issue 13 §3): `ros2 param set` gets a refusal that
+        // Parameters are read once, at start: `ros2 param set` gets a refusal that
         // says so, not "successful" and no effect. ros2-client validates the declared values
         // when it makes the node, so the refusal starts once the node exists.
         let started = Arc::new(AtomicBool::new(false));

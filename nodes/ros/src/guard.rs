@@ -1,4 +1,4 @@
-//! Graph integrity on a shared domain (issue 15 §2–§3, docs/design.md §G11): one node of each of
+//! Graph integrity on a shared domain (docs/design.md §G11): one node of each of
 //! our names, one publisher of each topic the graph owns.
 //!
 //! * **Duplicate nodes.** Every ROS 2 participant announces its nodes on `ros_discovery_info`

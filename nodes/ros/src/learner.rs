@@ -154,7 +154,7 @@ impl<'a> Stepper<'a> {
         match self.ctl.place(episode, obs.step) {
             Place::Next => {
                 // The transition is ours only if the vehicle executed our command for the
-                // previous step (issue 15 §4): not a hold, not an older command (realtime), not
+                // previous step: not a hold, not an older command (realtime), not
                 // another publisher's.
                 self.timing.transitions += 1;
                 let ours = self.last.as_ref().is_some_and(|c| !m.held && m.executed_stamp == c.header.stamp && m.executed == c.twist);

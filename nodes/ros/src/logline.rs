@@ -1,4 +1,4 @@
-//! Log lines about what arrives from the network (issue 15 §9): at most one per
+//! Log lines about what arrives from the network: at most one per
 //! `graph.log_every_s` per kind, with a count of those left out, and anything a peer wrote quoted
 //! — control characters escaped (a newline cannot forge a line, an escape sequence cannot paint
 //! the terminal) and cut to [`MAX_QUOTED_CHARS`].

@@ -348,7 +348,7 @@ pub async fn realtime<E: std::fmt::Debug>(sim: &mut Sim, out: &mut impl Outlet, 
             tokio::select! {
                 m = stream.next() => match m {
                     // Only a valid command replaces the last one: a rejected one must not displace
-                    // it before the watchdog says so (issue 15 §4).
+                    // it before the watchdog says so.
                     Some(Ok(c)) => match convert::action_from_cmd(&c, cur.yaw, &sim.params.common.uav) {
                         Ok(_) => latest = Some((c, Instant::now())),
                         Err(e) => {

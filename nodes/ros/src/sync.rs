@@ -35,7 +35,7 @@ fn ns(k: &Key) -> i128 {
     i128::from(k.0) * 1_000_000_000 + i128::from(k.1)
 }
 
-/// Which stamps a node lets into its pending steps (issue 15 §2, docs/design.md §G11).
+/// Which stamps a node lets into its pending steps (docs/design.md §G11).
 ///
 /// In lockstep the simulator publishes step `k + 1` only once the command of step `k` has come,
 /// and its stamps advance by exactly one Δt from step to step, across episodes too. So after a
@@ -46,8 +46,8 @@ fn ns(k: &Key) -> i128 {
 /// completed for `graph.resync_after_s`: a node that went out of step (a forged step taken for
 /// the newest, an intruder driving the simulator faster than the graph) is back in step within
 /// that time once the simulator republishes its current step. In realtime, where steps may be
-/// skipped, the rule is only "not older than the last completed step" (issue 14 brings a
-/// staleness rule).
+/// skipped, the rule is only "not older than the last completed step" (with
+/// `graph.stale_after_ms` for inputs, §G20).
 #[derive(Debug)]
 pub struct StampGate {
     step_ns: i128,

@@ -1,4 +1,4 @@
-//! The planar transforms a node reads from `tf` and `tf_static` (issue 14 §2, docs/design.md
+//! The planar transforms a node reads from `tf` and `tf_static` (docs/design.md
 //! §G18): a tree of frames, each with one parent, and the pose of any frame in any other.
 //!
 //! A vehicle's pose in the map is `map → odom` (a localization node's, or our simulator's

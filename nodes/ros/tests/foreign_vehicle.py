@@ -1,4 +1,4 @@
-"""A vehicle that is not our simulator (issue 14 §7), on Eclipse Cyclone DDS (pip `cyclonedds`).
+"""A vehicle that is not our simulator, on Eclipse Cyclone DDS (pip `cyclonedds`).
 
 It flies a point-mass UAV in an obstacle-free world at RATE Hz, the way a real vehicle's drivers
 would publish it: a 720-ray LiDAR with a 270° field of view (rays beyond 8 m read +inf, every

@@ -1,4 +1,4 @@
-"""Forged RTPS datagrams against a node (issue 15 §1; docs/rustdds-datafrag.md). Standard library only.
+"""Forged RTPS datagrams against a node (docs/rustdds-datafrag.md). Standard library only.
 
     forge_rtps.py DOMAIN claim N     N DATA_FRAGs, each a 1,080-byte datagram claiming a 1e9-byte
                                       sample (distinct writer GUIDs), to the domain's SPDP ports

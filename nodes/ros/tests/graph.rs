@@ -567,7 +567,7 @@ fn fastdds_peer() -> PathBuf {
     peer
 }
 
-/// Issue 14 §6: eProsima Fast DDS — ROS 2's default middleware — interoperates with the graph. A
+/// eProsima Fast DDS — ROS 2's default middleware — interoperates with the graph. A
 /// C++ peer on Fast DDS 2.9 (Debian) with types fastddsgen generates from an IDL of the ROS
 /// messages subscribes to `rt/scan`, `rt/odom` and `rt/advice` with the ROS 2 type names, decodes
 /// them, and drives the simulator through `rt/cmd_vel` in the learner's place (lockstep: it
@@ -626,7 +626,7 @@ fn fast_dds_reads_scan_odom_and_advice_and_drives_the_simulator() {
     assert!(advice.iter().any(|a| a[2] == 0.0) && advice.iter().any(|a| a[2] >= 3.0), "{v}");
 }
 
-/// Issue 15 §1: one forged 1,080-byte DATA_FRAG claiming a 1e9-byte sample made rustdds zero-fill
+/// One forged 1,080-byte DATA_FRAG claiming a 1e9-byte sample made rustdds zero-fill
 /// ~1 GB in any node. With the ingress filter (docs/design.md §G8) the node's resident memory does
 /// not move under that datagram nor under 4,000 fuzzed ones, and the node keeps running; with the
 /// filter off (the control) the same datagram costs hundreds of MB, so the attack is real here.
@@ -683,7 +683,7 @@ done"#
     assert_eq!(subnet[2], subnet[0], "under SUBNET nothing harmless is dropped: {subnet:?}");
 }
 
-/// Issue 15 §5/§8: SIGTERM to a running mission.sh stops every node and exits 143 (128 + 15, as a
+/// SIGTERM to a running mission.sh stops every node and exits 143 (128 + 15, as a
 /// shell reports it; it used to say 130, SIGINT's), leaving no node behind.
 #[test]
 fn mission_script_stops_on_sigterm_with_its_exit_code() {
@@ -707,7 +707,7 @@ fn mission_script_stops_on_sigterm_with_its_exit_code() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("stopping (SIGTERM)"), "{}", text(&o));
 }
 
-/// Issue 15 §4 and §9, realtime: beside a good publisher (20 Hz, forward at 1 m/s), a bad one at
+/// Realtime: beside a good publisher (20 Hz, forward at 1 m/s), a bad one at
 /// 50 Hz whose frame_id is a newline, a forged log line and 60 kB. The vehicle keeps obeying the
 /// last valid command (it travels nearly the full 1 m/s; it used to hold whenever the bad command
 /// was the newest), and the simulator's log stays short: at most one rejection line per second
