@@ -1,5 +1,6 @@
 //! One DQN update and one SAC update at batch 256 on the paper's networks (2×256 ReLU), and
-//! single-observation inference, on one thread. Compare with `../shared/bench/sb3_bench.py`.
+//! single-observation inference, on one thread. Compare with Stable-Baselines3 on the same
+//! workload (docs/performance.md).
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
 use std::path::Path;
@@ -12,7 +13,7 @@ use sarcoach_learn::dqn::Dqn;
 use sarcoach_learn::replay::Batch;
 use sarcoach_learn::sac::Sac;
 
-/// The anchor benchmark's observation size (`../shared/bench/sb3_bench.py --obs-dim 44`); ours is 42.
+/// The Stable-Baselines3 anchor's observation size (docs/performance.md); ours is 42.
 const OBS: usize = 44;
 
 fn params() -> LearnerParams {
