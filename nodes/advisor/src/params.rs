@@ -2,7 +2,7 @@
 //! documented in the YAML file; here they are typed and checked.
 
 use sarcoach_core::CommonParams;
-use sarcoach_core::params::{ParamError, ensure, ensure_positive};
+use sarcoach_core::params::{Bound, ParamError, Range, check_bounds, ensure, int, real};
 use serde::{Deserialize, Serialize};
 
 /// Clearance thresholds r_stop < r_avoid < r_clear, m.
@@ -123,42 +123,71 @@ pub struct AdvisorParams {
 }
 
 impl AdvisorParams {
-    /// Checks every constraint, including those against the common parameters (eq. 4).
+    /// The interval of every numeric key of the block.
+    pub fn bounds(&self) -> Vec<Bound> {
+        let (c, s, sec, f, b, st) = (&self.clearance, &self.speed, &self.sector, &self.free_space, &self.battery, &self.stuck);
+        const DISTANCE: Range = Range::left_open(0.0, 1000.0);
+        const SPEED: Range = Range::closed(0.0, 100.0);
+        const HALF_WIDTH: Range = Range::left_open(0.0, 180.0);
+        const WEIGHT: Range = Range::closed(0.0, 1.0);
+        let mut out = vec![
+            real("clearance.r_stop_m", c.r_stop_m, DISTANCE, "m"),
+            real("clearance.r_avoid_m", c.r_avoid_m, DISTANCE, "m"),
+            real("clearance.r_clear_m", c.r_clear_m, DISTANCE, "m"),
+            real("clearance.contact_margin_m", c.contact_margin_m, Range::closed(0.0, 10.0), "m"),
+            real("speed.v_stop_mps", s.v_stop_mps, SPEED, "m/s"),
+            real("speed.v_avoid_mps", s.v_avoid_mps, SPEED, "m/s"),
+            real("speed.v_clear_mps", s.v_clear_mps, SPEED, "m/s"),
+            real("sector.emergency_half_width_deg", sec.emergency_half_width_deg, HALF_WIDTH, "deg"),
+            real("sector.avoidance_half_width_deg", sec.avoidance_half_width_deg, HALF_WIDTH, "deg"),
+            real("sector.nominal_half_width_deg", sec.nominal_half_width_deg, HALF_WIDTH, "deg"),
+            int("free_space.top_k", f.top_k, Range::closed(1.0, 4096.0), "directions"),
+            // Normalised clearance lies in [0, 1]; δ beyond 10 would let the goal outweigh any
+            // clearance ten times over.
+            real("free_space.goal_alignment_weight", f.goal_alignment_weight, Range::closed(0.0, 10.0), ""),
+            real("free_space.window_half_width_deg", f.window_half_width_deg, Range::closed(0.0, 180.0), "deg"),
+            // State of charge, as BatteryState.percentage.
+            real("battery.warn", b.warn, Range::closed(0.0, 1.0), ""),
+            real("battery.critical", b.critical, Range::closed(0.0, 1.0), ""),
+            int("stuck.window_steps", st.window_steps, Range::closed(1.0, 100_000.0), "steps"),
+            real("stuck.min_progress_m", st.min_progress_m, Range::closed(0.0, 1000.0), "m"),
+            int("stuck.cooldown_steps", st.cooldown_steps, Range::closed(0.0, 1_000_000.0), "steps"),
+        ];
+        for (w, [avoid, recommend, explore]) in [
+            (&self.weights.emergency, ["weights.emergency.avoid", "weights.emergency.recommend", "weights.emergency.explore"]),
+            (&self.weights.avoidance, ["weights.avoidance.avoid", "weights.avoidance.recommend", "weights.avoidance.explore"]),
+            (&self.weights.nominal, ["weights.nominal.avoid", "weights.nominal.recommend", "weights.nominal.explore"]),
+        ] {
+            out.extend([real(avoid, w.avoid, WEIGHT, ""), real(recommend, w.recommend, WEIGHT, ""), real(explore, w.explore, WEIGHT, "")]);
+        }
+        out
+    }
+
+    /// Checks every key's interval, then the constraints between keys, including those against
+    /// the common parameters (eq. 4).
     pub fn validate(&self, common: &CommonParams) -> Result<(), ParamError> {
+        check_bounds(&self.bounds())?;
         let c = &self.clearance;
-        ensure_positive(c.r_stop_m, "clearance.r_stop_m > 0")?;
         ensure(c.r_stop_m < c.r_avoid_m && c.r_avoid_m < c.r_clear_m, "r_stop_m < r_avoid_m < r_clear_m (§III-C)", || format!("{} < {} < {}", c.r_stop_m, c.r_avoid_m, c.r_clear_m))?;
-        ensure(c.contact_margin_m.is_finite() && c.contact_margin_m >= 0.0, "clearance.contact_margin_m >= 0", || format!("got {:?}", c.contact_margin_m))?;
+        // The free-space score caps clearance at r_clear: beyond the LiDAR's range no ray can reach it.
+        ensure(c.r_clear_m <= common.lidar.max_range_m, "clearance.r_clear_m <= lidar.max_range_m", || format!("{} > {}", c.r_clear_m, common.lidar.max_range_m))?;
         let s = &self.speed;
         let (v_max, v_near) = (common.uav.v_max_mps, common.mission.near_goal_speed_mps);
         ensure(s.v_stop_mps >= 0.0 && s.v_stop_mps <= s.v_avoid_mps && s.v_avoid_mps <= s.v_clear_mps && s.v_clear_mps <= v_max, "0 <= v_stop <= v_avoid <= v_clear <= v_max (eq. 4)", || {
             format!("0 <= {} <= {} <= {} <= {v_max}", s.v_stop_mps, s.v_avoid_mps, s.v_clear_mps)
         })?;
         ensure(v_near <= s.v_clear_mps, "v_near <= v_clear (eq. 4)", || format!("{v_near} > {}", s.v_clear_mps))?;
-        for (w, name) in [
-            (self.sector.emergency_half_width_deg, "0 < sector.emergency_half_width_deg <= 180"),
-            (self.sector.avoidance_half_width_deg, "0 < sector.avoidance_half_width_deg <= 180"),
-            (self.sector.nominal_half_width_deg, "0 < sector.nominal_half_width_deg <= 180"),
-        ] {
-            ensure(w.is_finite() && w > 0.0 && w <= 180.0, name, || format!("got {w}"))?;
-        }
         let f = &self.free_space;
-        ensure(f.top_k >= 1 && f.top_k <= common.lidar.num_rays, "1 <= free_space.top_k <= lidar.num_rays", || format!("got {:?}", f.top_k))?;
-        ensure(f.goal_alignment_weight.is_finite() && f.goal_alignment_weight >= 0.0, "free_space.goal_alignment_weight >= 0", || format!("got {:?}", f.goal_alignment_weight))?;
-        ensure(f.window_half_width_deg.is_finite() && (0.0..=180.0).contains(&f.window_half_width_deg), "0 <= free_space.window_half_width_deg <= 180", || {
-            format!("got {:?}", f.window_half_width_deg)
-        })?;
+        ensure(f.top_k <= common.lidar.num_rays, "free_space.top_k <= lidar.num_rays", || format!("{} > {}", f.top_k, common.lidar.num_rays))?;
         let b = &self.battery;
-        ensure(b.critical >= 0.0 && b.warn > b.critical, "b_warn > b_crit >= 0 (§III-C)", || format!("warn {}, critical {}", b.warn, b.critical))?;
-        ensure(self.stuck.window_steps >= 1, "stuck.window_steps >= 1", || format!("got {:?}", self.stuck.window_steps))?;
-        ensure(self.stuck.min_progress_m.is_finite() && self.stuck.min_progress_m >= 0.0, "stuck.min_progress_m >= 0", || format!("got {:?}", self.stuck.min_progress_m))?;
+        ensure(b.warn > b.critical, "battery.warn > battery.critical (§III-C)", || format!("warn {}, critical {}", b.warn, b.critical))?;
         for (w, name) in [
-            (&self.weights.emergency, "weights.emergency in [0,1] summing to 1 (eq. 9)"),
-            (&self.weights.avoidance, "weights.avoidance in [0,1] summing to 1 (eq. 9)"),
-            (&self.weights.nominal, "weights.nominal in [0,1] summing to 1 (eq. 9)"),
+            (&self.weights.emergency, "weights.emergency sum to 1 (eq. 9)"),
+            (&self.weights.avoidance, "weights.avoidance sum to 1 (eq. 9)"),
+            (&self.weights.nominal, "weights.nominal sum to 1 (eq. 9)"),
         ] {
             let parts = [w.avoid, w.recommend, w.explore];
-            ensure(parts.iter().all(|x| (0.0..=1.0).contains(x)) && (parts.iter().sum::<f64>() - 1.0).abs() <= 1e-9, name, || format!("({}, {}, {})", w.avoid, w.recommend, w.explore))?;
+            ensure((parts.iter().sum::<f64>() - 1.0).abs() <= 1e-9, name, || format!("({}, {}, {})", w.avoid, w.recommend, w.explore))?;
         }
         Ok(())
     }

@@ -39,6 +39,20 @@ impl Params {
         self.learner.validate()
     }
 
+    /// Every numeric parameter with its declared interval, as `(block, bound)`; the block is
+    /// `common` (the `/**` block), `simulator`, `advisor` or `learner`, as [`set`] names it.
+    pub fn bounds(&self) -> Vec<(&'static str, sarcoach_core::params::Bound)> {
+        let tag = |block: &'static str| move |b| (block, b);
+        self.common
+            .bounds()
+            .into_iter()
+            .map(tag("common"))
+            .chain(self.simulator.bounds().into_iter().map(tag("simulator")))
+            .chain(self.advisor.bounds().into_iter().map(tag("advisor")))
+            .chain(self.learner.bounds().into_iter().map(tag("learner")))
+            .collect()
+    }
+
     /// The learner's part of the set (what the learner node would load).
     pub fn learner_side(&self) -> LearnerSide {
         LearnerSide { common: self.common.clone(), learner: self.learner.clone() }
@@ -370,14 +384,16 @@ mod tests {
 
     #[test]
     fn broken_constraints_name_the_constraint() {
-        let cases: [(usize, &str, &str, &str); 7] = [
+        let cases: [(usize, &str, &str, &str); 9] = [
             (2, "r_avoid_m: 2.0", "r_avoid_m: 6.0", "r_stop_m < r_avoid_m < r_clear_m"),
+            (2, "r_clear_m: 5.0", "r_clear_m: 12.0", "clearance.r_clear_m <= lidar.max_range_m"),
             (2, "v_avoid_mps: 2.0", "v_avoid_mps: 0.1", "v_stop <= v_avoid <= v_clear <= v_max (eq. 4)"),
-            (2, "critical: 0.05", "critical: 0.3", "b_warn > b_crit"),
-            (2, "nominal: { avoid: 0.15", "nominal: { avoid: 0.25", "weights.nominal in [0,1] summing to 1"),
-            (1, "obstacle_density: 0.2", "obstacle_density: 0.6", "0 <= world.obstacle_density <= 0.5"),
-            (1, "num_goals: 3", "num_goals: 0", "scenario.num_goals >= 1"),
-            (1, "capacity: 1.0", "capacity: 2.0", "battery.capacity <= 1"),
+            (2, "critical: 0.05", "critical: 0.3", "battery.warn > battery.critical"),
+            (2, "nominal: { avoid: 0.15", "nominal: { avoid: 0.25", "weights.nominal sum to 1"),
+            (1, "obstacle_density: 0.2", "obstacle_density: 0.6", "world.obstacle_density = 0.6: must be in [0, 0.5]"),
+            (1, "num_goals: 3", "num_goals: 0", "scenario.num_goals = 0: must be in [1, 64] goals"),
+            (1, "capacity: 1.0", "capacity: 2.0", "battery.capacity = 2: must be in (0, 1]"),
+            (0, "workspace_size_m: 100.0", "workspace_size_m: 100.5", "whole number of 1 m cells"),
         ];
         for (file, from, to, constraint) in cases {
             let e = parse(&edit(file, from, to)).unwrap_err();
@@ -430,5 +446,84 @@ mod tests {
     fn missing_file_is_an_io_error() {
         let e = load(&[PathBuf::from("/nonexistent/common.yaml")]).unwrap_err();
         assert!(e.to_string().contains("/nonexistent/common.yaml"));
+    }
+
+    /// The numeric leaves of a YAML tree, as dotted keys.
+    fn numeric_keys(prefix: &str, v: &serde_yaml_ng::Value, out: &mut Vec<String>) {
+        use serde_yaml_ng::Value;
+        match v {
+            Value::Mapping(m) => {
+                for (k, v) in m {
+                    let k = k.as_str().unwrap();
+                    numeric_keys(&if prefix.is_empty() { k.to_string() } else { format!("{prefix}.{k}") }, v, out);
+                }
+            }
+            Value::Number(_) => out.push(prefix.to_string()),
+            _ => {}
+        }
+    }
+
+    /// Every numeric key of the shipped files has an interval declared beside it, and every
+    /// declared interval is a key of the files; the shipped values lie inside.
+    #[test]
+    fn every_numeric_parameter_has_a_declared_interval() {
+        let p = parse(&shipped()).unwrap();
+        let mut in_files = Vec::new();
+        for (_, text) in shipped() {
+            let doc: serde_yaml_ng::Mapping = serde_yaml_ng::from_str(&text).unwrap();
+            for (node, block) in doc {
+                let block_name = match node.as_str().unwrap() {
+                    "/**" => "common",
+                    other => other,
+                }
+                .to_string();
+                let mut keys = Vec::new();
+                numeric_keys("", &block["ros__parameters"], &mut keys);
+                in_files.extend(keys.into_iter().map(|k| format!("{block_name}.{k}")));
+            }
+        }
+        let mut declared: Vec<String> = p.bounds().iter().map(|(block, b)| format!("{block}.{}", b.key)).collect();
+        in_files.sort();
+        declared.sort();
+        assert!(in_files.len() > 90, "{in_files:?}");
+        assert_eq!(declared, in_files);
+        for (block, b) in p.bounds() {
+            assert!(b.range.contains(b.value), "{block}.{}: shipped {} outside {}", b.key, b.value, b.range);
+        }
+    }
+
+    /// Values just outside every declared interval, 1e308 and NaN are refused with an error
+    /// that names the key.
+    #[test]
+    fn every_interval_refuses_values_just_outside_it() {
+        let p = parse(&shipped()).unwrap();
+        let mut tried = 0;
+        for (block, b) in p.bounds() {
+            let r = b.range;
+            let step = |x: f64| if b.integer { 1.0 } else { x.abs().max(1.0) * 1e-6 };
+            let mut outside = Vec::new();
+            if b.integer {
+                outside.push(format!("{}", r.hi + if r.hi_open { 0.0 } else { 1.0 }));
+                if r.lo >= 1.0 {
+                    outside.push(format!("{}", r.lo - if r.lo_open { 0.0 } else { 1.0 }));
+                }
+            } else {
+                let fmt = |x: f64| {
+                    let s = format!("{x:?}");
+                    if s.contains('.') { s } else { s.replace('e', ".0e") }
+                };
+                outside.push(fmt(if r.hi_open { r.hi } else { r.hi + step(r.hi) }));
+                outside.push(fmt(if r.lo_open { r.lo } else { r.lo - step(r.lo) }));
+                outside.push("1.0e308".to_string());
+                outside.push(".nan".to_string());
+            }
+            for v in outside {
+                let key = format!("{block}.{}", b.key);
+                let e = set(&p, &key, &v).expect_err(&format!("{key} = {v} accepted")).to_string();
+                assert!(e.contains(&format!("{} = ", b.key)) && e.contains("must be in"), "{key} = {v}: {e}");
+                tried += 1;
+            }
+        }
+        assert!(tried > 200, "{tried}");
     }
 }

@@ -1,27 +1,144 @@
 //! Parameters shared by every node (the `/**` block of `params/common.yaml`): the vehicle, the
 //! LiDAR and the mission geometry. Values, units and sources are documented in the YAML file;
 //! here they are typed and checked.
+//!
+//! Every numeric parameter of every block is declared beside its key with the interval a vehicle
+//! or an experiment can mean ([`Bound`], as a ROS 2 parameter descriptor declares a range); a
+//! block's `validate` checks those intervals first and then the constraints between keys.
 
 use serde::{Deserialize, Serialize};
+use std::fmt;
 
 /// A parameter set that breaks one of its constraints.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("constraint `{constraint}` violated: {detail}")]
-pub struct ParamError {
-    /// The constraint, written as it is checked (e.g. `r_stop_m < r_avoid_m < r_clear_m`).
-    pub constraint: &'static str,
-    /// The offending values.
-    pub detail: String,
+pub enum ParamError {
+    /// A value outside the interval declared for its key.
+    #[error("{key} = {value}: must be in {range}{}", with_space(.unit))]
+    OutOfRange {
+        /// The key, `group.key` within its block.
+        key: &'static str,
+        /// The value as given (shortest form; exponent form for very large or small values).
+        value: String,
+        /// The interval.
+        range: Range,
+        /// The unit (empty for a pure number).
+        unit: &'static str,
+    },
+    /// A constraint between keys.
+    #[error("constraint `{constraint}` violated: {detail}")]
+    Constraint {
+        /// The constraint, written as it is checked (e.g. `r_stop_m < r_avoid_m < r_clear_m`).
+        constraint: &'static str,
+        /// The offending values.
+        detail: String,
+    },
 }
 
 /// Returns `Err` naming `constraint` unless `ok`.
 pub fn ensure(ok: bool, constraint: &'static str, detail: impl FnOnce() -> String) -> Result<(), ParamError> {
-    if ok { Ok(()) } else { Err(ParamError { constraint, detail: detail() }) }
+    if ok { Ok(()) } else { Err(ParamError::Constraint { constraint, detail: detail() }) }
 }
 
-/// Checks that `value` is finite and strictly positive.
-pub fn ensure_positive(value: f64, constraint: &'static str) -> Result<(), ParamError> {
-    ensure(value.is_finite() && value > 0.0, constraint, || format!("got {value}"))
+/// A closed or half-open interval of the real line; NaN lies in none.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Range {
+    /// Lower end.
+    pub lo: f64,
+    /// Whether `lo` itself is excluded.
+    pub lo_open: bool,
+    /// Upper end.
+    pub hi: f64,
+    /// Whether `hi` itself is excluded.
+    pub hi_open: bool,
+}
+
+impl Range {
+    /// `[lo, hi]`.
+    pub const fn closed(lo: f64, hi: f64) -> Self {
+        Range { lo, lo_open: false, hi, hi_open: false }
+    }
+
+    /// `(lo, hi]`.
+    pub const fn left_open(lo: f64, hi: f64) -> Self {
+        Range { lo, lo_open: true, hi, hi_open: false }
+    }
+
+    /// `[lo, hi)`.
+    pub const fn right_open(lo: f64, hi: f64) -> Self {
+        Range { lo, lo_open: false, hi, hi_open: true }
+    }
+
+    /// `(lo, hi)`.
+    pub const fn open(lo: f64, hi: f64) -> Self {
+        Range { lo, lo_open: true, hi, hi_open: true }
+    }
+
+    /// Whether `x` lies in the interval (false for NaN).
+    pub fn contains(&self, x: f64) -> bool {
+        let above = if self.lo_open { x > self.lo } else { x >= self.lo };
+        let below = if self.hi_open { x < self.hi } else { x <= self.hi };
+        above && below
+    }
+}
+
+impl fmt::Display for Range {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let (l, r) = (if self.lo_open { '(' } else { '[' }, if self.hi_open { ')' } else { ']' });
+        write!(f, "{l}{}, {}{r}", show(self.lo), show(self.hi))
+    }
+}
+
+fn with_space(unit: &str) -> String {
+    if unit.is_empty() { String::new() } else { format!(" {unit}") }
+}
+
+/// `v` in its shortest form, exponent form outside [1e-4, 1e9).
+fn show(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-4..1e9).contains(&v.abs()) { format!("{v:e}") } else { v.to_string() }
+}
+
+/// One numeric parameter with the interval declared for it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bound {
+    /// The key, `group.key` within its block.
+    pub key: &'static str,
+    /// Its value.
+    pub value: f64,
+    /// The interval it must lie in.
+    pub range: Range,
+    /// Its unit (empty for a pure number).
+    pub unit: &'static str,
+    /// Whether the parameter is an integer (its YAML value is written without a fraction).
+    pub integer: bool,
+}
+
+/// A real-valued parameter `key` in `range` (`unit` empty for a pure number).
+pub fn real(key: &'static str, value: f64, range: Range, unit: &'static str) -> Bound {
+    Bound { key, value, range, unit, integer: false }
+}
+
+/// An integer parameter `key` in `range`.
+pub fn int(key: &'static str, value: impl TryInto<u64>, range: Range, unit: &'static str) -> Bound {
+    // Every integer parameter is unsigned and far below 2^53 once in range; one that does not
+    // fit u64 is out of every range.
+    let value = value.try_into().map_or(f64::INFINITY, |v| v as f64);
+    Bound { key, value, range, unit, integer: true }
+}
+
+impl Bound {
+    /// `Err` naming the key unless the value lies in the interval.
+    pub fn check(&self) -> Result<(), ParamError> {
+        if self.range.contains(self.value) {
+            return Ok(());
+        }
+        let value = if self.integer && self.value < 1e15 { format!("{}", self.value as u64) } else { show(self.value) };
+        Err(ParamError::OutOfRange { key: self.key, value, range: self.range, unit: self.unit })
+    }
+}
+
+/// Checks every bound, the first violation an error naming its key.
+pub fn check_bounds(bounds: &[Bound]) -> Result<(), ParamError> {
+    bounds.iter().try_for_each(Bound::check)
 }
 
 /// Vehicle: kinematic limits, body size, control period.
@@ -53,22 +170,19 @@ impl UavParams {
         self.v_max_mps / f64::from(self.discrete_speed_levels.saturating_sub(1).max(1))
     }
 
-    /// Checks the constraints on these values.
-    pub fn validate(&self) -> Result<(), ParamError> {
-        // Bounds a multirotor can mean (and that keep every per-step quantity finite).
-        ensure_positive(self.v_max_mps, "uav.v_max_mps > 0")?;
-        ensure(self.v_max_mps <= 100.0, "uav.v_max_mps <= 100", || format!("got {:?}", self.v_max_mps))?;
-        ensure_positive(self.time_step_s, "uav.time_step_s > 0")?;
-        ensure(self.time_step_s <= 10.0, "uav.time_step_s <= 10", || format!("got {:?}", self.time_step_s))?;
-        ensure(self.yaw_change_max_deg.is_finite() && self.yaw_change_max_deg > 0.0 && self.yaw_change_max_deg <= 180.0, "0 < uav.yaw_change_max_deg <= 180", || {
-            format!("got {:?}", self.yaw_change_max_deg)
-        })?;
-        // A free cell's centre must be a collision-free pose, and the disk must fit through a
-        // one-cell corridor (the world's 4-connectivity rule relies on both).
-        ensure(self.body_radius_m.is_finite() && self.body_radius_m > 0.0 && self.body_radius_m < 0.5, "0 < uav.body_radius_m < 0.5 (half a grid cell)", || format!("got {:?}", self.body_radius_m))?;
-        ensure(self.discrete_speed_levels >= 2, "uav.discrete_speed_levels >= 2", || format!("got {:?}", self.discrete_speed_levels))?;
-        // 4 directions × the levels are the discrete action ids, kept in a 64-bit set.
-        ensure(self.discrete_speed_levels <= 16, "uav.discrete_speed_levels <= 16 (4 × 16 = 64 action ids)", || format!("got {:?}", self.discrete_speed_levels))
+    /// The interval of every key: what a multirotor can mean, and what keeps every per-step
+    /// quantity finite.
+    pub fn bounds(&self) -> [Bound; 5] {
+        [
+            real("uav.v_max_mps", self.v_max_mps, Range::left_open(0.0, 100.0), "m/s"),
+            real("uav.yaw_change_max_deg", self.yaw_change_max_deg, Range::left_open(0.0, 180.0), "deg"),
+            real("uav.time_step_s", self.time_step_s, Range::left_open(0.0, 10.0), "s"),
+            // A free cell's centre must be a collision-free pose, and the disk must fit through a
+            // one-cell corridor (the world's 4-connectivity rule relies on both): under half a cell.
+            real("uav.body_radius_m", self.body_radius_m, Range::open(0.0, 0.5), "m"),
+            // 4 directions × the levels are the discrete action ids, kept in a 64-bit set.
+            int("uav.discrete_speed_levels", self.discrete_speed_levels, Range::closed(2.0, 16.0), ""),
+        ]
     }
 }
 
@@ -83,12 +197,9 @@ pub struct LidarParams {
 }
 
 impl LidarParams {
-    /// Checks the constraints on these values.
-    pub fn validate(&self) -> Result<(), ParamError> {
-        ensure(self.num_rays >= 4, "lidar.num_rays >= 4", || format!("got {:?}", self.num_rays))?;
-        ensure(self.num_rays <= 4096, "lidar.num_rays <= 4096", || format!("got {:?}", self.num_rays))?;
-        ensure_positive(self.max_range_m, "lidar.max_range_m > 0")?;
-        ensure(self.max_range_m <= 1000.0, "lidar.max_range_m <= 1000", || format!("got {:?}", self.max_range_m))
+    /// The interval of every key.
+    pub fn bounds(&self) -> [Bound; 2] {
+        [int("lidar.num_rays", self.num_rays, Range::closed(4.0, 4096.0), ""), real("lidar.max_range_m", self.max_range_m, Range::left_open(0.0, 1000.0), "m")]
     }
 }
 
@@ -115,18 +226,16 @@ impl MissionParams {
         self.workspace_size_m as usize
     }
 
-    /// Checks the constraints on these values.
-    pub fn validate(&self) -> Result<(), ParamError> {
-        ensure(
-            self.workspace_size_m.is_finite() && self.workspace_size_m >= 4.0 && self.workspace_size_m <= 4096.0 && self.workspace_size_m.fract() == 0.0,
-            "mission.workspace_size_m is a whole number of cells in [4, 4096]",
-            || format!("got {:?}", self.workspace_size_m),
-        )?;
-        ensure_positive(self.capture_radius_m, "mission.capture_radius_m > 0")?;
-        ensure_positive(self.near_goal_distance_m, "mission.near_goal_distance_m > 0")?;
-        ensure(self.near_goal_speed_mps.is_finite() && self.near_goal_speed_mps >= 0.0, "mission.near_goal_speed_mps >= 0", || format!("got {:?}", self.near_goal_speed_mps))?;
-        ensure(self.max_steps >= 1, "mission.max_steps >= 1", || format!("got {:?}", self.max_steps))?;
-        ensure(self.max_steps <= 10_000_000, "mission.max_steps <= 10000000", || format!("got {:?}", self.max_steps))
+    /// The interval of every key.
+    pub fn bounds(&self) -> [Bound; 5] {
+        [
+            real("mission.workspace_size_m", self.workspace_size_m, Range::closed(4.0, 4096.0), "m"),
+            // Goals lie at least world.min_separation_m apart; a capture region is a few metres.
+            real("mission.capture_radius_m", self.capture_radius_m, Range::left_open(0.0, 10.0), "m"),
+            real("mission.near_goal_distance_m", self.near_goal_distance_m, Range::left_open(0.0, 100.0), "m"),
+            real("mission.near_goal_speed_mps", self.near_goal_speed_mps, Range::closed(0.0, 100.0), "m/s"),
+            int("mission.max_steps", self.max_steps, Range::closed(1.0, 10_000_000.0), "steps"),
+        ]
     }
 }
 
@@ -143,11 +252,16 @@ pub struct CommonParams {
 }
 
 impl CommonParams {
-    /// Checks every group and the constraints across groups.
+    /// The interval of every key of the block.
+    pub fn bounds(&self) -> Vec<Bound> {
+        [&self.uav.bounds()[..], &self.lidar.bounds(), &self.mission.bounds()].concat()
+    }
+
+    /// Checks every key's interval, then the constraints between keys.
     pub fn validate(&self) -> Result<(), ParamError> {
-        self.uav.validate()?;
-        self.lidar.validate()?;
-        self.mission.validate()?;
+        check_bounds(&self.bounds())?;
+        let w = self.mission.workspace_size_m;
+        ensure(w.fract() == 0.0, "mission.workspace_size_m is a whole number of 1 m cells", || format!("got {w}"))?;
         ensure(self.mission.near_goal_speed_mps <= self.uav.v_max_mps, "mission.near_goal_speed_mps <= uav.v_max_mps (eq. 4)", || {
             format!("{} > {}", self.mission.near_goal_speed_mps, self.uav.v_max_mps)
         })

@@ -9,7 +9,8 @@
 //! The schedule is a deterministic function of the training outcomes, so a run resumed from its
 //! saved [`JumpStart`] goes on exactly as the uninterrupted one.
 
-use anyhow::{Result, bail};
+use anyhow::Result;
+use sarcoach_core::params::{Bound, Range, check_bounds, int, real};
 use std::collections::VecDeque;
 
 /// The jump-start parameters (`params/coaching.yaml`, block `coaching`, group `jump_start`).
@@ -27,18 +28,19 @@ pub struct JumpStartParams {
 }
 
 impl JumpStartParams {
+    /// The interval of every key.
+    pub fn bounds(&self) -> [Bound; 4] {
+        [
+            int("jump_start.initial_steps", self.initial_steps, Range::closed(0.0, 10_000_000.0), "steps"),
+            int("jump_start.stages", self.stages, Range::closed(1.0, 1000.0), "stages"),
+            int("jump_start.window_episodes", self.window_episodes, Range::closed(1.0, 1_000_000.0), "episodes"),
+            real("jump_start.tolerance", self.tolerance, Range::left_open(0.0, 1.0), ""),
+        ]
+    }
+
     /// Checks the values, naming the key.
     pub fn validate(&self) -> Result<()> {
-        if self.stages == 0 {
-            bail!("coaching.jump_start.stages: must be at least 1");
-        }
-        if self.window_episodes == 0 {
-            bail!("coaching.jump_start.window_episodes: must be at least 1");
-        }
-        if !(self.tolerance.is_finite() && self.tolerance > 0.0 && self.tolerance <= 1.0) {
-            bail!("coaching.jump_start.tolerance: {} is not in (0, 1]", self.tolerance);
-        }
-        Ok(())
+        check_bounds(&self.bounds()).map_err(|e| anyhow::anyhow!("coaching: {e}"))
     }
 }
 
@@ -150,6 +152,37 @@ mod tests {
         {
             let e = JumpStart::new(edit).unwrap_err().to_string();
             assert!(e.contains(key), "{e}");
+        }
+    }
+
+    /// Every key has a declared interval, and a value just outside it is refused by name.
+    #[test]
+    fn every_key_has_an_interval_that_is_enforced() {
+        let json = serde_json::to_value(p()).unwrap();
+        let mut fields: Vec<String> = json.as_object().unwrap().keys().map(|k| format!("jump_start.{k}")).collect();
+        let mut declared: Vec<String> = p().bounds().iter().map(|b| b.key.to_string()).collect();
+        fields.sort();
+        declared.sort();
+        assert_eq!(declared, fields);
+        for b in p().bounds() {
+            let r = b.range;
+            let above = if r.hi_open {
+                r.hi
+            } else if b.integer {
+                r.hi + 1.0
+            } else {
+                r.hi * (1.0 + 1e-6)
+            };
+            let below = if r.lo_open { r.lo } else { r.lo - 1.0 };
+            for v in [above, below] {
+                let mut j = json.clone();
+                let field = b.key.strip_prefix("jump_start.").unwrap();
+                j[field] = if b.integer { serde_json::json!(v as i64) } else { serde_json::json!(v) };
+                // A negative count cannot even be read.
+                let Ok(edited) = serde_json::from_value::<JumpStartParams>(j) else { continue };
+                let e = JumpStart::new(edited).unwrap_err().to_string();
+                assert!(e.contains(&format!("{} = ", b.key)) && e.contains("must be in"), "{e}");
+            }
         }
     }
 }

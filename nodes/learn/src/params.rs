@@ -2,7 +2,7 @@
 //! DQN, SAC, Adam and the mode-aware replay (§III-E, §III-F). Values, units and sources are
 //! documented in the YAML file; here they are typed and checked.
 
-use sarcoach_core::params::{ParamError, ensure, ensure_positive};
+use sarcoach_core::params::{Bound, ParamError, Range, check_bounds, ensure, int, real};
 use serde::{Deserialize, Serialize};
 
 /// How measurements become the network input (see [`crate::obs`]).
@@ -171,57 +171,71 @@ pub struct LearnerParams {
     pub arbitration: ArbitrationParams,
 }
 
-fn unit_open(x: f64) -> bool {
-    x.is_finite() && x > 0.0 && x < 1.0
-}
-
 impl ScheduleParams {
-    fn validate(&self, name: &'static str) -> Result<(), ParamError> {
-        ensure(self.train_frequency >= 1, name, || format!("train_frequency = {}", self.train_frequency))?;
-        ensure(self.gradient_steps >= 1, name, || format!("gradient_steps = {}", self.gradient_steps))
+    fn bounds(&self, [learning_starts, train_frequency, gradient_steps]: [&'static str; 3]) -> [Bound; 3] {
+        [
+            int(learning_starts, self.learning_starts, Range::closed(0.0, 1e9), "steps"),
+            int(train_frequency, self.train_frequency, Range::closed(1.0, 1e6), "steps"),
+            int(gradient_steps, self.gradient_steps, Range::closed(1.0, 10_000.0), ""),
+        ]
     }
 }
 
 impl LearnerParams {
-    /// Checks the constraints on these values.
+    /// The interval of every numeric key of the block.
+    pub fn bounds(&self) -> Vec<Bound> {
+        let (n, a, t, d, s, r) = (&self.network, &self.adam, &self.training, &self.dqn, &self.sac, &self.replay);
+        const RATE: Range = Range::left_open(0.0, 1.0);
+        const UNIT: Range = Range::closed(0.0, 1.0);
+        const STEPS: Range = Range::closed(0.0, 1e9);
+        const MODE_WEIGHT: Range = Range::left_open(0.0, 10.0);
+        let mut out = vec![
+            real("observation.displacement_scale_m", self.observation.displacement_scale_m, Range::left_open(0.0, 10_000.0), "m"),
+            int("network.hidden_units", n.hidden_units, Range::closed(1.0, 65_536.0), "units"),
+            int("network.hidden_layers", n.hidden_layers, Range::closed(1.0, 64.0), "layers"),
+            real("adam.beta1", a.beta1, Range::open(0.0, 1.0), ""),
+            real("adam.beta2", a.beta2, Range::open(0.0, 1.0), ""),
+            real("adam.epsilon", a.epsilon, RATE, ""),
+            real("training.gamma", t.gamma, Range::right_open(0.0, 1.0), ""),
+            int("training.batch_size", t.batch_size, Range::closed(1.0, 1_000_000.0), "transitions"),
+            int("training.replay_capacity", t.replay_capacity, Range::closed(1.0, 1e8), "transitions"),
+            real("training.grad_clip_norm", t.grad_clip_norm, Range::left_open(0.0, 1e6), ""),
+            real("training.tau", t.tau, RATE, ""),
+            real("dqn.learning_rate", d.learning_rate, RATE, ""),
+            real("dqn.epsilon_start", d.epsilon_start, UNIT, ""),
+            real("dqn.epsilon_end", d.epsilon_end, UNIT, ""),
+            int("dqn.epsilon_decay_steps", d.epsilon_decay_steps, STEPS, "steps"),
+            real("sac.actor_learning_rate", s.actor_learning_rate, RATE, ""),
+            real("sac.critic_learning_rate", s.critic_learning_rate, RATE, ""),
+            real("sac.alpha_learning_rate", s.alpha_learning_rate, RATE, ""),
+            real("sac.target_entropy", s.target_entropy, Range::closed(-1000.0, 1000.0), "nats"),
+            real("sac.initial_alpha", s.initial_alpha, Range::left_open(0.0, 1000.0), ""),
+            // log σ: e^-100 to e^10 spans every σ an f32 network can use.
+            real("sac.log_std_min", s.log_std_min, Range::closed(-100.0, 10.0), ""),
+            real("sac.log_std_max", s.log_std_max, Range::closed(-100.0, 10.0), ""),
+            real("replay.alpha", r.alpha, UNIT, ""),
+            real("replay.epsilon", r.epsilon, RATE, ""),
+            real("replay.beta_start", r.beta_start, UNIT, ""),
+            real("replay.beta_end", r.beta_end, UNIT, ""),
+            int("replay.beta_anneal_steps", r.beta_anneal_steps, STEPS, "steps"),
+            real("replay.mode_weights.emergency", r.mode_weights.emergency, MODE_WEIGHT, ""),
+            real("replay.mode_weights.avoidance", r.mode_weights.avoidance, MODE_WEIGHT, ""),
+            real("replay.mode_weights.nominal", r.mode_weights.nominal, MODE_WEIGHT, ""),
+            real("replay.risk_weight_max", r.risk_weight_max, Range::closed(1.0, 10.0), ""),
+            real("arbitration.safe_turn_step_deg", self.arbitration.safe_turn_step_deg, Range::left_open(0.0, 180.0), "deg"),
+        ];
+        out.extend(d.schedule.bounds(["dqn.schedule.learning_starts", "dqn.schedule.train_frequency", "dqn.schedule.gradient_steps"]));
+        out.extend(s.schedule.bounds(["sac.schedule.learning_starts", "sac.schedule.train_frequency", "sac.schedule.gradient_steps"]));
+        out
+    }
+
+    /// Checks every key's interval, then the constraints between keys.
     pub fn validate(&self) -> Result<(), ParamError> {
-        ensure_positive(self.observation.displacement_scale_m, "observation.displacement_scale_m > 0")?;
-        let n = &self.network;
-        ensure(n.hidden_units >= 1 && n.hidden_layers >= 1, "network.hidden_units >= 1 and network.hidden_layers >= 1", || format!("{} units × {} layers", n.hidden_units, n.hidden_layers))?;
-        let a = &self.adam;
-        ensure(unit_open(a.beta1) && unit_open(a.beta2), "0 < adam.beta1, adam.beta2 < 1", || format!("{} {}", a.beta1, a.beta2))?;
-        ensure_positive(a.epsilon, "adam.epsilon > 0")?;
-        let t = &self.training;
-        ensure(t.gamma.is_finite() && (0.0..1.0).contains(&t.gamma), "0 <= training.gamma < 1", || format!("got {:?}", t.gamma))?;
-        ensure(t.batch_size >= 1, "training.batch_size >= 1", || format!("got {:?}", t.batch_size))?;
+        check_bounds(&self.bounds())?;
+        let (t, d, s, r) = (&self.training, &self.dqn, &self.sac, &self.replay);
         ensure(t.replay_capacity >= t.batch_size, "training.replay_capacity >= training.batch_size", || format!("{} < {}", t.replay_capacity, t.batch_size))?;
-        ensure_positive(t.grad_clip_norm, "training.grad_clip_norm > 0")?;
-        ensure(t.tau.is_finite() && t.tau > 0.0 && t.tau <= 1.0, "0 < training.tau <= 1", || format!("got {:?}", t.tau))?;
-        let d = &self.dqn;
-        ensure_positive(d.learning_rate, "dqn.learning_rate > 0")?;
-        ensure((0.0..=1.0).contains(&d.epsilon_end) && (0.0..=1.0).contains(&d.epsilon_start) && d.epsilon_end <= d.epsilon_start, "0 <= dqn.epsilon_end <= dqn.epsilon_start <= 1", || {
-            format!("{} → {}", d.epsilon_start, d.epsilon_end)
-        })?;
-        d.schedule.validate("dqn.schedule: train_frequency >= 1 and gradient_steps >= 1")?;
-        let s = &self.sac;
-        ensure_positive(s.actor_learning_rate, "sac.actor_learning_rate > 0")?;
-        ensure_positive(s.critic_learning_rate, "sac.critic_learning_rate > 0")?;
-        ensure_positive(s.alpha_learning_rate, "sac.alpha_learning_rate > 0")?;
-        ensure_positive(s.initial_alpha, "sac.initial_alpha > 0")?;
-        ensure(s.target_entropy.is_finite(), "sac.target_entropy finite", || format!("got {:?}", s.target_entropy))?;
-        ensure(s.log_std_min.is_finite() && s.log_std_min < s.log_std_max && s.log_std_max.is_finite(), "sac.log_std_min < sac.log_std_max", || format!("{} >= {}", s.log_std_min, s.log_std_max))?;
-        s.schedule.validate("sac.schedule: train_frequency >= 1 and gradient_steps >= 1")?;
-        let r = &self.replay;
-        ensure(r.alpha.is_finite() && r.alpha >= 0.0, "replay.alpha >= 0", || format!("got {:?}", r.alpha))?;
-        ensure_positive(r.epsilon, "replay.epsilon > 0")?;
-        ensure(r.beta_start.is_finite() && r.beta_start >= 0.0 && r.beta_start <= r.beta_end && r.beta_end <= 1.0, "0 <= replay.beta_start <= replay.beta_end <= 1", || {
-            format!("{} → {}", r.beta_start, r.beta_end)
-        })?;
-        let m = &r.mode_weights;
-        for (w, name) in [(m.emergency, "replay.mode_weights.emergency > 0"), (m.avoidance, "replay.mode_weights.avoidance > 0"), (m.nominal, "replay.mode_weights.nominal > 0")] {
-            ensure_positive(w, name)?;
-        }
-        ensure(r.risk_weight_max.is_finite() && r.risk_weight_max >= 1.0, "replay.risk_weight_max >= 1", || format!("got {:?}", r.risk_weight_max))?;
-        ensure_positive(self.arbitration.safe_turn_step_deg, "arbitration.safe_turn_step_deg > 0")
+        ensure(d.epsilon_end <= d.epsilon_start, "dqn.epsilon_end <= dqn.epsilon_start", || format!("{} → {}", d.epsilon_start, d.epsilon_end))?;
+        ensure(s.log_std_min < s.log_std_max, "sac.log_std_min < sac.log_std_max", || format!("{} >= {}", s.log_std_min, s.log_std_max))?;
+        ensure(r.beta_start <= r.beta_end, "replay.beta_start <= replay.beta_end", || format!("{} → {}", r.beta_start, r.beta_end))
     }
 }

@@ -13,6 +13,7 @@ use crate::rosargs::RosArgs;
 use anyhow::{Context, Result, anyhow, bail};
 use sarcoach_config::{AdvisorSide, Blocks, LearnerSide, SimulatorSide};
 use sarcoach_core::CommonParams;
+use sarcoach_core::params::{Bound, Range, check_bounds, int, real};
 use sarcoach_sim::RewardParams;
 use serde::Deserialize;
 use serde_yaml_ng::{Mapping, Value};
@@ -101,8 +102,34 @@ fn typed<T: for<'de> Deserialize<'de>>(key: &str, m: &Mapping) -> Result<T> {
 
 /// The smallest `graph.max_sample_bytes`: the 100 × 100 map is ~10 kB; a larger world needs more.
 pub const MIN_SAMPLE_BYTES: u64 = 65_536;
-/// The largest: a DATA_FRAG's sample size is 32 bits.
-pub const MAX_SAMPLE_BYTES: u64 = u32::MAX as u64;
+/// The largest: 1 MiB, a map of about 1000 × 1000 cells. One datagram may carry dozens of
+/// DATA_FRAG claims, each admitted up to this size, so the bound is what keeps the filter a guard.
+pub const MAX_SAMPLE_BYTES: u64 = 1 << 20;
+
+const SECONDS: Range = Range::closed(0.0, 3600.0);
+const MILLIS: Range = Range::closed(1.0, 60_000.0);
+
+impl Shared {
+    /// The interval of every numeric key of `/**`'s `graph`.
+    pub fn bounds(&self) -> Vec<Bound> {
+        vec![
+            int("graph.seed", self.seed, Range::closed(0.0, u64::MAX as f64), ""),
+            int("graph.episodes", self.episodes, Range::closed(0.0, 1e9), "episodes"),
+            int("graph.first_episode", self.first_episode, Range::closed(0.0, 1e12), ""),
+            int("graph.history_depth", self.history_depth, Range::closed(1.0, 100_000.0), "samples"),
+            real("graph.network_wait_s", self.network_wait_s, SECONDS, "s"),
+            real("graph.log_every_s", self.log_every_s, Range::left_open(0.0, 3600.0), "s"),
+            real("graph.unique_check_s", self.unique_check_s, Range::closed(0.0, 60.0), "s"),
+            real("graph.resync_after_s", self.resync_after_s, Range::closed(0.01, 3600.0), "s"),
+            // At least half a cell, more than any airframe radius (a reading inside the airframe
+            // would be a collision); beyond 1 km no LiDAR sees.
+            real("graph.unobserved_range_m", self.unobserved_range_m, Range::closed(0.5, 1000.0), "m"),
+            int("graph.sample_wait_ms", self.sample_wait_ms, Range::closed(0.0, 10_000.0), "ms"),
+            int("graph.stale_after_ms", self.stale_after_ms, MILLIS, "ms"),
+            int("graph.max_sample_bytes", self.max_sample_bytes, Range::closed(MIN_SAMPLE_BYTES as f64, MAX_SAMPLE_BYTES as f64), "bytes"),
+        ]
+    }
+}
 
 /// The graph settings of one node: the shared ones, checked together with its own.
 pub trait GraphSettings: for<'de> Deserialize<'de> {
@@ -110,56 +137,24 @@ pub trait GraphSettings: for<'de> Deserialize<'de> {
     type Params: NodeParams;
     /// The shared settings.
     fn shared(&self) -> &Shared;
-    /// Rejects values of the node's own settings it cannot run with.
+    /// The interval of every numeric key of the node's own `graph` settings.
+    fn own_bounds(&self) -> Vec<Bound> {
+        Vec::new()
+    }
+    /// Rejects combinations of the node's own settings it cannot run with.
     fn check_own(&self) -> Result<()> {
         Ok(())
     }
     /// Rejects values the node cannot run with (an error names the key).
     fn check(&self) -> Result<()> {
         let s = self.shared();
-        if s.history_depth == 0 {
-            bail!("graph.history_depth = 0: must be at least 1");
-        }
-        positive("network_wait_s", s.network_wait_s, true)?;
-        within("network_wait_s", s.network_wait_s, 0.0, 3600.0, "s")?;
-        positive("log_every_s", s.log_every_s, false)?;
-        within("log_every_s", s.log_every_s, 0.0, 3600.0, "s")?;
-        positive("unique_check_s", s.unique_check_s, true)?;
-        within("unique_check_s", s.unique_check_s, 0.0, 60.0, "s")?;
-        positive("resync_after_s", s.resync_after_s, false)?;
-        positive("unobserved_range_m", s.unobserved_range_m, true)?;
-        within("unobserved_range_m", s.unobserved_range_m, 0.0, 1000.0, "m")?;
-        within("resync_after_s", s.resync_after_s, 0.01, 3600.0, "s")?;
-        within("sample_wait_ms", s.sample_wait_ms as f64, 0.0, 10_000.0, "ms")?;
-        within("stale_after_ms", s.stale_after_ms as f64, 1.0, 60_000.0, "ms")?;
+        check_bounds(&s.bounds())?;
+        check_bounds(&self.own_bounds())?;
         if s.sample_wait_ms >= s.stale_after_ms {
             bail!("graph.sample_wait_ms = {} must be below graph.stale_after_ms = {}: a step would wait for inputs that are stale by then", s.sample_wait_ms, s.stale_after_ms);
         }
-        if !(MIN_SAMPLE_BYTES..=MAX_SAMPLE_BYTES).contains(&s.max_sample_bytes) {
-            bail!(
-                "graph.max_sample_bytes = {}: must be in {MIN_SAMPLE_BYTES}..={MAX_SAMPLE_BYTES} (at least the largest message of the graph, the map; at most what a DATA_FRAG can claim)",
-                s.max_sample_bytes
-            );
-        }
         self.check_own()
     }
-}
-
-/// `graph.{key}` must be finite and positive (or zero, with `zero_ok`).
-fn positive(key: &str, v: f64, zero_ok: bool) -> Result<()> {
-    if !v.is_finite() || v < 0.0 || (v == 0.0 && !zero_ok) {
-        bail!("graph.{key} = {v}: must be a finite number {}", if zero_ok { ">= 0" } else { "> 0" });
-    }
-    Ok(())
-}
-
-/// `graph.{key}` must lie in `[lo, hi]` (what the node can represent and a vehicle can mean).
-fn within(key: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<()> {
-    if !(lo..=hi).contains(&v) {
-        let shown = if v != 0.0 && !(1e-4..1e9).contains(&v.abs()) { format!("{v:e}") } else { v.to_string() };
-        bail!("graph.{key} = {shown}: must be between {lo} and {hi} {unit}");
-    }
-    Ok(())
 }
 
 /// The simulator's graph settings.
@@ -193,20 +188,22 @@ impl GraphSettings for SimulatorGraph {
     fn shared(&self) -> &Shared {
         &self.shared
     }
+    fn own_bounds(&self) -> Vec<Bound> {
+        vec![
+            real("graph.rate_hz", self.rate_hz, Range::closed(0.1, 10_000.0), "Hz"),
+            // A watchdog longer than a minute is no watchdog.
+            int("graph.watchdog_ms", self.watchdog_ms, MILLIS, "ms"),
+            int("graph.resend_ms", self.resend_ms, MILLIS, "ms"),
+            real("graph.startup_timeout_s", self.startup_timeout_s, Range::left_open(0.0, 86_400.0), "s"),
+            int("graph.min_mission_readers", self.min_mission_readers, Range::closed(0.0, 100.0), "readers"),
+            real("graph.laser_yaw_deg", self.laser_yaw_deg, Range::right_open(0.0, 360.0), "deg"),
+        ]
+    }
     fn check_own(&self) -> Result<()> {
-        positive("rate_hz", self.rate_hz, false)?;
-        within("rate_hz", self.rate_hz, 0.1, 10_000.0, "Hz")?;
-        positive("watchdog_ms", self.watchdog_ms as f64, false)?;
-        // A watchdog longer than a minute is no watchdog.
-        within("watchdog_ms", self.watchdog_ms as f64, 1.0, 60_000.0, "ms")?;
-        positive("resend_ms", self.resend_ms as f64, false)?;
-        within("resend_ms", self.resend_ms as f64, 1.0, 60_000.0, "ms")?;
-        positive("startup_timeout_s", self.startup_timeout_s, false)?;
-        within("startup_timeout_s", self.startup_timeout_s, 0.0, 86_400.0, "s")?;
         if self.odom_in_map.len() != 3 || !self.odom_in_map.iter().all(|v| v.is_finite()) {
             bail!("graph.odom_in_map = {:?}: expected [x_m, y_m, yaw_deg], three finite numbers", self.odom_in_map);
         }
-        within("laser_yaw_deg", self.laser_yaw_deg, 0.0, 359.999, "degrees")
+        Ok(())
     }
 }
 
@@ -264,6 +261,9 @@ impl GraphSettings for LearnerGraph {
     fn shared(&self) -> &Shared {
         &self.shared
     }
+    fn own_bounds(&self) -> Vec<Bound> {
+        vec![int("graph.save_every_episodes", self.save_every_episodes, Range::closed(0.0, 1e9), "episodes")]
+    }
 }
 
 /// The bag recorder's graph settings.
@@ -284,10 +284,8 @@ impl GraphSettings for RecorderGraph {
     fn shared(&self) -> &Shared {
         &self.shared
     }
-    fn check_own(&self) -> Result<()> {
-        within("chunk_bytes", self.chunk_bytes as f64, 4096.0, (1u64 << 30) as f64, "bytes")?;
-        positive("flush_every_s", self.flush_every_s, false)?;
-        within("flush_every_s", self.flush_every_s, 0.01, 3600.0, "s")
+    fn own_bounds(&self) -> Vec<Bound> {
+        vec![int("graph.chunk_bytes", self.chunk_bytes, Range::closed(4096.0, (1u64 << 30) as f64), "bytes"), real("graph.flush_every_s", self.flush_every_s, Range::closed(0.01, 3600.0), "s")]
     }
 }
 
@@ -333,10 +331,22 @@ impl GraphSettings for MissionGraph {
                 bail!("graph.terminal_m[{i}] = {v}: must be finite");
             }
         }
-        positive("collision_range_m", self.collision_range_m, true)?;
-        within("collision_range_m", self.collision_range_m, 0.0, 10.0, "m")?;
-        positive("watchdog_ms", self.watchdog_ms as f64, false)?;
-        within("watchdog_ms", self.watchdog_ms as f64, 1.0, 60_000.0, "ms")
+        if self.collision_range_m >= self.shared.unobserved_range_m {
+            bail!(
+                "graph.collision_range_m = {} must be below graph.unobserved_range_m = {}: a sector the vehicle does not see would count as a collision",
+                self.collision_range_m,
+                self.shared.unobserved_range_m
+            );
+        }
+        Ok(())
+    }
+    fn own_bounds(&self) -> Vec<Bound> {
+        vec![
+            // A return this close counts as contact: more than nothing, less than any clearance
+            // the advisor keeps.
+            real("graph.collision_range_m", self.collision_range_m, Range::closed(0.05, 10.0), "m"),
+            int("graph.watchdog_ms", self.watchdog_ms, MILLIS, "ms"),
+        ]
     }
 }
 
@@ -369,12 +379,9 @@ impl GraphSettings for AdvisorGraph {
     fn shared(&self) -> &Shared {
         &self.shared
     }
-    fn check_own(&self) -> Result<()> {
-        for (key, v) in [("marker_arrow_m", self.marker_arrow_m), ("marker_line_m", self.marker_line_m), ("marker_text_m", self.marker_text_m)] {
-            positive(key, v, false)?;
-            within(key, v, 0.001, 1000.0, "m")?;
-        }
-        Ok(())
+    fn own_bounds(&self) -> Vec<Bound> {
+        const SIZE: Range = Range::closed(0.001, 1000.0);
+        vec![real("graph.marker_arrow_m", self.marker_arrow_m, SIZE, "m"), real("graph.marker_line_m", self.marker_line_m, SIZE, "m"), real("graph.marker_text_m", self.marker_text_m, SIZE, "m")]
     }
 }
 
@@ -619,6 +626,8 @@ mod tests {
             ("-p graph.terminal_m:=[1.0]", "graph.terminal_m has 1 numbers"),
             ("-p graph.goals_m:=[1.0,.nan]", "graph.goals_m[1] = NaN"),
             ("-p graph.collision_range_m:=-1.0", "graph.collision_range_m = -1"),
+            ("-p graph.collision_range_m:=0.0", "graph.collision_range_m = 0: must be in [0.05, 10] m"),
+            ("-p graph.collision_range_m:=3.0", "graph.collision_range_m = 3 must be below graph.unobserved_range_m = 2"),
             ("-p graph.task:=fetch", "unknown variant `fetch`"),
         ] {
             let e = load::<MissionGraph>("mission", &shipped(), &ros(&format!("--ros-args {arg}"))).unwrap_err();
@@ -659,11 +668,13 @@ mod tests {
             ("graph.rate_hz:=1e308", "graph.rate_hz = 1e308"),
             ("graph.rate_hz:=1e-300", "graph.rate_hz = 1e-300"),
             ("graph.watchdog_ms:=18446744073709551615", "graph.watchdog_ms = 1.8446744073709552e19"),
-            ("lidar.num_rays:=100000000", "lidar.num_rays <= 4096"),
-            ("uav.discrete_speed_levels:=17", "uav.discrete_speed_levels <= 16"),
-            ("scenario.target_speed_mps:=1e308", "scenario.target_speed_mps <= 100"),
+            ("lidar.num_rays:=100000000", "lidar.num_rays = 100000000: must be in [4, 4096]"),
+            ("uav.discrete_speed_levels:=17", "uav.discrete_speed_levels = 17: must be in [2, 16]"),
+            ("scenario.target_speed_mps:=1e308", "scenario.target_speed_mps = 1e308: must be in [0, 100] m/s"),
             ("graph.max_sample_bytes:=1000", "graph.max_sample_bytes = 1000"),
-            ("graph.max_sample_bytes:=5000000000", "graph.max_sample_bytes = 5000000000"),
+            // A limit so large that dozens of claims in one datagram pass the filter is no limit.
+            ("graph.max_sample_bytes:=1000000000", "graph.max_sample_bytes = 1000000000: must be in [65536, 1048576] bytes"),
+            ("graph.unobserved_range_m:=0.0", "graph.unobserved_range_m = 0: must be in [0.5, 1000] m"),
             ("graph.log_every_s:=0.0", "graph.log_every_s = 0"),
         ] {
             let msg = format!("{:#}", load::<SimulatorGraph>("simulator", &shipped(), &ros(&format!("--ros-args -p {arg}"))).unwrap_err());
@@ -717,7 +728,7 @@ mod tests {
         let l: Loaded<LearnerGraph> = load("learner", &shipped(), &args).unwrap();
         assert_eq!(l.params.learner.training.gamma, 0.95);
         let e = format!("{:#}", load::<SimulatorGraph>("simulator", &shipped(), &args).unwrap_err());
-        assert!(e.contains("0 <= world.obstacle_density <= 0.5"), "{e}");
+        assert!(e.contains("world.obstacle_density = 0.9: must be in [0, 0.5]"), "{e}");
         let e = format!("{:#}", load::<LearnerGraph>("learner", &shipped(), &ros("--ros-args -p clearance.r_stop_m:=1.5")).unwrap_err());
         assert!(e.contains("node `learner` has no parameter `clearance.r_stop_m`"), "{e}");
     }
@@ -740,8 +751,82 @@ mod tests {
         let m: Loaded<MissionGraph> = load("mission", &shipped(), &ros(&format!("--ros-args --params-file {}", file.display()))).unwrap();
         assert_eq!(m.params.reward.collision_penalty, 150.0);
         let e = format!("{:#}", load::<MissionGraph>("mission", &shipped(), &ros("--ros-args -p reward.goal_reward:=-1.0")).unwrap_err());
-        assert!(e.contains("reward.goal_reward >= 0"), "{e}");
+        assert!(e.contains("reward.goal_reward = -1: must be in [0, 1000000]"), "{e}");
         let e = format!("{:#}", load::<MissionGraph>("mission", &shipped(), &ros("--ros-args -p world.obstacle_density:=0.3")).unwrap_err());
         assert!(e.contains("node `mission` has no parameter `world.obstacle_density`"), "{e}");
+    }
+
+    /// The numeric keys of the `graph` group of block `block` in params/graph.yaml.
+    fn graph_keys(block: &str) -> Vec<String> {
+        let text = std::fs::read_to_string(shipped().join("graph.yaml")).unwrap();
+        let doc: Mapping = serde_yaml_ng::from_str(&text).unwrap();
+        let graph = &doc[block]["ros__parameters"]["graph"];
+        let mut keys: Vec<String> = graph.as_mapping().unwrap().iter().filter(|(_, v)| v.is_number()).map(|(k, _)| format!("graph.{}", k.as_str().unwrap())).collect();
+        keys.sort();
+        keys
+    }
+
+    fn declared(bounds: &[Bound]) -> Vec<String> {
+        let mut keys: Vec<String> = bounds.iter().map(|b| b.key.to_string()).collect();
+        keys.sort();
+        keys
+    }
+
+    /// Values just outside an interval (and, for reals, NaN) for `-p`.
+    fn outside(b: &Bound) -> Vec<String> {
+        let r = b.range;
+        let mut out = Vec::new();
+        if b.integer {
+            if r.hi < 1e18 {
+                out.push(format!("{}", r.hi + if r.hi_open { 0.0 } else { 1.0 }));
+            }
+            if r.lo >= 1.0 {
+                out.push(format!("{}", r.lo - if r.lo_open { 0.0 } else { 1.0 }));
+            }
+        } else {
+            let step = |x: f64| x.abs().max(1.0) * 1e-6;
+            out.push(format!("{:?}", if r.hi_open { r.hi } else { r.hi + step(r.hi) }));
+            out.push(format!("{:?}", if r.lo_open { r.lo } else { r.lo - step(r.lo) }));
+            out.push(".nan".to_string());
+        }
+        out
+    }
+
+    fn refuses_outside<G: GraphSettings>(node: &str, bounds: &[Bound]) -> usize {
+        let mut tried = 0;
+        for b in bounds {
+            for v in outside(b) {
+                let Err(e) = load::<G>(node, &shipped(), &ros(&format!("--ros-args -p {}:={v}", b.key))) else { panic!("{node}: {} = {v} accepted", b.key) };
+                let e = format!("{e:#}");
+                assert!(e.contains(&format!("{} = ", b.key)) && e.contains("must be in"), "{node}: {} = {v}: {e}", b.key);
+                tried += 1;
+            }
+        }
+        tried
+    }
+
+    /// Every numeric key of params/graph.yaml has an interval declared beside it (and no
+    /// interval is declared for a key the file lacks); a value just outside each, or NaN, is
+    /// refused by the node that reads it with an error naming the key.
+    #[test]
+    fn every_graph_setting_has_a_declared_interval_that_is_enforced() {
+        let s: Loaded<SimulatorGraph> = load("simulator", &shipped(), &RosArgs::default()).unwrap();
+        assert_eq!(declared(&s.graph.shared.bounds()), graph_keys("/**"));
+        assert_eq!(declared(&s.graph.own_bounds()), graph_keys("simulator"));
+        let a: Loaded<AdvisorGraph> = load("advisor", &shipped(), &RosArgs::default()).unwrap();
+        assert_eq!(declared(&a.graph.own_bounds()), graph_keys("advisor"));
+        let l: Loaded<LearnerGraph> = load("learner", &shipped(), &RosArgs::default()).unwrap();
+        assert_eq!(declared(&l.graph.own_bounds()), graph_keys("learner"));
+        let m: Loaded<MissionGraph> = load("mission", &shipped(), &RosArgs::default()).unwrap();
+        assert_eq!(declared(&m.graph.own_bounds()), graph_keys("mission"));
+        let r: Loaded<RecorderGraph> = load("recorder", &shipped(), &RosArgs::default()).unwrap();
+        assert_eq!(declared(&r.graph.own_bounds()), graph_keys("recorder"));
+        let mut tried = refuses_outside::<SimulatorGraph>("simulator", &s.graph.shared.bounds());
+        tried += refuses_outside::<SimulatorGraph>("simulator", &s.graph.own_bounds());
+        tried += refuses_outside::<AdvisorGraph>("advisor", &a.graph.own_bounds());
+        tried += refuses_outside::<LearnerGraph>("learner", &l.graph.own_bounds());
+        tried += refuses_outside::<MissionGraph>("mission", &m.graph.own_bounds());
+        tried += refuses_outside::<RecorderGraph>("recorder", &r.graph.own_bounds());
+        assert!(tried > 50, "{tried}");
     }
 }

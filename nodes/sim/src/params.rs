@@ -1,7 +1,7 @@
 //! Parameters of the `simulator` block (`params/simulator.yaml`). Units and sources are documented
 //! in the YAML file; here they are typed and checked.
 
-use sarcoach_core::params::{ParamError, ensure, ensure_positive};
+use sarcoach_core::params::{Bound, ParamError, Range, check_bounds, ensure, int, real};
 use serde::{Deserialize, Serialize};
 
 /// The mission to fly.
@@ -111,55 +111,61 @@ pub struct SimParams {
     pub reward: RewardParams,
 }
 
-fn ensure_non_negative(value: f64, constraint: &'static str) -> Result<(), ParamError> {
-    ensure(value.is_finite() && value >= 0.0, constraint, || format!("got {value}"))
-}
-
 impl SimParams {
-    /// Checks every constraint.
+    /// The interval of every numeric key of the block.
+    pub fn bounds(&self) -> Vec<Bound> {
+        let (w, s, b) = (&self.world, &self.scenario, &self.battery);
+        let mut out = vec![
+            real("world.obstacle_density", w.obstacle_density, Range::closed(0.0, 0.5), ""),
+            int("world.obstacle_spacing_cells", w.obstacle_spacing_cells, Range::closed(1.0, 100.0), "cells"),
+            real("world.min_separation_m", w.min_separation_m, Range::closed(0.0, 1000.0), "m"),
+            int("world.max_generation_attempts", w.max_generation_attempts, Range::closed(1.0, 1_000_000.0), ""),
+            int("world.max_point_draws", w.max_point_draws, Range::closed(1.0, 10_000_000.0), ""),
+            int("scenario.num_goals", s.num_goals, Range::closed(1.0, 64.0), "goals"),
+            real("scenario.target_speed_mps", s.target_speed_mps, Range::closed(0.0, 100.0), "m/s"),
+            // b is the state of charge the graph publishes as BatteryState.percentage, in [0, 1].
+            real("battery.capacity", b.capacity, Range::left_open(0.0, 1.0), ""),
+            real("battery.initial", b.initial, Range::left_open(0.0, 1.0), ""),
+            // At most the whole charge per second (a full battery lasting one second).
+            real("battery.hover_rate_per_s", b.hover_rate_per_s, Range::closed(0.0, 1.0), "1/s"),
+            real("battery.speed_coeff_per_s_per_mps2", b.speed_coeff_per_s_per_mps2, Range::closed(0.0, 1.0), "1/s per (m/s)^2"),
+            real("battery.turn_cost_per_rad", b.turn_cost_per_rad, Range::closed(0.0, 1.0), "1/rad"),
+        ];
+        out.extend(self.reward.bounds());
+        out
+    }
+
+    /// Checks every key's interval, then the constraints between keys.
     pub fn validate(&self) -> Result<(), ParamError> {
-        let w = &self.world;
-        ensure(w.obstacle_density.is_finite() && (0.0..=0.5).contains(&w.obstacle_density), "0 <= world.obstacle_density <= 0.5", || format!("got {:?}", w.obstacle_density))?;
-        ensure(w.obstacle_spacing_cells >= 1, "world.obstacle_spacing_cells >= 1", || format!("got {:?}", w.obstacle_spacing_cells))?;
-        ensure_non_negative(w.min_separation_m, "world.min_separation_m >= 0")?;
-        ensure(w.max_generation_attempts >= 1, "world.max_generation_attempts >= 1", || format!("got {:?}", w.max_generation_attempts))?;
-        ensure(w.max_point_draws >= 1, "world.max_point_draws >= 1", || format!("got {:?}", w.max_point_draws))?;
-        let s = &self.scenario;
-        ensure(s.num_goals >= 1, "scenario.num_goals >= 1 (K >= 1)", || format!("got {:?}", s.num_goals))?;
-        ensure(s.num_goals <= 64, "scenario.num_goals <= 64", || format!("got {:?}", s.num_goals))?;
-        ensure_non_negative(s.target_speed_mps, "scenario.target_speed_mps >= 0")?;
-        ensure(s.target_speed_mps <= 100.0, "scenario.target_speed_mps <= 100", || format!("got {:?}", s.target_speed_mps))?;
+        check_bounds(&self.bounds())?;
         let b = &self.battery;
-        ensure_positive(b.capacity, "battery.capacity > 0")?;
-        // b is the state of charge the graph publishes as BatteryState.percentage, in [0, 1].
-        ensure(b.capacity <= 1.0, "battery.capacity <= 1 (b is published as BatteryState.percentage, in [0, 1])", || format!("got {:?}", b.capacity))?;
-        ensure(b.initial.is_finite() && b.initial > 0.0 && b.initial <= b.capacity, "0 < battery.initial <= battery.capacity", || format!("initial {}, capacity {}", b.initial, b.capacity))?;
-        ensure_non_negative(b.hover_rate_per_s, "battery.hover_rate_per_s >= 0")?;
-        ensure_non_negative(b.speed_coeff_per_s_per_mps2, "battery.speed_coeff_per_s_per_mps2 >= 0")?;
-        ensure_non_negative(b.turn_cost_per_rad, "battery.turn_cost_per_rad >= 0")?;
-        self.reward.validate()
+        ensure(b.initial <= b.capacity, "battery.initial <= battery.capacity", || format!("initial {}, capacity {}", b.initial, b.capacity))
     }
 }
 
 impl RewardParams {
-    /// Checks every constraint (the mission node validates its `reward` group alone).
-    pub fn validate(&self) -> Result<(), ParamError> {
+    /// The interval of every key. Rewards and penalties are at most 1e6, so that an episode's
+    /// return stays finite and within what an f32 network target can hold.
+    pub fn bounds(&self) -> [Bound; 11] {
         let r = self;
-        for (v, c) in [
-            (r.step_penalty, "reward.step_penalty >= 0"),
-            (r.obstacle_penalty_per_m, "reward.obstacle_penalty_per_m >= 0"),
-            (r.safe_distance_m, "reward.safe_distance_m >= 0"),
-            (r.progress_reward_per_m, "reward.progress_reward_per_m >= 0"),
-            (r.goal_reward, "reward.goal_reward >= 0"),
-            (r.mission_reward, "reward.mission_reward >= 0"),
-            (r.collision_penalty, "reward.collision_penalty >= 0"),
-            (r.battery_depletion_penalty, "reward.battery_depletion_penalty >= 0"),
-            (r.battery_drop_threshold, "reward.battery_drop_threshold >= 0"),
-            (r.battery_drop_penalty, "reward.battery_drop_penalty >= 0"),
-            (r.near_speed_penalty_per_mps, "reward.near_speed_penalty_per_mps >= 0"),
-        ] {
-            ensure_non_negative(v, c)?;
-        }
-        Ok(())
+        const REWARD: Range = Range::closed(0.0, 1e6);
+        [
+            real("reward.step_penalty", r.step_penalty, REWARD, ""),
+            real("reward.obstacle_penalty_per_m", r.obstacle_penalty_per_m, REWARD, "1/m"),
+            real("reward.safe_distance_m", r.safe_distance_m, Range::closed(0.0, 1000.0), "m"),
+            real("reward.progress_reward_per_m", r.progress_reward_per_m, REWARD, "1/m"),
+            real("reward.goal_reward", r.goal_reward, REWARD, ""),
+            real("reward.mission_reward", r.mission_reward, REWARD, ""),
+            real("reward.collision_penalty", r.collision_penalty, REWARD, ""),
+            real("reward.battery_depletion_penalty", r.battery_depletion_penalty, REWARD, ""),
+            real("reward.battery_drop_threshold", r.battery_drop_threshold, Range::closed(0.0, 1.0), ""),
+            real("reward.battery_drop_penalty", r.battery_drop_penalty, REWARD, ""),
+            real("reward.near_speed_penalty_per_mps", r.near_speed_penalty_per_mps, REWARD, "1/(m/s)"),
+        ]
+    }
+
+    /// Checks every key's interval (the mission node validates its `reward` group alone).
+    pub fn validate(&self) -> Result<(), ParamError> {
+        check_bounds(&self.bounds())
     }
 }
