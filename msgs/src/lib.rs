@@ -112,11 +112,36 @@ impl Quaternion {
         Quaternion { x, y, z, w }
     }
 
-    /// Yaw of this rotation (about z).
+    /// Yaw of this rotation (about z), taking the quaternion as given.
     pub fn yaw(&self) -> f64 {
         sarcoach_core::measure::wire::yaw_from_quaternion([self.x, self.y, self.z, self.w])
     }
+
+    /// ‖q‖².
+    pub fn norm_squared(&self) -> f64 {
+        self.x * self.x + self.y * self.y + self.z * self.z + self.w * self.w
+    }
+
+    /// Yaw of this rotation as a receiver should read it: a quaternion whose ‖q‖² is within
+    /// [`UNIT_QUATERNION_TOLERANCE`] of 1 is normalised first (one off by float rounding only, as
+    /// [`Quaternion::from_yaw`] makes, is read as given); any other — zero, scaled, not finite —
+    /// is no rotation and gives `None`.
+    pub fn unit_yaw(&self) -> Option<f64> {
+        let n2 = self.norm_squared();
+        if !n2.is_finite() || (n2 - 1.0).abs() > UNIT_QUATERNION_TOLERANCE {
+            return None;
+        }
+        if (n2 - 1.0).abs() <= 4.0 * f64::EPSILON {
+            return Some(self.yaw());
+        }
+        let n = n2.sqrt();
+        Some(Quaternion { x: self.x / n, y: self.y / n, z: self.z / n, w: self.w / n }.yaw())
+    }
 }
+
+/// How far ‖q‖² may be from 1 for a received quaternion to be taken (normalised) as a rotation:
+/// the tolerance tf2 applies to the transforms it is given.
+pub const UNIT_QUATERNION_TOLERANCE: f64 = 1e-2;
 message!(Quaternion, "geometry_msgs", "Quaternion", [], "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n");
 
 /// geometry_msgs/Pose.

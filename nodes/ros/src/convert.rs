@@ -61,6 +61,14 @@ pub enum WireError {
         /// Upper bound.
         max: f64,
     },
+    /// A quaternion that is not a rotation.
+    #[error("{field} is not a unit quaternion (‖q‖² = {norm_squared}; taken within {tol} of 1, normalised)", tol = msg::UNIT_QUATERNION_TOLERANCE)]
+    NotUnit {
+        /// Field.
+        field: &'static str,
+        /// Its ‖q‖².
+        norm_squared: f64,
+    },
     /// An unknown frame.
     #[error("frame_id `{0}` is neither `map` (discrete: world velocity) nor `base_link` (continuous: speed, yaw rate)")]
     Frame(String),
@@ -372,10 +380,12 @@ fn measured(scan: &msg::LaserScan, odom: &msg::Odometry, battery: &msg::BatteryS
     for (field, v) in [("odom.orientation", q.x), ("odom.orientation", q.y), ("odom.orientation", q.z), ("odom.orientation", q.w)] {
         finite(field, v)?;
     }
+    // A zero or scaled quaternion is no rotation (its yaw formula would change the flight).
+    let yaw = q.unit_yaw().ok_or(WireError::NotUnit { field: "odom.pose.pose.orientation", norm_squared: q.norm_squared() })?;
     let in_odom = point2("odom.position", &odom.pose.pose.position)?;
     let (x, y) = place.map_odom.apply(in_odom.x, in_odom.y);
     // The yaw is wrapped only when turned: wrapping an angle already in (−π, π] could round it.
-    let heading = if place.map_odom.yaw == 0.0 { q.yaw() } else { angle::wrap(place.map_odom.yaw + q.yaw()) };
+    let heading = if place.map_odom.yaw == 0.0 { yaw } else { angle::wrap(place.map_odom.yaw + yaw) };
     let speed = finite("odom.twist.linear.x", odom.twist.twist.linear.x)?;
     // BatteryState: NaN is "unknown" (no state of charge to act on: refused like any unusable
     // input); a percentage outside [0, 1] no battery reports (2.0 would read as full, −1 as
@@ -854,6 +864,19 @@ mod tests {
         let back = measurement_from(&scan_msg(t, &m, &p.common), &odom, &battery_msg(t, 0.5), &p.common, 2.0, &place).unwrap();
         assert!((back.position - m.position).norm() < 1e-12, "{:?}", back.position);
         assert!((back.heading - m.heading).abs() < 1e-12, "{}", back.heading);
+        // A quaternion scaled within tf2's tolerance is normalised (the heading is kept); a zero
+        // or doubled one is refused, naming the field.
+        let mut scaled = odom.clone();
+        let q = &mut scaled.pose.pose.orientation;
+        (q.z, q.w) = (q.z * 0.996, q.w * 0.996);
+        let near = measurement_from(&scan_msg(t, &m, &p.common), &scaled, &battery_msg(t, 0.5), &p.common, 2.0, &place).unwrap();
+        assert!((near.heading - m.heading).abs() < 1e-12, "{}", near.heading);
+        for (z, w) in [(0.0, 0.0), (2.0 * odom.pose.pose.orientation.z, 2.0 * odom.pose.pose.orientation.w)] {
+            let mut bad = odom.clone();
+            (bad.pose.pose.orientation.z, bad.pose.pose.orientation.w) = (z, w);
+            let e = measurement_from(&scan_msg(t, &m, &p.common), &bad, &battery_msg(t, 0.5), &p.common, 2.0, &place).unwrap_err().to_string();
+            assert!(e.starts_with("odom.pose.pose.orientation is not a unit quaternion"), "{e}");
+        }
         // A state of charge outside [0, 1] or unknown (NaN) is refused, naming the field; 0 and 1 are not.
         for b in [0.0, 1.0] {
             assert_eq!(measurement_from(&scan_msg(t, &m, &p.common), &odom, &battery_msg(t, b), &p.common, 2.0, &place).unwrap().battery, b);

@@ -31,7 +31,7 @@ pub use sarcoach_core::pose::Pose2;
 
 /// The planar part of a ROS transform.
 pub fn pose_of(t: &msg::Transform) -> Pose2 {
-    Pose2 { x: t.translation.x, y: t.translation.y, yaw: t.rotation.yaw() }
+    Pose2 { x: t.translation.x, y: t.translation.y, yaw: t.rotation.unit_yaw().unwrap_or_else(|| t.rotation.yaw()) }
 }
 
 /// A transform that cannot be found (yet).
@@ -122,7 +122,7 @@ impl Frames {
             let (tr, q) = (&t.transform.translation, &t.transform.rotation);
             let why = if ![tr.x, tr.y, tr.z, q.x, q.y, q.z, q.w].iter().all(|v| v.is_finite()) {
                 Some("a field is not finite")
-            } else if ((q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w) - 1.0).abs() > 1e-3 {
+            } else if q.unit_yaw().is_none() {
                 Some("the rotation is not a unit quaternion")
             } else if parent.is_empty() || child.is_empty() || parent == child {
                 Some("the parent and child frames must be named and differ")
@@ -333,6 +333,15 @@ mod tests {
         let r = f.insert(&bad, true);
         assert_eq!(r.len(), 1);
         assert!(r[0].to_string().contains("unit quaternion"), "{}", r[0]);
+        bad.transforms[0].transform.rotation = msg::Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 0.0 };
+        assert!(f.insert(&bad, true)[0].to_string().contains("unit quaternion"), "a zero quaternion is no rotation");
+        // Scaled by 1.003 (‖q‖² ≈ 1.006, within tf2's tolerance): taken, normalised, the yaw kept.
+        let mut scaled = tf("map", "base_link", t, Pose2 { x: 0.0, y: 0.0, yaw: 1.0 });
+        let q = &mut scaled.transforms[0].transform.rotation;
+        (q.z, q.w) = (q.z * 1.003, q.w * 1.003);
+        assert!(f.insert(&scaled, true).is_empty());
+        let yaw = f.lookup("map", "base_link", &t).unwrap().yaw;
+        assert!((yaw - 1.0).abs() < 1e-12, "{yaw}");
         bad.transforms[0].transform.rotation.w = 1.0;
         bad.transforms[0].transform.translation.x = f64::NAN;
         assert!(f.insert(&bad, true)[0].to_string().contains("not finite"));
