@@ -180,7 +180,8 @@ impl RosNode {
             // The kernel charges the program to each socket's option memory (net.core.optmem_max:
             // 128 KiB on recent kernels, 20 KiB on older ones, too little): without it the node
             // runs, unprotected, and says so.
-            match ingress::attach_to_process(&policy) {
+            let attached = ingress::attach_to_process(&policy);
+            match &attached {
                 Ok(a) if a.walk == ingress::MAX_SUBMESSAGES => tracing::debug!("ingress filter on {} UDP sockets: {policy:?}", a.sockets),
                 Ok(a) if a.fails_closed => tracing::info!(
                     "ingress filter on {} UDP sockets, walking {} submessages (net.core.optmem_max too small for {}): longer messages are dropped",
@@ -194,6 +195,9 @@ impl RosNode {
                     a.walk
                 ),
                 Err(e) => tracing::warn!("graph.ingress_filter: not attached ({e:#}); this node is open to forged DDS fragments (docs/design.md §G8; raise net.core.optmem_max)"),
+            }
+            if let Ok(a) = &attached {
+                watch_drops(a.inodes.clone(), Duration::from_secs_f64(shared.log_every_s), shared.max_sample_bytes);
             }
         }
         let context = Context::from_domain_participant(participant).map_err(|e| anyhow!("creating the ROS 2 context: {e:?}"))?;
@@ -281,6 +285,30 @@ impl RosNode {
         let RosNode { node, context, .. } = self;
         drop(node);
         drop(context);
+    }
+}
+
+/// Logs, at most once per `every`, the datagrams the kernel dropped on the filtered sockets
+/// `inodes` (the ingress filter cannot log; the kernel counts its drops per socket).
+fn watch_drops(inodes: Vec<u64>, every: Duration, max_sample_bytes: u64) {
+    let mut watch = ingress::DropWatch::new(inodes);
+    let spawned = std::thread::Builder::new().name("ingress-drops".into()).spawn(move || {
+        loop {
+            std::thread::sleep(every);
+            for d in watch.poll() {
+                tracing::warn!(
+                    "UDP port {}: the kernel dropped {} datagrams in the last {:.1} s: refused by the ingress filter (not RTPS, a foreign source under LOCALHOST, or a DATA_FRAG claiming more than graph.max_sample_bytes = {max_sample_bytes} bytes, e.g. a LaserScan of more than ~{} rays with intensities, ~{} without) or arriving at a full receive buffer (docs/design.md §G8)",
+                    d.port,
+                    d.datagrams,
+                    every.as_secs_f64(),
+                    max_sample_bytes / 8,
+                    max_sample_bytes / 4
+                );
+            }
+        }
+    });
+    if let Err(e) = spawned {
+        tracing::warn!("not watching the ingress filter's drops: {e}");
     }
 }
 

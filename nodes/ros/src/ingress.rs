@@ -304,7 +304,7 @@ const FALLBACK_WALKS: [usize; 9] = [48, 40, 32, 24, 20, 16, 12, 8, 4];
 pub const MIN_CLOSED_WALK: usize = 32;
 
 /// How the filter was attached to a process.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Attached {
     /// IPv4 UDP sockets filtered.
     pub sockets: usize,
@@ -312,6 +312,73 @@ pub struct Attached {
     pub walk: usize,
     /// Whether a message with more submessages than the walk is dropped (else let through).
     pub fails_closed: bool,
+    /// The inodes of the filtered sockets (as `/proc/net/udp` lists them), for [`DropWatch`].
+    pub inodes: Vec<u64>,
+}
+
+/// The kernel's count of datagrams dropped on each of a set of UDP sockets, read from
+/// `/proc/net/udp` (its `drops` column: datagrams the socket filter refused, and those that
+/// found the receive buffer full). The filter itself cannot log; this is how its drops become
+/// visible.
+#[derive(Debug)]
+pub struct DropWatch {
+    inodes: Vec<u64>,
+    seen: std::collections::HashMap<u64, u64>,
+}
+
+/// One socket's drops since the previous [`DropWatch::poll`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Dropped {
+    /// The socket's local UDP port.
+    pub port: u16,
+    /// Datagrams dropped since the previous poll.
+    pub datagrams: u64,
+}
+
+/// `(inode, local port, drops)` of every IPv4 UDP socket in the text of `/proc/net/udp`.
+pub fn parse_proc_udp(text: &str) -> Vec<(u64, u16, u64)> {
+    text.lines()
+        .skip(1)
+        .filter_map(|line| {
+            let f: Vec<&str> = line.split_whitespace().collect();
+            // sl local_address rem_address st tx:rx tr:when retrnsmt uid timeout inode ref pointer drops
+            let port = u16::from_str_radix(f.get(1)?.rsplit_once(':')?.1, 16).ok()?;
+            let inode = f.get(9)?.parse().ok()?;
+            let drops = f.get(12)?.parse().ok()?;
+            Some((inode, port, drops))
+        })
+        .collect()
+}
+
+impl DropWatch {
+    /// Watches the sockets `inodes`; drops before this call are not reported.
+    pub fn new(inodes: Vec<u64>) -> Self {
+        let mut w = DropWatch { inodes, seen: std::collections::HashMap::new() };
+        let _ = w.poll();
+        w
+    }
+
+    /// The sockets that dropped datagrams since the previous poll (a socket closed meanwhile is
+    /// no longer listed). An unreadable `/proc/net/udp` reports nothing.
+    pub fn poll(&mut self) -> Vec<Dropped> {
+        let Ok(text) = std::fs::read_to_string("/proc/net/udp") else { return Vec::new() };
+        self.take(&text)
+    }
+
+    /// [`Self::poll`] on a given text of `/proc/net/udp`.
+    pub fn take(&mut self, text: &str) -> Vec<Dropped> {
+        let mut out = Vec::new();
+        for (inode, port, drops) in parse_proc_udp(text) {
+            if !self.inodes.contains(&inode) {
+                continue;
+            }
+            let before = self.seen.insert(inode, drops).unwrap_or(drops);
+            if drops > before {
+                out.push(Dropped { port, datagrams: drops - before });
+            }
+        }
+        out
+    }
 }
 
 /// The program as socket2 filters, checked against the kernel's size limit.
@@ -346,6 +413,7 @@ pub fn attach_to_process(policy: &IngressPolicy) -> Result<Attached> {
     let mut filters = walk_filters(policy, walks[at])?;
     let me = rustix::process::pidfd_open(rustix::process::getpid(), rustix::process::PidfdFlags::empty()).context("pidfd_open(self)")?;
     let mut n = 0;
+    let mut inodes = Vec::new();
     for entry in std::fs::read_dir("/proc/self/fd").context("listing /proc/self/fd")? {
         let entry = entry.context("listing /proc/self/fd")?;
         let Some(fd) = entry.file_name().to_str().and_then(|s| s.parse::<i32>().ok()) else { continue };
@@ -372,8 +440,9 @@ pub fn attach_to_process(policy: &IngressPolicy) -> Result<Attached> {
             }
         }
         n += 1;
+        inodes.push(std::os::unix::fs::MetadataExt::ino(&meta));
     }
-    Ok(Attached { sockets: n, walk: walks[at], fails_closed: walks[at] >= MIN_CLOSED_WALK })
+    Ok(Attached { sockets: n, walk: walks[at], fails_closed: walks[at] >= MIN_CLOSED_WALK, inodes })
 }
 
 #[cfg(test)]
@@ -599,5 +668,36 @@ mod tests {
         let mut buf = [0u8; 2048];
         let n = s.recv(&mut buf).unwrap();
         assert_eq!(n, 20, "the forged datagram came through");
+    }
+
+    /// The kernel counts what the filter drops, per socket, and [`DropWatch`] reports it once.
+    #[test]
+    fn drops_by_the_filter_are_counted_per_socket() {
+        let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+        let s = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let port = s.local_addr().unwrap().port();
+        let a = attach_to_process(&policy(false)).unwrap();
+        let mut watch = DropWatch::new(a.inodes.clone());
+        let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+        for _ in 0..3 {
+            tx.send_to(b"not rtps", s.local_addr().unwrap()).unwrap();
+        }
+        tx.send_to(&message(&[]), s.local_addr().unwrap()).unwrap();
+        s.set_read_timeout(Some(Duration::from_millis(500))).unwrap();
+        let mut buf = [0u8; 2048];
+        assert_eq!(s.recv(&mut buf).unwrap(), 20, "the RTPS datagram came through");
+        let ours: Vec<Dropped> = watch.poll().into_iter().filter(|d| d.port == port).collect();
+        assert_eq!(ours, vec![Dropped { port, datagrams: 3 }]);
+        assert!(watch.poll().iter().all(|d| d.port != port), "reported once");
+    }
+
+    #[test]
+    fn proc_net_udp_is_parsed() {
+        let text = "   sl  local_address rem_address   st tx_queue rx_queue tr tm->when retrnsmt   uid  timeout inode ref pointer drops\n\
+                    \x20 120: 0100007F:1CE9 00000000:0000 07 00000000:00000000 00:00000000 00000000     0        0 4242 2 0000000000000000 7\n";
+        assert_eq!(parse_proc_udp(text), vec![(4242, 0x1CE9, 7)]);
+        let mut w = DropWatch { inodes: vec![4242], seen: [(4242, 5)].into_iter().collect() };
+        assert_eq!(w.take(text), vec![Dropped { port: 0x1CE9, datagrams: 2 }]);
+        assert_eq!(w.take(text), vec![]);
     }
 }

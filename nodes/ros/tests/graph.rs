@@ -631,7 +631,8 @@ fn fast_dds_reads_scan_odom_and_advice_and_drives_the_simulator() {
 /// not move under that datagram nor under 4,000 fuzzed ones, and the node keeps running; with the
 /// filter off (the control) the same datagram costs hundreds of MB, so the attack is real here.
 /// Under `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST` datagrams from a non-loopback source (an extra
-/// address on lo) are dropped in the kernel (counted in /proc/net/udp), and not under SUBNET.
+/// address on lo) are dropped in the kernel (counted in /proc/net/udp), and not under SUBNET; the
+/// node logs the drops it sees counted on its sockets.
 #[test]
 fn forged_fragments_and_foreign_sources_do_not_reach_rustdds() {
     if !can_run(&[Need::Netns, Need::Python]) {
@@ -654,14 +655,19 @@ for f in true false; do
   kill -0 $A && echo "filter=$f alive $R0 $R1 $R2"
   kill -INT $A; wait $A
 done
+L=$(mktemp)
 for range in LOCALHOST SUBNET; do
-  ROS_AUTOMATIC_DISCOVERY_RANGE=$range {adv} 2>/dev/null & A=$!
+  ROS_AUTOMATIC_DISCOVERY_RANGE=$range {adv} 2>$L & A=$!
   sleep 1.5; D0=$(drops)
   python3 {forge} $ROS_DOMAIN_ID plain 10 127.0.0.1 >/dev/null; sleep 0.3; D1=$(drops)
   python3 {forge} $ROS_DOMAIN_ID plain 10 10.9.9.1 >/dev/null; sleep 0.3; D2=$(drops)
+  sleep 1.5
   kill -0 $A && echo "range=$range alive $D0 $D1 $D2"
   kill -INT $A; wait $A
-done"#
+  echo "logged=$range $(grep -c 'the kernel dropped' $L)"
+  grep -m1 'the kernel dropped' $L
+done
+rm -f $L"#
     );
     let o = in_netns(&script, 48);
     let out = String::from_utf8_lossy(&o.stdout).to_string();
@@ -681,6 +687,10 @@ done"#
     assert!(lo[2] - lo[1] >= 10.0, "foreign-source datagrams must be dropped under LOCALHOST: {lo:?}");
     let subnet = row("range=SUBNET ");
     assert_eq!(subnet[2], subnet[0], "under SUBNET nothing harmless is dropped: {subnet:?}");
+    // The filter cannot log; the node reads the kernel's per-socket count and says what it dropped.
+    let logged = |key: &str| -> u32 { out.lines().find_map(|l| l.strip_prefix(key)).and_then(|n| n.trim().parse().ok()).unwrap_or_else(|| panic!("no {key} line\n{}", text(&o))) };
+    assert!(logged("logged=LOCALHOST ") >= 1 && out.contains("refused by the ingress filter"), "the drops under LOCALHOST were not logged\n{}", text(&o));
+    assert_eq!(logged("logged=SUBNET "), 0, "nothing dropped, nothing logged\n{}", text(&o));
 }
 
 /// SIGTERM to a running mission.sh stops every node and exits 143 (128 + 15, as a
