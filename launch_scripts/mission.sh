@@ -181,7 +181,9 @@ ros+=("${extra[@]}")
 pids=() names=()
 start() { # name, then the command
     local name="$1"; shift
-    "$@" 2>"$run_dir/$name.log" &
+    # SARCOACH_STOP_WITH: the node stops when this script dies, even by SIGKILL (its parent-death
+    # signal), so no node flies on without its launcher.
+    SARCOACH_STOP_WITH=$$ "$@" 2>"$run_dir/$name.log" &
     pids+=($!); names+=("$name")
 }
 stop_all() {
@@ -230,7 +232,7 @@ else
     echo "mission.sh: $method$learner_from on $task (ρ=$density, $mode, $episodes episodes, seed $seed${ns:+, namespace $ns}$secure); logs in $run_dir" >&2
 fi
 
-status=0 finished=0
+status=0 finished=0 recorder_died=""
 while [ $finished -lt 2 ]; do
     done_pid=""
     set +e; wait -n -p done_pid; rc=$?; set -e
@@ -243,14 +245,27 @@ while [ $finished -lt 2 ]; do
             # A vehicle's run ends with the learner's episode or when the vehicle leaves.
             [ $vehicle = yes ] && break ;;
         recorder)
-            # A recorder stopped on its own (its own SIGINT) has closed its bag cleanly: the
-            # mission goes on without it; a recorder that failed fails the mission.
+            # The graph flies on without its recorder: stopped on its own (its own SIGINT) it has
+            # closed the bag cleanly; killed after it began recording, the bag holds what it
+            # flushed (sarcoach-recorder --reindex makes it readable). A recorder that never
+            # began recording fails the mission (the bag asked for cannot be made).
             if [ $rc -eq 0 ]; then echo "mission.sh: the recorder stopped; the bag ends here, the mission goes on" >&2; continue; fi
+            if grep -q "recording " "$run_dir/recorder.log" 2>/dev/null; then
+                recorder_died=$rc
+                echo "mission.sh: the recorder died (exit $rc); the bag ends at its last flush (readable after sarcoach-recorder --reindex $bag); the mission goes on" >&2
+                continue
+            fi
             status=$rc; echo "mission.sh: recorder failed (exit $rc):" >&2; tail -n 5 "$run_dir/recorder.log" >&2; break ;;
         *) status=${rc:-1}; [ "$status" = 0 ] && status=1
            echo "mission.sh: $name stopped early (exit $rc):" >&2; tail -n 5 "$run_dir/$name.log" >&2; break ;;
     esac
 done
 stop_all
-[ -n "$bag" ] && [ $status -eq 0 ] && echo "mission.sh: bag in $bag" >&2
+if [ -n "$bag" ] && [ $status -eq 0 ]; then
+    if [ -n "$recorder_died" ]; then
+        echo "mission.sh: bag in $bag, cut short: the recorder died (exit $recorder_died); run sarcoach-recorder --reindex $bag" >&2
+    else
+        echo "mission.sh: bag in $bag" >&2
+    fi
+fi
 exit $status

@@ -102,9 +102,27 @@ fn wait_for_ipv4(localhost_only: bool, timeout: Duration) -> Result<()> {
 const NETWORK_POLL: Duration = Duration::from_millis(10);
 
 /// Set by SIGINT/SIGTERM.
+///
+/// A node started with [`STOP_WITH_ENV`] set to its launcher's process id also stops when that
+/// process dies, even by SIGKILL: the kernel sends it SIGTERM then (`PR_SET_PDEATHSIG`); a node
+/// whose launcher is already gone stops at once.
 pub fn shutdown_flag() -> Result<Arc<AtomicBool>> {
-    sarcoach_episode::stop_on_signal()
+    let flag = sarcoach_episode::stop_on_signal()?;
+    if let Some(v) = std::env::var_os(STOP_WITH_ENV) {
+        let launcher: i32 = v.to_str().and_then(|s| s.parse().ok()).filter(|p| *p > 0).ok_or_else(|| anyhow!("{STOP_WITH_ENV}={v:?}: not a process id"))?;
+        rustix::process::set_parent_process_death_signal(Some(rustix::process::Signal::TERM)).context("asking to stop with the launcher (prctl PR_SET_PDEATHSIG)")?;
+        // The launcher may have died before the request: then the signal never comes.
+        if rustix::process::getppid().map(|p| p.as_raw_nonzero().get()) != Some(launcher) {
+            tracing::warn!("the launcher (process {launcher}) is gone: stopping");
+            flag.store(true, Ordering::SeqCst);
+        }
+    }
+    Ok(flag)
 }
+
+/// The environment variable by which a launcher (`launch_scripts/mission.sh`) asks the nodes it
+/// starts to stop when it dies: its process id.
+pub const STOP_WITH_ENV: &str = "SARCOACH_STOP_WITH";
 
 fn flatten(prefix: &str, m: &Mapping, out: &mut Vec<(String, ParameterValue)>) {
     for (k, v) in m {

@@ -717,6 +717,40 @@ fn mission_script_stops_on_sigterm_with_its_exit_code() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("stopping (SIGTERM)"), "{}", text(&o));
 }
 
+/// kill -9 of mission.sh stops every node it started (each has its launcher as parent-death
+/// signal source: it used to leave them all running and flying). Under `--bag`, a recorder killed
+/// with SIGKILL mid-run leaves the graph flying to its last episode: mission.sh says the bag was
+/// cut short and exits 0 (it used to stop the whole mission).
+#[test]
+fn nodes_stop_with_a_killed_launcher_and_fly_on_without_a_killed_recorder() {
+    if !can_run(&[Need::Netns]) {
+        return;
+    }
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().display();
+    // `[s]`: the pattern must not match this script's own command line.
+    let nodes = "pgrep -f '[s]arcoach-(simulator|advisor|learner|recorder) ' >/dev/null";
+    let script = format!(
+        "launch_scripts/mission.sh --no-isolate --task multi-goal --method advisor-only --episodes 0 --run-dir {d}/run1 2>{d}/m1.log & M=$!; sleep 4; \
+         if {nodes}; then echo running; fi; kill -9 $M; sleep 2; if {nodes}; then echo leftover; else echo clean; fi; \
+         launch_scripts/mission.sh --no-isolate --task multi-goal --method advisor-only --episodes 30 --seed 6 --bag {d}/bag --run-dir {d}/run2 > {d}/m2.log 2>&1 & M=$!; \
+         for i in $(seq 300); do grep -q 'recording ' {d}/run2/recorder.log 2>/dev/null && break; sleep 0.05; done; sleep 1; \
+         pkill -9 -f '[s]arcoach-recorder '; sleep 0.5; kill -0 $M && echo flying; wait $M; echo rc=$?; \
+         if {nodes}; then echo leftover2; else echo clean2; fi"
+    );
+    let o = in_netns(&script, 69);
+    let out = String::from_utf8_lossy(&o.stdout).to_string();
+    let logs = format!("{}\n--- m1\n{}\n--- m2\n{}", text(&o), read(dir.path(), "m1.log"), read(dir.path(), "m2.log"));
+    assert!(out.contains("running") && out.contains("clean") && !out.contains("leftover\n"), "nodes outlived a killed mission.sh:\n{logs}");
+    assert!(out.contains("flying"), "the mission stopped with its recorder:\n{logs}");
+    assert!(out.contains("rc=0") && out.contains("clean2"), "{logs}");
+    let m2 = read(dir.path(), "m2.log");
+    assert!(m2.contains("the recorder died") && m2.contains("cut short"), "{logs}");
+    let episodes = read(dir.path(), "run2/episodes.jsonl");
+    assert_eq!(episodes.lines().count(), 30, "{logs}");
+}
+
 /// Realtime: beside a good publisher (20 Hz, forward at 1 m/s), a bad one at
 /// 50 Hz whose frame_id is a newline, a forged log line and 60 kB. The vehicle keeps obeying the
 /// last valid command (it travels nearly the full 1 m/s; it used to hold whenever the bad command
