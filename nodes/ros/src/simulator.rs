@@ -292,19 +292,23 @@ pub async fn lockstep<E: std::fmt::Debug>(sim: &mut Sim, out: &mut impl Outlet, 
         loop {
             sim.send_step(&cur, out);
             let want = key(&stamp(cur.k, dt));
-            // Wait for the command of this step, republishing now and then.
+            // Wait for the command of this step, republishing every `resend` without one: the
+            // deadline is kept across other commands (stamped for another step, undecodable), so
+            // a foreign stream of them cannot hold the republishing off.
+            let mut deadline = tokio::time::Instant::now() + resend;
             let cmd = loop {
                 if dds::stopping(stop) {
                     return Ok(());
                 }
                 out.watch();
-                match tokio::time::timeout(resend, stream.next()).await {
+                match tokio::time::timeout_at(deadline, stream.next()).await {
                     Err(_) => {
                         if !commanded && started.elapsed().as_secs_f64() > sim.graph.startup_timeout_s {
                             anyhow::bail!("no command on {} within graph.startup_timeout_s = {} s", "cmd_vel", sim.graph.startup_timeout_s);
                         }
                         tracing::debug!("step {}: no command yet, republishing", cur.obs.step);
                         sim.send_step(&cur, out);
+                        deadline = tokio::time::Instant::now() + resend;
                     }
                     Ok(None) => anyhow::bail!("cmd_vel stream ended"),
                     Ok(Some(Err(e))) => sim.undecodable(&e),
@@ -526,5 +530,55 @@ mod tests {
             assert_eq!(graph.sent.len(), steps + ignore, "ignore {ignore}");
             assert_eq!(graph.sent.iter().filter(|&&s| s == (0, 0)).count(), 1 + ignore);
         }
+    }
+
+    /// Counts the mission messages sent; answers nothing.
+    struct Silent {
+        sent: Vec<(u32, u32)>,
+    }
+
+    impl Outlet for Silent {
+        fn send(&mut self, m: Out) {
+            if let Out::Mission(ms) = m {
+                self.sent.push((ms.episode, ms.step));
+            }
+        }
+        fn commanders(&self) -> usize {
+            1
+        }
+        fn mission_readers(&self) -> usize {
+            0
+        }
+    }
+
+    /// A foreign stream of commands stamped for another step, every 5 ms, does not hold off the
+    /// republishing of an unanswered step (every `graph.resend_ms` = 20 ms): only the command of
+    /// the current step counts (a stream at ≥ 10 Hz used to restart the resend timer each time
+    /// and freeze the graph).
+    #[test]
+    fn commands_for_other_steps_do_not_hold_off_the_republishing() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
+        let ros = split("--ros-args -p graph.resend_ms:=20".split_whitespace().map(String::from)).unwrap().1;
+        let sim_l: Loaded<SimulatorGraph> = load("simulator", &dir, &ros).unwrap();
+        let env = Env::new(sim_l.params.common.clone(), sim_l.params.simulator.clone()).unwrap();
+        let mut sim = Sim::new(sim_l.params.clone(), sim_l.graph.clone(), env, frames(&sim_l.params, &sim_l.graph).unwrap());
+        let mut out = Silent { sent: Vec::new() };
+        let foreign = futures::stream::unfold(0u32, |i| async move {
+            tokio::time::sleep(Duration::from_millis(5)).await;
+            let mut c = msg::TwistStamped::default();
+            c.header.stamp = stamp(1000 + u64::from(i), 0.5);
+            Some((Ok::<_, String>(c), i + 1))
+        });
+        let rt = tokio::runtime::Builder::new_current_thread().enable_time().build().unwrap();
+        let never = AtomicBool::new(false);
+        rt.block_on(async {
+            tokio::select! {
+                r = lockstep(&mut sim, &mut out, foreign, &never) => panic!("lockstep ended: {r:?}"),
+                () = tokio::time::sleep(Duration::from_millis(400)) => {}
+            }
+        });
+        let republished = out.sent.iter().filter(|&&s| s == (0, 0)).count();
+        // 400 ms / 20 ms = 20 sends; a loaded machine may delay some.
+        assert!(republished >= 8, "step 0 sent {republished} times in 400 ms");
     }
 }
