@@ -46,14 +46,20 @@ fn ns(k: &Key) -> i128 {
 /// completed for `graph.resync_after_s`: a node that went out of step (a forged step taken for
 /// the newest, an intruder driving the simulator faster than the graph) is back in step within
 /// that time once the simulator republishes its current step. In realtime, where steps may be
-/// skipped, the rule is only "not older than the last completed step" (with
-/// `graph.stale_after_ms` for inputs, §G20).
+/// skipped, a stamp must not be older than the last completed step nor further ahead of it than
+/// the stamps can have advanced: twice the stamp rate seen since the anchor (stamp seconds per
+/// wall second, at least 1) times the wall time since the last step plus `graph.resync_after_s`
+/// (admitted by order alone until the anchor is `resync_after_s` old). Realtime resynchronises
+/// too: after `resync_after_s` without a complete step, the next one anchors again (a forged
+/// step far ahead, a vehicle clock that jumped) (with `graph.stale_after_ms` for inputs, §G20).
 #[derive(Debug)]
 pub struct StampGate {
     step_ns: i128,
     lockstep: bool,
     last: Option<Key>,
     done_at: Option<Instant>,
+    /// Wall time and stamp of the step that anchored the sequence (realtime's stamp rate).
+    anchor: Option<(Instant, i128)>,
     resync_after: Duration,
     dropped: Throttle,
 }
@@ -71,7 +77,7 @@ impl StampGate {
     /// A gate for steps of `dt_s` seconds in `mode` that resynchronises after `resync_after`
     /// without a complete step, logging dropped stamps once per `every`.
     pub fn new(dt_s: f64, mode: Mode, resync_after: Duration, every: Duration) -> Self {
-        Self { step_ns: ns(&key(&stamp(1, dt_s))), lockstep: mode == Mode::Lockstep, last: None, done_at: None, resync_after, dropped: Throttle::new(every) }
+        Self { step_ns: ns(&key(&stamp(1, dt_s))), lockstep: mode == Mode::Lockstep, last: None, done_at: None, anchor: None, resync_after, dropped: Throttle::new(every) }
     }
 
     /// Whether the graph runs in lockstep.
@@ -84,10 +90,22 @@ impl StampGate {
         Throttle::new(self.dropped.period())
     }
 
-    /// Lockstep, and no step completed for `resync_after`: the next complete step, whatever its
-    /// stamp, is taken (and a node must take it even if it is older than its last one).
+    /// No step completed for `resync_after`: the next complete step, whatever its stamp, is
+    /// taken (and a node must take it even if it is older than its last one).
     pub fn stalled(&self) -> bool {
-        self.lockstep && self.done_at.is_some_and(|t| t.elapsed() >= self.resync_after)
+        self.done_at.is_some_and(|t| t.elapsed() >= self.resync_after)
+    }
+
+    /// Realtime: how far ahead of the last step, ns, a stamp may be (`None`: not known yet).
+    fn realtime_reach(&self) -> Option<i128> {
+        let ((t0, s0), t1, last) = (self.anchor?, self.done_at?, self.last?);
+        let wall = t1.duration_since(t0).as_secs_f64();
+        if wall < self.resync_after.as_secs_f64() {
+            return None;
+        }
+        let rate = ((ns(&last) - s0) as f64 / 1e9 / wall).max(1.0);
+        let since = t1.elapsed().as_secs_f64() + self.resync_after.as_secs_f64();
+        Some((2.0 * rate * since * 1e9) as i128 + self.step_ns)
     }
 
     /// Whether a message on `topic` stamped `k` may wait for its step; a line in the log (rate
@@ -98,12 +116,12 @@ impl StampGate {
             return Admit::Yes;
         }
         let d = ns(&k) - ns(&last);
-        let ok = if self.lockstep { d == 0 || d == self.step_ns } else { d >= 0 };
+        let ok = if self.lockstep { d == 0 || d == self.step_ns } else { d >= 0 && self.realtime_reach().is_none_or(|reach| d <= reach) };
         if ok {
             return Admit::Yes;
         }
         if let Some(more) = self.dropped.line() {
-            let want = if self.lockstep { "this step or the next" } else { "not older than the last step" };
+            let want = if self.lockstep { "this step or the next" } else { "not older than the last step, nor further ahead than the stamps can have gone" };
             tracing::warn!("{topic}: dropped a message stamped {}.{:09} s, the graph is at {}.{:09} s ({want}): a foreign publisher?{more}", k.0, k.1, last.0, last.1);
         }
         Admit::No
@@ -111,8 +129,15 @@ impl StampGate {
 
     /// Step `k` is complete.
     pub fn done(&mut self, k: Key) {
+        let now = Instant::now();
+        if self.last.is_none() || self.stalled() {
+            if self.last.is_some() {
+                tracing::info!("back in step at {}.{:09} s after {:.1} s without a complete step", k.0, k.1, self.done_at.map_or(0.0, |t| t.elapsed().as_secs_f64()));
+            }
+            self.anchor = Some((now, ns(&k)));
+        }
         self.last = Some(k);
-        self.done_at = Some(Instant::now());
+        self.done_at = Some(now);
     }
 
     /// The latest stamp that can still be admitted (lockstep: the next step's), for
@@ -162,12 +187,41 @@ mod tests {
     }
 
     #[test]
-    fn realtime_admits_anything_not_older() {
+    fn realtime_admits_anything_not_older_at_first() {
         let mut g = StampGate::new(0.1, Mode::Realtime, Duration::from_secs(3600), Duration::from_secs(1));
         g.done((2, 0));
         assert_eq!(g.admit((2, 0), "scan"), Admit::Yes);
         assert_eq!(g.admit((3, 500_000_000), "scan"), Admit::Yes);
         assert_eq!(g.admit((1, 900_000_000), "scan"), Admit::No);
         assert_eq!(g.horizon(), None);
+    }
+
+    /// Realtime: once the stamp rate is known, a stamp far ahead (three forged steps at 1e6 s
+    /// used to stop every later real step) is dropped; a stamp the steps can have reached is
+    /// not; after `resync_after` without a step the next one anchors again, whatever its stamp.
+    #[test]
+    fn realtime_drops_stamps_beyond_reach_and_resynchronises() {
+        let mut g = StampGate::new(0.5, Mode::Realtime, Duration::from_millis(100), Duration::from_secs(1));
+        // Steps of 0.5 s of stamp every 20 ms of wall time (a stamp rate of ~25), for 120 ms.
+        let mut t = 0i32;
+        for _ in 0..7 {
+            g.done((t / 2, (t % 2) as u32 * 500_000_000));
+            t += 1;
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let last = (3, 0);
+        g.done(last);
+        assert_eq!(g.admit((1_000_000, 0), "scan"), Admit::No, "a stamp 1e6 s ahead");
+        // Reach ≥ 2 × 25 × 0.1 s = 5 s of stamp: 2 s ahead is admitted, 1000 s is not.
+        assert_eq!(g.admit((5, 0), "scan"), Admit::Yes);
+        assert_eq!(g.admit((1003, 0), "scan"), Admit::No);
+        std::thread::sleep(Duration::from_millis(110));
+        assert!(g.stalled());
+        // A vehicle whose clock jumped back (or forward): taken after the quiet period.
+        assert_eq!(g.admit((2, 0), "scan"), Admit::Yes);
+        g.done((7200, 0));
+        assert!(!g.stalled());
+        assert_eq!(g.admit((7200, 500_000_000), "scan"), Admit::Yes, "in step from the new anchor");
+        assert_eq!(g.admit((3, 0), "scan"), Admit::No, "older than the new anchor");
     }
 }
