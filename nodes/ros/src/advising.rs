@@ -100,7 +100,7 @@ pub async fn advise_loop(
         }
     };
     while !dds::stopping(stop) {
-        node.watch(&inputs.counted());
+        node.watch(&inputs.counted(), Some(steps.last_step_at()));
         let got = match next_part(&mut parts, &mut undecodable, steps.wait_hint(Duration::from_millis(100))).await {
             Some(part) => steps.push(part),
             None => steps.poll(),

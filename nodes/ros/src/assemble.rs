@@ -406,6 +406,11 @@ impl Assembler {
         Assembled::Step(k, Box::new(step))
     }
 
+    /// When the last step completed (`None`: none yet).
+    pub fn last_step_at(&self) -> Option<std::time::Instant> {
+        self.gate.done_at()
+    }
+
     /// Stamps with messages waiting (for tests and diagnostics).
     pub fn waiting(&self) -> usize {
         self.pending.len()

@@ -245,7 +245,7 @@ impl RosNode {
             .context("spawning the spinner thread")?;
         // Before any publisher or subscription: refuse to join a graph that has our name already.
         let own = context.participant_entities_info().gid();
-        let guard = Guard::new(&node, own, Duration::from_secs_f64(shared.log_every_s))?;
+        let guard = Guard::new(&node, own, Duration::from_secs_f64(shared.log_every_s), Duration::from_secs_f64(shared.quiet_warn_s))?;
         guard.settle(Duration::from_secs_f64(shared.unique_check_s))?;
         Ok(Self { node, context, ros: ros.clone(), spinner: Some(handle), guard, enclave })
     }
@@ -253,13 +253,16 @@ impl RosNode {
     /// [`Guard::watch`]: duplicates of this node, and extra publishers on `inputs` (topics as the
     /// node named them, with their subscriptions). Cheap: it counts at most once per
     /// `graph.log_every_s`.
-    pub fn watch(&mut self, inputs: &[(&str, &dyn Counted)]) {
+    ///
+    /// `last_step`: for a node that waits for steps, when its last one completed (`Some(None)`:
+    /// none yet), so that a long wait is logged.
+    pub fn watch(&mut self, inputs: &[(&str, &dyn Counted)], last_step: Option<Option<Instant>>) {
         if !self.guard.due() {
             return;
         }
         let counts: Vec<(String, usize)> = inputs.iter().map(|(t, s)| (self.topic_name(t), s.publishers(&self.node))).collect();
         let named: Vec<(&str, usize)> = counts.iter().map(|(t, n)| (t.as_str(), *n)).collect();
-        self.guard.watch(&named);
+        self.guard.watch(&named, last_step);
     }
 
     /// Under DDS Security, which enclave's permissions refused an entity.

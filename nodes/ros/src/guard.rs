@@ -33,6 +33,39 @@ pub struct Guard {
     every: Duration,
     next: Instant,
     extra: Throttle,
+    quiet: QuietSpell,
+}
+
+/// A spell without a complete step: reported first after `after`, then after twice as long,
+/// and so on (a node left waiting for good says so, and its log stays short).
+#[derive(Debug)]
+pub struct QuietSpell {
+    after: Duration,
+    since: Instant,
+    next: Duration,
+}
+
+impl QuietSpell {
+    /// A spell that starts at `now` (before the first step, waiting counts too).
+    pub fn new(after: Duration, now: Instant) -> Self {
+        Self { after, since: now, next: after }
+    }
+
+    /// The last step completed at `last` (`None`: none yet); `Some(length of the spell)` when
+    /// the spell is due to be reported at `now`.
+    pub fn due(&mut self, last: Option<Instant>, now: Instant) -> Option<Duration> {
+        if let Some(t) = last
+            && t > self.since
+        {
+            (self.since, self.next) = (t, self.after);
+        }
+        let quiet = now.saturating_duration_since(self.since);
+        if quiet < self.next {
+            return None;
+        }
+        self.next = self.next.saturating_mul(2);
+        Some(quiet)
+    }
 }
 
 /// A standing extra publisher is logged once per this many log periods.
@@ -44,7 +77,7 @@ const POLL: Duration = Duration::from_millis(10);
 impl Guard {
     /// Watches `node`'s status events (its spinner must run) for participants other than `own`
     /// that carry a node named like it. Checks run at most once per `every`.
-    pub fn new(node: &Node, own: Gid, every: Duration) -> Result<Self> {
+    pub fn new(node: &Node, own: Gid, every: Duration, quiet_warn: Duration) -> Result<Self> {
         let name = node.fully_qualified_name();
         let Some(events) = node.status_receiver() else { bail!("node {name}: no spinner, so no discovery events to watch") };
         let seen: Seen = Arc::default();
@@ -70,7 +103,7 @@ impl Guard {
                 }
             }
         })?;
-        Ok(Self { name, seen, warned: BTreeSet::new(), every, next: Instant::now(), extra: Throttle::new(every * CROWDED_EVERY) })
+        Ok(Self { name, seen, warned: BTreeSet::new(), every, next: Instant::now(), extra: Throttle::new(every * CROWDED_EVERY), quiet: QuietSpell::new(quiet_warn, Instant::now()) })
     }
 
     fn duplicates(&self) -> Vec<Gid> {
@@ -107,12 +140,22 @@ impl Guard {
     /// While running: warns once per participant that brings a node of our name, and (rate
     /// limited) about every topic in `publishers` (name, matched writers) with more than one.
     /// Cheap to call every step: it looks at most once per period.
-    pub fn watch(&mut self, publishers: &[(&str, usize)]) {
+    ///
+    /// With `last_step` (`Some(when the node's last step completed, if it has)`), a node that has
+    /// completed no step for `graph.quiet_warn_s` says so, with its inputs' matched publishers.
+    pub fn watch(&mut self, publishers: &[(&str, usize)], last_step: Option<Option<Instant>>) {
         let now = Instant::now();
         if now < self.next {
             return;
         }
         self.next = now + self.every;
+        if let Some(last) = last_step
+            && let Some(quiet) = self.quiet.due(last, now)
+        {
+            let counts: Vec<String> = publishers.iter().map(|(t, n)| format!("{t} {n}")).collect();
+            let what = if last.is_some() { "the simulator or vehicle stopped" } else { "the simulator or vehicle has not started" };
+            tracing::warn!("no complete step for {:.0} s (matched publishers: {}): {what}, or an input is missing", quiet.as_secs_f64(), counts.join(", "));
+        }
         for gid in self.duplicates() {
             if self.warned.insert(gid) {
                 tracing::warn!("another node named {} appeared on the domain (participant {gid:?}): a second graph without its own namespace? Its messages can mix with this graph's", self.name);
@@ -128,5 +171,26 @@ impl Guard {
                 crowded.join(", ")
             );
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_quiet_spell_is_reported_after_1_2_4_periods_and_ends_with_a_step() {
+        let t0 = Instant::now();
+        let at = |s: u64| t0 + Duration::from_secs(s);
+        let mut q = QuietSpell::new(Duration::from_secs(5), t0);
+        assert_eq!(q.due(None, at(4)), None);
+        assert_eq!(q.due(None, at(5)), Some(Duration::from_secs(5)));
+        assert_eq!(q.due(None, at(9)), None);
+        assert_eq!(q.due(None, at(10)), Some(Duration::from_secs(10)));
+        assert_eq!(q.due(None, at(19)), None);
+        assert_eq!(q.due(None, at(20)), Some(Duration::from_secs(20)));
+        // A step at 21 s ends the spell; the next is reported 5 s after it.
+        assert_eq!(q.due(Some(at(21)), at(25)), None);
+        assert_eq!(q.due(Some(at(21)), at(26)), Some(Duration::from_secs(5)));
     }
 }

@@ -134,7 +134,7 @@ pub async fn mission_loop(
     let mut waiting: Option<(Key, Box<StepMsgs>)> = None;
     let mut vehicle_seen = false;
     while !dds::stopping(stop) {
-        node.watch(&inputs.counted());
+        node.watch(&inputs.counted(), Some(steps.last_step_at()));
         tokio::select! {
             p = parts.next() => match p {
                 Some(Ok(p)) => match steps.push(p) {

@@ -255,7 +255,7 @@ pub async fn control_loop(
         }
     };
     while !dds::stopping(stop) {
-        node.watch(&inputs.counted());
+        node.watch(&inputs.counted(), Some(steps.last_step_at()));
         let got = match next_part(&mut parts, &mut undecodable, steps.wait_hint(Duration::from_millis(100))).await {
             Some(p) => {
                 sim_seen |= p.topic() == Topic::Mission;

@@ -63,6 +63,8 @@ pub struct Shared {
     pub sample_wait_ms: u64,
     /// Realtime: a vehicle input that arrived longer ago than this is stale, ms (§G20).
     pub stale_after_ms: u64,
+    /// A node that completed no step for this long says so, then after twice as long, and so on.
+    pub quiet_warn_s: f64,
 }
 
 impl Shared {
@@ -126,6 +128,7 @@ impl Shared {
             real("graph.unobserved_range_m", self.unobserved_range_m, Range::closed(0.5, 1000.0), "m"),
             int("graph.sample_wait_ms", self.sample_wait_ms, Range::closed(0.0, 10_000.0), "ms"),
             int("graph.stale_after_ms", self.stale_after_ms, MILLIS, "ms"),
+            real("graph.quiet_warn_s", self.quiet_warn_s, Range::closed(0.1, 3600.0), "s"),
             int("graph.max_sample_bytes", self.max_sample_bytes, Range::closed(MIN_SAMPLE_BYTES as f64, MAX_SAMPLE_BYTES as f64), "bytes"),
         ]
     }

@@ -111,7 +111,7 @@ impl Outlet for NodeOutlet<'_> {
         self.pubs.mission.get_subscription_count(&self.node.node)
     }
     fn watch(&mut self) {
-        self.node.watch(&[("cmd_vel", self.cmds)]);
+        self.node.watch(&[("cmd_vel", self.cmds)], None);
     }
     fn topic(&self, name: &str) -> String {
         self.node.topic_name(name)

@@ -127,6 +127,11 @@ impl StampGate {
         Admit::No
     }
 
+    /// When the last step completed.
+    pub fn done_at(&self) -> Option<Instant> {
+        self.done_at
+    }
+
     /// Step `k` is complete.
     pub fn done(&mut self, k: Key) {
         let now = Instant::now();

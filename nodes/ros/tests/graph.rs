@@ -751,6 +751,33 @@ fn nodes_stop_with_a_killed_launcher_and_fly_on_without_a_killed_recorder() {
     assert_eq!(episodes.lines().count(), 30, "{logs}");
 }
 
+/// Nodes started by hand in lockstep: when the simulator is killed with SIGKILL, the advisor and
+/// the learner say that no step has come (they used to wait silently forever), naming their
+/// inputs' matched publishers.
+#[test]
+fn survivors_of_a_killed_simulator_say_that_no_step_comes() {
+    if !can_run(&[Need::Netns]) {
+        return;
+    }
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().display();
+    let b = bin_dir();
+    let b = b.display();
+    let script = format!(
+        "P='--ros-args -p graph.quiet_warn_s:=1.0 -p graph.episodes:=0'; \
+         {b}/sarcoach-advisor $P 2>{d}/adv.log & A=$!; \
+         {b}/sarcoach-learner --no-save $P -p graph.method:=advisor-only 2>{d}/lrn.log & L=$!; \
+         {b}/sarcoach-simulator $P 2>{d}/sim.log & S=$!; \
+         sleep 5; kill -9 $S; sleep 3.5; kill -INT $A $L; wait $A $L"
+    );
+    let o = in_netns(&script, 70);
+    for log in ["adv.log", "lrn.log"] {
+        let t = read(dir.path(), log);
+        assert!(t.contains("no complete step for") && t.contains("the simulator or vehicle stopped") && t.contains("mission 0"), "{log}:\n{t}\n{}\nsim:\n{}", text(&o), read(dir.path(), "sim.log"));
+    }
+}
+
 /// Realtime: beside a good publisher (20 Hz, forward at 1 m/s), a bad one at
 /// 50 Hz whose frame_id is a newline, a forged log line and 60 kB. The vehicle keeps obeying the
 /// last valid command (it travels nearly the full 1 m/s; it used to hold whenever the bad command
