@@ -5,7 +5,8 @@
 #
 #   launch_scripts/mission.sh [--task moving-target|multi-goal] [--method sac] [--execution X] [--density 0.2]
 #       [--target-speed 2] [--mode lockstep|realtime] [--episodes 3] [--seed 0] [--ns /uav1]
-#       [--load CKPT | --fresh] [--learning online|frozen] [--save DIR] [--bag DIR] [--run-dir DIR] [--no-isolate] [-- ROS-ARGS…]
+#       [--load CKPT | --fresh] [--learning online|frozen] [--save DIR] [--bag DIR] [--run-dir DIR] [--no-isolate]
+#       [--secure [--keystore DIR]] [-- ROS-ARGS…]
 #   launch_scripts/mission.sh --vehicle --goals X,Y[,X,Y…] --terminal X,Y [--task …] [--method …] …
 #
 # On its defaults it deploys the best coached policy found (results/coaching/README.md): SAC trained
@@ -27,6 +28,11 @@
 # scan/odom/battery/tf; realtime, one mission, on the host network (no private namespace: the
 # vehicle is outside it). The run ends when the learner's episode ends or the vehicle leaves.
 #
+# --secure runs every node enrolled under DDS Security (SROS2: authenticated, encrypted, only the
+# learner may command the vehicle; docs/security.md): it makes the keystore DIR with
+# launch_scripts/keystore.sh if it does not exist [default: keystore/ in the repository] or reuses
+# it, and sets ROS_SECURITY_ENABLE=true, ROS_SECURITY_KEYSTORE=DIR, ROS_SECURITY_STRATEGY=Enforce.
+#
 # ROS-ARGS go to every node (-p must name a key all nodes have; otherwise use --params-file).
 # Network: discovery stays on this host (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless set).
 # Run as root, the graph also runs inside a private network namespace with only loopback, so
@@ -38,7 +44,7 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 root="$(dirname "$here")"
 
 task=moving-target method=sac execution="" learning="" density=0.2 target_speed=2.0 mode=lockstep episodes=3 seed=0
-ns="" load="" save="" bag="" run_dir="" isolate=auto extra=()
+ns="" load="" save="" bag="" run_dir="" isolate=auto extra=() secure=no keystore="$root/keystore"
 vehicle=no goals="" terminal="" mode_given=no episodes_given=no fresh=no
 usage() { sed -n '2,/^set -euo/p' "${BASH_SOURCE[0]}" | sed '$d' | sed 's/^# \{0,1\}//'; }
 while [ $# -gt 0 ]; do
@@ -62,12 +68,15 @@ while [ $# -gt 0 ]; do
         --bag) bag="$2"; shift 2 ;;
         --run-dir) run_dir="$2"; shift 2 ;;
         --no-isolate) isolate=no; shift ;;
+        --secure) secure=yes; shift ;;
+        --keystore) keystore="$2"; shift 2 ;;
         --isolated) isolate=inside; shift ;;
         -h|--help) usage; exit 0 ;;
         --) shift; extra=("$@"); break ;;
         *) echo "mission.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
     esac
 done
+keystore="$(realpath -m -- "$keystore")"
 case "$task" in moving-target) task_param=moving_target ;; multi-goal) task_param=multi_goal ;;
     *) echo "mission.sh: --task must be moving-target or multi-goal, not '$task'" >&2; exit 2 ;; esac
 case "$mode" in lockstep|realtime) ;; *) echo "mission.sh: --mode must be lockstep or realtime, not '$mode'" >&2; exit 2 ;; esac
@@ -120,9 +129,21 @@ if [ "$isolate" = auto ] && [ "$(id -u)" = 0 ] && command -v unshare >/dev/null 
           --episodes "$episodes" --seed "$seed" --isolated)
     [ -n "$ns" ] && args+=(--ns "$ns"); [ -n "$load" ] && args+=(--load "$load"); [ $fresh = yes ] && args+=(--fresh); [ -n "$save" ] && args+=(--save "$save")
     [ -n "$bag" ] && args+=(--bag "$bag"); [ -n "$run_dir" ] && args+=(--run-dir "$run_dir")
+    [ $secure = yes ] && args+=(--secure --keystore "$keystore")
     exec unshare -n -- bash -c 'ip link set lo up && exec "$0" "$@"' "${BASH_SOURCE[0]}" "${args[@]}" -- "${extra[@]}"
 fi
 
+if [ $secure = yes ]; then
+    if [ -e "$keystore" ]; then
+        [ -f "$keystore/enclaves/governance.p7s" ] && [ -d "$keystore/enclaves/sarcoach" ] \
+            || { echo "mission.sh: --keystore $keystore exists but is not a keystore of launch_scripts/keystore.sh" >&2; exit 2; }
+        echo "mission.sh: DDS Security with the keystore $keystore" >&2
+    else
+        echo "mission.sh: making the keystore $keystore (launch_scripts/keystore.sh)" >&2
+        "$here/keystore.sh" "$keystore" >/dev/null || { echo "mission.sh: making the keystore $keystore failed" >&2; exit 1; }
+    fi
+    export ROS_SECURITY_ENABLE=true ROS_SECURITY_KEYSTORE="$keystore" ROS_SECURITY_STRATEGY=Enforce
+fi
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export ROS_DISTRO="${ROS_DISTRO:-jazzy}"
 export RUST_LOG="${RUST_LOG:-info,rustdds=off,ros2_client=off}"

@@ -778,6 +778,33 @@ fn survivors_of_a_killed_simulator_say_that_no_step_comes() {
     }
 }
 
+/// `mission.sh --secure` makes the keystore when it is missing and reuses it after, and every
+/// node runs enrolled (DDS Security on, Enforce); a directory that is not a keystore is refused.
+#[test]
+fn mission_secure_makes_or_reuses_a_keystore_and_enrols_every_node() {
+    if !can_run(&[Need::Netns]) {
+        return;
+    }
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().display();
+    let run = |n: u32| format!("launch_scripts/mission.sh --no-isolate --secure --keystore {d}/ks --task multi-goal --method advisor-only --episodes 1 --seed 3 --run-dir {d}/run{n} 2>{d}/m{n}.log; echo rc{n}=$?");
+    let script = format!("{}; {}; mkdir {d}/notks; launch_scripts/mission.sh --no-isolate --secure --keystore {d}/notks --episodes 1 2>{d}/m3.log; echo rc3=$?", run(1), run(2));
+    let o = in_netns(&script, 71);
+    let out = String::from_utf8_lossy(&o.stdout).to_string();
+    let logs = format!("{}\n{}\n{}\n{}", text(&o), read(dir.path(), "m1.log"), read(dir.path(), "m2.log"), read(dir.path(), "m3.log"));
+    assert!(out.contains("rc1=0") && out.contains("rc2=0") && out.contains("rc3=2"), "{logs}");
+    assert!(read(dir.path(), "m1.log").contains("making the keystore"), "{logs}");
+    assert!(read(dir.path(), "m2.log").contains("DDS Security with the keystore"), "{logs}");
+    assert!(read(dir.path(), "m3.log").contains("is not a keystore"), "{logs}");
+    for n in [1, 2] {
+        for node in ["simulator", "advisor", "learner"] {
+            let log = read(dir.path(), &format!("run{n}/{node}.log"));
+            assert!(log.contains("DDS Security on: enclave /sarcoach/"), "run {n}, {node}:\n{log}");
+        }
+    }
+}
+
 /// Realtime: beside a good publisher (20 Hz, forward at 1 m/s), a bad one at
 /// 50 Hz whose frame_id is a newline, a forged log line and 60 kB. The vehicle keeps obeying the
 /// last valid command (it travels nearly the full 1 m/s; it used to hold whenever the bad command
