@@ -544,8 +544,6 @@ fn followed_commands(v: &Value) -> (Vec<Vec<f64>>, usize) {
 fn fastdds_peer() -> PathBuf {
     let src = root().join("nodes/ros/tests/fastdds_peer");
     let (idl, cpp) = (std::fs::read(src.join("ros_types.idl")).unwrap(), std::fs::read(src.join("peer.cpp")).unwrap());
-    let installed = Command::new("sh").args(["-c", "command -v fastddsgen && command -v g++ && test -f /usr/include/fastdds/dds/domain/DomainParticipant.hpp"]).output().unwrap();
-    assert!(installed.status.success(), "the Fast DDS test needs Debian's fastddsgen, libfastrtps-dev and g++ (apt-get install fastddsgen libfastrtps-dev g++, as .ci/run does)");
     let key = sarcoach_cli::fnv1a(idl.iter().chain(&cpp).copied());
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("fastdds_peer-{key:016x}"));
     let peer = dir.join("peer");
