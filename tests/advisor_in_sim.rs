@@ -4,7 +4,12 @@
 //! simulator itself and lets the episode controller decide, as the learner node does; the
 //! harness's `run_episode` must give the same episode.
 
-#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs, clippy::needless_range_loop)]
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    missing_docs,
+    clippy::needless_range_loop
+)]
 
 use sarcoach_advisor::Advisor;
 use sarcoach_core::{Action, ActionSpace, Point2};
@@ -31,7 +36,11 @@ fn episode(task: Task, space: ActionSpace, seed: u64) -> (Outcome, u32, f64, Vec
     loop {
         let advice = adv.advise(&obs.measurement, &obs.task_view());
         let action = ctl.decide(&obs, &advice).unwrap();
-        assert_eq!(action, adv.reader().act(&advice, &obs.measurement, space), "the controller's advisor-only policy is the advisor's");
+        assert_eq!(
+            action,
+            adv.reader().act(&advice, &obs.measurement, space),
+            "the controller's advisor-only policy is the advisor's"
+        );
         let meta = adv.reader().metadata(&advice, &obs.measurement, &action);
         avoided_picks += u32::from(meta.in_avoided);
         // The advisor-only policy never picks an avoided action when it has a choice.
@@ -41,17 +50,35 @@ fn episode(task: Task, space: ActionSpace, seed: u64) -> (Outcome, u32, f64, Vec
         let s = env.step(&action).unwrap();
         ret += s.reward;
         path.push(s.observation.measurement.position);
-        ctl.follow(&s.observation, s.reward, s.terminated, true).unwrap();
+        ctl.follow(&s.observation, s.reward, s.terminated, true)
+            .unwrap();
         if let Some(o) = s.info.outcome {
             assert!(s.observation.step <= p.common.mission.max_steps);
             assert_eq!(s.truncated, o == Outcome::Timeout);
             let e = ctl.end(o, ret);
-            assert_eq!((e.outcome, e.steps, &e.path), (o, s.observation.step, &path), "the controller's record is the episode stepped here");
+            assert_eq!(
+                (e.outcome, e.steps, &e.path),
+                (o, s.observation.step, &path),
+                "the controller's record is the episode stepped here"
+            );
             assert_eq!(e.actions.in_avoided, avoided_picks);
             assert!(e.actions.emergency + e.actions.avoidance <= e.steps);
             let h = run_episode(&p, Policy::Advisor(space), seed).unwrap();
-            assert_eq!((h.episode.outcome, h.episode.steps, &h.episode.path, h.episode.actions), (o, e.steps, &path, e.actions), "the harness flies the same episode");
-            assert!((h.episode.ret - ret).abs() < 1e-9 * ret.abs().max(1.0), "return by terms {} vs summed per step {ret}", h.episode.ret);
+            assert_eq!(
+                (
+                    h.episode.outcome,
+                    h.episode.steps,
+                    &h.episode.path,
+                    h.episode.actions
+                ),
+                (o, e.steps, &path, e.actions),
+                "the harness flies the same episode"
+            );
+            assert!(
+                (h.episode.ret - ret).abs() < 1e-9 * ret.abs().max(1.0),
+                "return by terms {} vs summed per step {ret}",
+                h.episode.ret
+            );
             return (o, s.observation.step, ret, path);
         }
         obs = s.observation;

@@ -30,8 +30,12 @@ impl Need {
     /// What to do to have it, in one line.
     pub fn reason(self) -> &'static str {
         match self {
-            Need::Netns => "needs root for a private network namespace (unshare -n from util-linux, ip from iproute2)",
-            Need::Python => "needs python3 with venv (apt-get install python3-venv) or $SARCOACH_PYTHON",
+            Need::Netns => {
+                "needs root for a private network namespace (unshare -n from util-linux, ip from iproute2)"
+            }
+            Need::Python => {
+                "needs python3 with venv (apt-get install python3-venv) or $SARCOACH_PYTHON"
+            }
             Need::FastDds => "needs Fast DDS (apt-get install fastddsgen libfastrtps-dev g++)",
             Need::Slurm => "needs Slurm (apt-get install slurm-wlm munge)",
         }
@@ -40,14 +44,34 @@ impl Need {
     fn check(self) -> bool {
         match self {
             Need::Netns => succeeds("unshare", &["-n", "sh", "-c", "ip link set lo up"]),
-            Need::Python => std::env::var_os("SARCOACH_PYTHON").is_some() || succeeds("python3", &["-c", "import venv, ensurepip"]),
-            Need::FastDds => succeeds("sh", &["-c", "command -v fastddsgen && command -v g++ && test -f /usr/include/fastdds/dds/domain/DomainParticipant.hpp"]),
-            Need::Slurm => succeeds("sh", &["-c", "command -v slurmctld && command -v slurmd && command -v sbatch && command -v munged"]),
+            Need::Python => {
+                std::env::var_os("SARCOACH_PYTHON").is_some()
+                    || succeeds("python3", &["-c", "import venv, ensurepip"])
+            }
+            Need::FastDds => succeeds(
+                "sh",
+                &[
+                    "-c",
+                    "command -v fastddsgen && command -v g++ && test -f /usr/include/fastdds/dds/domain/DomainParticipant.hpp",
+                ],
+            ),
+            Need::Slurm => succeeds(
+                "sh",
+                &[
+                    "-c",
+                    "command -v slurmctld && command -v slurmd && command -v sbatch && command -v munged",
+                ],
+            ),
         }
     }
 
     fn cached(self) -> bool {
-        static CELLS: [OnceLock<bool>; 4] = [OnceLock::new(), OnceLock::new(), OnceLock::new(), OnceLock::new()];
+        static CELLS: [OnceLock<bool>; 4] = [
+            OnceLock::new(),
+            OnceLock::new(),
+            OnceLock::new(),
+            OnceLock::new(),
+        ];
         let i = match self {
             Need::Netns => 0,
             Need::Python => 1,
@@ -59,7 +83,13 @@ impl Need {
 }
 
 fn succeeds(program: &str, args: &[&str]) -> bool {
-    Command::new(program).args(args).stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::null()).status().is_ok_and(|s| s.success())
+    Command::new(program)
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
 }
 
 /// Whether missing prerequisites fail tests (`SARCOACH_TEST_STRICT=1`) rather than skip them.
@@ -76,9 +106,18 @@ pub fn missing(needs: &[Need]) -> Option<Need> {
 /// it prints `test NAME: skipped: REASON` to the terminal and returns false (the test returns
 /// early and passes), or, under `SARCOACH_TEST_STRICT=1`, panics with that reason.
 pub fn can_run(needs: &[Need]) -> bool {
-    let Some(need) = missing(needs) else { return true };
-    let name = std::thread::current().name().unwrap_or("a test").to_string();
-    assert!(!strict(), "{name} {} (SARCOACH_TEST_STRICT=1: a missing prerequisite is a failure)", need.reason());
+    let Some(need) = missing(needs) else {
+        return true;
+    };
+    let name = std::thread::current()
+        .name()
+        .unwrap_or("a test")
+        .to_string();
+    assert!(
+        !strict(),
+        "{name} {} (SARCOACH_TEST_STRICT=1: a missing prerequisite is a failure)",
+        need.reason()
+    );
     // Straight to the process's stderr: libtest captures only the print macros.
     let _ = writeln!(std::io::stderr(), "test {name}: skipped: {}", need.reason());
     false

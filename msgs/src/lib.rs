@@ -54,7 +54,10 @@ impl Time {
     pub fn from_secs_f64(seconds: f64) -> Self {
         let s = seconds.max(0.0);
         let sec = s.floor();
-        Time { sec: sec as i32, nanosec: (((s - sec) * 1e9).round() as u32).min(999_999_999) }
+        Time {
+            sec: sec as i32,
+            nanosec: (((s - sec) * 1e9).round() as u32).min(999_999_999),
+        }
     }
 
     /// Seconds as f64.
@@ -62,7 +65,13 @@ impl Time {
         f64::from(self.sec) + f64::from(self.nanosec) * 1e-9
     }
 }
-message!(Time, "builtin_interfaces", "Time", [], "int32 sec\nuint32 nanosec\n");
+message!(
+    Time,
+    "builtin_interfaces",
+    "Time",
+    [],
+    "int32 sec\nuint32 nanosec\n"
+);
 
 /// std_msgs/Header.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -72,7 +81,13 @@ pub struct Header {
     /// Frame of the data.
     pub frame_id: String,
 }
-message!(Header, "std_msgs", "Header", ["builtin_interfaces/Time"], "builtin_interfaces/Time stamp\nstring frame_id\n");
+message!(
+    Header,
+    "std_msgs",
+    "Header",
+    ["builtin_interfaces/Time"],
+    "builtin_interfaces/Time stamp\nstring frame_id\n"
+);
 
 /// geometry_msgs/Point.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -84,7 +99,13 @@ pub struct Point {
     /// z, m.
     pub z: f64,
 }
-message!(Point, "geometry_msgs", "Point", [], "float64 x\nfloat64 y\nfloat64 z\n");
+message!(
+    Point,
+    "geometry_msgs",
+    "Point",
+    [],
+    "float64 x\nfloat64 y\nfloat64 z\n"
+);
 
 /// geometry_msgs/Quaternion.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -101,7 +122,12 @@ pub struct Quaternion {
 
 impl Default for Quaternion {
     fn default() -> Self {
-        Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }
+        Quaternion {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+            w: 1.0,
+        }
     }
 }
 
@@ -135,14 +161,28 @@ impl Quaternion {
             return Some(self.yaw());
         }
         let n = n2.sqrt();
-        Some(Quaternion { x: self.x / n, y: self.y / n, z: self.z / n, w: self.w / n }.yaw())
+        Some(
+            Quaternion {
+                x: self.x / n,
+                y: self.y / n,
+                z: self.z / n,
+                w: self.w / n,
+            }
+            .yaw(),
+        )
     }
 }
 
 /// How far ‖q‖² may be from 1 for a received quaternion to be taken (normalised) as a rotation:
 /// the tolerance tf2 applies to the transforms it is given.
 pub const UNIT_QUATERNION_TOLERANCE: f64 = 1e-2;
-message!(Quaternion, "geometry_msgs", "Quaternion", [], "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n");
+message!(
+    Quaternion,
+    "geometry_msgs",
+    "Quaternion",
+    [],
+    "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n"
+);
 
 /// geometry_msgs/Pose.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -152,7 +192,13 @@ pub struct Pose {
     /// Orientation.
     pub orientation: Quaternion,
 }
-message!(Pose, "geometry_msgs", "Pose", ["geometry_msgs/Point", "geometry_msgs/Quaternion"], "Point position\nQuaternion orientation\n");
+message!(
+    Pose,
+    "geometry_msgs",
+    "Pose",
+    ["geometry_msgs/Point", "geometry_msgs/Quaternion"],
+    "Point position\nQuaternion orientation\n"
+);
 
 /// geometry_msgs/PoseWithCovariance.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -166,10 +212,23 @@ pub struct PoseWithCovariance {
 
 impl Default for PoseWithCovariance {
     fn default() -> Self {
-        PoseWithCovariance { pose: Pose::default(), covariance: [0.0; 36] }
+        PoseWithCovariance {
+            pose: Pose::default(),
+            covariance: [0.0; 36],
+        }
     }
 }
-message!(PoseWithCovariance, "geometry_msgs", "PoseWithCovariance", ["geometry_msgs/Pose", "geometry_msgs/Point", "geometry_msgs/Quaternion"], "Pose pose\nfloat64[36] covariance\n");
+message!(
+    PoseWithCovariance,
+    "geometry_msgs",
+    "PoseWithCovariance",
+    [
+        "geometry_msgs/Pose",
+        "geometry_msgs/Point",
+        "geometry_msgs/Quaternion"
+    ],
+    "Pose pose\nfloat64[36] covariance\n"
+);
 
 /// geometry_msgs/Vector3.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -181,7 +240,13 @@ pub struct Vector3 {
     /// z.
     pub z: f64,
 }
-message!(Vector3, "geometry_msgs", "Vector3", [], "float64 x\nfloat64 y\nfloat64 z\n");
+message!(
+    Vector3,
+    "geometry_msgs",
+    "Vector3",
+    [],
+    "float64 x\nfloat64 y\nfloat64 z\n"
+);
 
 /// geometry_msgs/Twist.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -191,7 +256,13 @@ pub struct Twist {
     /// Angular velocity, rad/s.
     pub angular: Vector3,
 }
-message!(Twist, "geometry_msgs", "Twist", ["geometry_msgs/Vector3"], "Vector3 linear\nVector3 angular\n");
+message!(
+    Twist,
+    "geometry_msgs",
+    "Twist",
+    ["geometry_msgs/Vector3"],
+    "Vector3 linear\nVector3 angular\n"
+);
 
 /// geometry_msgs/TwistWithCovariance.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -205,10 +276,19 @@ pub struct TwistWithCovariance {
 
 impl Default for TwistWithCovariance {
     fn default() -> Self {
-        TwistWithCovariance { twist: Twist::default(), covariance: [0.0; 36] }
+        TwistWithCovariance {
+            twist: Twist::default(),
+            covariance: [0.0; 36],
+        }
     }
 }
-message!(TwistWithCovariance, "geometry_msgs", "TwistWithCovariance", ["geometry_msgs/Twist", "geometry_msgs/Vector3"], "Twist twist\nfloat64[36] covariance\n");
+message!(
+    TwistWithCovariance,
+    "geometry_msgs",
+    "TwistWithCovariance",
+    ["geometry_msgs/Twist", "geometry_msgs/Vector3"],
+    "Twist twist\nfloat64[36] covariance\n"
+);
 
 /// geometry_msgs/TwistStamped: the velocity command (`cmd_vel`).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -218,7 +298,18 @@ pub struct TwistStamped {
     /// The command.
     pub twist: Twist,
 }
-message!(TwistStamped, "geometry_msgs", "TwistStamped", ["std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Twist", "geometry_msgs/Vector3"], "std_msgs/Header header\nTwist twist\n");
+message!(
+    TwistStamped,
+    "geometry_msgs",
+    "TwistStamped",
+    [
+        "std_msgs/Header",
+        "builtin_interfaces/Time",
+        "geometry_msgs/Twist",
+        "geometry_msgs/Vector3"
+    ],
+    "std_msgs/Header header\nTwist twist\n"
+);
 
 /// geometry_msgs/PointStamped (the moving target).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -228,7 +319,17 @@ pub struct PointStamped {
     /// The point.
     pub point: Point,
 }
-message!(PointStamped, "geometry_msgs", "PointStamped", ["std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Point"], "std_msgs/Header header\nPoint point\n");
+message!(
+    PointStamped,
+    "geometry_msgs",
+    "PointStamped",
+    [
+        "std_msgs/Header",
+        "builtin_interfaces/Time",
+        "geometry_msgs/Point"
+    ],
+    "std_msgs/Header header\nPoint point\n"
+);
 
 /// sensor_msgs/LaserScan.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -354,7 +455,12 @@ message!(
     MapMetaData,
     "nav_msgs",
     "MapMetaData",
-    ["builtin_interfaces/Time", "geometry_msgs/Pose", "geometry_msgs/Point", "geometry_msgs/Quaternion"],
+    [
+        "builtin_interfaces/Time",
+        "geometry_msgs/Pose",
+        "geometry_msgs/Point",
+        "geometry_msgs/Quaternion"
+    ],
     "builtin_interfaces/Time map_load_time\nfloat32 resolution\nuint32 width\nuint32 height\ngeometry_msgs/Pose origin\n"
 );
 
@@ -372,7 +478,14 @@ message!(
     OccupancyGrid,
     "nav_msgs",
     "OccupancyGrid",
-    ["std_msgs/Header", "builtin_interfaces/Time", "nav_msgs/MapMetaData", "geometry_msgs/Pose", "geometry_msgs/Point", "geometry_msgs/Quaternion"],
+    [
+        "std_msgs/Header",
+        "builtin_interfaces/Time",
+        "nav_msgs/MapMetaData",
+        "geometry_msgs/Pose",
+        "geometry_msgs/Point",
+        "geometry_msgs/Quaternion"
+    ],
     "std_msgs/Header header\nMapMetaData info\nint8[] data\n"
 );
 
@@ -439,7 +552,17 @@ impl Advice {
     /// Regime constant.
     pub const NOMINAL: u8 = 2;
 }
-message!(Advice, "sarcoach_msgs", "Advice", ["std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Point"], include_str!("../sarcoach_msgs/msg/Advice.msg"));
+message!(
+    Advice,
+    "sarcoach_msgs",
+    "Advice",
+    [
+        "std_msgs/Header",
+        "builtin_interfaces/Time",
+        "geometry_msgs/Point"
+    ],
+    include_str!("../sarcoach_msgs/msg/Advice.msg")
+);
 
 /// sarcoach_msgs/MissionState (`msgs/sarcoach_msgs/msg/MissionState.msg`).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -494,7 +617,13 @@ message!(
     MissionState,
     "sarcoach_msgs",
     "MissionState",
-    ["std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Point", "geometry_msgs/Twist", "geometry_msgs/Vector3"],
+    [
+        "std_msgs/Header",
+        "builtin_interfaces/Time",
+        "geometry_msgs/Point",
+        "geometry_msgs/Twist",
+        "geometry_msgs/Vector3"
+    ],
     include_str!("../sarcoach_msgs/msg/MissionState.msg")
 );
 
@@ -530,7 +659,13 @@ message!(
     TransformStamped,
     "geometry_msgs",
     "TransformStamped",
-    ["std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Transform", "geometry_msgs/Vector3", "geometry_msgs/Quaternion"],
+    [
+        "std_msgs/Header",
+        "builtin_interfaces/Time",
+        "geometry_msgs/Transform",
+        "geometry_msgs/Vector3",
+        "geometry_msgs/Quaternion"
+    ],
     "std_msgs/Header header\nstring child_frame_id\nTransform transform\n"
 );
 
@@ -544,7 +679,14 @@ message!(
     TFMessage,
     "tf2_msgs",
     "TFMessage",
-    ["geometry_msgs/TransformStamped", "std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Transform", "geometry_msgs/Vector3", "geometry_msgs/Quaternion"],
+    [
+        "geometry_msgs/TransformStamped",
+        "std_msgs/Header",
+        "builtin_interfaces/Time",
+        "geometry_msgs/Transform",
+        "geometry_msgs/Vector3",
+        "geometry_msgs/Quaternion"
+    ],
     "geometry_msgs/TransformStamped[] transforms\n"
 );
 
@@ -556,7 +698,13 @@ pub struct Duration {
     /// Nanoseconds in [0, 1e9).
     pub nanosec: u32,
 }
-message!(Duration, "builtin_interfaces", "Duration", [], "int32 sec\nuint32 nanosec\n");
+message!(
+    Duration,
+    "builtin_interfaces",
+    "Duration",
+    [],
+    "int32 sec\nuint32 nanosec\n"
+);
 
 /// std_msgs/ColorRGBA: components in [0, 1].
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -570,7 +718,13 @@ pub struct ColorRGBA {
     /// Opacity.
     pub a: f32,
 }
-message!(ColorRGBA, "std_msgs", "ColorRGBA", [], "float32 r\nfloat32 g\nfloat32 b\nfloat32 a\n");
+message!(
+    ColorRGBA,
+    "std_msgs",
+    "ColorRGBA",
+    [],
+    "float32 r\nfloat32 g\nfloat32 b\nfloat32 a\n"
+);
 
 /// sensor_msgs/CompressedImage (a field of Marker; the graph sends it empty).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -582,7 +736,13 @@ pub struct CompressedImage {
     /// The image.
     pub data: Vec<u8>,
 }
-message!(CompressedImage, "sensor_msgs", "CompressedImage", ["std_msgs/Header", "builtin_interfaces/Time"], "std_msgs/Header header\nstring format\nuint8[] data\n");
+message!(
+    CompressedImage,
+    "sensor_msgs",
+    "CompressedImage",
+    ["std_msgs/Header", "builtin_interfaces/Time"],
+    "std_msgs/Header header\nstring format\nuint8[] data\n"
+);
 
 /// visualization_msgs/UVCoordinate (a texture coordinate of Marker).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -592,7 +752,13 @@ pub struct UVCoordinate {
     /// v.
     pub v: f32,
 }
-message!(UVCoordinate, "visualization_msgs", "UVCoordinate", [], "float32 u\nfloat32 v\n");
+message!(
+    UVCoordinate,
+    "visualization_msgs",
+    "UVCoordinate",
+    [],
+    "float32 u\nfloat32 v\n"
+);
 
 /// visualization_msgs/MeshFile (an embedded mesh of Marker; the graph sends it empty).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -602,7 +768,13 @@ pub struct MeshFile {
     /// The file's bytes.
     pub data: Vec<u8>,
 }
-message!(MeshFile, "visualization_msgs", "MeshFile", [], "string filename\nuint8[] data\n");
+message!(
+    MeshFile,
+    "visualization_msgs",
+    "MeshFile",
+    [],
+    "string filename\nuint8[] data\n"
+);
 
 /// visualization_msgs/Marker (ROS 2 Jazzy: with the texture and mesh-file fields).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -804,7 +976,11 @@ pub fn definition(type_name: &str) -> Option<&'static str> {
 pub fn bag_schema<M: Message>() -> String {
     let mut s = M::DEFINITION.to_string();
     for dep in M::DEPENDENCIES {
-        s += &format!("\n{}\nMSG: {dep}\n{}", "=".repeat(80), definition(dep).unwrap_or(""));
+        s += &format!(
+            "\n{}\nMSG: {dep}\n{}",
+            "=".repeat(80),
+            definition(dep).unwrap_or("")
+        );
     }
     s
 }

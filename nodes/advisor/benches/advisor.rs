@@ -1,7 +1,12 @@
 //! One advisor call (features, goal selection, regime, caps, both action sets) on states of a
 //! real episode. Run: `cargo bench -p sarcoach-advisor --bench advisor`.
 
-#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs, clippy::needless_range_loop)]
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    missing_docs,
+    clippy::needless_range_loop
+)]
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use sarcoach_advisor::Advisor;
@@ -23,7 +28,13 @@ fn bench(c: &mut Criterion) {
     let mut states = vec![obs.clone()];
     loop {
         let adv = advisor.advise(&obs.measurement, &obs.task_view());
-        let s = env.step(&advisor.reader().act(&adv, &obs.measurement, ActionSpace::Continuous)).unwrap();
+        let s = env
+            .step(
+                &advisor
+                    .reader()
+                    .act(&adv, &obs.measurement, ActionSpace::Continuous),
+            )
+            .unwrap();
         obs = s.observation;
         states.push(obs.clone());
         if s.terminated || s.truncated {

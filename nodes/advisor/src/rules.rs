@@ -4,7 +4,9 @@ use crate::params::{AdvisorParams, Weights};
 use crate::reading::{ANGLE_EPS, AdviceReader, Envelope, SPEED_EPS};
 use nalgebra::Point2;
 use sarcoach_core::goal::{GoalRef, nearest_unvisited};
-use sarcoach_core::{Cardinal, CommonParams, DiscreteAction, Measurement, ParamError, TaskView, angle, lidar};
+use sarcoach_core::{
+    Cardinal, CommonParams, DiscreteAction, Measurement, ParamError, TaskView, angle, lidar,
+};
 use std::collections::VecDeque;
 
 /// Scans up to this many rays keep the free-space scratch on the stack.
@@ -158,7 +160,13 @@ impl Advisor {
             swept_radius: common.uav.body_radius_m + params.clearance.contact_margin_m,
         };
         let reader = AdviceReader::new(&common);
-        Ok(Self { p: params, common, stuck: StuckState::default(), envelope, reader })
+        Ok(Self {
+            p: params,
+            common,
+            stuck: StuckState::default(),
+            envelope,
+            reader,
+        })
     }
 
     /// Applies this advisor's advice to actions (the same reader a learner builds from `/**`).
@@ -187,7 +195,12 @@ impl Advisor {
     /// sectors: an unobserved one reads `graph.unobserved_range_m`, which must keep the vehicle
     /// out of it (free-space heading, A_avoid) but must not hold it in the avoidance regime for
     /// ever. With every sector observed, or none, it is [`Self::advise`].
-    pub fn advise_seen(&mut self, m: &Measurement, task: &TaskView<'_>, observed: Option<&[bool]>) -> Advice {
+    pub fn advise_seen(
+        &mut self,
+        m: &Measurement,
+        task: &TaskView<'_>,
+        observed: Option<&[bool]>,
+    ) -> Advice {
         let (goal, goal_ref, switched) = self.select_goal(m, task);
         let features = self.features(m, &goal, observed);
         let c = &self.p.clearance;
@@ -201,9 +214,24 @@ impl Advisor {
         let s = &self.p.speed;
         // Eqs. (6) and (7), the tolerated sector and eq. (9), all by regime.
         let (advised_heading, mut cap, sector_deg, weights) = match regime {
-            Regime::Emergency => (features.repulsive_heading, s.v_stop_mps, self.p.sector.emergency_half_width_deg, self.p.weights.emergency),
-            Regime::Avoidance => (features.free_heading, s.v_avoid_mps, self.p.sector.avoidance_half_width_deg, self.p.weights.avoidance),
-            Regime::Nominal => (features.goal_bearing, s.v_clear_mps, self.p.sector.nominal_half_width_deg, self.p.weights.nominal),
+            Regime::Emergency => (
+                features.repulsive_heading,
+                s.v_stop_mps,
+                self.p.sector.emergency_half_width_deg,
+                self.p.weights.emergency,
+            ),
+            Regime::Avoidance => (
+                features.free_heading,
+                s.v_avoid_mps,
+                self.p.sector.avoidance_half_width_deg,
+                self.p.weights.avoidance,
+            ),
+            Regime::Nominal => (
+                features.goal_bearing,
+                s.v_clear_mps,
+                self.p.sector.nominal_half_width_deg,
+                self.p.weights.nominal,
+            ),
         };
         // Conservative approach near the goal.
         if features.goal_distance <= self.common.mission.near_goal_distance_m {
@@ -242,9 +270,17 @@ impl Advisor {
     }
 
     /// Active goal: eq. (5), or the target; the stuck detector's temporary switch on top.
-    fn select_goal(&mut self, m: &Measurement, task: &TaskView<'_>) -> (Point2<f64>, Option<GoalRef>, bool) {
+    fn select_goal(
+        &mut self,
+        m: &Measurement,
+        task: &TaskView<'_>,
+    ) -> (Point2<f64>, Option<GoalRef>, bool) {
         let (goals, visited, terminal) = match *task {
-            TaskView::MultiGoal { goals, visited, terminal } => (goals, visited, terminal),
+            TaskView::MultiGoal {
+                goals,
+                visited,
+                terminal,
+            } => (goals, visited, terminal),
             TaskView::MovingTarget { target } => return (target, None, false),
         };
         let position_of = |g: GoalRef| match g {
@@ -265,7 +301,9 @@ impl Advisor {
             }
             st.cooldown_left = 0;
         }
-        let mut goal = st.switched_to.unwrap_or_else(|| nearest_unvisited(&m.position, goals, visited));
+        let mut goal = st
+            .switched_to
+            .unwrap_or_else(|| nearest_unvisited(&m.position, goals, visited));
         if st.pursued != Some(goal) {
             st.pursued = Some(goal);
             st.distances.clear();
@@ -276,21 +314,30 @@ impl Advisor {
         if st.distances.len() > w + 1 {
             st.distances.pop_front();
         }
-        let stuck = st.distances.len() == w + 1 && st.distances.front().is_some_and(|&old| old - d < self.p.stuck.min_progress_m);
+        let stuck = st.distances.len() == w + 1
+            && st
+                .distances
+                .front()
+                .is_some_and(|&old| old - d < self.p.stuck.min_progress_m);
         if stuck && st.switched_to.is_none() {
             // Next-best unvisited delivery goal by current distance (ties: lower index).
             let alternative = goals
                 .iter()
                 .enumerate()
                 .filter(|&(k, _)| !visited[k] && GoalRef::Delivery(k) != goal)
-                .min_by(|a, b| (a.1 - m.position).norm_squared().total_cmp(&(b.1 - m.position).norm_squared()))
+                .min_by(|a, b| {
+                    (a.1 - m.position)
+                        .norm_squared()
+                        .total_cmp(&(b.1 - m.position).norm_squared())
+                })
                 .map(|(k, _)| GoalRef::Delivery(k));
             if let Some(alt) = alternative {
                 st.switched_to = Some(alt);
                 st.cooldown_left = self.p.stuck.cooldown_steps;
                 st.pursued = Some(alt);
                 st.distances.clear();
-                st.distances.push_back((position_of(alt) - m.position).norm());
+                st.distances
+                    .push_back((position_of(alt) - m.position).norm());
                 goal = alt;
             }
         }
@@ -337,7 +384,9 @@ impl Advisor {
     fn free_heading(&self, m: &Measurement, goal_bearing: f64) -> f64 {
         let best = self.free_space_top_k(m, goal_bearing);
         let r_clear = self.p.clearance.r_clear_m;
-        let (sx, sy) = best.iter().fold((0.0, 0.0), |(x, y), e| (x + e.2 * e.3.cos(), y + e.2 * e.3.sin()));
+        let (sx, sy) = best.iter().fold((0.0, 0.0), |(x, y), e| {
+            (x + e.2 * e.3.cos(), y + e.2 * e.3.sin())
+        });
         let best_bearing = best.first().map_or(m.heading, |e| e.3);
         if sx.hypot(sy) <= 1e-9 {
             return best_bearing;
@@ -346,7 +395,11 @@ impl Advisor {
         // is used only when it is itself at least as clear as the least clear of the top K.
         let mean = sy.atan2(sx);
         let floor = best.iter().map(|e| e.2).fold(f64::INFINITY, f64::min);
-        if self.clearance(m, mean) + 1e-9 >= floor.min(r_clear) { mean } else { best_bearing }
+        if self.clearance(m, mean) + 1e-9 >= floor.min(r_clear) {
+            mean
+        } else {
+            best_bearing
+        }
     }
 
     /// The top K rays of the free-space score (§A2) as (score, index, windowed clearance, world
@@ -365,7 +418,9 @@ impl Advisor {
             let mut c = m.ranges[i];
             for k in 1..=half.min(n / 2) {
                 // Both sums stay under 2n.
-                c = c.min(m.ranges[lidar::ring_index(i + k, n)]).min(m.ranges[lidar::ring_index(i + n - k, n)]);
+                c = c
+                    .min(m.ranges[lidar::ring_index(i + k, n)])
+                    .min(m.ranges[lidar::ring_index(i + n - k, n)]);
             }
             c
         };
@@ -393,7 +448,10 @@ impl Advisor {
         };
         for (i, ray) in rays.iter_mut().enumerate() {
             let c = windowed(i);
-            *ray = (c, c.min(r_clear) / r_clear + delta * (c0 * dirs[i].0 - s0 * dirs[i].1));
+            *ray = (
+                c,
+                c.min(r_clear) / r_clear + delta * (c0 * dirs[i].0 - s0 * dirs[i].1),
+            );
         }
         // The K-th largest approximate score, less the margin: no ray below it can be in the top K.
         let mut top = [f64::NEG_INFINITY; STACK_RAYS];
@@ -420,7 +478,10 @@ impl Advisor {
             let b = angle::wrap(m.heading + lidar::bearing(i, n));
             let score = c.min(r_clear) / r_clear + delta * (b - goal_bearing).cos();
             let key = score_bucket(score);
-            let pos = best.iter().position(|e| key > score_bucket(e.0)).unwrap_or(best.len());
+            let pos = best
+                .iter()
+                .position(|e| key > score_bucket(e.0))
+                .unwrap_or(best.len());
             if pos < k {
                 best.insert(pos, (score, i, c, b));
                 best.truncate(k);
@@ -439,7 +500,10 @@ impl Advisor {
         let uav = &self.common.uav;
         let levels = uav.discrete_speed_levels;
         let dev = |d: Cardinal| angle::distance(d.heading(), a.advised_heading);
-        let in_sector: Vec<Cardinal> = Cardinal::ALL.into_iter().filter(|&d| dev(d) <= a.sector_half_width + ANGLE_EPS).collect();
+        let in_sector: Vec<Cardinal> = Cardinal::ALL
+            .into_iter()
+            .filter(|&d| dev(d) <= a.sector_half_width + ANGLE_EPS)
+            .collect();
         // Clearance once per direction; each speed level then only compares its travel.
         let clearance = Cardinal::ALL.map(|d| self.clearance(m, d.heading()));
         let free = Cardinal::ALL.map(|d| self.reader.free_travel(&self.envelope, m, d.heading()));
@@ -448,10 +512,17 @@ impl Advisor {
         let rec_dirs = if in_sector.is_empty() {
             let r_clear = self.p.clearance.r_clear_m;
             let mut best: Option<Cardinal> = None;
-            for d in Cardinal::ALL.into_iter().filter(|&d| dev(d) <= std::f64::consts::FRAC_PI_2 + ANGLE_EPS) {
+            for d in Cardinal::ALL
+                .into_iter()
+                .filter(|&d| dev(d) <= std::f64::consts::FRAC_PI_2 + ANGLE_EPS)
+            {
                 let better = best.is_none_or(|b| {
-                    let (cd, cb) = (clearance[d.index()].min(r_clear), clearance[b.index()].min(r_clear));
-                    cd > cb + ANGLE_EPS || ((cd - cb).abs() <= ANGLE_EPS && dev(d) < dev(b) - ANGLE_EPS)
+                    let (cd, cb) = (
+                        clearance[d.index()].min(r_clear),
+                        clearance[b.index()].min(r_clear),
+                    );
+                    cd > cb + ANGLE_EPS
+                        || ((cd - cb).abs() <= ANGLE_EPS && dev(d) < dev(b) - ANGLE_EPS)
                 });
                 if better {
                     best = Some(d);
@@ -468,7 +539,8 @@ impl Advisor {
             let over_cap = v > a.discrete_speed_cap + SPEED_EPS;
             let travel = v * uav.time_step_s;
             let k = act.direction.index();
-            let into_obstacle = v > SPEED_EPS && (clearance[k] - travel < r_stop || travel > free[k]);
+            let into_obstacle =
+                v > SPEED_EPS && (clearance[k] - travel < r_stop || travel > free[k]);
             if over_cap || into_obstacle {
                 a.avoided.insert(id);
             }
@@ -483,28 +555,77 @@ impl Advisor {
 mod tests {
     use super::*;
     use crate::params::*;
-    use sarcoach_core::{Action, ActionSpace, CommonParams, ContinuousAction, LidarParams, MissionParams, UavParams};
+    use sarcoach_core::{
+        Action, ActionSpace, CommonParams, ContinuousAction, LidarParams, MissionParams, UavParams,
+    };
     use std::f64::consts::{FRAC_PI_2, PI};
 
     fn common() -> CommonParams {
         CommonParams {
-            uav: UavParams { v_max_mps: 4.0, yaw_change_max_deg: 30.0, time_step_s: 0.5, body_radius_m: 0.25, discrete_speed_levels: 5 },
-            lidar: LidarParams { num_rays: 36, max_range_m: 10.0 },
-            mission: MissionParams { workspace_size_m: 100.0, capture_radius_m: 1.5, near_goal_distance_m: 3.0, near_goal_speed_mps: 1.0, max_steps: 800 },
+            uav: UavParams {
+                v_max_mps: 4.0,
+                yaw_change_max_deg: 30.0,
+                time_step_s: 0.5,
+                body_radius_m: 0.25,
+                discrete_speed_levels: 5,
+            },
+            lidar: LidarParams {
+                num_rays: 36,
+                max_range_m: 10.0,
+            },
+            mission: MissionParams {
+                workspace_size_m: 100.0,
+                capture_radius_m: 1.5,
+                near_goal_distance_m: 3.0,
+                near_goal_speed_mps: 1.0,
+                max_steps: 800,
+            },
         }
     }
 
     /// Table I.
     fn table1() -> AdvisorParams {
-        let w = |avoid, recommend, explore| Weights { avoid, recommend, explore };
+        let w = |avoid, recommend, explore| Weights {
+            avoid,
+            recommend,
+            explore,
+        };
         AdvisorParams {
-            clearance: ClearanceParams { r_stop_m: 1.0, r_avoid_m: 2.0, r_clear_m: 5.0, contact_margin_m: 0.1 },
-            speed: SpeedParams { v_stop_mps: 0.5, v_avoid_mps: 2.0, v_clear_mps: 4.0 },
-            sector: SectorParams { emergency_half_width_deg: 30.0, avoidance_half_width_deg: 18.0, nominal_half_width_deg: 10.0 },
-            free_space: FreeSpaceParams { top_k: 2, goal_alignment_weight: 0.2, window_half_width_deg: 10.0 },
-            battery: BatteryThresholds { warn: 0.25, critical: 0.05 },
-            stuck: StuckParams { window_steps: 10, min_progress_m: 1.0, cooldown_steps: 40 },
-            weights: WeightTable { emergency: w(0.55, 0.35, 0.10), avoidance: w(0.35, 0.40, 0.25), nominal: w(0.15, 0.30, 0.55) },
+            clearance: ClearanceParams {
+                r_stop_m: 1.0,
+                r_avoid_m: 2.0,
+                r_clear_m: 5.0,
+                contact_margin_m: 0.1,
+            },
+            speed: SpeedParams {
+                v_stop_mps: 0.5,
+                v_avoid_mps: 2.0,
+                v_clear_mps: 4.0,
+            },
+            sector: SectorParams {
+                emergency_half_width_deg: 30.0,
+                avoidance_half_width_deg: 18.0,
+                nominal_half_width_deg: 10.0,
+            },
+            free_space: FreeSpaceParams {
+                top_k: 2,
+                goal_alignment_weight: 0.2,
+                window_half_width_deg: 10.0,
+            },
+            battery: BatteryThresholds {
+                warn: 0.25,
+                critical: 0.05,
+            },
+            stuck: StuckParams {
+                window_steps: 10,
+                min_progress_m: 1.0,
+                cooldown_steps: 40,
+            },
+            weights: WeightTable {
+                emergency: w(0.55, 0.35, 0.10),
+                avoidance: w(0.35, 0.40, 0.25),
+                nominal: w(0.15, 0.30, 0.55),
+            },
         }
     }
 
@@ -518,15 +639,27 @@ mod tests {
         for &(i, r) in overrides {
             ranges[i] = r;
         }
-        Measurement { position: Point2::new(50.0, 50.0), heading: 0.0, speed: 0.0, battery: 1.0, ranges }
+        Measurement {
+            position: Point2::new(50.0, 50.0),
+            heading: 0.0,
+            speed: 0.0,
+            battery: 1.0,
+            ranges,
+        }
     }
 
     fn target(x: f64, y: f64) -> TaskView<'static> {
-        TaskView::MovingTarget { target: Point2::new(x, y) }
+        TaskView::MovingTarget {
+            target: Point2::new(x, y),
+        }
     }
 
     fn id(d: Cardinal, level: u8) -> usize {
-        DiscreteAction { direction: d, level }.id(5)
+        DiscreteAction {
+            direction: d,
+            level,
+        }
+        .id(5)
     }
 
     /// A 270° vehicle: the rear quarter (sectors 14–22, body 140°–220°) unobserved at r_avoid =
@@ -540,11 +673,18 @@ mod tests {
         let observed: Vec<bool> = (0..36).map(|i| !rear.contains(&i)).collect();
         let goal = target(50.0, 70.0);
         let blind = advisor().advise(&state(&unseen), &goal);
-        assert_eq!((blind.regime, blind.features.d_min), (Regime::Avoidance, 2.0));
+        assert_eq!(
+            (blind.regime, blind.features.d_min),
+            (Regime::Avoidance, 2.0)
+        );
         let seen = advisor().advise_seen(&state(&unseen), &goal, Some(&observed));
         assert_eq!((seen.regime, seen.features.d_min), (Regime::Nominal, 10.0));
         // The goal north of it: advised straight there (nominal: ψ_g), not into the unseen rear.
-        assert!((seen.advised_heading - FRAC_PI_2).abs() < 1e-12, "{}", seen.advised_heading);
+        assert!(
+            (seen.advised_heading - FRAC_PI_2).abs() < 1e-12,
+            "{}",
+            seen.advised_heading
+        );
         let mut close = unseen.clone();
         close.push((3, 0.9));
         let seen = advisor().advise_seen(&state(&close), &goal, Some(&observed));
@@ -553,7 +693,10 @@ mod tests {
         // All observed (and none): bit for bit `advise`.
         for mask in [vec![true; 36], vec![false; 36]] {
             let m = state(&close);
-            assert_eq!(advisor().advise_seen(&m, &goal, Some(&mask)), advisor().advise(&m, &goal));
+            assert_eq!(
+                advisor().advise_seen(&m, &goal, Some(&mask)),
+                advisor().advise(&m, &goal)
+            );
         }
     }
 
@@ -568,9 +711,19 @@ mod tests {
         assert!((adv.advised_heading + FRAC_PI_2).abs() < 1e-12);
         assert_eq!(adv.speed_cap, 0.5);
         assert_eq!(adv.sector_half_width, 30f64.to_radians());
-        assert_eq!(adv.weights, Weights { avoid: 0.55, recommend: 0.35, explore: 0.10 });
+        assert_eq!(
+            adv.weights,
+            Weights {
+                avoid: 0.55,
+                recommend: 0.35,
+                explore: 0.10
+            }
+        );
         // d_min exactly r_stop is still emergency (≤).
-        assert_eq!(a.advise(&state(&[(9, 1.0)]), &goal).regime, Regime::Emergency);
+        assert_eq!(
+            a.advise(&state(&[(9, 1.0)]), &goal).regime,
+            Regime::Emergency
+        );
         // 1.5 m: avoidance, ψ_free, v_avoid.
         let adv = a.advise(&state(&[(9, 1.5)]), &goal);
         assert_eq!(adv.regime, Regime::Avoidance);
@@ -578,7 +731,10 @@ mod tests {
         assert_eq!(adv.speed_cap, 2.0);
         assert_eq!(adv.weights.recommend, 0.40);
         // 2.0 m is still avoidance; 2.5 m is nominal: toward the goal at v_clear.
-        assert_eq!(a.advise(&state(&[(9, 2.0)]), &goal).regime, Regime::Avoidance);
+        assert_eq!(
+            a.advise(&state(&[(9, 2.0)]), &goal).regime,
+            Regime::Avoidance
+        );
         let adv = a.advise(&state(&[(27, 2.5)]), &goal);
         assert_eq!(adv.regime, Regime::Nominal);
         assert!((adv.advised_heading - FRAC_PI_2).abs() < 1e-12);
@@ -600,12 +756,18 @@ mod tests {
         assert_eq!(a.advise(&open, &target(53.0, 50.0)).speed_cap, 1.0); // exactly d_near
         assert_eq!(a.advise(&open, &target(53.5, 50.0)).speed_cap, 4.0);
         let far = target(90.0, 50.0);
-        let with_battery = |b| Measurement { battery: b, ..state(&[]) };
+        let with_battery = |b| Measurement {
+            battery: b,
+            ..state(&[])
+        };
         assert_eq!(a.advise(&with_battery(0.25), &far).speed_cap, 2.0); // b ≤ b_warn → v_avoid
         assert_eq!(a.advise(&with_battery(0.26), &far).speed_cap, 4.0);
         assert_eq!(a.advise(&with_battery(0.05), &far).speed_cap, 0.5); // b ≤ b_crit → v_stop
         // The minimum of all caps applies: near goal (1.0) and warn (2.0) → 1.0.
-        assert_eq!(a.advise(&with_battery(0.2), &target(51.0, 50.0)).speed_cap, 1.0);
+        assert_eq!(
+            a.advise(&with_battery(0.2), &target(51.0, 50.0)).speed_cap,
+            1.0
+        );
     }
 
     #[test]
@@ -614,13 +776,23 @@ mod tests {
         // Nominal, goal due east: A_rec = right at levels 1..4.
         let adv = a.advise(&state(&[(18, 3.0)]), &target(80.0, 50.0));
         let rec: Vec<usize> = adv.recommended.ids().collect();
-        assert_eq!(rec, (1..=4).map(|l| id(Cardinal::Right, l)).collect::<Vec<_>>());
+        assert_eq!(
+            rec,
+            (1..=4).map(|l| id(Cardinal::Right, l)).collect::<Vec<_>>()
+        );
         // Obstacle 3 m behind (west, ray 18): left at level ≥ 2 would end within r_stop
         // (3 − 2·0.5 = 2 > 1 is fine at level 2; 3 − 4·0.5 = 1 is not < 1; so none avoided...)
-        assert!(adv.avoided.is_empty(), "{:?}", adv.avoided.ids().collect::<Vec<_>>());
+        assert!(
+            adv.avoided.is_empty(),
+            "{:?}",
+            adv.avoided.ids().collect::<Vec<_>>()
+        );
         // ... at 2.5 m, level 4 (2 m travel) ends 0.5 m away: avoided; level 3 (1.5 m) is 1.0: not.
         let adv = a.advise(&state(&[(18, 2.5)]), &target(80.0, 50.0));
-        assert_eq!(adv.avoided.ids().collect::<Vec<_>>(), vec![id(Cardinal::Left, 4)]);
+        assert_eq!(
+            adv.avoided.ids().collect::<Vec<_>>(),
+            vec![id(Cardinal::Left, 4)]
+        );
         // Emergency (v_stop = 0.5 < the 1 m/s level): creep at level 1 (§A5), faster is avoided.
         let adv = a.advise(&state(&[(0, 0.8)]), &target(80.0, 50.0));
         assert_eq!(adv.discrete_speed_cap, 1.0);
@@ -643,12 +815,22 @@ mod tests {
     fn free_heading_points_into_the_open_gap() {
         let mut a = advisor();
         // Surrounded at 1.5 m except a gap of three rays around body 90° (north).
-        let ranges: Vec<(usize, f64)> = (0..36).filter(|i| !(8..=10).contains(i)).map(|i| (i, 1.5)).collect();
+        let ranges: Vec<(usize, f64)> = (0..36)
+            .filter(|i| !(8..=10).contains(i))
+            .map(|i| (i, 1.5))
+            .collect();
         let adv = a.advise(&state(&ranges), &target(50.0, 20.0)); // goal due south, behind a wall
         assert_eq!(adv.regime, Regime::Avoidance);
-        assert!(angle::distance(adv.advised_heading, FRAC_PI_2) < 10f64.to_radians(), "{}", adv.advised_heading);
+        assert!(
+            angle::distance(adv.advised_heading, FRAC_PI_2) < 10f64.to_radians(),
+            "{}",
+            adv.advised_heading
+        );
         // Avoidance sector contains north only: A_rec = up at levels ≤ v_avoid (1, 2).
-        assert_eq!(adv.recommended.ids().collect::<Vec<_>>(), vec![id(Cardinal::Up, 1), id(Cardinal::Up, 2)]);
+        assert_eq!(
+            adv.recommended.ids().collect::<Vec<_>>(),
+            vec![id(Cardinal::Up, 1), id(Cardinal::Up, 2)]
+        );
     }
 
     #[test]
@@ -656,7 +838,11 @@ mod tests {
         let mut a = advisor();
         let goals = [Point2::new(60.0, 50.0), Point2::new(50.0, 75.0)];
         let visited = [false, false];
-        let task = TaskView::MultiGoal { goals: &goals, visited: &visited, terminal: Point2::new(10.0, 10.0) };
+        let task = TaskView::MultiGoal {
+            goals: &goals,
+            visited: &visited,
+            terminal: Point2::new(10.0, 10.0),
+        };
         let m = state(&[]);
         // No progress: W_stuck + 1 identical distances trigger the switch on the 11th call.
         for k in 0..10 {
@@ -670,25 +856,45 @@ mod tests {
         assert!((adv.features.goal_bearing - FRAC_PI_2).abs() < 1e-12);
         // T_cool = 40 steps in all (the switch step included), then eq. (5) again.
         for _ in 0..39 {
-            assert_eq!(a.advise(&m, &task).active_goal_ref, Some(GoalRef::Delivery(1)));
+            assert_eq!(
+                a.advise(&m, &task).active_goal_ref,
+                Some(GoalRef::Delivery(1))
+            );
         }
-        assert_eq!(a.advise(&m, &task).active_goal_ref, Some(GoalRef::Delivery(0)));
+        assert_eq!(
+            a.advise(&m, &task).active_goal_ref,
+            Some(GoalRef::Delivery(0))
+        );
         // Progress of ≥ ε_prog over the window never triggers it.
         a.reset();
         for k in 0..30 {
-            let moving = Measurement { position: Point2::new(50.0 + 0.2 * f64::from(k), 50.0), ..state(&[]) };
+            let moving = Measurement {
+                position: Point2::new(50.0 + 0.2 * f64::from(k), 50.0),
+                ..state(&[])
+            };
             assert!(!a.advise(&moving, &task).goal_switched);
         }
         // With one unvisited goal there is nothing to switch to.
         a.reset();
         let one = [true, false];
-        let task = TaskView::MultiGoal { goals: &goals, visited: &one, terminal: Point2::new(10.0, 10.0) };
+        let task = TaskView::MultiGoal {
+            goals: &goals,
+            visited: &one,
+            terminal: Point2::new(10.0, 10.0),
+        };
         for _ in 0..30 {
-            assert_eq!(a.advise(&m, &task).active_goal_ref, Some(GoalRef::Delivery(1)));
+            assert_eq!(
+                a.advise(&m, &task).active_goal_ref,
+                Some(GoalRef::Delivery(1))
+            );
         }
         // All visited: the terminal (eq. 5).
         let all = [true, true];
-        let task = TaskView::MultiGoal { goals: &goals, visited: &all, terminal: Point2::new(10.0, 10.0) };
+        let task = TaskView::MultiGoal {
+            goals: &goals,
+            visited: &all,
+            terminal: Point2::new(10.0, 10.0),
+        };
         assert_eq!(a.advise(&m, &task).active_goal_ref, Some(GoalRef::Terminal));
     }
 
@@ -702,9 +908,16 @@ mod tests {
         let mut a = advisor();
         let goals = [Point2::new(60.0, 50.0), Point2::new(50.0, 75.0)];
         let visited = [false, false];
-        let task = TaskView::MultiGoal { goals: &goals, visited: &visited, terminal: Point2::new(10.0, 10.0) };
+        let task = TaskView::MultiGoal {
+            goals: &goals,
+            visited: &visited,
+            terminal: Point2::new(10.0, 10.0),
+        };
         let at_a = state(&[]);
-        let at_b = Measurement { position: Point2::new(50.0, 70.0), ..state(&[]) };
+        let at_b = Measurement {
+            position: Point2::new(50.0, 70.0),
+            ..state(&[])
+        };
         for _ in 0..10 {
             assert!(!a.advise(&at_a, &task).goal_switched);
         }
@@ -712,13 +925,20 @@ mod tests {
         assert!(adv.goal_switched);
         assert_eq!(adv.active_goal_ref, Some(GoalRef::Delivery(1)));
         for _ in 0..39 {
-            assert_eq!(a.advise(&at_b, &task).active_goal_ref, Some(GoalRef::Delivery(1)));
+            assert_eq!(
+                a.advise(&at_b, &task).active_goal_ref,
+                Some(GoalRef::Delivery(1))
+            );
         }
         // The switch is over: eq. (5) picks goal 1 (5 m away against 22.4 m), unswitched, for
         // W_stuck + 1 = 11 calls; the 11th finds no progress over its window and switches to goal 0.
         for k in 0..10 {
             let adv = a.advise(&at_b, &task);
-            assert_eq!(adv.active_goal_ref, Some(GoalRef::Delivery(1)), "call {k} after the switch");
+            assert_eq!(
+                adv.active_goal_ref,
+                Some(GoalRef::Delivery(1)),
+                "call {k} after the switch"
+            );
             assert!(!adv.goal_switched, "call {k} after the switch");
         }
         let adv = a.advise(&at_b, &task);
@@ -731,7 +951,11 @@ mod tests {
             a.advise(&at_a, &task);
         }
         let one = [Point2::new(60.0, 50.0)];
-        let shrunk = TaskView::MultiGoal { goals: &one, visited: &[false], terminal: Point2::new(10.0, 10.0) };
+        let shrunk = TaskView::MultiGoal {
+            goals: &one,
+            visited: &[false],
+            terminal: Point2::new(10.0, 10.0),
+        };
         let adv = a.advise(&at_a, &shrunk);
         assert_eq!(adv.active_goal_ref, Some(GoalRef::Delivery(0)));
         assert!(!adv.goal_switched);
@@ -742,10 +966,21 @@ mod tests {
     #[test]
     fn advice_carries_its_envelope_and_risk() {
         let goal = target(50.0, 80.0);
-        for (d_min, risk) in [(0.8, 1.0), (1.0, 1.0), (1.5, 0.5), (1.75, 0.25), (2.0, 0.0), (4.0, 0.0)] {
+        for (d_min, risk) in [
+            (0.8, 1.0),
+            (1.0, 1.0),
+            (1.5, 0.5),
+            (1.75, 0.25),
+            (2.0, 0.0),
+            (4.0, 0.0),
+        ] {
             let adv = advisor().advise(&state(&[(18, d_min)]), &goal);
             assert_eq!(adv.features.d_min, d_min);
-            assert!((adv.risk - risk).abs() < 1e-12, "d_min {d_min}: risk {}", adv.risk);
+            assert!(
+                (adv.risk - risk).abs() < 1e-12,
+                "d_min {d_min}: risk {}",
+                adv.risk
+            );
         }
         let e = advisor().advise(&state(&[]), &goal).envelope;
         assert_eq!((e.r_stop, e.swept_radius), (1.0, 0.35));
@@ -757,18 +992,47 @@ mod tests {
         let mut a = advisor();
         let m = state(&[(18, 4.0)]); // nominal; obstacle west
         let adv = a.advise(&m, &target(50.0, 80.0)); // goal north, ψ_adv = 90°
-        let cont = |v, dpsi| Action::Continuous(ContinuousAction { speed_mps: v, yaw_change_rad: dpsi });
+        let cont = |v, dpsi| {
+            Action::Continuous(ContinuousAction {
+                speed_mps: v,
+                yaw_change_rad: dpsi,
+            })
+        };
         // Turning the full 30° toward 90° leaves the heading 60° off the sector: not recommended.
         assert!(!a.reader().is_recommended(&adv, &m, &cont(2.0, PI / 6.0)));
         // From a heading of 85°, a 5° turn lands on ψ_adv.
-        let m85 = Measurement { heading: 85f64.to_radians(), ..m.clone() };
+        let m85 = Measurement {
+            heading: 85f64.to_radians(),
+            ..m.clone()
+        };
         let adv85 = a.advise(&m85, &target(50.0, 80.0));
-        assert!(a.reader().is_recommended(&adv85, &m85, &cont(3.0, 5f64.to_radians())));
-        assert!(!a.reader().is_recommended(&adv85, &m85, &cont(4.5, 5f64.to_radians())) || adv85.speed_cap >= 4.0);
-        let meta = a.reader().metadata(&adv85, &m85, &cont(3.0, 5f64.to_radians()));
-        assert_eq!(meta, ReplayMeta { regime: Regime::Nominal, d_min: 4.0, risk: 0.0, in_recommended: true, in_avoided: false });
+        assert!(
+            a.reader()
+                .is_recommended(&adv85, &m85, &cont(3.0, 5f64.to_radians()))
+        );
+        assert!(
+            !a.reader()
+                .is_recommended(&adv85, &m85, &cont(4.5, 5f64.to_radians()))
+                || adv85.speed_cap >= 4.0
+        );
+        let meta = a
+            .reader()
+            .metadata(&adv85, &m85, &cont(3.0, 5f64.to_radians()));
+        assert_eq!(
+            meta,
+            ReplayMeta {
+                regime: Regime::Nominal,
+                d_min: 4.0,
+                risk: 0.0,
+                in_recommended: true,
+                in_avoided: false
+            }
+        );
         // Discrete metadata reads the masks.
-        let up4 = Action::Discrete(DiscreteAction { direction: Cardinal::Up, level: 4 });
+        let up4 = Action::Discrete(DiscreteAction {
+            direction: Cardinal::Up,
+            level: 4,
+        });
         assert!(a.reader().metadata(&adv, &m, &up4).in_recommended);
         // Advisor-only, discrete: fastest recommended, not avoided action toward ψ_adv.
         assert_eq!(a.reader().act(&adv, &m, ActionSpace::Discrete), up4);
@@ -796,7 +1060,12 @@ mod tests {
         // rays sit at ±30° and their mean (0°) would aim at the post.
         let mut a = advisor();
         let m = state(&[(35, 1.5), (0, 1.5), (1, 1.5)]);
-        let adv = a.advise(&m, &TaskView::MovingTarget { target: Point2::new(90.0, 50.0) });
+        let adv = a.advise(
+            &m,
+            &TaskView::MovingTarget {
+                target: Point2::new(90.0, 50.0),
+            },
+        );
         assert_eq!(adv.regime, Regime::Avoidance);
         let deg = adv.features.free_heading.to_degrees();
         assert!((deg.abs() - 30.0).abs() < 1e-6, "ψ_free = {deg}°");
@@ -810,21 +1079,44 @@ mod tests {
         // be pushed back by the emergency regime forever.
         let a = advisor();
         let m = state(&[(35, 1.5), (0, 1.5), (1, 1.5)]);
-        let mut adv = advisor().advise(&m, &TaskView::MovingTarget { target: Point2::new(90.0, 50.0) });
+        let mut adv = advisor().advise(
+            &m,
+            &TaskView::MovingTarget {
+                target: Point2::new(90.0, 50.0),
+            },
+        );
         adv.advised_heading = 30f64.to_radians();
         adv.sector_half_width = 18f64.to_radians();
         adv.discrete_speed_cap = 2.0;
         adv.recommended = ActionMask::default();
         adv.avoided = ActionMask::default();
         a.discrete_sets(&m, &mut adv);
-        let up = |level: u8| DiscreteAction { direction: Cardinal::Up, level }.id(5);
-        assert_eq!(adv.recommended.ids().collect::<Vec<_>>(), vec![up(1), up(2)]);
+        let up = |level: u8| {
+            DiscreteAction {
+                direction: Cardinal::Up,
+                level,
+            }
+            .id(5)
+        };
+        assert_eq!(
+            adv.recommended.ids().collect::<Vec<_>>(),
+            vec![up(1), up(2)]
+        );
         // With both neighbours equally open, the nearer one (east) wins.
         let open = state(&[]);
         adv.recommended = ActionMask::default();
         a.discrete_sets(&open, &mut adv);
-        let right = |level: u8| DiscreteAction { direction: Cardinal::Right, level }.id(5);
-        assert_eq!(adv.recommended.ids().collect::<Vec<_>>(), vec![right(1), right(2)]);
+        let right = |level: u8| {
+            DiscreteAction {
+                direction: Cardinal::Right,
+                level,
+            }
+            .id(5)
+        };
+        assert_eq!(
+            adv.recommended.ids().collect::<Vec<_>>(),
+            vec![right(1), right(2)]
+        );
     }
 
     /// The top K by the plain rule, computed another way: every ray's window found by angular
@@ -845,12 +1137,16 @@ mod tests {
                     .map(|j| m.ranges[j])
                     .fold(f64::INFINITY, f64::min);
                 let b = angle::wrap(m.heading + lidar::bearing(i, n));
-                let score = c.min(r_clear) / r_clear + fs.goal_alignment_weight * (b - goal_bearing).cos();
+                let score =
+                    c.min(r_clear) / r_clear + fs.goal_alignment_weight * (b - goal_bearing).cos();
                 ((score * 1e9).round() as i64, i, score)
             })
             .collect();
         all.sort_by(|x, y| y.0.cmp(&x.0).then(x.1.cmp(&y.1)));
-        all.into_iter().take(fs.top_k.min(n)).map(|(_, i, s)| (s.to_bits(), i)).collect()
+        all.into_iter()
+            .take(fs.top_k.min(n))
+            .map(|(_, i, s)| (s.to_bits(), i))
+            .collect()
     }
 
     #[test]
@@ -867,11 +1163,21 @@ mod tests {
                 let heading = angle::wrap(f64::from(k) * 9.1f64.to_radians() + 0.001);
                 let mut ranges = vec![10.0; 36];
                 ranges[axis] = 1.5;
-                let m = Measurement { position: Point2::new(50.0, 50.0), heading, speed: 0.0, battery: 1.0, ranges };
+                let m = Measurement {
+                    position: Point2::new(50.0, 50.0),
+                    heading,
+                    speed: 0.0,
+                    battery: 1.0,
+                    ranges,
+                };
                 let goal_bearing = lidar::world_bearing(axis, 36, heading);
                 let want = ((axis + 2) % 36).min((axis + 34) % 36);
                 let top = a.free_space_top_k(&m, goal_bearing);
-                assert_eq!(top.iter().map(|e| e.1).collect::<Vec<_>>(), vec![want], "axis {axis}, heading {heading}");
+                assert_eq!(
+                    top.iter().map(|e| e.1).collect::<Vec<_>>(),
+                    vec![want],
+                    "axis {axis}, heading {heading}"
+                );
             }
         }
     }

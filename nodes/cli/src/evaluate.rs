@@ -20,7 +20,9 @@ use std::collections::{BTreeMap, HashSet};
 use std::path::PathBuf;
 
 /// Which maps an evaluation flies.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, ValueEnum, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, ValueEnum, serde::Serialize, serde::Deserialize,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum MapSet {
     /// The held-out test maps of Tables IV–VI.
@@ -126,56 +128,123 @@ pub fn evaluate(a: &EvaluateArgs) -> Result<()> {
     let mut asked = Vec::new();
     for e in &a.execution {
         let e = e.trim();
-        asked.push(if e == "own" { None } else { Some(e.parse::<Execution>().map_err(|m| anyhow::anyhow!("--execution: {m}, or own"))?) });
+        asked.push(if e == "own" {
+            None
+        } else {
+            Some(
+                e.parse::<Execution>()
+                    .map_err(|m| anyhow::anyhow!("--execution: {m}, or own"))?,
+            )
+        });
     }
     // One frozen learner per (policy, execution).
     let mut loaded = Vec::new();
     for dir in &a.policies {
-        let text = std::fs::read_to_string(dir.join("checkpoint.json")).with_context(|| format!("--policy {}: reading its checkpoint.json", dir.display()))?;
-        let meta: train::CheckpointMeta = serde_json::from_str(&text).with_context(|| format!("--policy {}: not a sarcoach checkpoint", dir.display()))?;
-        let train_worlds: HashSet<u64> = (0..meta.episodes).map(|i| episode::world_seed(meta.seed, i)).collect();
+        let text = std::fs::read_to_string(dir.join("checkpoint.json"))
+            .with_context(|| format!("--policy {}: reading its checkpoint.json", dir.display()))?;
+        let meta: train::CheckpointMeta = serde_json::from_str(&text)
+            .with_context(|| format!("--policy {}: not a sarcoach checkpoint", dir.display()))?;
+        let train_worlds: HashSet<u64> = (0..meta.episodes)
+            .map(|i| episode::world_seed(meta.seed, i))
+            .collect();
         if let Some(j) = (0..a.maps).find(|&j| train_worlds.contains(&a.map_set.world(j))) {
-            bail!("--policy {}: {} map {j} is one of its training worlds", dir.display(), a.map_set.name());
+            bail!(
+                "--policy {}: {} map {j} is one of its training worlds",
+                dir.display(),
+                a.map_set.name()
+            );
         }
         if meta.params_hash != hash {
-            eprintln!("note: --policy {} was trained under parameters {}, flown under {hash}", dir.display(), meta.params_hash);
+            eprintln!(
+                "note: --policy {} was trained under parameters {}, flown under {hash}",
+                dir.display(),
+                meta.params_hash
+            );
         }
         let mut execs: Vec<Execution> = Vec::new();
         for e in &asked {
-            let own = meta.method.spec().map(|s| s.execution()).context("a checkpoint of a method without a learner")?;
+            let own = meta
+                .method
+                .spec()
+                .map(|s| s.execution())
+                .context("a checkpoint of a method without a learner")?;
             let x = e.unwrap_or(own);
             if !execs.contains(&x) {
                 execs.push(x);
             }
         }
         for x in execs {
-            let mut agent =
-                episode::new_agent(&params.common, &params.learner, meta.method, 0)?.with_context(|| format!("--policy {}: method {} has no learner", dir.display(), meta.method.name()))?;
-            train::load(dir, &mut agent, meta.method).with_context(|| format!("--policy {}", dir.display()))?;
+            let mut agent = episode::new_agent(&params.common, &params.learner, meta.method, 0)?
+                .with_context(|| {
+                    format!(
+                        "--policy {}: method {} has no learner",
+                        dir.display(),
+                        meta.method.name()
+                    )
+                })?;
+            train::load(dir, &mut agent, meta.method)
+                .with_context(|| format!("--policy {}", dir.display()))?;
             agent.learning = false;
             agent.execution = x;
-            loaded.push(Loaded { label: dir.display().to_string(), method: meta.method, seed: meta.seed, trained_hash: meta.params_hash.clone(), execution: Some(x), agent: Some(agent) });
+            loaded.push(Loaded {
+                label: dir.display().to_string(),
+                method: meta.method,
+                seed: meta.seed,
+                trained_hash: meta.params_hash.clone(),
+                execution: Some(x),
+                agent: Some(agent),
+            });
         }
     }
     if a.advisor {
-        loaded.push(Loaded { label: "advisor-only".into(), method: Method::AdvisorOnly, seed: 0, trained_hash: String::new(), execution: None, agent: None });
+        loaded.push(Loaded {
+            label: "advisor-only".into(),
+            method: Method::AdvisorOnly,
+            seed: 0,
+            trained_hash: String::new(),
+            execution: None,
+            agent: None,
+        });
     }
     if a.planner {
-        loaded.push(Loaded { label: "planner".into(), method: Method::Planner, seed: 0, trained_hash: String::new(), execution: None, agent: None });
+        loaded.push(Loaded {
+            label: "planner".into(),
+            method: Method::Planner,
+            seed: 0,
+            trained_hash: String::new(),
+            execution: None,
+            agent: None,
+        });
     }
-    let mut todo: Vec<(usize, u64)> = (0..loaded.len()).flat_map(|k| (0..a.maps).map(move |j| (k, j))).collect();
+    let mut todo: Vec<(usize, u64)> = (0..loaded.len())
+        .flat_map(|k| (0..a.maps).map(move |j| (k, j)))
+        .collect();
 
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let jsonl = a.out.join("episodes.jsonl");
     let existing: Vec<EvaluationLine> = sweep::resume(&jsonl, "an evaluation line")?;
-    if let Some(l) = existing.iter().find(|l| l.episode.params_hash != hash || l.map_set != a.map_set) {
-        bail!("{} holds episodes of another configuration (params {}, {} maps); use another --out", jsonl.display(), l.episode.params_hash, l.map_set.name());
+    if let Some(l) = existing
+        .iter()
+        .find(|l| l.episode.params_hash != hash || l.map_set != a.map_set)
+    {
+        bail!(
+            "{} holds episodes of another configuration (params {}, {} maps); use another --out",
+            jsonl.display(),
+            l.episode.params_hash,
+            l.map_set.name()
+        );
     }
-    let done: HashSet<(String, Option<Execution>, u64)> = existing.iter().map(|l| (l.policy.clone(), l.execution, l.episode.map)).collect();
+    let done: HashSet<(String, Option<Execution>, u64)> = existing
+        .iter()
+        .map(|l| (l.policy.clone(), l.execution, l.episode.map))
+        .collect();
     let total = todo.len() as u64;
     todo.retain(|&(k, j)| !done.contains(&(loaded[k].label.clone(), loaded[k].execution, j)));
     let asked_json = serde_json::json!({ "policies": a.policies, "advisor": a.advisor, "planner": a.planner, "execution": a.execution, "map_set": a.map_set, "maps": a.maps });
-    sweep::write_json(&a.out.join("run.json"), &sweep::provenance(&a.scenario.files(), &hash, &params, asked_json)?)?;
+    sweep::write_json(
+        &a.out.join("run.json"),
+        &sweep::provenance(&a.scenario.files(), &hash, &params, asked_json)?,
+    )?;
     let bar = sweep::progress("", "evaluate".into(), total, total - todo.len() as u64)?;
     let sink = Sink::open(&jsonl)?;
     sweep::run_all(a.jobs, &todo, |&(k, j)| {
@@ -183,12 +252,31 @@ pub fn evaluate(a: &EvaluateArgs) -> Result<()> {
         let ws = a.map_set.world(j);
         let space = p.method.space(ActionSpace::Continuous);
         let e = match &p.agent {
-            Some(agent) => episode::run_episode(&params, Policy::Frozen { agent, seed: a.map_set.eval_seed(p.seed, j) }, ws),
-            None => episode::run_episode(&params, p.method.fixed_policy(space).context("a method with neither a learner nor a fixed policy")?, ws),
+            Some(agent) => episode::run_episode(
+                &params,
+                Policy::Frozen {
+                    agent,
+                    seed: a.map_set.eval_seed(p.seed, j),
+                },
+                ws,
+            ),
+            None => episode::run_episode(
+                &params,
+                p.method
+                    .fixed_policy(space)
+                    .context("a method with neither a learner nor a fixed policy")?,
+                ws,
+            ),
         }
         .with_context(|| format!("{} on {} map {j}", p.label, a.map_set.name()))?;
         let episode = EpisodeRecord::new(&params, p.method, space, p.seed, j, ws, &e, &hash);
-        sink.append(&EvaluationLine { policy: p.label.clone(), execution: p.execution, map_set: a.map_set, trained_params_hash: p.trained_hash.clone(), episode })?;
+        sink.append(&EvaluationLine {
+            policy: p.label.clone(),
+            execution: p.execution,
+            map_set: a.map_set,
+            trained_params_hash: p.trained_hash.clone(),
+            episode,
+        })?;
         bar.inc(1);
         Ok(())
     })?;
@@ -197,7 +285,9 @@ pub fn evaluate(a: &EvaluateArgs) -> Result<()> {
     // The rows of this run's (policy, execution) pairs, in the order asked.
     let mut rows: BTreeMap<usize, Vec<EpisodeRecord>> = BTreeMap::new();
     for l in sweep::read_lines::<EvaluationLine>(&jsonl, "an evaluation line")? {
-        if let Some(k) = loaded.iter().position(|p| p.label == l.policy && p.execution == l.execution)
+        if let Some(k) = loaded
+            .iter()
+            .position(|p| p.label == l.policy && p.execution == l.execution)
             && l.episode.map < a.maps
         {
             rows.entry(k).or_default().push(l.episode);
@@ -207,7 +297,14 @@ pub fn evaluate(a: &EvaluateArgs) -> Result<()> {
         .into_iter()
         .map(|(k, recs)| {
             let p = &loaded[k];
-            (vec![p.label.clone(), p.method.label().to_string(), p.execution.map_or("–", Execution::name).to_string()], summary::summarize(&recs))
+            (
+                vec![
+                    p.label.clone(),
+                    p.method.label().to_string(),
+                    p.execution.map_or("–", Execution::name).to_string(),
+                ],
+                summary::summarize(&recs),
+            )
         })
         .collect();
     let lead = ["Policy", "Method", "Execution"];
@@ -217,8 +314,10 @@ pub fn evaluate(a: &EvaluateArgs) -> Result<()> {
         a.map_set.name(),
         summary::markdown(&lead, &table)
     );
-    std::fs::write(a.out.join("summary.md"), &md).with_context(|| format!("writing {}", a.out.display()))?;
-    std::fs::write(a.out.join("summary.csv"), summary::csv(&lead, &table)).with_context(|| format!("writing {}", a.out.display()))?;
+    std::fs::write(a.out.join("summary.md"), &md)
+        .with_context(|| format!("writing {}", a.out.display()))?;
+    std::fs::write(a.out.join("summary.csv"), summary::csv(&lead, &table))
+        .with_context(|| format!("writing {}", a.out.display()))?;
     println!("{md}\nepisodes: {}", jsonl.display());
     Ok(())
 }

@@ -24,7 +24,11 @@ use std::path::PathBuf;
 
 /// The command line.
 #[derive(Parser)]
-#[command(name = "sarcoach", version, about = "Rule-based coaching for goal-conditioned RL in SAR UAV missions")]
+#[command(
+    name = "sarcoach",
+    version,
+    about = "Rule-based coaching for goal-conditioned RL in SAR UAV missions"
+)]
 pub struct Cli {
     /// The subcommand.
     #[command(subcommand)]
@@ -90,7 +94,10 @@ impl ParamsArgs {
         if !self.params_files.is_empty() {
             return self.params_files.clone();
         }
-        let dir = self.params_dir.clone().unwrap_or_else(sarcoach_config::default_dir);
+        let dir = self
+            .params_dir
+            .clone()
+            .unwrap_or_else(sarcoach_config::default_dir);
         sarcoach_config::default_files(&dir)
     }
 
@@ -143,7 +150,8 @@ impl ScenarioArgs {
         if let Some(k) = self.num_goals {
             p.simulator.scenario.num_goals = k;
         }
-        p.validate().context("command-line overrides (--density, --target-speed, --num-goals)")?;
+        p.validate()
+            .context("command-line overrides (--density, --target-speed, --num-goals)")?;
         Ok(p)
     }
 }

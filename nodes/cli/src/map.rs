@@ -65,7 +65,11 @@ struct Scene {
 const GOAL: RGBColor = RGBColor(255, 140, 0);
 const VISITED: RGBColor = RGBColor(150, 150, 150);
 /// Path colours by `Advice.regime`: emergency, avoidance, nominal, no advice yet.
-const REGIME: [RGBColor; 3] = [RGBColor(220, 30, 30), RGBColor(255, 165, 0), RGBColor(30, 170, 60)];
+const REGIME: [RGBColor; 3] = [
+    RGBColor(220, 30, 30),
+    RGBColor(255, 165, 0),
+    RGBColor(30, 170, 60),
+];
 const NO_ADVICE: RGBColor = RGBColor(120, 120, 120);
 
 impl Scene {
@@ -73,7 +77,11 @@ impl Scene {
         let w: &World = &e.world;
         let n = w.grid.side() as f64;
         let side = w.grid.side() as i64;
-        let cells = (0..side).flat_map(|j| (0..side).map(move |i| (i, j))).filter(|&(i, j)| w.grid.is_occupied(i, j)).map(|(i, j)| [(i as f64, j as f64), (i as f64 + 1.0, j as f64 + 1.0)]).collect();
+        let cells = (0..side)
+            .flat_map(|j| (0..side).map(move |i| (i, j)))
+            .filter(|&(i, j)| w.grid.is_occupied(i, j))
+            .map(|(i, j)| [(i as f64, j as f64), (i as f64 + 1.0, j as f64 + 1.0)])
+            .collect();
         let to_xy = |p: &sarcoach_core::Point2<f64>| (p.x, p.y);
         let path: Vec<(f64, f64)> = e.episode.path.iter().map(to_xy).collect();
         Scene {
@@ -94,18 +102,45 @@ impl Scene {
             let r = g.resolution;
             for (k, _) in g.occupied.iter().enumerate().filter(|(_, o)| **o) {
                 let (i, j) = ((k % g.width) as f64, (k / g.width) as f64);
-                cells.push([(g.origin.0 + i * r, g.origin.1 + j * r), (g.origin.0 + (i + 1.0) * r, g.origin.1 + (j + 1.0) * r)]);
+                cells.push([
+                    (g.origin.0 + i * r, g.origin.1 + j * r),
+                    (g.origin.0 + (i + 1.0) * r, g.origin.1 + (j + 1.0) * r),
+                ]);
             }
-            extent = Some((g.origin.0..g.origin.0 + g.width as f64 * r, g.origin.1..g.origin.1 + g.height as f64 * r));
+            extent = Some((
+                g.origin.0..g.origin.0 + g.width as f64 * r,
+                g.origin.1..g.origin.1 + g.height as f64 * r,
+            ));
         }
         // Without a map: what the episode covers, with a margin of a tenth.
         let extent = extent.unwrap_or_else(|| {
-            let pts = b.path.iter().chain(&b.target_path).copied().chain(b.goals.iter().map(|g| g.0)).chain(b.terminal);
-            let (lo, hi) = pts.fold(((f64::MAX, f64::MAX), (f64::MIN, f64::MIN)), |(lo, hi), p| ((lo.0.min(p.0), lo.1.min(p.1)), (hi.0.max(p.0), hi.1.max(p.1))));
+            let pts = b
+                .path
+                .iter()
+                .chain(&b.target_path)
+                .copied()
+                .chain(b.goals.iter().map(|g| g.0))
+                .chain(b.terminal);
+            let (lo, hi) = pts.fold(
+                ((f64::MAX, f64::MAX), (f64::MIN, f64::MIN)),
+                |(lo, hi), p| {
+                    (
+                        (lo.0.min(p.0), lo.1.min(p.1)),
+                        (hi.0.max(p.0), hi.1.max(p.1)),
+                    )
+                },
+            );
             let m = ((hi.0 - lo.0).max(hi.1 - lo.1) / 10.0).max(1.0);
-            if lo.0 > hi.0 { (0.0..1.0, 0.0..1.0) } else { (lo.0 - m..hi.0 + m, lo.1 - m..hi.1 + m) }
+            if lo.0 > hi.0 {
+                (0.0..1.0, 0.0..1.0)
+            } else {
+                (lo.0 - m..hi.0 + m, lo.1 - m..hi.1 + m)
+            }
         });
-        let colour = |r: Option<u8>| r.and_then(|r| REGIME.get(usize::from(r)).copied()).unwrap_or(NO_ADVICE);
+        let colour = |r: Option<u8>| {
+            r.and_then(|r| REGIME.get(usize::from(r)).copied())
+                .unwrap_or(NO_ADVICE)
+        };
         Scene {
             extent,
             cells,
@@ -121,7 +156,10 @@ impl Scene {
 
 /// DejaVu Sans from the system, for labels; without it the image has no text.
 pub fn register_font() -> bool {
-    const CANDIDATES: [&str; 2] = ["/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf", "/usr/share/fonts/dejavu/DejaVuSans.ttf"];
+    const CANDIDATES: [&str; 2] = [
+        "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+        "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+    ];
     for path in CANDIDATES {
         if let Ok(bytes) = std::fs::read(path) {
             let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
@@ -133,7 +171,11 @@ pub fn register_font() -> bool {
     false
 }
 
-fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, sc: &Scene, caption: Option<&str>) -> Result<()>
+fn draw<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    sc: &Scene,
+    caption: Option<&str>,
+) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
@@ -142,19 +184,54 @@ where
     let mut builder = ChartBuilder::on(&root);
     builder.margin(10);
     if let Some(c) = caption {
-        builder.caption(c, ("sans-serif", 18)).x_label_area_size(30).y_label_area_size(40);
+        builder
+            .caption(c, ("sans-serif", 18))
+            .x_label_area_size(30)
+            .y_label_area_size(40);
     }
-    let mut chart = builder.build_cartesian_2d(sc.extent.0.clone(), sc.extent.1.clone()).map_err(|e| err(&e))?;
+    let mut chart = builder
+        .build_cartesian_2d(sc.extent.0.clone(), sc.extent.1.clone())
+        .map_err(|e| err(&e))?;
     if caption.is_some() {
-        chart.configure_mesh().disable_mesh().x_desc("x [m]").y_desc("y [m]").draw().map_err(|e| err(&e))?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc("x [m]")
+            .y_desc("y [m]")
+            .draw()
+            .map_err(|e| err(&e))?;
     }
-    chart.draw_series(sc.cells.iter().map(|c| Rectangle::new(*c, BLACK.mix(0.75).filled()))).map_err(|e| err(&e))?;
+    chart
+        .draw_series(
+            sc.cells
+                .iter()
+                .map(|c| Rectangle::new(*c, BLACK.mix(0.75).filled())),
+        )
+        .map_err(|e| err(&e))?;
     if sc.target_path.len() > 1 {
-        chart.draw_series(LineSeries::new(sc.target_path.iter().copied(), MAGENTA.stroke_width(2))).map_err(|e| err(&e))?;
+        chart
+            .draw_series(LineSeries::new(
+                sc.target_path.iter().copied(),
+                MAGENTA.stroke_width(2),
+            ))
+            .map_err(|e| err(&e))?;
     }
-    chart.draw_series(sc.path.windows(2).zip(&sc.segment_colours).map(|(w, c)| PathElement::new(vec![w[0], w[1]], c.stroke_width(2)))).map_err(|e| err(&e))?;
+    chart
+        .draw_series(
+            sc.path
+                .windows(2)
+                .zip(&sc.segment_colours)
+                .map(|(w, c)| PathElement::new(vec![w[0], w[1]], c.stroke_width(2))),
+        )
+        .map_err(|e| err(&e))?;
     let dot = |p: (f64, f64), c: RGBColor| Circle::new(p, 6, c.filled());
-    chart.draw_series(sc.goals.iter().map(|&(g, visited)| dot(g, if visited { VISITED } else { GOAL }))).map_err(|e| err(&e))?;
+    chart
+        .draw_series(
+            sc.goals
+                .iter()
+                .map(|&(g, visited)| dot(g, if visited { VISITED } else { GOAL })),
+        )
+        .map_err(|e| err(&e))?;
     if let Some(t) = sc.terminal {
         chart.draw_series([dot(t, RED)]).map_err(|e| err(&e))?;
     }
@@ -165,7 +242,9 @@ where
         chart.draw_series([dot(s, GREEN)]).map_err(|e| err(&e))?;
     }
     if let Some(end) = sc.path.last() {
-        chart.draw_series([Cross::new(*end, 7, BLUE.stroke_width(3))]).map_err(|e| err(&e))?;
+        chart
+            .draw_series([Cross::new(*end, 7, BLUE.stroke_width(3))])
+            .map_err(|e| err(&e))?;
     }
     root.present().map_err(|e| err(&e))?;
     Ok(())
@@ -175,9 +254,20 @@ fn render(a: &MapArgs, sc: &Scene, caption: &str) -> Result<()> {
     let caption = register_font().then_some(caption);
     let size = (a.size_px, a.size_px);
     match a.out.extension().and_then(|x| x.to_str()) {
-        Some("png") => draw(BitMapBackend::new(&a.out, size).into_drawing_area(), sc, caption),
-        Some("svg") => draw(SVGBackend::new(&a.out, size).into_drawing_area(), sc, caption),
-        _ => bail!("--out {}: the extension must be .png or .svg", a.out.display()),
+        Some("png") => draw(
+            BitMapBackend::new(&a.out, size).into_drawing_area(),
+            sc,
+            caption,
+        ),
+        Some("svg") => draw(
+            SVGBackend::new(&a.out, size).into_drawing_area(),
+            sc,
+            caption,
+        ),
+        _ => bail!(
+            "--out {}: the extension must be .png or .svg",
+            a.out.display()
+        ),
     }
     .with_context(|| format!("drawing {}", a.out.display()))
 }
@@ -189,7 +279,14 @@ pub fn map(a: &MapArgs) -> Result<()> {
             bail!("--ns {}: a namespace starts with / (e.g. /uav1)", a.ns);
         }
         let b = crate::bagmap::read(bag, a.episode, a.ns.trim_end_matches('/'))?;
-        let caption = format!("{} episode {}: {} after {} steps, return {:.0}", bag.display(), b.episode, crate::bagmap::outcome_name(b.outcome), b.steps, b.ret);
+        let caption = format!(
+            "{} episode {}: {} after {} steps, return {:.0}",
+            bag.display(),
+            b.episode,
+            crate::bagmap::outcome_name(b.outcome),
+            b.steps,
+            b.ret
+        );
         render(a, &Scene::of_bag(&b), &caption)?;
         println!(
             "{}: episode {} of {:?}: {} after {} steps, return {:.1}; start green, goals orange (grey: visited), terminal red, target path magenta, path by regime: green nominal, orange avoidance, red emergency, grey before the first advice (x = end)",
@@ -216,6 +313,11 @@ pub fn map(a: &MapArgs) -> Result<()> {
         e.episode.ret
     );
     render(a, &Scene::of_episode(&e), &caption)?;
-    println!("{}: start green, goals orange, terminal red, target path magenta, UAV path blue (x = end); {:?} after {} steps", a.out.display(), e.episode.outcome, e.episode.steps);
+    println!(
+        "{}: start green, goals orange, terminal red, target path magenta, UAV path blue (x = end); {:?} after {} steps",
+        a.out.display(),
+        e.episode.outcome,
+        e.episode.steps
+    );
     Ok(())
 }

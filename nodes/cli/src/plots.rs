@@ -33,7 +33,13 @@ fn e<E: std::fmt::Display>(x: E) -> anyhow::Error {
 }
 
 /// Draws with `f` into `<out>/<name>.svg` and `.png`.
-fn both(out: &Path, name: &str, size: (u32, u32), f: &dyn Fn(&DrawingArea<SVGBackend<'_>, Shift>) -> Result<()>, g: &dyn Fn(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<()>) -> Result<()> {
+fn both(
+    out: &Path,
+    name: &str,
+    size: (u32, u32),
+    f: &dyn Fn(&DrawingArea<SVGBackend<'_>, Shift>) -> Result<()>,
+    g: &dyn Fn(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<()>,
+) -> Result<()> {
     crate::map::register_font();
     let svg = out.join(format!("{name}.svg"));
     {
@@ -52,12 +58,20 @@ fn both(out: &Path, name: &str, size: (u32, u32), f: &dyn Fn(&DrawingArea<SVGBac
 /// length, one panel each, one line per method (mean over seeds, bars ± std). Methods are set
 /// side by side around each ρ so that equal values stay visible; the legend has its own strip.
 pub fn fig1(out: &Path, series: &[(Method, f64, Row)]) -> Result<()> {
-    fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, series: &[(Method, f64, Row)]) -> Result<()>
+    fn draw<DB: DrawingBackend>(
+        root: &DrawingArea<DB, Shift>,
+        series: &[(Method, f64, Row)],
+    ) -> Result<()>
     where
         DB::ErrorType: 'static,
     {
         root.fill(&WHITE).map_err(e)?;
-        let root = root.titled("Fig. 1 — multi-goal delivery, no pretraining (mean ± std over seeds)", ("sans-serif", 22)).map_err(e)?;
+        let root = root
+            .titled(
+                "Fig. 1 — multi-goal delivery, no pretraining (mean ± std over seeds)",
+                ("sans-serif", 22),
+            )
+            .map_err(e)?;
         let (plots, strip) = root.split_vertically(root.dim_in_pixel().1.saturating_sub(40));
         let panels = plots.split_evenly((2, 3));
         let mut methods: Vec<Method> = series.iter().map(|s| s.0).collect();
@@ -72,28 +86,62 @@ pub fn fig1(out: &Path, series: &[(Method, f64, Row)]) -> Result<()> {
             4 => (row.ret.mean, row.ret.std),
             _ => (row.episode_steps.mean, row.episode_steps.std),
         };
-        let names = ["Success", "Collision", "Battery depletion", "Timeout", "Return", "Episode length (steps)"];
+        let names = [
+            "Success",
+            "Collision",
+            "Battery depletion",
+            "Timeout",
+            "Return",
+            "Episode length (steps)",
+        ];
         for (k, panel) in panels.iter().enumerate() {
             let (lo, hi) = if k < 4 {
                 (0.0, 1.0)
             } else {
-                let vals: Vec<(f64, f64)> = series.iter().map(|s| value(&s.2, k)).filter(|v| v.0.is_finite()).collect();
+                let vals: Vec<(f64, f64)> = series
+                    .iter()
+                    .map(|s| value(&s.2, k))
+                    .filter(|v| v.0.is_finite())
+                    .collect();
                 let lo = vals.iter().map(|v| v.0 - v.1).fold(f64::INFINITY, f64::min);
-                let hi = vals.iter().map(|v| v.0 + v.1).fold(f64::NEG_INFINITY, f64::max);
-                if lo.is_finite() && hi > lo { (lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo)) } else { (0.0, 1.0) }
+                let hi = vals
+                    .iter()
+                    .map(|v| v.0 + v.1)
+                    .fold(f64::NEG_INFINITY, f64::max);
+                if lo.is_finite() && hi > lo {
+                    (lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo))
+                } else {
+                    (0.0, 1.0)
+                }
             };
-            let mut chart = ChartBuilder::on(panel).caption(names[k], ("sans-serif", 16)).margin(8).x_label_area_size(30).y_label_area_size(48).build_cartesian_2d(0.07..0.33, lo..hi).map_err(e)?;
+            let mut chart = ChartBuilder::on(panel)
+                .caption(names[k], ("sans-serif", 16))
+                .margin(8)
+                .x_label_area_size(30)
+                .y_label_area_size(48)
+                .build_cartesian_2d(0.07..0.33, lo..hi)
+                .map_err(e)?;
             chart
                 .configure_mesh()
                 .x_desc("ρ")
                 .x_labels(4)
                 .x_label_formatter(&|x| format!("{x:.1}"))
-                .y_label_formatter(&|y| if k < 4 { format!("{y:.1}") } else { format!("{y:.0}") })
+                .y_label_formatter(&|y| {
+                    if k < 4 {
+                        format!("{y:.1}")
+                    } else {
+                        format!("{y:.0}")
+                    }
+                })
                 .draw()
                 .map_err(e)?;
             for &m in &methods {
                 let c = colour(m);
-                let (cap_lo, cap_hi) = if k < 4 { (0.0, 1.0) } else { (f64::NEG_INFINITY, f64::INFINITY) };
+                let (cap_lo, cap_hi) = if k < 4 {
+                    (0.0, 1.0)
+                } else {
+                    (f64::NEG_INFINITY, f64::INFINITY)
+                };
                 let pts: Vec<(f64, f64, f64)> = series
                     .iter()
                     .filter(|s| s.0 == m)
@@ -103,26 +151,55 @@ pub fn fig1(out: &Path, series: &[(Method, f64, Row)]) -> Result<()> {
                     })
                     .filter(|p| p.1.is_finite())
                     .collect();
-                chart.draw_series(LineSeries::new(pts.iter().map(|p| (p.0, p.1)), c.stroke_width(2))).map_err(e)?;
-                chart.draw_series(pts.iter().map(|p| Circle::new((p.0, p.1), 3, c.filled()))).map_err(e)?;
-                chart.draw_series(pts.iter().map(|p| PathElement::new(vec![(p.0, (p.1 - p.2).max(cap_lo)), (p.0, (p.1 + p.2).min(cap_hi))], c.stroke_width(1)))).map_err(e)?;
+                chart
+                    .draw_series(LineSeries::new(
+                        pts.iter().map(|p| (p.0, p.1)),
+                        c.stroke_width(2),
+                    ))
+                    .map_err(e)?;
+                chart
+                    .draw_series(pts.iter().map(|p| Circle::new((p.0, p.1), 3, c.filled())))
+                    .map_err(e)?;
+                chart
+                    .draw_series(pts.iter().map(|p| {
+                        PathElement::new(
+                            vec![
+                                (p.0, (p.1 - p.2).max(cap_lo)),
+                                (p.0, (p.1 + p.2).min(cap_hi)),
+                            ],
+                            c.stroke_width(1),
+                        )
+                    }))
+                    .map_err(e)?;
             }
         }
         legend_strip(&strip, &methods)
     }
-    both(out, "fig1", (1200, 800), &|r| draw(r, series), &|r| draw(r, series))
+    both(out, "fig1", (1200, 800), &|r| draw(r, series), &|r| {
+        draw(r, series)
+    })
 }
 
 /// A row of method names with their colours, off the data.
-fn legend_strip<DB: DrawingBackend>(strip: &DrawingArea<DB, Shift>, methods: &[Method]) -> Result<()>
+fn legend_strip<DB: DrawingBackend>(
+    strip: &DrawingArea<DB, Shift>,
+    methods: &[Method],
+) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
     let mut x = 60;
     for &m in methods {
         let c = colour(m);
-        strip.draw(&PathElement::new(vec![(x, 20), (x + 24, 20)], c.stroke_width(3))).map_err(e)?;
-        strip.draw(&Text::new(m.label(), (x + 30, 12), ("sans-serif", 15))).map_err(e)?;
+        strip
+            .draw(&PathElement::new(
+                vec![(x, 20), (x + 24, 20)],
+                c.stroke_width(3),
+            ))
+            .map_err(e)?;
+        strip
+            .draw(&Text::new(m.label(), (x + 30, 12), ("sans-serif", 15)))
+            .map_err(e)?;
         x += 40 + 9 * m.label().len() as i32;
     }
     Ok(())
@@ -162,7 +239,12 @@ pub fn fig2(out: &Path, curves: &[Curve]) -> Result<()> {
         DB::ErrorType: 'static,
     {
         root.fill(&WHITE).map_err(e)?;
-        let root = root.titled("Fig. 2 — success ratio over training episodes (mean ± std over seeds)", ("sans-serif", 22)).map_err(e)?;
+        let root = root
+            .titled(
+                "Fig. 2 — success ratio over training episodes (mean ± std over seeds)",
+                ("sans-serif", 22),
+            )
+            .map_err(e)?;
         let (plots, strip) = root.split_vertically(root.dim_in_pixel().1.saturating_sub(40));
         let panels = plots.split_evenly((1, 2));
         let mut all: Vec<Method> = curves.iter().map(|c| c.method).collect();
@@ -178,13 +260,24 @@ pub fn fig2(out: &Path, curves: &[Curve]) -> Result<()> {
                 .y_label_area_size(40)
                 .build_cartesian_2d(0.0..(len.max(1) as f64), 0.0..1.0)
                 .map_err(e)?;
-            chart.configure_mesh().x_desc("training episode").y_desc("success ratio").x_label_formatter(&|x| format!("{x:.0}")).y_label_formatter(&|y| format!("{y:.1}")).draw().map_err(e)?;
+            chart
+                .configure_mesh()
+                .x_desc("training episode")
+                .y_desc("success ratio")
+                .x_label_formatter(&|x| format!("{x:.0}"))
+                .y_label_formatter(&|y| format!("{y:.1}"))
+                .draw()
+                .map_err(e)?;
             let mut methods: Vec<Method> = mine.iter().map(|c| c.method).collect();
             methods.sort();
             methods.dedup();
             let w = (len / 20).max(1);
             for m in methods {
-                let runs: Vec<Vec<f64>> = mine.iter().filter(|c| c.method == m).map(|c| success_ratio(&c.success, w)).collect();
+                let runs: Vec<Vec<f64>> = mine
+                    .iter()
+                    .filter(|c| c.method == m)
+                    .map(|c| success_ratio(&c.success, w))
+                    .collect();
                 let n = runs.iter().map(Vec::len).min().unwrap_or(0);
                 let stats: Vec<(f64, f64)> = (0..n)
                     .map(|i| {
@@ -194,15 +287,34 @@ pub fn fig2(out: &Path, curves: &[Curve]) -> Result<()> {
                     })
                     .collect();
                 let c = colour(m);
-                let mut band: Vec<(f64, f64)> = stats.iter().enumerate().map(|(i, s)| ((i + 1) as f64, (s.0 + s.1).min(1.0))).collect();
-                band.extend(stats.iter().enumerate().rev().map(|(i, s)| ((i + 1) as f64, (s.0 - s.1).max(0.0))));
-                chart.draw_series(std::iter::once(Polygon::new(band, c.mix(0.2).filled()))).map_err(e)?;
-                chart.draw_series(LineSeries::new(stats.iter().enumerate().map(|(i, s)| ((i + 1) as f64, s.0)), c.stroke_width(2))).map_err(e)?;
+                let mut band: Vec<(f64, f64)> = stats
+                    .iter()
+                    .enumerate()
+                    .map(|(i, s)| ((i + 1) as f64, (s.0 + s.1).min(1.0)))
+                    .collect();
+                band.extend(
+                    stats
+                        .iter()
+                        .enumerate()
+                        .rev()
+                        .map(|(i, s)| ((i + 1) as f64, (s.0 - s.1).max(0.0))),
+                );
+                chart
+                    .draw_series(std::iter::once(Polygon::new(band, c.mix(0.2).filled())))
+                    .map_err(e)?;
+                chart
+                    .draw_series(LineSeries::new(
+                        stats.iter().enumerate().map(|(i, s)| ((i + 1) as f64, s.0)),
+                        c.stroke_width(2),
+                    ))
+                    .map_err(e)?;
             }
         }
         legend_strip(&strip, &all)
     }
-    both(out, "fig2", (1200, 540), &|r| draw(r, curves), &|r| draw(r, curves))
+    both(out, "fig2", (1200, 540), &|r| draw(r, curves), &|r| {
+        draw(r, curves)
+    })
 }
 
 #[cfg(test)]

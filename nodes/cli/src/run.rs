@@ -49,10 +49,19 @@ pub fn read_records(path: &Path) -> Result<Vec<EpisodeRecord>> {
 /// `sarcoach run`.
 pub fn run(a: &RunArgs) -> Result<()> {
     let Some(end) = a.first_seed.checked_add(a.seeds) else {
-        bail!("--first-seed {} --seeds {}: the last seed would be beyond {}", a.first_seed, a.seeds, u64::MAX);
+        bail!(
+            "--first-seed {} --seeds {}: the last seed would be beyond {}",
+            a.first_seed,
+            a.seeds,
+            u64::MAX
+        );
     };
     let Some(total) = a.seeds.checked_mul(a.maps) else {
-        bail!("--seeds {} --maps {}: more episodes than can be counted", a.seeds, a.maps);
+        bail!(
+            "--seeds {} --maps {}: more episodes than can be counted",
+            a.seeds,
+            a.maps
+        );
     };
     let params = a.scenario.params()?;
     let space: ActionSpace = a.method.space(a.action_space.into());
@@ -60,7 +69,12 @@ pub fn run(a: &RunArgs) -> Result<()> {
     let sc = &params.simulator.scenario;
     let density = params.simulator.world.obstacle_density;
     let out = a.out.clone().unwrap_or_else(|| {
-        let mut name = format!("{}-{}-{}-rho{density}", task.name(), a.method.name(), space_name(space));
+        let mut name = format!(
+            "{}-{}-{}-rho{density}",
+            task.name(),
+            a.method.name(),
+            space_name(space)
+        );
         if task == sarcoach_sim::Task::MovingTarget {
             name += &format!("-v{}", sc.target_speed_mps);
         }
@@ -70,7 +84,9 @@ pub fn run(a: &RunArgs) -> Result<()> {
     let hash = params_hash(&params)?;
     let jsonl = out.join("episodes.jsonl");
     let existing: Vec<EpisodeRecord> = sweep::resume(&jsonl, "an episode record")?;
-    if let Some(r) = existing.iter().find(|r| r.params_hash != hash || r.method != a.method || r.action_space != space || r.task != task) {
+    if let Some(r) = existing.iter().find(|r| {
+        r.params_hash != hash || r.method != a.method || r.action_space != space || r.task != task
+    }) {
         bail!(
             "{} holds episodes of another configuration (seed {}, map {}: {} {} {}, params {}); use another --out",
             jsonl.display(),
@@ -84,22 +100,49 @@ pub fn run(a: &RunArgs) -> Result<()> {
     }
     let done: HashSet<(u64, u64)> = existing.iter().map(|r| (r.seed, r.map)).collect();
     let seeds = a.first_seed..end;
-    let todo: Vec<(u64, u64)> = seeds.clone().flat_map(|s| (0..a.maps).map(move |m| (s, m))).filter(|k| !done.contains(k)).collect();
+    let todo: Vec<(u64, u64)> = seeds
+        .clone()
+        .flat_map(|s| (0..a.maps).map(move |m| (s, m)))
+        .filter(|k| !done.contains(k))
+        .collect();
 
-    sweep::write_json(&out.join("run.json"), &sweep::provenance(&a.scenario.files(), &hash, &params, serde_json::json!({}))?)?;
+    sweep::write_json(
+        &out.join("run.json"),
+        &sweep::provenance(&a.scenario.files(), &hash, &params, serde_json::json!({}))?,
+    )?;
 
-    let bar = sweep::progress("", format!("{} {} ρ={density}", task.name(), a.method.name()), total, total - todo.len() as u64)?;
+    let bar = sweep::progress(
+        "",
+        format!("{} {} ρ={density}", task.name(), a.method.name()),
+        total,
+        total - todo.len() as u64,
+    )?;
     let sink = Sink::open(&jsonl)?;
     sweep::run_all(a.jobs, &todo, |&(seed, map)| {
-        let e = episode::deploy(&params, a.method, space, seed, map).with_context(|| format!("seed {seed}, map {map}"))?;
-        sink.append(&EpisodeRecord::new(&params, a.method, space, seed, map, episode::world_seed(seed, map), &e, &hash))?;
+        let e = episode::deploy(&params, a.method, space, seed, map)
+            .with_context(|| format!("seed {seed}, map {map}"))?;
+        sink.append(&EpisodeRecord::new(
+            &params,
+            a.method,
+            space,
+            seed,
+            map,
+            episode::world_seed(seed, map),
+            &e,
+            &hash,
+        ))?;
         bar.inc(1);
         Ok(())
     })?;
     bar.finish_and_clear();
 
-    let wanted: HashSet<(u64, u64)> = seeds.flat_map(|s| (0..a.maps).map(move |m| (s, m))).collect();
-    let mut records: Vec<EpisodeRecord> = read_records(&jsonl)?.into_iter().filter(|r| wanted.contains(&(r.seed, r.map))).collect();
+    let wanted: HashSet<(u64, u64)> = seeds
+        .flat_map(|s| (0..a.maps).map(move |m| (s, m)))
+        .collect();
+    let mut records: Vec<EpisodeRecord> = read_records(&jsonl)?
+        .into_iter()
+        .filter(|r| wanted.contains(&(r.seed, r.map)))
+        .collect();
     records.sort_by_key(|r| (r.seed, r.map));
     let row = summary::summarize(&records);
     let lead = ["Method"];
@@ -107,12 +150,20 @@ pub fn run(a: &RunArgs) -> Result<()> {
     let title = format!(
         "{}, ρ = {density}{}, {} seeds × {} maps, {} actions",
         task.name(),
-        if task == sarcoach_sim::Task::MovingTarget { format!(", v_tar = {}", sc.target_speed_mps) } else { format!(", K = {}", sc.num_goals) },
+        if task == sarcoach_sim::Task::MovingTarget {
+            format!(", v_tar = {}", sc.target_speed_mps)
+        } else {
+            format!(", K = {}", sc.num_goals)
+        },
         a.seeds,
         a.maps,
         space_name(space)
     );
-    let md = format!("### {title}\n\n{}\n\n{}", summary::CELL_LEGEND, summary::markdown(&lead, &rows));
+    let md = format!(
+        "### {title}\n\n{}\n\n{}",
+        summary::CELL_LEGEND,
+        summary::markdown(&lead, &rows)
+    );
     std::fs::write(out.join("summary.md"), &md)?;
     std::fs::write(out.join("summary.csv"), summary::csv(&lead, &rows))?;
     println!("{md}\nepisodes: {}", jsonl.display());

@@ -22,7 +22,14 @@ mod task_name {
 
     pub fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Task, D::Error> {
         let name = <std::borrow::Cow<'de, str> as serde::Deserialize>::deserialize(d)?;
-        [Task::MultiGoal, Task::MovingTarget].into_iter().find(|t| t.name() == name).ok_or_else(|| serde::de::Error::custom(format!("unknown task {name:?}: expected multi-goal or moving-target")))
+        [Task::MultiGoal, Task::MovingTarget]
+            .into_iter()
+            .find(|t| t.name() == name)
+            .ok_or_else(|| {
+                serde::de::Error::custom(format!(
+                    "unknown task {name:?}: expected multi-goal or moving-target"
+                ))
+            })
     }
 }
 use std::collections::BTreeMap;
@@ -118,16 +125,30 @@ impl MeanStd {
     /// Of a list of values.
     pub fn of(xs: &[f64]) -> Self {
         if xs.is_empty() {
-            return Self { mean: f64::NAN, std: f64::NAN };
+            return Self {
+                mean: f64::NAN,
+                std: f64::NAN,
+            };
         }
         let n = xs.len() as f64;
         let mean = xs.iter().sum::<f64>() / n;
-        let var = if xs.len() > 1 { xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) } else { 0.0 };
-        Self { mean, std: var.sqrt() }
+        let var = if xs.len() > 1 {
+            xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)
+        } else {
+            0.0
+        };
+        Self {
+            mean,
+            std: var.sqrt(),
+        }
     }
 
     fn fmt(&self, decimals: usize) -> String {
-        if self.mean.is_nan() { "–".into() } else { format!("{:.*} ± {:.*}", decimals, self.mean, decimals, self.std) }
+        if self.mean.is_nan() {
+            "–".into()
+        } else {
+            format!("{:.*} ± {:.*}", decimals, self.mean, decimals, self.std)
+        }
     }
 }
 
@@ -155,7 +176,10 @@ pub fn bootstrap_ci(per_seed: &[Vec<f64>], rng: &mut impl Rng) -> (f64, f64) {
         stats.push(sum / n as f64);
     }
     stats.sort_by(f64::total_cmp);
-    (stats[BOOTSTRAP_RESAMPLES * 25 / 1000], stats[BOOTSTRAP_RESAMPLES * 975 / 1000 - 1])
+    (
+        stats[BOOTSTRAP_RESAMPLES * 25 / 1000],
+        stats[BOOTSTRAP_RESAMPLES * 975 / 1000 - 1],
+    )
 }
 
 /// 95 % percentile interval of the mean of `cells` — one value per (seed, map), maps shared by
@@ -165,12 +189,25 @@ pub fn bootstrap_ci(per_seed: &[Vec<f64>], rng: &mut impl Rng) -> (f64, f64) {
 /// their own there: a map is flown by every seed, a seed's network flies every map.
 /// `(NaN, NaN)` when there is nothing.
 pub fn crossed_ci(cells: &BTreeMap<(u64, u64), f64>, rng: &mut impl Rng) -> (f64, f64) {
-    let seeds: Vec<u64> = cells.keys().map(|k| k.0).collect::<std::collections::BTreeSet<_>>().into_iter().collect();
-    let maps: Vec<u64> = cells.keys().map(|k| k.1).collect::<std::collections::BTreeSet<_>>().into_iter().collect();
+    let seeds: Vec<u64> = cells
+        .keys()
+        .map(|k| k.0)
+        .collect::<std::collections::BTreeSet<_>>()
+        .into_iter()
+        .collect();
+    let maps: Vec<u64> = cells
+        .keys()
+        .map(|k| k.1)
+        .collect::<std::collections::BTreeSet<_>>()
+        .into_iter()
+        .collect();
     if cells.is_empty() {
         return (f64::NAN, f64::NAN);
     }
-    let grid: Vec<Vec<Option<f64>>> = seeds.iter().map(|&s| maps.iter().map(|&m| cells.get(&(s, m)).copied()).collect()).collect();
+    let grid: Vec<Vec<Option<f64>>> = seeds
+        .iter()
+        .map(|&s| maps.iter().map(|&m| cells.get(&(s, m)).copied()).collect())
+        .collect();
     let mut weight = vec![0u32; maps.len()];
     let mut stats = Vec::with_capacity(BOOTSTRAP_RESAMPLES);
     for _ in 0..BOOTSTRAP_RESAMPLES {
@@ -234,7 +271,11 @@ pub fn summarize(records: &[EpisodeRecord]) -> Row {
         for (k, o) in Outcome::ALL.iter().enumerate() {
             rates[k].push(eps.iter().filter(|e| e.outcome == *o).count() as f64 / n);
         }
-        let ok: Vec<f64> = eps.iter().filter(|e| e.outcome == Outcome::Success).map(|e| f64::from(e.steps)).collect();
+        let ok: Vec<f64> = eps
+            .iter()
+            .filter(|e| e.outcome == Outcome::Success)
+            .map(|e| f64::from(e.steps))
+            .collect();
         if !ok.is_empty() {
             steps.push(ok.iter().sum::<f64>() / ok.len() as f64);
         }
@@ -246,20 +287,40 @@ pub fn summarize(records: &[EpisodeRecord]) -> Row {
     // otherwise every seed has worlds of its own and the maps nest in the seeds.
     let mut seeds_of_world: BTreeMap<u64, std::collections::BTreeSet<u64>> = BTreeMap::new();
     for r in records {
-        seeds_of_world.entry(r.world_seed).or_default().insert(r.seed);
+        seeds_of_world
+            .entry(r.world_seed)
+            .or_default()
+            .insert(r.seed);
     }
     let shared = seeds_of_world.values().any(|s| s.len() > 1);
     let mut ci = |f: &dyn Fn(&EpisodeRecord) -> f64| {
         if shared {
-            crossed_ci(&records.iter().map(|e| ((e.seed, e.world_seed), f(e))).collect(), &mut rng)
+            crossed_ci(
+                &records
+                    .iter()
+                    .map(|e| ((e.seed, e.world_seed), f(e)))
+                    .collect(),
+                &mut rng,
+            )
         } else {
-            bootstrap_ci(&by_seed.values().map(|eps| eps.iter().map(|e| f(e)).collect()).collect::<Vec<Vec<f64>>>(), &mut rng)
+            bootstrap_ci(
+                &by_seed
+                    .values()
+                    .map(|eps| eps.iter().map(|e| f(e)).collect())
+                    .collect::<Vec<Vec<f64>>>(),
+                &mut rng,
+            )
         }
     };
     let rate_ci = Outcome::ALL.map(|o| ci(&|e| f64::from(u8::from(e.outcome == o))));
     let ret_ci = ci(&|e| e.ret);
     Row {
-        rates: [MeanStd::of(&rates[0]), MeanStd::of(&rates[1]), MeanStd::of(&rates[2]), MeanStd::of(&rates[3])],
+        rates: [
+            MeanStd::of(&rates[0]),
+            MeanStd::of(&rates[1]),
+            MeanStd::of(&rates[2]),
+            MeanStd::of(&rates[3]),
+        ],
         rate_ci,
         steps_to_success: MeanStd::of(&steps),
         ret: MeanStd::of(&rets),
@@ -271,14 +332,31 @@ pub fn summarize(records: &[EpisodeRecord]) -> Row {
 }
 
 /// Header of the paper's tables; `lead` names the leading columns.
-const COLUMNS: [&str; 7] = ["Success", "Collision", "Battery depletion", "Timeout", "Steps to success", "Return", "Episodes (seeds)"];
+const COLUMNS: [&str; 7] = [
+    "Success",
+    "Collision",
+    "Battery depletion",
+    "Timeout",
+    "Steps to success",
+    "Return",
+    "Episodes (seeds)",
+];
 
 fn interval((lo, hi): (f64, f64), decimals: usize) -> String {
-    if lo.is_nan() { String::new() } else { format!(" [{lo:.decimals$}, {hi:.decimals$}]") }
+    if lo.is_nan() {
+        String::new()
+    } else {
+        format!(" [{lo:.decimals$}, {hi:.decimals$}]")
+    }
 }
 
 fn cells(r: &Row) -> Vec<String> {
-    let mut c: Vec<String> = r.rates.iter().zip(r.rate_ci).map(|(m, ci)| m.fmt(2) + &interval(ci, 2)).collect();
+    let mut c: Vec<String> = r
+        .rates
+        .iter()
+        .zip(r.rate_ci)
+        .map(|(m, ci)| m.fmt(2) + &interval(ci, 2))
+        .collect();
     c.push(r.steps_to_success.fmt(0));
     c.push(r.ret.fmt(0) + &interval(r.ret_ci, 0));
     c.push(format!("{} ({})", r.episodes, r.seeds));
@@ -303,16 +381,33 @@ pub fn markdown(lead: &[&str], rows: &[(Vec<String>, Row)]) -> String {
 
 /// A CSV field, quoted (RFC 4180) when it holds a comma, a quote or a line break.
 fn quote(field: &str) -> String {
-    if field.contains([',', '"', '\n']) { format!("\"{}\"", field.replace('"', "\"\"")) } else { field.to_string() }
+    if field.contains([',', '"', '\n']) {
+        format!("\"{}\"", field.replace('"', "\"\""))
+    } else {
+        field.to_string()
+    }
 }
 
 /// CSV with means and stds in separate columns.
 pub fn csv(lead: &[&str], rows: &[(Vec<String>, Row)]) -> String {
     let mut s = lead.join(",");
-    for c in ["success", "collision", "battery_depletion", "timeout", "steps_to_success", "return"] {
+    for c in [
+        "success",
+        "collision",
+        "battery_depletion",
+        "timeout",
+        "steps_to_success",
+        "return",
+    ] {
         s += &format!(",{c}_mean,{c}_std");
     }
-    for c in ["success", "collision", "battery_depletion", "timeout", "return"] {
+    for c in [
+        "success",
+        "collision",
+        "battery_depletion",
+        "timeout",
+        "return",
+    ] {
         s += &format!(",{c}_ci_lo,{c}_ci_hi");
     }
     s += ",episodes,seeds\n";
@@ -363,18 +458,39 @@ mod tests {
         r.task = Task::MovingTarget;
         r.method = crate::episode::Method::HsacNoMaer;
         let json = serde_json::to_value(&r).unwrap();
-        assert_eq!((json["task"].as_str(), json["method"].as_str(), json["action_space"].as_str()), (Some("moving-target"), Some("hsac-no-maer"), Some("continuous")));
-        assert_eq!(serde_json::from_value::<EpisodeRecord>(json.clone()).unwrap(), r);
+        assert_eq!(
+            (
+                json["task"].as_str(),
+                json["method"].as_str(),
+                json["action_space"].as_str()
+            ),
+            (
+                Some("moving-target"),
+                Some("hsac-no-maer"),
+                Some("continuous")
+            )
+        );
+        assert_eq!(
+            serde_json::from_value::<EpisodeRecord>(json.clone()).unwrap(),
+            r
+        );
         let mut bad = json;
         bad["task"] = serde_json::json!("moving_target");
-        let e = serde_json::from_value::<EpisodeRecord>(bad).unwrap_err().to_string();
+        let e = serde_json::from_value::<EpisodeRecord>(bad)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("unknown task \"moving_target\""), "{e}");
     }
 
     #[test]
     fn mean_and_std_across_seeds_by_hand() {
         // Seed 0: 1 success of 2 (rate 0.5, 100 steps); seed 1: 2 of 2 (rate 1.0, mean 200 steps).
-        let r = summarize(&[rec(0, Outcome::Success, 100, 10.0), rec(0, Outcome::Collision, 5, -10.0), rec(1, Outcome::Success, 150, 20.0), rec(1, Outcome::Success, 250, 40.0)]);
+        let r = summarize(&[
+            rec(0, Outcome::Success, 100, 10.0),
+            rec(0, Outcome::Collision, 5, -10.0),
+            rec(1, Outcome::Success, 150, 20.0),
+            rec(1, Outcome::Success, 250, 40.0),
+        ]);
         assert!((r.rates[0].mean - 0.75).abs() < 1e-12);
         assert!((r.rates[0].std - (0.125f64).sqrt()).abs() < 1e-12); // ((0.25² + 0.25²)/1)^½
         assert!((r.rates[1].mean - 0.25).abs() < 1e-12);
@@ -382,8 +498,17 @@ mod tests {
         assert!((r.ret.mean - 15.0).abs() < 1e-12); // seed means 0 and 30
         assert!((r.episode_steps.mean - 126.25).abs() < 1e-12); // seed means 52.5 and 200
         let md = markdown(&["Method"], &[(vec!["x".into()], r.clone())]);
-        let c = csv(&["Task", "Method"], &[(vec!["a, b \"c\"".into(), "x".into()], r)]);
-        assert!(c.lines().nth(1).unwrap().starts_with("\"a, b \"\"c\"\"\",x,0.75,"), "{c}");
+        let c = csv(
+            &["Task", "Method"],
+            &[(vec!["a, b \"c\"".into(), "x".into()], r)],
+        );
+        assert!(
+            c.lines()
+                .nth(1)
+                .unwrap()
+                .starts_with("\"a, b \"\"c\"\"\",x,0.75,"),
+            "{c}"
+        );
         assert!(md.contains("| x | 0.75 ± 0.35 ["), "{md}");
         assert!(md.contains("| 150 ± 71 | 15 ± 21 ["), "{md}");
         assert!(md.ends_with("| 4 (2) |\n"), "{md}");
@@ -395,25 +520,47 @@ mod tests {
         // seeds add no information, so the 95 % interval is the binomial one of 50 maps,
         // 0.3 ± 1.96·√(0.21/50) = ±0.127, not of 250 episodes (±0.057, what nesting the maps in
         // the seeds would claim).
-        let cells: BTreeMap<(u64, u64), f64> = (0..5).flat_map(|s| (0..50u64).map(move |m| ((s, m), f64::from(u8::from(m % 10 < 3))))).collect();
+        let cells: BTreeMap<(u64, u64), f64> = (0..5)
+            .flat_map(|s| (0..50u64).map(move |m| ((s, m), f64::from(u8::from(m % 10 < 3)))))
+            .collect();
         let mut rng = ChaCha8Rng::seed_from_u64(2);
         let (lo, hi) = crossed_ci(&cells, &mut rng);
         let half = 1.96 * (0.3f64 * 0.7 / 50.0).sqrt();
         assert!(lo < 0.3 && hi > 0.3, "{lo} {hi}");
-        assert!((hi - lo - 2.0 * half).abs() < 0.03, "width {} vs {}", hi - lo, 2.0 * half);
+        assert!(
+            (hi - lo - 2.0 * half).abs() < 0.03,
+            "width {} vs {}",
+            hi - lo,
+            2.0 * half
+        );
         // summarize picks it when worlds repeat across seeds, and nests otherwise.
         let rows = |shared: bool| -> Vec<EpisodeRecord> {
             cells
                 .iter()
                 .map(|(&(s, m), &x)| {
-                    let mut r = rec(s, if x > 0.5 { Outcome::Success } else { Outcome::Timeout }, 10, 0.0);
+                    let mut r = rec(
+                        s,
+                        if x > 0.5 {
+                            Outcome::Success
+                        } else {
+                            Outcome::Timeout
+                        },
+                        10,
+                        0.0,
+                    );
                     r.world_seed = if shared { m } else { s * 1000 + m };
                     r
                 })
                 .collect()
         };
-        let (wide, narrow) = (summarize(&rows(true)).rate_ci[0], summarize(&rows(false)).rate_ci[0]);
-        assert!(wide.1 - wide.0 > 0.2 && narrow.1 - narrow.0 < 0.14, "shared {wide:?}, own worlds {narrow:?}");
+        let (wide, narrow) = (
+            summarize(&rows(true)).rate_ci[0],
+            summarize(&rows(false)).rate_ci[0],
+        );
+        assert!(
+            wide.1 - wide.0 > 0.2 && narrow.1 - narrow.0 < 0.14,
+            "shared {wide:?}, own worlds {narrow:?}"
+        );
         assert!(crossed_ci(&BTreeMap::new(), &mut rng).0.is_nan());
     }
 
@@ -422,14 +569,28 @@ mod tests {
         // Second method: 5 seeds × 50 episodes of a rate p = 0.3 with no seed effect; the two-stage
         // bootstrap's 95 % interval then matches the binomial normal interval for 250 episodes,
         // p ± 1.96·√(p(1−p)/250) = 0.3 ± 0.057, to within a few thousandths, and holds the mean.
-        let per_seed: Vec<Vec<f64>> = (0..5).map(|s| (0..50).map(|i| f64::from(u8::from((i + 7 * s) % 10 < 3))).collect()).collect();
+        let per_seed: Vec<Vec<f64>> = (0..5)
+            .map(|s| {
+                (0..50)
+                    .map(|i| f64::from(u8::from((i + 7 * s) % 10 < 3)))
+                    .collect()
+            })
+            .collect();
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let (lo, hi) = bootstrap_ci(&per_seed, &mut rng);
         let half = 1.96 * (0.3f64 * 0.7 / 250.0).sqrt();
         assert!(lo < 0.3 && hi > 0.3, "{lo} {hi}");
-        assert!((hi - lo - 2.0 * half).abs() < 0.012, "width {} vs {}", hi - lo, 2.0 * half);
+        assert!(
+            (hi - lo - 2.0 * half).abs() < 0.012,
+            "width {} vs {}",
+            hi - lo,
+            2.0 * half
+        );
         // No spread at all: a point interval; nothing: NaN.
-        assert_eq!(bootstrap_ci(&[vec![1.0; 4], vec![1.0; 4]], &mut rng), (1.0, 1.0));
+        assert_eq!(
+            bootstrap_ci(&[vec![1.0; 4], vec![1.0; 4]], &mut rng),
+            (1.0, 1.0)
+        );
         assert!(bootstrap_ci(&[], &mut rng).0.is_nan());
     }
 }

@@ -15,11 +15,17 @@ pub use sarcoach_episode::{git_commit, params_hash};
 /// Reads the JSON lines already in `path` (empty if it does not exist); `what` names a line in
 /// errors.
 pub fn read_lines<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Result<Vec<T>> {
-    Ok(read_numbered_lines(path, what)?.into_iter().map(|(_, r)| r).collect())
+    Ok(read_numbered_lines(path, what)?
+        .into_iter()
+        .map(|(_, r)| r)
+        .collect())
 }
 
 /// [`read_lines`] with each record's line number (from 1).
-pub fn read_numbered_lines<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Result<Vec<(usize, T)>> {
+pub fn read_numbered_lines<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    what: &str,
+) -> Result<Vec<(usize, T)>> {
     let f = match std::fs::File::open(path) {
         Ok(f) => f,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
@@ -49,9 +55,17 @@ pub fn repair_tail(path: &Path) -> Result<()> {
     };
     if bytes.last().is_some_and(|&b| b != b'\n') {
         let keep = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
-        eprintln!("warning: {}: dropping a truncated last line ({} bytes)", path.display(), bytes.len() - keep);
-        let f = std::fs::OpenOptions::new().write(true).open(path).with_context(|| format!("opening {}", path.display()))?;
-        f.set_len(keep as u64).with_context(|| format!("truncating {}", path.display()))?;
+        eprintln!(
+            "warning: {}: dropping a truncated last line ({} bytes)",
+            path.display(),
+            bytes.len() - keep
+        );
+        let f = std::fs::OpenOptions::new()
+            .write(true)
+            .open(path)
+            .with_context(|| format!("opening {}", path.display()))?;
+        f.set_len(keep as u64)
+            .with_context(|| format!("truncating {}", path.display()))?;
     }
     Ok(())
 }
@@ -66,7 +80,12 @@ pub fn resume<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Result
 /// What every result directory records of the run that made it: the command line, the commit
 /// the binary was built from, its version, the parameter files, their hash and resolved values;
 /// `asked` adds what the command was asked (preset, filters), key by key.
-pub fn provenance(files: &[PathBuf], hash: &str, params: &impl serde::Serialize, asked: serde_json::Value) -> Result<serde_json::Value> {
+pub fn provenance(
+    files: &[PathBuf],
+    hash: &str,
+    params: &impl serde::Serialize,
+    asked: serde_json::Value,
+) -> Result<serde_json::Value> {
     let mut p = serde_json::json!({
         "command": std::env::args().collect::<Vec<_>>(),
         "git_commit": git_commit(),
@@ -83,7 +102,8 @@ pub fn provenance(files: &[PathBuf], hash: &str, params: &impl serde::Serialize,
 
 /// Writes `value` as pretty JSON to `path`, naming the file in errors.
 pub fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {
-    std::fs::write(path, serde_json::to_string_pretty(value)? + "\n").with_context(|| format!("writing {}", path.display()))
+    std::fs::write(path, serde_json::to_string_pretty(value)? + "\n")
+        .with_context(|| format!("writing {}", path.display()))
 }
 
 /// A progress bar with ETA over `total` episodes, `done` of them finished before this run.
@@ -103,23 +123,41 @@ pub struct Sink {
 impl Sink {
     /// Opens (creates) `path` for appending.
     pub fn open(path: &Path) -> Result<Self> {
-        let file = std::fs::OpenOptions::new().create(true).append(true).open(path).with_context(|| format!("opening {}", path.display()))?;
-        Ok(Sink { path: path.to_path_buf(), file: Mutex::new(file) })
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(path)
+            .with_context(|| format!("opening {}", path.display()))?;
+        Ok(Sink {
+            path: path.to_path_buf(),
+            file: Mutex::new(file),
+        })
     }
 
     /// Appends `record` as one line and flushes it.
     pub fn append(&self, record: &impl serde::Serialize) -> Result<()> {
         let line = serde_json::to_string(record)? + "\n";
-        let mut f = self.file.lock().map_err(|_| anyhow::anyhow!("{}: writer poisoned", self.path.display()))?;
-        f.write_all(line.as_bytes()).with_context(|| format!("writing {}", self.path.display()))?;
-        f.flush().with_context(|| format!("writing {}", self.path.display()))
+        let mut f = self
+            .file
+            .lock()
+            .map_err(|_| anyhow::anyhow!("{}: writer poisoned", self.path.display()))?;
+        f.write_all(line.as_bytes())
+            .with_context(|| format!("writing {}", self.path.display()))?;
+        f.flush()
+            .with_context(|| format!("writing {}", self.path.display()))
     }
 }
 
 /// Runs `work` on every unit of `todo` on `jobs` worker threads (default: every core), one unit
 /// at a time per thread; the first error ends the sweep. Returns the number of threads.
-pub fn run_all<T: Sync>(jobs: Option<usize>, todo: &[T], work: impl Fn(&T) -> Result<()> + Sync + Send) -> Result<usize> {
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs.unwrap_or_else(crate::cores)).build()?;
+pub fn run_all<T: Sync>(
+    jobs: Option<usize>,
+    todo: &[T],
+    work: impl Fn(&T) -> Result<()> + Sync + Send,
+) -> Result<usize> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.unwrap_or_else(crate::cores))
+        .build()?;
     pool.install(|| todo.par_iter().with_max_len(1).try_for_each(&work))?;
     Ok(pool.current_num_threads())
 }
@@ -136,25 +174,58 @@ mod tests {
         let path = dir.path().join("runs.jsonl");
         std::fs::write(&path, "{\"k\":1}\n{\"k\":2}\n{\"k\":3").unwrap();
         let got: Vec<serde_json::Value> = resume(&path, "a record").unwrap();
-        assert_eq!(got, vec![serde_json::json!({"k": 1}), serde_json::json!({"k": 2})]);
+        assert_eq!(
+            got,
+            vec![serde_json::json!({"k": 1}), serde_json::json!({"k": 2})]
+        );
         let sink = Sink::open(&path).unwrap();
         let todo: Vec<u64> = (3..40).collect();
-        let threads = run_all(Some(4), &todo, |k| sink.append(&serde_json::json!({ "k": k }))).unwrap();
+        let threads = run_all(Some(4), &todo, |k| {
+            sink.append(&serde_json::json!({ "k": k }))
+        })
+        .unwrap();
         assert_eq!(threads, 4);
-        let mut ks: Vec<u64> = read_lines::<serde_json::Value>(&path, "a record").unwrap().iter().map(|v| v["k"].as_u64().unwrap()).collect();
+        let mut ks: Vec<u64> = read_lines::<serde_json::Value>(&path, "a record")
+            .unwrap()
+            .iter()
+            .map(|v| v["k"].as_u64().unwrap())
+            .collect();
         ks.sort_unstable();
         assert_eq!(ks, (1..40).collect::<Vec<_>>());
         // The first error ends the sweep and is returned.
-        let e = run_all(Some(2), &todo, |k| if *k == 7 { bail!("unit {k} failed") } else { Ok(()) }).unwrap_err();
+        let e = run_all(Some(2), &todo, |k| {
+            if *k == 7 {
+                bail!("unit {k} failed")
+            } else {
+                Ok(())
+            }
+        })
+        .unwrap_err();
         assert!(e.to_string().contains("unit 7 failed"), "{e}");
     }
 
     /// The provenance names the command's build and parameters, with what it was asked.
     #[test]
     fn provenance_holds_build_params_and_what_was_asked() {
-        let p = provenance(&[PathBuf::from("params/common.yaml")], "abc", &serde_json::json!({"x": 1}), serde_json::json!({"preset": "quick"})).unwrap();
-        assert_eq!((p["git_commit"].as_str(), p["preset"].as_str(), p["params_hash"].as_str()), (Some(git_commit().as_str()), Some("quick"), Some("abc")));
-        assert_eq!((p["params"]["x"].as_u64(), p["params_files"][0].as_str()), (Some(1), Some("params/common.yaml")));
+        let p = provenance(
+            &[PathBuf::from("params/common.yaml")],
+            "abc",
+            &serde_json::json!({"x": 1}),
+            serde_json::json!({"preset": "quick"}),
+        )
+        .unwrap();
+        assert_eq!(
+            (
+                p["git_commit"].as_str(),
+                p["preset"].as_str(),
+                p["params_hash"].as_str()
+            ),
+            (Some(git_commit().as_str()), Some("quick"), Some("abc"))
+        );
+        assert_eq!(
+            (p["params"]["x"].as_u64(), p["params_files"][0].as_str()),
+            (Some(1), Some("params/common.yaml"))
+        );
         assert!(p["command"].is_array());
     }
 }

@@ -70,32 +70,68 @@ use sarcoach_episode::jump_start as episode_jump;
 fn jump_start(a: &TrainArgs) -> Result<episode_jump::JumpStart> {
     if let Some(dir) = &a.load {
         let f = dir.join(JUMP_START_FILE);
-        let text = std::fs::read_to_string(&f).with_context(|| format!("--load {}: a jump-start run keeps its schedule in {JUMP_START_FILE}", dir.display()))?;
-        return serde_json::from_str(&text).with_context(|| format!("{}: not a jump-start schedule", f.display()));
+        let text = std::fs::read_to_string(&f).with_context(|| {
+            format!(
+                "--load {}: a jump-start run keeps its schedule in {JUMP_START_FILE}",
+                dir.display()
+            )
+        })?;
+        return serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a jump-start schedule", f.display()));
     }
     let path = match &a.coaching_file {
         Some(p) => p.clone(),
-        None => a.scenario.files().first().and_then(|f| f.parent()).map(|d| d.join("coaching.yaml")).context("no parameter directory for coaching.yaml; give --coaching-file")?,
+        None => a
+            .scenario
+            .files()
+            .first()
+            .and_then(|f| f.parent())
+            .map(|d| d.join("coaching.yaml"))
+            .context("no parameter directory for coaching.yaml; give --coaching-file")?,
     };
-    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let f: CoachingFile = serde_yaml_ng::from_str(&text).with_context(|| format!("{}", path.display()))?;
-    episode_jump::JumpStart::new(f.coaching.parameters.jump_start).with_context(|| format!("{}", path.display()))
+    let text =
+        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let f: CoachingFile =
+        serde_yaml_ng::from_str(&text).with_context(|| format!("{}", path.display()))?;
+    episode_jump::JumpStart::new(f.coaching.parameters.jump_start)
+        .with_context(|| format!("{}", path.display()))
 }
 
-pub use sarcoach_episode::checkpoint::{CheckpointMeta, EpisodeLine, MODEL_FILE, REPLAY_FILE, append_line, load, path_hash, save, save_policy};
+pub use sarcoach_episode::checkpoint::{
+    CheckpointMeta, EpisodeLine, MODEL_FILE, REPLAY_FILE, append_line, load, path_hash, save,
+    save_policy,
+};
 
 /// `sarcoach train`.
 pub fn train(a: &TrainArgs) -> Result<()> {
     let params = a.scenario.params()?;
-    let mut agent = episode::new_agent(&params.common, &params.learner, a.method, episode::training_agent_seed(a.seed))?.with_context(|| format!("--method {}: nothing to train", a.method.name()))?;
+    let mut agent = episode::new_agent(
+        &params.common,
+        &params.learner,
+        a.method,
+        episode::training_agent_seed(a.seed),
+    )?
+    .with_context(|| format!("--method {}: nothing to train", a.method.name()))?;
     let mut done = 0;
     if let Some(dir) = &a.load {
         let meta = load(dir, &mut agent, a.method)?;
         done = meta.episodes;
-        eprintln!("resumed {} after {done} episodes ({} updates) from {}", meta.method.name(), agent.updates(), dir.display());
+        eprintln!(
+            "resumed {} after {done} episodes ({} updates) from {}",
+            meta.method.name(),
+            agent.updates(),
+            dir.display()
+        );
     }
-    let mut schedule = if a.method.jump_starts() { Some(jump_start(a)?) } else { None };
-    let save_all = |at: u64, schedule: &Option<episode_jump::JumpStart>, agent: &sarcoach_learn::Agent| -> Result<()> {
+    let mut schedule = if a.method.jump_starts() {
+        Some(jump_start(a)?)
+    } else {
+        None
+    };
+    let save_all = |at: u64,
+                    schedule: &Option<episode_jump::JumpStart>,
+                    agent: &sarcoach_learn::Agent|
+     -> Result<()> {
         save(&a.save, agent, a.method, a.seed, at, &params)?;
         if let Some(j) = schedule {
             crate::sweep::write_json(&a.save.join(JUMP_START_FILE), &serde_json::to_value(j)?)?;
@@ -106,7 +142,9 @@ pub fn train(a: &TrainArgs) -> Result<()> {
     let stop = crate::stop_on_signal()?;
     let bar = crate::sweep::progress("train ", a.method.name().to_string(), a.episodes, 0)?;
     for i in done..done + a.episodes {
-        let h = schedule.as_ref().map_or(0, episode_jump::JumpStart::guide_steps);
+        let h = schedule
+            .as_ref()
+            .map_or(0, episode_jump::JumpStart::guide_steps);
         let e = episode::guided_training_episode(&params, &mut agent, a.seed, i, h)?;
         if let Some(j) = schedule.as_mut() {
             j.record(e.episode.outcome == sarcoach_sim::Outcome::Success);
@@ -124,11 +162,21 @@ pub fn train(a: &TrainArgs) -> Result<()> {
             bar.finish_and_clear();
             save_all(i + 1, &schedule, &agent)?;
             let left = done + a.episodes - (i + 1);
-            bail!("interrupted after {} episodes: checkpoint in {}; go on with --load {} --episodes {left}", i + 1, a.save.display(), a.save.display());
+            bail!(
+                "interrupted after {} episodes: checkpoint in {}; go on with --load {} --episodes {left}",
+                i + 1,
+                a.save.display(),
+                a.save.display()
+            );
         }
     }
     bar.finish_and_clear();
     save_all(done + a.episodes, &schedule, &agent)?;
-    println!("checkpoint: {} ({} episodes, {} updates)", a.save.display(), done + a.episodes, agent.updates());
+    println!(
+        "checkpoint: {} ({} episodes, {} updates)",
+        a.save.display(),
+        done + a.episodes,
+        agent.updates()
+    );
     Ok(())
 }

@@ -55,12 +55,18 @@ impl Params {
 
     /// The learner's part of the set (what the learner node would load).
     pub fn learner_side(&self) -> LearnerSide {
-        LearnerSide { common: self.common.clone(), learner: self.learner.clone() }
+        LearnerSide {
+            common: self.common.clone(),
+            learner: self.learner.clone(),
+        }
     }
 
     /// The advisor's part of the set (what the advisor node would load).
     pub fn advisor_side(&self) -> AdvisorSide {
-        AdvisorSide { common: self.common.clone(), advisor: self.advisor.clone() }
+        AdvisorSide {
+            common: self.common.clone(),
+            advisor: self.advisor.clone(),
+        }
     }
 }
 
@@ -138,10 +144,19 @@ struct FileLayout {
     learner: Option<Block<LearnerParams>>,
 }
 
-fn put<T>(slot: &mut Option<(T, PathBuf)>, value: Option<Block<T>>, block: &'static str, path: &Path) -> Result<(), ConfigError> {
+fn put<T>(
+    slot: &mut Option<(T, PathBuf)>,
+    value: Option<Block<T>>,
+    block: &'static str,
+    path: &Path,
+) -> Result<(), ConfigError> {
     if let Some(b) = value {
         if let Some((_, first)) = slot {
-            return Err(ConfigError::Duplicate { block, first: first.clone(), second: path.to_path_buf() });
+            return Err(ConfigError::Duplicate {
+                block,
+                first: first.clone(),
+                second: path.to_path_buf(),
+            });
         }
         *slot = Some((b.parameters, path.to_path_buf()));
     }
@@ -166,7 +181,10 @@ pub struct Blocks {
 
 impl Blocks {
     fn missing(&self, block: &'static str) -> ConfigError {
-        ConfigError::Missing { block, files: self.files.clone() }
+        ConfigError::Missing {
+            block,
+            files: self.files.clone(),
+        }
     }
 }
 
@@ -178,26 +196,48 @@ pub fn parse_blocks(sources: &[(PathBuf, String)]) -> Result<Blocks, ConfigError
     let mut advisor = None;
     let mut learner = None;
     for (path, text) in sources {
-        let f: FileLayout = serde_yaml_ng::from_str(text).map_err(|cause| ConfigError::Parse { path: path.clone(), cause })?;
+        let f: FileLayout = serde_yaml_ng::from_str(text).map_err(|cause| ConfigError::Parse {
+            path: path.clone(),
+            cause,
+        })?;
         put(&mut common, f.common, "/**", path)?;
         put(&mut simulator, f.simulator, "simulator", path)?;
         put(&mut advisor, f.advisor, "advisor", path)?;
         put(&mut learner, f.learner, "learner", path)?;
     }
-    let files = sources.iter().map(|(p, _)| p.display().to_string()).collect::<Vec<_>>().join(", ");
-    let (common, common_path) = common.ok_or_else(|| ConfigError::Missing { block: "/**", files: files.clone() })?;
+    let files = sources
+        .iter()
+        .map(|(p, _)| p.display().to_string())
+        .collect::<Vec<_>>()
+        .join(", ");
+    let (common, common_path) = common.ok_or_else(|| ConfigError::Missing {
+        block: "/**",
+        files: files.clone(),
+    })?;
     let invalid = |origin: String| move |cause| ConfigError::Invalid { origin, cause };
-    common.validate().map_err(invalid(common_path.display().to_string()))?;
+    common
+        .validate()
+        .map_err(invalid(common_path.display().to_string()))?;
     if let Some((s, path)) = &simulator {
         s.validate().map_err(invalid(path.display().to_string()))?;
     }
     if let Some((a, path)) = &advisor {
-        a.validate(&common).map_err(invalid(format!("{} (with {})", path.display(), common_path.display())))?;
+        a.validate(&common).map_err(invalid(format!(
+            "{} (with {})",
+            path.display(),
+            common_path.display()
+        )))?;
     }
     if let Some((l, path)) = &learner {
         l.validate().map_err(invalid(path.display().to_string()))?;
     }
-    Ok(Blocks { common, simulator: simulator.map(|b| b.0), advisor: advisor.map(|b| b.0), learner: learner.map(|b| b.0), files })
+    Ok(Blocks {
+        common,
+        simulator: simulator.map(|b| b.0),
+        advisor: advisor.map(|b| b.0),
+        learner: learner.map(|b| b.0),
+        files,
+    })
 }
 
 /// Parses parameter-file texts `(name, text)` into a run's whole set; every block is required.
@@ -206,7 +246,12 @@ pub fn parse(sources: &[(PathBuf, String)]) -> Result<Params, ConfigError> {
     let simulator = b.simulator.clone().ok_or_else(|| b.missing("simulator"))?;
     let advisor = b.advisor.clone().ok_or_else(|| b.missing("advisor"))?;
     let learner = b.learner.clone().ok_or_else(|| b.missing("learner"))?;
-    Ok(Params { common: b.common, simulator, advisor, learner })
+    Ok(Params {
+        common: b.common,
+        simulator,
+        advisor,
+        learner,
+    })
 }
 
 /// What the simulator node loads: `/**` and `simulator`.
@@ -241,7 +286,10 @@ impl TryFrom<Blocks> for SimulatorSide {
     type Error = ConfigError;
     fn try_from(b: Blocks) -> Result<Self, ConfigError> {
         let simulator = b.simulator.clone().ok_or_else(|| b.missing("simulator"))?;
-        Ok(SimulatorSide { common: b.common, simulator })
+        Ok(SimulatorSide {
+            common: b.common,
+            simulator,
+        })
     }
 }
 
@@ -249,7 +297,10 @@ impl TryFrom<Blocks> for AdvisorSide {
     type Error = ConfigError;
     fn try_from(b: Blocks) -> Result<Self, ConfigError> {
         let advisor = b.advisor.clone().ok_or_else(|| b.missing("advisor"))?;
-        Ok(AdvisorSide { common: b.common, advisor })
+        Ok(AdvisorSide {
+            common: b.common,
+            advisor,
+        })
     }
 }
 
@@ -257,7 +308,10 @@ impl TryFrom<Blocks> for LearnerSide {
     type Error = ConfigError;
     fn try_from(b: Blocks) -> Result<Self, ConfigError> {
         let learner = b.learner.clone().ok_or_else(|| b.missing("learner"))?;
-        Ok(LearnerSide { common: b.common, learner })
+        Ok(LearnerSide {
+            common: b.common,
+            learner,
+        })
     }
 }
 
@@ -274,25 +328,50 @@ impl TryFrom<Blocks> for CommonParams {
 /// validate; otherwise the error names the key.
 pub fn set(params: &Params, key: &str, value: &str) -> Result<Params, ConfigError> {
     use serde_yaml_ng::Value;
-    let err = |reason: String| ConfigError::Override { key: key.to_string(), value: value.to_string(), reason };
+    let err = |reason: String| ConfigError::Override {
+        key: key.to_string(),
+        value: value.to_string(),
+        reason,
+    };
     let mut tree = serde_yaml_ng::to_value(params).map_err(|e| err(e.to_string()))?;
-    let key_path = key.strip_prefix("/**.").map(|k| format!("common.{k}")).unwrap_or_else(|| key.to_string());
+    let key_path = key
+        .strip_prefix("/**.")
+        .map(|k| format!("common.{k}"))
+        .unwrap_or_else(|| key.to_string());
     let mut slot = &mut tree;
     let mut walked = Vec::new();
     for part in key_path.split('.') {
-        let Value::Mapping(m) = slot else { return Err(err(format!("`{}` is a parameter, not a group", walked.join(".")))) };
-        let known = m.keys().filter_map(|k| k.as_str().map(String::from)).collect::<Vec<_>>();
+        let Value::Mapping(m) = slot else {
+            return Err(err(format!(
+                "`{}` is a parameter, not a group",
+                walked.join(".")
+            )));
+        };
+        let known = m
+            .keys()
+            .filter_map(|k| k.as_str().map(String::from))
+            .collect::<Vec<_>>();
         slot = m.get_mut(part).ok_or_else(|| {
-            let at = if walked.is_empty() { "the top level (common, simulator, advisor, learner)".to_string() } else { format!("`{}`", walked.join(".")) };
-            err(format!("no parameter `{part}` under {at} (known: {})", known.join(", ")))
+            let at = if walked.is_empty() {
+                "the top level (common, simulator, advisor, learner)".to_string()
+            } else {
+                format!("`{}`", walked.join("."))
+            };
+            err(format!(
+                "no parameter `{part}` under {at} (known: {})",
+                known.join(", ")
+            ))
         })?;
         walked.push(part);
     }
     if slot.is_mapping() {
-        return Err(err(format!("`{key_path}` is a group of parameters, not one")));
+        return Err(err(format!(
+            "`{key_path}` is a group of parameters, not one"
+        )));
     }
     *slot = serde_yaml_ng::from_str(value).map_err(|e| err(format!("not a YAML value: {e}")))?;
-    let out: Params = serde_yaml_ng::from_value(tree).map_err(|e| err(format!("wrong type: {e}")))?;
+    let out: Params =
+        serde_yaml_ng::from_value(tree).map_err(|e| err(format!("wrong type: {e}")))?;
     out.validate().map_err(|e| err(e.to_string()))?;
     Ok(out)
 }
@@ -301,7 +380,10 @@ pub fn set(params: &Params, key: &str, value: &str) -> Result<Params, ConfigErro
 pub fn load(paths: &[PathBuf]) -> Result<Params, ConfigError> {
     let mut sources = Vec::with_capacity(paths.len());
     for p in paths {
-        let text = std::fs::read_to_string(p).map_err(|cause| ConfigError::Io { path: p.clone(), cause })?;
+        let text = std::fs::read_to_string(p).map_err(|cause| ConfigError::Io {
+            path: p.clone(),
+            cause,
+        })?;
         sources.push((p.clone(), text));
     }
     parse(&sources)
@@ -314,12 +396,24 @@ pub fn default_dir() -> PathBuf {
         return PathBuf::from(d);
     }
     let local = PathBuf::from("params");
-    if local.join("common.yaml").is_file() { local } else { PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../params")) }
+    if local.join("common.yaml").is_file() {
+        local
+    } else {
+        PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../params"))
+    }
 }
 
 /// The shipped files in `dir`: `common.yaml`, `simulator.yaml`, `advisor.yaml`, `learner.yaml`.
 pub fn default_files(dir: &Path) -> Vec<PathBuf> {
-    ["common.yaml", "simulator.yaml", "advisor.yaml", "learner.yaml"].iter().map(|f| dir.join(f)).collect()
+    [
+        "common.yaml",
+        "simulator.yaml",
+        "advisor.yaml",
+        "learner.yaml",
+    ]
+    .iter()
+    .map(|f| dir.join(f))
+    .collect()
 }
 
 #[cfg(test)]
@@ -328,7 +422,10 @@ mod tests {
 
     fn shipped() -> Vec<(PathBuf, String)> {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
-        default_files(&dir).into_iter().map(|p| (p.clone(), std::fs::read_to_string(&p).unwrap())).collect()
+        default_files(&dir)
+            .into_iter()
+            .map(|p| (p.clone(), std::fs::read_to_string(&p).unwrap()))
+            .collect()
     }
 
     fn edit(file: usize, from: &str, to: &str) -> Vec<(PathBuf, String)> {
@@ -353,52 +450,128 @@ mod tests {
 
     #[test]
     fn unknown_key_names_file_and_key() {
-        let e = parse(&edit(2, "      r_stop_m: 1.0", "      r_stop_m: 1.0\n      r_stpo_m: 1.0")).unwrap_err();
+        let e = parse(&edit(
+            2,
+            "      r_stop_m: 1.0",
+            "      r_stop_m: 1.0\n      r_stpo_m: 1.0",
+        ))
+        .unwrap_err();
         let msg = e.to_string();
-        assert!(msg.contains("advisor.yaml") && msg.contains("r_stpo_m"), "{msg}");
+        assert!(
+            msg.contains("advisor.yaml") && msg.contains("r_stpo_m"),
+            "{msg}"
+        );
     }
 
     #[test]
     fn missing_key_is_an_error() {
-        let e = parse(&edit(1, "      goal_reward: 50.0", "")).unwrap_err().to_string();
-        assert!(e.contains("simulator.yaml") && e.contains("goal_reward"), "{e}");
+        let e = parse(&edit(1, "      goal_reward: 50.0", ""))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("simulator.yaml") && e.contains("goal_reward"),
+            "{e}"
+        );
     }
 
     #[test]
     fn wrong_type_is_an_error() {
-        let e = parse(&edit(0, "num_rays: 36", "num_rays: many")).unwrap_err().to_string();
+        let e = parse(&edit(0, "num_rays: 36", "num_rays: many"))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("common.yaml") && e.contains("num_rays"), "{e}");
     }
 
     #[test]
     fn unknown_block_and_duplicates_and_missing() {
         let mut s = shipped();
-        s[2].1.push_str("\nplanner:\n  ros__parameters:\n    x: 1\n");
+        s[2].1
+            .push_str("\nplanner:\n  ros__parameters:\n    x: 1\n");
         assert!(parse(&s).unwrap_err().to_string().contains("planner"));
         let mut s = shipped();
         s.push(s[1].clone());
-        assert!(matches!(parse(&s).unwrap_err(), ConfigError::Duplicate { block: "simulator", .. }));
+        assert!(matches!(
+            parse(&s).unwrap_err(),
+            ConfigError::Duplicate {
+                block: "simulator",
+                ..
+            }
+        ));
         let s = shipped()[..2].to_vec();
-        assert!(matches!(parse(&s).unwrap_err(), ConfigError::Missing { block: "advisor", .. }));
+        assert!(matches!(
+            parse(&s).unwrap_err(),
+            ConfigError::Missing {
+                block: "advisor",
+                ..
+            }
+        ));
     }
 
     #[test]
     fn broken_constraints_name_the_constraint() {
         let cases: [(usize, &str, &str, &str); 9] = [
-            (2, "r_avoid_m: 2.0", "r_avoid_m: 6.0", "r_stop_m < r_avoid_m < r_clear_m"),
-            (2, "r_clear_m: 5.0", "r_clear_m: 12.0", "clearance.r_clear_m <= lidar.max_range_m"),
-            (2, "v_avoid_mps: 2.0", "v_avoid_mps: 0.1", "v_stop <= v_avoid <= v_clear <= v_max (eq. 4)"),
-            (2, "critical: 0.05", "critical: 0.3", "battery.warn > battery.critical"),
-            (2, "nominal: { avoid: 0.15", "nominal: { avoid: 0.25", "weights.nominal sum to 1"),
-            (1, "obstacle_density: 0.2", "obstacle_density: 0.6", "world.obstacle_density = 0.6: must be in [0, 0.5]"),
-            (1, "num_goals: 3", "num_goals: 0", "scenario.num_goals = 0: must be in [1, 64] goals"),
-            (1, "capacity: 1.0", "capacity: 2.0", "battery.capacity = 2: must be in (0, 1]"),
-            (0, "workspace_size_m: 100.0", "workspace_size_m: 100.5", "whole number of 1 m cells"),
+            (
+                2,
+                "r_avoid_m: 2.0",
+                "r_avoid_m: 6.0",
+                "r_stop_m < r_avoid_m < r_clear_m",
+            ),
+            (
+                2,
+                "r_clear_m: 5.0",
+                "r_clear_m: 12.0",
+                "clearance.r_clear_m <= lidar.max_range_m",
+            ),
+            (
+                2,
+                "v_avoid_mps: 2.0",
+                "v_avoid_mps: 0.1",
+                "v_stop <= v_avoid <= v_clear <= v_max (eq. 4)",
+            ),
+            (
+                2,
+                "critical: 0.05",
+                "critical: 0.3",
+                "battery.warn > battery.critical",
+            ),
+            (
+                2,
+                "nominal: { avoid: 0.15",
+                "nominal: { avoid: 0.25",
+                "weights.nominal sum to 1",
+            ),
+            (
+                1,
+                "obstacle_density: 0.2",
+                "obstacle_density: 0.6",
+                "world.obstacle_density = 0.6: must be in [0, 0.5]",
+            ),
+            (
+                1,
+                "num_goals: 3",
+                "num_goals: 0",
+                "scenario.num_goals = 0: must be in [1, 64] goals",
+            ),
+            (
+                1,
+                "capacity: 1.0",
+                "capacity: 2.0",
+                "battery.capacity = 2: must be in (0, 1]",
+            ),
+            (
+                0,
+                "workspace_size_m: 100.0",
+                "workspace_size_m: 100.5",
+                "whole number of 1 m cells",
+            ),
         ];
         for (file, from, to, constraint) in cases {
             let e = parse(&edit(file, from, to)).unwrap_err();
             let msg = e.to_string();
-            assert!(matches!(e, ConfigError::Invalid { .. }) && msg.contains(constraint), "{to}: {msg}");
+            assert!(
+                matches!(e, ConfigError::Invalid { .. }) && msg.contains(constraint),
+                "{to}: {msg}"
+            );
         }
     }
 
@@ -406,20 +579,59 @@ mod tests {
     fn set_replaces_one_parameter_and_names_bad_keys() {
         let p = parse(&shipped()).unwrap();
         let flipped = !p.learner.arbitration.explore_outside_avoided;
-        let q = set(&p, "learner.arbitration.explore_outside_avoided", &flipped.to_string()).unwrap();
+        let q = set(
+            &p,
+            "learner.arbitration.explore_outside_avoided",
+            &flipped.to_string(),
+        )
+        .unwrap();
         assert_eq!(q.learner.arbitration.explore_outside_avoided, flipped);
         let mut want = p.clone();
         want.learner.arbitration.explore_outside_avoided = flipped;
         assert_eq!(q, want, "nothing else changes");
-        assert_eq!(set(&p, "simulator.world.obstacle_spacing_cells", "1").unwrap().simulator.world.obstacle_spacing_cells, 1);
-        assert_eq!(set(&p, "/**.lidar.max_range_m", "12.5").unwrap().common.lidar.max_range_m, 12.5);
+        assert_eq!(
+            set(&p, "simulator.world.obstacle_spacing_cells", "1")
+                .unwrap()
+                .simulator
+                .world
+                .obstacle_spacing_cells,
+            1
+        );
+        assert_eq!(
+            set(&p, "/**.lidar.max_range_m", "12.5")
+                .unwrap()
+                .common
+                .lidar
+                .max_range_m,
+            12.5
+        );
         for (key, value, says) in [
-            ("learner.arbitration.explore_outside", "true", "no parameter `explore_outside` under `learner.arbitration`"),
-            ("planner.x", "1", "no parameter `planner` under the top level"),
+            (
+                "learner.arbitration.explore_outside",
+                "true",
+                "no parameter `explore_outside` under `learner.arbitration`",
+            ),
+            (
+                "planner.x",
+                "1",
+                "no parameter `planner` under the top level",
+            ),
             ("advisor.clearance", "1", "is a group of parameters"),
-            ("advisor.clearance.r_stop_m.x", "1", "is a parameter, not a group"),
-            ("learner.arbitration.explore_outside_avoided", "maybe", "wrong type"),
-            ("advisor.clearance.r_avoid_m", "9.0", "r_stop_m < r_avoid_m < r_clear_m"),
+            (
+                "advisor.clearance.r_stop_m.x",
+                "1",
+                "is a parameter, not a group",
+            ),
+            (
+                "learner.arbitration.explore_outside_avoided",
+                "maybe",
+                "wrong type",
+            ),
+            (
+                "advisor.clearance.r_avoid_m",
+                "9.0",
+                "r_stop_m < r_avoid_m < r_clear_m",
+            ),
         ] {
             let e = set(&p, key, value).unwrap_err().to_string();
             assert!(e.contains(key) && e.contains(says), "{key}: {e}");
@@ -434,12 +646,19 @@ mod tests {
         let (dt, v_max) = (p.common.uav.time_step_s, p.common.uav.v_max_mps);
         let turn_max = p.common.uav.yaw_change_max_deg.to_radians();
         let thr = p.simulator.reward.battery_drop_threshold;
-        let drop = |v: f64, turn: f64| dt * (b.hover_rate_per_s + b.speed_coeff_per_s_per_mps2 * v * v) + b.turn_cost_per_rad * turn;
+        let drop = |v: f64, turn: f64| {
+            dt * (b.hover_rate_per_s + b.speed_coeff_per_s_per_mps2 * v * v)
+                + b.turn_cost_per_rad * turn
+        };
         // Flat out and turning hard exceeds Δb_thr, so eq. (11)'s battery term can fire in
         // continuous control; flat out straight, or turning hard a level slower, does not.
         assert!(drop(v_max, turn_max) > thr, "{}", drop(v_max, turn_max));
         assert!(drop(v_max, 0.0) < thr, "{}", drop(v_max, 0.0));
-        assert!(drop(0.9 * v_max, turn_max) < thr, "{}", drop(0.9 * v_max, turn_max));
+        assert!(
+            drop(0.9 * v_max, turn_max) < thr,
+            "{}",
+            drop(0.9 * v_max, turn_max)
+        );
     }
 
     #[test]
@@ -455,7 +674,15 @@ mod tests {
             Value::Mapping(m) => {
                 for (k, v) in m {
                     let k = k.as_str().unwrap();
-                    numeric_keys(&if prefix.is_empty() { k.to_string() } else { format!("{prefix}.{k}") }, v, out);
+                    numeric_keys(
+                        &if prefix.is_empty() {
+                            k.to_string()
+                        } else {
+                            format!("{prefix}.{k}")
+                        },
+                        v,
+                        out,
+                    );
                 }
             }
             Value::Number(_) => out.push(prefix.to_string()),
@@ -482,13 +709,23 @@ mod tests {
                 in_files.extend(keys.into_iter().map(|k| format!("{block_name}.{k}")));
             }
         }
-        let mut declared: Vec<String> = p.bounds().iter().map(|(block, b)| format!("{block}.{}", b.key)).collect();
+        let mut declared: Vec<String> = p
+            .bounds()
+            .iter()
+            .map(|(block, b)| format!("{block}.{}", b.key))
+            .collect();
         in_files.sort();
         declared.sort();
         assert!(in_files.len() > 90, "{in_files:?}");
         assert_eq!(declared, in_files);
         for (block, b) in p.bounds() {
-            assert!(b.range.contains(b.value), "{block}.{}: shipped {} outside {}", b.key, b.value, b.range);
+            assert!(
+                b.range.contains(b.value),
+                "{block}.{}: shipped {} outside {}",
+                b.key,
+                b.value,
+                b.range
+            );
         }
     }
 
@@ -500,7 +737,13 @@ mod tests {
         let mut tried = 0;
         for (block, b) in p.bounds() {
             let r = b.range;
-            let step = |x: f64| if b.integer { 1.0 } else { x.abs().max(1.0) * 1e-6 };
+            let step = |x: f64| {
+                if b.integer {
+                    1.0
+                } else {
+                    x.abs().max(1.0) * 1e-6
+                }
+            };
             let mut outside = Vec::new();
             if b.integer {
                 outside.push(format!("{}", r.hi + if r.hi_open { 0.0 } else { 1.0 }));
@@ -510,7 +753,11 @@ mod tests {
             } else {
                 let fmt = |x: f64| {
                     let s = format!("{x:?}");
-                    if s.contains('.') { s } else { s.replace('e', ".0e") }
+                    if s.contains('.') {
+                        s
+                    } else {
+                        s.replace('e', ".0e")
+                    }
                 };
                 outside.push(fmt(if r.hi_open { r.hi } else { r.hi + step(r.hi) }));
                 outside.push(fmt(if r.lo_open { r.lo } else { r.lo - step(r.lo) }));
@@ -519,8 +766,13 @@ mod tests {
             }
             for v in outside {
                 let key = format!("{block}.{}", b.key);
-                let e = set(&p, &key, &v).expect_err(&format!("{key} = {v} accepted")).to_string();
-                assert!(e.contains(&format!("{} = ", b.key)) && e.contains("must be in"), "{key} = {v}: {e}");
+                let e = set(&p, &key, &v)
+                    .expect_err(&format!("{key} = {v} accepted"))
+                    .to_string();
+                assert!(
+                    e.contains(&format!("{} = ", b.key)) && e.contains("must be in"),
+                    "{key} = {v}: {e}"
+                );
                 tried += 1;
             }
         }

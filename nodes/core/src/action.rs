@@ -32,7 +32,12 @@ pub enum Cardinal {
 
 impl Cardinal {
     /// All directions in id order.
-    pub const ALL: [Cardinal; 4] = [Cardinal::Up, Cardinal::Down, Cardinal::Left, Cardinal::Right];
+    pub const ALL: [Cardinal; 4] = [
+        Cardinal::Up,
+        Cardinal::Down,
+        Cardinal::Left,
+        Cardinal::Right,
+    ];
 
     /// World-frame heading of the direction, radians.
     #[inline]
@@ -73,7 +78,10 @@ impl DiscreteAction {
         if l == 0 || id >= 4 * l {
             return None;
         }
-        Some(Self { direction: Cardinal::ALL[id / l], level: (id % l) as u8 })
+        Some(Self {
+            direction: Cardinal::ALL[id / l],
+            level: (id % l) as u8,
+        })
     }
 
     /// The id of this action for `levels` speed levels.
@@ -146,7 +154,9 @@ pub enum ActionError {
         levels: u8,
     },
     /// NaN or infinite component.
-    #[error("continuous action has a non-finite component (speed {speed}, yaw change {yaw_change})")]
+    #[error(
+        "continuous action has a non-finite component (speed {speed}, yaw change {yaw_change})"
+    )]
     NonFinite {
         /// Speed given.
         speed: f64,
@@ -161,18 +171,32 @@ impl Action {
         match *self {
             Action::Discrete(a) => {
                 if a.level >= uav.discrete_speed_levels {
-                    return Err(ActionError::LevelOutOfRange { level: a.level, levels: uav.discrete_speed_levels });
+                    return Err(ActionError::LevelOutOfRange {
+                        level: a.level,
+                        levels: uav.discrete_speed_levels,
+                    });
                 }
                 let h = a.direction.heading();
-                Ok(Motion { heading: h, speed: a.speed(uav), yaw_change: angle::diff(h, heading) })
+                Ok(Motion {
+                    heading: h,
+                    speed: a.speed(uav),
+                    yaw_change: angle::diff(h, heading),
+                })
             }
             Action::Continuous(a) => {
                 if !a.speed_mps.is_finite() || !a.yaw_change_rad.is_finite() {
-                    return Err(ActionError::NonFinite { speed: a.speed_mps, yaw_change: a.yaw_change_rad });
+                    return Err(ActionError::NonFinite {
+                        speed: a.speed_mps,
+                        yaw_change: a.yaw_change_rad,
+                    });
                 }
                 let max_turn = uav.yaw_change_max_rad();
                 let turn = a.yaw_change_rad.clamp(-max_turn, max_turn);
-                Ok(Motion { heading: angle::wrap(heading + turn), speed: a.speed_mps.clamp(0.0, uav.v_max_mps), yaw_change: turn })
+                Ok(Motion {
+                    heading: angle::wrap(heading + turn),
+                    speed: a.speed_mps.clamp(0.0, uav.v_max_mps),
+                    yaw_change: turn,
+                })
             }
         }
     }
@@ -183,7 +207,13 @@ mod tests {
     use super::*;
 
     fn uav() -> UavParams {
-        UavParams { v_max_mps: 4.0, yaw_change_max_deg: 30.0, time_step_s: 0.5, body_radius_m: 0.25, discrete_speed_levels: 5 }
+        UavParams {
+            v_max_mps: 4.0,
+            yaw_change_max_deg: 30.0,
+            time_step_s: 0.5,
+            body_radius_m: 0.25,
+            discrete_speed_levels: 5,
+        }
     }
 
     #[test]
@@ -207,14 +237,37 @@ mod tests {
     #[test]
     fn continuous_is_clipped_and_rejects_nan() {
         let u = uav();
-        let m = Action::Continuous(ContinuousAction { speed_mps: 9.0, yaw_change_rad: -2.0 }).motion(0.1, &u).unwrap();
+        let m = Action::Continuous(ContinuousAction {
+            speed_mps: 9.0,
+            yaw_change_rad: -2.0,
+        })
+        .motion(0.1, &u)
+        .unwrap();
         assert_eq!(m.speed, 4.0);
         assert!((m.yaw_change + PI / 6.0).abs() < 1e-12);
         assert!((m.heading - (0.1 - PI / 6.0)).abs() < 1e-12);
-        let m = Action::Continuous(ContinuousAction { speed_mps: -1.0, yaw_change_rad: 0.0 }).motion(0.0, &u).unwrap();
+        let m = Action::Continuous(ContinuousAction {
+            speed_mps: -1.0,
+            yaw_change_rad: 0.0,
+        })
+        .motion(0.0, &u)
+        .unwrap();
         assert_eq!(m.speed, 0.0);
-        assert!(Action::Continuous(ContinuousAction { speed_mps: f64::NAN, yaw_change_rad: 0.0 }).motion(0.0, &u).is_err());
-        let bad = Action::Discrete(DiscreteAction { direction: Cardinal::Up, level: 5 });
-        assert!(matches!(bad.motion(0.0, &u), Err(ActionError::LevelOutOfRange { .. })));
+        assert!(
+            Action::Continuous(ContinuousAction {
+                speed_mps: f64::NAN,
+                yaw_change_rad: 0.0
+            })
+            .motion(0.0, &u)
+            .is_err()
+        );
+        let bad = Action::Discrete(DiscreteAction {
+            direction: Cardinal::Up,
+            level: 5,
+        });
+        assert!(matches!(
+            bad.motion(0.0, &u),
+            Err(ActionError::LevelOutOfRange { .. })
+        ));
     }
 }

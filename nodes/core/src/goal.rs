@@ -14,7 +14,11 @@ pub enum GoalRef {
 }
 
 /// Eq. (5). Ties in distance go to the lower index, so the rule is deterministic.
-pub fn nearest_unvisited(position: &Point2<f64>, goals: &[Point2<f64>], visited: &[bool]) -> GoalRef {
+pub fn nearest_unvisited(
+    position: &Point2<f64>,
+    goals: &[Point2<f64>],
+    visited: &[bool],
+) -> GoalRef {
     let mut best: Option<(usize, f64)> = None;
     for (k, (g, &done)) in goals.iter().zip(visited).enumerate() {
         if done {
@@ -37,13 +41,29 @@ mod tests {
 
     #[test]
     fn eq5_nearest_then_terminal() {
-        let goals = [Point2::new(10.0, 0.0), Point2::new(3.0, 4.0), Point2::new(-4.0, 0.0)];
+        let goals = [
+            Point2::new(10.0, 0.0),
+            Point2::new(3.0, 4.0),
+            Point2::new(-4.0, 0.0),
+        ];
         let p = Point2::new(0.0, 0.0);
-        assert_eq!(nearest_unvisited(&p, &goals, &[false, false, false]), GoalRef::Delivery(2));
-        assert_eq!(nearest_unvisited(&p, &goals, &[false, false, true]), GoalRef::Delivery(1));
-        assert_eq!(nearest_unvisited(&p, &goals, &[true, true, true]), GoalRef::Terminal);
+        assert_eq!(
+            nearest_unvisited(&p, &goals, &[false, false, false]),
+            GoalRef::Delivery(2)
+        );
+        assert_eq!(
+            nearest_unvisited(&p, &goals, &[false, false, true]),
+            GoalRef::Delivery(1)
+        );
+        assert_eq!(
+            nearest_unvisited(&p, &goals, &[true, true, true]),
+            GoalRef::Terminal
+        );
         // Equal distances (5 and 5): the lower index wins.
         let tie = [Point2::new(0.0, 5.0), Point2::new(5.0, 0.0)];
-        assert_eq!(nearest_unvisited(&p, &tie, &[false, false]), GoalRef::Delivery(0));
+        assert_eq!(
+            nearest_unvisited(&p, &tie, &[false, false]),
+            GoalRef::Delivery(0)
+        );
     }
 }

@@ -57,7 +57,9 @@ pub fn clearance_along(ranges: &[f64], rel_bearing: f64, half_width: f64) -> f64
         return ranges.iter().copied().fold(f64::INFINITY, f64::min);
     }
     let n = n as i64;
-    (lo..=hi).fold(f64::INFINITY, |best, j| best.min(ranges[j.rem_euclid(n) as usize]))
+    (lo..=hi).fold(f64::INFINITY, |best, j| {
+        best.min(ranges[j.rem_euclid(n) as usize])
+    })
 }
 
 /// Unit vectors `(cos, sin)` of the body-frame bearings of `num_rays` rays (a table for
@@ -76,26 +78,42 @@ pub fn ray_directions(num_rays: usize) -> Vec<(f64, f64)> {
 /// closer than `max_range`; `directions` from [`ray_directions`]). Points behind the motion, or
 /// already inside the disk while the motion does not approach them, do not limit it. `+∞` when
 /// nothing is in the way.
-pub fn free_travel(ranges: &[f64], directions: &[(f64, f64)], rel_bearing: f64, radius: f64, max_range: f64) -> f64 {
+pub fn free_travel(
+    ranges: &[f64],
+    directions: &[(f64, f64)],
+    rel_bearing: f64,
+    radius: f64,
+    max_range: f64,
+) -> f64 {
     let (hs, hc) = rel_bearing.sin_cos();
     // The loop compiled for the widest vector unit this CPU has (IEEE operations, no
     // contraction: the same result bit for bit on every path).
-    pulp::Arch::new().dispatch(|| free_travel_along(ranges, directions, (hc, hs), radius, max_range))
+    pulp::Arch::new()
+        .dispatch(|| free_travel_along(ranges, directions, (hc, hs), radius, max_range))
 }
 
 #[inline(always)]
-fn free_travel_along(ranges: &[f64], directions: &[(f64, f64)], (hc, hs): (f64, f64), radius: f64, max_range: f64) -> f64 {
+fn free_travel_along(
+    ranges: &[f64],
+    directions: &[(f64, f64)],
+    (hc, hs): (f64, f64),
+    radius: f64,
+    max_range: f64,
+) -> f64 {
     let r2 = radius * radius;
     // Branch-free over the rays (the compiler vectorises it): a ray that cannot limit the travel
     // contributes +∞, and min is exact, so the result is that of the obvious loop.
-    ranges.iter().zip(directions).fold(f64::INFINITY, |best, (&r, &(c, s))| {
-        let (px, py) = (r * c, r * s);
-        let along = px * hc + py * hs;
-        let lateral = (py * hc - px * hs).abs();
-        let limit = (along - (r2 - lateral * lateral).sqrt()).max(0.0);
-        let counts = r < max_range && along > 0.0 && lateral < radius;
-        best.min(if counts { limit } else { f64::INFINITY })
-    })
+    ranges
+        .iter()
+        .zip(directions)
+        .fold(f64::INFINITY, |best, (&r, &(c, s))| {
+            let (px, py) = (r * c, r * s);
+            let along = px * hc + py * hs;
+            let lateral = (py * hc - px * hs).abs();
+            let limit = (along - (r2 - lateral * lateral).sqrt()).max(0.0);
+            let counts = r < max_range && along > 0.0 && lateral < radius;
+            best.min(if counts { limit } else { f64::INFINITY })
+        })
 }
 
 #[cfg(test)]
@@ -118,22 +136,40 @@ mod tests {
         // 25° lies between rays 2 and 3 (5° from each); ray 1 is 15° away: outside a ±10°
         // window, inside a ±15° one (edge included).
         assert_eq!(clearance_along(&r, 25f64.to_radians(), 0.0), 10.0);
-        assert_eq!(clearance_along(&r, 25f64.to_radians(), 10f64.to_radians()), 10.0);
-        assert_eq!(clearance_along(&r, 25f64.to_radians(), 15f64.to_radians()), 3.0);
+        assert_eq!(
+            clearance_along(&r, 25f64.to_radians(), 10f64.to_radians()),
+            10.0
+        );
+        assert_eq!(
+            clearance_along(&r, 25f64.to_radians(), 15f64.to_radians()),
+            3.0
+        );
         // 19.5°: ray 1 is 9.5° away, inside ±10°; at 20.5° it is 10.5° away, outside.
-        assert_eq!(clearance_along(&r, 19.5f64.to_radians(), 10f64.to_radians()), 3.0);
-        assert_eq!(clearance_along(&r, 20.5f64.to_radians(), 10f64.to_radians()), 10.0);
+        assert_eq!(
+            clearance_along(&r, 19.5f64.to_radians(), 10f64.to_radians()),
+            3.0
+        );
+        assert_eq!(
+            clearance_along(&r, 20.5f64.to_radians(), 10f64.to_radians()),
+            10.0
+        );
         // On a ray, the window is symmetric and its edges count: 10° ± 10° covers rays 0, 1, 2 only.
         let mut s = vec![10.0; 36];
         s[3] = 1.0;
-        assert_eq!(clearance_along(&s, 10f64.to_radians(), 10f64.to_radians()), 10.0);
+        assert_eq!(
+            clearance_along(&s, 10f64.to_radians(), 10f64.to_radians()),
+            10.0
+        );
         s[35] = 1.0;
         assert_eq!(clearance_along(&s, 0.0, 10f64.to_radians()), 1.0);
         // Wrap-around: −5° is between rays 35 and 0.
         r[35] = 2.0;
         assert_eq!(clearance_along(&r, -5f64.to_radians(), 0.0), 2.0);
         // A window of half the circle or more covers every ray.
-        assert_eq!(clearance_along(&s, 90f64.to_radians(), std::f64::consts::PI), 1.0);
+        assert_eq!(
+            clearance_along(&s, 90f64.to_radians(), std::f64::consts::PI),
+            1.0
+        );
     }
 
     proptest::proptest! {
@@ -167,19 +203,31 @@ mod tests {
         // 20° the point sits 2·sin 20° = 0.684 m off the path — clear.
         r[0] = 2.0;
         assert!((free_travel(&r, &d, 0.0, 0.5, 10.0) - 1.5).abs() < 1e-12);
-        assert_eq!(free_travel(&r, &d, 20f64.to_radians(), 0.5, 10.0), f64::INFINITY);
+        assert_eq!(
+            free_travel(&r, &d, 20f64.to_radians(), 0.5, 10.0),
+            f64::INFINITY
+        );
         // At 10°: lateral 2·sin 10° = 0.347, along 2·cos 10° = 1.970; hit at 1.970 − √(0.25 − 0.347²).
         let lat = 2.0 * 10f64.to_radians().sin();
         let want = 2.0 * 10f64.to_radians().cos() - (0.25 - lat * lat).sqrt();
         assert!((free_travel(&r, &d, 10f64.to_radians(), 0.5, 10.0) - want).abs() < 1e-12);
         // Moving away from it, or sideways past it at 90°, is not limited.
-        assert_eq!(free_travel(&r, &d, std::f64::consts::PI, 0.5, 10.0), f64::INFINITY);
-        assert_eq!(free_travel(&r, &d, std::f64::consts::FRAC_PI_2, 0.5, 10.0), f64::INFINITY);
+        assert_eq!(
+            free_travel(&r, &d, std::f64::consts::PI, 0.5, 10.0),
+            f64::INFINITY
+        );
+        assert_eq!(
+            free_travel(&r, &d, std::f64::consts::FRAC_PI_2, 0.5, 10.0),
+            f64::INFINITY
+        );
         // A point already inside the disk, 0.3 m off at 60°: moving ahead approaches it → 0.
         let mut q = vec![10.0; 36];
         q[6] = 0.3;
         assert_eq!(free_travel(&q, &d, 0.0, 0.5, 10.0), 0.0);
-        assert_eq!(free_travel(&q, &d, std::f64::consts::PI, 0.5, 10.0), f64::INFINITY);
+        assert_eq!(
+            free_travel(&q, &d, std::f64::consts::PI, 0.5, 10.0),
+            f64::INFINITY
+        );
     }
 
     proptest::proptest! {

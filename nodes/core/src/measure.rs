@@ -94,7 +94,11 @@ impl TaskView<'_> {
     /// The active goal of the mission (eq. 5 for multi-goal; the target otherwise).
     pub fn active_goal(&self, position: &Point2<f64>) -> Point2<f64> {
         match *self {
-            TaskView::MultiGoal { goals, visited, terminal } => match crate::goal::nearest_unvisited(position, goals, visited) {
+            TaskView::MultiGoal {
+                goals,
+                visited,
+                terminal,
+            } => match crate::goal::nearest_unvisited(position, goals, visited) {
                 crate::goal::GoalRef::Delivery(k) => goals[k],
                 crate::goal::GoalRef::Terminal => terminal,
             },

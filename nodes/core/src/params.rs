@@ -35,8 +35,19 @@ pub enum ParamError {
 }
 
 /// Returns `Err` naming `constraint` unless `ok`.
-pub fn ensure(ok: bool, constraint: &'static str, detail: impl FnOnce() -> String) -> Result<(), ParamError> {
-    if ok { Ok(()) } else { Err(ParamError::Constraint { constraint, detail: detail() }) }
+pub fn ensure(
+    ok: bool,
+    constraint: &'static str,
+    detail: impl FnOnce() -> String,
+) -> Result<(), ParamError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(ParamError::Constraint {
+            constraint,
+            detail: detail(),
+        })
+    }
 }
 
 /// A closed or half-open interval of the real line; NaN lies in none.
@@ -55,46 +66,85 @@ pub struct Range {
 impl Range {
     /// `[lo, hi]`.
     pub const fn closed(lo: f64, hi: f64) -> Self {
-        Range { lo, lo_open: false, hi, hi_open: false }
+        Range {
+            lo,
+            lo_open: false,
+            hi,
+            hi_open: false,
+        }
     }
 
     /// `(lo, hi]`.
     pub const fn left_open(lo: f64, hi: f64) -> Self {
-        Range { lo, lo_open: true, hi, hi_open: false }
+        Range {
+            lo,
+            lo_open: true,
+            hi,
+            hi_open: false,
+        }
     }
 
     /// `[lo, hi)`.
     pub const fn right_open(lo: f64, hi: f64) -> Self {
-        Range { lo, lo_open: false, hi, hi_open: true }
+        Range {
+            lo,
+            lo_open: false,
+            hi,
+            hi_open: true,
+        }
     }
 
     /// `(lo, hi)`.
     pub const fn open(lo: f64, hi: f64) -> Self {
-        Range { lo, lo_open: true, hi, hi_open: true }
+        Range {
+            lo,
+            lo_open: true,
+            hi,
+            hi_open: true,
+        }
     }
 
     /// Whether `x` lies in the interval (false for NaN).
     pub fn contains(&self, x: f64) -> bool {
-        let above = if self.lo_open { x > self.lo } else { x >= self.lo };
-        let below = if self.hi_open { x < self.hi } else { x <= self.hi };
+        let above = if self.lo_open {
+            x > self.lo
+        } else {
+            x >= self.lo
+        };
+        let below = if self.hi_open {
+            x < self.hi
+        } else {
+            x <= self.hi
+        };
         above && below
     }
 }
 
 impl fmt::Display for Range {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let (l, r) = (if self.lo_open { '(' } else { '[' }, if self.hi_open { ')' } else { ']' });
+        let (l, r) = (
+            if self.lo_open { '(' } else { '[' },
+            if self.hi_open { ')' } else { ']' },
+        );
         write!(f, "{l}{}, {}{r}", show(self.lo), show(self.hi))
     }
 }
 
 fn with_space(unit: &str) -> String {
-    if unit.is_empty() { String::new() } else { format!(" {unit}") }
+    if unit.is_empty() {
+        String::new()
+    } else {
+        format!(" {unit}")
+    }
 }
 
 /// `v` in its shortest form, exponent form outside [1e-4, 1e9).
 fn show(v: f64) -> String {
-    if v != 0.0 && v.is_finite() && !(1e-4..1e9).contains(&v.abs()) { format!("{v:e}") } else { v.to_string() }
+    if v != 0.0 && v.is_finite() && !(1e-4..1e9).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        v.to_string()
+    }
 }
 
 /// One numeric parameter with the interval declared for it.
@@ -114,7 +164,13 @@ pub struct Bound {
 
 /// A real-valued parameter `key` in `range` (`unit` empty for a pure number).
 pub fn real(key: &'static str, value: f64, range: Range, unit: &'static str) -> Bound {
-    Bound { key, value, range, unit, integer: false }
+    Bound {
+        key,
+        value,
+        range,
+        unit,
+        integer: false,
+    }
 }
 
 /// An integer parameter `key` in `range`.
@@ -122,7 +178,13 @@ pub fn int(key: &'static str, value: impl TryInto<u64>, range: Range, unit: &'st
     // Every integer parameter is unsigned and far below 2^53 once in range; one that does not
     // fit u64 is out of every range.
     let value = value.try_into().map_or(f64::INFINITY, |v| v as f64);
-    Bound { key, value, range, unit, integer: true }
+    Bound {
+        key,
+        value,
+        range,
+        unit,
+        integer: true,
+    }
 }
 
 impl Bound {
@@ -131,8 +193,17 @@ impl Bound {
         if self.range.contains(self.value) {
             return Ok(());
         }
-        let value = if self.integer && self.value < 1e15 { format!("{}", self.value as u64) } else { show(self.value) };
-        Err(ParamError::OutOfRange { key: self.key, value, range: self.range, unit: self.unit })
+        let value = if self.integer && self.value < 1e15 {
+            format!("{}", self.value as u64)
+        } else {
+            show(self.value)
+        };
+        Err(ParamError::OutOfRange {
+            key: self.key,
+            value,
+            range: self.range,
+            unit: self.unit,
+        })
     }
 }
 
@@ -174,14 +245,39 @@ impl UavParams {
     /// quantity finite.
     pub fn bounds(&self) -> [Bound; 5] {
         [
-            real("uav.v_max_mps", self.v_max_mps, Range::left_open(0.0, 100.0), "m/s"),
-            real("uav.yaw_change_max_deg", self.yaw_change_max_deg, Range::left_open(0.0, 180.0), "deg"),
-            real("uav.time_step_s", self.time_step_s, Range::left_open(0.0, 10.0), "s"),
+            real(
+                "uav.v_max_mps",
+                self.v_max_mps,
+                Range::left_open(0.0, 100.0),
+                "m/s",
+            ),
+            real(
+                "uav.yaw_change_max_deg",
+                self.yaw_change_max_deg,
+                Range::left_open(0.0, 180.0),
+                "deg",
+            ),
+            real(
+                "uav.time_step_s",
+                self.time_step_s,
+                Range::left_open(0.0, 10.0),
+                "s",
+            ),
             // A free cell's centre must be a collision-free pose, and the disk must fit through a
             // one-cell corridor (the world's 4-connectivity rule relies on both): under half a cell.
-            real("uav.body_radius_m", self.body_radius_m, Range::open(0.0, 0.5), "m"),
+            real(
+                "uav.body_radius_m",
+                self.body_radius_m,
+                Range::open(0.0, 0.5),
+                "m",
+            ),
             // 4 directions × the levels are the discrete action ids, kept in a 64-bit set.
-            int("uav.discrete_speed_levels", self.discrete_speed_levels, Range::closed(2.0, 16.0), ""),
+            int(
+                "uav.discrete_speed_levels",
+                self.discrete_speed_levels,
+                Range::closed(2.0, 16.0),
+                "",
+            ),
         ]
     }
 }
@@ -199,7 +295,20 @@ pub struct LidarParams {
 impl LidarParams {
     /// The interval of every key.
     pub fn bounds(&self) -> [Bound; 2] {
-        [int("lidar.num_rays", self.num_rays, Range::closed(4.0, 4096.0), ""), real("lidar.max_range_m", self.max_range_m, Range::left_open(0.0, 1000.0), "m")]
+        [
+            int(
+                "lidar.num_rays",
+                self.num_rays,
+                Range::closed(4.0, 4096.0),
+                "",
+            ),
+            real(
+                "lidar.max_range_m",
+                self.max_range_m,
+                Range::left_open(0.0, 1000.0),
+                "m",
+            ),
+        ]
     }
 }
 
@@ -229,12 +338,37 @@ impl MissionParams {
     /// The interval of every key.
     pub fn bounds(&self) -> [Bound; 5] {
         [
-            real("mission.workspace_size_m", self.workspace_size_m, Range::closed(4.0, 4096.0), "m"),
+            real(
+                "mission.workspace_size_m",
+                self.workspace_size_m,
+                Range::closed(4.0, 4096.0),
+                "m",
+            ),
             // Goals lie at least world.min_separation_m apart; a capture region is a few metres.
-            real("mission.capture_radius_m", self.capture_radius_m, Range::left_open(0.0, 10.0), "m"),
-            real("mission.near_goal_distance_m", self.near_goal_distance_m, Range::left_open(0.0, 100.0), "m"),
-            real("mission.near_goal_speed_mps", self.near_goal_speed_mps, Range::closed(0.0, 100.0), "m/s"),
-            int("mission.max_steps", self.max_steps, Range::closed(1.0, 10_000_000.0), "steps"),
+            real(
+                "mission.capture_radius_m",
+                self.capture_radius_m,
+                Range::left_open(0.0, 10.0),
+                "m",
+            ),
+            real(
+                "mission.near_goal_distance_m",
+                self.near_goal_distance_m,
+                Range::left_open(0.0, 100.0),
+                "m",
+            ),
+            real(
+                "mission.near_goal_speed_mps",
+                self.near_goal_speed_mps,
+                Range::closed(0.0, 100.0),
+                "m/s",
+            ),
+            int(
+                "mission.max_steps",
+                self.max_steps,
+                Range::closed(1.0, 10_000_000.0),
+                "steps",
+            ),
         ]
     }
 }
@@ -254,16 +388,32 @@ pub struct CommonParams {
 impl CommonParams {
     /// The interval of every key of the block.
     pub fn bounds(&self) -> Vec<Bound> {
-        [&self.uav.bounds()[..], &self.lidar.bounds(), &self.mission.bounds()].concat()
+        [
+            &self.uav.bounds()[..],
+            &self.lidar.bounds(),
+            &self.mission.bounds(),
+        ]
+        .concat()
     }
 
     /// Checks every key's interval, then the constraints between keys.
     pub fn validate(&self) -> Result<(), ParamError> {
         check_bounds(&self.bounds())?;
         let w = self.mission.workspace_size_m;
-        ensure(w.fract() == 0.0, "mission.workspace_size_m is a whole number of 1 m cells", || format!("got {w}"))?;
-        ensure(self.mission.near_goal_speed_mps <= self.uav.v_max_mps, "mission.near_goal_speed_mps <= uav.v_max_mps (eq. 4)", || {
-            format!("{} > {}", self.mission.near_goal_speed_mps, self.uav.v_max_mps)
-        })
+        ensure(
+            w.fract() == 0.0,
+            "mission.workspace_size_m is a whole number of 1 m cells",
+            || format!("got {w}"),
+        )?;
+        ensure(
+            self.mission.near_goal_speed_mps <= self.uav.v_max_mps,
+            "mission.near_goal_speed_mps <= uav.v_max_mps (eq. 4)",
+            || {
+                format!(
+                    "{} > {}",
+                    self.mission.near_goal_speed_mps, self.uav.v_max_mps
+                )
+            },
+        )
     }
 }

@@ -14,18 +14,30 @@ pub struct Pose2 {
 
 impl Pose2 {
     /// The identity.
-    pub const IDENTITY: Pose2 = Pose2 { x: 0.0, y: 0.0, yaw: 0.0 };
+    pub const IDENTITY: Pose2 = Pose2 {
+        x: 0.0,
+        y: 0.0,
+        yaw: 0.0,
+    };
 
     /// `self ∘ b`: the pose in `self`'s parent of a frame whose pose in `self`'s child is `b`.
     pub fn then(&self, b: &Pose2) -> Pose2 {
         let (s, c) = self.yaw.sin_cos();
-        Pose2 { x: self.x + (c * b.x - s * b.y), y: self.y + (s * b.x + c * b.y), yaw: self.yaw + b.yaw }
+        Pose2 {
+            x: self.x + (c * b.x - s * b.y),
+            y: self.y + (s * b.x + c * b.y),
+            yaw: self.yaw + b.yaw,
+        }
     }
 
     /// The parent's pose in the child.
     pub fn inverse(&self) -> Pose2 {
         let (s, c) = self.yaw.sin_cos();
-        Pose2 { x: -(c * self.x + s * self.y), y: -(c * self.y - s * self.x), yaw: -self.yaw }
+        Pose2 {
+            x: -(c * self.x + s * self.y),
+            y: -(c * self.y - s * self.x),
+            yaw: -self.yaw,
+        }
     }
 
     /// A point given in the child frame, in the parent frame.

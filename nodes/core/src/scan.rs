@@ -67,19 +67,64 @@ pub struct Sectors {
 }
 
 fn check(field: &'static str, value: f64, ok: bool, why: &'static str) -> Result<(), ScanError> {
-    if ok { Ok(()) } else { Err(ScanError::Geometry { field, value, why }) }
+    if ok {
+        Ok(())
+    } else {
+        Err(ScanError::Geometry { field, value, why })
+    }
 }
 
 /// The `n` sector ranges of `readings` (module docs), capped at `r_max`; sectors no valid ray
 /// falls in get `unobserved`.
-pub fn to_sectors(g: &ScanGeometry, readings: &[f32], n: usize, r_max: f64, unobserved: f64) -> Result<Sectors, ScanError> {
-    check("angle_min", g.angle_min, g.angle_min.is_finite(), "must be finite")?;
-    check("angle_increment", g.angle_increment, g.angle_increment.is_finite() && g.angle_increment != 0.0, "must be finite and not 0")?;
-    check("range_min", g.range_min, g.range_min.is_finite() && g.range_min >= 0.0, "must be finite and >= 0")?;
-    check("range_max", g.range_max, g.range_max.is_finite() && g.range_max > g.range_min, "must be finite and above range_min")?;
-    check("mount yaw", g.mount_yaw, g.mount_yaw.is_finite(), "must be finite")?;
-    check("mount x", g.mount_x, g.mount_x.is_finite(), "must be finite")?;
-    check("mount y", g.mount_y, g.mount_y.is_finite(), "must be finite")?;
+pub fn to_sectors(
+    g: &ScanGeometry,
+    readings: &[f32],
+    n: usize,
+    r_max: f64,
+    unobserved: f64,
+) -> Result<Sectors, ScanError> {
+    check(
+        "angle_min",
+        g.angle_min,
+        g.angle_min.is_finite(),
+        "must be finite",
+    )?;
+    check(
+        "angle_increment",
+        g.angle_increment,
+        g.angle_increment.is_finite() && g.angle_increment != 0.0,
+        "must be finite and not 0",
+    )?;
+    check(
+        "range_min",
+        g.range_min,
+        g.range_min.is_finite() && g.range_min >= 0.0,
+        "must be finite and >= 0",
+    )?;
+    check(
+        "range_max",
+        g.range_max,
+        g.range_max.is_finite() && g.range_max > g.range_min,
+        "must be finite and above range_min",
+    )?;
+    check(
+        "mount yaw",
+        g.mount_yaw,
+        g.mount_yaw.is_finite(),
+        "must be finite",
+    )?;
+    check(
+        "mount x",
+        g.mount_x,
+        g.mount_x.is_finite(),
+        "must be finite",
+    )?;
+    check(
+        "mount y",
+        g.mount_y,
+        g.mount_y.is_finite(),
+        "must be finite",
+    )?;
     let offset = g.mount_x != 0.0 || g.mount_y != 0.0;
     if readings.is_empty() || n == 0 {
         return Err(ScanError::Empty);
@@ -101,7 +146,10 @@ pub fn to_sectors(g: &ScanGeometry, readings: &[f32], n: usize, r_max: f64, unob
         let mut bearing = g.mount_yaw + g.angle_min + i as f64 * g.angle_increment;
         let mut value = value;
         if offset {
-            let (x, y) = (g.mount_x + value * bearing.cos(), g.mount_y + value * bearing.sin());
+            let (x, y) = (
+                g.mount_x + value * bearing.cos(),
+                g.mount_y + value * bearing.sin(),
+            );
             (bearing, value) = (y.atan2(x), x.hypot(y));
         }
         let j = (crate::angle::rem_euclid_tau(bearing + width / 2.0) / width) as usize % n;
@@ -125,7 +173,15 @@ mod tests {
     const DEG: f64 = PI / 180.0;
 
     fn full(n_rays: usize) -> ScanGeometry {
-        ScanGeometry { angle_min: 0.0, angle_increment: (TAU / n_rays as f64) as f32 as f64, range_min: 0.0, range_max: 10.0, mount_yaw: 0.0, mount_x: 0.0, mount_y: 0.0 }
+        ScanGeometry {
+            angle_min: 0.0,
+            angle_increment: (TAU / n_rays as f64) as f32 as f64,
+            range_min: 0.0,
+            range_max: 10.0,
+            mount_yaw: 0.0,
+            mount_x: 0.0,
+            mount_y: 0.0,
+        }
     }
 
     /// Rays every `step_deg` from `from_deg` seeing a wall: range `near` within 14.5° either side
@@ -164,7 +220,11 @@ mod tests {
                     30 => 2.0,
                     _ => 8.0,
                 };
-                assert_eq!(s.ranges[j], f64::from(want as f32), "{n_rays} rays, sector {j}");
+                assert_eq!(
+                    s.ranges[j],
+                    f64::from(want as f32),
+                    "{n_rays} rays, sector {j}"
+                );
                 assert_eq!(s.observed[j], j != 30, "{n_rays} rays, sector {j}");
             }
         }
@@ -173,7 +233,13 @@ mod tests {
     #[test]
     fn a_270_degree_scan_leaves_the_rear_unobserved() {
         // Hokuyo-style: 1081 rays from −135° to +135°, ¼° apart, no return anywhere.
-        let g = ScanGeometry { angle_min: -135.0 * DEG, angle_increment: 0.25 * DEG, range_min: 0.02, range_max: 30.0, ..full(1) };
+        let g = ScanGeometry {
+            angle_min: -135.0 * DEG,
+            angle_increment: 0.25 * DEG,
+            range_min: 0.02,
+            range_max: 30.0,
+            ..full(1)
+        };
         let s = to_sectors(&g, &vec![f32::INFINITY; 1081], 36, 10.0, 2.0).unwrap();
         // Sector j covers [10j − 5°, 10j + 5°) and the rays [−135°, 135°] = [225°, 360°) ∪ [0°, 135°]:
         // sectors 0..=13 and 24..=35 are seen, 15..=22 (the rear) are not; 14 and 23 hold one edge
@@ -181,13 +247,21 @@ mod tests {
         for j in (0..36).filter(|j| ![14, 23].contains(j)) {
             let seen = !(15..=22).contains(&j);
             assert_eq!(s.observed[j], seen, "sector {j}");
-            assert_eq!(s.ranges[j], if seen { 10.0 } else { 2.0 }, "sector {j}: +∞ is free up to min(range_max, R_max)");
+            assert_eq!(
+                s.ranges[j],
+                if seen { 10.0 } else { 2.0 },
+                "sector {j}: +∞ is free up to min(range_max, R_max)"
+            );
         }
     }
 
     #[test]
     fn rep_117_special_values_and_out_of_range_readings() {
-        let g = ScanGeometry { range_min: 0.5, range_max: 8.0, ..full(36) };
+        let g = ScanGeometry {
+            range_min: 0.5,
+            range_max: 8.0,
+            ..full(36)
+        };
         let mut readings = vec![5.0f32; 36];
         readings[1] = f32::NEG_INFINITY; // closer than range_min: 0
         readings[2] = 0.2; // below range_min: invalid
@@ -197,7 +271,10 @@ mod tests {
         readings[6] = 0.5; // range_min itself is valid
         let s = to_sectors(&g, &readings, 36, 10.0, 1.5).unwrap();
         assert_eq!(&s.ranges[..7], &[5.0, 0.0, 1.5, 1.5, 8.0, 1.5, 0.5]);
-        assert_eq!(&s.observed[..7], &[true, true, false, false, true, false, true]);
+        assert_eq!(
+            &s.observed[..7],
+            &[true, true, false, false, true, false, true]
+        );
     }
 
     /// By hand: a laser 0.5 m ahead of the body origin. Its ray to the left (90°) reading 2 m
@@ -205,28 +282,49 @@ mod tests {
     /// [75°, 85°)), distance √4.25 = 2.0616 m. Its ray straight ahead reading 3 m hits (3.5, 0).
     #[test]
     fn a_laser_mounted_off_the_body_origin_reads_from_the_body_origin() {
-        let g = ScanGeometry { mount_x: 0.5, ..full(360) };
+        let g = ScanGeometry {
+            mount_x: 0.5,
+            ..full(360)
+        };
         let mut readings = vec![9.0f32; 360];
         readings[90] = 2.0;
         readings[0] = 3.0;
         let s = to_sectors(&g, &readings, 36, 10.0, 2.0).unwrap();
-        assert!((s.ranges[8] - 4.25f64.sqrt()).abs() < 1e-6, "{}", s.ranges[8]);
+        assert!(
+            (s.ranges[8] - 4.25f64.sqrt()).abs() < 1e-6,
+            "{}",
+            s.ranges[8]
+        );
         assert!((s.ranges[0] - 3.5).abs() < 1e-6, "{}", s.ranges[0]);
         // Everywhere else the 9 m readings, seen from 0.5 m behind the laser: 8.5 to 9.5 m.
-        assert!(s.ranges.iter().enumerate().filter(|&(j, _)| j != 0 && j != 8).all(|(_, &r)| (8.5 - 1e-6..=9.5 + 1e-6).contains(&r)), "{:?}", s.ranges);
+        assert!(
+            s.ranges
+                .iter()
+                .enumerate()
+                .filter(|&(j, _)| j != 0 && j != 8)
+                .all(|(_, &r)| (8.5 - 1e-6..=9.5 + 1e-6).contains(&r)),
+            "{:?}",
+            s.ranges
+        );
         assert!(s.observed.iter().all(|&o| o));
     }
 
     #[test]
     fn a_mounting_yaw_and_a_clockwise_scan_land_on_the_body_bearings() {
         // A laser yawed +90° on the body whose ray 0 sees a wall: the wall is at body bearing 90°.
-        let g = ScanGeometry { mount_yaw: 90.0 * DEG, ..full(360) };
+        let g = ScanGeometry {
+            mount_yaw: 90.0 * DEG,
+            ..full(360)
+        };
         let mut readings = vec![9.0f32; 360];
         readings[0] = 1.0;
         let s = to_sectors(&g, &readings, 36, 10.0, 2.0).unwrap();
         assert_eq!((s.ranges[9], s.ranges[0]), (1.0, 9.0));
         // Clockwise: ray i at −i°; ray 90 is at −90° = 270°, sector 27.
-        let g = ScanGeometry { angle_increment: -DEG, ..full(360) };
+        let g = ScanGeometry {
+            angle_increment: -DEG,
+            ..full(360)
+        };
         let mut readings = vec![9.0f32; 360];
         readings[90] = 1.0;
         let s = to_sectors(&g, &readings, 36, 10.0, 2.0).unwrap();
@@ -236,16 +334,45 @@ mod tests {
     #[test]
     fn unusable_geometry_is_named() {
         let bad = [
-            (ScanGeometry { angle_increment: 0.0, ..full(36) }, "angle_increment"),
-            (ScanGeometry { angle_min: f64::NAN, ..full(36) }, "angle_min"),
-            (ScanGeometry { range_max: 0.0, ..full(36) }, "range_max"),
-            (ScanGeometry { range_min: -1.0, ..full(36) }, "range_min"),
+            (
+                ScanGeometry {
+                    angle_increment: 0.0,
+                    ..full(36)
+                },
+                "angle_increment",
+            ),
+            (
+                ScanGeometry {
+                    angle_min: f64::NAN,
+                    ..full(36)
+                },
+                "angle_min",
+            ),
+            (
+                ScanGeometry {
+                    range_max: 0.0,
+                    ..full(36)
+                },
+                "range_max",
+            ),
+            (
+                ScanGeometry {
+                    range_min: -1.0,
+                    ..full(36)
+                },
+                "range_min",
+            ),
         ];
         for (g, field) in bad {
-            let e = to_sectors(&g, &[1.0; 36], 36, 10.0, 2.0).unwrap_err().to_string();
+            let e = to_sectors(&g, &[1.0; 36], 36, 10.0, 2.0)
+                .unwrap_err()
+                .to_string();
             assert!(e.starts_with(&format!("scan {field} = ")), "{e}");
         }
-        assert_eq!(to_sectors(&full(36), &[], 36, 10.0, 2.0), Err(ScanError::Empty));
+        assert_eq!(
+            to_sectors(&full(36), &[], 36, 10.0, 2.0),
+            Err(ScanError::Empty)
+        );
     }
 
     proptest! {

@@ -30,27 +30,48 @@ pub struct EpisodeLine {
 impl EpisodeLine {
     /// The line of episode `index`, `e`.
     pub fn of(index: u64, e: &crate::controller::Episode) -> Self {
-        EpisodeLine { episode: index, outcome: e.outcome, steps: e.steps, ret: e.ret, updates: e.updates, path_hash: path_hash(&e.path) }
+        EpisodeLine {
+            episode: index,
+            outcome: e.outcome,
+            steps: e.steps,
+            ret: e.ret,
+            updates: e.updates,
+            path_hash: path_hash(&e.path),
+        }
     }
 }
 
 impl std::fmt::Display for EpisodeLine {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "episode {}: {:?} after {} steps, return {:.1}, {} updates", self.episode, self.outcome, self.steps, self.ret, self.updates)
+        write!(
+            f,
+            "episode {}: {:?} after {} steps, return {:.1}, {} updates",
+            self.episode, self.outcome, self.steps, self.ret, self.updates
+        )
     }
 }
 
 /// FNV-1a over the little-endian bits of x then y of every point.
 pub fn path_hash<'a>(points: impl IntoIterator<Item = &'a sarcoach_core::Point2<f64>>) -> String {
-    let bytes = points.into_iter().flat_map(|p| p.x.to_bits().to_le_bytes().into_iter().chain(p.y.to_bits().to_le_bytes()));
+    let bytes = points.into_iter().flat_map(|p| {
+        p.x.to_bits()
+            .to_le_bytes()
+            .into_iter()
+            .chain(p.y.to_bits().to_le_bytes())
+    });
     format!("{:016x}", crate::fnv1a(bytes))
 }
 
 /// Appends one JSON line to `out` (created if missing).
 pub fn append_line(out: &Path, line: &EpisodeLine) -> Result<()> {
     use std::io::Write;
-    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(out).with_context(|| format!("opening {}", out.display()))?;
-    writeln!(f, "{}", serde_json::to_string(line)?).with_context(|| format!("writing {}", out.display()))
+    let mut f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(out)
+        .with_context(|| format!("opening {}", out.display()))?;
+    writeln!(f, "{}", serde_json::to_string(line)?)
+        .with_context(|| format!("writing {}", out.display()))
 }
 
 /// What `checkpoint.json` holds besides the tensors.
@@ -81,57 +102,109 @@ pub struct CheckpointMeta {
 /// Writes `agent` to `dir/model.safetensors` (networks, optimisers), `dir/replay.safetensors`
 /// (the replay buffer, when not empty) and `dir/checkpoint.json`. Loaded with [`load`], training
 /// goes on exactly as if it had not stopped.
-pub fn save(dir: &Path, agent: &Agent, method: Method, seed: u64, episodes: u64, params: &impl serde::Serialize) -> Result<()> {
+pub fn save(
+    dir: &Path,
+    agent: &Agent,
+    method: Method,
+    seed: u64,
+    episodes: u64,
+    params: &impl serde::Serialize,
+) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let (tensors, counters) = agent.checkpoint()?;
     let model = dir.join(MODEL_FILE);
-    candle_core::safetensors::save(&tensors, &model).with_context(|| format!("writing {}", model.display()))?;
+    candle_core::safetensors::save(&tensors, &model)
+        .with_context(|| format!("writing {}", model.display()))?;
     let (replay, state) = agent.replay_checkpoint()?;
     let replay_file = dir.join(REPLAY_FILE);
     if state.len > 0 {
-        candle_core::safetensors::save(&replay, &replay_file).with_context(|| format!("writing {}", replay_file.display()))?;
+        candle_core::safetensors::save(&replay, &replay_file)
+            .with_context(|| format!("writing {}", replay_file.display()))?;
     } else if replay_file.exists() {
-        std::fs::remove_file(&replay_file).with_context(|| format!("removing the stale {}", replay_file.display()))?;
+        std::fs::remove_file(&replay_file)
+            .with_context(|| format!("removing the stale {}", replay_file.display()))?;
     }
-    let meta = CheckpointMeta { method, seed, episodes, counters, replay: Some(state), params_hash: params_hash(params)?, params: serde_json::to_value(params)?, git_commit: git_commit() };
+    let meta = CheckpointMeta {
+        method,
+        seed,
+        episodes,
+        counters,
+        replay: Some(state),
+        params_hash: params_hash(params)?,
+        params: serde_json::to_value(params)?,
+        git_commit: git_commit(),
+    };
     let json = dir.join("checkpoint.json");
-    std::fs::write(&json, serde_json::to_string_pretty(&meta)? + "\n").with_context(|| format!("writing {}", json.display()))?;
+    std::fs::write(&json, serde_json::to_string_pretty(&meta)? + "\n")
+        .with_context(|| format!("writing {}", json.display()))?;
     Ok(())
 }
 
 /// Writes `agent`'s networks and optimiser state (`dir/model.safetensors`) and its
 /// `checkpoint.json`, without the replay buffer: a trained policy to ship and deploy. Loaded
 /// with [`load`], the learner starts from these weights with an empty replay buffer.
-pub fn save_policy(dir: &Path, agent: &Agent, method: Method, seed: u64, episodes: u64, params: &impl serde::Serialize) -> Result<()> {
+pub fn save_policy(
+    dir: &Path,
+    agent: &Agent,
+    method: Method,
+    seed: u64,
+    episodes: u64,
+    params: &impl serde::Serialize,
+) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let (tensors, counters) = agent.checkpoint()?;
     let model = dir.join(MODEL_FILE);
-    candle_core::safetensors::save(&tensors, &model).with_context(|| format!("writing {}", model.display()))?;
-    let meta = CheckpointMeta { method, seed, episodes, counters, replay: None, params_hash: params_hash(params)?, params: serde_json::to_value(params)?, git_commit: git_commit() };
+    candle_core::safetensors::save(&tensors, &model)
+        .with_context(|| format!("writing {}", model.display()))?;
+    let meta = CheckpointMeta {
+        method,
+        seed,
+        episodes,
+        counters,
+        replay: None,
+        params_hash: params_hash(params)?,
+        params: serde_json::to_value(params)?,
+        git_commit: git_commit(),
+    };
     let json = dir.join("checkpoint.json");
-    std::fs::write(&json, serde_json::to_string_pretty(&meta)? + "\n").with_context(|| format!("writing {}", json.display()))?;
+    std::fs::write(&json, serde_json::to_string_pretty(&meta)? + "\n")
+        .with_context(|| format!("writing {}", json.display()))?;
     Ok(())
 }
 
 /// Reads a checkpoint directory of a `method` learner into `agent`; returns its metadata.
 pub fn load(dir: &Path, agent: &mut Agent, method: Method) -> Result<CheckpointMeta> {
     let json = dir.join("checkpoint.json");
-    let text = std::fs::read_to_string(&json).with_context(|| format!("reading {}", json.display()))?;
-    let meta: CheckpointMeta = serde_json::from_str(&text).with_context(|| format!("{}: not a sarcoach checkpoint", json.display()))?;
+    let text =
+        std::fs::read_to_string(&json).with_context(|| format!("reading {}", json.display()))?;
+    let meta: CheckpointMeta = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a sarcoach checkpoint", json.display()))?;
     if meta.method != method {
-        bail!("{}: a {} checkpoint, not {}", json.display(), meta.method.name(), method.name());
+        bail!(
+            "{}: a {} checkpoint, not {}",
+            json.display(),
+            meta.method.name(),
+            method.name()
+        );
     }
     let model = dir.join(MODEL_FILE);
-    let tensors = candle_core::safetensors::load(&model, &candle_core::Device::Cpu).with_context(|| format!("reading {}", model.display()))?;
-    agent.restore(&tensors, &meta.counters).with_context(|| format!("loading {}", model.display()))?;
+    let tensors = candle_core::safetensors::load(&model, &candle_core::Device::Cpu)
+        .with_context(|| format!("reading {}", model.display()))?;
+    agent
+        .restore(&tensors, &meta.counters)
+        .with_context(|| format!("loading {}", model.display()))?;
     if let Some(state) = &meta.replay {
         let file = dir.join(REPLAY_FILE);
         let tensors = if state.len > 0 {
-            candle_core::safetensors::load(&file, &candle_core::Device::Cpu).with_context(|| format!("reading {} ({} transitions)", file.display(), state.len))?
+            candle_core::safetensors::load(&file, &candle_core::Device::Cpu).with_context(|| {
+                format!("reading {} ({} transitions)", file.display(), state.len)
+            })?
         } else {
             Default::default()
         };
-        agent.restore_replay(&tensors, state).with_context(|| format!("loading {}", file.display()))?;
+        agent
+            .restore_replay(&tensors, state)
+            .with_context(|| format!("loading {}", file.display()))?;
     }
     Ok(meta)
 }

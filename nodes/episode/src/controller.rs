@@ -173,7 +173,11 @@ impl<'a> Controller<'a> {
     /// for every other policy.
     pub fn set_world(&mut self, grid: &Grid) {
         if matches!(self.policy, Policy::Planner) {
-            self.planner = Some(Planner::new(grid, &self.common.uav, self.learner.arbitration.safe_turn_step_deg.to_radians()));
+            self.planner = Some(Planner::new(
+                grid,
+                &self.common.uav,
+                self.learner.arbitration.safe_turn_step_deg.to_radians(),
+            ));
         }
     }
 
@@ -199,16 +203,31 @@ impl<'a> Controller<'a> {
     /// Holds `obs`, the step after the one held: the pending decision led to it with `reward`
     /// and `terminated`. It is learned from only if `executed` (the vehicle executed that
     /// decision, not a hold or another command).
-    pub fn follow(&mut self, obs: &Observation, reward: f64, terminated: bool, executed: bool) -> Result<()> {
+    pub fn follow(
+        &mut self,
+        obs: &Observation,
+        reward: f64,
+        terminated: bool,
+        executed: bool,
+    ) -> Result<()> {
         self.advance(obs);
         observe(obs, self.common, self.learner, &mut self.o2);
         if let (Some(p), true) = (self.pending.take(), executed) {
             match &mut self.policy {
                 Policy::Learner { agent, .. } => {
-                    agent.observe(&self.o, &p.decision, reward, &self.o2, terminated, p.meta).with_context(|| format!("learning at step {}", obs.step))?;
+                    agent
+                        .observe(&self.o, &p.decision, reward, &self.o2, terminated, p.meta)
+                        .with_context(|| format!("learning at step {}", obs.step))?;
                 }
                 Policy::Threaded { learner, .. } => {
-                    let t = Transition { obs: self.o.clone(), decision: p.decision, reward, next_obs: self.o2.clone(), terminated, meta: p.meta };
+                    let t = Transition {
+                        obs: self.o.clone(),
+                        decision: p.decision,
+                        reward,
+                        next_obs: self.o2.clone(),
+                        terminated,
+                        meta: p.meta,
+                    };
                     learner.send(Work::Step(Box::new(t)))?;
                 }
                 Policy::Advisor(_) | Policy::Planner | Policy::Frozen { .. } => {}
@@ -239,15 +258,29 @@ impl<'a> Controller<'a> {
     pub fn decide(&mut self, obs: &Observation, advice: &Advice) -> Result<Action> {
         let measurement = &obs.measurement;
         let reader = &self.reader;
-        let guide = Guide { advice, reader, measurement };
+        let guide = Guide {
+            advice,
+            reader,
+            measurement,
+        };
         let (action, decision) = match &mut self.policy {
             Policy::Advisor(space) => (reader.act(advice, measurement, *space), None),
             Policy::Planner => {
-                let planner = self.planner.as_mut().context("the planner flies only where the world is known (in-process)")?;
-                (Action::Continuous(planner.act(measurement, &obs.task_view())), None)
+                let planner = self
+                    .planner
+                    .as_mut()
+                    .context("the planner flies only where the world is known (in-process)")?;
+                (
+                    Action::Continuous(planner.act(measurement, &obs.task_view())),
+                    None,
+                )
             }
             Policy::Learner { agent, .. } if obs.step < self.guide_steps => {
-                let space = if agent.spec().algorithm == sarcoach_learn::Algorithm::Dqn { ActionSpace::Discrete } else { ActionSpace::Continuous };
+                let space = if agent.spec().algorithm == sarcoach_learn::Algorithm::Dqn {
+                    ActionSpace::Discrete
+                } else {
+                    ActionSpace::Continuous
+                };
                 let d = agent.adopt(reader.act(advice, measurement, space))?;
                 (d.action, Some(d))
             }
@@ -256,27 +289,44 @@ impl<'a> Controller<'a> {
                 (d.action, Some(d))
             }
             Policy::Frozen { agent, .. } => {
-                let rng = self.frozen_rng.as_mut().context("a frozen policy without its generator")?;
+                let rng = self
+                    .frozen_rng
+                    .as_mut()
+                    .context("a frozen policy without its generator")?;
                 let d = agent.act_frozen(&self.o, Some(guide), rng)?;
                 (d.action, Some(d))
             }
-            Policy::Threaded { actor, learner, explore } => {
+            Policy::Threaded {
+                actor,
+                learner,
+                explore,
+            } => {
                 learner.refresh(actor)?;
                 let d = actor.act(&self.o, Some(guide), *explore)?;
                 (d.action, Some(d))
             }
         };
         let meta = reader.metadata(advice, measurement, &action);
-        self.actions.count(decision.as_ref().and_then(|d| d.component), &meta);
-        let learns = matches!(self.policy, Policy::Learner { .. } | Policy::Threaded { .. });
-        self.pending = decision.filter(|_| learns).map(|decision| Pending { decision, meta });
+        self.actions
+            .count(decision.as_ref().and_then(|d| d.component), &meta);
+        let learns = matches!(
+            self.policy,
+            Policy::Learner { .. } | Policy::Threaded { .. }
+        );
+        self.pending = decision
+            .filter(|_| learns)
+            .map(|decision| Pending { decision, meta });
         Ok(action)
     }
 
     /// Saves the learner as after `episodes` episodes with `save` (on the learning thread for
     /// [`Policy::Threaded`], once the transitions sent before are learned; nothing to save for the
     /// advisor or a frozen learner).
-    pub fn checkpoint(&mut self, episodes: u64, save: impl FnOnce(&Agent, u64) -> Result<()>) -> Result<()> {
+    pub fn checkpoint(
+        &mut self,
+        episodes: u64,
+        save: impl FnOnce(&Agent, u64) -> Result<()>,
+    ) -> Result<()> {
         match &self.policy {
             Policy::Learner { agent, .. } => save(agent, episodes),
             Policy::Threaded { learner, .. } => learner.send(Work::Save(episodes)),

@@ -9,11 +9,25 @@ use sarcoach_advisor::{Advisor, Regime, ReplayMeta};
 use sarcoach_config::Params;
 use sarcoach_core::{ActionSpace, CommonParams};
 use sarcoach_learn::obs::{build_observation, observation_len};
-use sarcoach_learn::{Agent, AgentSpec, Algorithm, Component, Execution, LearnerParams, ReplayKind};
+use sarcoach_learn::{
+    Agent, AgentSpec, Algorithm, Component, Execution, LearnerParams, ReplayKind,
+};
 use sarcoach_sim::{Env, Observation, RewardTerms, World};
 
 /// The compared methods (§IV-B).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Hash,
+    PartialOrd,
+    Ord,
+    clap::ValueEnum,
+    serde::Serialize,
+    serde::Deserialize,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
     /// Double DQN, no advice, uniform replay.
@@ -92,8 +106,19 @@ impl Method {
 
     /// The learner configuration (`None` for advisor-only).
     pub fn spec(self) -> Option<AgentSpec> {
-        let s = |algorithm, execution, replay| Some(AgentSpec { algorithm, execution, replay });
-        let (own, arb, shield, soft) = (Execution::Learner, Execution::Arbitrated, Execution::CollisionShield, Execution::CapsInShield);
+        let s = |algorithm, execution, replay| {
+            Some(AgentSpec {
+                algorithm,
+                execution,
+                replay,
+            })
+        };
+        let (own, arb, shield, soft) = (
+            Execution::Learner,
+            Execution::Arbitrated,
+            Execution::CollisionShield,
+            Execution::CapsInShield,
+        );
         match self {
             Method::Dqn => s(Algorithm::Dqn, own, ReplayKind::Uniform),
             Method::Hdqn => s(Algorithm::Dqn, arb, ReplayKind::ModeAware),
@@ -255,45 +280,98 @@ impl ActionCounts {
 }
 
 /// The learner's input vector of an observation (one builder for the harness and the learner node).
-pub fn observe(o: &Observation, common: &CommonParams, learner: &LearnerParams, out: &mut Vec<f32>) {
-    build_observation(&o.measurement, &o.active_goal(), common, &learner.observation, out);
+pub fn observe(
+    o: &Observation,
+    common: &CommonParams,
+    learner: &LearnerParams,
+    out: &mut Vec<f32>,
+) {
+    build_observation(
+        &o.measurement,
+        &o.active_goal(),
+        common,
+        &learner.observation,
+        out,
+    );
 }
 
 /// A fresh learner of `method` (if it learns), seeded with `seed`.
-pub fn new_agent(common: &CommonParams, learner: &LearnerParams, method: Method, seed: u64) -> Result<Option<Agent>> {
+pub fn new_agent(
+    common: &CommonParams,
+    learner: &LearnerParams,
+    method: Method,
+    seed: u64,
+) -> Result<Option<Agent>> {
     match method.spec() {
         None => Ok(None),
-        Some(spec) => Ok(Some(Agent::new(spec, observation_len(common), learner, common, seed)?)),
+        Some(spec) => Ok(Some(Agent::new(
+            spec,
+            observation_len(common),
+            learner,
+            common,
+            seed,
+        )?)),
     }
 }
 
 /// Runs one episode of `policy` in the world of `world_seed` (simulator params from `params`).
 pub fn run_episode(params: &Params, policy: Policy<'_>, world_seed: u64) -> Result<EpisodeResult> {
-    run_with(&mut Controller::new(&params.common, &params.learner, policy), params, world_seed, world_seed)
+    run_with(
+        &mut Controller::new(&params.common, &params.learner, policy),
+        params,
+        world_seed,
+        world_seed,
+    )
 }
 
 /// Training episode `i` of run seed `seed`: `agent` explores and learns online in world
 /// `world_seed(seed, i)` — the one training loop body of `sarcoach train` and the
 /// limited-pretraining units, numbered as the learner node numbers its episodes.
-pub fn train_episode(params: &Params, agent: &mut Agent, seed: u64, i: u64) -> Result<EpisodeResult> {
+pub fn train_episode(
+    params: &Params,
+    agent: &mut Agent,
+    seed: u64,
+    i: u64,
+) -> Result<EpisodeResult> {
     guided_training_episode(params, agent, seed, i, 0)
 }
 
 /// [`train_episode`] with the jump-start hand-over: the advisor flies its first `guide_steps`
 /// steps (docs/design.md §L9).
-pub fn guided_training_episode(params: &Params, agent: &mut Agent, seed: u64, i: u64, guide_steps: u32) -> Result<EpisodeResult> {
+pub fn guided_training_episode(
+    params: &Params,
+    agent: &mut Agent,
+    seed: u64,
+    i: u64,
+    guide_steps: u32,
+) -> Result<EpisodeResult> {
     let ws = world_seed(seed, i);
-    let mut controller = Controller::new(&params.common, &params.learner, Policy::Learner { agent, explore: true });
+    let mut controller = Controller::new(
+        &params.common,
+        &params.learner,
+        Policy::Learner {
+            agent,
+            explore: true,
+        },
+    );
     controller.set_guide_steps(guide_steps);
-    run_with(&mut controller, params, ws, ws).with_context(|| format!("training episode {i} of seed {seed}"))
+    run_with(&mut controller, params, ws, ws)
+        .with_context(|| format!("training episode {i} of seed {seed}"))
 }
 
 /// Runs episode `episode` (its world from `world_seed`) with `controller`, which may go on to
 /// further episodes (`sarcoach train`, the training units).
-pub fn run_with(controller: &mut Controller<'_>, params: &Params, episode: u64, world_seed: u64) -> Result<EpisodeResult> {
+pub fn run_with(
+    controller: &mut Controller<'_>,
+    params: &Params,
+    episode: u64,
+    world_seed: u64,
+) -> Result<EpisodeResult> {
     let mut env = Env::new(params.common.clone(), params.simulator.clone())?;
     let mut advisor = Advisor::new(params.advisor.clone(), params.common.clone())?;
-    let mut obs = env.reset(world_seed).with_context(|| format!("generating world {world_seed}"))?;
+    let mut obs = env
+        .reset(world_seed)
+        .with_context(|| format!("generating world {world_seed}"))?;
     advisor.reset();
     controller.set_world(&env.world().context("no world after reset")?.grid);
     let mut terms = RewardTerms::default();
@@ -302,25 +380,58 @@ pub fn run_with(controller: &mut Controller<'_>, params: &Params, episode: u64, 
         let advice = advisor.advise(&obs.measurement, &obs.task_view());
         let action = controller.decide(&obs, &advice)?;
         let step = env.step(&action)?;
-        controller.follow(&step.observation, step.reward, step.terminated, true).with_context(|| format!("in world {world_seed}"))?;
+        controller
+            .follow(&step.observation, step.reward, step.terminated, true)
+            .with_context(|| format!("in world {world_seed}"))?;
         terms.accumulate(&step.info.terms);
         obs = step.observation;
         if let Some(outcome) = step.info.outcome {
             let world = env.world().cloned().context("world vanished after reset")?;
-            return Ok(EpisodeResult { episode: controller.end(outcome, terms.total()), terms, world });
+            return Ok(EpisodeResult {
+                episode: controller.end(outcome, terms.total()),
+                terms,
+                world,
+            });
         }
     }
 }
 
 /// The no-pretraining deployment of §IV-C: a fresh learner (or the advisor) for one episode in
 /// map `map` of seed `seed`, updating online during it.
-pub fn deploy(params: &Params, method: Method, space: ActionSpace, seed: u64, map: u64) -> Result<EpisodeResult> {
+pub fn deploy(
+    params: &Params,
+    method: Method,
+    space: ActionSpace,
+    seed: u64,
+    map: u64,
+) -> Result<EpisodeResult> {
     let ws = world_seed(seed, map);
     if method.jump_starts() {
-        anyhow::bail!("{}: the jump-start hand-over needs training episodes (sarcoach train), not one deployment", method.name());
+        anyhow::bail!(
+            "{}: the jump-start hand-over needs training episodes (sarcoach train), not one deployment",
+            method.name()
+        );
     }
-    match new_agent(&params.common, &params.learner, method, agent_seed(seed, map))? {
-        None => run_episode(params, method.fixed_policy(space).context("a method with neither a learner nor a fixed policy")?, ws),
-        Some(mut agent) => run_episode(params, Policy::Learner { agent: &mut agent, explore: true }, ws),
+    match new_agent(
+        &params.common,
+        &params.learner,
+        method,
+        agent_seed(seed, map),
+    )? {
+        None => run_episode(
+            params,
+            method
+                .fixed_policy(space)
+                .context("a method with neither a learner nor a fixed policy")?,
+            ws,
+        ),
+        Some(mut agent) => run_episode(
+            params,
+            Policy::Learner {
+                agent: &mut agent,
+                explore: true,
+            },
+            ws,
+        ),
     }
 }

@@ -31,10 +31,30 @@ impl JumpStartParams {
     /// The interval of every key.
     pub fn bounds(&self) -> [Bound; 4] {
         [
-            int("jump_start.initial_steps", self.initial_steps, Range::closed(0.0, 10_000_000.0), "steps"),
-            int("jump_start.stages", self.stages, Range::closed(1.0, 1000.0), "stages"),
-            int("jump_start.window_episodes", self.window_episodes, Range::closed(1.0, 1_000_000.0), "episodes"),
-            real("jump_start.tolerance", self.tolerance, Range::left_open(0.0, 1.0), ""),
+            int(
+                "jump_start.initial_steps",
+                self.initial_steps,
+                Range::closed(0.0, 10_000_000.0),
+                "steps",
+            ),
+            int(
+                "jump_start.stages",
+                self.stages,
+                Range::closed(1.0, 1000.0),
+                "stages",
+            ),
+            int(
+                "jump_start.window_episodes",
+                self.window_episodes,
+                Range::closed(1.0, 1_000_000.0),
+                "episodes",
+            ),
+            real(
+                "jump_start.tolerance",
+                self.tolerance,
+                Range::left_open(0.0, 1.0),
+                "",
+            ),
         ]
     }
 
@@ -63,7 +83,13 @@ impl JumpStart {
     /// A schedule at stage 0.
     pub fn new(params: JumpStartParams) -> Result<Self> {
         params.validate()?;
-        Ok(JumpStart { params, stage: 0, recent: VecDeque::new(), episodes_in_stage: 0, reference: None })
+        Ok(JumpStart {
+            params,
+            stage: 0,
+            recent: VecDeque::new(),
+            episodes_in_stage: 0,
+            reference: None,
+        })
     }
 
     /// h for the next episode: the steps the advisor flies first.
@@ -113,7 +139,12 @@ mod tests {
     use super::*;
 
     fn p() -> JumpStartParams {
-        JumpStartParams { initial_steps: 200, stages: 4, window_episodes: 3, tolerance: 0.5 }
+        JumpStartParams {
+            initial_steps: 200,
+            stages: 4,
+            window_episodes: 3,
+            tolerance: 0.5,
+        }
     }
 
     #[test]
@@ -124,7 +155,10 @@ mod tests {
         for s in [true, false, true] {
             j.record(s);
         }
-        assert_eq!((j.stage, j.guide_steps(), j.reference), (1, 150, Some(2.0 / 3.0)));
+        assert_eq!(
+            (j.stage, j.guide_steps(), j.reference),
+            (1, 150, Some(2.0 / 3.0))
+        );
         // Stage 1: 0/3 is below 0.5 × 2/3; a fourth episode rolls the window: 1/3 = 0.5 × 2/3 → on.
         for s in [false, false, false] {
             j.record(s);
@@ -147,9 +181,23 @@ mod tests {
 
     #[test]
     fn bad_parameters_are_refused_by_name() {
-        for (edit, key) in
-            [(JumpStartParams { stages: 0, ..p() }, "stages"), (JumpStartParams { window_episodes: 0, ..p() }, "window_episodes"), (JumpStartParams { tolerance: 1.5, ..p() }, "tolerance")]
-        {
+        for (edit, key) in [
+            (JumpStartParams { stages: 0, ..p() }, "stages"),
+            (
+                JumpStartParams {
+                    window_episodes: 0,
+                    ..p()
+                },
+                "window_episodes",
+            ),
+            (
+                JumpStartParams {
+                    tolerance: 1.5,
+                    ..p()
+                },
+                "tolerance",
+            ),
+        ] {
             let e = JumpStart::new(edit).unwrap_err().to_string();
             assert!(e.contains(key), "{e}");
         }
@@ -159,7 +207,12 @@ mod tests {
     #[test]
     fn every_key_has_an_interval_that_is_enforced() {
         let json = serde_json::to_value(p()).unwrap();
-        let mut fields: Vec<String> = json.as_object().unwrap().keys().map(|k| format!("jump_start.{k}")).collect();
+        let mut fields: Vec<String> = json
+            .as_object()
+            .unwrap()
+            .keys()
+            .map(|k| format!("jump_start.{k}"))
+            .collect();
         let mut declared: Vec<String> = p().bounds().iter().map(|b| b.key.to_string()).collect();
         fields.sort();
         declared.sort();
@@ -177,11 +230,20 @@ mod tests {
             for v in [above, below] {
                 let mut j = json.clone();
                 let field = b.key.strip_prefix("jump_start.").unwrap();
-                j[field] = if b.integer { serde_json::json!(v as i64) } else { serde_json::json!(v) };
+                j[field] = if b.integer {
+                    serde_json::json!(v as i64)
+                } else {
+                    serde_json::json!(v)
+                };
                 // A negative count cannot even be read.
-                let Ok(edited) = serde_json::from_value::<JumpStartParams>(j) else { continue };
+                let Ok(edited) = serde_json::from_value::<JumpStartParams>(j) else {
+                    continue;
+                };
                 let e = JumpStart::new(edited).unwrap_err().to_string();
-                assert!(e.contains(&format!("{} = ", b.key)) && e.contains("must be in"), "{e}");
+                assert!(
+                    e.contains(&format!("{} = ", b.key)) && e.contains("must be in"),
+                    "{e}"
+                );
             }
         }
     }

@@ -41,7 +41,8 @@ pub fn git_commit() -> String {
 pub fn stop_on_signal() -> Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {
     let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let f = flag.clone();
-    ctrlc::set_handler(move || f.store(true, std::sync::atomic::Ordering::SeqCst)).context("installing the SIGINT/SIGTERM handler")?;
+    ctrlc::set_handler(move || f.store(true, std::sync::atomic::Ordering::SeqCst))
+        .context("installing the SIGINT/SIGTERM handler")?;
     Ok(flag)
 }
 
@@ -62,17 +63,22 @@ pub fn reexec_single_threaded() -> Option<std::process::ExitCode> {
     }
     let exe = std::env::current_exe().ok()?;
     let mut cmd = std::process::Command::new(exe);
-    cmd.args(std::env::args_os().skip(1)).env("RAYON_NUM_THREADS", "1");
+    cmd.args(std::env::args_os().skip(1))
+        .env("RAYON_NUM_THREADS", "1");
     #[cfg(unix)]
     {
         use std::os::unix::process::CommandExt;
         let e = cmd.exec();
-        eprintln!("warning: could not re-run with RAYON_NUM_THREADS=1 ({e}); going on multi-threaded");
+        eprintln!(
+            "warning: could not re-run with RAYON_NUM_THREADS=1 ({e}); going on multi-threaded"
+        );
         None
     }
     #[cfg(not(unix))]
     {
         let status = cmd.status().ok()?;
-        Some(std::process::ExitCode::from(status.code().map_or(1, |c| u8::try_from(c).unwrap_or(1))))
+        Some(std::process::ExitCode::from(
+            status.code().map_or(1, |c| u8::try_from(c).unwrap_or(1)),
+        ))
     }
 }

@@ -45,33 +45,56 @@ pub struct Threaded {
 impl Threaded {
     /// Starts `learner` on a thread named `learning`; `save(learner, episodes)` runs there for
     /// each [`Work::Save`].
-    pub fn spawn(learner: Agent, mut save: impl FnMut(&Agent, u64) -> Result<()> + Send + 'static) -> Result<Self> {
+    pub fn spawn(
+        learner: Agent,
+        mut save: impl FnMut(&Agent, u64) -> Result<()> + Send + 'static,
+    ) -> Result<Self> {
         let updates = learner.updates();
         let (tx, rx) = mpsc::channel::<Work>();
         let (snap_tx, snapshots) = mpsc::channel();
-        let handle = std::thread::Builder::new().name("learning".into()).spawn(move || -> Result<Agent> {
-            let mut learner = learner;
-            for w in rx {
-                match w {
-                    Work::Step(t) => {
-                        let before = learner.updates();
-                        learner.observe(&t.obs, &t.decision, t.reward, &t.next_obs, t.terminated, t.meta)?;
-                        if learner.updates() != before && snap_tx.send((learner.snapshot(), learner.updates())).is_err() {
-                            break;
+        let handle = std::thread::Builder::new().name("learning".into()).spawn(
+            move || -> Result<Agent> {
+                let mut learner = learner;
+                for w in rx {
+                    match w {
+                        Work::Step(t) => {
+                            let before = learner.updates();
+                            learner.observe(
+                                &t.obs,
+                                &t.decision,
+                                t.reward,
+                                &t.next_obs,
+                                t.terminated,
+                                t.meta,
+                            )?;
+                            if learner.updates() != before
+                                && snap_tx
+                                    .send((learner.snapshot(), learner.updates()))
+                                    .is_err()
+                            {
+                                break;
+                            }
                         }
+                        Work::Save(n) => save(&learner, n)?,
                     }
-                    Work::Save(n) => save(&learner, n)?,
                 }
-            }
-            Ok(learner)
-        })?;
-        Ok(Threaded { tx: Some(tx), snapshots, handle, updates })
+                Ok(learner)
+            },
+        )?;
+        Ok(Threaded {
+            tx: Some(tx),
+            snapshots,
+            handle,
+            updates,
+        })
     }
 
     /// Queues work (an error once the thread has stopped, e.g. on a failed update).
     pub fn send(&self, w: Work) -> Result<()> {
         match &self.tx {
-            Some(tx) => tx.send(w).map_err(|_| anyhow::anyhow!("the learning thread stopped")),
+            Some(tx) => tx
+                .send(w)
+                .map_err(|_| anyhow::anyhow!("the learning thread stopped")),
             None => Ok(()),
         }
     }
@@ -97,7 +120,9 @@ impl Threaded {
     /// Stops the thread once it has done the work queued, and returns the learner.
     pub fn finish(mut self) -> Result<Agent> {
         self.tx = None;
-        self.handle.join().map_err(|_| anyhow::anyhow!("the learning thread panicked"))?
+        self.handle
+            .join()
+            .map_err(|_| anyhow::anyhow!("the learning thread panicked"))?
     }
 }
 
@@ -114,7 +139,11 @@ mod tests {
     fn the_thread_learns_what_in_process_learning_learns_and_snapshots_reach_the_actor() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
         let p = sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap();
-        let fresh = || new_agent(&p.common, &p.learner, Method::Dqn, 7).unwrap().unwrap();
+        let fresh = || {
+            new_agent(&p.common, &p.learner, Method::Dqn, 7)
+                .unwrap()
+                .unwrap()
+        };
         let (mut direct, learner, mut actor) = (fresh(), fresh(), fresh());
         actor.learning = false;
         let saved = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
@@ -125,22 +154,49 @@ mod tests {
         })
         .unwrap();
         let len = sarcoach_learn::obs::observation_len(&p.common);
-        let meta = ReplayMeta { regime: Regime::Nominal, d_min: 5.0, risk: 0.0, in_recommended: false, in_avoided: false };
+        let meta = ReplayMeta {
+            regime: Regime::Nominal,
+            d_min: 5.0,
+            risk: 0.0,
+            in_recommended: false,
+            in_avoided: false,
+        };
         let mut chooser = fresh();
         for k in 0..400usize {
             let obs: Vec<f32> = (0..len).map(|i| ((i * 7 + k) % 13) as f32 / 13.0).collect();
-            let next: Vec<f32> = (0..len).map(|i| ((i * 5 + k + 1) % 11) as f32 / 11.0).collect();
+            let next: Vec<f32> = (0..len)
+                .map(|i| ((i * 5 + k + 1) % 11) as f32 / 11.0)
+                .collect();
             let d = chooser.act(&obs, None, true).unwrap();
             let (r, done) = ((k % 5) as f64 - 2.0, k % 50 == 49);
             direct.observe(&obs, &d, r, &next, done, meta).unwrap();
-            th.send(Work::Step(Box::new(Transition { obs, decision: d, reward: r, next_obs: next, terminated: done, meta }))).unwrap();
+            th.send(Work::Step(Box::new(Transition {
+                obs,
+                decision: d,
+                reward: r,
+                next_obs: next,
+                terminated: done,
+                meta,
+            })))
+            .unwrap();
         }
         th.send(Work::Save(3)).unwrap();
         let learned = th.finish_keeping_snapshots(&mut actor);
-        assert!(direct.updates() > 0, "the transitions are enough to learn from");
+        assert!(
+            direct.updates() > 0,
+            "the transitions are enough to learn from"
+        );
         assert_eq!(learned.updates(), direct.updates());
-        assert_eq!(learned.snapshot(), direct.snapshot(), "the thread learned exactly what in-process learning did");
-        assert_eq!(actor.snapshot(), direct.snapshot(), "the actor follows the last snapshot");
+        assert_eq!(
+            learned.snapshot(),
+            direct.snapshot(),
+            "the thread learned exactly what in-process learning did"
+        );
+        assert_eq!(
+            actor.snapshot(),
+            direct.snapshot(),
+            "the actor follows the last snapshot"
+        );
         assert_eq!(*saved.lock().unwrap(), vec![(3, direct.updates())]);
     }
 

@@ -18,7 +18,9 @@ const OBS: usize = 44;
 
 fn params() -> LearnerParams {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
-    sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap().learner
+    sarcoach_config::load(&sarcoach_config::default_files(&dir))
+        .unwrap()
+        .learner
 }
 
 fn batch(n: usize, act_dim: usize, discrete: bool, rng: &mut ChaCha8Rng) -> Batch {
@@ -30,7 +32,8 @@ fn batch(n: usize, act_dim: usize, discrete: bool, rng: &mut ChaCha8Rng) -> Batc
         if discrete {
             b.actions.push(rng.random_range(0..20) as f32);
         } else {
-            b.actions.extend((0..act_dim).map(|_| rng.random_range(-1.0..1.0f32)));
+            b.actions
+                .extend((0..act_dim).map(|_| rng.random_range(-1.0..1.0f32)));
         }
         b.rewards.push(rng.random_range(-1.0..1.0));
         b.dones.push(0.0);
@@ -45,14 +48,22 @@ fn bench(c: &mut Criterion) {
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let mut dqn = Dqn::new(OBS, 20, &p, &mut rng).unwrap();
     let b = batch(n, 1, true, &mut rng);
-    c.bench_function("dqn_update_b256", |bch| bch.iter(|| dqn.update(&b, 0).unwrap()));
+    c.bench_function("dqn_update_b256", |bch| {
+        bch.iter(|| dqn.update(&b, 0).unwrap())
+    });
     let mut sac = Sac::new(OBS, &p, &mut rng).unwrap();
     let b = batch(n, 2, false, &mut rng);
-    c.bench_function("sac_update_b256", |bch| bch.iter(|| sac.update(&b, 0, &mut rng).unwrap()));
+    c.bench_function("sac_update_b256", |bch| {
+        bch.iter(|| sac.update(&b, 0, &mut rng).unwrap())
+    });
     let obs: Vec<f32> = (0..OBS).map(|_| rng.random()).collect();
     let mut sc = [Vec::new(), Vec::new()];
-    c.bench_function("dqn_predict_1", |bch| bch.iter(|| dqn.q_values(&obs, &mut sc).unwrap()));
-    c.bench_function("sac_predict_1", |bch| bch.iter(|| sac.act(&obs, true, &mut rng, &mut sc).unwrap()));
+    c.bench_function("dqn_predict_1", |bch| {
+        bch.iter(|| dqn.q_values(&obs, &mut sc).unwrap())
+    });
+    c.bench_function("sac_predict_1", |bch| {
+        bch.iter(|| sac.act(&obs, true, &mut rng, &mut sc).unwrap())
+    });
 }
 
 criterion_group!(benches, bench);

@@ -124,18 +124,44 @@ pub struct Agent {
 
 impl Agent {
     /// A fresh learner; every weight is drawn from the generator seeded with `seed`.
-    pub fn new(spec: AgentSpec, obs_dim: usize, p: &LearnerParams, common: &CommonParams, seed: u64) -> Result<Self, LearnError> {
+    pub fn new(
+        spec: AgentSpec,
+        obs_dim: usize,
+        p: &LearnerParams,
+        common: &CommonParams,
+        seed: u64,
+    ) -> Result<Self, LearnError> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let (net, act_dim) = match spec.algorithm {
             Algorithm::Dqn => {
-                let n = usize::from(common.uav.discrete_speed_levels) * sarcoach_core::Cardinal::ALL.len();
+                let n = usize::from(common.uav.discrete_speed_levels)
+                    * sarcoach_core::Cardinal::ALL.len();
                 (Net::Dqn(Dqn::new(obs_dim, n, p, &mut rng)?), 1)
             }
             Algorithm::Sac => (Net::Sac(Sac::new(obs_dim, p, &mut rng)?), ACTION_DIM),
         };
-        let replay = Replay::new(spec.replay, &p.replay, p.training.replay_capacity, obs_dim, act_dim);
+        let replay = Replay::new(
+            spec.replay,
+            &p.replay,
+            p.training.replay_capacity,
+            obs_dim,
+            act_dim,
+        );
         let execution = spec.execution();
-        Ok(Agent { spec, p: p.clone(), common: common.clone(), net, replay, rng, env_steps: 0, obs_dim, batch: Batch::default(), scratch: [Vec::new(), Vec::new()], learning: true, execution })
+        Ok(Agent {
+            spec,
+            p: p.clone(),
+            common: common.clone(),
+            net,
+            replay,
+            rng,
+            env_steps: 0,
+            obs_dim,
+            batch: Batch::default(),
+            scratch: [Vec::new(), Vec::new()],
+            learning: true,
+            execution,
+        })
     }
 
     /// The configuration.
@@ -171,16 +197,48 @@ impl Agent {
     /// Chooses the action for observation `obs` with the learner's own generator. `explore`:
     /// ε-greedy / stochastic sampling (off: greedy Q / the policy mean). `guide`: the advisor for
     /// arbitration; ignored unless the spec is advised, required when it is.
-    pub fn act(&mut self, obs: &[f32], guide: Option<Guide<'_>>, explore: bool) -> Result<Decision, LearnError> {
-        decide(self.execution, &self.net, &self.p, &self.common, self.env_steps, obs, guide, explore, &mut self.rng, &mut self.scratch)
+    pub fn act(
+        &mut self,
+        obs: &[f32],
+        guide: Option<Guide<'_>>,
+        explore: bool,
+    ) -> Result<Decision, LearnError> {
+        decide(
+            self.execution,
+            &self.net,
+            &self.p,
+            &self.common,
+            self.env_steps,
+            obs,
+            guide,
+            explore,
+            &mut self.rng,
+            &mut self.scratch,
+        )
     }
 
     /// The frozen policy's action (design E1): greedy Q / the policy mean, with the eq. (10)
     /// component drawn from `rng`, never from the learner's own generator — so evaluating a
     /// learner leaves its training exactly as it would have been without the evaluation.
-    pub fn act_frozen(&self, obs: &[f32], guide: Option<Guide<'_>>, rng: &mut impl Rng) -> Result<Decision, LearnError> {
+    pub fn act_frozen(
+        &self,
+        obs: &[f32],
+        guide: Option<Guide<'_>>,
+        rng: &mut impl Rng,
+    ) -> Result<Decision, LearnError> {
         let mut scratch = [Vec::new(), Vec::new()];
-        decide(self.execution, &self.net, &self.p, &self.common, self.env_steps, obs, guide, false, rng, &mut scratch)
+        decide(
+            self.execution,
+            &self.net,
+            &self.p,
+            &self.common,
+            self.env_steps,
+            obs,
+            guide,
+            false,
+            rng,
+            &mut scratch,
+        )
     }
 
     /// The decision that executes `action` chosen by someone else (the advisor of a jump-start
@@ -188,47 +246,84 @@ impl Agent {
     /// `None`).
     pub fn adopt(&self, action: Action) -> Result<Decision, LearnError> {
         let encoded = match (self.spec.algorithm, action) {
-            (Algorithm::Dqn, Action::Discrete(d)) => [d.id(self.common.uav.discrete_speed_levels) as f32, 0.0],
-            (Algorithm::Sac, Action::Continuous(c)) => arbitration::from_continuous(&c, &self.common.uav),
-            (algorithm, _) => return Err(LearnError::Checkpoint(format!("a {algorithm:?} learner cannot adopt an action of the other space"))),
+            (Algorithm::Dqn, Action::Discrete(d)) => {
+                [d.id(self.common.uav.discrete_speed_levels) as f32, 0.0]
+            }
+            (Algorithm::Sac, Action::Continuous(c)) => {
+                arbitration::from_continuous(&c, &self.common.uav)
+            }
+            (algorithm, _) => {
+                return Err(LearnError::Checkpoint(format!(
+                    "a {algorithm:?} learner cannot adopt an action of the other space"
+                )));
+            }
         };
-        Ok(Decision { action, encoded, component: None })
+        Ok(Decision {
+            action,
+            encoded,
+            component: None,
+        })
     }
 
     /// Stores the executed transition and runs the updates that are due. Returns the last
     /// update's statistics, if any ran.
     #[allow(clippy::too_many_arguments)]
-    pub fn observe(&mut self, obs: &[f32], decision: &Decision, reward: f64, next_obs: &[f32], terminated: bool, meta: ReplayMeta) -> Result<Option<UpdateStats>, LearnError> {
+    pub fn observe(
+        &mut self,
+        obs: &[f32],
+        decision: &Decision,
+        reward: f64,
+        next_obs: &[f32],
+        terminated: bool,
+        meta: ReplayMeta,
+    ) -> Result<Option<UpdateStats>, LearnError> {
         if !self.learning {
             return Ok(None);
         }
         if obs.len() != self.obs_dim || next_obs.len() != self.obs_dim {
-            return Err(LearnError::ObservationLength { got: obs.len().max(next_obs.len()), expected: self.obs_dim });
+            return Err(LearnError::ObservationLength {
+                got: obs.len().max(next_obs.len()),
+                expected: self.obs_dim,
+            });
         }
         let action: &[f32] = match self.spec.algorithm {
             Algorithm::Dqn => &decision.encoded[..1],
             Algorithm::Sac => &decision.encoded[..],
         };
-        self.replay.push(&Transition { obs, action, reward: reward as f32, next_obs, done: terminated, meta });
+        self.replay.push(&Transition {
+            obs,
+            action,
+            reward: reward as f32,
+            next_obs,
+            done: terminated,
+            meta,
+        });
         self.env_steps += 1;
         let s = self.schedule().clone();
         // Updates start once the replay buffer holds `learning_starts` transitions (minibatches
         // are drawn with replacement, so at least one). From scratch and after a checkpoint with
         // its buffer that is the step count; a policy loaded without its buffer (weights only)
         // first collects them instead of updating on one transition (design L3).
-        let due = self.replay.len() as u64 >= s.learning_starts.max(1) && self.env_steps.is_multiple_of(s.train_frequency);
+        let due = self.replay.len() as u64 >= s.learning_starts.max(1)
+            && self.env_steps.is_multiple_of(s.train_frequency);
         if !due {
             return Ok(None);
         }
         let mut last = None;
         for _ in 0..s.gradient_steps {
             let beta = self.replay.beta(self.env_steps);
-            self.replay.sample(self.p.training.batch_size, beta, &mut self.rng, &mut self.batch);
+            self.replay.sample(
+                self.p.training.batch_size,
+                beta,
+                &mut self.rng,
+                &mut self.batch,
+            );
             let stats = match &mut self.net {
                 Net::Dqn(d) => d.update(&self.batch, self.env_steps)?,
                 Net::Sac(sac) => sac.update(&self.batch, self.env_steps, &mut self.rng)?,
             };
-            self.replay.update_priorities(&self.batch.indices, &stats.td);
+            self.replay
+                .update_priorities(&self.batch.indices, &stats.td);
             last = Some(stats);
         }
         Ok(last)
@@ -243,7 +338,16 @@ impl Agent {
 
     /// The acting network and schedule position, for an acting copy ([`Agent::apply_snapshot`]).
     pub fn snapshot(&self) -> PolicySnapshot {
-        PolicySnapshot { algorithm: self.spec.algorithm, env_steps: self.env_steps, weights: self.acting().params().iter().map(|p| p.data.clone()).collect() }
+        PolicySnapshot {
+            algorithm: self.spec.algorithm,
+            env_steps: self.env_steps,
+            weights: self
+                .acting()
+                .params()
+                .iter()
+                .map(|p| p.data.clone())
+                .collect(),
+        }
     }
 
     /// Makes this agent act as the one `s` was taken from (its replay, optimisers and generator
@@ -252,11 +356,20 @@ impl Agent {
         let net = match (&mut self.net, s.algorithm) {
             (Net::Dqn(d), Algorithm::Dqn) => &mut d.online,
             (Net::Sac(x), Algorithm::Sac) => &mut x.actor,
-            _ => return Err(LearnError::Checkpoint(format!("a {:?} snapshot for a {:?} agent", s.algorithm, self.spec.algorithm))),
+            _ => {
+                return Err(LearnError::Checkpoint(format!(
+                    "a {:?} snapshot for a {:?} agent",
+                    s.algorithm, self.spec.algorithm
+                )));
+            }
         };
         let params = net.params_mut();
         if params.len() != s.weights.len() {
-            return Err(LearnError::Checkpoint(format!("snapshot has {} layers, the network {}", s.weights.len(), params.len())));
+            return Err(LearnError::Checkpoint(format!(
+                "snapshot has {} layers, the network {}",
+                s.weights.len(),
+                params.len()
+            )));
         }
         for (p, w) in params.iter_mut().zip(&s.weights) {
             p.assign(w)?;
@@ -285,18 +398,39 @@ impl Agent {
         let mut adam_steps = Vec::new();
         for (net, opt) in self.parts() {
             for (k, p) in net.params().iter().enumerate() {
-                map.insert(p.name.clone(), Tensor::from_slice(&p.data, p.shape, &Device::Cpu)?);
+                map.insert(
+                    p.name.clone(),
+                    Tensor::from_slice(&p.data, p.shape, &Device::Cpu)?,
+                );
                 if let Some((_, adam)) = opt {
-                    map.insert(format!("{}.adam_m", p.name), Tensor::from_slice(&adam.m[k], p.shape, &Device::Cpu)?);
-                    map.insert(format!("{}.adam_v", p.name), Tensor::from_slice(&adam.v[k], p.shape, &Device::Cpu)?);
+                    map.insert(
+                        format!("{}.adam_m", p.name),
+                        Tensor::from_slice(&adam.m[k], p.shape, &Device::Cpu)?,
+                    );
+                    map.insert(
+                        format!("{}.adam_v", p.name),
+                        Tensor::from_slice(&adam.v[k], p.shape, &Device::Cpu)?,
+                    );
                 }
             }
             if let Some((name, adam)) = opt {
                 adam_steps.push((name.to_string(), adam.t));
             }
         }
-        let rng = (self.rng.get_seed(), self.rng.get_stream(), self.rng.get_word_pos().to_string());
-        Ok((map, Counters { env_steps: self.env_steps, updates: self.updates(), adam_steps, rng }))
+        let rng = (
+            self.rng.get_seed(),
+            self.rng.get_stream(),
+            self.rng.get_word_pos().to_string(),
+        );
+        Ok((
+            map,
+            Counters {
+                env_steps: self.env_steps,
+                updates: self.updates(),
+                adam_steps,
+                rng,
+            },
+        ))
     }
 
     /// The replay buffer as named tensors and its ring state ([`Replay::save`]): with
@@ -307,34 +441,58 @@ impl Agent {
     }
 
     /// Refills the replay buffer from [`Agent::replay_checkpoint`].
-    pub fn restore_replay(&mut self, map: &HashMap<String, Tensor>, state: &ReplayState) -> Result<(), LearnError> {
+    pub fn restore_replay(
+        &mut self,
+        map: &HashMap<String, Tensor>,
+        state: &ReplayState,
+    ) -> Result<(), LearnError> {
         self.replay.restore(map, state)
     }
 
     /// Restores what [`Agent::checkpoint`] saved (the replay buffer is left as it is: see
     /// [`Agent::restore_replay`]).
-    pub fn restore(&mut self, map: &HashMap<String, Tensor>, counters: &Counters) -> Result<(), LearnError> {
+    pub fn restore(
+        &mut self,
+        map: &HashMap<String, Tensor>,
+        counters: &Counters,
+    ) -> Result<(), LearnError> {
         let get = |name: &str, len: usize| -> Result<Vec<f32>, LearnError> {
-            let t = map.get(name).ok_or_else(|| LearnError::Checkpoint(format!("tensor `{name}` is missing")))?;
+            let t = map
+                .get(name)
+                .ok_or_else(|| LearnError::Checkpoint(format!("tensor `{name}` is missing")))?;
             let v = t.flatten_all()?.to_vec1::<f32>()?;
-            if v.len() == len { Ok(v) } else { Err(LearnError::Checkpoint(format!("`{name}` has {} values, expected {len}", v.len()))) }
+            if v.len() == len {
+                Ok(v)
+            } else {
+                Err(LearnError::Checkpoint(format!(
+                    "`{name}` has {} values, expected {len}",
+                    v.len()
+                )))
+            }
         };
-        let steps: HashMap<&str, u64> = counters.adam_steps.iter().map(|(n, t)| (n.as_str(), *t)).collect();
-        let restore_net = |net: &mut Mlp, opt: Option<(&str, &mut Adam)>| -> Result<(), LearnError> {
-            let mut opt = opt;
-            for (k, p) in net.params_mut().iter_mut().enumerate() {
-                let v = get(&p.name, p.data.len())?;
-                p.assign(&v)?;
-                if let Some((_, adam)) = opt.as_mut() {
-                    adam.m[k] = get(&format!("{}.adam_m", p.name), p.data.len())?;
-                    adam.v[k] = get(&format!("{}.adam_v", p.name), p.data.len())?;
+        let steps: HashMap<&str, u64> = counters
+            .adam_steps
+            .iter()
+            .map(|(n, t)| (n.as_str(), *t))
+            .collect();
+        let restore_net =
+            |net: &mut Mlp, opt: Option<(&str, &mut Adam)>| -> Result<(), LearnError> {
+                let mut opt = opt;
+                for (k, p) in net.params_mut().iter_mut().enumerate() {
+                    let v = get(&p.name, p.data.len())?;
+                    p.assign(&v)?;
+                    if let Some((_, adam)) = opt.as_mut() {
+                        adam.m[k] = get(&format!("{}.adam_m", p.name), p.data.len())?;
+                        adam.v[k] = get(&format!("{}.adam_v", p.name), p.data.len())?;
+                    }
                 }
-            }
-            if let Some((name, adam)) = opt {
-                adam.t = *steps.get(name).ok_or_else(|| LearnError::Checkpoint(format!("no step count for optimiser `{name}`")))?;
-            }
-            Ok(())
-        };
+                if let Some((name, adam)) = opt {
+                    adam.t = *steps.get(name).ok_or_else(|| {
+                        LearnError::Checkpoint(format!("no step count for optimiser `{name}`"))
+                    })?;
+                }
+                Ok(())
+            };
         match &mut self.net {
             Net::Dqn(d) => {
                 restore_net(&mut d.online, Some(("q", &mut d.opt)))?;
@@ -353,7 +511,9 @@ impl Agent {
         }
         self.env_steps = counters.env_steps;
         let (seed, stream, pos) = &counters.rng;
-        let pos: u128 = pos.parse().map_err(|_| LearnError::Checkpoint(format!("bad generator position `{pos}`")))?;
+        let pos: u128 = pos
+            .parse()
+            .map_err(|_| LearnError::Checkpoint(format!("bad generator position `{pos}`")))?;
         let mut rng = ChaCha8Rng::from_seed(*seed);
         rng.set_stream(*stream);
         rng.set_word_pos(pos);
@@ -377,12 +537,24 @@ fn decide(
     rng: &mut impl Rng,
     scratch: &mut [Vec<f32>; 2],
 ) -> Result<Decision, LearnError> {
-    let guide = if execution == Execution::Learner { None } else { guide };
-    let component = guide.filter(|_| execution.draws_components()).map(|g| arbitration::draw_component(&g.advice.weights, rng));
+    let guide = if execution == Execution::Learner {
+        None
+    } else {
+        guide
+    };
+    let component = guide
+        .filter(|_| execution.draws_components())
+        .map(|g| arbitration::draw_component(&g.advice.weights, rng));
     let levels = common.uav.discrete_speed_levels;
     let shield = p.arbitration.explore_outside_avoided;
     // The actions π_exp stays out of: A_avoid, or under the soft cap only the colliding ones.
-    let outside = |g: Guide<'_>| if execution == Execution::CapsInShield { arbitration::colliding(g.advice, g.reader, g.measurement, levels) } else { g.advice.avoided };
+    let outside = |g: Guide<'_>| {
+        if execution == Execution::CapsInShield {
+            arbitration::colliding(g.advice, g.reader, g.measurement, levels)
+        } else {
+            g.advice.avoided
+        }
+    };
     match net {
         Net::Dqn(dqn) => {
             let q = dqn.q_values(obs, scratch)?;
@@ -390,8 +562,12 @@ fn decide(
             // The ε-greedy choice; when π_exp is kept out of A_avoid (design L2) and drawn, it
             // explores among the actions outside A_avoid (all of them if none is left).
             let avoided = match (guide, component) {
-                (Some(g), Some(Component::Explore)) if shield && outside(g).len() < q.len() => outside(g),
-                (Some(g), None) if execution == Execution::CollisionShield => arbitration::colliding(g.advice, g.reader, g.measurement, levels),
+                (Some(g), Some(Component::Explore)) if shield && outside(g).len() < q.len() => {
+                    outside(g)
+                }
+                (Some(g), None) if execution == Execution::CollisionShield => {
+                    arbitration::colliding(g.advice, g.reader, g.measurement, levels)
+                }
                 _ => ActionMask::default(),
             };
             let own = if rng.random::<f64>() < eps {
@@ -405,27 +581,78 @@ fn decide(
             let (id, component) = match (guide, component) {
                 (Some(g), Some(c)) => (arbitration::discrete(&q, g.advice, c, own), component),
                 // The shield's choice: the learner's own when it was allowed, else π_safe's.
-                (Some(_), None) => (own, Some(if avoided.contains(arbitration::greedy(&q)) { Component::Safe } else { Component::Explore })),
+                (Some(_), None) => (
+                    own,
+                    Some(if avoided.contains(arbitration::greedy(&q)) {
+                        Component::Safe
+                    } else {
+                        Component::Explore
+                    }),
+                ),
                 _ => (own, component),
             };
-            let d = DiscreteAction::from_id(id, levels).ok_or(LearnError::ActionId { id, count: q.len() })?;
-            Ok(Decision { action: Action::Discrete(d), encoded: [id as f32, 0.0], component })
+            let d = DiscreteAction::from_id(id, levels)
+                .ok_or(LearnError::ActionId { id, count: q.len() })?;
+            Ok(Decision {
+                action: Action::Discrete(d),
+                encoded: [id as f32, 0.0],
+                component,
+            })
         }
         Net::Sac(sac) => {
             let a = sac.act(obs, !explore, rng, scratch)?;
             let raw = arbitration::to_continuous(a, &common.uav);
             match (guide, component) {
                 (Some(g), None) => {
-                    let (chosen, replaced) = arbitration::collision_shield(raw, g.advice, g.reader, g.measurement, &common.uav, &p.arbitration);
-                    let (encoded, c) = if replaced { (arbitration::from_continuous(&chosen, &common.uav), Component::Safe) } else { (a, Component::Explore) };
-                    Ok(Decision { action: Action::Continuous(chosen), encoded, component: Some(c) })
+                    let (chosen, replaced) = arbitration::collision_shield(
+                        raw,
+                        g.advice,
+                        g.reader,
+                        g.measurement,
+                        &common.uav,
+                        &p.arbitration,
+                    );
+                    let (encoded, c) = if replaced {
+                        (
+                            arbitration::from_continuous(&chosen, &common.uav),
+                            Component::Safe,
+                        )
+                    } else {
+                        (a, Component::Explore)
+                    };
+                    Ok(Decision {
+                        action: Action::Continuous(chosen),
+                        encoded,
+                        component: Some(c),
+                    })
                 }
                 (Some(g), Some(c)) => {
-                    let chosen = arbitration::continuous_as(raw, g.advice, g.reader, g.measurement, c, &common.uav, &p.arbitration, execution);
-                    let encoded = if c == Component::Explore && chosen == raw { a } else { arbitration::from_continuous(&chosen, &common.uav) };
-                    Ok(Decision { action: Action::Continuous(chosen), encoded, component })
+                    let chosen = arbitration::continuous_as(
+                        raw,
+                        g.advice,
+                        g.reader,
+                        g.measurement,
+                        c,
+                        &common.uav,
+                        &p.arbitration,
+                        execution,
+                    );
+                    let encoded = if c == Component::Explore && chosen == raw {
+                        a
+                    } else {
+                        arbitration::from_continuous(&chosen, &common.uav)
+                    };
+                    Ok(Decision {
+                        action: Action::Continuous(chosen),
+                        encoded,
+                        component,
+                    })
                 }
-                _ => Ok(Decision { action: Action::Continuous(raw), encoded: a, component }),
+                _ => Ok(Decision {
+                    action: Action::Continuous(raw),
+                    encoded: a,
+                    component,
+                }),
             }
         }
     }

@@ -54,7 +54,12 @@ pub enum Execution {
 
 impl Execution {
     /// Every execution, in the order of the tables.
-    pub const ALL: [Execution; 4] = [Execution::Arbitrated, Execution::Learner, Execution::CollisionShield, Execution::CapsInShield];
+    pub const ALL: [Execution; 4] = [
+        Execution::Arbitrated,
+        Execution::Learner,
+        Execution::CollisionShield,
+        Execution::CapsInShield,
+    ];
 
     /// Name on the command line and in the records.
     pub fn name(self) -> &'static str {
@@ -75,10 +80,13 @@ impl Execution {
 impl std::str::FromStr for Execution {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        Execution::ALL.into_iter().find(|e| e.name() == s).ok_or_else(|| {
-            let known: Vec<&str> = Execution::ALL.iter().map(|e| e.name()).collect();
-            format!("unknown execution `{s}` (known: {})", known.join(", "))
-        })
+        Execution::ALL
+            .into_iter()
+            .find(|e| e.name() == s)
+            .ok_or_else(|| {
+                let known: Vec<&str> = Execution::ALL.iter().map(|e| e.name()).collect();
+                format!("unknown execution `{s}` (known: {})", known.join(", "))
+            })
     }
 }
 
@@ -119,7 +127,9 @@ pub fn greedy_outside(q: &[f32], excluded: ActionMask) -> usize {
 pub fn discrete(q: &[f32], advice: &Advice, component: Component, explore: usize) -> usize {
     let safe = || argmax_where(q, |i| !advice.avoided.contains(i)).unwrap_or_else(|| greedy(q));
     match component {
-        Component::Recommend => argmax_where(q, |i| advice.recommended.contains(i)).unwrap_or_else(safe),
+        Component::Recommend => {
+            argmax_where(q, |i| advice.recommended.contains(i)).unwrap_or_else(safe)
+        }
         Component::Safe => safe(),
         Component::Explore => explore,
     }
@@ -127,8 +137,25 @@ pub fn discrete(q: &[f32], advice: &Advice, component: Component, explore: usize
 
 /// The continuous action of `component` for the raw learner action `raw` in state `m`, with the
 /// arbitration settings `ap` (design L2).
-pub fn continuous(raw: ContinuousAction, advice: &Advice, reader: &AdviceReader, m: &Measurement, component: Component, uav: &UavParams, ap: &ArbitrationParams) -> ContinuousAction {
-    continuous_as(raw, advice, reader, m, component, uav, ap, Execution::Arbitrated)
+pub fn continuous(
+    raw: ContinuousAction,
+    advice: &Advice,
+    reader: &AdviceReader,
+    m: &Measurement,
+    component: Component,
+    uav: &UavParams,
+    ap: &ArbitrationParams,
+) -> ContinuousAction {
+    continuous_as(
+        raw,
+        advice,
+        reader,
+        m,
+        component,
+        uav,
+        ap,
+        Execution::Arbitrated,
+    )
 }
 
 /// [`continuous`] under `execution` ([`Execution::Arbitrated`] or [`Execution::CapsInShield`]):
@@ -146,33 +173,69 @@ pub fn continuous_as(
 ) -> ContinuousAction {
     let max_turn = uav.yaw_change_max_rad();
     let capped = raw.speed_mps.min(advice.speed_cap).max(0.0);
-    let explore_replaced = |a: &Action| if execution == Execution::CapsInShield { reader.collides(advice, m, a) } else { reader.is_avoided(advice, m, a) };
+    let explore_replaced = |a: &Action| {
+        if execution == Execution::CapsInShield {
+            reader.collides(advice, m, a)
+        } else {
+            reader.is_avoided(advice, m, a)
+        }
+    };
     match component {
         // π_exp kept out of the avoided region: an avoided sample goes through π_safe.
-        Component::Explore if ap.explore_outside_avoided && explore_replaced(&Action::Continuous(raw)) => continuous(raw, advice, reader, m, Component::Safe, uav, ap),
+        Component::Explore
+            if ap.explore_outside_avoided && explore_replaced(&Action::Continuous(raw)) =>
+        {
+            continuous(raw, advice, reader, m, Component::Safe, uav, ap)
+        }
         Component::Explore => raw,
         Component::Recommend => {
             let heading = m.heading + raw.yaw_change_rad;
-            let off = angle::diff(heading, advice.advised_heading).clamp(-advice.sector_half_width, advice.sector_half_width);
-            let turn = angle::diff(advice.advised_heading + off, m.heading).clamp(-max_turn, max_turn);
-            let projected = ContinuousAction { speed_mps: capped, yaw_change_rad: turn };
-            if ap.recommend_falls_back_to_safe && reader.is_avoided(advice, m, &Action::Continuous(projected)) { continuous(projected, advice, reader, m, Component::Safe, uav, ap) } else { projected }
+            let off = angle::diff(heading, advice.advised_heading)
+                .clamp(-advice.sector_half_width, advice.sector_half_width);
+            let turn =
+                angle::diff(advice.advised_heading + off, m.heading).clamp(-max_turn, max_turn);
+            let projected = ContinuousAction {
+                speed_mps: capped,
+                yaw_change_rad: turn,
+            };
+            if ap.recommend_falls_back_to_safe
+                && reader.is_avoided(advice, m, &Action::Continuous(projected))
+            {
+                continuous(projected, advice, reader, m, Component::Safe, uav, ap)
+            } else {
+                projected
+            }
         }
-        Component::Safe => nearest_turn(raw.yaw_change_rad, capped, uav, ap, |a| !reader.is_avoided(advice, m, a)),
+        Component::Safe => nearest_turn(raw.yaw_change_rad, capped, uav, ap, |a| {
+            !reader.is_avoided(advice, m, a)
+        }),
     }
 }
 
 /// At `speed`, the yaw change nearest `turn` (searched outward in `safe_turn_step_deg` steps
 /// within |Δψ|max) whose action is `ok`; hovering with the clamped `turn` when none is.
-fn nearest_turn(turn: f64, speed: f64, uav: &UavParams, ap: &ArbitrationParams, ok: impl Fn(&Action) -> bool) -> ContinuousAction {
+fn nearest_turn(
+    turn: f64,
+    speed: f64,
+    uav: &UavParams,
+    ap: &ArbitrationParams,
+    ok: impl Fn(&Action) -> bool,
+) -> ContinuousAction {
     let max_turn = uav.yaw_change_max_rad();
-    let at = |turn: f64| ContinuousAction { speed_mps: speed, yaw_change_rad: turn };
+    let at = |turn: f64| ContinuousAction {
+        speed_mps: speed,
+        yaw_change_rad: turn,
+    };
     let base = turn.clamp(-max_turn, max_turn);
     if ok(&Action::Continuous(at(base))) {
         return at(base);
     }
     let step = ap.safe_turn_step_deg.to_radians();
-    let steps = if step > 0.0 { (2.0 * max_turn / step).ceil() as i64 } else { 0 };
+    let steps = if step > 0.0 {
+        (2.0 * max_turn / step).ceil() as i64
+    } else {
+        0
+    };
     for k in 1..=steps {
         for sign in [1.0, -1.0] {
             let turn = base + sign * k as f64 * step;
@@ -181,23 +244,41 @@ fn nearest_turn(turn: f64, speed: f64, uav: &UavParams, ap: &ArbitrationParams, 
             }
         }
     }
-    ContinuousAction { speed_mps: 0.0, yaw_change_rad: base }
+    ContinuousAction {
+        speed_mps: 0.0,
+        yaw_change_rad: base,
+    }
 }
 
 /// The collision-only shield ([`Execution::CollisionShield`]) on a continuous action: `raw`
 /// itself unless it steers into an obstacle, else the nearest yaw change at the same speed that
 /// does not, else a hover. The flag says whether the shield replaced `raw`.
-pub fn collision_shield(raw: ContinuousAction, advice: &Advice, reader: &AdviceReader, m: &Measurement, uav: &UavParams, ap: &ArbitrationParams) -> (ContinuousAction, bool) {
+pub fn collision_shield(
+    raw: ContinuousAction,
+    advice: &Advice,
+    reader: &AdviceReader,
+    m: &Measurement,
+    uav: &UavParams,
+    ap: &ArbitrationParams,
+) -> (ContinuousAction, bool) {
     let ok = |a: &Action| !reader.collides(advice, m, a);
     if ok(&Action::Continuous(raw)) {
         return (raw, false);
     }
-    (nearest_turn(raw.yaw_change_rad, raw.speed_mps.max(0.0), uav, ap, ok), true)
+    (
+        nearest_turn(raw.yaw_change_rad, raw.speed_mps.max(0.0), uav, ap, ok),
+        true,
+    )
 }
 
 /// The discrete actions (ids) that steer into an obstacle under `advice` (A_avoid without the
 /// speed cap); hovering is never among them.
-pub fn colliding(advice: &Advice, reader: &AdviceReader, m: &Measurement, levels: u8) -> ActionMask {
+pub fn colliding(
+    advice: &Advice,
+    reader: &AdviceReader,
+    m: &Measurement,
+    levels: u8,
+) -> ActionMask {
     let mut mask = ActionMask::default();
     for d in sarcoach_core::DiscreteAction::all(levels) {
         if reader.collides(advice, m, &Action::Discrete(d)) {
@@ -211,7 +292,10 @@ pub fn colliding(advice: &Advice, reader: &AdviceReader, m: &Measurement, levels
 pub fn to_continuous(a: [f32; 2], uav: &UavParams) -> ContinuousAction {
     let v = (f64::from(a[0].clamp(-1.0, 1.0)) + 1.0) * 0.5 * uav.v_max_mps;
     let turn = f64::from(a[1].clamp(-1.0, 1.0)) * uav.yaw_change_max_rad();
-    ContinuousAction { speed_mps: v, yaw_change_rad: turn }
+    ContinuousAction {
+        speed_mps: v,
+        yaw_change_rad: turn,
+    }
 }
 
 /// (v, Δψ) → network action in [−1, 1]² (the inverse of [`to_continuous`] inside the bounds).

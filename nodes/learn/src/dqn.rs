@@ -36,7 +36,10 @@ pub struct Dqn {
 /// `[in, h, …, h, out]` from the network parameters.
 pub(crate) fn layer_dims(p: &LearnerParams, input: usize, output: usize) -> Vec<usize> {
     let mut d = vec![input];
-    d.extend(std::iter::repeat_n(p.network.hidden_units, p.network.hidden_layers));
+    d.extend(std::iter::repeat_n(
+        p.network.hidden_units,
+        p.network.hidden_layers,
+    ));
     d.push(output);
     d
 }
@@ -50,17 +53,36 @@ pub(crate) fn huber(x: &Tensor) -> Result<Tensor, LearnError> {
 
 impl Dqn {
     /// Fresh networks drawn from `rng`.
-    pub fn new(obs_dim: usize, n_actions: usize, p: &LearnerParams, rng: &mut impl Rng) -> Result<Self, LearnError> {
+    pub fn new(
+        obs_dim: usize,
+        n_actions: usize,
+        p: &LearnerParams,
+        rng: &mut impl Rng,
+    ) -> Result<Self, LearnError> {
         let online = Mlp::new("q", &layer_dims(p, obs_dim, n_actions), rng)?;
         let target = online.duplicate("q_target")?;
         let opt = Adam::new(p.dqn.learning_rate, &p.adam, online.params());
-        Ok(Dqn { online, target, opt, p: p.clone(), obs_dim, updates: 0 })
+        Ok(Dqn {
+            online,
+            target,
+            opt,
+            p: p.clone(),
+            obs_dim,
+            updates: 0,
+        })
     }
 
     /// `Q(s, ·)` of one observation.
-    pub fn q_values(&self, obs: &[f32], scratch: &mut [Vec<f32>; 2]) -> Result<Vec<f32>, LearnError> {
+    pub fn q_values(
+        &self,
+        obs: &[f32],
+        scratch: &mut [Vec<f32>; 2],
+    ) -> Result<Vec<f32>, LearnError> {
         if obs.len() != self.obs_dim {
-            return Err(LearnError::ObservationLength { got: obs.len(), expected: self.obs_dim });
+            return Err(LearnError::ObservationLength {
+                got: obs.len(),
+                expected: self.obs_dim,
+            });
         }
         Ok(self.online.forward_host(obs, scratch))
     }
@@ -68,7 +90,11 @@ impl Dqn {
     /// ε at environment step `step` (linear decay, then constant).
     pub fn epsilon(&self, step: u64) -> f64 {
         let d = &self.p.dqn;
-        let f = if d.epsilon_decay_steps == 0 { 1.0 } else { (step as f64 / d.epsilon_decay_steps as f64).min(1.0) };
+        let f = if d.epsilon_decay_steps == 0 {
+            1.0
+        } else {
+            (step as f64 / d.epsilon_decay_steps as f64).min(1.0)
+        };
         d.epsilon_start + f * (d.epsilon_end - d.epsilon_start)
     }
 
@@ -82,9 +108,16 @@ impl Dqn {
         let a = Tensor::from_vec(a, (n, 1), &dev)?;
         // Double DQN target: the online network picks a*, the target network rates it.
         let best = self.online.forward_detached(&s2)?.argmax_keepdim(1)?;
-        let next_q = self.target.forward_detached(&s2)?.gather(&best, 1)?.flatten_all()?.to_vec1::<f32>()?;
+        let next_q = self
+            .target
+            .forward_detached(&s2)?
+            .gather(&best, 1)?
+            .flatten_all()?
+            .to_vec1::<f32>()?;
         let gamma = self.p.training.gamma as f32;
-        let y: Vec<f32> = (0..n).map(|i| b.rewards[i] + gamma * (1.0 - b.dones[i]) * next_q[i]).collect();
+        let y: Vec<f32> = (0..n)
+            .map(|i| b.rewards[i] + gamma * (1.0 - b.dones[i]) * next_q[i])
+            .collect();
         let y = Tensor::from_vec(y, n, &dev)?;
         let (out, cache) = self.online.forward_cached(&s)?;
         let out = candle_core::Var::from_tensor(&out)?;
@@ -95,16 +128,35 @@ impl Dqn {
         let loss_value = f64::from(loss.to_dtype(DType::F32)?.to_scalar::<f32>()?);
         self.updates += 1;
         if !loss_value.is_finite() {
-            return Err(LearnError::NonFinite { term: "DQN Huber loss".into(), update: self.updates, env_step });
+            return Err(LearnError::NonFinite {
+                term: "DQN Huber loss".into(),
+                update: self.updates,
+                env_step,
+            });
         }
         // The network output is a leaf: candle differentiates the loss, the network's own
         // backward is the hand-written one (nn::Mlp::backward, equal to candle's).
-        let grads = self.online.backward(&cache, &leaf_grad(&loss.backward()?, &out, "the Q-network")?)?;
-        self.opt.step_host(self.online.params_mut(), &grads, self.p.training.grad_clip_norm)?;
+        let grads = self.online.backward(
+            &cache,
+            &leaf_grad(&loss.backward()?, &out, "the Q-network")?,
+        )?;
+        self.opt.step_host(
+            self.online.params_mut(),
+            &grads,
+            self.p.training.grad_clip_norm,
+        )?;
         if let Some(name) = first_non_finite(self.online.params()) {
-            return Err(LearnError::NonFinite { term: format!("parameter {name}"), update: self.updates, env_step });
+            return Err(LearnError::NonFinite {
+                term: format!("parameter {name}"),
+                update: self.updates,
+                env_step,
+            });
         }
-        self.target.soft_update(&self.online, self.p.training.tau as f32)?;
-        Ok(UpdateStats { loss: loss_value, td: delta.to_vec1::<f32>()? })
+        self.target
+            .soft_update(&self.online, self.p.training.tau as f32)?;
+        Ok(UpdateStats {
+            loss: loss_value,
+            td: delta.to_vec1::<f32>()?,
+        })
     }
 }

@@ -27,12 +27,18 @@ pub struct Param {
 impl Param {
     fn new(name: String, shape: (usize, usize), data: Vec<f32>) -> Result<Self, LearnError> {
         let var = Var::from_tensor(&Tensor::from_vec(data.clone(), shape, &Device::Cpu)?)?;
-        Ok(Param { name, shape, data, var })
+        Ok(Param {
+            name,
+            shape,
+            data,
+            var,
+        })
     }
 
     /// Writes `data` into the candle variable.
     fn sync(&self) -> Result<(), LearnError> {
-        self.var.set(&Tensor::from_slice(&self.data, self.shape, &Device::Cpu)?)?;
+        self.var
+            .set(&Tensor::from_slice(&self.data, self.shape, &Device::Cpu)?)?;
         Ok(())
     }
 
@@ -44,7 +50,12 @@ impl Param {
     /// Replaces the values (e.g. from a checkpoint).
     pub fn assign(&mut self, data: &[f32]) -> Result<(), LearnError> {
         if data.len() != self.data.len() {
-            return Err(LearnError::Checkpoint(format!("{}: {} values, expected {}", self.name, data.len(), self.data.len())));
+            return Err(LearnError::Checkpoint(format!(
+                "{}: {} values, expected {}",
+                self.name,
+                data.len(),
+                self.data.len()
+            )));
         }
         self.data.copy_from_slice(data);
         self.sync()
@@ -65,20 +76,33 @@ impl Mlp {
         for (k, w) in dims.windows(2).enumerate() {
             let (fan_in, fan_out) = (w[0], w[1]);
             let bound = 1.0 / (fan_in as f32).sqrt();
-            let data: Vec<f32> = (0..(fan_in + 1) * fan_out).map(|_| rng.random_range(-bound..bound)).collect();
-            layers.push(Param::new(format!("{name}.l{k}"), (fan_in + 1, fan_out), data)?);
+            let data: Vec<f32> = (0..(fan_in + 1) * fan_out)
+                .map(|_| rng.random_range(-bound..bound))
+                .collect();
+            layers.push(Param::new(
+                format!("{name}.l{k}"),
+                (fan_in + 1, fan_out),
+                data,
+            )?);
         }
         Ok(Mlp { layers })
     }
 
     /// A single learnable scalar (`forward` of an empty input returns it), e.g. log α.
     pub fn scalar(name: &str, value: f32) -> Result<Self, LearnError> {
-        Ok(Mlp { layers: vec![Param::new(format!("{name}.l0"), (1, 1), vec![value])?] })
+        Ok(Mlp {
+            layers: vec![Param::new(format!("{name}.l0"), (1, 1), vec![value])?],
+        })
     }
 
     /// A second network with the same values (a target network).
     pub fn duplicate(&self, name: &str) -> Result<Self, LearnError> {
-        let layers = self.layers.iter().enumerate().map(|(k, p)| Param::new(format!("{name}.l{k}"), p.shape, p.data.clone())).collect::<Result<_, _>>()?;
+        let layers = self
+            .layers
+            .iter()
+            .enumerate()
+            .map(|(k, p)| Param::new(format!("{name}.l{k}"), p.shape, p.data.clone()))
+            .collect::<Result<_, _>>()?;
         Ok(Mlp { layers })
     }
 
@@ -103,7 +127,10 @@ impl Mlp {
 
     /// Forward pass that keeps what [`Mlp::backward`] needs: per layer the input with its ones
     /// column and the pre-activation. Built on detached weights (no autograd graph).
-    pub fn forward_cached(&self, x: &Tensor) -> Result<(Tensor, Vec<(Tensor, Tensor)>), LearnError> {
+    pub fn forward_cached(
+        &self,
+        x: &Tensor,
+    ) -> Result<(Tensor, Vec<(Tensor, Tensor)>), LearnError> {
         let n = x.dim(0)?;
         let ones = Tensor::ones((n, 1), DType::F32, &Device::Cpu)?;
         let mut h = x.clone();
@@ -111,7 +138,11 @@ impl Mlp {
         for (k, p) in self.layers.iter().enumerate() {
             let input = Tensor::cat(&[&h, &ones], 1)?;
             let z = input.matmul(&p.var.as_tensor().detach())?;
-            h = if k + 1 < self.layers.len() { z.relu()? } else { z.clone() };
+            h = if k + 1 < self.layers.len() {
+                z.relu()?
+            } else {
+                z.clone()
+            };
             cache.push((input, z));
         }
         Ok((h, cache))
@@ -121,11 +152,20 @@ impl Mlp {
     /// candle's matmul backward (`inputᵀ·grad`, `grad·Wᵀ`) and its ReLU rule (`grad · [z ≥ 0]`),
     /// so equal to candle's autograd — without the input's own gradient, the zero-filled
     /// accumulators and the graph.
-    pub fn backward(&self, cache: &[(Tensor, Tensor)], d_out: &Tensor) -> Result<Vec<Vec<f32>>, LearnError> {
+    pub fn backward(
+        &self,
+        cache: &[(Tensor, Tensor)],
+        d_out: &Tensor,
+    ) -> Result<Vec<Vec<f32>>, LearnError> {
         let mut grads = vec![Vec::new(); self.layers.len()];
         let mut g = d_out.clone();
         for k in (0..self.layers.len()).rev() {
-            grads[k] = cache[k].0.t()?.matmul(&g)?.flatten_all()?.to_vec1::<f32>()?;
+            grads[k] = cache[k]
+                .0
+                .t()?
+                .matmul(&g)?
+                .flatten_all()?
+                .to_vec1::<f32>()?;
             if k > 0 {
                 g = self.back_through(k, cache, &g)?;
             }
@@ -136,20 +176,38 @@ impl Mlp {
     /// The gradient of the input columns `cols` from the gradient of the output (same products
     /// and ReLU rule as [`Mlp::backward`]), computing no weight gradient: what a loss needs
     /// that differentiates through a network it does not train (SAC's actor through the critics).
-    pub fn input_grad(&self, cache: &[(Tensor, Tensor)], d_out: &Tensor, cols: std::ops::Range<usize>) -> Result<Tensor, LearnError> {
+    pub fn input_grad(
+        &self,
+        cache: &[(Tensor, Tensor)],
+        d_out: &Tensor,
+        cols: std::ops::Range<usize>,
+    ) -> Result<Tensor, LearnError> {
         let mut g = d_out.clone();
         for k in (1..self.layers.len()).rev() {
             g = self.back_through(k, cache, &g)?;
         }
-        let w = self.layers[0].var.as_tensor().detach().narrow(0, cols.start, cols.len())?;
+        let w = self.layers[0]
+            .var
+            .as_tensor()
+            .detach()
+            .narrow(0, cols.start, cols.len())?;
         Ok(g.matmul(&w.t()?)?)
     }
 
     /// From the gradient at layer `k`'s output (pre-activation) to layer `k − 1`'s: `grad·Wᵀ`
     /// without the ones column, times the ReLU rule `[z ≥ 0]`, in one pass.
-    fn back_through(&self, k: usize, cache: &[(Tensor, Tensor)], g: &Tensor) -> Result<Tensor, LearnError> {
+    fn back_through(
+        &self,
+        k: usize,
+        cache: &[(Tensor, Tensor)],
+        g: &Tensor,
+    ) -> Result<Tensor, LearnError> {
         let (rows, _) = self.layers[k].shape;
-        let w = self.layers[k].var.as_tensor().detach().narrow(0, 0, rows - 1)?;
+        let w = self.layers[k]
+            .var
+            .as_tensor()
+            .detach()
+            .narrow(0, 0, rows - 1)?;
         let d_h = g.matmul(&w.t()?)?;
         Ok(d_h.apply_op2_no_bwd(&cache[k - 1].1, &ReluGrad)?)
     }
@@ -193,7 +251,8 @@ impl Mlp {
     pub fn soft_update(&mut self, online: &Mlp, tau: f32) -> Result<(), LearnError> {
         for (t, o) in self.layers.iter_mut().zip(&online.layers) {
             let (x, y) = (&mut t.data, &o.data);
-            pulp::Arch::new().dispatch(|| x.iter_mut().zip(y).for_each(|(x, &y)| *x += tau * (y - *x)));
+            pulp::Arch::new()
+                .dispatch(|| x.iter_mut().zip(y).for_each(|(x, &y)| *x += tau * (y - *x)));
             t.sync()?;
         }
         Ok(())
@@ -216,12 +275,25 @@ impl candle_core::CustomOp2 for ReluGrad {
         z: &candle_core::CpuStorage,
         lz: &candle_core::Layout,
     ) -> candle_core::Result<(candle_core::CpuStorage, candle_core::Shape)> {
-        let (candle_core::CpuStorage::F32(g), candle_core::CpuStorage::F32(z)) = (g, z) else { candle_core::bail!("relu-grad: f32 tensors expected") };
-        let (Some((g0, g1)), Some((z0, z1))) = (lg.contiguous_offsets(), lz.contiguous_offsets()) else { candle_core::bail!("relu-grad: contiguous tensors expected") };
+        let (candle_core::CpuStorage::F32(g), candle_core::CpuStorage::F32(z)) = (g, z) else {
+            candle_core::bail!("relu-grad: f32 tensors expected")
+        };
+        let (Some((g0, g1)), Some((z0, z1))) = (lg.contiguous_offsets(), lz.contiguous_offsets())
+        else {
+            candle_core::bail!("relu-grad: contiguous tensors expected")
+        };
         if lg.shape() != lz.shape() {
-            candle_core::bail!("relu-grad: shapes {:?} and {:?} differ", lg.shape(), lz.shape())
+            candle_core::bail!(
+                "relu-grad: shapes {:?} and {:?} differ",
+                lg.shape(),
+                lz.shape()
+            )
         }
-        let out = g[g0..g1].iter().zip(&z[z0..z1]).map(|(&g, &z)| g * if z >= 0.0 { 1.0 } else { 0.0 }).collect();
+        let out = g[g0..g1]
+            .iter()
+            .zip(&z[z0..z1])
+            .map(|(&g, &z)| g * if z >= 0.0 { 1.0 } else { 0.0 })
+            .collect();
         Ok((candle_core::CpuStorage::F32(out), lg.shape().clone()))
     }
 }
@@ -242,14 +314,34 @@ pub struct Adam {
 impl Adam {
     /// Zero moments shaped like `params`.
     pub fn new(lr: f64, p: &AdamParams, params: &[Param]) -> Self {
-        Adam { lr, p: p.clone(), t: 0, m: params.iter().map(|q| vec![0.0; q.data.len()]).collect(), v: params.iter().map(|q| vec![0.0; q.data.len()]).collect() }
+        Adam {
+            lr,
+            p: p.clone(),
+            t: 0,
+            m: params.iter().map(|q| vec![0.0; q.data.len()]).collect(),
+            v: params.iter().map(|q| vec![0.0; q.data.len()]).collect(),
+        }
     }
 
     /// One step on `params` from the gradients `grads`, each already on the host; the gradient
     /// is scaled so that its global L2 norm is at most `clip`. Returns the norm before clipping.
-    pub fn step_host(&mut self, params: &mut [Param], grads: &[Vec<f32>], clip: f64) -> Result<f64, LearnError> {
-        let norm = grads.iter().flatten().map(|&g| f64::from(g) * f64::from(g)).sum::<f64>().sqrt();
-        let scale = if norm > clip { (clip / (norm + 1e-6)) as f32 } else { 1.0 };
+    pub fn step_host(
+        &mut self,
+        params: &mut [Param],
+        grads: &[Vec<f32>],
+        clip: f64,
+    ) -> Result<f64, LearnError> {
+        let norm = grads
+            .iter()
+            .flatten()
+            .map(|&g| f64::from(g) * f64::from(g))
+            .sum::<f64>()
+            .sqrt();
+        let scale = if norm > clip {
+            (clip / (norm + 1e-6)) as f32
+        } else {
+            1.0
+        };
         self.t += 1;
         let t = self.t as i32;
         let (b1, b2) = (self.p.beta1 as f32, self.p.beta2 as f32);
@@ -258,7 +350,14 @@ impl Adam {
         let step = (self.lr / bc1) as f32;
         let bc2_sqrt = bc2.sqrt() as f32;
         let eps = self.p.epsilon as f32;
-        let c = AdamConsts { scale, b1, b2, step, bc2_sqrt, eps };
+        let c = AdamConsts {
+            scale,
+            b1,
+            b2,
+            step,
+            bc2_sqrt,
+            eps,
+        };
         for (k, (q, g)) in params.iter_mut().zip(grads).enumerate() {
             let (w, m, v) = (&mut q.data, &mut self.m[k], &mut self.v[k]);
             // Compiled for the widest vector unit this CPU has: IEEE operations (sqrt and
@@ -295,7 +394,10 @@ fn adam_pass(w: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], c: &AdamCon
 /// The gradients of `params` from `grads`, on the host (zero where a parameter got none): the
 /// tests' reference, candle's autograd, against the hand-written backward passes.
 #[cfg(test)]
-pub(crate) fn host_grads(params: &[Param], grads: &candle_core::backprop::GradStore) -> Result<Vec<Vec<f32>>, LearnError> {
+pub(crate) fn host_grads(
+    params: &[Param],
+    grads: &candle_core::backprop::GradStore,
+) -> Result<Vec<Vec<f32>>, LearnError> {
     params
         .iter()
         .map(|q| match grads.get(q.var.as_tensor()) {
@@ -306,13 +408,24 @@ pub(crate) fn host_grads(params: &[Param], grads: &candle_core::backprop::GradSt
 }
 
 /// The gradient that reached `leaf` (a network output made a leaf for [`Mlp::backward`]).
-pub fn leaf_grad(grads: &candle_core::backprop::GradStore, leaf: &Var, what: &str) -> Result<Tensor, LearnError> {
-    grads.get(leaf.as_tensor()).cloned().ok_or_else(|| LearnError::Candle(candle_core::Error::Msg(format!("no gradient reached the output of {what}"))))
+pub fn leaf_grad(
+    grads: &candle_core::backprop::GradStore,
+    leaf: &Var,
+    what: &str,
+) -> Result<Tensor, LearnError> {
+    grads.get(leaf.as_tensor()).cloned().ok_or_else(|| {
+        LearnError::Candle(candle_core::Error::Msg(format!(
+            "no gradient reached the output of {what}"
+        )))
+    })
 }
 
 /// Name of the first parameter of `params` holding a non-finite value, if any.
 pub fn first_non_finite(params: &[Param]) -> Option<&str> {
-    params.iter().find(|p| p.data.iter().any(|v| !v.is_finite())).map(|p| p.name.as_str())
+    params
+        .iter()
+        .find(|p| p.data.iter().any(|v| !v.is_finite()))
+        .map(|p| p.name.as_str())
 }
 
 #[cfg(test)]
@@ -332,7 +445,13 @@ mod tests {
         }
         let x = [0.3f32, -1.0, 0.5, 2.0, 0.0];
         let host = a.forward_host(&x, &mut [Vec::new(), Vec::new()]);
-        let dev = a.forward(&Tensor::from_slice(&x, (1, 5), &Device::Cpu).unwrap()).unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        let dev = a
+            .forward(&Tensor::from_slice(&x, (1, 5), &Device::Cpu).unwrap())
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap();
         // A third computation, by hand from the host weights.
         let w0 = &a.params()[0].data;
         let w1 = &a.params()[1].data;
@@ -343,7 +462,12 @@ mod tests {
         }
         for o in 0..3 {
             let y = w1[8 * 3 + o] + (0..8).map(|j| h[j] * w1[j * 3 + o]).sum::<f32>();
-            assert!((y - host[o]).abs() < 1e-5 && (y - dev[o]).abs() < 1e-5, "{y} {} {}", host[o], dev[o]);
+            assert!(
+                (y - host[o]).abs() < 1e-5 && (y - dev[o]).abs() < 1e-5,
+                "{y} {} {}",
+                host[o],
+                dev[o]
+            );
         }
     }
 
@@ -358,10 +482,23 @@ mod tests {
         let g: Vec<f32> = (0..9 * 5).map(|_| r.random_range(-1.0..1.0)).collect();
         let x = Tensor::from_vec(x, (9, 7), &dev).unwrap();
         let g = Tensor::from_vec(g, (9, 5), &dev).unwrap();
-        let reference = (net.forward(&x).unwrap() * &g).unwrap().sum_all().unwrap().backward().unwrap();
+        let reference = (net.forward(&x).unwrap() * &g)
+            .unwrap()
+            .sum_all()
+            .unwrap()
+            .backward()
+            .unwrap();
         let reference = host_grads(net.params(), &reference).unwrap();
         let (out, cache) = net.forward_cached(&x).unwrap();
-        assert_eq!(out.flatten_all().unwrap().to_vec1::<f32>().unwrap(), net.forward(&x).unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap());
+        assert_eq!(
+            out.flatten_all().unwrap().to_vec1::<f32>().unwrap(),
+            net.forward(&x)
+                .unwrap()
+                .flatten_all()
+                .unwrap()
+                .to_vec1::<f32>()
+                .unwrap()
+        );
         let mine = net.backward(&cache, &g).unwrap();
         assert_eq!(mine.len(), 3);
         for (k, (a, b)) in mine.iter().zip(&reference).enumerate() {
@@ -375,9 +512,22 @@ mod tests {
     fn dispatched_adam_pass_equals_the_baseline_loop_bit_for_bit() {
         let mut r = ChaCha8Rng::seed_from_u64(5);
         let n = 1031;
-        let mut draw = |lo: f32, hi: f32| (0..n).map(|_| r.random_range(lo..hi)).collect::<Vec<f32>>();
-        let (w0, g, m0, v0) = (draw(-1.0, 1.0), draw(-3.0, 3.0), draw(-0.1, 0.1), draw(0.0, 0.01));
-        let c = AdamConsts { scale: 0.37, b1: 0.9, b2: 0.999, step: 3e-4 / 0.271, bc2_sqrt: 0.0447, eps: 1e-8 };
+        let mut draw =
+            |lo: f32, hi: f32| (0..n).map(|_| r.random_range(lo..hi)).collect::<Vec<f32>>();
+        let (w0, g, m0, v0) = (
+            draw(-1.0, 1.0),
+            draw(-3.0, 3.0),
+            draw(-0.1, 0.1),
+            draw(0.0, 0.01),
+        );
+        let c = AdamConsts {
+            scale: 0.37,
+            b1: 0.9,
+            b2: 0.999,
+            step: 3e-4 / 0.271,
+            bc2_sqrt: 0.0447,
+            eps: 1e-8,
+        };
         let (mut w1, mut m1, mut v1) = (w0.clone(), m0.clone(), v0.clone());
         pulp::Arch::new().dispatch(|| adam_pass(&mut w1, &g, &mut m1, &mut v1, &c));
         let (mut w2, mut m2, mut v2) = (w0, m0, v0);
@@ -394,7 +544,11 @@ mod tests {
         let mut r = ChaCha8Rng::seed_from_u64(1);
         let mut net = Mlp::new("n", &[2, 1], &mut r).unwrap();
         let before = net.params()[0].data.clone();
-        let p = AdamParams { beta1: 0.9, beta2: 0.999, epsilon: 1e-8 };
+        let p = AdamParams {
+            beta1: 0.9,
+            beta2: 0.999,
+            epsilon: 1e-8,
+        };
         let mut opt = Adam::new(0.01, &p, net.params());
         let g = vec![vec![0.5f32, -0.2, 0.0]];
         let norm = opt.step_host(net.params_mut(), &g, 100.0).unwrap();
@@ -415,14 +569,32 @@ mod tests {
         target.params_mut()[0].assign(&[0.0, 1.0]).unwrap();
         target.soft_update(&net, 0.25).unwrap();
         assert_eq!(target.params()[0].data, vec![0.25, 1.5]);
-        let y = target.forward(&Tensor::from_slice(&[2.0f32], (1, 1), &Device::Cpu).unwrap()).unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap();
-        assert!((y[0] - (0.25 * 2.0 + 1.5)).abs() < 1e-6, "variable follows the host copy");
+        let y = target
+            .forward(&Tensor::from_slice(&[2.0f32], (1, 1), &Device::Cpu).unwrap())
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap();
+        assert!(
+            (y[0] - (0.25 * 2.0 + 1.5)).abs() < 1e-6,
+            "variable follows the host copy"
+        );
         // A gradient of norm 10 clipped to 1 gives the same first Adam step as the unclipped one
         // (Adam is scale-invariant) but the reported norm is the raw one.
-        let p = AdamParams { beta1: 0.9, beta2: 0.999, epsilon: 1e-8 };
+        let p = AdamParams {
+            beta1: 0.9,
+            beta2: 0.999,
+            epsilon: 1e-8,
+        };
         let mut opt = Adam::new(0.1, &p, net.params());
-        let n = opt.step_host(net.params_mut(), &[vec![6.0, 8.0]], 1.0).unwrap();
+        let n = opt
+            .step_host(net.params_mut(), &[vec![6.0, 8.0]], 1.0)
+            .unwrap();
         assert!((n - 10.0).abs() < 1e-9);
-        assert!((opt.m[0][0] - 0.1 * 0.6).abs() < 1e-4 && (opt.m[0][1] - 0.1 * 0.8).abs() < 1e-4, "moments see the clipped gradient");
+        assert!(
+            (opt.m[0][0] - 0.1 * 0.6).abs() < 1e-4 && (opt.m[0][1] - 0.1 * 0.8).abs() < 1e-4,
+            "moments see the clipped gradient"
+        );
     }
 }

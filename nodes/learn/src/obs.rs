@@ -26,7 +26,13 @@ pub fn observation_len(common: &CommonParams) -> usize {
 }
 
 /// Writes the observation of state `m` with active goal `goal` into `out` (cleared first).
-pub fn build_observation(m: &Measurement, goal: &Point2<f64>, common: &CommonParams, p: &ObservationParams, out: &mut Vec<f32>) {
+pub fn build_observation(
+    m: &Measurement,
+    goal: &Point2<f64>,
+    common: &CommonParams,
+    p: &ObservationParams,
+    out: &mut Vec<f32>,
+) {
     out.clear();
     let r_max = common.lidar.max_range_m;
     out.extend(m.ranges.iter().map(|&r| (r.min(r_max) / r_max) as f32));
@@ -35,7 +41,14 @@ pub fn build_observation(m: &Measurement, goal: &Point2<f64>, common: &CommonPar
     let forward = c * d.x + s * d.y;
     let left = -s * d.x + c * d.y;
     let scale = p.displacement_scale_m;
-    out.extend_from_slice(&[(forward / scale) as f32, (left / scale) as f32, (m.speed / common.uav.v_max_mps) as f32, s as f32, c as f32, m.battery as f32]);
+    out.extend_from_slice(&[
+        (forward / scale) as f32,
+        (left / scale) as f32,
+        (m.speed / common.uav.v_max_mps) as f32,
+        s as f32,
+        c as f32,
+        m.battery as f32,
+    ]);
 }
 
 #[cfg(test)]
@@ -44,8 +57,10 @@ mod tests {
 
     /// The shipped `/**` block, with a 4-ray LiDAR for a hand-sized example.
     fn common() -> CommonParams {
-        let v: serde_yaml_ng::Value = serde_yaml_ng::from_str(include_str!("../../../params/common.yaml")).unwrap();
-        let mut c: CommonParams = serde_yaml_ng::from_value(v["/**"]["ros__parameters"].clone()).unwrap();
+        let v: serde_yaml_ng::Value =
+            serde_yaml_ng::from_str(include_str!("../../../params/common.yaml")).unwrap();
+        let mut c: CommonParams =
+            serde_yaml_ng::from_value(v["/**"]["ros__parameters"].clone()).unwrap();
         c.lidar.num_rays = 4;
         c
     }
@@ -53,9 +68,23 @@ mod tests {
     #[test]
     fn body_frame_displacement_by_hand() {
         // Heading north (ψ = π/2), goal 3 m east and 4 m north: 4 m ahead, 3 m to the right.
-        let m = Measurement { position: Point2::new(10.0, 20.0), heading: std::f64::consts::FRAC_PI_2, speed: 2.0, battery: 0.75, ranges: vec![10.0, 5.0, 2.5, 12.0] };
+        let m = Measurement {
+            position: Point2::new(10.0, 20.0),
+            heading: std::f64::consts::FRAC_PI_2,
+            speed: 2.0,
+            battery: 0.75,
+            ranges: vec![10.0, 5.0, 2.5, 12.0],
+        };
         let mut o = Vec::new();
-        build_observation(&m, &Point2::new(13.0, 24.0), &common(), &ObservationParams { displacement_scale_m: 100.0 }, &mut o);
+        build_observation(
+            &m,
+            &Point2::new(13.0, 24.0),
+            &common(),
+            &ObservationParams {
+                displacement_scale_m: 100.0,
+            },
+            &mut o,
+        );
         let want = [1.0, 0.5, 0.25, 1.0, 0.04, -0.03, 0.5, 1.0, 0.0, 0.75];
         assert_eq!(o.len(), observation_len(&common()));
         for (i, (a, b)) in o.iter().zip(want).enumerate() {

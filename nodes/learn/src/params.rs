@@ -172,11 +172,29 @@ pub struct LearnerParams {
 }
 
 impl ScheduleParams {
-    fn bounds(&self, [learning_starts, train_frequency, gradient_steps]: [&'static str; 3]) -> [Bound; 3] {
+    fn bounds(
+        &self,
+        [learning_starts, train_frequency, gradient_steps]: [&'static str; 3],
+    ) -> [Bound; 3] {
         [
-            int(learning_starts, self.learning_starts, Range::closed(0.0, 1e9), "steps"),
-            int(train_frequency, self.train_frequency, Range::closed(1.0, 1e6), "steps"),
-            int(gradient_steps, self.gradient_steps, Range::closed(1.0, 10_000.0), ""),
+            int(
+                learning_starts,
+                self.learning_starts,
+                Range::closed(0.0, 1e9),
+                "steps",
+            ),
+            int(
+                train_frequency,
+                self.train_frequency,
+                Range::closed(1.0, 1e6),
+                "steps",
+            ),
+            int(
+                gradient_steps,
+                self.gradient_steps,
+                Range::closed(1.0, 10_000.0),
+                "",
+            ),
         ]
     }
 }
@@ -184,48 +202,148 @@ impl ScheduleParams {
 impl LearnerParams {
     /// The interval of every numeric key of the block.
     pub fn bounds(&self) -> Vec<Bound> {
-        let (n, a, t, d, s, r) = (&self.network, &self.adam, &self.training, &self.dqn, &self.sac, &self.replay);
+        let (n, a, t, d, s, r) = (
+            &self.network,
+            &self.adam,
+            &self.training,
+            &self.dqn,
+            &self.sac,
+            &self.replay,
+        );
         const RATE: Range = Range::left_open(0.0, 1.0);
         const UNIT: Range = Range::closed(0.0, 1.0);
         const STEPS: Range = Range::closed(0.0, 1e9);
         const MODE_WEIGHT: Range = Range::left_open(0.0, 10.0);
         let mut out = vec![
-            real("observation.displacement_scale_m", self.observation.displacement_scale_m, Range::left_open(0.0, 10_000.0), "m"),
-            int("network.hidden_units", n.hidden_units, Range::closed(1.0, 65_536.0), "units"),
-            int("network.hidden_layers", n.hidden_layers, Range::closed(1.0, 64.0), "layers"),
+            real(
+                "observation.displacement_scale_m",
+                self.observation.displacement_scale_m,
+                Range::left_open(0.0, 10_000.0),
+                "m",
+            ),
+            int(
+                "network.hidden_units",
+                n.hidden_units,
+                Range::closed(1.0, 65_536.0),
+                "units",
+            ),
+            int(
+                "network.hidden_layers",
+                n.hidden_layers,
+                Range::closed(1.0, 64.0),
+                "layers",
+            ),
             real("adam.beta1", a.beta1, Range::open(0.0, 1.0), ""),
             real("adam.beta2", a.beta2, Range::open(0.0, 1.0), ""),
             real("adam.epsilon", a.epsilon, RATE, ""),
             real("training.gamma", t.gamma, Range::right_open(0.0, 1.0), ""),
-            int("training.batch_size", t.batch_size, Range::closed(1.0, 1_000_000.0), "transitions"),
-            int("training.replay_capacity", t.replay_capacity, Range::closed(1.0, 1e8), "transitions"),
-            real("training.grad_clip_norm", t.grad_clip_norm, Range::left_open(0.0, 1e6), ""),
+            int(
+                "training.batch_size",
+                t.batch_size,
+                Range::closed(1.0, 1_000_000.0),
+                "transitions",
+            ),
+            int(
+                "training.replay_capacity",
+                t.replay_capacity,
+                Range::closed(1.0, 1e8),
+                "transitions",
+            ),
+            real(
+                "training.grad_clip_norm",
+                t.grad_clip_norm,
+                Range::left_open(0.0, 1e6),
+                "",
+            ),
             real("training.tau", t.tau, RATE, ""),
             real("dqn.learning_rate", d.learning_rate, RATE, ""),
             real("dqn.epsilon_start", d.epsilon_start, UNIT, ""),
             real("dqn.epsilon_end", d.epsilon_end, UNIT, ""),
-            int("dqn.epsilon_decay_steps", d.epsilon_decay_steps, STEPS, "steps"),
+            int(
+                "dqn.epsilon_decay_steps",
+                d.epsilon_decay_steps,
+                STEPS,
+                "steps",
+            ),
             real("sac.actor_learning_rate", s.actor_learning_rate, RATE, ""),
             real("sac.critic_learning_rate", s.critic_learning_rate, RATE, ""),
             real("sac.alpha_learning_rate", s.alpha_learning_rate, RATE, ""),
-            real("sac.target_entropy", s.target_entropy, Range::closed(-1000.0, 1000.0), "nats"),
-            real("sac.initial_alpha", s.initial_alpha, Range::left_open(0.0, 1000.0), ""),
+            real(
+                "sac.target_entropy",
+                s.target_entropy,
+                Range::closed(-1000.0, 1000.0),
+                "nats",
+            ),
+            real(
+                "sac.initial_alpha",
+                s.initial_alpha,
+                Range::left_open(0.0, 1000.0),
+                "",
+            ),
             // log σ: e^-100 to e^10 spans every σ an f32 network can use.
-            real("sac.log_std_min", s.log_std_min, Range::closed(-100.0, 10.0), ""),
-            real("sac.log_std_max", s.log_std_max, Range::closed(-100.0, 10.0), ""),
+            real(
+                "sac.log_std_min",
+                s.log_std_min,
+                Range::closed(-100.0, 10.0),
+                "",
+            ),
+            real(
+                "sac.log_std_max",
+                s.log_std_max,
+                Range::closed(-100.0, 10.0),
+                "",
+            ),
             real("replay.alpha", r.alpha, UNIT, ""),
             real("replay.epsilon", r.epsilon, RATE, ""),
             real("replay.beta_start", r.beta_start, UNIT, ""),
             real("replay.beta_end", r.beta_end, UNIT, ""),
-            int("replay.beta_anneal_steps", r.beta_anneal_steps, STEPS, "steps"),
-            real("replay.mode_weights.emergency", r.mode_weights.emergency, MODE_WEIGHT, ""),
-            real("replay.mode_weights.avoidance", r.mode_weights.avoidance, MODE_WEIGHT, ""),
-            real("replay.mode_weights.nominal", r.mode_weights.nominal, MODE_WEIGHT, ""),
-            real("replay.risk_weight_max", r.risk_weight_max, Range::closed(1.0, 10.0), ""),
-            real("arbitration.safe_turn_step_deg", self.arbitration.safe_turn_step_deg, Range::left_open(0.0, 180.0), "deg"),
+            int(
+                "replay.beta_anneal_steps",
+                r.beta_anneal_steps,
+                STEPS,
+                "steps",
+            ),
+            real(
+                "replay.mode_weights.emergency",
+                r.mode_weights.emergency,
+                MODE_WEIGHT,
+                "",
+            ),
+            real(
+                "replay.mode_weights.avoidance",
+                r.mode_weights.avoidance,
+                MODE_WEIGHT,
+                "",
+            ),
+            real(
+                "replay.mode_weights.nominal",
+                r.mode_weights.nominal,
+                MODE_WEIGHT,
+                "",
+            ),
+            real(
+                "replay.risk_weight_max",
+                r.risk_weight_max,
+                Range::closed(1.0, 10.0),
+                "",
+            ),
+            real(
+                "arbitration.safe_turn_step_deg",
+                self.arbitration.safe_turn_step_deg,
+                Range::left_open(0.0, 180.0),
+                "deg",
+            ),
         ];
-        out.extend(d.schedule.bounds(["dqn.schedule.learning_starts", "dqn.schedule.train_frequency", "dqn.schedule.gradient_steps"]));
-        out.extend(s.schedule.bounds(["sac.schedule.learning_starts", "sac.schedule.train_frequency", "sac.schedule.gradient_steps"]));
+        out.extend(d.schedule.bounds([
+            "dqn.schedule.learning_starts",
+            "dqn.schedule.train_frequency",
+            "dqn.schedule.gradient_steps",
+        ]));
+        out.extend(s.schedule.bounds([
+            "sac.schedule.learning_starts",
+            "sac.schedule.train_frequency",
+            "sac.schedule.gradient_steps",
+        ]));
         out
     }
 
@@ -233,9 +351,25 @@ impl LearnerParams {
     pub fn validate(&self) -> Result<(), ParamError> {
         check_bounds(&self.bounds())?;
         let (t, d, s, r) = (&self.training, &self.dqn, &self.sac, &self.replay);
-        ensure(t.replay_capacity >= t.batch_size, "training.replay_capacity >= training.batch_size", || format!("{} < {}", t.replay_capacity, t.batch_size))?;
-        ensure(d.epsilon_end <= d.epsilon_start, "dqn.epsilon_end <= dqn.epsilon_start", || format!("{} → {}", d.epsilon_start, d.epsilon_end))?;
-        ensure(s.log_std_min < s.log_std_max, "sac.log_std_min < sac.log_std_max", || format!("{} >= {}", s.log_std_min, s.log_std_max))?;
-        ensure(r.beta_start <= r.beta_end, "replay.beta_start <= replay.beta_end", || format!("{} → {}", r.beta_start, r.beta_end))
+        ensure(
+            t.replay_capacity >= t.batch_size,
+            "training.replay_capacity >= training.batch_size",
+            || format!("{} < {}", t.replay_capacity, t.batch_size),
+        )?;
+        ensure(
+            d.epsilon_end <= d.epsilon_start,
+            "dqn.epsilon_end <= dqn.epsilon_start",
+            || format!("{} → {}", d.epsilon_start, d.epsilon_end),
+        )?;
+        ensure(
+            s.log_std_min < s.log_std_max,
+            "sac.log_std_min < sac.log_std_max",
+            || format!("{} >= {}", s.log_std_min, s.log_std_max),
+        )?;
+        ensure(
+            r.beta_start <= r.beta_end,
+            "replay.beta_start <= replay.beta_end",
+            || format!("{} → {}", r.beta_start, r.beta_end),
+        )
     }
 }

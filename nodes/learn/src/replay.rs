@@ -32,7 +32,10 @@ impl SumTree {
     /// A tree of at least `n` zero leaves.
     pub fn new(n: usize) -> Self {
         let leaves = n.max(1).next_power_of_two();
-        SumTree { leaves, nodes: vec![0.0; 2 * leaves] }
+        SumTree {
+            leaves,
+            nodes: vec![0.0; 2 * leaves],
+        }
     }
 
     /// Sets leaf `i` to `p`.
@@ -139,7 +142,13 @@ pub struct Replay {
 
 impl Replay {
     /// An empty buffer. Storage grows as transitions arrive, up to `capacity`.
-    pub fn new(kind: ReplayKind, p: &ReplayParams, capacity: usize, obs_dim: usize, act_dim: usize) -> Self {
+    pub fn new(
+        kind: ReplayKind,
+        p: &ReplayParams,
+        capacity: usize,
+        obs_dim: usize,
+        act_dim: usize,
+    ) -> Self {
         Replay {
             kind,
             p: p.clone(),
@@ -192,13 +201,21 @@ impl Replay {
 
     /// Eq. (14) for TD error `td` and metadata `meta`.
     pub fn priority(&self, td: f64, meta: &ReplayMeta) -> f64 {
-        let risk = if self.p.avoided_action_full_risk && meta.in_avoided { self.p.risk_weight_max } else { self.risk_weight(meta.risk) };
+        let risk = if self.p.avoided_action_full_risk && meta.in_avoided {
+            self.p.risk_weight_max
+        } else {
+            self.risk_weight(meta.risk)
+        };
         (td.abs() + self.p.epsilon).powf(self.p.alpha) * self.mode_weight(meta.regime) * risk
     }
 
     /// β at environment step `step` (linear from β_start to β_end over `beta_anneal_steps`).
     pub fn beta(&self, step: u64) -> f64 {
-        let f = if self.p.beta_anneal_steps == 0 { 1.0 } else { (step as f64 / self.p.beta_anneal_steps as f64).min(1.0) };
+        let f = if self.p.beta_anneal_steps == 0 {
+            1.0
+        } else {
+            (step as f64 / self.p.beta_anneal_steps as f64).min(1.0)
+        };
         self.p.beta_start + f * (self.p.beta_end - self.p.beta_start)
     }
 
@@ -242,7 +259,9 @@ impl Replay {
             return;
         }
         match &self.tree {
-            None => out.indices.extend((0..n).map(|_| rng.random_range(0..self.len))),
+            None => out
+                .indices
+                .extend((0..n).map(|_| rng.random_range(0..self.len))),
             Some(tree) => {
                 let total = tree.total();
                 let slice = total / n as f64;
@@ -259,9 +278,12 @@ impl Replay {
         out.dones.clear();
         out.weights.clear();
         for &i in &out.indices {
-            out.obs.extend_from_slice(&self.obs[i * self.obs_dim..(i + 1) * self.obs_dim]);
-            out.next_obs.extend_from_slice(&self.next_obs[i * self.obs_dim..(i + 1) * self.obs_dim]);
-            out.actions.extend_from_slice(&self.actions[i * self.act_dim..(i + 1) * self.act_dim]);
+            out.obs
+                .extend_from_slice(&self.obs[i * self.obs_dim..(i + 1) * self.obs_dim]);
+            out.next_obs
+                .extend_from_slice(&self.next_obs[i * self.obs_dim..(i + 1) * self.obs_dim]);
+            out.actions
+                .extend_from_slice(&self.actions[i * self.act_dim..(i + 1) * self.act_dim]);
             out.rewards.push(self.rewards[i]);
             out.dones.push(self.dones[i]);
         }
@@ -269,7 +291,11 @@ impl Replay {
             None => out.weights.resize(n, 1.0),
             Some(tree) => {
                 let total = tree.total();
-                let raw: Vec<f64> = out.indices.iter().map(|&i| (self.len as f64 * tree.get(i) / total).powf(-beta)).collect();
+                let raw: Vec<f64> = out
+                    .indices
+                    .iter()
+                    .map(|&i| (self.len as f64 * tree.get(i) / total).powf(-beta))
+                    .collect();
                 let max = raw.iter().copied().fold(0.0, f64::max);
                 out.weights.extend(raw.iter().map(|w| (w / max) as f32));
             }
@@ -300,18 +326,42 @@ impl Replay {
     pub fn save(&self) -> Result<(HashMap<String, Tensor>, ReplayState), LearnError> {
         let mut map = HashMap::new();
         let n = self.len;
-        let state = ReplayState { kind: self.kind, len: n, next: self.next, max_priority: self.max_priority };
+        let state = ReplayState {
+            kind: self.kind,
+            len: n,
+            next: self.next,
+            max_priority: self.max_priority,
+        };
         if n == 0 {
             return Ok((map, state));
         }
         let cpu = &Device::Cpu;
-        map.insert("replay.obs".into(), Tensor::from_slice(&self.obs, (n, self.obs_dim), cpu)?);
-        map.insert("replay.next_obs".into(), Tensor::from_slice(&self.next_obs, (n, self.obs_dim), cpu)?);
-        map.insert("replay.actions".into(), Tensor::from_slice(&self.actions, (n, self.act_dim), cpu)?);
-        map.insert("replay.rewards".into(), Tensor::from_slice(&self.rewards, n, cpu)?);
-        map.insert("replay.dones".into(), Tensor::from_slice(&self.dones, n, cpu)?);
+        map.insert(
+            "replay.obs".into(),
+            Tensor::from_slice(&self.obs, (n, self.obs_dim), cpu)?,
+        );
+        map.insert(
+            "replay.next_obs".into(),
+            Tensor::from_slice(&self.next_obs, (n, self.obs_dim), cpu)?,
+        );
+        map.insert(
+            "replay.actions".into(),
+            Tensor::from_slice(&self.actions, (n, self.act_dim), cpu)?,
+        );
+        map.insert(
+            "replay.rewards".into(),
+            Tensor::from_slice(&self.rewards, n, cpu)?,
+        );
+        map.insert(
+            "replay.dones".into(),
+            Tensor::from_slice(&self.dones, n, cpu)?,
+        );
         let regime: Vec<u8> = self.meta.iter().map(|m| regime_code(m.regime)).collect();
-        let flags: Vec<u8> = self.meta.iter().map(|m| u8::from(m.in_recommended) | (u8::from(m.in_avoided) << 1)).collect();
+        let flags: Vec<u8> = self
+            .meta
+            .iter()
+            .map(|m| u8::from(m.in_recommended) | (u8::from(m.in_avoided) << 1))
+            .collect();
         let d_min: Vec<f64> = self.meta.iter().map(|m| m.d_min).collect();
         let risk: Vec<f64> = self.meta.iter().map(|m| m.risk).collect();
         map.insert("replay.regime".into(), Tensor::from_slice(&regime, n, cpu)?);
@@ -327,22 +377,46 @@ impl Replay {
 
     /// Refills this (empty or not) buffer with what [`Replay::save`] wrote; the kind, dimensions
     /// and capacity must match.
-    pub fn restore(&mut self, map: &HashMap<String, Tensor>, state: &ReplayState) -> Result<(), LearnError> {
+    pub fn restore(
+        &mut self,
+        map: &HashMap<String, Tensor>,
+        state: &ReplayState,
+    ) -> Result<(), LearnError> {
         let bad = |m: String| LearnError::Checkpoint(format!("replay: {m}"));
         if state.kind != self.kind {
-            return Err(bad(format!("a {:?} buffer, this learner has {:?}", state.kind, self.kind)));
+            return Err(bad(format!(
+                "a {:?} buffer, this learner has {:?}",
+                state.kind, self.kind
+            )));
         }
         let n = state.len;
-        if n > self.capacity || state.next >= self.capacity.max(1) || (n < self.capacity && state.next != n) {
-            return Err(bad(format!("len {n}, next {} do not fit a ring of {}", state.next, self.capacity)));
+        if n > self.capacity
+            || state.next >= self.capacity.max(1)
+            || (n < self.capacity && state.next != n)
+        {
+            return Err(bad(format!(
+                "len {n}, next {} do not fit a ring of {}",
+                state.next, self.capacity
+            )));
         }
         if !(state.max_priority.is_finite() && state.max_priority > 0.0) {
             return Err(bad(format!("max priority {}", state.max_priority)));
         }
-        fn get<T: candle_core::WithDType>(map: &HashMap<String, Tensor>, name: &str, dtype: DType, len: usize) -> Result<Vec<T>, LearnError> {
-            let t = map.get(name).ok_or_else(|| LearnError::Checkpoint(format!("replay: tensor `{name}` is missing")))?;
+        fn get<T: candle_core::WithDType>(
+            map: &HashMap<String, Tensor>,
+            name: &str,
+            dtype: DType,
+            len: usize,
+        ) -> Result<Vec<T>, LearnError> {
+            let t = map.get(name).ok_or_else(|| {
+                LearnError::Checkpoint(format!("replay: tensor `{name}` is missing"))
+            })?;
             if t.dtype() != dtype || t.elem_count() != len {
-                return Err(LearnError::Checkpoint(format!("replay: `{name}` is {:?} × {}, expected {dtype:?} × {len}", t.dtype(), t.elem_count())));
+                return Err(LearnError::Checkpoint(format!(
+                    "replay: `{name}` is {:?} × {}, expected {dtype:?} × {len}",
+                    t.dtype(),
+                    t.elem_count()
+                )));
             }
             Ok(t.flatten_all()?.to_vec1::<T>()?)
         }
@@ -362,9 +436,19 @@ impl Replay {
             let mut meta = Vec::with_capacity(n);
             for (((r, f), d), risk) in regime.iter().zip(&flags).zip(&d_min).zip(&risk) {
                 let regime = regime_of(*r).ok_or_else(|| bad(format!("regime code {r}")))?;
-                meta.push(ReplayMeta { regime, d_min: *d, risk: *risk, in_recommended: f & 1 != 0, in_avoided: f & 2 != 0 });
+                meta.push(ReplayMeta {
+                    regime,
+                    d_min: *d,
+                    risk: *risk,
+                    in_recommended: f & 1 != 0,
+                    in_avoided: f & 2 != 0,
+                });
             }
-            let priorities: Vec<f64> = if self.tree.is_some() { get(map, "replay.priorities", DType::F64, n)? } else { Vec::new() };
+            let priorities: Vec<f64> = if self.tree.is_some() {
+                get(map, "replay.priorities", DType::F64, n)?
+            } else {
+                Vec::new()
+            };
             if priorities.iter().any(|p| !(p.is_finite() && *p > 0.0)) {
                 return Err(bad("a priority is not a positive number".into()));
             }
@@ -378,7 +462,14 @@ impl Replay {
                 priorities,
             )
         };
-        (self.obs, self.next_obs, self.actions, self.rewards, self.dones, self.meta) = (obs, next_obs, actions, rewards, dones, meta);
+        (
+            self.obs,
+            self.next_obs,
+            self.actions,
+            self.rewards,
+            self.dones,
+            self.meta,
+        ) = (obs, next_obs, actions, rewards, dones, meta);
         (self.len, self.next, self.max_priority) = (n, state.next, state.max_priority);
         if let Some(tree) = self.tree.as_mut() {
             // An inner node is the sum of its two children whatever order the leaves were set
@@ -414,7 +505,9 @@ fn regime_code(r: Regime) -> u8 {
 }
 
 fn regime_of(c: u8) -> Option<Regime> {
-    [Regime::Emergency, Regime::Avoidance, Regime::Nominal].get(usize::from(c)).copied()
+    [Regime::Emergency, Regime::Avoidance, Regime::Nominal]
+        .get(usize::from(c))
+        .copied()
 }
 
 #[cfg(test)]
@@ -431,7 +524,11 @@ mod tests {
             beta_start: 0.4,
             beta_end: 1.0,
             beta_anneal_steps: 1000,
-            mode_weights: ModeWeights { emergency: 1.5, avoidance: 1.2, nominal: 1.0 },
+            mode_weights: ModeWeights {
+                emergency: 1.5,
+                avoidance: 1.2,
+                nominal: 1.0,
+            },
             risk_weight_max: 1.5,
             avoided_action_full_risk: false,
         }
@@ -439,12 +536,25 @@ mod tests {
 
     /// Metadata at `d_min` from an advisor with r_stop = 1 m, r_avoid = 2 m (its risk by hand).
     fn meta(regime: Regime, d_min: f64) -> ReplayMeta {
-        ReplayMeta { regime, d_min, risk: (2.0 - d_min).clamp(0.0, 1.0), in_recommended: false, in_avoided: false }
+        ReplayMeta {
+            regime,
+            d_min,
+            risk: (2.0 - d_min).clamp(0.0, 1.0),
+            in_recommended: false,
+            in_avoided: false,
+        }
     }
 
     fn push(r: &mut Replay, reward: f32, m: ReplayMeta) {
         let o = [reward, 0.0];
-        r.push(&Transition { obs: &o, action: &[0.0], reward, next_obs: &o, done: false, meta: m });
+        r.push(&Transition {
+            obs: &o,
+            action: &[0.0],
+            reward,
+            next_obs: &o,
+            done: false,
+            meta: m,
+        });
     }
 
     #[test]
@@ -456,14 +566,34 @@ mod tests {
         // Halfway between r_stop and r_avoid (risk 0.5) → w_risk 1.25; nominal w_mode 1.
         assert!((r.risk_weight(0.5) - 1.25).abs() < 1e-12);
         assert_eq!(r.risk_weight(0.0), 1.0);
-        assert!((r.priority(0.0, &meta(Regime::Nominal, 1.5)) - 1e-6f64.powf(0.6) * 1.25).abs() < 1e-15);
-        assert!((r.priority(0.0, &meta(Regime::Avoidance, 3.0)) - 1e-6f64.powf(0.6) * 1.2).abs() < 1e-15);
+        assert!(
+            (r.priority(0.0, &meta(Regime::Nominal, 1.5)) - 1e-6f64.powf(0.6) * 1.25).abs() < 1e-15
+        );
+        assert!(
+            (r.priority(0.0, &meta(Regime::Avoidance, 3.0)) - 1e-6f64.powf(0.6) * 1.2).abs()
+                < 1e-15
+        );
         // The A_avoid flag counts only with `avoided_action_full_risk`: then w_risk = 1.5 at any d_min.
-        let flagged = ReplayMeta { in_avoided: true, ..meta(Regime::Nominal, 9.0) };
+        let flagged = ReplayMeta {
+            in_avoided: true,
+            ..meta(Regime::Nominal, 9.0)
+        };
         assert!((r.priority(1.0, &flagged) - (1.0f64 + 1e-6).powf(0.6)).abs() < 1e-12);
-        let r = Replay::new(ReplayKind::ModeAware, &ReplayParams { avoided_action_full_risk: true, ..params() }, 8, 2, 1);
+        let r = Replay::new(
+            ReplayKind::ModeAware,
+            &ReplayParams {
+                avoided_action_full_risk: true,
+                ..params()
+            },
+            8,
+            2,
+            1,
+        );
         assert!((r.priority(1.0, &flagged) - (1.0f64 + 1e-6).powf(0.6) * 1.5).abs() < 1e-12);
-        assert!((r.priority(1.0, &meta(Regime::Nominal, 9.0)) - (1.0f64 + 1e-6).powf(0.6)).abs() < 1e-12);
+        assert!(
+            (r.priority(1.0, &meta(Regime::Nominal, 9.0)) - (1.0f64 + 1e-6).powf(0.6)).abs()
+                < 1e-12
+        );
     }
 
     #[test]
@@ -483,7 +613,10 @@ mod tests {
         }
         let td = [0.0f32, 1.0, 2.0, 4.0, 8.0];
         r.update_priorities(&[0, 1, 2, 3, 4], &td);
-        let p: Vec<f64> = td.iter().map(|&d| (f64::from(d) + 1e-6).powf(0.6)).collect();
+        let p: Vec<f64> = td
+            .iter()
+            .map(|&d| (f64::from(d) + 1e-6).powf(0.6))
+            .collect();
         let total: f64 = p.iter().sum();
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let mut counts = [0usize; 5];
@@ -504,8 +637,15 @@ mod tests {
                 (counts[i] as f64 - e).powi(2) / e
             })
             .sum();
-        assert!(chi2 < 18.47, "χ² = {chi2}, counts {counts:?}, expected ∝ {p:?}");
-        assert!(counts[0] < 10, "a near-zero priority is (almost) never drawn: {}", counts[0]);
+        assert!(
+            chi2 < 18.47,
+            "χ² = {chi2}, counts {counts:?}, expected ∝ {p:?}"
+        );
+        assert!(
+            counts[0] < 10,
+            "a near-zero priority is (almost) never drawn: {}",
+            counts[0]
+        );
     }
 
     #[test]
@@ -519,7 +659,10 @@ mod tests {
         assert!((r.priority_of(0).unwrap() - p0).abs() < 1e-9);
         assert!((r.priority_of(1).unwrap() - (0.1f64 + 1e-6).powf(0.6)).abs() < 1e-6);
         push(&mut r, 2.0, meta(Regime::Nominal, 9.0));
-        assert!((r.priority_of(2).unwrap() - p0).abs() < 1e-9, "new transition at the max priority");
+        assert!(
+            (r.priority_of(2).unwrap() - p0).abs() < 1e-9,
+            "new transition at the max priority"
+        );
     }
 
     #[test]
@@ -542,7 +685,11 @@ mod tests {
         let w = |p: f64| (2.0 * p / total).powf(-0.5);
         let (w0, w1) = (w(p0), w(p1));
         for (k, &i) in b.indices.iter().enumerate() {
-            let want = if i == 0 { w0 / w0.max(w1) } else { w1 / w0.max(w1) };
+            let want = if i == 0 {
+                w0 / w0.max(w1)
+            } else {
+                w1 / w0.max(w1)
+            };
             assert!((f64::from(b.weights[k]) - want).abs() < 1e-6);
         }
         assert!(b.weights.contains(&1.0));
@@ -591,7 +738,11 @@ mod tests {
             let (mut x, mut y) = (Batch::default(), Batch::default());
             a.sample(16, 0.5, &mut ra, &mut x);
             b.sample(16, 0.5, &mut rb, &mut y);
-            assert_eq!((&x.indices, &x.obs, &x.actions, &x.rewards, &x.dones), (&y.indices, &y.obs, &y.actions, &y.rewards, &y.dones), "round {round}");
+            assert_eq!(
+                (&x.indices, &x.obs, &x.actions, &x.rewards, &x.dones),
+                (&y.indices, &y.obs, &y.actions, &y.rewards, &y.dones),
+                "round {round}"
+            );
             assert_eq!(x.weights, y.weights, "round {round}");
             let td: Vec<f32> = x.indices.iter().map(|&i| i as f32 * 0.37 - 1.0).collect();
             a.update_priorities(&x.indices, &td);
@@ -607,11 +758,20 @@ mod tests {
 
     #[test]
     fn save_and_restore_give_the_same_buffer_wrapped_or_not() {
-        for (kind, pushes) in [(ReplayKind::ModeAware, 5), (ReplayKind::ModeAware, 13), (ReplayKind::Uniform, 13), (ReplayKind::ModeAware, 0)] {
+        for (kind, pushes) in [
+            (ReplayKind::ModeAware, 5),
+            (ReplayKind::ModeAware, 13),
+            (ReplayKind::Uniform, 13),
+            (ReplayKind::ModeAware, 0),
+        ] {
             let mut a = Replay::new(kind, &params(), 8, 2, 1);
             let regimes = [Regime::Emergency, Regime::Avoidance, Regime::Nominal];
             for k in 0..pushes {
-                let m = ReplayMeta { in_recommended: k % 2 == 0, in_avoided: k % 5 == 0, ..meta(regimes[k % 3], 0.5 + 0.3 * k as f64) };
+                let m = ReplayMeta {
+                    in_recommended: k % 2 == 0,
+                    in_avoided: k % 5 == 0,
+                    ..meta(regimes[k % 3], 0.5 + 0.3 * k as f64)
+                };
                 push(&mut a, k as f32, m);
             }
             if pushes > 0 {
@@ -628,12 +788,22 @@ mod tests {
             let mut b = Replay::new(kind, &params(), 8, 2, 1);
             if !tensors.is_empty() {
                 candle_core::safetensors::save(&tensors, &f).unwrap();
-                b.restore(&candle_core::safetensors::load(&f, &Device::Cpu).unwrap(), &state).unwrap();
+                b.restore(
+                    &candle_core::safetensors::load(&f, &Device::Cpu).unwrap(),
+                    &state,
+                )
+                .unwrap();
             } else {
                 b.restore(&tensors, &state).unwrap();
             }
-            assert_eq!((b.len(), b.next, b.max_priority), (a.len(), a.next, a.max_priority));
-            assert_eq!((&b.obs, &b.next_obs, &b.actions, &b.rewards, &b.dones), (&a.obs, &a.next_obs, &a.actions, &a.rewards, &a.dones));
+            assert_eq!(
+                (b.len(), b.next, b.max_priority),
+                (a.len(), a.next, a.max_priority)
+            );
+            assert_eq!(
+                (&b.obs, &b.next_obs, &b.actions, &b.rewards, &b.dones),
+                (&a.obs, &a.next_obs, &a.actions, &a.rewards, &a.dones)
+            );
             assert_same_future(&mut a, &mut b);
         }
     }
@@ -657,7 +827,10 @@ mod tests {
         let mut b = Replay::new(ReplayKind::ModeAware, &params(), 8, 2, 1);
         assert!(err(b.restore(&missing, &state)).contains("`replay.priorities` is missing"));
         let mut bad = tensors.clone();
-        bad.insert("replay.regime".into(), Tensor::from_slice(&[0u8, 7, 1], 3, &Device::Cpu).unwrap());
+        bad.insert(
+            "replay.regime".into(),
+            Tensor::from_slice(&[0u8, 7, 1], 3, &Device::Cpu).unwrap(),
+        );
         assert!(err(b.restore(&bad, &state)).contains("regime code 7"));
         // A buffer of an older checkpoint (no risk tensor) is refused, naming why; a risk
         // outside [0, 1] is refused too.
@@ -665,7 +838,10 @@ mod tests {
         old.remove("replay.risk");
         assert!(err(b.restore(&old, &state)).contains("`replay.risk` is missing"));
         let mut bad = tensors.clone();
-        bad.insert("replay.risk".into(), Tensor::from_slice(&[0.0f64, 1.5, 0.0], 3, &Device::Cpu).unwrap());
+        bad.insert(
+            "replay.risk".into(),
+            Tensor::from_slice(&[0.0f64, 1.5, 0.0], 3, &Device::Cpu).unwrap(),
+        );
         assert!(err(b.restore(&bad, &state)).contains("risk outside [0, 1]"));
     }
 }

@@ -93,14 +93,27 @@ impl Sac {
 
     /// A squashed action in [−1, 1]² for one observation: a sample from the policy, or its mean
     /// when `deterministic`.
-    pub fn act(&self, obs: &[f32], deterministic: bool, rng: &mut impl Rng, scratch: &mut [Vec<f32>; 2]) -> Result<[f32; ACTION_DIM], LearnError> {
+    pub fn act(
+        &self,
+        obs: &[f32],
+        deterministic: bool,
+        rng: &mut impl Rng,
+        scratch: &mut [Vec<f32>; 2],
+    ) -> Result<[f32; ACTION_DIM], LearnError> {
         if obs.len() != self.obs_dim {
-            return Err(LearnError::ObservationLength { got: obs.len(), expected: self.obs_dim });
+            return Err(LearnError::ObservationLength {
+                got: obs.len(),
+                expected: self.obs_dim,
+            });
         }
         let out = self.actor.forward_host(obs, scratch);
         let mut a = [0f32; ACTION_DIM];
         for (k, slot) in a.iter_mut().enumerate() {
-            let noise: f32 = if deterministic { 0.0 } else { rng.sample(StandardNormal) };
+            let noise: f32 = if deterministic {
+                0.0
+            } else {
+                rng.sample(StandardNormal)
+            };
             *slot = self.squash_one(out[k], out[ACTION_DIM + k], noise).0;
         }
         Ok(a)
@@ -109,7 +122,8 @@ impl Sac {
     /// One action dimension from the actor's mean and raw log σ and a standard-normal draw:
     /// (a = tanh(μ + σ·ε), clamped log σ, σ).
     fn squash_one(&self, mean: f32, raw_log_std: f32, noise: f32) -> (f32, f32, f32) {
-        let log_std = raw_log_std.clamp(self.p.sac.log_std_min as f32, self.p.sac.log_std_max as f32);
+        let log_std =
+            raw_log_std.clamp(self.p.sac.log_std_min as f32, self.p.sac.log_std_max as f32);
         let std = log_std.exp();
         ((mean + std * noise).tanh(), log_std, std)
     }
@@ -119,7 +133,12 @@ impl Sac {
     fn squash(&self, out: &[f32], noise: &[f32]) -> Squashed {
         let n = noise.len() / ACTION_DIM;
         let (lo, hi) = (self.p.sac.log_std_min as f32, self.p.sac.log_std_max as f32);
-        let mut q = Squashed { action: Vec::with_capacity(n * ACTION_DIM), log_prob: Vec::with_capacity(n), std: Vec::with_capacity(n * ACTION_DIM), clamp_slope: Vec::with_capacity(n * ACTION_DIM) };
+        let mut q = Squashed {
+            action: Vec::with_capacity(n * ACTION_DIM),
+            log_prob: Vec::with_capacity(n),
+            std: Vec::with_capacity(n * ACTION_DIM),
+            clamp_slope: Vec::with_capacity(n * ACTION_DIM),
+        };
         for i in 0..n {
             let mut lp = 0f32;
             for k in 0..ACTION_DIM {
@@ -144,20 +163,36 @@ impl Sac {
     }
 
     fn noise(n: usize, rng: &mut impl Rng) -> Vec<f32> {
-        (0..n * ACTION_DIM).map(|_| rng.sample(StandardNormal)).collect()
+        (0..n * ACTION_DIM)
+            .map(|_| rng.sample(StandardNormal))
+            .collect()
     }
 
     fn q(net: &Mlp, s: &Tensor, a: &Tensor) -> Result<Tensor, LearnError> {
-        Ok(net.forward_detached(&Tensor::cat(&[s, a], 1)?)?.flatten_all()?)
+        Ok(net
+            .forward_detached(&Tensor::cat(&[s, a], 1)?)?
+            .flatten_all()?)
     }
 
     fn check(&self, term: &str, value: f64, env_step: u64) -> Result<(), LearnError> {
-        if value.is_finite() { Ok(()) } else { Err(LearnError::NonFinite { term: term.into(), update: self.updates, env_step }) }
+        if value.is_finite() {
+            Ok(())
+        } else {
+            Err(LearnError::NonFinite {
+                term: term.into(),
+                update: self.updates,
+                env_step,
+            })
+        }
     }
 
     fn check_params(&self, params: &[Param], env_step: u64) -> Result<(), LearnError> {
         match first_non_finite(params) {
-            Some(name) => Err(LearnError::NonFinite { term: format!("parameter {name}"), update: self.updates, env_step }),
+            Some(name) => Err(LearnError::NonFinite {
+                term: format!("parameter {name}"),
+                update: self.updates,
+                env_step,
+            }),
             None => Ok(()),
         }
     }
@@ -168,17 +203,31 @@ impl Sac {
     /// the tanh-Gaussian log-probability, then the actor's own backward. The rules at the kinks
     /// are candle's (ties of the min and the log σ bounds share the gradient half and half); a
     /// test checks the result against candle's autograd of the same loss.
-    fn actor_gradient(&self, s: &Tensor, noise: &[f32], alpha: f32) -> Result<(Squashed, f64, Vec<Vec<f32>>), LearnError> {
+    fn actor_gradient(
+        &self,
+        s: &Tensor,
+        noise: &[f32],
+        alpha: f32,
+    ) -> Result<(Squashed, f64, Vec<Vec<f32>>), LearnError> {
         let dev = Device::Cpu;
         let n = noise.len() / ACTION_DIM;
         let (out, cache) = self.actor.forward_cached(s)?;
         let cur = self.squash(&out.flatten_all()?.to_vec1::<f32>()?, noise);
-        let sa = Tensor::cat(&[s, &Tensor::from_slice(&cur.action, (n, ACTION_DIM), &dev)?], 1)?;
+        let sa = Tensor::cat(
+            &[s, &Tensor::from_slice(&cur.action, (n, ACTION_DIM), &dev)?],
+            1,
+        )?;
         let (o1, c1) = self.q1.forward_cached(&sa)?;
         let (o2, c2) = self.q2.forward_cached(&sa)?;
-        let (o1, o2) = (o1.flatten_all()?.to_vec1::<f32>()?, o2.flatten_all()?.to_vec1::<f32>()?);
+        let (o1, o2) = (
+            o1.flatten_all()?.to_vec1::<f32>()?,
+            o2.flatten_all()?.to_vec1::<f32>()?,
+        );
         let inv_n = 1.0 / n as f32;
-        let value = (0..n).map(|i| f64::from(alpha * cur.log_prob[i] - o1[i].min(o2[i]))).sum::<f64>() / n as f64;
+        let value = (0..n)
+            .map(|i| f64::from(alpha * cur.log_prob[i] - o1[i].min(o2[i])))
+            .sum::<f64>()
+            / n as f64;
         // dL/dQ_k: −1/n to the smaller critic, split half and half on a tie.
         let share = |x: f32, y: f32| {
             if x < y {
@@ -192,8 +241,16 @@ impl Sac {
         let d1: Vec<f32> = (0..n).map(|i| -inv_n * share(o1[i], o2[i])).collect();
         let d2: Vec<f32> = (0..n).map(|i| -inv_n * share(o2[i], o1[i])).collect();
         let actions = self.obs_dim..self.obs_dim + ACTION_DIM;
-        let g1 = self.q1.input_grad(&c1, &Tensor::from_vec(d1, (n, 1), &dev)?, actions.clone())?.flatten_all()?.to_vec1::<f32>()?;
-        let g2 = self.q2.input_grad(&c2, &Tensor::from_vec(d2, (n, 1), &dev)?, actions)?.flatten_all()?.to_vec1::<f32>()?;
+        let g1 = self
+            .q1
+            .input_grad(&c1, &Tensor::from_vec(d1, (n, 1), &dev)?, actions.clone())?
+            .flatten_all()?
+            .to_vec1::<f32>()?;
+        let g2 = self
+            .q2
+            .input_grad(&c2, &Tensor::from_vec(d2, (n, 1), &dev)?, actions)?
+            .flatten_all()?
+            .to_vec1::<f32>()?;
         let d_lp = alpha * inv_n;
         let mut d_out = vec![0f32; n * 2 * ACTION_DIM];
         for i in 0..n {
@@ -205,15 +262,23 @@ impl Sac {
                 let d_u = d_a * (1.0 - a * a);
                 d_out[i * 2 * ACTION_DIM + k] = d_u;
                 // u = μ + exp(log σ)·ε, and log π has −log σ.
-                d_out[i * 2 * ACTION_DIM + ACTION_DIM + k] = (d_u * cur.std[j] * noise[j] - d_lp) * cur.clamp_slope[j];
+                d_out[i * 2 * ACTION_DIM + ACTION_DIM + k] =
+                    (d_u * cur.std[j] * noise[j] - d_lp) * cur.clamp_slope[j];
             }
         }
-        let grads = self.actor.backward(&cache, &Tensor::from_vec(d_out, (n, 2 * ACTION_DIM), &dev)?)?;
+        let grads = self
+            .actor
+            .backward(&cache, &Tensor::from_vec(d_out, (n, 2 * ACTION_DIM), &dev)?)?;
         Ok((cur, value, grads))
     }
 
     /// One SAC gradient step (critics, then actor, then α; targets soft-updated) on `b`.
-    pub fn update(&mut self, b: &Batch, env_step: u64, rng: &mut impl Rng) -> Result<UpdateStats, LearnError> {
+    pub fn update(
+        &mut self,
+        b: &Batch,
+        env_step: u64,
+        rng: &mut impl Rng,
+    ) -> Result<UpdateStats, LearnError> {
         let n = b.indices.len();
         let dev = Device::Cpu;
         self.updates += 1;
@@ -228,12 +293,23 @@ impl Sac {
 
         // Critic targets: y = r + γ(1−d)(min_k Q'_k(s', a') − α log π(a'|s')).
         let noise = Self::noise(n, rng);
-        let next = self.squash(&self.actor.forward_detached(&s2)?.flatten_all()?.to_vec1::<f32>()?, &noise);
+        let next = self.squash(
+            &self
+                .actor
+                .forward_detached(&s2)?
+                .flatten_all()?
+                .to_vec1::<f32>()?,
+            &noise,
+        );
         let a2 = Tensor::from_slice(&next.action, (n, ACTION_DIM), &dev)?;
         let t1 = Self::q(&self.q1_target, &s2, &a2)?.to_vec1::<f32>()?;
         let t2 = Self::q(&self.q2_target, &s2, &a2)?.to_vec1::<f32>()?;
         let lp2 = next.log_prob;
-        let y: Vec<f32> = (0..n).map(|i| b.rewards[i] + gamma * (1.0 - b.dones[i]) * (t1[i].min(t2[i]) - alpha * lp2[i])).collect();
+        let y: Vec<f32> = (0..n)
+            .map(|i| {
+                b.rewards[i] + gamma * (1.0 - b.dones[i]) * (t1[i].min(t2[i]) - alpha * lp2[i])
+            })
+            .collect();
         let y = Tensor::from_vec(y, n, &dev)?;
         // The critics' outputs are leaves: candle differentiates the loss, the critics' own
         // backward is the hand-written one (nn::Mlp::backward, equal to candle's).
@@ -247,31 +323,45 @@ impl Sac {
         let critic_value = f64::from(critic_loss.to_scalar::<f32>()?);
         self.check("SAC critic loss", critic_value, env_step)?;
         let grads = critic_loss.backward()?;
-        let g1 = self.q1.backward(&cache1, &leaf_grad(&grads, &out1, "critic 1")?)?;
-        let g2 = self.q2.backward(&cache2, &leaf_grad(&grads, &out2, "critic 2")?)?;
+        let g1 = self
+            .q1
+            .backward(&cache1, &leaf_grad(&grads, &out1, "critic 1")?)?;
+        let g2 = self
+            .q2
+            .backward(&cache2, &leaf_grad(&grads, &out2, "critic 2")?)?;
         self.opt_q1.step_host(self.q1.params_mut(), &g1, clip)?;
         self.opt_q2.step_host(self.q2.params_mut(), &g2, clip)?;
         self.check_params(self.q1.params(), env_step)?;
         self.check_params(self.q2.params(), env_step)?;
-        let td: Vec<f32> = d1.to_vec1::<f32>()?.iter().zip(d2.to_vec1::<f32>()?).map(|(x, y)| 0.5 * (x.abs() + y.abs())).collect();
+        let td: Vec<f32> = d1
+            .to_vec1::<f32>()?
+            .iter()
+            .zip(d2.to_vec1::<f32>()?)
+            .map(|(x, y)| 0.5 * (x.abs() + y.abs()))
+            .collect();
 
         // Actor: minimise E[α log π(a|s) − min_k Q_k(s, a)], a reparameterised (critics just updated).
         let noise = Self::noise(n, rng);
         let (cur, actor_value, grads) = self.actor_gradient(&s, &noise, alpha)?;
         self.check("SAC actor loss", actor_value, env_step)?;
-        self.opt_actor.step_host(self.actor.params_mut(), &grads, clip)?;
+        self.opt_actor
+            .step_host(self.actor.params_mut(), &grads, clip)?;
         self.check_params(self.actor.params(), env_step)?;
 
         // Temperature: loss −log α · mean(log π + H̄) has gradient −mean(log π + H̄).
         let mean_lp = cur.log_prob.iter().map(|&x| f64::from(x)).sum::<f64>() / n as f64;
         let g = -(mean_lp + self.p.sac.target_entropy);
         self.check("SAC temperature gradient", g, env_step)?;
-        self.opt_alpha.step_host(self.log_alpha.params_mut(), &[vec![g as f32]], clip)?;
+        self.opt_alpha
+            .step_host(self.log_alpha.params_mut(), &[vec![g as f32]], clip)?;
         self.check_params(self.log_alpha.params(), env_step)?;
 
         self.q1_target.soft_update(&self.q1, tau)?;
         self.q2_target.soft_update(&self.q2, tau)?;
-        Ok(UpdateStats { loss: critic_value, td })
+        Ok(UpdateStats {
+            loss: critic_value,
+            td,
+        })
     }
 }
 
@@ -282,39 +372,87 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     /// The actor loss as a candle graph, differentiated by candle's autograd (the reference).
-    fn autograd_actor_gradient(sac: &Sac, s: &Tensor, noise: &[f32], alpha: f32) -> (Vec<f32>, Vec<f32>, f64, Vec<Vec<f32>>) {
+    fn autograd_actor_gradient(
+        sac: &Sac,
+        s: &Tensor,
+        noise: &[f32],
+        alpha: f32,
+    ) -> (Vec<f32>, Vec<f32>, f64, Vec<Vec<f32>>) {
         let n = noise.len() / ACTION_DIM;
         let noise = Tensor::from_slice(noise, (n, ACTION_DIM), &Device::Cpu).unwrap();
         let out = sac.actor.forward(s).unwrap();
         let mean = out.narrow(1, 0, ACTION_DIM).unwrap();
-        let log_std = out.narrow(1, ACTION_DIM, ACTION_DIM).unwrap().clamp(sac.p.sac.log_std_min as f32, sac.p.sac.log_std_max as f32).unwrap();
-        let action = (mean + (log_std.exp().unwrap() * &noise).unwrap()).unwrap().tanh().unwrap();
-        let gauss = ((noise.sqr().unwrap() * -0.5).unwrap() - log_std).unwrap().affine(1.0, -f64::from(LOG_SQRT_2PI)).unwrap();
-        let jac = action.sqr().unwrap().affine(-1.0, 1.0 + f64::from(SQUASH_EPS)).unwrap().log().unwrap();
+        let log_std = out
+            .narrow(1, ACTION_DIM, ACTION_DIM)
+            .unwrap()
+            .clamp(sac.p.sac.log_std_min as f32, sac.p.sac.log_std_max as f32)
+            .unwrap();
+        let action = (mean + (log_std.exp().unwrap() * &noise).unwrap())
+            .unwrap()
+            .tanh()
+            .unwrap();
+        let gauss = ((noise.sqr().unwrap() * -0.5).unwrap() - log_std)
+            .unwrap()
+            .affine(1.0, -f64::from(LOG_SQRT_2PI))
+            .unwrap();
+        let jac = action
+            .sqr()
+            .unwrap()
+            .affine(-1.0, 1.0 + f64::from(SQUASH_EPS))
+            .unwrap()
+            .log()
+            .unwrap();
         let log_prob = (gauss - jac).unwrap().sum(1).unwrap();
-        let q = |net: &Mlp| net.forward(&Tensor::cat(&[s, &action], 1).unwrap()).unwrap().flatten_all().unwrap();
+        let q = |net: &Mlp| {
+            net.forward(&Tensor::cat(&[s, &action], 1).unwrap())
+                .unwrap()
+                .flatten_all()
+                .unwrap()
+        };
         let qpi = q(&sac.q1).minimum(&q(&sac.q2)).unwrap();
-        let loss = ((&log_prob * f64::from(alpha)).unwrap() - qpi).unwrap().mean_all().unwrap();
+        let loss = ((&log_prob * f64::from(alpha)).unwrap() - qpi)
+            .unwrap()
+            .mean_all()
+            .unwrap();
         let grads = crate::nn::host_grads(sac.actor.params(), &loss.backward().unwrap()).unwrap();
         let flat = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
-        (flat(&action), flat(&log_prob), f64::from(loss.to_scalar::<f32>().unwrap()), grads)
+        (
+            flat(&action),
+            flat(&log_prob),
+            f64::from(loss.to_scalar::<f32>().unwrap()),
+            grads,
+        )
     }
 
     #[test]
     fn hand_written_actor_gradient_equals_candle_autograd() {
-        let v: serde_yaml_ng::Value = serde_yaml_ng::from_str(include_str!("../../../params/learner.yaml")).unwrap();
-        let mut p: LearnerParams = serde_yaml_ng::from_value(v["learner"]["ros__parameters"].clone()).unwrap();
+        let v: serde_yaml_ng::Value =
+            serde_yaml_ng::from_str(include_str!("../../../params/learner.yaml")).unwrap();
+        let mut p: LearnerParams =
+            serde_yaml_ng::from_value(v["learner"]["ros__parameters"].clone()).unwrap();
         p.network.hidden_units = 24;
         let mut rng = ChaCha8Rng::seed_from_u64(11);
         let (obs_dim, n) = (6, 33);
         let mut sac = Sac::new(obs_dim, &p, &mut rng).unwrap();
-        let s: Vec<f32> = (0..n * obs_dim).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let s: Vec<f32> = (0..n * obs_dim)
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect();
         let s = Tensor::from_vec(s, (n, obs_dim), &Device::Cpu).unwrap();
         let mut noise = Sac::noise(n, &mut rng);
         // The log σ bounds moved onto two of the actor's outputs, so that the batch has values
         // on a bound (slope ½), outside (0) and inside (1).
-        let out = sac.actor.forward_detached(&s).unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap();
-        let mut raw: Vec<f32> = out.chunks(2 * ACTION_DIM).flat_map(|r| r[ACTION_DIM..].to_vec()).collect();
+        let out = sac
+            .actor
+            .forward_detached(&s)
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap();
+        let mut raw: Vec<f32> = out
+            .chunks(2 * ACTION_DIM)
+            .flat_map(|r| r[ACTION_DIM..].to_vec())
+            .collect();
         raw.sort_by(f32::total_cmp);
         sac.p.sac.log_std_min = f64::from(raw[raw.len() / 4]);
         sac.p.sac.log_std_max = f64::from(raw[3 * raw.len() / 4]);
@@ -326,13 +464,22 @@ mod tests {
         for (a, b) in cur.log_prob.iter().zip(&log_prob) {
             assert!((a - b).abs() <= 1e-5 * (1.0 + b.abs()), "log π {a} vs {b}");
         }
-        assert!((value - loss).abs() <= 1e-5 * (1.0 + loss.abs()), "loss {value} vs {loss}");
-        assert!(cur.clamp_slope.contains(&0.5) && cur.clamp_slope.contains(&0.0), "the bound rules are exercised");
+        assert!(
+            (value - loss).abs() <= 1e-5 * (1.0 + loss.abs()),
+            "loss {value} vs {loss}"
+        );
+        assert!(
+            cur.clamp_slope.contains(&0.5) && cur.clamp_slope.contains(&0.0),
+            "the bound rules are exercised"
+        );
         for (k, (a, b)) in mine.iter().zip(&reference).enumerate() {
             let scale = b.iter().fold(0f32, |m, x| m.max(x.abs()));
             assert!(scale > 0.0, "layer {k} got no gradient");
             let worst = a.iter().zip(b).fold(0f32, |m, (x, y)| m.max((x - y).abs()));
-            assert!(worst <= 1e-5 * scale, "layer {k}: worst difference {worst} against a largest gradient {scale}");
+            assert!(
+                worst <= 1e-5 * scale,
+                "layer {k}: worst difference {worst} against a largest gradient {scale}"
+            );
         }
     }
 }

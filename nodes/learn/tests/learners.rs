@@ -1,6 +1,11 @@
 //! The learners against independent computations: TD errors recomputed on the host, bandits with
 //! known optima, reproducibility, checkpoints, and the non-finite guard.
-#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs, clippy::needless_range_loop)]
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    missing_docs,
+    clippy::needless_range_loop
+)]
 
 use std::path::Path;
 
@@ -30,7 +35,13 @@ fn small(batch: usize) -> LearnerParams {
 }
 
 fn meta() -> ReplayMeta {
-    ReplayMeta { regime: Regime::Nominal, d_min: 9.0, risk: 0.0, in_recommended: false, in_avoided: false }
+    ReplayMeta {
+        regime: Regime::Nominal,
+        d_min: 9.0,
+        risk: 0.0,
+        in_recommended: false,
+        in_avoided: false,
+    }
 }
 
 #[test]
@@ -67,13 +78,20 @@ fn dqn_td_errors_are_double_dqn_targets_computed_on_the_host() {
         let q = dqn.online.forward_host(&b.obs[3 * i..3 * i + 3], sc);
         let q_next_online = dqn.online.forward_host(&b.next_obs[3 * i..3 * i + 3], sc);
         let q_next_target = dqn.target.forward_host(&b.next_obs[3 * i..3 * i + 3], sc);
-        let a_star = (0..4).max_by(|&x, &y| q_next_online[x].total_cmp(&q_next_online[y])).unwrap();
+        let a_star = (0..4)
+            .max_by(|&x, &y| q_next_online[x].total_cmp(&q_next_online[y]))
+            .unwrap();
         let y = b.rewards[i] + 0.99 * (1.0 - b.dones[i]) * q_next_target[a_star];
         want.push(q[b.actions[i] as usize] - y);
     }
     let stats = dqn.update(&b, 1).unwrap();
     for i in 0..8 {
-        assert!((stats.td[i] - want[i]).abs() < 1e-5, "{i}: {} vs {}", stats.td[i], want[i]);
+        assert!(
+            (stats.td[i] - want[i]).abs() < 1e-5,
+            "{i}: {} vs {}",
+            stats.td[i],
+            want[i]
+        );
     }
     // Huber loss by hand (δ = 1).
     let h: f64 = want
@@ -99,7 +117,14 @@ fn dqn_learns_a_contextual_bandit() {
         let x: f32 = rng.random_range(-1.0..1.0);
         let a = rng.random_range(0..2usize);
         let r = if (a == 1) == (x > 0.0) { 1.0 } else { 0.0 };
-        replay.push(&Transition { obs: &[x], action: &[a as f32], reward: r, next_obs: &[x], done: true, meta: meta() });
+        replay.push(&Transition {
+            obs: &[x],
+            action: &[a as f32],
+            reward: r,
+            next_obs: &[x],
+            done: true,
+            meta: meta(),
+        });
     }
     let mut b = Batch::default();
     for _ in 0..1500 {
@@ -110,7 +135,10 @@ fn dqn_learns_a_contextual_bandit() {
     for x in [-0.8f32, -0.4, 0.4, 0.8] {
         let q = dqn.q_values(&[x], sc).unwrap();
         let (right, wrong) = if x > 0.0 { (q[1], q[0]) } else { (q[0], q[1]) };
-        assert!((right - 1.0).abs() < 0.15 && wrong.abs() < 0.15, "x = {x}: Q = {q:?}");
+        assert!(
+            (right - 1.0).abs() < 0.15 && wrong.abs() < 0.15,
+            "x = {x}: Q = {q:?}"
+        );
     }
 }
 
@@ -130,7 +158,14 @@ fn sac_moves_the_policy_to_the_best_action_and_tunes_alpha() {
     for _ in 0..1500 {
         let a = sac.act(&[0.0], false, &mut rng, sc).unwrap();
         let r = -4.0 * (a[0] - 0.5).powi(2) - 4.0 * (a[1] + 0.2).powi(2);
-        replay.push(&Transition { obs: &[0.0], action: &a, reward: r, next_obs: &[0.0], done: true, meta: meta() });
+        replay.push(&Transition {
+            obs: &[0.0],
+            action: &a,
+            reward: r,
+            next_obs: &[0.0],
+            done: true,
+            meta: meta(),
+        });
         if replay.len() >= 64 {
             replay.sample(64, 1.0, &mut rng, &mut b);
             let s = sac.update(&b, 0, &mut rng).unwrap();
@@ -138,12 +173,23 @@ fn sac_moves_the_policy_to_the_best_action_and_tunes_alpha() {
         }
     }
     let mean = sac.act(&[0.0], true, &mut rng, sc).unwrap();
-    assert!((mean[0] - 0.5).abs() < 0.15 && (mean[1] + 0.2).abs() < 0.15, "policy mean {mean:?}");
-    assert!(sac.alpha() < alpha0, "α should fall from {alpha0} while the policy is wider than the target entropy: {}", sac.alpha());
+    assert!(
+        (mean[0] - 0.5).abs() < 0.15 && (mean[1] + 0.2).abs() < 0.15,
+        "policy mean {mean:?}"
+    );
+    assert!(
+        sac.alpha() < alpha0,
+        "α should fall from {alpha0} while the policy is wider than the target entropy: {}",
+        sac.alpha()
+    );
 }
 
 fn spec(algorithm: Algorithm, replay: ReplayKind) -> AgentSpec {
-    AgentSpec { algorithm, execution: sarcoach_learn::Execution::Learner, replay }
+    AgentSpec {
+        algorithm,
+        execution: sarcoach_learn::Execution::Learner,
+        replay,
+    }
 }
 
 /// Feeds `agent` `n` random transitions of dimension `d` from `rng`.
@@ -152,7 +198,16 @@ fn feed(agent: &mut Agent, n: usize, d: usize, rng: &mut ChaCha8Rng) {
         let s: Vec<f32> = (0..d).map(|_| rng.random()).collect();
         let s2: Vec<f32> = (0..d).map(|_| rng.random()).collect();
         let dec = agent.act(&s, None, true).unwrap();
-        agent.observe(&s, &dec, rng.random_range(-1.0..1.0), &s2, rng.random::<f64>() < 0.1, meta()).unwrap();
+        agent
+            .observe(
+                &s,
+                &dec,
+                rng.random_range(-1.0..1.0),
+                &s2,
+                rng.random::<f64>() < 0.1,
+                meta(),
+            )
+            .unwrap();
     }
 }
 
@@ -174,11 +229,16 @@ fn same_seed_same_run_bit_for_bit_and_checkpoints_round_trip() {
         let (tc, _) = c.checkpoint().unwrap();
         assert!(ca.updates > 0);
         assert_eq!(ca, cb);
-        let flat = |m: &std::collections::HashMap<String, candle_core::Tensor>, k: &str| m[k].flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        let flat = |m: &std::collections::HashMap<String, candle_core::Tensor>, k: &str| {
+            m[k].flatten_all().unwrap().to_vec1::<f32>().unwrap()
+        };
         let mut differs = false;
         for k in ta.keys() {
             let (x, y) = (flat(&ta, k), flat(&tb, k));
-            assert!(x.iter().zip(&y).all(|(u, v)| u.to_bits() == v.to_bits()), "{alg:?}: {k} differs between identical runs");
+            assert!(
+                x.iter().zip(&y).all(|(u, v)| u.to_bits() == v.to_bits()),
+                "{alg:?}: {k} differs between identical runs"
+            );
             differs |= flat(&tc, k) != x;
         }
         assert!(differs, "another seed gives other weights");
@@ -193,11 +253,17 @@ fn same_seed_same_run_bit_for_bit_and_checkpoints_round_trip() {
         let mut a = a;
         for i in 0..5 {
             let s = [0.1 * i as f32; 5];
-            let (da, dr) = (a.act(&s, None, false).unwrap(), r.act(&s, None, false).unwrap());
+            let (da, dr) = (
+                a.act(&s, None, false).unwrap(),
+                r.act(&s, None, false).unwrap(),
+            );
             assert_eq!(da.action, dr.action);
         }
         // A stochastic act continues the same generator stream after a restore.
-        assert_eq!(a.act(&[0.3; 5], None, true).unwrap().action, r.act(&[0.3; 5], None, true).unwrap().action);
+        assert_eq!(
+            a.act(&[0.3; 5], None, true).unwrap().action,
+            r.act(&[0.3; 5], None, true).unwrap().action
+        );
         // A checkpoint of another shape is refused with a message naming the tensor.
         let mut wrong = Agent::new(spec(alg, ReplayKind::ModeAware), 6, &p, &common, 1).unwrap();
         let e = wrong.restore(&ta, &ca).unwrap_err().to_string();
@@ -219,17 +285,33 @@ fn a_policy_loaded_without_its_buffer_collects_learning_starts_transitions_befor
         let mut trained = Agent::new(spec(alg, ReplayKind::ModeAware), 5, &p, &common, 3).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         feed(&mut trained, 11, 5, &mut rng);
-        assert_eq!(trained.updates(), 0, "{alg:?}: no update before learning_starts");
+        assert_eq!(
+            trained.updates(),
+            0,
+            "{alg:?}: no update before learning_starts"
+        );
         feed(&mut trained, 9, 5, &mut rng);
-        assert_eq!(trained.updates(), 9, "{alg:?}: one update per step from step 12 on");
+        assert_eq!(
+            trained.updates(),
+            9,
+            "{alg:?}: one update per step from step 12 on"
+        );
         let (tensors, counters) = trained.checkpoint().unwrap();
         let mut deployed = Agent::new(spec(alg, ReplayKind::ModeAware), 5, &p, &common, 4).unwrap();
         deployed.restore(&tensors, &counters).unwrap();
         assert_eq!((deployed.env_steps(), deployed.updates()), (20, 9));
         feed(&mut deployed, 11, 5, &mut rng);
-        assert_eq!(deployed.updates(), 9, "{alg:?}: 11 transitions in an empty buffer are not enough");
+        assert_eq!(
+            deployed.updates(),
+            9,
+            "{alg:?}: 11 transitions in an empty buffer are not enough"
+        );
         feed(&mut deployed, 3, 5, &mut rng);
-        assert_eq!(deployed.updates(), 12, "{alg:?}: updates from the 12th transition on");
+        assert_eq!(
+            deployed.updates(),
+            12,
+            "{alg:?}: updates from the 12th transition on"
+        );
     }
 }
 
@@ -249,18 +331,30 @@ fn policy_snapshot_makes_an_acting_copy_act_like_the_learner() {
         actor.learning = false;
         let differs_before = (0..8).any(|i| {
             let s = [0.13 * i as f32; 5];
-            learner.act(&s, None, false).unwrap().action != actor.act(&s, None, false).unwrap().action
+            learner.act(&s, None, false).unwrap().action
+                != actor.act(&s, None, false).unwrap().action
         });
-        assert!(differs_before, "{alg:?}: fresh networks should act differently");
+        assert!(
+            differs_before,
+            "{alg:?}: fresh networks should act differently"
+        );
         let snap = learner.snapshot();
         actor.apply_snapshot(&snap).unwrap();
         assert_eq!(actor.env_steps(), learner.env_steps());
         assert_eq!(actor.snapshot(), snap);
         for i in 0..8 {
             let s = [0.13 * i as f32; 5];
-            assert_eq!(learner.act(&s, None, false).unwrap().action, actor.act(&s, None, false).unwrap().action, "{alg:?}");
+            assert_eq!(
+                learner.act(&s, None, false).unwrap().action,
+                actor.act(&s, None, false).unwrap().action,
+                "{alg:?}"
+            );
         }
-        let other = if alg == Algorithm::Dqn { Algorithm::Sac } else { Algorithm::Dqn };
+        let other = if alg == Algorithm::Dqn {
+            Algorithm::Sac
+        } else {
+            Algorithm::Dqn
+        };
         let mut wrong = Agent::new(spec(other, ReplayKind::Uniform), 5, &p, &common, 1).unwrap();
         assert!(wrong.apply_snapshot(&snap).is_err());
     }
@@ -298,7 +392,11 @@ fn discrete_agent_actions_are_valid_ids() {
     let mut a = Agent::new(spec(Algorithm::Dqn, ReplayKind::Uniform), 3, &p, &common, 4).unwrap();
     let mut seen = std::collections::HashSet::new();
     for i in 0..400 {
-        match a.act(&[i as f32 * 0.01, 0.0, 1.0], None, true).unwrap().action {
+        match a
+            .act(&[i as f32 * 0.01, 0.0, 1.0], None, true)
+            .unwrap()
+            .action
+        {
             Action::Discrete(d) => {
                 seen.insert(d.id(5));
             }
@@ -315,21 +413,43 @@ mod arbitration_rules {
     use sarcoach_learn::arbitration::{self, Component};
 
     /// Arbitration settings: π_safe's turn step in degrees·(π/180) as given, and the shield.
-    fn arb(step_rad: f64, explore_outside_avoided: bool) -> sarcoach_learn::params::ArbitrationParams {
-        sarcoach_learn::params::ArbitrationParams { safe_turn_step_deg: step_rad.to_degrees(), explore_outside_avoided, recommend_falls_back_to_safe: true }
+    fn arb(
+        step_rad: f64,
+        explore_outside_avoided: bool,
+    ) -> sarcoach_learn::params::ArbitrationParams {
+        sarcoach_learn::params::ArbitrationParams {
+            safe_turn_step_deg: step_rad.to_degrees(),
+            explore_outside_avoided,
+            recommend_falls_back_to_safe: true,
+        }
     }
 
     fn setup(ranges: Vec<f64>) -> (Advisor, Measurement, sarcoach_advisor::Advice, CommonParams) {
         let (_, common, ap) = shipped();
         let mut adv = Advisor::new(ap, common.clone()).unwrap();
-        let m = Measurement { position: Point2::new(50.0, 50.0), heading: 0.0, speed: 0.0, battery: 1.0, ranges };
-        let advice = adv.advise(&m, &TaskView::MovingTarget { target: Point2::new(50.0, 80.0) });
+        let m = Measurement {
+            position: Point2::new(50.0, 50.0),
+            heading: 0.0,
+            speed: 0.0,
+            battery: 1.0,
+            ranges,
+        };
+        let advice = adv.advise(
+            &m,
+            &TaskView::MovingTarget {
+                target: Point2::new(50.0, 80.0),
+            },
+        );
         (adv, m, advice, common)
     }
 
     #[test]
     fn components_are_drawn_with_the_regime_weights() {
-        let w = Weights { avoid: 0.15, recommend: 0.30, explore: 0.55 };
+        let w = Weights {
+            avoid: 0.15,
+            recommend: 0.30,
+            explore: 0.55,
+        };
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let n = 20_000;
         let mut c = [0usize; 3];
@@ -343,7 +463,10 @@ mod arbitration_rules {
         for (k, want) in [0.15, 0.30, 0.55].into_iter().enumerate() {
             let f = c[k] as f64 / n as f64;
             // 4.5 standard errors.
-            assert!((f - want).abs() < 4.5 * (want * (1.0 - want) / n as f64).sqrt(), "{k}: {f} vs {want}");
+            assert!(
+                (f - want).abs() < 4.5 * (want * (1.0 - want) / n as f64).sqrt(),
+                "{k}: {f} vs {want}"
+            );
         }
     }
 
@@ -353,12 +476,18 @@ mod arbitration_rules {
         let q: Vec<f32> = (0..20).map(|i| i as f32).collect(); // best overall: 19
         advice.recommended = ActionMask(0b1010); // {1, 3}
         advice.avoided = ActionMask((1 << 19) | (1 << 18));
-        assert_eq!(arbitration::discrete(&q, &advice, Component::Recommend, 7), 3);
+        assert_eq!(
+            arbitration::discrete(&q, &advice, Component::Recommend, 7),
+            3
+        );
         assert_eq!(arbitration::discrete(&q, &advice, Component::Safe, 7), 17);
         assert_eq!(arbitration::discrete(&q, &advice, Component::Explore, 7), 7);
         // Nothing recommended → π_safe; everything avoided → unmasked greedy.
         advice.recommended = ActionMask(0);
-        assert_eq!(arbitration::discrete(&q, &advice, Component::Recommend, 7), 17);
+        assert_eq!(
+            arbitration::discrete(&q, &advice, Component::Recommend, 7),
+            17
+        );
         advice.avoided = ActionMask((1 << 20) - 1);
         assert_eq!(arbitration::discrete(&q, &advice, Component::Safe, 7), 19);
     }
@@ -367,18 +496,54 @@ mod arbitration_rules {
     fn continuous_recommend_caps_speed_and_projects_the_heading_into_the_sector() {
         let (adv, m, advice, common) = setup(vec![10.0; 36]);
         // Goal due north: ψ_adv = π/2, nominal sector ±10°, cap 4 (open space).
-        assert!((advice.advised_heading - std::f64::consts::FRAC_PI_2).abs() < 1e-9, "{}", advice.advised_heading);
-        let raw = ContinuousAction { speed_mps: 4.0, yaw_change_rad: -0.3 };
-        let a = arbitration::continuous(raw, &advice, adv.reader(), &m, Component::Recommend, &common.uav, &arb(5f64.to_radians(), false));
+        assert!(
+            (advice.advised_heading - std::f64::consts::FRAC_PI_2).abs() < 1e-9,
+            "{}",
+            advice.advised_heading
+        );
+        let raw = ContinuousAction {
+            speed_mps: 4.0,
+            yaw_change_rad: -0.3,
+        };
+        let a = arbitration::continuous(
+            raw,
+            &advice,
+            adv.reader(),
+            &m,
+            Component::Recommend,
+            &common.uav,
+            &arb(5f64.to_radians(), false),
+        );
         // From heading 0 the sector [80°, 100°] is out of reach; the turn saturates at +30°.
-        assert!((a.yaw_change_rad - 30f64.to_radians()).abs() < 1e-9, "{}", a.yaw_change_rad);
+        assert!(
+            (a.yaw_change_rad - 30f64.to_radians()).abs() < 1e-9,
+            "{}",
+            a.yaw_change_rad
+        );
         assert!(a.speed_mps <= advice.speed_cap + 1e-12);
         // Facing 85°, a raw turn of +20° lands at 105° and is projected back to the edge, 100°.
-        let m85 = Measurement { heading: 85f64.to_radians(), ..m.clone() };
-        let a = arbitration::continuous(ContinuousAction { speed_mps: 1.0, yaw_change_rad: 20f64.to_radians() }, &advice, adv.reader(), &m85, Component::Recommend, &common.uav, &arb(0.1, false));
+        let m85 = Measurement {
+            heading: 85f64.to_radians(),
+            ..m.clone()
+        };
+        let a = arbitration::continuous(
+            ContinuousAction {
+                speed_mps: 1.0,
+                yaw_change_rad: 20f64.to_radians(),
+            },
+            &advice,
+            adv.reader(),
+            &m85,
+            Component::Recommend,
+            &common.uav,
+            &arb(0.1, false),
+        );
         let h = angle::wrap(m85.heading + a.yaw_change_rad);
         assert!((h - 100f64.to_radians()).abs() < 1e-9, "{}", h.to_degrees());
-        assert!(adv.reader().is_recommended(&advice, &m85, &Action::Continuous(a)));
+        assert!(
+            adv.reader()
+                .is_recommended(&advice, &m85, &Action::Continuous(a))
+        );
     }
 
     #[test]
@@ -389,20 +554,70 @@ mod arbitration_rules {
             r[i] = 1.5;
         }
         let (adv, m, advice, common) = setup(r);
-        let raw = ContinuousAction { speed_mps: 4.0, yaw_change_rad: 0.0 };
-        assert!(adv.reader().is_avoided(&advice, &m, &Action::Continuous(raw)));
-        let a = arbitration::continuous(raw, &advice, adv.reader(), &m, Component::Safe, &common.uav, &arb(5f64.to_radians(), false));
-        assert!(!adv.reader().is_avoided(&advice, &m, &Action::Continuous(a)), "{a:?}");
+        let raw = ContinuousAction {
+            speed_mps: 4.0,
+            yaw_change_rad: 0.0,
+        };
+        assert!(
+            adv.reader()
+                .is_avoided(&advice, &m, &Action::Continuous(raw))
+        );
+        let a = arbitration::continuous(
+            raw,
+            &advice,
+            adv.reader(),
+            &m,
+            Component::Safe,
+            &common.uav,
+            &arb(5f64.to_radians(), false),
+        );
+        assert!(
+            !adv.reader().is_avoided(&advice, &m, &Action::Continuous(a)),
+            "{a:?}"
+        );
         assert!(a.speed_mps <= advice.speed_cap + 1e-12);
-        let same = arbitration::continuous(raw, &advice, adv.reader(), &m, Component::Explore, &common.uav, &arb(5f64.to_radians(), false));
+        let same = arbitration::continuous(
+            raw,
+            &advice,
+            adv.reader(),
+            &m,
+            Component::Explore,
+            &common.uav,
+            &arb(5f64.to_radians(), false),
+        );
         assert_eq!(same, raw);
         // π_exp kept out of the avoided region (design L2): the avoided sample goes through
         // π_safe; a sample that is not avoided (slow, turning away) is executed as it is.
-        let shielded = arbitration::continuous(raw, &advice, adv.reader(), &m, Component::Explore, &common.uav, &arb(5f64.to_radians(), true));
+        let shielded = arbitration::continuous(
+            raw,
+            &advice,
+            adv.reader(),
+            &m,
+            Component::Explore,
+            &common.uav,
+            &arb(5f64.to_radians(), true),
+        );
         assert_eq!(shielded, a);
-        let away = ContinuousAction { speed_mps: 0.5, yaw_change_rad: 30f64.to_radians() };
-        assert!(!adv.reader().is_avoided(&advice, &m, &Action::Continuous(away)));
-        assert_eq!(arbitration::continuous(away, &advice, adv.reader(), &m, Component::Explore, &common.uav, &arb(5f64.to_radians(), true)), away);
+        let away = ContinuousAction {
+            speed_mps: 0.5,
+            yaw_change_rad: 30f64.to_radians(),
+        };
+        assert!(
+            !adv.reader()
+                .is_avoided(&advice, &m, &Action::Continuous(away))
+        );
+        assert_eq!(
+            arbitration::continuous(
+                away,
+                &advice,
+                adv.reader(),
+                &m,
+                Component::Explore,
+                &common.uav,
+                &arb(5f64.to_radians(), true)
+            ),
+            away
+        );
     }
 
     #[test]
@@ -416,25 +631,68 @@ mod arbitration_rules {
                 r[i] = wall;
             }
             let (adv, m, advice, common) = setup(r);
-            let fast = ContinuousAction { speed_mps: 4.0, yaw_change_rad: 0.0 };
+            let fast = ContinuousAction {
+                speed_mps: 4.0,
+                yaw_change_rad: 0.0,
+            };
             // A_avoid has the fast action either way: over the cap, or into the wall.
-            assert!(collides || advice.speed_cap < 4.0, "cap {}", advice.speed_cap);
-            assert!(adv.reader().is_avoided(&advice, &m, &Action::Continuous(fast)));
-            assert_eq!(adv.reader().collides(&advice, &m, &Action::Continuous(fast)), collides, "wall at {wall} m");
-            let (a, replaced) = arbitration::collision_shield(fast, &advice, adv.reader(), &m, &common.uav, &arb(5f64.to_radians(), true));
+            assert!(
+                collides || advice.speed_cap < 4.0,
+                "cap {}",
+                advice.speed_cap
+            );
+            assert!(
+                adv.reader()
+                    .is_avoided(&advice, &m, &Action::Continuous(fast))
+            );
+            assert_eq!(
+                adv.reader()
+                    .collides(&advice, &m, &Action::Continuous(fast)),
+                collides,
+                "wall at {wall} m"
+            );
+            let (a, replaced) = arbitration::collision_shield(
+                fast,
+                &advice,
+                adv.reader(),
+                &m,
+                &common.uav,
+                &arb(5f64.to_radians(), true),
+            );
             assert_eq!(replaced, collides);
             if collides {
                 // Turned away at the same speed: the nearest yaw change whose step clears the wall.
                 assert_eq!(a.speed_mps, 4.0);
-                assert!(a.yaw_change_rad.abs() > 0.0 && a.yaw_change_rad.abs() <= 30f64.to_radians() + 1e-9, "{a:?}");
+                assert!(
+                    a.yaw_change_rad.abs() > 0.0
+                        && a.yaw_change_rad.abs() <= 30f64.to_radians() + 1e-9,
+                    "{a:?}"
+                );
                 assert!(!adv.reader().collides(&advice, &m, &Action::Continuous(a)));
             } else {
                 assert_eq!(a, fast);
             }
             // Under the soft cap π_exp keeps the collision-free fast sample; the paper's
             // arbitration sends it through π_safe, which caps it.
-            let soft = arbitration::continuous_as(fast, &advice, adv.reader(), &m, Component::Explore, &common.uav, &arb(5f64.to_radians(), true), arbitration::Execution::CapsInShield);
-            let hard = arbitration::continuous(fast, &advice, adv.reader(), &m, Component::Explore, &common.uav, &arb(5f64.to_radians(), true));
+            let soft = arbitration::continuous_as(
+                fast,
+                &advice,
+                adv.reader(),
+                &m,
+                Component::Explore,
+                &common.uav,
+                &arb(5f64.to_radians(), true),
+                arbitration::Execution::CapsInShield,
+            );
+            let hard = arbitration::continuous(
+                fast,
+                &advice,
+                adv.reader(),
+                &m,
+                Component::Explore,
+                &common.uav,
+                &arb(5f64.to_radians(), true),
+            );
             assert!(hard.speed_mps <= advice.speed_cap + 1e-12);
             if collides {
                 assert_eq!(soft, hard);
@@ -444,7 +702,14 @@ mod arbitration_rules {
         }
         // Hovering never collides, even touching a wall.
         let (adv, m, advice, _) = setup(vec![0.3; 36]);
-        assert!(!adv.reader().collides(&advice, &m, &Action::Continuous(ContinuousAction { speed_mps: 0.0, yaw_change_rad: 0.2 })));
+        assert!(!adv.reader().collides(
+            &advice,
+            &m,
+            &Action::Continuous(ContinuousAction {
+                speed_mps: 0.0,
+                yaw_change_rad: 0.2
+            })
+        ));
         let mask = arbitration::colliding(&advice, adv.reader(), &m, 5);
         for d in sarcoach_core::DiscreteAction::all(5) {
             assert_eq!(mask.contains(d.id(5)), d.level > 0, "{d:?}");
@@ -462,10 +727,18 @@ mod arbitration_rules {
         }
         let (adv, m, advice, common) = setup(r);
         let p = small(8);
-        let spec = AgentSpec { algorithm: Algorithm::Sac, execution: sarcoach_learn::Execution::Arbitrated, replay: ReplayKind::ModeAware };
+        let spec = AgentSpec {
+            algorithm: Algorithm::Sac,
+            execution: sarcoach_learn::Execution::Arbitrated,
+            replay: ReplayKind::ModeAware,
+        };
         let mut agent = Agent::new(spec, 42, &p, &common, 5).unwrap();
         assert_eq!(agent.execution, arbitration::Execution::Arbitrated);
-        let guide = sarcoach_learn::Guide { advice: &advice, reader: adv.reader(), measurement: &m };
+        let guide = sarcoach_learn::Guide {
+            advice: &advice,
+            reader: adv.reader(),
+            measurement: &m,
+        };
         let mut rng = ChaCha8Rng::seed_from_u64(9);
         let obs = [0.2f32; 42];
         agent.execution = arbitration::Execution::Learner;
@@ -474,11 +747,28 @@ mod arbitration_rules {
         agent.execution = arbitration::Execution::CollisionShield;
         let shielded = agent.act_frozen(&obs, Some(guide), &mut rng).unwrap();
         assert!(!adv.reader().collides(&advice, &m, &shielded.action));
-        assert_eq!(shielded.action == own.action, shielded.component == Some(Component::Explore));
+        assert_eq!(
+            shielded.action == own.action,
+            shielded.component == Some(Component::Explore)
+        );
         agent.execution = arbitration::Execution::Arbitrated;
-        assert!(agent.act_frozen(&obs, Some(guide), &mut rng).unwrap().component.is_some());
-        assert_eq!("caps-in-shield".parse::<arbitration::Execution>(), Ok(arbitration::Execution::CapsInShield));
-        assert!("shield".parse::<arbitration::Execution>().unwrap_err().contains("known: arbitrated, learner, collision-shield, caps-in-shield"));
+        assert!(
+            agent
+                .act_frozen(&obs, Some(guide), &mut rng)
+                .unwrap()
+                .component
+                .is_some()
+        );
+        assert_eq!(
+            "caps-in-shield".parse::<arbitration::Execution>(),
+            Ok(arbitration::Execution::CapsInShield)
+        );
+        assert!(
+            "shield"
+                .parse::<arbitration::Execution>()
+                .unwrap_err()
+                .contains("known: arbitrated, learner, collision-shield, caps-in-shield")
+        );
     }
 
     #[test]
@@ -489,19 +779,33 @@ mod arbitration_rules {
         let (_, m, mut advice, _) = setup(vec![10.0; 36]);
         let (_, common, ap) = shipped();
         let advisor = Advisor::new(ap.clone(), common.clone()).unwrap();
-        advice.weights = Weights { avoid: 0.0, recommend: 0.0, explore: 1.0 };
+        advice.weights = Weights {
+            avoid: 0.0,
+            recommend: 0.0,
+            explore: 1.0,
+        };
         advice.avoided = ActionMask(((1u64 << 20) - 1) & !((1 << 2) | (1 << 5)));
-        let spec = AgentSpec { algorithm: Algorithm::Dqn, execution: sarcoach_learn::Execution::Arbitrated, replay: ReplayKind::ModeAware };
+        let spec = AgentSpec {
+            algorithm: Algorithm::Dqn,
+            execution: sarcoach_learn::Execution::Arbitrated,
+            replay: ReplayKind::ModeAware,
+        };
         for shield in [true, false] {
             let mut p = small(8);
             p.arbitration.explore_outside_avoided = shield;
             let mut agent = Agent::new(spec, 42, &p, &common, 3).unwrap();
-            let guide = sarcoach_learn::Guide { advice: &advice, reader: advisor.reader(), measurement: &m };
+            let guide = sarcoach_learn::Guide {
+                advice: &advice,
+                reader: advisor.reader(),
+                measurement: &m,
+            };
             let mut seen = std::collections::BTreeSet::new();
             for _ in 0..400 {
                 let d = agent.act(&[0.1; 42], Some(guide), true).unwrap();
                 assert_eq!(d.component, Some(Component::Explore));
-                let Action::Discrete(a) = d.action else { panic!("DQN gave a continuous action") };
+                let Action::Discrete(a) = d.action else {
+                    panic!("DQN gave a continuous action")
+                };
                 seen.insert(a.id(5));
             }
             if shield {
@@ -517,11 +821,18 @@ mod arbitration_rules {
         let (_, common, _) = shipped();
         for a in [[-1.0f32, -1.0], [0.0, 0.5], [1.0, 1.0], [0.3, -0.7]] {
             let c = arbitration::to_continuous(a, &common.uav);
-            assert!(c.speed_mps >= 0.0 && c.speed_mps <= 4.0 && c.yaw_change_rad.abs() <= 30f64.to_radians() + 1e-12);
+            assert!(
+                c.speed_mps >= 0.0
+                    && c.speed_mps <= 4.0
+                    && c.yaw_change_rad.abs() <= 30f64.to_radians() + 1e-12
+            );
             let back = arbitration::from_continuous(&c, &common.uav);
             assert!((back[0] - a[0]).abs() < 1e-6 && (back[1] - a[1]).abs() < 1e-6);
         }
         let c = arbitration::to_continuous([0.0, 0.5], &common.uav);
-        assert!((c.speed_mps - 2.0).abs() < 1e-9 && (c.yaw_change_rad - 15f64.to_radians()).abs() < 1e-9);
+        assert!(
+            (c.speed_mps - 2.0).abs() < 1e-9
+                && (c.yaw_change_rad - 15f64.to_radians()).abs() < 1e-9
+        );
     }
 }

@@ -46,12 +46,31 @@ impl<'a> AdviceStepper<'a> {
     /// The advice for step `m` (with its scan `s`, odometry `o`, battery `b`, placed by `place`),
     /// stamped like the scan, and the vehicle's position in the map; `None` (logged) when the
     /// measurements are rejected.
-    pub fn step(&mut self, s: &msg::LaserScan, o: &msg::Odometry, b: &msg::BatteryState, m: &msg::MissionState, place: &Placement) -> Option<(msg::Advice, (f64, f64))> {
-        let (obs, seen) = match convert::observation_seen_from(s, o, b, m, &self.params.common, self.unobserved_range_m, place) {
+    pub fn step(
+        &mut self,
+        s: &msg::LaserScan,
+        o: &msg::Odometry,
+        b: &msg::BatteryState,
+        m: &msg::MissionState,
+        place: &Placement,
+    ) -> Option<(msg::Advice, (f64, f64))> {
+        let (obs, seen) = match convert::observation_seen_from(
+            s,
+            o,
+            b,
+            m,
+            &self.params.common,
+            self.unobserved_range_m,
+            place,
+        ) {
             Ok(x) => x,
             Err(e) => {
                 if let Some(more) = self.rejected.line() {
-                    tracing::warn!("step {}: measurements rejected ({}); no advice{more}", m.step, quoted(&e.to_string()));
+                    tracing::warn!(
+                        "step {}: measurements rejected ({}); no advice{more}",
+                        m.step,
+                        quoted(&e.to_string())
+                    );
                 }
                 return None;
             }
@@ -61,15 +80,25 @@ impl<'a> AdviceStepper<'a> {
             self.episode = Some(m.episode);
         }
         // The regime from the sectors the scan saw (a vehicle's narrower field of view, §G19).
-        let advice = self.advisor.advise_seen(&obs.measurement, &obs.task_view(), Some(&seen));
+        let advice = self
+            .advisor
+            .advise_seen(&obs.measurement, &obs.task_view(), Some(&seen));
         let at = obs.measurement.position;
-        Some((convert::advice_msg(s.header.stamp, m.step, &advice), (at.x, at.y)))
+        Some((
+            convert::advice_msg(s.header.stamp, m.step, &advice),
+            (at.x, at.y),
+        ))
     }
 
     /// Step at stamp `k` misses its input `t`: no advice (logged).
     pub fn stale(&mut self, k: crate::sync::Key, t: Topic) {
         if let Some(more) = self.rejected.line() {
-            tracing::warn!("step at {}.{:09} s: no {} within graph.stale_after_ms; no advice{more}", k.0, k.1, t.name());
+            tracing::warn!(
+                "step at {}.{:09} s: no {} within graph.stale_after_ms; no advice{more}",
+                k.0,
+                k.1,
+                t.name()
+            );
         }
     }
 }
@@ -91,8 +120,14 @@ pub async fn advise_loop(
     let every = Duration::from_secs_f64(shared.log_every_s);
     let mut undecodable = Throttle::new(every);
     let common = &stepper.params.common;
-    let gate = StampGate::new(common.uav.time_step_s, shared.mode, Duration::from_secs_f64(shared.resync_after_s), every);
-    let mut steps = Assembler::new(&INPUTS, gate).sampling(shared.sample_wait(), shared.stale_after());
+    let gate = StampGate::new(
+        common.uav.time_step_s,
+        shared.mode,
+        Duration::from_secs_f64(shared.resync_after_s),
+        every,
+    );
+    let mut steps =
+        Assembler::new(&INPUTS, gate).sampling(shared.sample_wait(), shared.stale_after());
     let mut last: Option<msg::Advice> = None;
     let publish = |a: &msg::Advice| {
         if let Err(e) = advice_pub.publish(a.clone()) {
@@ -101,7 +136,13 @@ pub async fn advise_loop(
     };
     while !dds::stopping(stop) {
         node.watch(&inputs.counted(), Some(steps.last_step_at()));
-        let got = match next_part(&mut parts, &mut undecodable, steps.wait_hint(Duration::from_millis(100))).await {
+        let got = match next_part(
+            &mut parts,
+            &mut undecodable,
+            steps.wait_hint(Duration::from_millis(100)),
+        )
+        .await
+        {
             Some(part) => steps.push(part),
             None => steps.poll(),
         };
@@ -121,7 +162,11 @@ pub async fn advise_loop(
             }
             Assembled::Step(_, step) => step,
         };
-        let (Some(s), Some(o), Some(b), Some(m)) = (&step.scan, &step.odom, &step.battery, &step.mission) else { continue };
+        let (Some(s), Some(o), Some(b), Some(m)) =
+            (&step.scan, &step.odom, &step.battery, &step.mission)
+        else {
+            continue;
+        };
         let Some((out, at)) = stepper.step(s, o, b, m, &step.place) else {
             last = None;
             continue;

@@ -28,7 +28,9 @@ pub fn boot<G: GraphSettings>(block: &str) -> Result<Boot<G>> {
 
 /// A single-threaded async runtime with timers.
 pub fn runtime() -> Result<tokio::runtime::Runtime> {
-    Ok(tokio::runtime::Builder::new_current_thread().enable_time().build()?)
+    Ok(tokio::runtime::Builder::new_current_thread()
+        .enable_time()
+        .build()?)
 }
 
 /// The exit code of a node's result (the error is printed as one line).

@@ -204,9 +204,21 @@ impl Assembler {
     /// Assembles steps of the topics `need` behind `gate`; dynamic transforms are read at the
     /// step's stamp in lockstep and newest in realtime (§G18).
     pub fn new(need: &[Topic], gate: StampGate) -> Self {
-        let pick = if gate.lockstep() { Pick::AtStamp } else { Pick::Newest };
+        let pick = if gate.lockstep() {
+            Pick::AtStamp
+        } else {
+            Pick::Newest
+        };
         let tf_log = gate.throttle();
-        Self { need: need.to_vec(), pending: BTreeMap::new(), gate, last: None, frames: Frames::new(pick), tf_log, sampler: None }
+        Self {
+            need: need.to_vec(),
+            pending: BTreeMap::new(),
+            gate,
+            last: None,
+            frames: Frames::new(pick),
+            tf_log,
+            sampler: None,
+        }
     }
 
     /// Realtime only (lockstep ignores it): steps defined by `mission`/`advice` (or, with neither
@@ -218,20 +230,40 @@ impl Assembler {
         }
         let own = |t: &Topic| matches!(t, Topic::Mission | Topic::Advice);
         let keyed_scan = !self.need.iter().any(own);
-        let sampled = self.need.iter().copied().filter(|t| !(own(t) || keyed_scan && *t == Topic::Scan)).collect();
-        self.sampler = Some(Sampler { sampled, recent: BTreeMap::new(), armed: None, wait, stale });
+        let sampled = self
+            .need
+            .iter()
+            .copied()
+            .filter(|t| !(own(t) || keyed_scan && *t == Topic::Scan))
+            .collect();
+        self.sampler = Some(Sampler {
+            sampled,
+            recent: BTreeMap::new(),
+            armed: None,
+            wait,
+            stale,
+        });
         self
     }
 
     fn has_all(&self, k: &Key) -> bool {
         let sampled = self.sampler.as_ref().map_or(&[][..], |s| &s.sampled[..]);
-        self.pending.get(k).is_some_and(|s| self.need.iter().filter(|t| !sampled.contains(t)).all(|&t| s.has(t)))
+        self.pending.get(k).is_some_and(|s| {
+            self.need
+                .iter()
+                .filter(|t| !sampled.contains(t))
+                .all(|&t| s.has(t))
+        })
     }
 
     /// How long the node may wait for its next message before calling [`Self::poll`] (a step
     /// waiting for same-stamp vehicle inputs).
     pub fn wait_hint(&self, longest: std::time::Duration) -> std::time::Duration {
-        match self.sampler.as_ref().and_then(|s| s.armed.map(|(_, at)| s.wait.saturating_sub(at.elapsed()))) {
+        match self
+            .sampler
+            .as_ref()
+            .and_then(|s| s.armed.map(|(_, at)| s.wait.saturating_sub(at.elapsed())))
+        {
             Some(left) => left.min(longest),
             None => longest,
         }
@@ -248,7 +280,9 @@ impl Assembler {
     /// Sampling: puts the vehicle inputs of step `k` into it — the same stamp's, or after the
     /// wait the newest fresh ones. `Err(None)`: wait longer; `Err(Some(t))`: `t` is stale.
     fn fill(&mut self, k: Key) -> Result<(), Option<Topic>> {
-        let Some(sm) = self.sampler.as_mut() else { return Ok(()) };
+        let Some(sm) = self.sampler.as_mut() else {
+            return Ok(());
+        };
         let now = std::time::Instant::now();
         let armed_at = match sm.armed {
             Some((ak, at)) if ak == k => at,
@@ -265,7 +299,10 @@ impl Assembler {
             let chosen = match exact {
                 Some(e) => e,
                 None if !waited => return Err(None),
-                None => match q.and_then(|q| q.back()).filter(|(_, at, _)| now.saturating_duration_since(*at) <= sm.stale) {
+                None => match q
+                    .and_then(|q| q.back())
+                    .filter(|(_, at, _)| now.saturating_duration_since(*at) <= sm.stale)
+                {
                     Some(e) => e,
                     None => return Err(Some(t)),
                 },
@@ -284,11 +321,21 @@ impl Assembler {
     /// transform it needs has not come.
     fn place(&mut self, k: &Key) -> Option<Placement> {
         let s = self.pending.get(k)?;
-        match Placement::of(&self.frames, s.scan.as_ref(), s.odom.as_ref(), s.target.as_ref()) {
+        match Placement::of(
+            &self.frames,
+            s.scan.as_ref(),
+            s.odom.as_ref(),
+            s.target.as_ref(),
+        ) {
             Ok(p) => Some(p),
             Err(e) => {
                 if let Some(more) = self.tf_log.line() {
-                    tracing::warn!("step at {}.{:09} s waits for its transforms: {}{more}", k.0, k.1, crate::logline::quoted(&e.to_string()));
+                    tracing::warn!(
+                        "step at {}.{:09} s waits for its transforms: {}{more}",
+                        k.0,
+                        k.1,
+                        crate::logline::quoted(&e.to_string())
+                    );
                 }
                 None
             }
@@ -305,7 +352,11 @@ impl Assembler {
     fn take_tf(&mut self, m: &msg::TFMessage, fixed: bool) {
         for e in self.frames.insert(m, fixed) {
             if let Some(more) = self.tf_log.line() {
-                tracing::warn!("{}: {}{more}", if fixed { "tf_static" } else { "tf" }, crate::logline::quoted(&e.to_string()));
+                tracing::warn!(
+                    "{}: {}{more}",
+                    if fixed { "tf_static" } else { "tf" },
+                    crate::logline::quoted(&e.to_string())
+                );
             }
         }
     }
@@ -327,7 +378,9 @@ impl Assembler {
         if !self.need.contains(&topic) {
             return Assembled::Nothing;
         }
-        let Some(k) = p.key() else { return Assembled::Nothing };
+        let Some(k) = p.key() else {
+            return Assembled::Nothing;
+        };
         if let Some(sm) = self.sampler.as_mut()
             && sm.sampled.contains(&topic)
         {
@@ -366,8 +419,14 @@ impl Assembler {
     /// New transforms: the waiting step they complete — in lockstep the oldest (steps go in
     /// order), in realtime the newest (the older ones are stale).
     fn retry(&mut self) -> Assembled {
-        let ready = |k: &&Key| self.last.is_none_or(|lk| **k > lk || self.gate.stalled()) && self.has_all(k);
-        let first = if self.gate.lockstep() { self.pending.keys().find(ready) } else { self.pending.keys().rev().find(ready) };
+        let ready = |k: &&Key| {
+            self.last.is_none_or(|lk| **k > lk || self.gate.stalled()) && self.has_all(k)
+        };
+        let first = if self.gate.lockstep() {
+            self.pending.keys().find(ready)
+        } else {
+            self.pending.keys().rev().find(ready)
+        };
         match first.copied() {
             Some(k) => self.complete(k),
             None => Assembled::Nothing,
@@ -391,8 +450,12 @@ impl Assembler {
                 return Assembled::Stale(k, t);
             }
         }
-        let Some(place) = self.place(&k) else { return Assembled::Nothing };
-        let Some(mut step) = self.take(&k) else { return Assembled::Nothing };
+        let Some(place) = self.place(&k) else {
+            return Assembled::Nothing;
+        };
+        let Some(mut step) = self.take(&k) else {
+            return Assembled::Nothing;
+        };
         step.place = place;
         self.gate.done(k);
         self.last = Some(k);
@@ -438,7 +501,11 @@ pub type Undecodable = (Topic, String);
 
 /// The next message of `parts` within `wait`; `None` when none came (or the streams ended), or
 /// when one did not decode (logged at most once per `undecodable` period, then skipped).
-pub async fn next_part<S: Stream<Item = Result<Part, Undecodable>> + Unpin>(parts: &mut S, undecodable: &mut Throttle, wait: std::time::Duration) -> Option<Part> {
+pub async fn next_part<S: Stream<Item = Result<Part, Undecodable>> + Unpin>(
+    parts: &mut S,
+    undecodable: &mut Throttle,
+    wait: std::time::Duration,
+) -> Option<Part> {
     match tokio::time::timeout(wait, parts.next()).await {
         Ok(Some(Ok(p))) => Some(p),
         Ok(Some(Err((topic, e)))) => {
@@ -453,8 +520,15 @@ pub async fn next_part<S: Stream<Item = Result<Part, Undecodable>> + Unpin>(part
 
 type PartStream<'a> = Pin<Box<dyn Stream<Item = Result<Part, Undecodable>> + 'a>>;
 
-fn parts<'a, M: 'static + serde::de::DeserializeOwned>(topic: Topic, s: &'a Subscription<M>, wrap: fn(M) -> Part) -> PartStream<'a> {
-    Box::pin(s.async_stream().map(move |r| r.map(|(m, _)| wrap(m)).map_err(|e| (topic, format!("{e:?}")))))
+fn parts<'a, M: 'static + serde::de::DeserializeOwned>(
+    topic: Topic,
+    s: &'a Subscription<M>,
+    wrap: fn(M) -> Part,
+) -> PartStream<'a> {
+    Box::pin(s.async_stream().map(move |r| {
+        r.map(|(m, _)| wrap(m))
+            .map_err(|e| (topic, format!("{e:?}")))
+    }))
 }
 
 impl StepInputs {
@@ -463,14 +537,46 @@ impl StepInputs {
         let has = |t| topics.contains(&t);
         let placed = has(Topic::Scan) || has(Topic::Odom) || has(Topic::Target);
         Ok(Self {
-            tf: if placed { Some(node.subscription("tf", sensor_qos(depth))?) } else { None },
-            tf_static: if placed { Some(node.subscription("tf_static", latched_reader_qos(depth))?) } else { None },
-            scan: if has(Topic::Scan) { Some(node.subscription("scan", sensor_qos(depth))?) } else { None },
-            odom: if has(Topic::Odom) { Some(node.subscription("odom", sensor_qos(depth))?) } else { None },
-            battery: if has(Topic::Battery) { Some(node.subscription("battery", sensor_qos(depth))?) } else { None },
-            target: if has(Topic::Target) { Some(node.subscription("target", sensor_qos(depth))?) } else { None },
-            mission: if has(Topic::Mission) { Some(node.subscription("mission", reliable_qos(depth))?) } else { None },
-            advice: if has(Topic::Advice) { Some(node.subscription("advice", reliable_qos(depth))?) } else { None },
+            tf: if placed {
+                Some(node.subscription("tf", sensor_qos(depth))?)
+            } else {
+                None
+            },
+            tf_static: if placed {
+                Some(node.subscription("tf_static", latched_reader_qos(depth))?)
+            } else {
+                None
+            },
+            scan: if has(Topic::Scan) {
+                Some(node.subscription("scan", sensor_qos(depth))?)
+            } else {
+                None
+            },
+            odom: if has(Topic::Odom) {
+                Some(node.subscription("odom", sensor_qos(depth))?)
+            } else {
+                None
+            },
+            battery: if has(Topic::Battery) {
+                Some(node.subscription("battery", sensor_qos(depth))?)
+            } else {
+                None
+            },
+            target: if has(Topic::Target) {
+                Some(node.subscription("target", sensor_qos(depth))?)
+            } else {
+                None
+            },
+            mission: if has(Topic::Mission) {
+                Some(node.subscription("mission", reliable_qos(depth))?)
+            } else {
+                None
+            },
+            advice: if has(Topic::Advice) {
+                Some(node.subscription("advice", reliable_qos(depth))?)
+            } else {
+                None
+            },
         })
     }
 
@@ -555,7 +661,12 @@ mod tests {
     const DT: f64 = 0.5;
 
     fn gate(mode: Mode, resync_ms: u64) -> StampGate {
-        StampGate::new(DT, mode, Duration::from_millis(resync_ms), Duration::from_secs(60))
+        StampGate::new(
+            DT,
+            mode,
+            Duration::from_millis(resync_ms),
+            Duration::from_secs(60),
+        )
     }
 
     fn scan(k: u64) -> Part {
@@ -571,7 +682,10 @@ mod tests {
     }
 
     fn mission(k: u64, step: u32) -> Part {
-        let mut m = msg::MissionState { step, ..Default::default() };
+        let mut m = msg::MissionState {
+            step,
+            ..Default::default()
+        };
         m.header.stamp = stamp(k, DT);
         Part::Mission(m)
     }
@@ -587,13 +701,21 @@ mod tests {
 
     #[test]
     fn steps_complete_once_in_any_arrival_order_and_repeats_are_repeats() {
-        let mut a = Assembler::new(&[Topic::Scan, Topic::Odom, Topic::Mission], gate(Mode::Lockstep, 60_000));
+        let mut a = Assembler::new(
+            &[Topic::Scan, Topic::Odom, Topic::Mission],
+            gate(Mode::Lockstep, 60_000),
+        );
         // Step 0 in the order mission, scan, odom; an advice (not needed) changes nothing.
         assert_eq!(kind(&a.push(mission(0, 0))), "-");
         assert_eq!(kind(&a.push(Part::Advice(msg::Advice::default()))), "-");
         assert_eq!(kind(&a.push(scan(0))), "-");
-        let Assembled::Step(k, s) = a.push(odom(0)) else { panic!("step 0 is complete") };
-        assert_eq!((k, s.mission.map(|m| m.step), s.advice.is_none()), ((0, 0), Some(0), true));
+        let Assembled::Step(k, s) = a.push(odom(0)) else {
+            panic!("step 0 is complete")
+        };
+        assert_eq!(
+            (k, s.mission.map(|m| m.step), s.advice.is_none()),
+            ((0, 0), Some(0), true)
+        );
         // The simulator republishes step 0: a repeat once all three came again, not before.
         assert_eq!(kind(&a.push(scan(0))), "-");
         assert_eq!(kind(&a.push(odom(0))), "-");
@@ -624,7 +746,11 @@ mod tests {
     fn after_a_stall_the_next_complete_step_is_taken_whatever_its_stamp() {
         let mut a = Assembler::new(&[Topic::Scan, Topic::Odom], gate(Mode::Lockstep, 20));
         a.push(scan(1000));
-        assert_eq!(kind(&a.push(odom(1000))), "step 500.0", "a forged step taken as the first");
+        assert_eq!(
+            kind(&a.push(odom(1000))),
+            "step 500.0",
+            "a forged step taken as the first"
+        );
         a.push(scan(8));
         assert_eq!(kind(&a.push(odom(8))), "-");
         std::thread::sleep(Duration::from_millis(30));
@@ -645,9 +771,15 @@ mod tests {
     fn map_odom(k: u64, x: f64) -> msg::TFMessage {
         msg::TFMessage {
             transforms: vec![msg::TransformStamped {
-                header: msg::Header { stamp: stamp(k, DT), frame_id: "map".into() },
+                header: msg::Header {
+                    stamp: stamp(k, DT),
+                    frame_id: "map".into(),
+                },
                 child_frame_id: "odom".into(),
-                transform: msg::Transform { translation: msg::Vector3 { x, y: 0.0, z: 0.0 }, ..Default::default() },
+                transform: msg::Transform {
+                    translation: msg::Vector3 { x, y: 0.0, z: 0.0 },
+                    ..Default::default()
+                },
             }],
         }
     }
@@ -659,20 +791,26 @@ mod tests {
         let mut a = Assembler::new(&[Topic::Scan, Topic::Odom], gate(Mode::Lockstep, 60_000));
         a.push(scan(0));
         assert_eq!(kind(&a.push(odom_in(0, "odom"))), "-", "no map → odom yet");
-        let Assembled::Step(_, s) = a.push(Part::TfStatic(map_odom(0, 3.0))) else { panic!("the transform completes step 0") };
+        let Assembled::Step(_, s) = a.push(Part::TfStatic(map_odom(0, 3.0))) else {
+            panic!("the transform completes step 0")
+        };
         assert_eq!(s.place.map_odom.x, 3.0);
         // Now moving, on tf: step 1 takes the transform stamped 1, not the newer one of step 2.
         a.push(Part::Tf(map_odom(1, 4.0)));
         a.push(Part::Tf(map_odom(2, 5.0)));
         a.push(scan(1));
-        let Assembled::Step(_, s) = a.push(odom_in(1, "odom")) else { panic!("step 1") };
+        let Assembled::Step(_, s) = a.push(odom_in(1, "odom")) else {
+            panic!("step 1")
+        };
         assert_eq!(s.place.map_odom.x, 4.0);
         // Step 3 comes before its transform: it waits, and the transform completes it.
         a.push(scan(2));
         assert!(matches!(a.push(odom_in(2, "odom")), Assembled::Step(..)));
         a.push(scan(3));
         assert_eq!(kind(&a.push(odom_in(3, "odom"))), "-");
-        let Assembled::Step(k, s) = a.push(Part::Tf(map_odom(3, 6.0))) else { panic!("step 3") };
+        let Assembled::Step(k, s) = a.push(Part::Tf(map_odom(3, 6.0))) else {
+            panic!("step 3")
+        };
         assert_eq!((k, s.place.map_odom.x), ((1, 500_000_000), 6.0));
     }
 
@@ -686,8 +824,13 @@ mod tests {
         assert_eq!(a.waiting(), MAX_PENDING);
         // The transform comes (realtime: the newest, whatever its stamp): the newest step is taken
         // and the stale ones dropped.
-        let Assembled::Step(k, s) = a.push(Part::Tf(map_odom(0, 1.0))) else { panic!("a step") };
-        assert_eq!((k, s.place.map_odom.x, a.waiting()), ((249, 500_000_000), 1.0, 0));
+        let Assembled::Step(k, s) = a.push(Part::Tf(map_odom(0, 1.0))) else {
+            panic!("a step")
+        };
+        assert_eq!(
+            (k, s.place.map_odom.x, a.waiting()),
+            ((249, 500_000_000), 1.0, 0)
+        );
     }
 
     fn battery(k: u64) -> Part {
@@ -697,7 +840,8 @@ mod tests {
     }
 
     fn sampling(need: &[Topic]) -> Assembler {
-        Assembler::new(need, gate(Mode::Realtime, 60_000)).sampling(Duration::from_millis(30), Duration::from_millis(150))
+        Assembler::new(need, gate(Mode::Realtime, 60_000))
+            .sampling(Duration::from_millis(30), Duration::from_millis(150))
     }
 
     /// Realtime sampling with our simulator's stamps: the step (defined by `mission`) takes the
@@ -707,15 +851,26 @@ mod tests {
         let mut a = sampling(&[Topic::Scan, Topic::Odom, Topic::Battery, Topic::Mission]);
         a.push(scan(4));
         a.push(odom(4));
-        assert_eq!(kind(&a.push(mission(4, 4))), "-", "the battery of step 4 may still come");
-        let Assembled::Step(k, s) = a.push(battery(4)) else { panic!("step 4 is complete") };
-        assert_eq!((k, s.scan.unwrap().header.stamp, s.battery.is_some()), ((2, 0), stamp(4, DT), true));
+        assert_eq!(
+            kind(&a.push(mission(4, 4))),
+            "-",
+            "the battery of step 4 may still come"
+        );
+        let Assembled::Step(k, s) = a.push(battery(4)) else {
+            panic!("step 4 is complete")
+        };
+        assert_eq!(
+            (k, s.scan.unwrap().header.stamp, s.battery.is_some()),
+            ((2, 0), stamp(4, DT), true)
+        );
         // Mission 6 before its sensors; an older scan is there but not taken while 6's may come.
         a.push(scan(5));
         assert_eq!(kind(&a.push(mission(6, 6))), "-");
         a.push(scan(6));
         a.push(odom(6));
-        let Assembled::Step(_, s) = a.push(battery(6)) else { panic!("step 6") };
+        let Assembled::Step(_, s) = a.push(battery(6)) else {
+            panic!("step 6")
+        };
         assert_eq!(s.scan.unwrap().header.stamp, stamp(6, DT));
     }
 
@@ -728,12 +883,25 @@ mod tests {
         a.push(battery(1));
         a.push(odom(7));
         a.push(odom(9));
-        assert_eq!(kind(&a.push(scan(10))), "-", "waits for same-stamp odometry first");
+        assert_eq!(
+            kind(&a.push(scan(10))),
+            "-",
+            "waits for same-stamp odometry first"
+        );
         assert!(a.wait_hint(Duration::from_secs(1)) <= Duration::from_millis(30));
         assert_eq!(kind(&a.poll()), "-", "not yet: the wait has not passed");
         std::thread::sleep(Duration::from_millis(40));
-        let Assembled::Step(k, s) = a.poll() else { panic!("the newest inputs after the wait") };
-        assert_eq!((k, s.odom.unwrap().header.stamp, s.battery.unwrap().header.stamp), ((5, 0), stamp(9, DT), stamp(1, DT)));
+        let Assembled::Step(k, s) = a.poll() else {
+            panic!("the newest inputs after the wait")
+        };
+        assert_eq!(
+            (
+                k,
+                s.odom.unwrap().header.stamp,
+                s.battery.unwrap().header.stamp
+            ),
+            ((5, 0), stamp(9, DT), stamp(1, DT))
+        );
         // The battery goes quiet: 160 ms later a step is stale on it.
         std::thread::sleep(Duration::from_millis(160));
         a.push(odom(11));
@@ -741,7 +909,8 @@ mod tests {
         std::thread::sleep(Duration::from_millis(40));
         assert_eq!(kind(&a.poll()), "stale 6.0 battery");
         // Lockstep ignores sampling: steps still need one stamp on every topic.
-        let mut l = Assembler::new(&[Topic::Scan, Topic::Odom], gate(Mode::Lockstep, 60_000)).sampling(Duration::ZERO, Duration::from_millis(1));
+        let mut l = Assembler::new(&[Topic::Scan, Topic::Odom], gate(Mode::Lockstep, 60_000))
+            .sampling(Duration::ZERO, Duration::from_millis(1));
         l.push(scan(3));
         assert_eq!(kind(&l.push(odom(2))), "-");
         assert_eq!(kind(&l.push(odom(3))), "step 1.500000000");

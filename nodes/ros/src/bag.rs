@@ -14,7 +14,8 @@ use std::path::{Path, PathBuf};
 
 /// CDR little-endian with the encapsulation header `00 01 00 00`, as DDS sends it.
 pub fn cdr_bytes<M: Serialize>(m: &M) -> Result<Vec<u8>> {
-    let body = cdr_encoding::to_vec::<M, byteorder::LittleEndian>(m).context("CDR serialisation")?;
+    let body =
+        cdr_encoding::to_vec::<M, byteorder::LittleEndian>(m).context("CDR serialisation")?;
     let mut out = Vec::with_capacity(body.len() + 4);
     out.extend_from_slice(&[0, 1, 0, 0]);
     out.extend_from_slice(&body);
@@ -123,8 +124,16 @@ impl BagWriter {
     /// Creates bag directory `dir` (it must not exist, or be empty) with `dir/<name>_0.mcap`,
     /// in chunks of about `chunk_bytes` (uncompressed).
     pub fn create(dir: &Path, chunk_bytes: u64) -> Result<Self> {
-        if dir.exists() && std::fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))?.next().is_some() {
-            bail!("bag directory {} already exists and is not empty", dir.display());
+        if dir.exists()
+            && std::fs::read_dir(dir)
+                .with_context(|| format!("reading {}", dir.display()))?
+                .next()
+                .is_some()
+        {
+            bail!(
+                "bag directory {} already exists and is not empty",
+                dir.display()
+            );
         }
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         let base = dir.file_name().and_then(|n| n.to_str()).unwrap_or("bag");
@@ -135,8 +144,21 @@ impl BagWriter {
     /// A bag in existing directory `dir` whose metadata names `file_name`, written to `path`.
     fn create_in(dir: &Path, path: &Path, file_name: &str, chunk_bytes: u64) -> Result<Self> {
         let file = File::create(path).with_context(|| format!("creating {}", path.display()))?;
-        let mcap = mcap::WriteOptions::new().profile("ros2").compression(None).chunk_size(Some(chunk_bytes)).create(BufWriter::new(file)).with_context(|| format!("starting {}", path.display()))?;
-        Ok(Self { dir: dir.to_path_buf(), file_name: file_name.to_string(), mcap, schemas: BTreeMap::new(), channels: Vec::new(), first_ns: None, last_ns: 0 })
+        let mcap = mcap::WriteOptions::new()
+            .profile("ros2")
+            .compression(None)
+            .chunk_size(Some(chunk_bytes))
+            .create(BufWriter::new(file))
+            .with_context(|| format!("starting {}", path.display()))?;
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            file_name: file_name.to_string(),
+            mcap,
+            schemas: BTreeMap::new(),
+            channels: Vec::new(),
+            first_ns: None,
+            last_ns: 0,
+        })
     }
 
     /// Ends the current chunk and hands everything written so far to the operating system: a
@@ -147,31 +169,67 @@ impl BagWriter {
 
     /// Adds topic `topic` (absolute name) of type `M`; returns its channel index.
     pub fn add_topic<M: Message>(&mut self, topic: &str, qos: OfferedQos) -> Result<usize> {
-        self.add_channel(topic, &M::type_name(), bag_schema::<M>().as_bytes(), &qos.yaml())
+        self.add_channel(
+            topic,
+            &M::type_name(),
+            bag_schema::<M>().as_bytes(),
+            &qos.yaml(),
+        )
     }
 
     /// Adds a channel of type `type_name` with schema text `schema` and offered QoS `qos` (the
     /// YAML rosbag2 stores); returns its index.
-    fn add_channel(&mut self, topic: &str, type_name: &str, schema: &[u8], qos: &str) -> Result<usize> {
+    fn add_channel(
+        &mut self,
+        topic: &str,
+        type_name: &str,
+        schema: &[u8],
+        qos: &str,
+    ) -> Result<usize> {
         let schema = match self.schemas.get(type_name) {
             Some(&id) => id,
             None => {
-                let id = self.mcap.add_schema(type_name, "ros2msg", schema).with_context(|| format!("schema {type_name}"))?;
+                let id = self
+                    .mcap
+                    .add_schema(type_name, "ros2msg", schema)
+                    .with_context(|| format!("schema {type_name}"))?;
                 self.schemas.insert(type_name.to_string(), id);
                 id
             }
         };
-        let metadata = BTreeMap::from([("offered_qos_profiles".to_string(), qos.to_string()), ("topic_type_hash".to_string(), String::new())]);
-        let id = self.mcap.add_channel(schema, topic, "cdr", &metadata).with_context(|| format!("channel {topic}"))?;
-        self.channels.push(Channel { id, topic: topic.to_string(), type_name: type_name.to_string(), qos: qos.to_string(), count: 0 });
+        let metadata = BTreeMap::from([
+            ("offered_qos_profiles".to_string(), qos.to_string()),
+            ("topic_type_hash".to_string(), String::new()),
+        ]);
+        let id = self
+            .mcap
+            .add_channel(schema, topic, "cdr", &metadata)
+            .with_context(|| format!("channel {topic}"))?;
+        self.channels.push(Channel {
+            id,
+            topic: topic.to_string(),
+            type_name: type_name.to_string(),
+            qos: qos.to_string(),
+            count: 0,
+        });
         Ok(self.channels.len() - 1)
     }
 
     /// Writes one message (CDR with header, [`cdr_bytes`]) received at `time_ns` (ns since the epoch).
     pub fn write(&mut self, channel: usize, time_ns: u64, data: &[u8]) -> Result<()> {
-        let c = self.channels.get_mut(channel).with_context(|| format!("no channel {channel}"))?;
-        let header = mcap::records::MessageHeader { channel_id: c.id, sequence: u32::try_from(c.count).unwrap_or(u32::MAX), log_time: time_ns, publish_time: time_ns };
-        self.mcap.write_to_known_channel(&header, data).with_context(|| format!("writing a message of {}", c.topic))?;
+        let c = self
+            .channels
+            .get_mut(channel)
+            .with_context(|| format!("no channel {channel}"))?;
+        let header = mcap::records::MessageHeader {
+            channel_id: c.id,
+            sequence: u32::try_from(c.count).unwrap_or(u32::MAX),
+            log_time: time_ns,
+            publish_time: time_ns,
+        };
+        self.mcap
+            .write_to_known_channel(&header, data)
+            .with_context(|| format!("writing a message of {}", c.topic))?;
         c.count += 1;
         self.first_ns = Some(self.first_ns.map_or(time_ns, |f| f.min(time_ns)));
         self.last_ns = self.last_ns.max(time_ns);
@@ -192,8 +250,12 @@ impl BagWriter {
         let info = Info {
             version: 9,
             storage_identifier: "mcap",
-            duration: Nanos { nanoseconds: duration },
-            starting_time: SinceEpoch { nanoseconds_since_epoch: start },
+            duration: Nanos {
+                nanoseconds: duration,
+            },
+            starting_time: SinceEpoch {
+                nanoseconds_since_epoch: start,
+            },
             message_count: count,
             topics_with_message_count: self
                 .channels
@@ -212,12 +274,27 @@ impl BagWriter {
             compression_format: "",
             compression_mode: "",
             relative_file_paths: vec![self.file_name.clone()],
-            files: vec![FileInfo { path: self.file_name.clone(), starting_time: SinceEpoch { nanoseconds_since_epoch: start }, duration: Nanos { nanoseconds: duration }, message_count: count }],
+            files: vec![FileInfo {
+                path: self.file_name.clone(),
+                starting_time: SinceEpoch {
+                    nanoseconds_since_epoch: start,
+                },
+                duration: Nanos {
+                    nanoseconds: duration,
+                },
+                message_count: count,
+            }],
             custom_data: BTreeMap::new(),
             ros_distro: "jazzy",
         };
         let path = self.dir.join("metadata.yaml");
-        std::fs::write(&path, serde_yaml_ng::to_string(&Metadata { rosbag2_bagfile_information: info })?).with_context(|| format!("writing {}", path.display()))?;
+        std::fs::write(
+            &path,
+            serde_yaml_ng::to_string(&Metadata {
+                rosbag2_bagfile_information: info,
+            })?,
+        )
+        .with_context(|| format!("writing {}", path.display()))?;
         Ok(self.dir)
     }
 }
@@ -252,21 +329,37 @@ pub fn reindex(dir: &Path) -> Result<Reindexed> {
     let file = match mcaps.as_slice() {
         [one] => one.clone(),
         [] => bail!("{}: no .mcap file to reindex", dir.display()),
-        many => bail!("{}: {} .mcap files ({}); this recorder writes one per bag", dir.display(), many.len(), many.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")),
+        many => bail!(
+            "{}: {} .mcap files ({}); this recorder writes one per bag",
+            dir.display(),
+            many.len(),
+            many.iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
     };
-    let file_name = file.file_name().and_then(|n| n.to_str()).context("a bag file name that is not UTF-8")?.to_string();
+    let file_name = file
+        .file_name()
+        .and_then(|n| n.to_str())
+        .context("a bag file name that is not UTF-8")?
+        .to_string();
     let bytes = std::fs::read(&file).with_context(|| format!("reading {}", file.display()))?;
     let was_complete = matches!(mcap::Summary::read(&bytes), Ok(Some(_)));
     let damaged = dir.join(format!("{file_name}.damaged"));
     if !was_complete && damaged.exists() {
-        bail!("{} exists already: move it away before reindexing again", damaged.display());
+        bail!(
+            "{} exists already: move it away before reindexing again",
+            damaged.display()
+        );
     }
     let tmp = dir.join(format!(".{file_name}.reindexing"));
     let mut out = BagWriter::create_in(dir, &tmp, &file_name, DEFAULT_CHUNK_BYTES)?;
     let mut by_channel: BTreeMap<u16, usize> = BTreeMap::new();
     let mut messages: BTreeMap<String, u64> = BTreeMap::new();
     let mut stopped = None;
-    let stream = mcap::MessageStream::new(&bytes).with_context(|| format!("{}: not an MCAP file", file.display()))?;
+    let stream = mcap::MessageStream::new(&bytes)
+        .with_context(|| format!("{}: not an MCAP file", file.display()))?;
     for m in stream {
         let m = match m {
             Ok(m) => m,
@@ -282,9 +375,17 @@ pub fn reindex(dir: &Path) -> Result<Reindexed> {
             None => {
                 let (type_name, schema) = match &c.schema {
                     Some(s) => (s.name.clone(), s.data.to_vec()),
-                    None => bail!("{}: channel {} has no schema", file.display(), crate::logline::quoted(&c.topic)),
+                    None => bail!(
+                        "{}: channel {} has no schema",
+                        file.display(),
+                        crate::logline::quoted(&c.topic)
+                    ),
                 };
-                let qos = c.metadata.get("offered_qos_profiles").cloned().unwrap_or_default();
+                let qos = c
+                    .metadata
+                    .get("offered_qos_profiles")
+                    .cloned()
+                    .unwrap_or_default();
                 let i = out.add_channel(&c.topic, &type_name, &schema, &qos)?;
                 by_channel.insert(c.id, i);
                 i
@@ -297,11 +398,19 @@ pub fn reindex(dir: &Path) -> Result<Reindexed> {
     let kept_original = if was_complete {
         None
     } else {
-        std::fs::rename(&file, &damaged).with_context(|| format!("keeping the original as {}", damaged.display()))?;
+        std::fs::rename(&file, &damaged)
+            .with_context(|| format!("keeping the original as {}", damaged.display()))?;
         Some(damaged)
     };
-    std::fs::rename(&tmp, &file).with_context(|| format!("moving {} to {}", tmp.display(), file.display()))?;
-    Ok(Reindexed { file, messages, was_complete, stopped, kept_original })
+    std::fs::rename(&tmp, &file)
+        .with_context(|| format!("moving {} to {}", tmp.display(), file.display()))?;
+    Ok(Reindexed {
+        file,
+        messages,
+        was_complete,
+        stopped,
+        kept_original,
+    })
 }
 
 /// Chunk size of a rewritten bag.
@@ -315,7 +424,12 @@ mod tests {
     #[test]
     fn cdr_of_a_point_is_the_hand_layout() {
         // Encapsulation CDR_LE, then three little-endian float64.
-        let b = cdr_bytes(&msg::Point { x: 1.0, y: -2.0, z: 0.5 }).unwrap();
+        let b = cdr_bytes(&msg::Point {
+            x: 1.0,
+            y: -2.0,
+            z: 0.5,
+        })
+        .unwrap();
         let mut want = vec![0u8, 1, 0, 0];
         for v in [1.0f64, -2.0, 0.5] {
             want.extend_from_slice(&v.to_le_bytes());
@@ -328,22 +442,48 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let bag_dir = dir.path().join("b");
         let mut bag = BagWriter::create(&bag_dir, 4096).unwrap();
-        let c = bag.add_topic::<msg::PointStamped>("/target", OfferedQos { reliable: false, transient_local: false, depth: 10 }).unwrap();
+        let c = bag
+            .add_topic::<msg::PointStamped>(
+                "/target",
+                OfferedQos {
+                    reliable: false,
+                    transient_local: false,
+                    depth: 10,
+                },
+            )
+            .unwrap();
         for i in 0..3u64 {
-            let m = msg::PointStamped { point: msg::Point { x: i as f64, y: 0.0, z: 0.0 }, ..Default::default() };
+            let m = msg::PointStamped {
+                point: msg::Point {
+                    x: i as f64,
+                    y: 0.0,
+                    z: 0.0,
+                },
+                ..Default::default()
+            };
             bag.write(c, 1_000 + i, &cdr_bytes(&m).unwrap()).unwrap();
         }
         let out = bag.finish().unwrap();
         let bytes = std::fs::read(out.join("b_0.mcap")).unwrap();
-        let msgs: Vec<_> = mcap::MessageStream::new(&bytes).unwrap().map(|m| m.unwrap()).collect();
+        let msgs: Vec<_> = mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .map(|m| m.unwrap())
+            .collect();
         assert_eq!(msgs.len(), 3);
         assert_eq!(msgs[2].channel.topic, "/target");
         let schema = msgs[0].channel.schema.as_ref().unwrap();
         assert_eq!(schema.name, "geometry_msgs/msg/PointStamped");
         assert!(String::from_utf8_lossy(&schema.data).contains("MSG: std_msgs/Header"));
         let meta = std::fs::read_to_string(out.join("metadata.yaml")).unwrap();
-        assert!(meta.contains("version: 9") && meta.contains("message_count: 3") && meta.contains("storage_identifier: mcap"));
-        assert!(BagWriter::create(&out, 4096).is_err(), "an existing bag is not overwritten");
+        assert!(
+            meta.contains("version: 9")
+                && meta.contains("message_count: 3")
+                && meta.contains("storage_identifier: mcap")
+        );
+        assert!(
+            BagWriter::create(&out, 4096).is_err(),
+            "an existing bag is not overwritten"
+        );
     }
 
     /// A bag cut off mid-chunk (what SIGKILL leaves: no summary, no footer, no metadata.yaml)
@@ -354,11 +494,26 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let bag_dir = dir.path().join("b");
         let mut bag = BagWriter::create(&bag_dir, 1 << 20).unwrap();
-        let qos = OfferedQos { reliable: true, transient_local: false, depth: 10 };
-        let (a, b) = (bag.add_topic::<msg::PointStamped>("/target", qos).unwrap(), bag.add_topic::<msg::Point>("/p", qos).unwrap());
-        let payload = |i: u64| cdr_bytes(&msg::Point { x: i as f64, y: 1.0, z: 2.0 }).unwrap();
+        let qos = OfferedQos {
+            reliable: true,
+            transient_local: false,
+            depth: 10,
+        };
+        let (a, b) = (
+            bag.add_topic::<msg::PointStamped>("/target", qos).unwrap(),
+            bag.add_topic::<msg::Point>("/p", qos).unwrap(),
+        );
+        let payload = |i: u64| {
+            cdr_bytes(&msg::Point {
+                x: i as f64,
+                y: 1.0,
+                z: 2.0,
+            })
+            .unwrap()
+        };
         for i in 0..40u64 {
-            bag.write(if i % 2 == 0 { a } else { b }, 1_000 + i, &payload(i)).unwrap();
+            bag.write(if i % 2 == 0 { a } else { b }, 1_000 + i, &payload(i))
+                .unwrap();
             if i == 24 {
                 bag.flush().unwrap();
             }
@@ -367,17 +522,37 @@ mod tests {
         std::mem::forget(bag);
         let path = bag_dir.join("b_0.mcap");
         let cut = std::fs::read(&path).unwrap();
-        assert!(mcap::Summary::read(&cut).map(|s| s.is_none()).unwrap_or(true), "a cut file has no summary");
+        assert!(
+            mcap::Summary::read(&cut)
+                .map(|s| s.is_none())
+                .unwrap_or(true),
+            "a cut file has no summary"
+        );
         assert!(!bag_dir.join("metadata.yaml").exists());
 
         let r = reindex(&bag_dir).unwrap();
         assert!(!r.was_complete);
-        assert_eq!(r.messages, BTreeMap::from([("/target".to_string(), 13), ("/p".to_string(), 12)]));
-        assert_eq!(r.kept_original.as_deref(), Some(bag_dir.join("b_0.mcap.damaged").as_path()));
-        assert_eq!(std::fs::read(bag_dir.join("b_0.mcap.damaged")).unwrap(), cut);
+        assert_eq!(
+            r.messages,
+            BTreeMap::from([("/target".to_string(), 13), ("/p".to_string(), 12)])
+        );
+        assert_eq!(
+            r.kept_original.as_deref(),
+            Some(bag_dir.join("b_0.mcap.damaged").as_path())
+        );
+        assert_eq!(
+            std::fs::read(bag_dir.join("b_0.mcap.damaged")).unwrap(),
+            cut
+        );
         let fixed = std::fs::read(&path).unwrap();
-        assert!(mcap::Summary::read(&fixed).unwrap().is_some(), "the rewritten file has its summary");
-        let back: Vec<_> = mcap::MessageStream::new(&fixed).unwrap().map(|m| m.unwrap()).collect();
+        assert!(
+            mcap::Summary::read(&fixed).unwrap().is_some(),
+            "the rewritten file has its summary"
+        );
+        let back: Vec<_> = mcap::MessageStream::new(&fixed)
+            .unwrap()
+            .map(|m| m.unwrap())
+            .collect();
         assert_eq!(back.len(), 25);
         for (i, m) in back.iter().enumerate() {
             assert_eq!(m.log_time, 1_000 + i as u64);
@@ -385,7 +560,10 @@ mod tests {
             assert_eq!(m.channel.topic, if i % 2 == 0 { "/target" } else { "/p" });
         }
         let meta = std::fs::read_to_string(bag_dir.join("metadata.yaml")).unwrap();
-        assert!(meta.contains("message_count: 25") && meta.contains("b_0.mcap"), "{meta}");
+        assert!(
+            meta.contains("message_count: 25") && meta.contains("b_0.mcap"),
+            "{meta}"
+        );
         // A second reindex of the now whole bag changes nothing and keeps no copy.
         let again = reindex(&bag_dir).unwrap();
         assert!(again.was_complete && again.kept_original.is_none() && again.stopped.is_none());

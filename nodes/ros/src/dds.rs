@@ -12,7 +12,10 @@ use crate::settings::Shared;
 use crate::sync::Counted;
 use anyhow::{Context as _, Result, anyhow, bail};
 use ros2_client::dds::rustdds;
-use ros2_client::{Context, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue, Publisher, Subscription};
+use ros2_client::{
+    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue, Publisher,
+    Subscription,
+};
 use sarcoach_msgs::Message;
 use serde_yaml_ng::{Mapping, Value};
 use std::net::{IpAddr, Ipv4Addr};
@@ -34,7 +37,9 @@ pub fn reliable_qos(depth: usize) -> QosProfile {
 
 /// The QoS of the map: reliable, transient local, the latest one.
 pub fn latched_qos() -> QosProfile {
-    QosProfile::publisher_default().durability(ros2_client::qos::Durability::TransientLocal).history(ros2_client::qos::History::KeepLast { depth: 1 })
+    QosProfile::publisher_default()
+        .durability(ros2_client::qos::Durability::TransientLocal)
+        .history(ros2_client::qos::History::KeepLast { depth: 1 })
 }
 
 /// The QoS of a `tf_static` reader: reliable, transient local, deep — every static broadcaster's
@@ -61,7 +66,9 @@ pub fn localhost_only() -> Result<bool> {
         return match r.trim() {
             "LOCALHOST" | "OFF" => Ok(true),
             "SUBNET" | "SYSTEM_DEFAULT" | "" => Ok(false),
-            other => bail!("ROS_AUTOMATIC_DISCOVERY_RANGE={other}: expected LOCALHOST, SUBNET, OFF or SYSTEM_DEFAULT"),
+            other => bail!(
+                "ROS_AUTOMATIC_DISCOVERY_RANGE={other}: expected LOCALHOST, SUBNET, OFF or SYSTEM_DEFAULT"
+            ),
         };
     }
     Ok(std::env::var("ROS_LOCALHOST_ONLY").is_ok_and(|v| v.trim() == "1"))
@@ -70,7 +77,11 @@ pub fn localhost_only() -> Result<bool> {
 /// The IPv4 addresses a participant would announce now (rustdds' transport is IPv4 only; with
 /// `localhost_only`, 127.0.0.1 only).
 fn usable_ipv4(localhost_only: bool) -> Vec<Ipv4Addr> {
-    netdev::get_interfaces().iter().flat_map(|i| i.ipv4.iter().map(|n| n.addr())).filter(|a| !localhost_only || *a == Ipv4Addr::LOCALHOST).collect()
+    netdev::get_interfaces()
+        .iter()
+        .flat_map(|i| i.ipv4.iter().map(|n| n.addr()))
+        .filter(|a| !localhost_only || *a == Ipv4Addr::LOCALHOST)
+        .collect()
 }
 
 /// Waits until an interface has an IPv4 address to announce (docs/design.md §G7). rustdds reads
@@ -83,12 +94,19 @@ fn wait_for_ipv4(localhost_only: bool, timeout: Duration) -> Result<()> {
         let found = usable_ipv4(localhost_only);
         if !found.is_empty() {
             if start.elapsed() > NETWORK_POLL {
-                tracing::info!("network up after {:.0} ms: {found:?}", start.elapsed().as_secs_f64() * 1e3);
+                tracing::info!(
+                    "network up after {:.0} ms: {found:?}",
+                    start.elapsed().as_secs_f64() * 1e3
+                );
             }
             return Ok(());
         }
         if start.elapsed() >= timeout {
-            let want = if localhost_only { "127.0.0.1 (localhost only)" } else { "any IPv4 address" };
+            let want = if localhost_only {
+                "127.0.0.1 (localhost only)"
+            } else {
+                "any IPv4 address"
+            };
             bail!(
                 "no network interface has {want} after {:.1} s (graph.network_wait_s): a DDS participant made now would be unreachable; is the interface up (`ip link set lo up`)?",
                 timeout.as_secs_f64()
@@ -109,8 +127,13 @@ const NETWORK_POLL: Duration = Duration::from_millis(10);
 pub fn shutdown_flag() -> Result<Arc<AtomicBool>> {
     let flag = sarcoach_episode::stop_on_signal()?;
     if let Some(v) = std::env::var_os(STOP_WITH_ENV) {
-        let launcher: i32 = v.to_str().and_then(|s| s.parse().ok()).filter(|p| *p > 0).ok_or_else(|| anyhow!("{STOP_WITH_ENV}={v:?}: not a process id"))?;
-        rustix::process::set_parent_process_death_signal(Some(rustix::process::Signal::TERM)).context("asking to stop with the launcher (prctl PR_SET_PDEATHSIG)")?;
+        let launcher: i32 = v
+            .to_str()
+            .and_then(|s| s.parse().ok())
+            .filter(|p| *p > 0)
+            .ok_or_else(|| anyhow!("{STOP_WITH_ENV}={v:?}: not a process id"))?;
+        rustix::process::set_parent_process_death_signal(Some(rustix::process::Signal::TERM))
+            .context("asking to stop with the launcher (prctl PR_SET_PDEATHSIG)")?;
         // The launcher may have died before the request: then the signal never comes.
         if rustix::process::getppid().map(|p| p.as_raw_nonzero().get()) != Some(launcher) {
             tracing::warn!("the launcher (process {launcher}) is gone: stopping");
@@ -127,17 +150,28 @@ pub const STOP_WITH_ENV: &str = "SARCOACH_STOP_WITH";
 fn flatten(prefix: &str, m: &Mapping, out: &mut Vec<(String, ParameterValue)>) {
     for (k, v) in m {
         let Some(k) = k.as_str() else { continue };
-        let name = if prefix.is_empty() { k.to_string() } else { format!("{prefix}.{k}") };
+        let name = if prefix.is_empty() {
+            k.to_string()
+        } else {
+            format!("{prefix}.{k}")
+        };
         let value = match v {
             Value::Mapping(m) => {
                 flatten(&name, m, out);
                 continue;
             }
             Value::Bool(b) => ParameterValue::Boolean(*b),
-            Value::Number(n) if n.is_i64() || n.is_u64() => ParameterValue::Integer(n.as_i64().unwrap_or(i64::MAX)),
+            Value::Number(n) if n.is_i64() || n.is_u64() => {
+                ParameterValue::Integer(n.as_i64().unwrap_or(i64::MAX))
+            }
             Value::Number(n) => ParameterValue::Double(n.as_f64().unwrap_or(f64::NAN)),
             Value::String(s) => ParameterValue::String(s.clone()),
-            other => ParameterValue::String(serde_yaml_ng::to_string(other).unwrap_or_default().trim().to_string()),
+            other => ParameterValue::String(
+                serde_yaml_ng::to_string(other)
+                    .unwrap_or_default()
+                    .trim()
+                    .to_string(),
+            ),
         };
         out.push((name, value));
     }
@@ -146,12 +180,16 @@ fn flatten(prefix: &str, m: &Mapping, out: &mut Vec<(String, ParameterValue)>) {
 /// A parameter validator that accepts every value until `started`, then refuses every change
 /// with the reason `ros2 param set` prints.
 /// A parameter validator, as ros2-client takes it.
-type Validator = Box<dyn Fn(&str, &ParameterValue) -> ros2_client::parameters::SetParametersResult + Send + Sync>;
+type Validator = Box<
+    dyn Fn(&str, &ParameterValue) -> ros2_client::parameters::SetParametersResult + Send + Sync,
+>;
 
 fn read_only(started: Arc<AtomicBool>) -> Validator {
     Box::new(move |name: &str, _value: &ParameterValue| {
         if started.load(Ordering::SeqCst) {
-            Err(format!("sarcoach nodes read their parameters once, at start: `{name}` stays as it is; restart the node with --ros-args -p {name}:=VALUE"))
+            Err(format!(
+                "sarcoach nodes read their parameters once, at start: `{name}` stays as it is; restart the node with --ros-args -p {name}:=VALUE"
+            ))
         } else {
             Ok(())
         }
@@ -173,7 +211,12 @@ impl RosNode {
     /// Creates the participant and the node `default_name` (or `-r __node:=`), declares the
     /// parameters of `tree` (dotted names, as `ros2 param list` would show them) and starts its
     /// spinner.
-    pub fn start(default_name: &str, ros: &RosArgs, tree: &Mapping, shared: &Shared) -> Result<Self> {
+    pub fn start(
+        default_name: &str,
+        ros: &RosArgs,
+        tree: &Mapping,
+        shared: &Shared,
+    ) -> Result<Self> {
         let domain = domain_id()?;
         let local = localhost_only()?;
         wait_for_ipv4(local, Duration::from_secs_f64(shared.network_wait_s))?;
@@ -194,13 +237,18 @@ impl RosNode {
         }
         if shared.ingress_filter {
             // The participant has made all its sockets; filter them before any node traffic.
-            let policy = IngressPolicy { loopback_only: local, max_sample_bytes: u32::try_from(shared.max_sample_bytes).unwrap_or(u32::MAX) };
+            let policy = IngressPolicy {
+                loopback_only: local,
+                max_sample_bytes: u32::try_from(shared.max_sample_bytes).unwrap_or(u32::MAX),
+            };
             // The kernel charges the program to each socket's option memory (net.core.optmem_max:
             // 128 KiB on recent kernels, 20 KiB on older ones, too little): without it the node
             // runs, unprotected, and says so.
             let attached = ingress::attach_to_process(&policy);
             match &attached {
-                Ok(a) if a.walk == ingress::MAX_SUBMESSAGES => tracing::debug!("ingress filter on {} UDP sockets: {policy:?}", a.sockets),
+                Ok(a) if a.walk == ingress::MAX_SUBMESSAGES => {
+                    tracing::debug!("ingress filter on {} UDP sockets: {policy:?}", a.sockets)
+                }
                 Ok(a) if a.fails_closed => tracing::info!(
                     "ingress filter on {} UDP sockets, walking {} submessages (net.core.optmem_max too small for {}): longer messages are dropped",
                     a.sockets,
@@ -212,29 +260,47 @@ impl RosNode {
                     a.sockets,
                     a.walk
                 ),
-                Err(e) => tracing::warn!("graph.ingress_filter: not attached ({e:#}); this node is open to forged DDS fragments (docs/design.md §G8; raise net.core.optmem_max)"),
+                Err(e) => tracing::warn!(
+                    "graph.ingress_filter: not attached ({e:#}); this node is open to forged DDS fragments (docs/design.md §G8; raise net.core.optmem_max)"
+                ),
             }
             if let Ok(a) = &attached {
-                watch_drops(a.inodes.clone(), Duration::from_secs_f64(shared.log_every_s), shared.max_sample_bytes);
+                watch_drops(
+                    a.inodes.clone(),
+                    Duration::from_secs_f64(shared.log_every_s),
+                    shared.max_sample_bytes,
+                );
             }
         }
-        let context = Context::from_domain_participant(participant).map_err(|e| anyhow!("creating the ROS 2 context: {e:?}"))?;
+        let context = Context::from_domain_participant(participant)
+            .map_err(|e| anyhow!("creating the ROS 2 context: {e:?}"))?;
         let ns = ros.namespace.clone().unwrap_or_else(|| "/".into());
-        let name = ros.node_name.clone().unwrap_or_else(|| default_name.to_string());
-        let node_name = NodeName::new(&ns, &name).map_err(|e| anyhow!("node name {ns} {name}: {e:?}"))?;
+        let name = ros
+            .node_name
+            .clone()
+            .unwrap_or_else(|| default_name.to_string());
+        let node_name =
+            NodeName::new(&ns, &name).map_err(|e| anyhow!("node name {ns} {name}: {e:?}"))?;
         let mut params = Vec::new();
         flatten("", tree, &mut params);
         // Parameters are read once, at start: `ros2 param set` gets a refusal that
         // says so, not "successful" and no effect. ros2-client validates the declared values
         // when it makes the node, so the refusal starts once the node exists.
         let started = Arc::new(AtomicBool::new(false));
-        let mut options = NodeOptions::new().enable_rosout(false).start_parameter_services(true).parameter_validator(read_only(Arc::clone(&started)));
+        let mut options = NodeOptions::new()
+            .enable_rosout(false)
+            .start_parameter_services(true)
+            .parameter_validator(read_only(Arc::clone(&started)));
         for (k, v) in params {
             options = options.declare_parameter(&k, v);
         }
-        let mut node = context.new_node(node_name, options).map_err(|e| anyhow!("creating node {name}: {e:?}"))?;
+        let mut node = context
+            .new_node(node_name, options)
+            .map_err(|e| anyhow!("creating node {name}: {e:?}"))?;
         started.store(true, Ordering::SeqCst);
-        let spinner = node.spinner().map_err(|e| anyhow!("starting the spinner of {name}: {e:?}"))?;
+        let spinner = node
+            .spinner()
+            .map_err(|e| anyhow!("starting the spinner of {name}: {e:?}"))?;
         let handle = std::thread::Builder::new()
             .name("ros-spinner".into())
             .spawn(move || {
@@ -245,9 +311,21 @@ impl RosNode {
             .context("spawning the spinner thread")?;
         // Before any publisher or subscription: refuse to join a graph that has our name already.
         let own = context.participant_entities_info().gid();
-        let guard = Guard::new(&node, own, Duration::from_secs_f64(shared.log_every_s), Duration::from_secs_f64(shared.quiet_warn_s))?;
+        let guard = Guard::new(
+            &node,
+            own,
+            Duration::from_secs_f64(shared.log_every_s),
+            Duration::from_secs_f64(shared.quiet_warn_s),
+        )?;
         guard.settle(Duration::from_secs_f64(shared.unique_check_s))?;
-        Ok(Self { node, context, ros: ros.clone(), spinner: Some(handle), guard, enclave })
+        Ok(Self {
+            node,
+            context,
+            ros: ros.clone(),
+            spinner: Some(handle),
+            guard,
+            enclave,
+        })
     }
 
     /// [`Guard::watch`]: duplicates of this node, and extra publishers on `inputs` (topics as the
@@ -260,7 +338,10 @@ impl RosNode {
         if !self.guard.due() {
             return;
         }
-        let counts: Vec<(String, usize)> = inputs.iter().map(|(t, s)| (self.topic_name(t), s.publishers(&self.node))).collect();
+        let counts: Vec<(String, usize)> = inputs
+            .iter()
+            .map(|(t, s)| (self.topic_name(t), s.publishers(&self.node)))
+            .collect();
         let named: Vec<(&str, usize)> = counts.iter().map(|(t, n)| (t.as_str(), *n)).collect();
         self.guard.watch(&named, last_step);
     }
@@ -268,7 +349,11 @@ impl RosNode {
     /// Under DDS Security, which enclave's permissions refused an entity.
     fn enclave_hint(&self) -> String {
         match &self.enclave {
-            Some(e) => format!(" (DDS Security: the permissions of enclave {} in {})", e.name, e.dir.join("permissions.xml").display()),
+            Some(e) => format!(
+                " (DDS Security: the permissions of enclave {} in {})",
+                e.name,
+                e.dir.join("permissions.xml").display()
+            ),
             None => String::new(),
         }
     }
@@ -281,19 +366,37 @@ impl RosNode {
     fn topic<M: Message>(&mut self, topic: &str, qos: &QosProfile) -> Result<rustdds::Topic> {
         let full = self.topic_name(topic);
         let name = Name::parse(&full).map_err(|e| anyhow!("topic {full}: {e:?}"))?;
-        self.node.create_topic(&name, MessageTypeName::new(M::PACKAGE, M::NAME), qos).map_err(|e| anyhow!("creating topic {full}: {e:?}"))
+        self.node
+            .create_topic(&name, MessageTypeName::new(M::PACKAGE, M::NAME), qos)
+            .map_err(|e| anyhow!("creating topic {full}: {e:?}"))
     }
 
     /// A publisher of `M` on `topic`.
     pub fn publisher<M: Message>(&mut self, topic: &str, qos: QosProfile) -> Result<Publisher<M>> {
         let t = self.topic::<M>(topic, &qos)?;
-        self.node.create_publisher(&t, Some(qos)).map_err(|e| anyhow!("publisher on {}: {e:?}{}", self.topic_name(topic), self.enclave_hint()))
+        self.node.create_publisher(&t, Some(qos)).map_err(|e| {
+            anyhow!(
+                "publisher on {}: {e:?}{}",
+                self.topic_name(topic),
+                self.enclave_hint()
+            )
+        })
     }
 
     /// A subscription to `M` on `topic`.
-    pub fn subscription<M: Message + 'static>(&mut self, topic: &str, qos: QosProfile) -> Result<Subscription<M>> {
+    pub fn subscription<M: Message + 'static>(
+        &mut self,
+        topic: &str,
+        qos: QosProfile,
+    ) -> Result<Subscription<M>> {
         let t = self.topic::<M>(topic, &qos)?;
-        self.node.create_subscription(&t, Some(qos)).map_err(|e| anyhow!("subscription to {}: {e:?}{}", self.topic_name(topic), self.enclave_hint()))
+        self.node.create_subscription(&t, Some(qos)).map_err(|e| {
+            anyhow!(
+                "subscription to {}: {e:?}{}",
+                self.topic_name(topic),
+                self.enclave_hint()
+            )
+        })
     }
 
     /// Stops the spinner, then drops the node, then the context (the order ROS 2 peers need to
@@ -336,11 +439,21 @@ fn watch_drops(inodes: Vec<u64>, every: Duration, max_sample_bytes: u64) {
 /// Logs to stderr; `RUST_LOG` overrides the default filter (which hides rustdds's loopback-only
 /// warnings, docs/platform-facts.md).
 pub fn init_logging(level: Option<&str>) {
-    let default = format!("{},rustdds=error,ros2_client=error", level.unwrap_or("info"));
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default));
+    let default = format!(
+        "{},rustdds=error,ros2_client=error",
+        level.unwrap_or("info")
+    );
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default));
     // Colours only on a terminal (and not under NO_COLOR): a log file gets no escape sequences.
-    let ansi = std::io::IsTerminal::is_terminal(&std::io::stderr()) && std::env::var_os("NO_COLOR").is_none();
-    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_target(false).with_ansi(ansi).try_init();
+    let ansi = std::io::IsTerminal::is_terminal(&std::io::stderr())
+        && std::env::var_os("NO_COLOR").is_none();
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .with_ansi(ansi)
+        .try_init();
 }
 
 /// Whether shutdown was requested.
@@ -357,9 +470,15 @@ mod tests {
     fn parameters_are_accepted_while_the_node_is_made_and_refused_after() {
         let started = Arc::new(AtomicBool::new(false));
         let v = read_only(Arc::clone(&started));
-        assert!(v("graph.seed", &ParameterValue::Integer(3)).is_ok(), "the declared values pass at creation");
+        assert!(
+            v("graph.seed", &ParameterValue::Integer(3)).is_ok(),
+            "the declared values pass at creation"
+        );
         started.store(true, Ordering::SeqCst);
         let e = v("clearance.r_stop_m", &ParameterValue::Double(1.5)).unwrap_err();
-        assert!(e.contains("`clearance.r_stop_m`") && e.contains("-p clearance.r_stop_m:=VALUE"), "{e}");
+        assert!(
+            e.contains("`clearance.r_stop_m`") && e.contains("-p clearance.r_stop_m:=VALUE"),
+            "{e}"
+        );
     }
 }

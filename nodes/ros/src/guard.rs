@@ -48,7 +48,11 @@ pub struct QuietSpell {
 impl QuietSpell {
     /// A spell that starts at `now` (before the first step, waiting counts too).
     pub fn new(after: Duration, now: Instant) -> Self {
-        Self { after, since: now, next: after }
+        Self {
+            after,
+            since: now,
+            next: after,
+        }
     }
 
     /// The last step completed at `last` (`None`: none yet); `Some(length of the spell)` when
@@ -79,31 +83,43 @@ impl Guard {
     /// that carry a node named like it. Checks run at most once per `every`.
     pub fn new(node: &Node, own: Gid, every: Duration, quiet_warn: Duration) -> Result<Self> {
         let name = node.fully_qualified_name();
-        let Some(events) = node.status_receiver() else { bail!("node {name}: no spinner, so no discovery events to watch") };
+        let Some(events) = node.status_receiver() else {
+            bail!("node {name}: no spinner, so no discovery events to watch")
+        };
         let seen: Seen = Arc::default();
         let (s, wanted) = (Arc::clone(&seen), name.clone());
         // The channel is bounded and its sender drops events when it is full: drain it on a
         // thread of its own. The thread ends when the node (the sender's owner) is dropped.
-        std::thread::Builder::new().name("graph-guard".into()).spawn(move || {
-            while let Ok(ev) = futures::executor::block_on(events.recv()) {
-                if let NodeEvent::ParticipantEntities(p) = ev {
-                    if p.gid() == own {
-                        continue;
-                    }
-                    let mut seen = match s.lock() {
-                        Ok(g) => g,
-                        Err(e) => e.into_inner(),
-                    };
-                    // An update replaces the participant's node list: a node that left is gone.
-                    if p.nodes().iter().any(|n| n.fully_qualified_name() == wanted) {
-                        seen.insert(p.gid(), wanted.clone());
-                    } else {
-                        seen.remove(&p.gid());
+        std::thread::Builder::new()
+            .name("graph-guard".into())
+            .spawn(move || {
+                while let Ok(ev) = futures::executor::block_on(events.recv()) {
+                    if let NodeEvent::ParticipantEntities(p) = ev {
+                        if p.gid() == own {
+                            continue;
+                        }
+                        let mut seen = match s.lock() {
+                            Ok(g) => g,
+                            Err(e) => e.into_inner(),
+                        };
+                        // An update replaces the participant's node list: a node that left is gone.
+                        if p.nodes().iter().any(|n| n.fully_qualified_name() == wanted) {
+                            seen.insert(p.gid(), wanted.clone());
+                        } else {
+                            seen.remove(&p.gid());
+                        }
                     }
                 }
-            }
-        })?;
-        Ok(Self { name, seen, warned: BTreeSet::new(), every, next: Instant::now(), extra: Throttle::new(every * CROWDED_EVERY), quiet: QuietSpell::new(quiet_warn, Instant::now()) })
+            })?;
+        Ok(Self {
+            name,
+            seen,
+            warned: BTreeSet::new(),
+            every,
+            next: Instant::now(),
+            extra: Throttle::new(every * CROWDED_EVERY),
+            quiet: QuietSpell::new(quiet_warn, Instant::now()),
+        })
     }
 
     fn duplicates(&self) -> Vec<Gid> {
@@ -153,15 +169,30 @@ impl Guard {
             && let Some(quiet) = self.quiet.due(last, now)
         {
             let counts: Vec<String> = publishers.iter().map(|(t, n)| format!("{t} {n}")).collect();
-            let what = if last.is_some() { "the simulator or vehicle stopped" } else { "the simulator or vehicle has not started" };
-            tracing::warn!("no complete step for {:.0} s (matched publishers: {}): {what}, or an input is missing", quiet.as_secs_f64(), counts.join(", "));
+            let what = if last.is_some() {
+                "the simulator or vehicle stopped"
+            } else {
+                "the simulator or vehicle has not started"
+            };
+            tracing::warn!(
+                "no complete step for {:.0} s (matched publishers: {}): {what}, or an input is missing",
+                quiet.as_secs_f64(),
+                counts.join(", ")
+            );
         }
         for gid in self.duplicates() {
             if self.warned.insert(gid) {
-                tracing::warn!("another node named {} appeared on the domain (participant {gid:?}): a second graph without its own namespace? Its messages can mix with this graph's", self.name);
+                tracing::warn!(
+                    "another node named {} appeared on the domain (participant {gid:?}): a second graph without its own namespace? Its messages can mix with this graph's",
+                    self.name
+                );
             }
         }
-        let crowded: Vec<String> = publishers.iter().filter(|(_, n)| *n > 1).map(|(t, n)| format!("{t} ({n})")).collect();
+        let crowded: Vec<String> = publishers
+            .iter()
+            .filter(|(_, n)| *n > 1)
+            .map(|(t, n)| format!("{t} ({n})"))
+            .collect();
         if crowded.is_empty() {
             return;
         }

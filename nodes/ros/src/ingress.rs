@@ -111,13 +111,28 @@ impl Asm {
         self.labels[l] = Some(self.insns.len());
     }
     fn op(&mut self, code: u16, k: u32) {
-        self.insns.push(Insn { code, k, jt: None, jf: None });
+        self.insns.push(Insn {
+            code,
+            k,
+            jt: None,
+            jf: None,
+        });
     }
     fn jump(&mut self, code: u16, k: u32, jt: usize, jf: usize) {
-        self.insns.push(Insn { code, k, jt: Some(jt), jf: Some(jf) });
+        self.insns.push(Insn {
+            code,
+            k,
+            jt: Some(jt),
+            jf: Some(jf),
+        });
     }
     fn ja(&mut self, to: usize) {
-        self.insns.push(Insn { code: JMP | JA, k: 0, jt: Some(to), jf: None });
+        self.insns.push(Insn {
+            code: JMP | JA,
+            k: 0,
+            jt: Some(to),
+            jf: None,
+        });
     }
     /// `(code, jt, jf, k)` with relative forward offsets.
     fn finish(self) -> Vec<(u16, u8, u8, u32)> {
@@ -133,7 +148,9 @@ impl Asm {
                 if n.code == JMP | JA {
                     (n.code, 0, 0, n.jt.map_or(0, |l| at(l, i)))
                 } else {
-                    let rel = |l: Option<usize>| l.map_or(0, |l| u8::try_from(at(l, i)).unwrap_or(u8::MAX));
+                    let rel = |l: Option<usize>| {
+                        l.map_or(0, |l| u8::try_from(at(l, i)).unwrap_or(u8::MAX))
+                    };
                     (n.code, rel(n.jt), rel(n.jf), n.k)
                 }
             })
@@ -223,7 +240,11 @@ pub fn program(policy: &IngressPolicy) -> Vec<(u16, u8, u8, u32)> {
 
 /// The program walking at most `walk` submessages; a message with more is dropped, or with
 /// `open_beyond` let through unchecked beyond the walk.
-fn program_walking(policy: &IngressPolicy, walk: usize, open_beyond: bool) -> Vec<(u16, u8, u8, u32)> {
+fn program_walking(
+    policy: &IngressPolicy,
+    walk: usize,
+    open_beyond: bool,
+) -> Vec<(u16, u8, u8, u32)> {
     let mut a = Asm::default();
     let (accept, drop) = (a.label(), a.label());
     if policy.loopback_only {
@@ -247,7 +268,14 @@ fn program_walking(policy: &IngressPolicy, walk: usize, open_beyond: bool) -> Ve
         // Per submessage, X = its offset. Local copies of the verdicts keep every conditional jump
         // short (8-bit offsets).
         let (here_accept, here_drop) = (a.label(), a.label());
-        let (more, frag, advance, zero, four, step) = (a.label(), a.label(), a.label(), a.label(), a.label(), a.label());
+        let (more, frag, advance, zero, four, step) = (
+            a.label(),
+            a.label(),
+            a.label(),
+            a.label(),
+            a.label(),
+            a.label(),
+        );
         let not_pad = a.label();
         // The chain ends cleanly when fewer than 4 bytes (a submessage header) are left.
         header_left(&mut a, more, here_accept);
@@ -257,7 +285,13 @@ fn program_walking(policy: &IngressPolicy, walk: usize, open_beyond: bool) -> Ve
         a.op(ST, M_ID);
         a.jump(JMP | JEQ | K, DATA_FRAG, frag, advance);
         a.bind(frag);
-        u32_greater(&mut a, SAMPLE_SIZE_AT, policy.max_sample_bytes, here_drop, advance);
+        u32_greater(
+            &mut a,
+            SAMPLE_SIZE_AT,
+            policy.max_sample_bytes,
+            here_drop,
+            advance,
+        );
         a.bind(advance);
         load_u16(&mut a, 2);
         a.jump(JMP | JEQ | K, 0, zero, step);
@@ -353,7 +387,10 @@ pub fn parse_proc_udp(text: &str) -> Vec<(u64, u16, u64)> {
 impl DropWatch {
     /// Watches the sockets `inodes`; drops before this call are not reported.
     pub fn new(inodes: Vec<u64>) -> Self {
-        let mut w = DropWatch { inodes, seen: std::collections::HashMap::new() };
+        let mut w = DropWatch {
+            inodes,
+            seen: std::collections::HashMap::new(),
+        };
         let _ = w.poll();
         w
     }
@@ -361,7 +398,9 @@ impl DropWatch {
     /// The sockets that dropped datagrams since the previous poll (a socket closed meanwhile is
     /// no longer listed). An unreadable `/proc/net/udp` reports nothing.
     pub fn poll(&mut self) -> Vec<Dropped> {
-        let Ok(text) = std::fs::read_to_string("/proc/net/udp") else { return Vec::new() };
+        let Ok(text) = std::fs::read_to_string("/proc/net/udp") else {
+            return Vec::new();
+        };
         self.take(&text)
     }
 
@@ -374,7 +413,10 @@ impl DropWatch {
             }
             let before = self.seen.insert(inode, drops).unwrap_or(drops);
             if drops > before {
-                out.push(Dropped { port, datagrams: drops - before });
+                out.push(Dropped {
+                    port,
+                    datagrams: drops - before,
+                });
             }
         }
         out
@@ -389,13 +431,21 @@ fn filters(policy: &IngressPolicy) -> Result<Vec<SockFilter>> {
 /// [`filters`] walking `walk` submessages (open beyond it below [`MIN_CLOSED_WALK`]).
 fn walk_filters(policy: &IngressPolicy, walk: usize) -> Result<Vec<SockFilter>> {
     let p = program_walking(policy, walk, walk < MIN_CLOSED_WALK);
-    anyhow::ensure!(p.len() <= MAX_INSNS, "the ingress filter has {} instructions, more than the kernel's {MAX_INSNS}", p.len());
-    Ok(p.into_iter().map(|(code, jt, jf, k)| SockFilter::new(code, jt, jf, k)).collect())
+    anyhow::ensure!(
+        p.len() <= MAX_INSNS,
+        "the ingress filter has {} instructions, more than the kernel's {MAX_INSNS}",
+        p.len()
+    );
+    Ok(p.into_iter()
+        .map(|(code, jt, jf, k)| SockFilter::new(code, jt, jf, k))
+        .collect())
 }
 
 /// Attaches the filter to one socket.
 pub fn attach(socket: SockRef<'_>, policy: &IngressPolicy) -> Result<()> {
-    socket.attach_filter(&filters(policy)?).context("attaching the ingress filter (SO_ATTACH_FILTER)")
+    socket
+        .attach_filter(&filters(policy)?)
+        .context("attaching the ingress filter (SO_ATTACH_FILTER)")
 }
 
 /// Attaches the filter to every IPv4 UDP socket this process has open now; returns how many.
@@ -408,21 +458,39 @@ pub fn attach(socket: SockRef<'_>, policy: &IngressPolicy) -> Result<()> {
 /// full program does not fit (20 KiB on kernels before 6.9: ENOMEM), shorter walks are tried
 /// ([`FALLBACK_WALKS`]) and the result says which one holds.
 pub fn attach_to_process(policy: &IngressPolicy) -> Result<Attached> {
-    let walks: Vec<usize> = std::iter::once(MAX_SUBMESSAGES).chain(FALLBACK_WALKS).collect();
+    let walks: Vec<usize> = std::iter::once(MAX_SUBMESSAGES)
+        .chain(FALLBACK_WALKS)
+        .collect();
     let mut at = 0;
     let mut filters = walk_filters(policy, walks[at])?;
-    let me = rustix::process::pidfd_open(rustix::process::getpid(), rustix::process::PidfdFlags::empty()).context("pidfd_open(self)")?;
+    let me = rustix::process::pidfd_open(
+        rustix::process::getpid(),
+        rustix::process::PidfdFlags::empty(),
+    )
+    .context("pidfd_open(self)")?;
     let mut n = 0;
     let mut inodes = Vec::new();
     for entry in std::fs::read_dir("/proc/self/fd").context("listing /proc/self/fd")? {
         let entry = entry.context("listing /proc/self/fd")?;
-        let Some(fd) = entry.file_name().to_str().and_then(|s| s.parse::<i32>().ok()) else { continue };
+        let Some(fd) = entry
+            .file_name()
+            .to_str()
+            .and_then(|s| s.parse::<i32>().ok())
+        else {
+            continue;
+        };
         // The descriptor of read_dir itself is gone by now; any other may have closed meanwhile.
-        let Ok(meta) = std::fs::metadata(entry.path()) else { continue };
+        let Ok(meta) = std::fs::metadata(entry.path()) else {
+            continue;
+        };
         if !meta.file_type().is_socket() {
             continue;
         }
-        let Ok(dup) = rustix::process::pidfd_getfd(&me, fd, rustix::process::PidfdGetfdFlags::empty()) else { continue };
+        let Ok(dup) =
+            rustix::process::pidfd_getfd(&me, fd, rustix::process::PidfdGetfdFlags::empty())
+        else {
+            continue;
+        };
         let sock = SockRef::from(&dup);
         if sock.domain().ok() != Some(Domain::IPV4) || sock.r#type().ok() != Some(Type::DGRAM) {
             continue;
@@ -442,7 +510,12 @@ pub fn attach_to_process(policy: &IngressPolicy) -> Result<Attached> {
         n += 1;
         inodes.push(std::os::unix::fs::MetadataExt::ino(&meta));
     }
-    Ok(Attached { sockets: n, walk: walks[at], fails_closed: walks[at] >= MIN_CLOSED_WALK, inodes })
+    Ok(Attached {
+        sockets: n,
+        walk: walks[at],
+        fails_closed: walks[at] >= MIN_CLOSED_WALK,
+        inodes,
+    })
 }
 
 #[cfg(test)]
@@ -459,7 +532,10 @@ mod tests {
     static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
     fn policy(loopback_only: bool) -> IngressPolicy {
-        IngressPolicy { loopback_only, max_sample_bytes: LIMIT }
+        IngressPolicy {
+            loopback_only,
+            max_sample_bytes: LIMIT,
+        }
     }
 
     /// A submessage: id, flags (E = little endian), octetsToNextHeader, body.
@@ -508,15 +584,20 @@ mod tests {
     fn passes_walk(p: &IngressPolicy, walk: usize, datagram: &[u8]) -> bool {
         let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
         let rx = UdpSocket::bind("127.0.0.1:0").unwrap();
-        SockRef::from(&rx).attach_filter(&walk_filters(p, walk).unwrap()).unwrap();
-        rx.set_read_timeout(Some(Duration::from_millis(200))).unwrap();
+        SockRef::from(&rx)
+            .attach_filter(&walk_filters(p, walk).unwrap())
+            .unwrap();
+        rx.set_read_timeout(Some(Duration::from_millis(200)))
+            .unwrap();
         let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
         tx.send_to(datagram, rx.local_addr().unwrap()).unwrap();
         // A marker that always passes, sent after: once it has come, the verdict on the first is in.
         let marker = message(&[]);
         tx.send_to(&marker, rx.local_addr().unwrap()).unwrap();
         let mut buf = vec![0u8; 70_000];
-        let n = rx.recv(&mut buf).expect("the always-passing marker must arrive");
+        let n = rx
+            .recv(&mut buf)
+            .expect("the always-passing marker must arrive");
         if datagram == marker.as_slice() {
             return true;
         }
@@ -534,7 +615,11 @@ mod tests {
             assert!(p.len() <= MAX_INSNS, "{} instructions", p.len());
             for (i, &(code, jt, jf, k)) in p.iter().enumerate() {
                 if code & 0x07 == JMP {
-                    let far = if code == JMP | JA { k as usize } else { usize::from(jt.max(jf)) };
+                    let far = if code == JMP | JA {
+                        k as usize
+                    } else {
+                        usize::from(jt.max(jf))
+                    };
                     assert!(i + 1 + far < p.len(), "jump at {i} leaves the program");
                     // A conditional jump whose target did not fit in 8 bits would have been clamped
                     // to 255: none comes near.
@@ -552,16 +637,25 @@ mod tests {
         let data = sub(0x15, true, &[0u8; 120]);
         let heartbeat = sub(0x07, false, &[0u8; 28]);
         assert!(passes(&p, &message(&[])));
-        assert!(passes(&p, &message(&[info_ts.clone(), data.clone(), heartbeat.clone()])));
+        assert!(passes(
+            &p,
+            &message(&[info_ts.clone(), data.clone(), heartbeat.clone()])
+        ));
         for le in [true, false] {
             // A map-sized fragmented sample, the largest the graph sends.
-            assert!(passes(&p, &message(&[info_ts.clone(), sub(0x16, le, &datafrag(le, 10_100))])));
+            assert!(passes(
+                &p,
+                &message(&[info_ts.clone(), sub(0x16, le, &datafrag(le, 10_100))])
+            ));
             assert!(passes(&p, &message(&[sub(0x16, le, &datafrag(le, LIMIT))])));
         }
         // INFO_TS with the invalidate flag and PAD have empty bodies (octetsToNextHeader 0) and
         // are followed by more submessages; a last DATA may say 0 to mean "to the end".
         let empty_ts = vec![0x09, 0x03, 0, 0];
-        assert!(passes(&p, &message(&[empty_ts.clone(), vec![0x01, 0x01, 0, 0], data.clone()])));
+        assert!(passes(
+            &p,
+            &message(&[empty_ts.clone(), vec![0x01, 0x01, 0, 0], data.clone()])
+        ));
         let mut last = data.clone();
         last[2] = 0;
         last[3] = 0;
@@ -577,10 +671,19 @@ mod tests {
         for le in [true, false] {
             // The attack: one fragment claiming a gigabyte, or 4 GiB − 1, behind other submessages.
             for claim in [LIMIT + 1, 1_000_000_000, u32::MAX] {
-                assert!(!passes(&p, &message(&[sub(0x16, le, &datafrag(le, claim))])), "claim {claim} le {le}");
+                assert!(
+                    !passes(&p, &message(&[sub(0x16, le, &datafrag(le, claim))])),
+                    "claim {claim} le {le}"
+                );
                 let pad = vec![0x01, 0x01, 0, 0];
                 let dst = sub(0x0e, le, &[9u8; 12]);
-                assert!(!passes(&p, &message(&[pad, dst, sub(0x16, le, &datafrag(le, claim))])), "claim {claim} behind others");
+                assert!(
+                    !passes(
+                        &p,
+                        &message(&[pad, dst, sub(0x16, le, &datafrag(le, claim))])
+                    ),
+                    "claim {claim} behind others"
+                );
             }
         }
         // The E flag decides the byte order: the bytes 10 00 00 00 claim 268 MB big-endian and
@@ -605,7 +708,10 @@ mod tests {
     #[test]
     fn the_sample_size_limit_is_exact_in_both_byte_orders() {
         for limit in [65_536u32, 0x0102_0304, 0x00FF_FF00, 0x7F00_00FF] {
-            let p = IngressPolicy { loopback_only: false, max_sample_bytes: limit };
+            let p = IngressPolicy {
+                loopback_only: false,
+                max_sample_bytes: limit,
+            };
             let mut claims = vec![limit - 1, limit, limit + 1, u32::MAX, 0];
             for shift in [0, 8, 16, 24] {
                 claims.push(limit.wrapping_add(1 << shift));
@@ -614,7 +720,11 @@ mod tests {
             for claim in claims {
                 for le in [true, false] {
                     let m = message(&[sub(DATA_FRAG as u8, le, &datafrag(le, claim))]);
-                    assert_eq!(passes(&p, &m), claim <= limit, "limit {limit:#x}, claim {claim:#x}, little endian {le}");
+                    assert_eq!(
+                        passes(&p, &m),
+                        claim <= limit,
+                        "limit {limit:#x}, claim {claim:#x}, little endian {le}"
+                    );
                 }
             }
         }
@@ -630,16 +740,32 @@ mod tests {
         let pads = |n: usize| (0..n).map(|_| sub(0x01, true, &[])).collect::<Vec<_>>();
         let forged = sub(DATA_FRAG as u8, true, &datafrag(true, u32::MAX));
         let long = message(&pads(MIN_CLOSED_WALK + 1));
-        assert!(!passes_walk(&p, MIN_CLOSED_WALK, &long), "a closed walk drops a longer message");
-        assert!(passes_walk(&p, MIN_CLOSED_WALK, &message(&pads(MIN_CLOSED_WALK))));
-        assert!(passes_walk(&p, 16, &long), "an open walk lets a longer message through");
+        assert!(
+            !passes_walk(&p, MIN_CLOSED_WALK, &long),
+            "a closed walk drops a longer message"
+        );
+        assert!(passes_walk(
+            &p,
+            MIN_CLOSED_WALK,
+            &message(&pads(MIN_CLOSED_WALK))
+        ));
+        assert!(
+            passes_walk(&p, 16, &long),
+            "an open walk lets a longer message through"
+        );
         let mut after = pads(16);
         after.push(forged.clone());
-        assert!(passes_walk(&p, 16, &message(&after)), "the open walk's weakness, as documented");
+        assert!(
+            passes_walk(&p, 16, &message(&after)),
+            "the open walk's weakness, as documented"
+        );
         let mut within = pads(3);
         within.push(forged);
         within.extend(pads(20));
-        assert!(!passes_walk(&p, 16, &message(&within)), "a forged fragment within the walk is dropped");
+        assert!(
+            !passes_walk(&p, 16, &message(&within)),
+            "a forged fragment within the walk is dropped"
+        );
     }
 
     #[test]
@@ -656,14 +782,26 @@ mod tests {
         let s = UdpSocket::bind("127.0.0.1:0").unwrap();
         let a = attach_to_process(&policy(false)).unwrap();
         assert!(a.sockets >= 1, "found {a:?}");
-        let optmem: u64 = std::fs::read_to_string("/proc/sys/net/core/optmem_max").ok().and_then(|t| t.trim().parse().ok()).unwrap_or(0);
+        let optmem: u64 = std::fs::read_to_string("/proc/sys/net/core/optmem_max")
+            .ok()
+            .and_then(|t| t.trim().parse().ok())
+            .unwrap_or(0);
         if optmem >= 131_072 {
-            assert_eq!((a.walk, a.fails_closed), (MAX_SUBMESSAGES, true), "the full program fits {optmem} bytes of option memory");
+            assert_eq!(
+                (a.walk, a.fails_closed),
+                (MAX_SUBMESSAGES, true),
+                "the full program fits {optmem} bytes of option memory"
+            );
         }
         // The socket now drops a forged fragment.
-        s.set_read_timeout(Some(Duration::from_millis(200))).unwrap();
+        s.set_read_timeout(Some(Duration::from_millis(200)))
+            .unwrap();
         let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
-        tx.send_to(&message(&[sub(0x16, true, &datafrag(true, u32::MAX))]), s.local_addr().unwrap()).unwrap();
+        tx.send_to(
+            &message(&[sub(0x16, true, &datafrag(true, u32::MAX))]),
+            s.local_addr().unwrap(),
+        )
+        .unwrap();
         tx.send_to(&message(&[]), s.local_addr().unwrap()).unwrap();
         let mut buf = [0u8; 2048];
         let n = s.recv(&mut buf).unwrap();
@@ -683,10 +821,19 @@ mod tests {
             tx.send_to(b"not rtps", s.local_addr().unwrap()).unwrap();
         }
         tx.send_to(&message(&[]), s.local_addr().unwrap()).unwrap();
-        s.set_read_timeout(Some(Duration::from_millis(500))).unwrap();
+        s.set_read_timeout(Some(Duration::from_millis(500)))
+            .unwrap();
         let mut buf = [0u8; 2048];
-        assert_eq!(s.recv(&mut buf).unwrap(), 20, "the RTPS datagram came through");
-        let ours: Vec<Dropped> = watch.poll().into_iter().filter(|d| d.port == port).collect();
+        assert_eq!(
+            s.recv(&mut buf).unwrap(),
+            20,
+            "the RTPS datagram came through"
+        );
+        let ours: Vec<Dropped> = watch
+            .poll()
+            .into_iter()
+            .filter(|d| d.port == port)
+            .collect();
         assert_eq!(ours, vec![Dropped { port, datagrams: 3 }]);
         assert!(watch.poll().iter().all(|d| d.port != port), "reported once");
     }
@@ -696,8 +843,17 @@ mod tests {
         let text = "   sl  local_address rem_address   st tx_queue rx_queue tr tm->when retrnsmt   uid  timeout inode ref pointer drops\n\
                     \x20 120: 0100007F:1CE9 00000000:0000 07 00000000:00000000 00:00000000 00000000     0        0 4242 2 0000000000000000 7\n";
         assert_eq!(parse_proc_udp(text), vec![(4242, 0x1CE9, 7)]);
-        let mut w = DropWatch { inodes: vec![4242], seen: [(4242, 5)].into_iter().collect() };
-        assert_eq!(w.take(text), vec![Dropped { port: 0x1CE9, datagrams: 2 }]);
+        let mut w = DropWatch {
+            inodes: vec![4242],
+            seen: [(4242, 5)].into_iter().collect(),
+        };
+        assert_eq!(
+            w.take(text),
+            vec![Dropped {
+                port: 0x1CE9,
+                datagrams: 2
+            }]
+        );
         assert_eq!(w.take(text), vec![]);
     }
 }

@@ -45,14 +45,31 @@ impl Judge {
     /// A judge for the mission of `graph` (goals, terminal, task) by the rules of `params` (the
     /// capture and near-goal radii of `/**`, its `reward`).
     pub fn new(graph: &MissionGraph, params: &MissionSide) -> Self {
-        let rules = MissionRules { task: graph.task, mission: params.common.mission.clone(), reward: params.reward.clone() };
+        let rules = MissionRules {
+            task: graph.task,
+            mission: params.common.mission.clone(),
+            reward: params.reward.clone(),
+        };
         let common = params.common.clone();
-        let goals = graph.goals_m.chunks_exact(2).map(|p| Point2::new(p[0], p[1])).collect();
+        let goals = graph
+            .goals_m
+            .chunks_exact(2)
+            .map(|p| Point2::new(p[0], p[1]))
+            .collect();
         let terminal = Point2::new(graph.terminal_m[0], graph.terminal_m[1]);
         let episode = u32::try_from(graph.shared.first_episode).unwrap_or(u32::MAX);
         // Ranges arrive as float32: a return reading the threshold itself is within it.
         let collision_range_m = f64::from(graph.collision_range_m as f32);
-        Judge { rules, common, goals, terminal, collision_range_m, unobserved_range_m: graph.shared.unobserved_range_m, episode, mission: None }
+        Judge {
+            rules,
+            common,
+            goals,
+            terminal,
+            collision_range_m,
+            unobserved_range_m: graph.shared.unobserved_range_m,
+            episode,
+            mission: None,
+        }
     }
 
     /// Whether the mission has ended.
@@ -72,15 +89,37 @@ impl Judge {
         executed: Option<&msg::TwistStamped>,
         place: &Placement,
     ) -> Result<msg::MissionState, JudgeError> {
-        let m = convert::measurement_from(scan, odom, battery, &self.common, self.unobserved_range_m, place)?;
+        let m = convert::measurement_from(
+            scan,
+            odom,
+            battery,
+            &self.common,
+            self.unobserved_range_m,
+            place,
+        )?;
         let target = match (self.rules.task, target) {
             (Task::MovingTarget, Some(t)) => Some(convert::target_from(t, place)?),
             _ => None,
         };
-        let sensed = Sensed { position: m.position, battery: m.battery, speed: m.speed, d_min: m.d_min(), target };
+        let sensed = Sensed {
+            position: m.position,
+            battery: m.battery,
+            speed: m.speed,
+            d_min: m.d_min(),
+            target,
+        };
         let collided = sensed.d_min <= self.collision_range_m;
         let (mission, judged, executed) = match self.mission.take() {
-            None => (Mission::new(self.rules.clone(), self.goals.clone(), self.terminal, &sensed)?, None, None),
+            None => (
+                Mission::new(
+                    self.rules.clone(),
+                    self.goals.clone(),
+                    self.terminal,
+                    &sensed,
+                )?,
+                None,
+                None,
+            ),
             Some(mut mission) => match mission.step(&sensed, collided) {
                 Ok(j) => (mission, Some(j), executed),
                 Err(e) => {
@@ -89,7 +128,14 @@ impl Judge {
                 }
             },
         };
-        let out = convert::mission_msg(scan.header.stamp, self.episode, MissionView::of(&mission), judged.as_ref(), mission.episode_return(), executed);
+        let out = convert::mission_msg(
+            scan.header.stamp,
+            self.episode,
+            MissionView::of(&mission),
+            judged.as_ref(),
+            mission.episode_return(),
+            executed,
+        );
         self.mission = Some(mission);
         Ok(out)
     }
@@ -120,9 +166,19 @@ pub async fn mission_loop(
 ) {
     let shared = &graph.shared;
     let every = Duration::from_secs_f64(shared.log_every_s);
-    let gate = StampGate::new(common.uav.time_step_s, shared.mode, Duration::from_secs_f64(shared.resync_after_s), every);
-    let mut steps = Assembler::new(mission_inputs(graph.task), gate).sampling(shared.sample_wait(), shared.stale_after());
-    let (mut rejected, mut undecodable, mut over) = (Throttle::new(every), Throttle::new(every), Throttle::new(every));
+    let gate = StampGate::new(
+        common.uav.time_step_s,
+        shared.mode,
+        Duration::from_secs_f64(shared.resync_after_s),
+        every,
+    );
+    let mut steps = Assembler::new(mission_inputs(graph.task), gate)
+        .sampling(shared.sample_wait(), shared.stale_after());
+    let (mut rejected, mut undecodable, mut over) = (
+        Throttle::new(every),
+        Throttle::new(every),
+        Throttle::new(every),
+    );
     let watchdog = Duration::from_millis(graph.watchdog_ms);
     let (parts, commands) = (inputs.stream(), cmds.async_stream());
     futures::pin_mut!(parts, commands);
@@ -181,29 +237,55 @@ pub async fn mission_loop(
                 Some(c) => Some(c.clone()),
                 None => continue, // not here yet: the vehicle moved on it, so it comes
             },
-            (Mode::Realtime, Some(_)) => newest.as_ref().filter(|(_, at)| at.elapsed() <= watchdog).map(|(c, _)| c.clone()),
+            (Mode::Realtime, Some(_)) => newest
+                .as_ref()
+                .filter(|(_, at)| at.elapsed() <= watchdog)
+                .map(|(c, _)| c.clone()),
         };
         let k = *k;
-        let Some((_, s)) = waiting.take() else { continue };
+        let Some((_, s)) = waiting.take() else {
+            continue;
+        };
         by_stamp = by_stamp.split_off(&k);
         if judge.over() {
             if let Some(more) = over.line() {
-                tracing::info!("the mission is over; a step after it is not judged (start the node again for another mission){more}");
+                tracing::info!(
+                    "the mission is over; a step after it is not judged (start the node again for another mission){more}"
+                );
             }
             continue;
         }
-        let (Some(scan), Some(odom), Some(battery)) = (&s.scan, &s.odom, &s.battery) else { continue };
-        match judge.judge(scan, odom, battery, s.target.as_ref(), executed.as_ref(), &s.place) {
+        let (Some(scan), Some(odom), Some(battery)) = (&s.scan, &s.odom, &s.battery) else {
+            continue;
+        };
+        match judge.judge(
+            scan,
+            odom,
+            battery,
+            s.target.as_ref(),
+            executed.as_ref(),
+            &s.place,
+        ) {
             Ok(m) => {
                 if m.outcome != msg::MissionState::RUNNING {
-                    tracing::info!("mission over after {} steps: outcome code {}, return {:.3}", m.step, m.outcome, m.episode_return);
+                    tracing::info!(
+                        "mission over after {} steps: outcome code {}, return {:.3}",
+                        m.step,
+                        m.outcome,
+                        m.episode_return
+                    );
                 }
                 publish(mission_pub, m.clone());
                 last = Some((k, m));
             }
             Err(e) => {
                 if let Some(more) = rejected.line() {
-                    tracing::warn!("step stamped {}.{:09} s: not judged ({}){more}", k.0, k.1, quoted(&e.to_string()));
+                    tracing::warn!(
+                        "step stamped {}.{:09} s: not judged ({}){more}",
+                        k.0,
+                        k.1,
+                        quoted(&e.to_string())
+                    );
                 }
             }
         }
@@ -219,7 +301,12 @@ fn publish(p: &ros2_client::Publisher<msg::MissionState>, m: msg::MissionState) 
 /// A step whose vehicle input `t` went stale: not judged (one line per log period).
 fn stale(k: Key, t: Topic, log: &mut Throttle) {
     if let Some(more) = log.line() {
-        tracing::warn!("step stamped {}.{:09} s: no {} within graph.stale_after_ms; not judged{more}", k.0, k.1, t.name());
+        tracing::warn!(
+            "step stamped {}.{:09} s: no {} within graph.stale_after_ms; not judged{more}",
+            k.0,
+            k.1,
+            t.name()
+        );
     }
 }
 
@@ -233,23 +320,58 @@ mod tests {
 
     fn setup(args: &str) -> (Judge, CommonParams) {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
-        let ros = split(format!("--ros-args {args}").split_whitespace().map(String::from)).unwrap().1;
+        let ros = split(
+            format!("--ros-args {args}")
+                .split_whitespace()
+                .map(String::from),
+        )
+        .unwrap()
+        .1;
         let l: Loaded<MissionGraph> = load("mission", &dir, &ros).unwrap();
         (Judge::new(&l.graph, &l.params), l.params.common)
     }
 
     /// One step's MissionState: the vehicle at (x, y) with every ray at `range`.
-    fn step(j: &mut Judge, c: &CommonParams, k: u64, x: f64, y: f64, range: f64) -> msg::MissionState {
-        let m = Measurement { position: Point2::new(x, y), heading: 0.0, speed: 1.0, battery: 0.8, ranges: vec![range; c.lidar.num_rays] };
+    fn step(
+        j: &mut Judge,
+        c: &CommonParams,
+        k: u64,
+        x: f64,
+        y: f64,
+        range: f64,
+    ) -> msg::MissionState {
+        let m = Measurement {
+            position: Point2::new(x, y),
+            heading: 0.0,
+            speed: 1.0,
+            battery: 0.8,
+            ranges: vec![range; c.lidar.num_rays],
+        };
         let t = stamp(k, c.uav.time_step_s);
-        j.judge(&scan_msg(t, &m, c), &odom_msg(t, &m.position, 0.0, 1.0), &battery_msg(t, 0.8), None, None, &Placement::default()).unwrap()
+        j.judge(
+            &scan_msg(t, &m, c),
+            &odom_msg(t, &m.position, 0.0, 1.0),
+            &battery_msg(t, 0.8),
+            None,
+            None,
+            &Placement::default(),
+        )
+        .unwrap()
     }
 
     #[test]
     fn goals_from_parameters_are_captured_and_a_near_return_is_a_collision() {
         let (mut j, c) = setup("-p graph.goals_m:=[10.0,0.0] -p graph.terminal_m:=[20.0,0.0]");
         let first = step(&mut j, &c, 0, 0.0, 0.0, 5.0);
-        assert_eq!((first.step, first.goals.len(), first.visited.clone(), first.reward), (0, 1, vec![false], 0.0));
+        assert_eq!(
+            (
+                first.step,
+                first.goals.len(),
+                first.visited.clone(),
+                first.reward
+            ),
+            (0, 1, vec![false], 0.0)
+        );
         // d_cap = 1.5 m: (9, 0) captures the goal at (10, 0), paid R_goal.
         let s = step(&mut j, &c, 1, 9.0, 0.0, 5.0);
         assert_eq!(s.visited, vec![true]);
@@ -257,24 +379,72 @@ mod tests {
         // A return at 0.3 m (graph.collision_range_m): a collision, terminated, R_col.
         let s = step(&mut j, &c, 2, 12.0, 0.0, 0.3);
         let r = step_result_from(&s).unwrap();
-        assert_eq!((r.outcome, r.terminated, r.truncated), (Some(sarcoach_sim::Outcome::Collision), true, false));
+        assert_eq!(
+            (r.outcome, r.terminated, r.truncated),
+            (Some(sarcoach_sim::Outcome::Collision), true, false)
+        );
         assert!(j.over());
-        let m = Measurement { position: Point2::new(12.0, 0.0), heading: 0.0, speed: 0.0, battery: 0.8, ranges: vec![5.0; c.lidar.num_rays] };
+        let m = Measurement {
+            position: Point2::new(12.0, 0.0),
+            heading: 0.0,
+            speed: 0.0,
+            battery: 0.8,
+            ranges: vec![5.0; c.lidar.num_rays],
+        };
         let t = stamp(3, c.uav.time_step_s);
-        let e = j.judge(&scan_msg(t, &m, &c), &odom_msg(t, &m.position, 0.0, 0.0), &battery_msg(t, 0.8), None, None, &Placement::default()).unwrap_err().to_string();
+        let e = j
+            .judge(
+                &scan_msg(t, &m, &c),
+                &odom_msg(t, &m.position, 0.0, 0.0),
+                &battery_msg(t, 0.8),
+                None,
+                None,
+                &Placement::default(),
+            )
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("after the episode ended (Collision)"), "{e}");
     }
 
     #[test]
     fn a_moving_target_mission_needs_the_target() {
         let (mut j, c) = setup("-p graph.task:=moving_target");
-        let m = Measurement { position: Point2::new(0.0, 0.0), heading: 0.0, speed: 0.0, battery: 1.0, ranges: vec![5.0; c.lidar.num_rays] };
+        let m = Measurement {
+            position: Point2::new(0.0, 0.0),
+            heading: 0.0,
+            speed: 0.0,
+            battery: 1.0,
+            ranges: vec![5.0; c.lidar.num_rays],
+        };
         let t = stamp(0, c.uav.time_step_s);
-        let (scan, odom, bat) = (scan_msg(t, &m, &c), odom_msg(t, &m.position, 0.0, 0.0), battery_msg(t, 1.0));
-        let e = j.judge(&scan, &odom, &bat, None, None, &Placement::default()).unwrap_err().to_string();
+        let (scan, odom, bat) = (
+            scan_msg(t, &m, &c),
+            odom_msg(t, &m.position, 0.0, 0.0),
+            battery_msg(t, 1.0),
+        );
+        let e = j
+            .judge(&scan, &odom, &bat, None, None, &Placement::default())
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("without a target"), "{e}");
-        let target = msg::PointStamped { point: msg::Point { x: 1.0, y: 0.0, z: 0.0 }, ..Default::default() };
-        let s = j.judge(&scan, &odom, &bat, Some(&target), None, &Placement::default()).unwrap();
+        let target = msg::PointStamped {
+            point: msg::Point {
+                x: 1.0,
+                y: 0.0,
+                z: 0.0,
+            },
+            ..Default::default()
+        };
+        let s = j
+            .judge(
+                &scan,
+                &odom,
+                &bat,
+                Some(&target),
+                None,
+                &Placement::default(),
+            )
+            .unwrap();
         assert!(s.has_target && s.target.x == 1.0);
     }
 }

@@ -22,7 +22,13 @@ use sarcoach_msgs as msg;
 use std::time::{Duration, Instant};
 
 /// The topics a learner's step is made of.
-pub const INPUTS: [Topic; 5] = [Topic::Scan, Topic::Odom, Topic::Battery, Topic::Mission, Topic::Advice];
+pub const INPUTS: [Topic; 5] = [
+    Topic::Scan,
+    Topic::Odom,
+    Topic::Battery,
+    Topic::Mission,
+    Topic::Advice,
+];
 
 /// Timing of the control loop, for the graph benchmark.
 #[derive(Default)]
@@ -116,7 +122,14 @@ impl<'a> Stepper<'a> {
     /// the advisor-only policy, the avoided-set test and the replay metadata need, §A8). `save`
     /// runs every `save_every` finished episodes (0: never here), told `done` + the episodes
     /// finished.
-    pub fn new(params: &'a LearnerSide, policy: Policy<'a>, shared: &Shared, save_every: u64, done: u64, save: Save<'a>) -> Result<Self> {
+    pub fn new(
+        params: &'a LearnerSide,
+        policy: Policy<'a>,
+        shared: &Shared,
+        save_every: u64,
+        done: u64,
+        save: Save<'a>,
+    ) -> Result<Self> {
         Ok(Stepper {
             params,
             ctl: Controller::new(&params.common, &params.learner, policy),
@@ -144,12 +157,24 @@ impl<'a> Stepper<'a> {
 
     /// The command answering the complete step `m` (with its scan `s`, odometry `od`, battery `b`,
     /// advice `a`, placed by `place`).
-    pub fn step(&mut self, s: &msg::LaserScan, od: &msg::Odometry, b: &msg::BatteryState, m: &msg::MissionState, a: &msg::Advice, place: &crate::tf::Placement) -> Result<Answer> {
+    pub fn step(
+        &mut self,
+        s: &msg::LaserScan,
+        od: &msg::Odometry,
+        b: &msg::BatteryState,
+        m: &msg::MissionState,
+        a: &msg::Advice,
+        place: &crate::tf::Placement,
+    ) -> Result<Answer> {
         self.timing.arrived();
         let (params, uav) = (self.params, &self.params.common.uav);
-        let obs = convert::observation_from(s, od, b, m, &params.common, self.unobserved_range_m, place).with_context(|| format!("episode {}, step {}", m.episode, m.step))?;
-        let adv = convert::advice_from_msg(a, uav).with_context(|| format!("advice of episode {}, step {}", m.episode, m.step))?;
-        let judged = convert::step_result_from(m).with_context(|| format!("mission of episode {}, step {}", m.episode, m.step))?;
+        let obs =
+            convert::observation_from(s, od, b, m, &params.common, self.unobserved_range_m, place)
+                .with_context(|| format!("episode {}, step {}", m.episode, m.step))?;
+        let adv = convert::advice_from_msg(a, uav)
+            .with_context(|| format!("advice of episode {}, step {}", m.episode, m.step))?;
+        let judged = convert::step_result_from(m)
+            .with_context(|| format!("mission of episode {}, step {}", m.episode, m.step))?;
         let episode = u64::from(m.episode);
         match self.ctl.place(episode, obs.step) {
             Place::Next => {
@@ -157,22 +182,42 @@ impl<'a> Stepper<'a> {
                 // previous step: not a hold, not an older command (realtime), not
                 // another publisher's.
                 self.timing.transitions += 1;
-                let ours = self.last.as_ref().is_some_and(|c| !m.held && m.executed_stamp == c.header.stamp && m.executed == c.twist);
+                let ours = self.last.as_ref().is_some_and(|c| {
+                    !m.held && m.executed_stamp == c.header.stamp && m.executed == c.twist
+                });
                 if !ours {
                     self.timing.not_ours += 1;
                     if let Some(more) = self.not_ours.line() {
-                        let what = if m.held { "held position".to_string() } else { format!("executed the command stamped {}.{:09} s", m.executed_stamp.sec, m.executed_stamp.nanosec) };
-                        tracing::warn!("episode {}, step {}: the vehicle {what}, not our command for step {}; not learned from{more}", m.episode, obs.step, obs.step - 1);
+                        let what = if m.held {
+                            "held position".to_string()
+                        } else {
+                            format!(
+                                "executed the command stamped {}.{:09} s",
+                                m.executed_stamp.sec, m.executed_stamp.nanosec
+                            )
+                        };
+                        tracing::warn!(
+                            "episode {}, step {}: the vehicle {what}, not our command for step {}; not learned from{more}",
+                            m.episode,
+                            obs.step,
+                            obs.step - 1
+                        );
                     }
                 }
-                self.ctl.follow(&obs, judged.reward, judged.terminated, ours).with_context(|| format!("episode {}", m.episode))?;
+                self.ctl
+                    .follow(&obs, judged.reward, judged.terminated, ours)
+                    .with_context(|| format!("episode {}", m.episode))?;
             }
             Place::Later => {
                 // Realtime: the simulator stepped without waiting for us. The actions between were
                 // not all ours, so there is no transition to learn from; go on from here.
                 if !self.gap_warned {
                     let before = self.ctl.held().map_or(0, |(_, s)| s);
-                    tracing::warn!("episode {}: step {} followed step {before}; steps taken without a command of ours are not learned from (logged once)", m.episode, obs.step);
+                    tracing::warn!(
+                        "episode {}: step {} followed step {before}; steps taken without a command of ours are not learned from (logged once)",
+                        m.episode,
+                        obs.step
+                    );
                     self.gap_warned = true;
                 }
                 self.ctl.skip(&obs);
@@ -189,7 +234,13 @@ impl<'a> Stepper<'a> {
                 let line = EpisodeLine::of(episode, &self.ctl.end(outcome, judged.episode_return));
                 self.finished += 1;
                 // Acknowledge the terminal step: the simulator starts the next episode.
-                (Action::Continuous(ContinuousAction { speed_mps: 0.0, yaw_change_rad: 0.0 }), Some(line))
+                (
+                    Action::Continuous(ContinuousAction {
+                        speed_mps: 0.0,
+                        yaw_change_rad: 0.0,
+                    }),
+                    Some(line),
+                )
             }
             None => (self.ctl.decide(&obs, &adv)?, None),
         };
@@ -211,9 +262,17 @@ impl<'a> Stepper<'a> {
     /// data.
     pub fn stale(&mut self, k: Key, t: Topic) -> msg::TwistStamped {
         if let Some(more) = self.not_ours.line() {
-            tracing::warn!("step at {}.{:09} s: no {} within graph.stale_after_ms; holding position{more}", k.0, k.1, t.name());
+            tracing::warn!(
+                "step at {}.{:09} s: no {} within graph.stale_after_ms; holding position{more}",
+                k.0,
+                k.1,
+                t.name()
+            );
         }
-        let hold = convert::hold_msg(msg::Time { sec: k.0, nanosec: k.1 });
+        let hold = convert::hold_msg(msg::Time {
+            sec: k.0,
+            nanosec: k.1,
+        });
         self.last = Some(hold.clone());
         hold
     }
@@ -247,8 +306,14 @@ pub async fn control_loop(
     let mut sim_seen = false;
     let every = Duration::from_secs_f64(shared.log_every_s);
     let mut undecodable = Throttle::new(every);
-    let gate = StampGate::new(stepper.params.common.uav.time_step_s, shared.mode, Duration::from_secs_f64(shared.resync_after_s), every);
-    let mut steps = Assembler::new(&INPUTS, gate).sampling(shared.sample_wait(), shared.stale_after());
+    let gate = StampGate::new(
+        stepper.params.common.uav.time_step_s,
+        shared.mode,
+        Duration::from_secs_f64(shared.resync_after_s),
+        every,
+    );
+    let mut steps =
+        Assembler::new(&INPUTS, gate).sampling(shared.sample_wait(), shared.stale_after());
     let publish = |c: &msg::TwistStamped| {
         if let Err(e) = cmd_pub.publish(c.clone()) {
             tracing::warn!("publishing cmd_vel: {e:?}");
@@ -256,7 +321,13 @@ pub async fn control_loop(
     };
     while !dds::stopping(stop) {
         node.watch(&inputs.counted(), Some(steps.last_step_at()));
-        let got = match next_part(&mut parts, &mut undecodable, steps.wait_hint(Duration::from_millis(100))).await {
+        let got = match next_part(
+            &mut parts,
+            &mut undecodable,
+            steps.wait_hint(Duration::from_millis(100)),
+        )
+        .await
+        {
             Some(p) => {
                 sim_seen |= p.topic() == Topic::Mission;
                 steps.push(p)
@@ -269,7 +340,9 @@ pub async fn control_loop(
                     if sim_seen && publishers == 0 {
                         let finished = stepper.finished();
                         if shared.mode == Mode::Lockstep && episodes > 0 && finished < episodes {
-                            anyhow::bail!("the simulator left after {finished} of {episodes} episodes");
+                            anyhow::bail!(
+                                "the simulator left after {finished} of {episodes} episodes"
+                            );
                         }
                         tracing::info!("the simulator left; stopping after {finished} episodes");
                         break;
@@ -293,7 +366,15 @@ pub async fn control_loop(
             }
             Assembled::Step(_, step) => step,
         };
-        let (Some(s), Some(od), Some(b), Some(m), Some(a)) = (&step.scan, &step.odom, &step.battery, &step.mission, &step.advice) else { continue };
+        let (Some(s), Some(od), Some(b), Some(m), Some(a)) = (
+            &step.scan,
+            &step.odom,
+            &step.battery,
+            &step.mission,
+            &step.advice,
+        ) else {
+            continue;
+        };
         let answer = stepper.step(s, od, b, m, a, &step.place)?;
         publish(&answer.cmd);
         let Some(line) = answer.line else {
@@ -342,14 +423,27 @@ impl Learning {
     ) -> Result<Self> {
         use sarcoach_episode::episode::{acting_copy_seed, new_agent, training_agent_seed};
         if method == sarcoach_episode::episode::Method::Planner {
-            anyhow::bail!("graph.method planner: the full-map planner flies only in-process (sarcoach run / reproduce), where the world is known; the learner node sees only the vehicle's topics");
+            anyhow::bail!(
+                "graph.method planner: the full-map planner flies only in-process (sarcoach run / reproduce), where the world is known; the learner node sees only the vehicle's topics"
+            );
         }
-        let mut agent = new_agent(&params.common, &params.learner, method, training_agent_seed(seed))?;
+        let mut agent = new_agent(
+            &params.common,
+            &params.learner,
+            method,
+            training_agent_seed(seed),
+        )?;
         let mut done = 0;
         if let (Some(dir), Some(a)) = (load, agent.as_mut()) {
             let meta = sarcoach_episode::checkpoint::load(dir, a, method)?;
             done = meta.episodes;
-            tracing::info!("loaded {} after {} episodes ({} updates) from {}", method.name(), meta.episodes, a.updates(), dir.display());
+            tracing::info!(
+                "loaded {} after {} episodes ({} updates) from {}",
+                method.name(),
+                meta.episodes,
+                a.updates(),
+                dir.display()
+            );
         }
         if let Some(a) = agent.as_mut() {
             a.learning = learning;
@@ -359,7 +453,13 @@ impl Learning {
         }
         let mut on_thread = None;
         if let Some(learner) = agent.take_if(|_| threaded && learning) {
-            let mut actor = new_agent(&params.common, &params.learner, method, acting_copy_seed(seed))?.context("no acting copy")?;
+            let mut actor = new_agent(
+                &params.common,
+                &params.learner,
+                method,
+                acting_copy_seed(seed),
+            )?
+            .context("no acting copy")?;
             actor.apply_snapshot(&learner.snapshot())?;
             actor.learning = false;
             actor.execution = learner.execution;
@@ -367,13 +467,22 @@ impl Learning {
             agent = Some(actor);
             tracing::info!("realtime: learning on its own thread, acting with a policy snapshot");
         }
-        Ok(Learning { method, agent, threaded: on_thread, done })
+        Ok(Learning {
+            method,
+            agent,
+            threaded: on_thread,
+            done,
+        })
     }
 
     /// The policy acting with it (`explore`: exploration on).
     pub fn policy(&mut self, explore: bool) -> Policy<'_> {
         match (self.agent.as_mut(), self.threaded.as_mut()) {
-            (Some(actor), Some(learner)) => Policy::Threaded { actor, learner, explore },
+            (Some(actor), Some(learner)) => Policy::Threaded {
+                actor,
+                learner,
+                explore,
+            },
             (Some(agent), None) => Policy::Learner { agent, explore },
             (None, _) => Policy::Advisor(self.method.space(sarcoach_core::ActionSpace::Continuous)),
         }
@@ -395,7 +504,9 @@ mod tests {
     use crate::settings::{LearnerGraph, Loaded, load};
     use crate::tf::Placement;
     use sarcoach_config::Params;
-    use sarcoach_episode::episode::{Method, Policy, new_agent, run_episode, training_agent_seed, world_seed};
+    use sarcoach_episode::episode::{
+        Method, Policy, new_agent, run_episode, training_agent_seed, world_seed,
+    };
     use sarcoach_sim::{Env, Task};
 
     /// The learner node's configuration and the harness's whole set (`task` set): the node loads
@@ -413,11 +524,21 @@ mod tests {
     /// simulator's `convert` functions, a full scan in `base_link`, identity frames; the advisor
     /// node's own [`crate::advising::AdviceStepper`]), its commands decoded as the simulator
     /// decodes them.
-    fn fly_stepper(l: &Loaded<LearnerGraph>, full: &Params, method: Method, seed: u64, episodes: u64) -> Vec<EpisodeLine> {
+    fn fly_stepper(
+        l: &Loaded<LearnerGraph>,
+        full: &Params,
+        method: Method,
+        seed: u64,
+        episodes: u64,
+    ) -> Vec<EpisodeLine> {
         let p = &l.params;
-        let mut agent = new_agent(&p.common, &p.learner, method, training_agent_seed(seed)).unwrap();
+        let mut agent =
+            new_agent(&p.common, &p.learner, method, training_agent_seed(seed)).unwrap();
         let policy = match agent.as_mut() {
-            Some(agent) => Policy::Learner { agent, explore: true },
+            Some(agent) => Policy::Learner {
+                agent,
+                explore: true,
+            },
             None => Policy::Advisor(method.space(sarcoach_core::ActionSpace::Continuous)),
         };
         let saves = std::cell::Cell::new(0);
@@ -441,11 +562,21 @@ mod tests {
                 let s = convert::scan_msg(t, m, &p.common);
                 let od = convert::odom_msg(t, &m.position, yaw, m.speed);
                 let b = convert::battery_msg(t, m.battery);
-                let ms = convert::mission_msg(t, i as u32, &obs, judged.as_ref(), ret, executed.as_ref());
+                let ms = convert::mission_msg(
+                    t,
+                    i as u32,
+                    &obs,
+                    judged.as_ref(),
+                    ret,
+                    executed.as_ref(),
+                );
                 let place = Placement::default();
                 let (a, _) = adviser.step(&s, &od, &b, &ms, &place).unwrap();
                 let answer = st.step(&s, &od, &b, &ms, &a, &place).unwrap();
-                assert_eq!(answer.cmd.header.stamp, t, "the command is stamped like the step it answers");
+                assert_eq!(
+                    answer.cmd.header.stamp, t,
+                    "the command is stamped like the step it answers"
+                );
                 if let Some(line) = answer.line {
                     st.save_if_due().unwrap();
                     lines.push(line);
@@ -454,12 +585,20 @@ mod tests {
                 }
                 let action = convert::action_from_cmd(&answer.cmd, yaw, uav).unwrap();
                 let step = env.step(&action).unwrap();
-                (judged, ret, executed) = (Some(step.mission_step()), env.mission().unwrap().episode_return(), Some(answer.cmd));
+                (judged, ret, executed) = (
+                    Some(step.mission_step()),
+                    env.mission().unwrap().episode_return(),
+                    Some(answer.cmd),
+                );
                 obs = step.observation;
                 k += 1;
             }
         }
-        assert_eq!(saves.get(), if method.spec().is_some() { episodes } else { 0 }, "one checkpoint per episode at save_every 1, none without a learner");
+        assert_eq!(
+            saves.get(),
+            if method.spec().is_some() { episodes } else { 0 },
+            "one checkpoint per episode at save_every 1, none without a learner"
+        );
         lines
     }
 
@@ -474,20 +613,39 @@ mod tests {
         l.params = full.learner_side();
         for (method, episodes) in [(Method::Dqn, 3), (Method::AdvisorOnly, 2)] {
             let seed = 5;
-            let mut agent = new_agent(&l.params.common, &l.params.learner, method, training_agent_seed(seed)).unwrap();
+            let mut agent = new_agent(
+                &l.params.common,
+                &l.params.learner,
+                method,
+                training_agent_seed(seed),
+            )
+            .unwrap();
             let harness: Vec<EpisodeLine> = (0..episodes)
                 .map(|i| {
                     let policy = match agent.as_mut() {
-                        Some(agent) => Policy::Learner { agent, explore: true },
-                        None => Policy::Advisor(method.space(sarcoach_core::ActionSpace::Continuous)),
+                        Some(agent) => Policy::Learner {
+                            agent,
+                            explore: true,
+                        },
+                        None => {
+                            Policy::Advisor(method.space(sarcoach_core::ActionSpace::Continuous))
+                        }
                     };
-                    EpisodeLine::of(i, &run_episode(&full, policy, world_seed(seed, i)).unwrap().episode)
+                    EpisodeLine::of(
+                        i,
+                        &run_episode(&full, policy, world_seed(seed, i))
+                            .unwrap()
+                            .episode,
+                    )
                 })
                 .collect();
             let stepped = fly_stepper(&l, &full, method, seed, episodes);
             assert_eq!(stepped, harness, "{method:?}");
             if method == Method::Dqn {
-                assert!(harness.iter().map(|e| e.updates).sum::<u64>() > 0, "the DQN learned during the episodes compared");
+                assert!(
+                    harness.iter().map(|e| e.updates).sum::<u64>() > 0,
+                    "the DQN learned during the episodes compared"
+                );
             }
         }
     }
@@ -498,16 +656,33 @@ mod tests {
     fn a_held_step_is_not_learned_from() {
         let (l, full) = shipped(Task::MultiGoal);
         let p = &l.params;
-        let mut agent = new_agent(&p.common, &p.learner, Method::Dqn, 1).unwrap().unwrap();
+        let mut agent = new_agent(&p.common, &p.learner, Method::Dqn, 1)
+            .unwrap()
+            .unwrap();
         let save = |_: &Agent, _: u64| Ok(());
         let before = agent.env_steps();
         {
-            let mut st = Stepper::new(p, Policy::Learner { agent: &mut agent, explore: true }, &l.graph.shared, 0, 0, &save).unwrap();
+            let mut st = Stepper::new(
+                p,
+                Policy::Learner {
+                    agent: &mut agent,
+                    explore: true,
+                },
+                &l.graph.shared,
+                0,
+                0,
+                &save,
+            )
+            .unwrap();
             let mut env = Env::new(p.common.clone(), full.simulator.clone()).unwrap();
-            let mut advisor = sarcoach_advisor::Advisor::new(full.advisor.clone(), p.common.clone()).unwrap();
+            let mut advisor =
+                sarcoach_advisor::Advisor::new(full.advisor.clone(), p.common.clone()).unwrap();
             let obs0 = env.reset(world_seed(1, 0)).unwrap();
             let dt = p.common.uav.time_step_s;
-            let msgs = |k: u64, obs: &sarcoach_sim::Observation, executed: Option<&msg::TwistStamped>, advisor: &mut sarcoach_advisor::Advisor| {
+            let msgs = |k: u64,
+                        obs: &sarcoach_sim::Observation,
+                        executed: Option<&msg::TwistStamped>,
+                        advisor: &mut sarcoach_advisor::Advisor| {
                 let t = convert::stamp(k, dt);
                 let m = &obs.measurement;
                 let yaw = m.heading;
@@ -519,20 +694,35 @@ mod tests {
                 (s, od, b, ms, a)
             };
             let (s, od, b, ms, a) = msgs(0, &obs0, None, &mut advisor);
-            let first = st.step(&s, &od, &b, &ms, &a, &Placement::default()).unwrap();
+            let first = st
+                .step(&s, &od, &b, &ms, &a, &Placement::default())
+                .unwrap();
             // The vehicle holds instead of executing `first`.
-            let held = env.step(&sarcoach_core::Action::Continuous(ContinuousAction { speed_mps: 0.0, yaw_change_rad: 0.0 })).unwrap();
+            let held = env
+                .step(&sarcoach_core::Action::Continuous(ContinuousAction {
+                    speed_mps: 0.0,
+                    yaw_change_rad: 0.0,
+                }))
+                .unwrap();
             let (s, od, b, ms, a) = msgs(1, &held.observation, None, &mut advisor);
             assert!(ms.held);
-            st.step(&s, &od, &b, &ms, &a, &Placement::default()).unwrap();
+            st.step(&s, &od, &b, &ms, &a, &Placement::default())
+                .unwrap();
             // Now it executes the command answering step 1 (the last one sent).
             let cmd = st.repeat().unwrap().clone();
             assert_ne!(cmd.header.stamp, first.cmd.header.stamp);
-            let action = convert::action_from_cmd(&cmd, held.observation.measurement.heading, &p.common.uav).unwrap();
+            let action =
+                convert::action_from_cmd(&cmd, held.observation.measurement.heading, &p.common.uav)
+                    .unwrap();
             let moved = env.step(&action).unwrap();
             let (s, od, b, ms, a) = msgs(2, &moved.observation, Some(&cmd), &mut advisor);
-            st.step(&s, &od, &b, &ms, &a, &Placement::default()).unwrap();
+            st.step(&s, &od, &b, &ms, &a, &Placement::default())
+                .unwrap();
         }
-        assert_eq!(agent.env_steps() - before, 1, "of the two transitions only the executed one is learned from");
+        assert_eq!(
+            agent.env_steps() - before,
+            1,
+            "of the two transitions only the executed one is learned from"
+        );
     }
 }

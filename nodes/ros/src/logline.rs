@@ -37,7 +37,11 @@ pub struct Throttle {
 impl Throttle {
     /// One line per `period`.
     pub fn new(period: Duration) -> Self {
-        Self { period, last: None, suppressed: 0 }
+        Self {
+            period,
+            last: None,
+            suppressed: 0,
+        }
     }
 
     /// Its period.
@@ -63,7 +67,13 @@ impl Throttle {
     /// [`Self::pass`] now, as the suffix of the line to write: `""` or `" (N more like it
     /// left out)"`.
     pub fn line(&mut self) -> Option<String> {
-        self.pass(Instant::now()).map(|n| if n == 0 { String::new() } else { format!(" ({n} more like it left out)") })
+        self.pass(Instant::now()).map(|n| {
+            if n == 0 {
+                String::new()
+            } else {
+                format!(" ({n} more like it left out)")
+            }
+        })
     }
 }
 
@@ -81,7 +91,14 @@ mod tests {
         assert_eq!(q, "x\\n2026-12-16T00:00:00Z  INFO forged line\\u{1b}[31m");
         let long = "é".repeat(60_000);
         let q = quoted(&long);
-        assert_eq!(q, format!("{}… ({} more bytes)", "é".repeat(MAX_QUOTED_CHARS), 2 * (60_000 - MAX_QUOTED_CHARS)));
+        assert_eq!(
+            q,
+            format!(
+                "{}… ({} more bytes)",
+                "é".repeat(MAX_QUOTED_CHARS),
+                2 * (60_000 - MAX_QUOTED_CHARS)
+            )
+        );
     }
 
     #[test]
@@ -91,7 +108,9 @@ mod tests {
         let mut t = Throttle::new(Duration::from_secs(1));
         assert_eq!(t.pass(ms(0)), Some(0));
         // A bad publisher at 1 kHz for 2.5 s: three lines, the others counted.
-        let passed: Vec<(u64, u64)> = (1..2500).filter_map(|i| t.pass(ms(i)).map(|n| (i, n))).collect();
+        let passed: Vec<(u64, u64)> = (1..2500)
+            .filter_map(|i| t.pass(ms(i)).map(|n| (i, n)))
+            .collect();
         assert_eq!(passed, vec![(1000, 999), (2000, 999)]);
         assert_eq!(t.pass(ms(5000)), Some(499));
     }

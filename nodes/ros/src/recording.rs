@@ -14,7 +14,19 @@ use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
 /// Every topic of the graph (the default of `--topics`).
-pub const ALL_TOPICS: [&str; 11] = ["scan", "odom", "battery", "target", "map", "mission", "advice", "markers", "cmd_vel", "tf", "tf_static"];
+pub const ALL_TOPICS: [&str; 11] = [
+    "scan",
+    "odom",
+    "battery",
+    "target",
+    "map",
+    "mission",
+    "advice",
+    "markers",
+    "cmd_vel",
+    "tf",
+    "tf_static",
+];
 
 /// One serialized sample: its bag channel and its CDR bytes (or why it could not be read).
 pub type Sample = (usize, Result<Vec<u8>>);
@@ -33,7 +45,10 @@ enum Sub {
     Tf(Subscription<msg::TFMessage>),
 }
 
-fn bytes_of<'a, M: Message + 'static>(channel: usize, s: &'a Subscription<M>) -> BoxStream<'a, Sample> {
+fn bytes_of<'a, M: Message + 'static>(
+    channel: usize,
+    s: &'a Subscription<M>,
+) -> BoxStream<'a, Sample> {
     s.async_stream()
         .map(move |r| {
             let b = match r {
@@ -70,31 +85,84 @@ pub struct Recording {
 impl Recording {
     /// Subscribes to `topics` (names relative to the node's namespace) and adds each to `bag`
     /// with the QoS its publisher offers; a topic the graph does not have is an error naming it.
-    pub fn subscribe(node: &mut RosNode, bag: &mut BagWriter, topics: &[String], depth: usize) -> Result<Self> {
-        let sensor = OfferedQos { reliable: false, transient_local: false, depth };
-        let reliable = OfferedQos { reliable: true, transient_local: false, depth };
-        let latched = OfferedQos { reliable: true, transient_local: true, depth: 1 };
+    pub fn subscribe(
+        node: &mut RosNode,
+        bag: &mut BagWriter,
+        topics: &[String],
+        depth: usize,
+    ) -> Result<Self> {
+        let sensor = OfferedQos {
+            reliable: false,
+            transient_local: false,
+            depth,
+        };
+        let reliable = OfferedQos {
+            reliable: true,
+            transient_local: false,
+            depth,
+        };
+        let latched = OfferedQos {
+            reliable: true,
+            transient_local: true,
+            depth: 1,
+        };
         let mut subs = Vec::new();
         for t in topics {
             let name = node.topic_name(t);
             let (sub, channel) = match t.as_str() {
-                "scan" => (Sub::Scan(node.subscription(t, sensor_qos(depth))?), bag.add_topic::<msg::LaserScan>(&name, sensor)?),
-                "odom" => (Sub::Odom(node.subscription(t, sensor_qos(depth))?), bag.add_topic::<msg::Odometry>(&name, sensor)?),
-                "battery" => (Sub::Battery(node.subscription(t, sensor_qos(depth))?), bag.add_topic::<msg::BatteryState>(&name, sensor)?),
-                "target" => (Sub::Target(node.subscription(t, sensor_qos(depth))?), bag.add_topic::<msg::PointStamped>(&name, sensor)?),
-                "map" => (Sub::Map(node.subscription(t, latched_qos())?), bag.add_topic::<msg::OccupancyGrid>(&name, latched)?),
+                "scan" => (
+                    Sub::Scan(node.subscription(t, sensor_qos(depth))?),
+                    bag.add_topic::<msg::LaserScan>(&name, sensor)?,
+                ),
+                "odom" => (
+                    Sub::Odom(node.subscription(t, sensor_qos(depth))?),
+                    bag.add_topic::<msg::Odometry>(&name, sensor)?,
+                ),
+                "battery" => (
+                    Sub::Battery(node.subscription(t, sensor_qos(depth))?),
+                    bag.add_topic::<msg::BatteryState>(&name, sensor)?,
+                ),
+                "target" => (
+                    Sub::Target(node.subscription(t, sensor_qos(depth))?),
+                    bag.add_topic::<msg::PointStamped>(&name, sensor)?,
+                ),
+                "map" => (
+                    Sub::Map(node.subscription(t, latched_qos())?),
+                    bag.add_topic::<msg::OccupancyGrid>(&name, latched)?,
+                ),
                 // The per-step reliable topics are read best effort (the bag still records the
                 // reliable QoS their publishers offer): a reliable reader that dies unannounced
                 // (SIGKILL) holds every reliable writer of rustdds 0.15.1 back until its
                 // participant's 50 s lease runs out, which stalled the whole graph; a best-effort
                 // one holds nothing back (docs/design.md §G13).
-                "mission" => (Sub::Mission(node.subscription(t, sensor_qos(depth))?), bag.add_topic::<msg::MissionState>(&name, reliable)?),
-                "advice" => (Sub::Advice(node.subscription(t, sensor_qos(depth))?), bag.add_topic::<msg::Advice>(&name, reliable)?),
-                "markers" => (Sub::Markers(node.subscription(t, sensor_qos(depth))?), bag.add_topic::<msg::MarkerArray>(&name, latched)?),
-                "cmd_vel" => (Sub::Cmd(node.subscription(t, sensor_qos(depth))?), bag.add_topic::<msg::TwistStamped>(&name, reliable)?),
-                "tf" => (Sub::Tf(node.subscription(t, sensor_qos(depth))?), bag.add_topic::<msg::TFMessage>(&name, reliable)?),
-                "tf_static" => (Sub::Tf(node.subscription(t, latched_qos())?), bag.add_topic::<msg::TFMessage>(&name, latched)?),
-                other => bail!("--topics: `{other}` is not a topic of the graph (known: {})", ALL_TOPICS.join(", ")),
+                "mission" => (
+                    Sub::Mission(node.subscription(t, sensor_qos(depth))?),
+                    bag.add_topic::<msg::MissionState>(&name, reliable)?,
+                ),
+                "advice" => (
+                    Sub::Advice(node.subscription(t, sensor_qos(depth))?),
+                    bag.add_topic::<msg::Advice>(&name, reliable)?,
+                ),
+                "markers" => (
+                    Sub::Markers(node.subscription(t, sensor_qos(depth))?),
+                    bag.add_topic::<msg::MarkerArray>(&name, latched)?,
+                ),
+                "cmd_vel" => (
+                    Sub::Cmd(node.subscription(t, sensor_qos(depth))?),
+                    bag.add_topic::<msg::TwistStamped>(&name, reliable)?,
+                ),
+                "tf" => (
+                    Sub::Tf(node.subscription(t, sensor_qos(depth))?),
+                    bag.add_topic::<msg::TFMessage>(&name, reliable)?,
+                ),
+                "tf_static" => (
+                    Sub::Tf(node.subscription(t, latched_qos())?),
+                    bag.add_topic::<msg::TFMessage>(&name, latched)?,
+                ),
+                other => bail!(
+                    "--topics: `{other}` is not a topic of the graph (known: {})",
+                    ALL_TOPICS.join(", ")
+                ),
             };
             subs.push((sub, channel));
         }
@@ -119,14 +187,23 @@ impl Recording {
 
 /// Nanoseconds since the Unix epoch (a bag's receive time).
 pub fn now_ns() -> u64 {
-    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
 }
 
 /// Writes every sample of `samples` into `bag`, received at `clock()`, until `stop`; ends the
 /// chunk and flushes at least every `flush_every`; a sample that could not be read is logged (at
 /// most one line per `log_every`). Once stopping, what is already on its way still goes into the
 /// bag (until 200 ms of quiet, at most 2 s), so a bag stopped right after a run holds its last step.
-pub async fn record_loop(mut samples: impl Stream<Item = Sample> + Unpin, bag: &mut BagWriter, flush_every: Duration, stop: &AtomicBool, log_every: Duration, clock: impl Fn() -> u64) -> Result<()> {
+pub async fn record_loop(
+    mut samples: impl Stream<Item = Sample> + Unpin,
+    bag: &mut BagWriter,
+    flush_every: Duration,
+    stop: &AtomicBool,
+    log_every: Duration,
+    clock: impl Fn() -> u64,
+) -> Result<()> {
     let mut bad = Throttle::new(log_every);
     let mut take = |bag: &mut BagWriter, (c, r): Sample| -> Result<()> {
         match r {
@@ -151,7 +228,12 @@ pub async fn record_loop(mut samples: impl Stream<Item = Sample> + Unpin, bag: &
         }
     }
     let deadline = tokio::time::Instant::now() + Duration::from_secs(2);
-    while let Ok(Some(s)) = tokio::time::timeout_at(deadline.min(tokio::time::Instant::now() + Duration::from_millis(200)), samples.next()).await {
+    while let Ok(Some(s)) = tokio::time::timeout_at(
+        deadline.min(tokio::time::Instant::now() + Duration::from_millis(200)),
+        samples.next(),
+    )
+    .await
+    {
         take(bag, s)?;
     }
     Ok(())
@@ -162,12 +244,19 @@ pub fn reindex_line(dir: &Path, r: &Reindexed) -> String {
     let total: u64 = r.messages.values().sum();
     let topics: Vec<String> = r.messages.iter().map(|(t, n)| format!("{t} {n}")).collect();
     match &r.kept_original {
-        None => format!("bag: {} was whole; rewritten with its metadata ({total} messages: {})", dir.display(), topics.join(", ")),
+        None => format!(
+            "bag: {} was whole; rewritten with its metadata ({total} messages: {})",
+            dir.display(),
+            topics.join(", ")
+        ),
         Some(orig) => format!(
             "bag: {} reindexed: {total} messages recovered ({}); the chunk being written when the recorder stopped is lost{}; the original is kept as {}",
             dir.display(),
             topics.join(", "),
-            r.stopped.as_ref().map(|w| format!(" (reading stopped at: {w})")).unwrap_or_default(),
+            r.stopped
+                .as_ref()
+                .map(|w| format!(" (reading stopped at: {w})"))
+                .unwrap_or_default(),
             orig.display()
         ),
     }
@@ -180,9 +269,19 @@ mod tests {
 
     fn bag_with_channels(dir: &Path) -> BagWriter {
         let mut bag = BagWriter::create(dir, 4096).unwrap();
-        let q = OfferedQos { reliable: true, transient_local: false, depth: 10 };
-        assert_eq!(bag.add_topic::<msg::TwistStamped>("/cmd_vel", q).unwrap(), 0);
-        assert_eq!(bag.add_topic::<msg::BatteryState>("/battery", q).unwrap(), 1);
+        let q = OfferedQos {
+            reliable: true,
+            transient_local: false,
+            depth: 10,
+        };
+        assert_eq!(
+            bag.add_topic::<msg::TwistStamped>("/cmd_vel", q).unwrap(),
+            0
+        );
+        assert_eq!(
+            bag.add_topic::<msg::BatteryState>("/battery", q).unwrap(),
+            1
+        );
         bag
     }
 
@@ -207,20 +306,45 @@ mod tests {
             t.get()
         };
         // Three samples, an unreadable one, then the stop flag is set while two more are queued.
-        let head = stream::iter(vec![(0, Ok(cmd(1))), (1, Ok(cdr_bytes(&msg::BatteryState::default()).unwrap())), (0, Err(anyhow::anyhow!("bad sample"))), (0, Ok(cmd(2)))]);
+        let head = stream::iter(vec![
+            (0, Ok(cmd(1))),
+            (1, Ok(cdr_bytes(&msg::BatteryState::default()).unwrap())),
+            (0, Err(anyhow::anyhow!("bad sample"))),
+            (0, Ok(cmd(2))),
+        ]);
         let flag = stream::once(async {
             stop.store(true, Ordering::SeqCst);
             (0, Ok(cmd(3)))
         });
-        let samples = head.chain(flag).chain(stream::iter(vec![(0, Ok(cmd(4)))])).boxed_local();
-        let rt = tokio::runtime::Builder::new_current_thread().enable_time().build().unwrap();
-        rt.block_on(record_loop(samples, &mut bag, Duration::from_secs(60), &stop, Duration::from_secs(1), clock)).unwrap();
+        let samples = head
+            .chain(flag)
+            .chain(stream::iter(vec![(0, Ok(cmd(4)))]))
+            .boxed_local();
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_time()
+            .build()
+            .unwrap();
+        rt.block_on(record_loop(
+            samples,
+            &mut bag,
+            Duration::from_secs(60),
+            &stop,
+            Duration::from_secs(1),
+            clock,
+        ))
+        .unwrap();
         assert_eq!(bag.message_count(), 5);
         bag.finish().unwrap();
         let r = crate::bag::reindex(&path).unwrap();
         assert!(r.was_complete && r.kept_original.is_none());
         assert_eq!(r.messages.get("/cmd_vel"), Some(&4));
         assert_eq!(r.messages.get("/battery"), Some(&1));
-        assert!(reindex_line(&path, &r).contains("was whole; rewritten with its metadata (5 messages: /battery 1, /cmd_vel 4)"), "{}", reindex_line(&path, &r));
+        assert!(
+            reindex_line(&path, &r).contains(
+                "was whole; rewritten with its metadata (5 messages: /battery 1, /cmd_vel 4)"
+            ),
+            "{}",
+            reindex_line(&path, &r)
+        );
     }
 }

@@ -19,13 +19,19 @@ pub enum RosArgsError {
         value: String,
     },
     /// A flag this implementation does not know.
-    #[error("--ros-args: unknown argument `{0}` (known: -p, --param, --params-file, -r, --remap, -e, --enclave, --log-level)")]
+    #[error(
+        "--ros-args: unknown argument `{0}` (known: -p, --param, --params-file, -r, --remap, -e, --enclave, --log-level)"
+    )]
     Unknown(String),
     /// A namespace must be absolute.
-    #[error("--ros-args: namespace `{0}` must start with `/` and contain only letters, digits, `_` and `/`")]
+    #[error(
+        "--ros-args: namespace `{0}` must start with `/` and contain only letters, digits, `_` and `/`"
+    )]
     BadNamespace(String),
     /// An enclave must be an absolute path of ROS 2 name tokens.
-    #[error("--ros-args: enclave `{0}` must start with `/` and contain only letters, digits, `_` and `/` (like /sarcoach/learner)")]
+    #[error(
+        "--ros-args: enclave `{0}` must start with `/` and contain only letters, digits, `_` and `/` (like /sarcoach/learner)"
+    )]
     BadEnclave(String),
     /// A node or topic name with characters ROS 2 does not allow.
     #[error("--ros-args: `{0}` is not a valid ROS 2 name")]
@@ -52,7 +58,10 @@ pub struct RosArgs {
 }
 
 fn valid_token(s: &str) -> bool {
-    !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') && s.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_') && !s.contains("__")
+    !s.is_empty()
+        && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+        && s.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_')
+        && !s.contains("__")
 }
 
 /// Whether `name` is a valid (relative or absolute) ROS 2 topic name.
@@ -69,12 +78,17 @@ pub fn valid_namespace(ns: &str) -> bool {
 fn assignment(flag: &str, value: &str) -> Result<(String, String), RosArgsError> {
     match value.split_once(":=") {
         Some((k, v)) if !k.is_empty() => Ok((k.to_string(), v.to_string())),
-        _ => Err(RosArgsError::NotAnAssignment { flag: flag.to_string(), value: value.to_string() }),
+        _ => Err(RosArgsError::NotAnAssignment {
+            flag: flag.to_string(),
+            value: value.to_string(),
+        }),
     }
 }
 
 /// Splits `args` (without the program name) into the node's own arguments and the ROS arguments.
-pub fn split(args: impl IntoIterator<Item = String>) -> Result<(Vec<String>, RosArgs), RosArgsError> {
+pub fn split(
+    args: impl IntoIterator<Item = String>,
+) -> Result<(Vec<String>, RosArgs), RosArgsError> {
     let mut own = Vec::new();
     let mut ros = RosArgs::default();
     let mut it = args.into_iter();
@@ -88,7 +102,10 @@ pub fn split(args: impl IntoIterator<Item = String>) -> Result<(Vec<String>, Ros
             }
             continue;
         }
-        let mut value = |flag: &str| it.next().ok_or_else(|| RosArgsError::MissingValue(flag.to_string()));
+        let mut value = |flag: &str| {
+            it.next()
+                .ok_or_else(|| RosArgsError::MissingValue(flag.to_string()))
+        };
         match a.as_str() {
             "--" => in_ros = false,
             "--ros-args" => {}
@@ -174,7 +191,10 @@ mod tests {
     fn splits_own_and_ros_arguments() {
         let (own, ros) = split(args("--episodes 3 --ros-args -p scenario.obstacle_density:=0.3 --params-file a.yaml -r __ns:=/uav1 -r __node:=sim -r scan:=laser -- --verbose")).unwrap();
         assert_eq!(own, args("--episodes 3 --verbose"));
-        assert_eq!(ros.params, vec![("scenario.obstacle_density".to_string(), "0.3".to_string())]);
+        assert_eq!(
+            ros.params,
+            vec![("scenario.obstacle_density".to_string(), "0.3".to_string())]
+        );
         assert_eq!(ros.params_files, vec![PathBuf::from("a.yaml")]);
         assert_eq!(ros.namespace.as_deref(), Some("/uav1"));
         assert_eq!(ros.node_name.as_deref(), Some("sim"));
@@ -192,15 +212,46 @@ mod tests {
 
     #[test]
     fn bad_arguments_are_named() {
-        assert_eq!(split(args("--ros-args -p")).unwrap_err(), RosArgsError::MissingValue("-p".into()));
-        assert!(matches!(split(args("--ros-args -p x=1")).unwrap_err(), RosArgsError::NotAnAssignment { .. }));
-        assert_eq!(split(args("--ros-args -x")).unwrap_err(), RosArgsError::Unknown("-x".into()));
-        assert_eq!(split(args("--ros-args -r __ns:=uav")).unwrap_err(), RosArgsError::BadNamespace("uav".into()));
-        assert_eq!(split(args("--ros-args -r __ns:=/a//b")).unwrap_err(), RosArgsError::BadNamespace("/a//b".into()));
-        assert_eq!(split(args("--ros-args -r scan:=la-ser")).unwrap_err(), RosArgsError::BadName("la-ser".into()));
+        assert_eq!(
+            split(args("--ros-args -p")).unwrap_err(),
+            RosArgsError::MissingValue("-p".into())
+        );
+        assert!(matches!(
+            split(args("--ros-args -p x=1")).unwrap_err(),
+            RosArgsError::NotAnAssignment { .. }
+        ));
+        assert_eq!(
+            split(args("--ros-args -x")).unwrap_err(),
+            RosArgsError::Unknown("-x".into())
+        );
+        assert_eq!(
+            split(args("--ros-args -r __ns:=uav")).unwrap_err(),
+            RosArgsError::BadNamespace("uav".into())
+        );
+        assert_eq!(
+            split(args("--ros-args -r __ns:=/a//b")).unwrap_err(),
+            RosArgsError::BadNamespace("/a//b".into())
+        );
+        assert_eq!(
+            split(args("--ros-args -r scan:=la-ser")).unwrap_err(),
+            RosArgsError::BadName("la-ser".into())
+        );
         assert!(split(args("--ros-args -r __node:=9x")).is_err());
-        assert_eq!(split(args("--ros-args -e sarcoach")).unwrap_err(), RosArgsError::BadEnclave("sarcoach".into()));
-        assert_eq!(split(args("--ros-args -e /a/../b")).unwrap_err(), RosArgsError::BadEnclave("/a/../b".into()));
-        assert_eq!(split(args("--ros-args --enclave /sarcoach/learner")).unwrap().1.enclave.as_deref(), Some("/sarcoach/learner"));
+        assert_eq!(
+            split(args("--ros-args -e sarcoach")).unwrap_err(),
+            RosArgsError::BadEnclave("sarcoach".into())
+        );
+        assert_eq!(
+            split(args("--ros-args -e /a/../b")).unwrap_err(),
+            RosArgsError::BadEnclave("/a/../b".into())
+        );
+        assert_eq!(
+            split(args("--ros-args --enclave /sarcoach/learner"))
+                .unwrap()
+                .1
+                .enclave
+                .as_deref(),
+            Some("/sarcoach/learner")
+        );
     }
 }

@@ -20,7 +20,14 @@ use anyhow::{Result, bail};
 use std::path::{Path, PathBuf};
 
 /// The files of one enclave, in rmw_dds_common's names.
-pub const ENCLAVE_FILES: [&str; 6] = ["identity_ca.cert.pem", "cert.pem", "key.pem", "permissions_ca.cert.pem", "governance.p7s", "permissions.p7s"];
+pub const ENCLAVE_FILES: [&str; 6] = [
+    "identity_ca.cert.pem",
+    "cert.pem",
+    "key.pem",
+    "permissions_ca.cert.pem",
+    "governance.p7s",
+    "permissions.p7s",
+];
 
 /// A node's security: its enclave and the directory holding the enclave's files.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -37,32 +44,55 @@ pub fn enclave(ros: &RosArgs, var: impl Fn(&str) -> Option<String>) -> Result<Op
     match enable.trim() {
         "true" => {}
         "" | "false" => return Ok(None),
-        v => bail!("ROS_SECURITY_ENABLE={v}: ROS 2 turns security on only for `true` (and off for anything else); set it to true or false"),
+        v => bail!(
+            "ROS_SECURITY_ENABLE={v}: ROS 2 turns security on only for `true` (and off for anything else); set it to true or false"
+        ),
     }
     let enforce = match var("ROS_SECURITY_STRATEGY").unwrap_or_default().trim() {
         "Enforce" => true,
         "" | "Permissive" => false,
-        v => bail!("ROS_SECURITY_STRATEGY={v}: ROS 2 knows only `Enforce` and `Permissive` (case matters)"),
+        v => bail!(
+            "ROS_SECURITY_STRATEGY={v}: ROS 2 knows only `Enforce` and `Permissive` (case matters)"
+        ),
     };
     let permissive = |problem: String| -> Result<Option<Enclave>> {
         if enforce {
             bail!("{problem} (ROS_SECURITY_STRATEGY=Enforce)");
         }
-        tracing::warn!("{problem}: running WITHOUT security (ROS_SECURITY_STRATEGY is not Enforce)");
+        tracing::warn!(
+            "{problem}: running WITHOUT security (ROS_SECURITY_STRATEGY is not Enforce)"
+        );
         Ok(None)
     };
     let keystore = match var("ROS_SECURITY_KEYSTORE").filter(|k| !k.trim().is_empty()) {
         Some(k) => PathBuf::from(k),
-        None => return permissive("ROS_SECURITY_ENABLE=true but ROS_SECURITY_KEYSTORE is not set".into()),
+        None => {
+            return permissive(
+                "ROS_SECURITY_ENABLE=true but ROS_SECURITY_KEYSTORE is not set".into(),
+            );
+        }
     };
-    let name = var("ROS_SECURITY_ENCLAVE_OVERRIDE").filter(|e| !e.trim().is_empty()).or_else(|| ros.enclave.clone()).unwrap_or_else(|| "/".into());
+    let name = var("ROS_SECURITY_ENCLAVE_OVERRIDE")
+        .filter(|e| !e.trim().is_empty())
+        .or_else(|| ros.enclave.clone())
+        .unwrap_or_else(|| "/".into());
     if !crate::rosargs::valid_namespace(&name) {
-        bail!("enclave `{name}` (ROS_SECURITY_ENCLAVE_OVERRIDE): must start with `/` and contain only letters, digits, `_` and `/`");
+        bail!(
+            "enclave `{name}` (ROS_SECURITY_ENCLAVE_OVERRIDE): must start with `/` and contain only letters, digits, `_` and `/`"
+        );
     }
     let dir = keystore.join("enclaves").join(name.trim_start_matches('/'));
-    let missing: Vec<&str> = ENCLAVE_FILES.iter().copied().filter(|f| !dir.join(f).is_file()).collect();
+    let missing: Vec<&str> = ENCLAVE_FILES
+        .iter()
+        .copied()
+        .filter(|f| !dir.join(f).is_file())
+        .collect();
     if !missing.is_empty() {
-        return permissive(format!("enclave {name}: {} missing in {} (make the keystore with launch_scripts/keystore.sh)", missing.join(", "), dir.display()));
+        return permissive(format!(
+            "enclave {name}: {} missing in {} (make the keystore with launch_scripts/keystore.sh)",
+            missing.join(", "),
+            dir.display()
+        ));
     }
     Ok(Some(Enclave { name, dir }))
 }
@@ -70,7 +100,10 @@ pub fn enclave(ros: &RosArgs, var: impl Fn(&str) -> Option<String>) -> Result<Op
 /// rustdds's configuration for `e` (the key files are not password-protected: rustdds 0.15
 /// cannot read encrypted identity keys; the keystore keeps them mode 0600).
 pub fn config(e: &Enclave) -> ros2_client::dds::rustdds::DomainParticipantSecurityConfigFiles {
-    ros2_client::dds::rustdds::DomainParticipantSecurityConfigFiles::with_ros_default_names(Path::new(&e.dir), String::new())
+    ros2_client::dds::rustdds::DomainParticipantSecurityConfigFiles::with_ros_default_names(
+        Path::new(&e.dir),
+        String::new(),
+    )
 }
 
 #[cfg(test)]
@@ -79,7 +112,10 @@ mod tests {
     use std::collections::HashMap;
 
     fn env(pairs: &[(&str, &str)]) -> impl Fn(&str) -> Option<String> {
-        let m: HashMap<String, String> = pairs.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
+        let m: HashMap<String, String> = pairs
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect();
         move |k| m.get(k).cloned()
     }
 
@@ -97,15 +133,34 @@ mod tests {
     fn off_unless_exactly_true() {
         let ros = RosArgs::default();
         assert_eq!(enclave(&ros, env(&[])).unwrap(), None);
-        assert_eq!(enclave(&ros, env(&[("ROS_SECURITY_ENABLE", "false")])).unwrap(), None);
+        assert_eq!(
+            enclave(&ros, env(&[("ROS_SECURITY_ENABLE", "false")])).unwrap(),
+            None
+        );
         for v in ["1", "Yes", "ON", "y", "True", "enable", "tru"] {
-            let e = enclave(&ros, env(&[("ROS_SECURITY_ENABLE", v)])).unwrap_err().to_string();
-            assert!(e.contains(&format!("ROS_SECURITY_ENABLE={v}:")) && e.contains("`true`"), "{e}");
+            let e = enclave(&ros, env(&[("ROS_SECURITY_ENABLE", v)]))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains(&format!("ROS_SECURITY_ENABLE={v}:")) && e.contains("`true`"),
+                "{e}"
+            );
         }
         // A strategy rcl would not recognise (it is case-sensitive) is refused, not run unsecured.
         for v in ["enforce", "ENFORCE", "strict"] {
-            let e = enclave(&ros, env(&[("ROS_SECURITY_ENABLE", "true"), ("ROS_SECURITY_STRATEGY", v)])).unwrap_err().to_string();
-            assert!(e.contains(&format!("ROS_SECURITY_STRATEGY={v}:")) && e.contains("`Enforce`"), "{e}");
+            let e = enclave(
+                &ros,
+                env(&[
+                    ("ROS_SECURITY_ENABLE", "true"),
+                    ("ROS_SECURITY_STRATEGY", v),
+                ]),
+            )
+            .unwrap_err()
+            .to_string();
+            assert!(
+                e.contains(&format!("ROS_SECURITY_STRATEGY={v}:")) && e.contains("`Enforce`"),
+                "{e}"
+            );
         }
     }
 
@@ -113,25 +168,94 @@ mod tests {
     fn enclave_from_override_then_argument_then_root() {
         let ks = keystore_with("sarcoach/learner", &ENCLAVE_FILES);
         let k = ks.path().to_str().unwrap();
-        let ros = RosArgs { enclave: Some("/sarcoach/learner".into()), ..RosArgs::default() };
-        let got = enclave(&ros, env(&[("ROS_SECURITY_ENABLE", "true"), ("ROS_SECURITY_KEYSTORE", k)])).unwrap().unwrap();
-        assert_eq!(got, Enclave { name: "/sarcoach/learner".into(), dir: ks.path().join("enclaves/sarcoach/learner") });
-        let over = enclave(&RosArgs::default(), env(&[("ROS_SECURITY_ENABLE", "true"), ("ROS_SECURITY_KEYSTORE", k), ("ROS_SECURITY_ENCLAVE_OVERRIDE", "/sarcoach/learner")]));
+        let ros = RosArgs {
+            enclave: Some("/sarcoach/learner".into()),
+            ..RosArgs::default()
+        };
+        let got = enclave(
+            &ros,
+            env(&[
+                ("ROS_SECURITY_ENABLE", "true"),
+                ("ROS_SECURITY_KEYSTORE", k),
+            ]),
+        )
+        .unwrap()
+        .unwrap();
+        assert_eq!(
+            got,
+            Enclave {
+                name: "/sarcoach/learner".into(),
+                dir: ks.path().join("enclaves/sarcoach/learner")
+            }
+        );
+        let over = enclave(
+            &RosArgs::default(),
+            env(&[
+                ("ROS_SECURITY_ENABLE", "true"),
+                ("ROS_SECURITY_KEYSTORE", k),
+                ("ROS_SECURITY_ENCLAVE_OVERRIDE", "/sarcoach/learner"),
+            ]),
+        );
         assert_eq!(over.unwrap().unwrap().name, "/sarcoach/learner");
         // The root enclave has no files here: permissive runs without, Enforce refuses.
-        assert_eq!(enclave(&RosArgs::default(), env(&[("ROS_SECURITY_ENABLE", "true"), ("ROS_SECURITY_KEYSTORE", k)])).unwrap(), None);
-        let e = enclave(&RosArgs::default(), env(&[("ROS_SECURITY_ENABLE", "true"), ("ROS_SECURITY_KEYSTORE", k), ("ROS_SECURITY_STRATEGY", "Enforce")])).unwrap_err().to_string();
-        assert!(e.contains("enclave /: identity_ca.cert.pem, cert.pem") && e.contains("Enforce"), "{e}");
+        assert_eq!(
+            enclave(
+                &RosArgs::default(),
+                env(&[
+                    ("ROS_SECURITY_ENABLE", "true"),
+                    ("ROS_SECURITY_KEYSTORE", k)
+                ])
+            )
+            .unwrap(),
+            None
+        );
+        let e = enclave(
+            &RosArgs::default(),
+            env(&[
+                ("ROS_SECURITY_ENABLE", "true"),
+                ("ROS_SECURITY_KEYSTORE", k),
+                ("ROS_SECURITY_STRATEGY", "Enforce"),
+            ]),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("enclave /: identity_ca.cert.pem, cert.pem") && e.contains("Enforce"),
+            "{e}"
+        );
     }
 
     #[test]
     fn enforce_names_each_missing_file_and_the_unset_keystore() {
-        let ks = keystore_with("sarcoach/advisor", &["cert.pem", "key.pem", "identity_ca.cert.pem", "permissions_ca.cert.pem"]);
-        let ros = RosArgs { enclave: Some("/sarcoach/advisor".into()), ..RosArgs::default() };
-        let vars = [("ROS_SECURITY_ENABLE", "true"), ("ROS_SECURITY_KEYSTORE", ks.path().to_str().unwrap()), ("ROS_SECURITY_STRATEGY", "Enforce")];
+        let ks = keystore_with(
+            "sarcoach/advisor",
+            &[
+                "cert.pem",
+                "key.pem",
+                "identity_ca.cert.pem",
+                "permissions_ca.cert.pem",
+            ],
+        );
+        let ros = RosArgs {
+            enclave: Some("/sarcoach/advisor".into()),
+            ..RosArgs::default()
+        };
+        let vars = [
+            ("ROS_SECURITY_ENABLE", "true"),
+            ("ROS_SECURITY_KEYSTORE", ks.path().to_str().unwrap()),
+            ("ROS_SECURITY_STRATEGY", "Enforce"),
+        ];
         let e = enclave(&ros, env(&vars)).unwrap_err().to_string();
         assert!(e.contains("governance.p7s, permissions.p7s missing"), "{e}");
-        let e = enclave(&ros, env(&[("ROS_SECURITY_ENABLE", "true"), ("ROS_SECURITY_STRATEGY", "Enforce")])).unwrap_err().to_string();
+        let e = enclave(
+            &ros,
+            env(&[
+                ("ROS_SECURITY_ENABLE", "true"),
+                ("ROS_SECURITY_STRATEGY", "Enforce"),
+            ]),
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("ROS_SECURITY_KEYSTORE is not set"), "{e}");
     }
 }

@@ -86,7 +86,10 @@ impl Shared {
 fn typed<T: for<'de> Deserialize<'de>>(key: &str, m: &Mapping) -> Result<T> {
     serde_yaml_ng::from_value(Value::Mapping(m.clone())).map_err(|e| {
         let msg = e.to_string();
-        let msg = msg.rfind(" at line ").map_or(msg.as_str(), |i| &msg[..i]).to_string();
+        let msg = msg
+            .rfind(" at line ")
+            .map_or(msg.as_str(), |i| &msg[..i])
+            .to_string();
         let quoted = |v: &Value| match v {
             Value::String(s) => Some(format!("string {s:?}")),
             Value::Bool(b) => Some(format!("boolean `{b}`")),
@@ -94,7 +97,11 @@ fn typed<T: for<'de> Deserialize<'de>>(key: &str, m: &Mapping) -> Result<T> {
             Value::Number(n) => n.as_f64().map(|f| format!("floating point `{f}`")),
             _ => None,
         };
-        let culprits: Vec<String> = m.iter().filter(|(_, v)| quoted(v).is_some_and(|q| msg.contains(&format!("invalid type: {q}")))).filter_map(|(k, _)| k.as_str().map(str::to_string)).collect();
+        let culprits: Vec<String> = m
+            .iter()
+            .filter(|(_, v)| quoted(v).is_some_and(|q| msg.contains(&format!("invalid type: {q}"))))
+            .filter_map(|(k, _)| k.as_str().map(str::to_string))
+            .collect();
         match culprits.as_slice() {
             [one] => anyhow!("{key}.{one}: {msg}"),
             _ => anyhow!("{key}: {msg}"),
@@ -115,21 +122,76 @@ impl Shared {
     /// The interval of every numeric key of `/**`'s `graph`.
     pub fn bounds(&self) -> Vec<Bound> {
         vec![
-            int("graph.seed", self.seed, Range::closed(0.0, u64::MAX as f64), ""),
-            int("graph.episodes", self.episodes, Range::closed(0.0, 1e9), "episodes"),
-            int("graph.first_episode", self.first_episode, Range::closed(0.0, 1e12), ""),
-            int("graph.history_depth", self.history_depth, Range::closed(1.0, 100_000.0), "samples"),
+            int(
+                "graph.seed",
+                self.seed,
+                Range::closed(0.0, u64::MAX as f64),
+                "",
+            ),
+            int(
+                "graph.episodes",
+                self.episodes,
+                Range::closed(0.0, 1e9),
+                "episodes",
+            ),
+            int(
+                "graph.first_episode",
+                self.first_episode,
+                Range::closed(0.0, 1e12),
+                "",
+            ),
+            int(
+                "graph.history_depth",
+                self.history_depth,
+                Range::closed(1.0, 100_000.0),
+                "samples",
+            ),
             real("graph.network_wait_s", self.network_wait_s, SECONDS, "s"),
-            real("graph.log_every_s", self.log_every_s, Range::left_open(0.0, 3600.0), "s"),
-            real("graph.unique_check_s", self.unique_check_s, Range::closed(0.0, 60.0), "s"),
-            real("graph.resync_after_s", self.resync_after_s, Range::closed(0.01, 3600.0), "s"),
+            real(
+                "graph.log_every_s",
+                self.log_every_s,
+                Range::left_open(0.0, 3600.0),
+                "s",
+            ),
+            real(
+                "graph.unique_check_s",
+                self.unique_check_s,
+                Range::closed(0.0, 60.0),
+                "s",
+            ),
+            real(
+                "graph.resync_after_s",
+                self.resync_after_s,
+                Range::closed(0.01, 3600.0),
+                "s",
+            ),
             // At least half a cell, more than any airframe radius (a reading inside the airframe
             // would be a collision); beyond 1 km no LiDAR sees.
-            real("graph.unobserved_range_m", self.unobserved_range_m, Range::closed(0.5, 1000.0), "m"),
-            int("graph.sample_wait_ms", self.sample_wait_ms, Range::closed(0.0, 10_000.0), "ms"),
+            real(
+                "graph.unobserved_range_m",
+                self.unobserved_range_m,
+                Range::closed(0.5, 1000.0),
+                "m",
+            ),
+            int(
+                "graph.sample_wait_ms",
+                self.sample_wait_ms,
+                Range::closed(0.0, 10_000.0),
+                "ms",
+            ),
             int("graph.stale_after_ms", self.stale_after_ms, MILLIS, "ms"),
-            real("graph.quiet_warn_s", self.quiet_warn_s, Range::closed(0.1, 3600.0), "s"),
-            int("graph.max_sample_bytes", self.max_sample_bytes, Range::closed(MIN_SAMPLE_BYTES as f64, MAX_SAMPLE_BYTES as f64), "bytes"),
+            real(
+                "graph.quiet_warn_s",
+                self.quiet_warn_s,
+                Range::closed(0.1, 3600.0),
+                "s",
+            ),
+            int(
+                "graph.max_sample_bytes",
+                self.max_sample_bytes,
+                Range::closed(MIN_SAMPLE_BYTES as f64, MAX_SAMPLE_BYTES as f64),
+                "bytes",
+            ),
         ]
     }
 }
@@ -154,7 +216,11 @@ pub trait GraphSettings: for<'de> Deserialize<'de> {
         check_bounds(&s.bounds())?;
         check_bounds(&self.own_bounds())?;
         if s.sample_wait_ms >= s.stale_after_ms {
-            bail!("graph.sample_wait_ms = {} must be below graph.stale_after_ms = {}: a step would wait for inputs that are stale by then", s.sample_wait_ms, s.stale_after_ms);
+            bail!(
+                "graph.sample_wait_ms = {} must be below graph.stale_after_ms = {}: a step would wait for inputs that are stale by then",
+                s.sample_wait_ms,
+                s.stale_after_ms
+            );
         }
         self.check_own()
     }
@@ -193,18 +259,41 @@ impl GraphSettings for SimulatorGraph {
     }
     fn own_bounds(&self) -> Vec<Bound> {
         vec![
-            real("graph.rate_hz", self.rate_hz, Range::closed(0.1, 10_000.0), "Hz"),
+            real(
+                "graph.rate_hz",
+                self.rate_hz,
+                Range::closed(0.1, 10_000.0),
+                "Hz",
+            ),
             // A watchdog longer than a minute is no watchdog.
             int("graph.watchdog_ms", self.watchdog_ms, MILLIS, "ms"),
             int("graph.resend_ms", self.resend_ms, MILLIS, "ms"),
-            real("graph.startup_timeout_s", self.startup_timeout_s, Range::left_open(0.0, 86_400.0), "s"),
-            int("graph.min_mission_readers", self.min_mission_readers, Range::closed(0.0, 100.0), "readers"),
-            real("graph.laser_yaw_deg", self.laser_yaw_deg, Range::right_open(0.0, 360.0), "deg"),
+            real(
+                "graph.startup_timeout_s",
+                self.startup_timeout_s,
+                Range::left_open(0.0, 86_400.0),
+                "s",
+            ),
+            int(
+                "graph.min_mission_readers",
+                self.min_mission_readers,
+                Range::closed(0.0, 100.0),
+                "readers",
+            ),
+            real(
+                "graph.laser_yaw_deg",
+                self.laser_yaw_deg,
+                Range::right_open(0.0, 360.0),
+                "deg",
+            ),
         ]
     }
     fn check_own(&self) -> Result<()> {
         if self.odom_in_map.len() != 3 || !self.odom_in_map.iter().all(|v| v.is_finite()) {
-            bail!("graph.odom_in_map = {:?}: expected [x_m, y_m, yaw_deg], three finite numbers", self.odom_in_map);
+            bail!(
+                "graph.odom_in_map = {:?}: expected [x_m, y_m, yaw_deg], three finite numbers",
+                self.odom_in_map
+            );
         }
         Ok(())
     }
@@ -265,7 +354,12 @@ impl GraphSettings for LearnerGraph {
         &self.shared
     }
     fn own_bounds(&self) -> Vec<Bound> {
-        vec![int("graph.save_every_episodes", self.save_every_episodes, Range::closed(0.0, 1e9), "episodes")]
+        vec![int(
+            "graph.save_every_episodes",
+            self.save_every_episodes,
+            Range::closed(0.0, 1e9),
+            "episodes",
+        )]
     }
 }
 
@@ -288,7 +382,20 @@ impl GraphSettings for RecorderGraph {
         &self.shared
     }
     fn own_bounds(&self) -> Vec<Bound> {
-        vec![int("graph.chunk_bytes", self.chunk_bytes, Range::closed(4096.0, (1u64 << 30) as f64), "bytes"), real("graph.flush_every_s", self.flush_every_s, Range::closed(0.01, 3600.0), "s")]
+        vec![
+            int(
+                "graph.chunk_bytes",
+                self.chunk_bytes,
+                Range::closed(4096.0, (1u64 << 30) as f64),
+                "bytes",
+            ),
+            real(
+                "graph.flush_every_s",
+                self.flush_every_s,
+                Range::closed(0.01, 3600.0),
+                "s",
+            ),
+        ]
     }
 }
 
@@ -319,10 +426,16 @@ impl GraphSettings for MissionGraph {
     }
     fn check_own(&self) -> Result<()> {
         if !self.goals_m.len().is_multiple_of(2) {
-            bail!("graph.goals_m has {} numbers: goals are x, y pairs", self.goals_m.len());
+            bail!(
+                "graph.goals_m has {} numbers: goals are x, y pairs",
+                self.goals_m.len()
+            );
         }
         if self.terminal_m.len() != 2 {
-            bail!("graph.terminal_m has {} numbers: the terminal is one x, y pair", self.terminal_m.len());
+            bail!(
+                "graph.terminal_m has {} numbers: the terminal is one x, y pair",
+                self.terminal_m.len()
+            );
         }
         for (i, v) in self.goals_m.iter().enumerate() {
             if !v.is_finite() {
@@ -347,7 +460,12 @@ impl GraphSettings for MissionGraph {
         vec![
             // A return this close counts as contact: more than nothing, less than any clearance
             // the advisor keeps.
-            real("graph.collision_range_m", self.collision_range_m, Range::closed(0.05, 10.0), "m"),
+            real(
+                "graph.collision_range_m",
+                self.collision_range_m,
+                Range::closed(0.05, 10.0),
+                "m",
+            ),
             int("graph.watchdog_ms", self.watchdog_ms, MILLIS, "ms"),
         ]
     }
@@ -373,7 +491,11 @@ pub struct AdvisorGraph {
 impl AdvisorGraph {
     /// The marker sizes.
     pub fn marker_style(&self) -> crate::markers::MarkerStyle {
-        crate::markers::MarkerStyle { arrow_m: self.marker_arrow_m, line_m: self.marker_line_m, text_m: self.marker_text_m }
+        crate::markers::MarkerStyle {
+            arrow_m: self.marker_arrow_m,
+            line_m: self.marker_line_m,
+            text_m: self.marker_text_m,
+        }
     }
 }
 
@@ -384,7 +506,11 @@ impl GraphSettings for AdvisorGraph {
     }
     fn own_bounds(&self) -> Vec<Bound> {
         const SIZE: Range = Range::closed(0.001, 1000.0);
-        vec![real("graph.marker_arrow_m", self.marker_arrow_m, SIZE, "m"), real("graph.marker_line_m", self.marker_line_m, SIZE, "m"), real("graph.marker_text_m", self.marker_text_m, SIZE, "m")]
+        vec![
+            real("graph.marker_arrow_m", self.marker_arrow_m, SIZE, "m"),
+            real("graph.marker_line_m", self.marker_line_m, SIZE, "m"),
+            real("graph.marker_text_m", self.marker_text_m, SIZE, "m"),
+        ]
     }
 }
 
@@ -421,11 +547,16 @@ impl NodeParams for MissionSide {
     fn from_blocks(blocks: Blocks, own: &Mapping) -> Result<Self> {
         let tree = match own.get("reward") {
             Some(Value::Mapping(m)) => m,
-            _ => bail!("the mission node has no `reward` group (it defaults to `simulator.reward` of params/simulator.yaml)"),
+            _ => bail!(
+                "the mission node has no `reward` group (it defaults to `simulator.reward` of params/simulator.yaml)"
+            ),
         };
         let reward: RewardParams = typed("reward", tree)?;
         reward.validate().map_err(|e| anyhow!("reward: {e}"))?;
-        Ok(MissionSide { common: blocks.common, reward })
+        Ok(MissionSide {
+            common: blocks.common,
+            reward,
+        })
     }
 }
 
@@ -440,7 +571,13 @@ pub struct Loaded<G: GraphSettings> {
     pub node_tree: Mapping,
 }
 
-const SHIPPED: [&str; 5] = ["common.yaml", "simulator.yaml", "advisor.yaml", "learner.yaml", "graph.yaml"];
+const SHIPPED: [&str; 5] = [
+    "common.yaml",
+    "simulator.yaml",
+    "advisor.yaml",
+    "learner.yaml",
+    "graph.yaml",
+];
 const WILDCARD: &str = "/**";
 const SIMULATOR: &str = "simulator";
 const MISSION: &str = "mission";
@@ -449,11 +586,26 @@ const CONFIG_BLOCKS: [&str; 3] = [SIMULATOR, "advisor", "learner"];
 
 fn merge(dst: &mut Mapping, src: Mapping, strict: bool, origin: &Path, prefix: &str) -> Result<()> {
     for (k, v) in src {
-        let key = k.as_str().ok_or_else(|| anyhow!("{}: key {k:?} under `{prefix}` is not a string", origin.display()))?.to_string();
-        let path = if prefix.is_empty() { key.clone() } else { format!("{prefix}.{key}") };
+        let key = k
+            .as_str()
+            .ok_or_else(|| {
+                anyhow!(
+                    "{}: key {k:?} under `{prefix}` is not a string",
+                    origin.display()
+                )
+            })?
+            .to_string();
+        let path = if prefix.is_empty() {
+            key.clone()
+        } else {
+            format!("{prefix}.{key}")
+        };
         match (dst.get_mut(&k), v) {
             (Some(Value::Mapping(d)), Value::Mapping(s)) => merge(d, s, strict, origin, &path)?,
-            (Some(_), _) if !strict => bail!("{}: `{path}` is already set by another shipped file", origin.display()),
+            (Some(_), _) if !strict => bail!(
+                "{}: `{path}` is already set by another shipped file",
+                origin.display()
+            ),
             (None, _) if strict => bail!("{}: unknown parameter `{path}`", origin.display()),
             (_, v) => {
                 dst.insert(k, v);
@@ -464,17 +616,35 @@ fn merge(dst: &mut Mapping, src: Mapping, strict: bool, origin: &Path, prefix: &
 }
 
 fn read_blocks(path: &Path) -> Result<Vec<(String, Mapping)>> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read parameter file {}", path.display()))?;
-    let doc: Mapping = serde_yaml_ng::from_str(&text).with_context(|| format!("{}: not a ROS 2 parameter file", path.display()))?;
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read parameter file {}", path.display()))?;
+    let doc: Mapping = serde_yaml_ng::from_str(&text)
+        .with_context(|| format!("{}: not a ROS 2 parameter file", path.display()))?;
     let mut out = Vec::new();
     for (node, block) in doc {
-        let node = node.as_str().ok_or_else(|| anyhow!("{}: a node name that is not a string", path.display()))?.to_string();
-        let Value::Mapping(mut block) = block else { bail!("{}: `{node}` is not a mapping", path.display()) };
-        let params = block.remove("ros__parameters").ok_or_else(|| anyhow!("{}: `{node}` has no `ros__parameters`", path.display()))?;
+        let node = node
+            .as_str()
+            .ok_or_else(|| anyhow!("{}: a node name that is not a string", path.display()))?
+            .to_string();
+        let Value::Mapping(mut block) = block else {
+            bail!("{}: `{node}` is not a mapping", path.display())
+        };
+        let params = block
+            .remove("ros__parameters")
+            .ok_or_else(|| anyhow!("{}: `{node}` has no `ros__parameters`", path.display()))?;
         if let Some((k, _)) = block.into_iter().next() {
-            bail!("{}: `{node}.{}`: only `ros__parameters` may appear under a node", path.display(), k.as_str().unwrap_or("?"));
+            bail!(
+                "{}: `{node}.{}`: only `ros__parameters` may appear under a node",
+                path.display(),
+                k.as_str().unwrap_or("?")
+            );
         }
-        let Value::Mapping(params) = params else { bail!("{}: `{node}.ros__parameters` is not a mapping", path.display()) };
+        let Value::Mapping(params) = params else {
+            bail!(
+                "{}: `{node}.ros__parameters` is not a mapping",
+                path.display()
+            )
+        };
         out.push((node, params));
     }
     Ok(out)
@@ -516,7 +686,11 @@ pub fn load<G: GraphSettings>(node: &str, dir: &Path, ros: &RosArgs) -> Result<L
     // The mission node's reward defaults to the simulator's (§G22): its own `reward` group, which
     // `--params-file` (`mission: reward: …`) and `-p reward.KEY:=…` then set.
     if node == MISSION
-        && let Some(reward) = tree.iter().find(|(n, _)| n == SIMULATOR).and_then(|(_, m)| m.get("reward")).cloned()
+        && let Some(reward) = tree
+            .iter()
+            .find(|(n, _)| n == SIMULATOR)
+            .and_then(|(_, m)| m.get("reward"))
+            .cloned()
     {
         let i = block(&mut tree, MISSION);
         tree[i].1.insert("reward".into(), reward);
@@ -524,13 +698,21 @@ pub fn load<G: GraphSettings>(node: &str, dir: &Path, ros: &RosArgs) -> Result<L
     for path in &ros.params_files {
         for (n, m) in read_blocks(path)? {
             let Some(i) = tree.iter().position(|(b, _)| *b == n) else {
-                bail!("{}: unknown node block `{n}` (known: {})", path.display(), tree.iter().map(|(b, _)| b.as_str()).collect::<Vec<_>>().join(", "));
+                bail!(
+                    "{}: unknown node block `{n}` (known: {})",
+                    path.display(),
+                    tree.iter()
+                        .map(|(b, _)| b.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                );
             };
             merge(&mut tree[i].1, m, true, path, "")?;
         }
     }
     for (name, text) in &ros.params {
-        let value: Value = serde_yaml_ng::from_str(text).with_context(|| format!("-p {name}:={text}: not a YAML value"))?;
+        let value: Value = serde_yaml_ng::from_str(text)
+            .with_context(|| format!("-p {name}:={text}: not a YAML value"))?;
         let mut set = false;
         for b in [node, WILDCARD] {
             if let Some(i) = tree.iter().position(|(n, _)| n == b)
@@ -555,18 +737,37 @@ pub fn load<G: GraphSettings>(node: &str, dir: &Path, ros: &RosArgs) -> Result<L
         if let Some(g) = m.remove("graph")
             && (n == WILDCARD || n == node)
         {
-            let Value::Mapping(g) = g else { bail!("`{n}.graph` is not a mapping") };
-            merge(&mut graph, g, false, Path::new("params/graph.yaml"), "graph")?;
+            let Value::Mapping(g) = g else {
+                bail!("`{n}.graph` is not a mapping")
+            };
+            merge(
+                &mut graph,
+                g,
+                false,
+                Path::new("params/graph.yaml"),
+                "graph",
+            )?;
         }
     }
     let label = std::iter::once(format!("{}/*.yaml", dir.display()))
-        .chain(ros.params_files.iter().map(|p| format!("--params-file {}", p.display())))
+        .chain(
+            ros.params_files
+                .iter()
+                .map(|p| format!("--params-file {}", p.display())),
+        )
         .chain(ros.params.iter().map(|(k, v)| format!("-p {k}:={v}")))
         .collect::<Vec<_>>()
         .join(", ");
-    let graph: G = typed("graph", &graph).with_context(|| format!("graph settings of `{node}` ({label})"))?;
-    graph.check().with_context(|| format!("graph settings of `{node}` ({label})"))?;
-    let node_tree = tree.iter().find(|(n, _)| n == node).map(|(_, m)| m.clone()).unwrap_or_default();
+    let graph: G =
+        typed("graph", &graph).with_context(|| format!("graph settings of `{node}` ({label})"))?;
+    graph
+        .check()
+        .with_context(|| format!("graph settings of `{node}` ({label})"))?;
+    let node_tree = tree
+        .iter()
+        .find(|(n, _)| n == node)
+        .map(|(_, m)| m.clone())
+        .unwrap_or_default();
     let mut doc = Mapping::new();
     for (n, m) in tree {
         // `/**` and the node's own block, if it is one `sarcoach-config` types.
@@ -577,16 +778,27 @@ pub fn load<G: GraphSettings>(node: &str, dir: &Path, ros: &RosArgs) -> Result<L
         }
     }
     let text = serde_yaml_ng::to_string(&doc)?;
-    let blocks = sarcoach_config::parse_blocks(&[(PathBuf::from(format!("`{node}` ({label})")), text)]).map_err(|e| match e {
-        // The text is the merged document built here: its line numbers would mislead.
-        sarcoach_config::ConfigError::Parse { path, cause } => {
-            let msg = cause.to_string();
-            anyhow!("{}: {}", path.display(), msg.rfind(" at line ").map_or(msg.as_str(), |i| &msg[..i]))
-        }
-        other => other.into(),
-    })?;
-    let params = G::Params::from_blocks(blocks, &node_tree).with_context(|| format!("parameters of `{node}` ({label})"))?;
-    Ok(Loaded { params, graph, node_tree })
+    let blocks =
+        sarcoach_config::parse_blocks(&[(PathBuf::from(format!("`{node}` ({label})")), text)])
+            .map_err(|e| match e {
+                // The text is the merged document built here: its line numbers would mislead.
+                sarcoach_config::ConfigError::Parse { path, cause } => {
+                    let msg = cause.to_string();
+                    anyhow!(
+                        "{}: {}",
+                        path.display(),
+                        msg.rfind(" at line ").map_or(msg.as_str(), |i| &msg[..i])
+                    )
+                }
+                other => other.into(),
+            })?;
+    let params = G::Params::from_blocks(blocks, &node_tree)
+        .with_context(|| format!("parameters of `{node}` ({label})"))?;
+    Ok(Loaded {
+        params,
+        graph,
+        node_tree,
+    })
 }
 
 #[cfg(test)]
@@ -609,31 +821,88 @@ mod tests {
         assert_eq!(s.params.common.lidar.num_rays, 36);
         let l: Loaded<LearnerGraph> = load("learner", &shipped(), &RosArgs::default()).unwrap();
         assert_eq!(l.graph.method, sarcoach_episode::episode::Method::Hsac);
-        let e = format!("{:#}", load::<LearnerGraph>("learner", &shipped(), &ros("--ros-args -p graph.method:=hsacc")).unwrap_err());
-        assert!(e.contains("unknown variant `hsacc`") && e.contains("advisor-only"), "{e}");
-        assert_eq!((l.graph.execution, l.graph.execution.execution()), (ExecutionSetting::Own, None));
-        let x: Loaded<LearnerGraph> = load("learner", &shipped(), &ros("--ros-args -p graph.execution:=collision-shield")).unwrap();
-        assert_eq!(x.graph.execution.execution(), Some(sarcoach_learn::Execution::CollisionShield));
-        let e = format!("{:#}", load::<LearnerGraph>("learner", &shipped(), &ros("--ros-args -p graph.execution:=shield")).unwrap_err());
-        assert!(e.contains("unknown variant `shield`") && e.contains("collision-shield"), "{e}");
+        let e = format!(
+            "{:#}",
+            load::<LearnerGraph>(
+                "learner",
+                &shipped(),
+                &ros("--ros-args -p graph.method:=hsacc")
+            )
+            .unwrap_err()
+        );
+        assert!(
+            e.contains("unknown variant `hsacc`") && e.contains("advisor-only"),
+            "{e}"
+        );
+        assert_eq!(
+            (l.graph.execution, l.graph.execution.execution()),
+            (ExecutionSetting::Own, None)
+        );
+        let x: Loaded<LearnerGraph> = load(
+            "learner",
+            &shipped(),
+            &ros("--ros-args -p graph.execution:=collision-shield"),
+        )
+        .unwrap();
+        assert_eq!(
+            x.graph.execution.execution(),
+            Some(sarcoach_learn::Execution::CollisionShield)
+        );
+        let e = format!(
+            "{:#}",
+            load::<LearnerGraph>(
+                "learner",
+                &shipped(),
+                &ros("--ros-args -p graph.execution:=shield")
+            )
+            .unwrap_err()
+        );
+        assert!(
+            e.contains("unknown variant `shield`") && e.contains("collision-shield"),
+            "{e}"
+        );
         assert_eq!(l.graph.shared.seed, s.graph.shared.seed);
         let _: Loaded<AdvisorGraph> = load("advisor", &shipped(), &RosArgs::default()).unwrap();
-        let m: Loaded<MissionGraph> = load("mission", &shipped(), &ros("--ros-args -p graph.goals_m:=[1.0,2.0,3.0,4.0] -p graph.task:=moving_target")).unwrap();
-        assert_eq!((m.graph.goals_m.len(), m.graph.task), (4, sarcoach_sim::Task::MovingTarget));
+        let m: Loaded<MissionGraph> = load(
+            "mission",
+            &shipped(),
+            &ros("--ros-args -p graph.goals_m:=[1.0,2.0,3.0,4.0] -p graph.task:=moving_target"),
+        )
+        .unwrap();
+        assert_eq!(
+            (m.graph.goals_m.len(), m.graph.task),
+            (4, sarcoach_sim::Task::MovingTarget)
+        );
     }
 
     #[test]
     fn a_mission_that_is_not_pairs_of_finite_numbers_is_refused() {
         for (arg, says) in [
-            ("-p graph.goals_m:=[1.0,2.0,3.0]", "graph.goals_m has 3 numbers"),
-            ("-p graph.terminal_m:=[1.0]", "graph.terminal_m has 1 numbers"),
+            (
+                "-p graph.goals_m:=[1.0,2.0,3.0]",
+                "graph.goals_m has 3 numbers",
+            ),
+            (
+                "-p graph.terminal_m:=[1.0]",
+                "graph.terminal_m has 1 numbers",
+            ),
             ("-p graph.goals_m:=[1.0,.nan]", "graph.goals_m[1] = NaN"),
-            ("-p graph.collision_range_m:=-1.0", "graph.collision_range_m = -1"),
-            ("-p graph.collision_range_m:=0.0", "graph.collision_range_m = 0: must be in [0.05, 10] m"),
-            ("-p graph.collision_range_m:=3.0", "graph.collision_range_m = 3 must be below graph.unobserved_range_m = 2"),
+            (
+                "-p graph.collision_range_m:=-1.0",
+                "graph.collision_range_m = -1",
+            ),
+            (
+                "-p graph.collision_range_m:=0.0",
+                "graph.collision_range_m = 0: must be in [0.05, 10] m",
+            ),
+            (
+                "-p graph.collision_range_m:=3.0",
+                "graph.collision_range_m = 3 must be below graph.unobserved_range_m = 2",
+            ),
             ("-p graph.task:=fetch", "unknown variant `fetch`"),
         ] {
-            let e = load::<MissionGraph>("mission", &shipped(), &ros(&format!("--ros-args {arg}"))).unwrap_err();
+            let e = load::<MissionGraph>("mission", &shipped(), &ros(&format!("--ros-args {arg}")))
+                .unwrap_err();
             assert!(format!("{e:#}").contains(says), "{arg}: {e:#}");
         }
     }
@@ -649,12 +918,35 @@ mod tests {
 
     #[test]
     fn bad_overrides_are_named() {
-        let e = |a: &str| load::<SimulatorGraph>("simulator", &shipped(), &ros(a)).unwrap_err().to_string();
-        assert!(e("--ros-args -p world.obstacle_densty:=0.3").contains("no parameter `world.obstacle_densty`"));
+        let e = |a: &str| {
+            load::<SimulatorGraph>("simulator", &shipped(), &ros(a))
+                .unwrap_err()
+                .to_string()
+        };
+        assert!(
+            e("--ros-args -p world.obstacle_densty:=0.3")
+                .contains("no parameter `world.obstacle_densty`")
+        );
         assert!(e("--ros-args -p world:=0.3").contains("group of parameters"));
-        let msg = format!("{:#}", load::<SimulatorGraph>("simulator", &shipped(), &ros("--ros-args -p world.obstacle_density:=0.9")).unwrap_err());
+        let msg = format!(
+            "{:#}",
+            load::<SimulatorGraph>(
+                "simulator",
+                &shipped(),
+                &ros("--ros-args -p world.obstacle_density:=0.9")
+            )
+            .unwrap_err()
+        );
         assert!(msg.contains("obstacle_density"), "{msg}");
-        let msg = format!("{:#}", load::<SimulatorGraph>("simulator", &shipped(), &ros("--ros-args -p graph.mode:=fast")).unwrap_err());
+        let msg = format!(
+            "{:#}",
+            load::<SimulatorGraph>(
+                "simulator",
+                &shipped(),
+                &ros("--ros-args -p graph.mode:=fast")
+            )
+            .unwrap_err()
+        );
         assert!(msg.contains("mode") || msg.contains("fast"), "{msg}");
         // Values the graph cannot run with are named, whichever node reads them.
         for (arg, key) in [
@@ -662,40 +954,128 @@ mod tests {
             ("graph.rate_hz:=-5.0", "graph.rate_hz = -5"),
             ("graph.watchdog_ms:=0", "graph.watchdog_ms = 0"),
             ("graph.resend_ms:=0", "graph.resend_ms = 0"),
-            ("graph.startup_timeout_s:=.nan", "graph.startup_timeout_s = NaN"),
+            (
+                "graph.startup_timeout_s:=.nan",
+                "graph.startup_timeout_s = NaN",
+            ),
             ("graph.history_depth:=0", "graph.history_depth = 0"),
             ("graph.network_wait_s:=-1.0", "graph.network_wait_s = -1"),
             // Values that used to panic (Duration conversion, a zero period) or silently disable
             // the watchdog are refused with their key.
-            ("graph.network_wait_s:=1e308", "graph.network_wait_s = 1e308"),
+            (
+                "graph.network_wait_s:=1e308",
+                "graph.network_wait_s = 1e308",
+            ),
             ("graph.rate_hz:=1e308", "graph.rate_hz = 1e308"),
             ("graph.rate_hz:=1e-300", "graph.rate_hz = 1e-300"),
-            ("graph.watchdog_ms:=18446744073709551615", "graph.watchdog_ms = 1.8446744073709552e19"),
-            ("lidar.num_rays:=100000000", "lidar.num_rays = 100000000: must be in [4, 4096]"),
-            ("uav.discrete_speed_levels:=17", "uav.discrete_speed_levels = 17: must be in [2, 16]"),
-            ("scenario.target_speed_mps:=1e308", "scenario.target_speed_mps = 1e308: must be in [0, 100] m/s"),
-            ("graph.max_sample_bytes:=1000", "graph.max_sample_bytes = 1000"),
+            (
+                "graph.watchdog_ms:=18446744073709551615",
+                "graph.watchdog_ms = 1.8446744073709552e19",
+            ),
+            (
+                "lidar.num_rays:=100000000",
+                "lidar.num_rays = 100000000: must be in [4, 4096]",
+            ),
+            (
+                "uav.discrete_speed_levels:=17",
+                "uav.discrete_speed_levels = 17: must be in [2, 16]",
+            ),
+            (
+                "scenario.target_speed_mps:=1e308",
+                "scenario.target_speed_mps = 1e308: must be in [0, 100] m/s",
+            ),
+            (
+                "graph.max_sample_bytes:=1000",
+                "graph.max_sample_bytes = 1000",
+            ),
             // A limit so large that dozens of claims in one datagram pass the filter is no limit.
-            ("graph.max_sample_bytes:=1000000000", "graph.max_sample_bytes = 1000000000: must be in [65536, 1048576] bytes"),
-            ("graph.unobserved_range_m:=0.0", "graph.unobserved_range_m = 0: must be in [0.5, 1000] m"),
+            (
+                "graph.max_sample_bytes:=1000000000",
+                "graph.max_sample_bytes = 1000000000: must be in [65536, 1048576] bytes",
+            ),
+            (
+                "graph.unobserved_range_m:=0.0",
+                "graph.unobserved_range_m = 0: must be in [0.5, 1000] m",
+            ),
             ("graph.log_every_s:=0.0", "graph.log_every_s = 0"),
         ] {
-            let msg = format!("{:#}", load::<SimulatorGraph>("simulator", &shipped(), &ros(&format!("--ros-args -p {arg}"))).unwrap_err());
+            let msg = format!(
+                "{:#}",
+                load::<SimulatorGraph>(
+                    "simulator",
+                    &shipped(),
+                    &ros(&format!("--ros-args -p {arg}"))
+                )
+                .unwrap_err()
+            );
             assert!(msg.contains(key), "{arg}: {msg}");
         }
         // A value of the wrong type names its key (serde's flatten drops the path), and no line
         // numbers of the internal merged document are given.
-        for (node, arg, key) in [("advisor", "graph.history_depth:=abc", "graph.history_depth: invalid type"), ("advisor", "graph.ingress_filter:=1.5", "graph.ingress_filter: invalid type")] {
-            let msg = format!("{:#}", load::<AdvisorGraph>(node, &shipped(), &ros(&format!("--ros-args -p {arg}"))).unwrap_err());
-            assert!(msg.contains(key) && !msg.contains(" at line "), "{arg}: {msg}");
+        for (node, arg, key) in [
+            (
+                "advisor",
+                "graph.history_depth:=abc",
+                "graph.history_depth: invalid type",
+            ),
+            (
+                "advisor",
+                "graph.ingress_filter:=1.5",
+                "graph.ingress_filter: invalid type",
+            ),
+        ] {
+            let msg = format!(
+                "{:#}",
+                load::<AdvisorGraph>(node, &shipped(), &ros(&format!("--ros-args -p {arg}")))
+                    .unwrap_err()
+            );
+            assert!(
+                msg.contains(key) && !msg.contains(" at line "),
+                "{arg}: {msg}"
+            );
         }
-        let msg = format!("{:#}", load::<SimulatorGraph>("simulator", &shipped(), &ros("--ros-args -p world.obstacle_density:=abc")).unwrap_err());
-        assert!(msg.contains("world.obstacle_density: invalid type") && !msg.contains(" at line "), "{msg}");
-        let msg = format!("{:#}", load::<AdvisorGraph>("advisor", &shipped(), &ros("--ros-args -p graph.history_depth:=0")).unwrap_err());
-        assert!(msg.contains("graph.history_depth = 0") && msg.contains("`advisor`"), "{msg}");
-        let msg = format!("{:#}", load::<AdvisorGraph>("advisor", &shipped(), &ros("--ros-args -p graph.marker_line_m:=0.0")).unwrap_err());
+        let msg = format!(
+            "{:#}",
+            load::<SimulatorGraph>(
+                "simulator",
+                &shipped(),
+                &ros("--ros-args -p world.obstacle_density:=abc")
+            )
+            .unwrap_err()
+        );
+        assert!(
+            msg.contains("world.obstacle_density: invalid type") && !msg.contains(" at line "),
+            "{msg}"
+        );
+        let msg = format!(
+            "{:#}",
+            load::<AdvisorGraph>(
+                "advisor",
+                &shipped(),
+                &ros("--ros-args -p graph.history_depth:=0")
+            )
+            .unwrap_err()
+        );
+        assert!(
+            msg.contains("graph.history_depth = 0") && msg.contains("`advisor`"),
+            "{msg}"
+        );
+        let msg = format!(
+            "{:#}",
+            load::<AdvisorGraph>(
+                "advisor",
+                &shipped(),
+                &ros("--ros-args -p graph.marker_line_m:=0.0")
+            )
+            .unwrap_err()
+        );
         assert!(msg.contains("graph.marker_line_m = 0"), "{msg}");
-        let ok: Loaded<AdvisorGraph> = load("advisor", &shipped(), &ros("--ros-args -p graph.network_wait_s:=0.0")).unwrap();
+        let ok: Loaded<AdvisorGraph> = load(
+            "advisor",
+            &shipped(),
+            &ros("--ros-args -p graph.network_wait_s:=0.0"),
+        )
+        .unwrap();
         assert_eq!(ok.graph.shared.network_wait_s, 0.0);
     }
 
@@ -703,13 +1083,35 @@ mod tests {
     fn params_files_merge_and_reject_unknown_keys() {
         let dir = tempfile::tempdir().unwrap();
         let good = dir.path().join("good.yaml");
-        std::fs::write(&good, "simulator:\n  ros__parameters:\n    world:\n      obstacle_density: 0.1\n").unwrap();
+        std::fs::write(
+            &good,
+            "simulator:\n  ros__parameters:\n    world:\n      obstacle_density: 0.1\n",
+        )
+        .unwrap();
         let bad = dir.path().join("bad.yaml");
-        std::fs::write(&bad, "simulator:\n  ros__parameters:\n    world:\n      obstacle_densit: 0.1\n").unwrap();
-        let s: Loaded<SimulatorGraph> = load("simulator", &shipped(), &ros(&format!("--ros-args --params-file {}", good.display()))).unwrap();
+        std::fs::write(
+            &bad,
+            "simulator:\n  ros__parameters:\n    world:\n      obstacle_densit: 0.1\n",
+        )
+        .unwrap();
+        let s: Loaded<SimulatorGraph> = load(
+            "simulator",
+            &shipped(),
+            &ros(&format!("--ros-args --params-file {}", good.display())),
+        )
+        .unwrap();
         assert_eq!(s.params.simulator.world.obstacle_density, 0.1);
-        let e = load::<SimulatorGraph>("simulator", &shipped(), &ros(&format!("--ros-args --params-file {}", bad.display()))).unwrap_err().to_string();
-        assert!(e.contains("bad.yaml") && e.contains("world.obstacle_densit"), "{e}");
+        let e = load::<SimulatorGraph>(
+            "simulator",
+            &shipped(),
+            &ros(&format!("--ros-args --params-file {}", bad.display())),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("bad.yaml") && e.contains("world.obstacle_densit"),
+            "{e}"
+        );
     }
 
     /// Each node keeps `/**` and its own block (§G22): one graph-wide file that sets every
@@ -730,10 +1132,27 @@ mod tests {
         assert_eq!(a.params.advisor.clearance.r_stop_m, 1.5);
         let l: Loaded<LearnerGraph> = load("learner", &shipped(), &args).unwrap();
         assert_eq!(l.params.learner.training.gamma, 0.95);
-        let e = format!("{:#}", load::<SimulatorGraph>("simulator", &shipped(), &args).unwrap_err());
-        assert!(e.contains("world.obstacle_density = 0.9: must be in [0, 0.5]"), "{e}");
-        let e = format!("{:#}", load::<LearnerGraph>("learner", &shipped(), &ros("--ros-args -p clearance.r_stop_m:=1.5")).unwrap_err());
-        assert!(e.contains("node `learner` has no parameter `clearance.r_stop_m`"), "{e}");
+        let e = format!(
+            "{:#}",
+            load::<SimulatorGraph>("simulator", &shipped(), &args).unwrap_err()
+        );
+        assert!(
+            e.contains("world.obstacle_density = 0.9: must be in [0, 0.5]"),
+            "{e}"
+        );
+        let e = format!(
+            "{:#}",
+            load::<LearnerGraph>(
+                "learner",
+                &shipped(),
+                &ros("--ros-args -p clearance.r_stop_m:=1.5")
+            )
+            .unwrap_err()
+        );
+        assert!(
+            e.contains("node `learner` has no parameter `clearance.r_stop_m`"),
+            "{e}"
+        );
     }
 
     /// The mission node's reward is its own `reward` group, defaulting to the simulator's
@@ -745,18 +1164,60 @@ mod tests {
         let m: Loaded<MissionGraph> = load("mission", &shipped(), &RosArgs::default()).unwrap();
         assert_eq!(m.params.reward, s.params.simulator.reward);
         assert_eq!(m.params.common, s.params.common);
-        assert!(m.node_tree.get("reward").is_some(), "`ros2 param` shows the mission's reward");
-        let m: Loaded<MissionGraph> = load("mission", &shipped(), &ros("--ros-args -p reward.goal_reward:=60.0")).unwrap();
-        assert_eq!((m.params.reward.goal_reward, m.params.reward.mission_reward), (60.0, s.params.simulator.reward.mission_reward));
+        assert!(
+            m.node_tree.get("reward").is_some(),
+            "`ros2 param` shows the mission's reward"
+        );
+        let m: Loaded<MissionGraph> = load(
+            "mission",
+            &shipped(),
+            &ros("--ros-args -p reward.goal_reward:=60.0"),
+        )
+        .unwrap();
+        assert_eq!(
+            (m.params.reward.goal_reward, m.params.reward.mission_reward),
+            (60.0, s.params.simulator.reward.mission_reward)
+        );
         let dir = tempfile::tempdir().unwrap();
         let file = dir.path().join("vehicle.yaml");
-        std::fs::write(&file, "mission:\n  ros__parameters:\n    reward:\n      collision_penalty: 150.0\n").unwrap();
-        let m: Loaded<MissionGraph> = load("mission", &shipped(), &ros(&format!("--ros-args --params-file {}", file.display()))).unwrap();
+        std::fs::write(
+            &file,
+            "mission:\n  ros__parameters:\n    reward:\n      collision_penalty: 150.0\n",
+        )
+        .unwrap();
+        let m: Loaded<MissionGraph> = load(
+            "mission",
+            &shipped(),
+            &ros(&format!("--ros-args --params-file {}", file.display())),
+        )
+        .unwrap();
         assert_eq!(m.params.reward.collision_penalty, 150.0);
-        let e = format!("{:#}", load::<MissionGraph>("mission", &shipped(), &ros("--ros-args -p reward.goal_reward:=-1.0")).unwrap_err());
-        assert!(e.contains("reward.goal_reward = -1: must be in [0, 1000000]"), "{e}");
-        let e = format!("{:#}", load::<MissionGraph>("mission", &shipped(), &ros("--ros-args -p world.obstacle_density:=0.3")).unwrap_err());
-        assert!(e.contains("node `mission` has no parameter `world.obstacle_density`"), "{e}");
+        let e = format!(
+            "{:#}",
+            load::<MissionGraph>(
+                "mission",
+                &shipped(),
+                &ros("--ros-args -p reward.goal_reward:=-1.0")
+            )
+            .unwrap_err()
+        );
+        assert!(
+            e.contains("reward.goal_reward = -1: must be in [0, 1000000]"),
+            "{e}"
+        );
+        let e = format!(
+            "{:#}",
+            load::<MissionGraph>(
+                "mission",
+                &shipped(),
+                &ros("--ros-args -p world.obstacle_density:=0.3")
+            )
+            .unwrap_err()
+        );
+        assert!(
+            e.contains("node `mission` has no parameter `world.obstacle_density`"),
+            "{e}"
+        );
     }
 
     /// The numeric keys of the `graph` group of block `block` in params/graph.yaml.
@@ -764,7 +1225,13 @@ mod tests {
         let text = std::fs::read_to_string(shipped().join("graph.yaml")).unwrap();
         let doc: Mapping = serde_yaml_ng::from_str(&text).unwrap();
         let graph = &doc[block]["ros__parameters"]["graph"];
-        let mut keys: Vec<String> = graph.as_mapping().unwrap().iter().filter(|(_, v)| v.is_number()).map(|(k, _)| format!("graph.{}", k.as_str().unwrap())).collect();
+        let mut keys: Vec<String> = graph
+            .as_mapping()
+            .unwrap()
+            .iter()
+            .filter(|(_, v)| v.is_number())
+            .map(|(k, _)| format!("graph.{}", k.as_str().unwrap()))
+            .collect();
         keys.sort();
         keys
     }
@@ -788,8 +1255,14 @@ mod tests {
             }
         } else {
             let step = |x: f64| x.abs().max(1.0) * 1e-6;
-            out.push(format!("{:?}", if r.hi_open { r.hi } else { r.hi + step(r.hi) }));
-            out.push(format!("{:?}", if r.lo_open { r.lo } else { r.lo - step(r.lo) }));
+            out.push(format!(
+                "{:?}",
+                if r.hi_open { r.hi } else { r.hi + step(r.hi) }
+            ));
+            out.push(format!(
+                "{:?}",
+                if r.lo_open { r.lo } else { r.lo - step(r.lo) }
+            ));
             out.push(".nan".to_string());
         }
         out
@@ -799,9 +1272,19 @@ mod tests {
         let mut tried = 0;
         for b in bounds {
             for v in outside(b) {
-                let Err(e) = load::<G>(node, &shipped(), &ros(&format!("--ros-args -p {}:={v}", b.key))) else { panic!("{node}: {} = {v} accepted", b.key) };
+                let Err(e) = load::<G>(
+                    node,
+                    &shipped(),
+                    &ros(&format!("--ros-args -p {}:={v}", b.key)),
+                ) else {
+                    panic!("{node}: {} = {v} accepted", b.key)
+                };
                 let e = format!("{e:#}");
-                assert!(e.contains(&format!("{} = ", b.key)) && e.contains("must be in"), "{node}: {} = {v}: {e}", b.key);
+                assert!(
+                    e.contains(&format!("{} = ", b.key)) && e.contains("must be in"),
+                    "{node}: {} = {v}: {e}",
+                    b.key
+                );
                 tried += 1;
             }
         }

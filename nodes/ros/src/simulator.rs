@@ -23,7 +23,10 @@ use sarcoach_sim::{Env, MissionStep, Observation, Outcome};
 use std::time::{Duration, Instant};
 
 /// Holding position: what a missing or rejected command becomes.
-const HOLD: Action = Action::Continuous(ContinuousAction { speed_mps: 0.0, yaw_change_rad: 0.0 });
+const HOLD: Action = Action::Continuous(ContinuousAction {
+    speed_mps: 0.0,
+    yaw_change_rad: 0.0,
+});
 
 /// The simulator's publishers and how it stamps and frames what they send.
 pub struct Pubs {
@@ -119,12 +122,19 @@ impl Outlet for NodeOutlet<'_> {
 }
 
 /// The commands of a `cmd_vel` subscription as the loops read them.
-pub fn commands(cmds: &Subscription<msg::TwistStamped>) -> impl Stream<Item = Result<msg::TwistStamped, String>> + '_ {
-    cmds.async_stream().map(|r| r.map(|(c, _)| c).map_err(|e| format!("{e:?}")))
+pub fn commands(
+    cmds: &Subscription<msg::TwistStamped>,
+) -> impl Stream<Item = Result<msg::TwistStamped, String>> + '_ {
+    cmds.async_stream()
+        .map(|r| r.map(|(c, _)| c).map_err(|e| format!("{e:?}")))
 }
 
 /// Runs the simulator in its mode on the node's outlet until the episodes are flown or `stop`.
-pub async fn fly(sim: &mut Sim, out: &mut NodeOutlet<'_>, stop: &std::sync::atomic::AtomicBool) -> Result<()> {
+pub async fn fly(
+    sim: &mut Sim,
+    out: &mut NodeOutlet<'_>,
+    stop: &std::sync::atomic::AtomicBool,
+) -> Result<()> {
     let cmds = commands(out.cmds);
     match sim.graph.shared.mode {
         Mode::Lockstep => lockstep(sim, out, cmds, stop).await,
@@ -177,7 +187,14 @@ impl Sim {
         if let Some(p) = &s.obs.target {
             out.send(Out::Target(convert::target_msg(at(), p)));
         }
-        out.send(Out::Mission(convert::mission_msg(t_scan, s.episode, &s.obs, s.judged.as_ref(), s.ret, s.executed.as_ref())));
+        out.send(Out::Mission(convert::mission_msg(
+            t_scan,
+            s.episode,
+            &s.obs,
+            s.judged.as_ref(),
+            s.ret,
+            s.executed.as_ref(),
+        )));
     }
 }
 
@@ -197,10 +214,24 @@ pub struct Sim {
 impl Sim {
     /// The simulator of `env` under `params`/`graph`, its vehicle's frames `frames`, from episode
     /// `graph.first_episode`.
-    pub fn new(params: SimulatorSide, graph: SimulatorGraph, env: Env, frames: convert::SimFrames) -> Self {
+    pub fn new(
+        params: SimulatorSide,
+        graph: SimulatorGraph,
+        env: Env,
+        frames: convert::SimFrames,
+    ) -> Self {
         let every = Duration::from_secs_f64(graph.shared.log_every_s);
         let episode = graph.shared.first_episode;
-        Sim { params, graph, env, frames, k: 0, episode, rejected: Throttle::new(every), undecodable: Throttle::new(every) }
+        Sim {
+            params,
+            graph,
+            env,
+            frames,
+            k: 0,
+            episode,
+            rejected: Throttle::new(every),
+            undecodable: Throttle::new(every),
+        }
     }
 
     /// Its settings.
@@ -210,12 +241,26 @@ impl Sim {
 
     fn reset(&mut self, out: &mut impl Outlet) -> Result<StepOut> {
         let ws = world_seed(self.graph.shared.seed, self.episode);
-        let obs = self.env.reset(ws).with_context(|| format!("generating the world of episode {}", self.episode))?;
+        let obs = self
+            .env
+            .reset(ws)
+            .with_context(|| format!("generating the world of episode {}", self.episode))?;
         let world = self.env.world().context("no world after reset")?;
-        out.send(Out::Map(convert::map_msg(stamp(self.k, self.params.common.uav.time_step_s), world)));
+        out.send(Out::Map(convert::map_msg(
+            stamp(self.k, self.params.common.uav.time_step_s),
+            world,
+        )));
         let yaw = self.env.yaw().context("no state after reset")?;
         tracing::info!("episode {}: world {ws:#018x}", self.episode);
-        Ok(StepOut { k: self.k, episode: self.episode as u32, obs, yaw, judged: None, ret: 0.0, executed: None })
+        Ok(StepOut {
+            k: self.k,
+            episode: self.episode as u32,
+            obs,
+            yaw,
+            judged: None,
+            ret: 0.0,
+            executed: None,
+        })
     }
 
     fn advance(&mut self, cur: &StepOut, cmd: Option<&msg::TwistStamped>) -> Result<StepOut> {
@@ -225,20 +270,31 @@ impl Sim {
                 Ok(a) => (a, Some(c.clone())),
                 Err(e) => {
                     if let Some(more) = self.rejected.line() {
-                        tracing::warn!("step {}: rejected cmd_vel ({}); holding position{more}", cur.obs.step, quoted(&e.to_string()));
+                        tracing::warn!(
+                            "step {}: rejected cmd_vel ({}); holding position{more}",
+                            cur.obs.step,
+                            quoted(&e.to_string())
+                        );
                     }
                     (HOLD, None)
                 }
             },
         };
-        let step = self.env.step(&action).with_context(|| format!("episode {}, step {}", self.episode, cur.obs.step))?;
+        let step = self
+            .env
+            .step(&action)
+            .with_context(|| format!("episode {}, step {}", self.episode, cur.obs.step))?;
         self.k += 1;
         Ok(StepOut {
             k: self.k,
             episode: cur.episode,
             yaw: self.env.yaw().context("state vanished")?,
             judged: Some(step.mission_step()),
-            ret: self.env.mission().context("state vanished")?.episode_return(),
+            ret: self
+                .env
+                .mission()
+                .context("state vanished")?
+                .episode_return(),
             obs: step.observation,
             executed,
         })
@@ -258,7 +314,12 @@ impl Sim {
 
 /// Lockstep: publish step k, wait for the command stamped like it (republishing every
 /// `graph.resend_ms`), step; a terminal step is acknowledged too, then the next episode starts.
-pub async fn lockstep<E: std::fmt::Debug>(sim: &mut Sim, out: &mut impl Outlet, cmds: impl Stream<Item = Result<msg::TwistStamped, E>>, stop: &std::sync::atomic::AtomicBool) -> Result<()> {
+pub async fn lockstep<E: std::fmt::Debug>(
+    sim: &mut Sim,
+    out: &mut impl Outlet,
+    cmds: impl Stream<Item = Result<msg::TwistStamped, E>>,
+    stop: &std::sync::atomic::AtomicBool,
+) -> Result<()> {
     let stream = cmds;
     futures::pin_mut!(stream);
     let resend = Duration::from_millis(sim.graph.resend_ms.max(1));
@@ -275,7 +336,11 @@ pub async fn lockstep<E: std::fmt::Debug>(sim: &mut Sim, out: &mut impl Outlet, 
         }
         if started.elapsed().as_secs_f64() > sim.graph.startup_timeout_s {
             if out.commanders() == 0 {
-                anyhow::bail!("no publisher on {} within graph.startup_timeout_s = {} s", out.topic("cmd_vel"), sim.graph.startup_timeout_s);
+                anyhow::bail!(
+                    "no publisher on {} within graph.startup_timeout_s = {} s",
+                    out.topic("cmd_vel"),
+                    sim.graph.startup_timeout_s
+                );
             }
             anyhow::bail!(
                 "{} of graph.min_mission_readers = {want} readers matched {} within graph.startup_timeout_s = {} s",
@@ -303,8 +368,14 @@ pub async fn lockstep<E: std::fmt::Debug>(sim: &mut Sim, out: &mut impl Outlet, 
                 out.watch();
                 match tokio::time::timeout_at(deadline, stream.next()).await {
                     Err(_) => {
-                        if !commanded && started.elapsed().as_secs_f64() > sim.graph.startup_timeout_s {
-                            anyhow::bail!("no command on {} within graph.startup_timeout_s = {} s", "cmd_vel", sim.graph.startup_timeout_s);
+                        if !commanded
+                            && started.elapsed().as_secs_f64() > sim.graph.startup_timeout_s
+                        {
+                            anyhow::bail!(
+                                "no command on {} within graph.startup_timeout_s = {} s",
+                                "cmd_vel",
+                                sim.graph.startup_timeout_s
+                            );
                         }
                         tracing::debug!("step {}: no command yet, republishing", cur.obs.step);
                         sim.send_step(&cur, out);
@@ -318,7 +389,13 @@ pub async fn lockstep<E: std::fmt::Debug>(sim: &mut Sim, out: &mut impl Outlet, 
             };
             commanded = true;
             if cur.outcome().is_some() {
-                tracing::info!("episode {}: {:?} after {} steps, return {:.3}", sim.episode, cur.outcome(), cur.obs.step, cur.ret);
+                tracing::info!(
+                    "episode {}: {:?} after {} steps, return {:.3}",
+                    sim.episode,
+                    cur.outcome(),
+                    cur.obs.step,
+                    cur.ret
+                );
                 break;
             }
             cur = sim.advance(&cur, Some(&cmd))?;
@@ -331,7 +408,12 @@ pub async fn lockstep<E: std::fmt::Debug>(sim: &mut Sim, out: &mut impl Outlet, 
 
 /// Realtime: step at `graph.rate_hz` with the latest valid command, holding position when none
 /// came within `graph.watchdog_ms`.
-pub async fn realtime<E: std::fmt::Debug>(sim: &mut Sim, out: &mut impl Outlet, cmds: impl Stream<Item = Result<msg::TwistStamped, E>>, stop: &std::sync::atomic::AtomicBool) -> Result<()> {
+pub async fn realtime<E: std::fmt::Debug>(
+    sim: &mut Sim,
+    out: &mut impl Outlet,
+    cmds: impl Stream<Item = Result<msg::TwistStamped, E>>,
+    stop: &std::sync::atomic::AtomicBool,
+) -> Result<()> {
     let stream = cmds;
     futures::pin_mut!(stream);
     let period = Duration::from_secs_f64(1.0 / sim.graph.rate_hz);
@@ -378,7 +460,13 @@ pub async fn realtime<E: std::fmt::Debug>(sim: &mut Sim, out: &mut impl Outlet, 
                 }
             }
         }
-        tracing::info!("episode {}: {:?} after {} steps, return {:.3}", sim.episode, cur.outcome(), cur.obs.step, cur.ret);
+        tracing::info!(
+            "episode {}: {:?} after {} steps, return {:.3}",
+            sim.episode,
+            cur.outcome(),
+            cur.obs.step,
+            cur.ret
+        );
         sim.episode += 1;
         sim.k += 1;
     }
@@ -405,15 +493,28 @@ pub fn frames(params: &SimulatorSide, graph: &SimulatorGraph) -> Result<convert:
         );
     }
     if graph.wall_stamps && graph.shared.mode == Mode::Lockstep {
-        anyhow::bail!("graph.wall_stamps = true needs graph.mode = realtime: lockstep steps are matched by their stamps k·Δt");
+        anyhow::bail!(
+            "graph.wall_stamps = true needs graph.mode = realtime: lockstep steps are matched by their stamps k·Δt"
+        );
     }
     let n_rays = params.common.lidar.num_rays;
     let rays = graph.laser_yaw_deg * n_rays as f64 / 360.0;
     if (rays - rays.round()).abs() > 1e-9 {
-        anyhow::bail!("graph.laser_yaw_deg = {}: must be a multiple of 360 / lidar.num_rays = {} degrees, so that the rays stay on the paper's bearings", graph.laser_yaw_deg, 360.0 / n_rays as f64);
+        anyhow::bail!(
+            "graph.laser_yaw_deg = {}: must be a multiple of 360 / lidar.num_rays = {} degrees, so that the rays stay on the paper's bearings",
+            graph.laser_yaw_deg,
+            360.0 / n_rays as f64
+        );
     }
     let o = &graph.odom_in_map;
-    Ok(convert::SimFrames { odom_in_map: Pose2 { x: o[0], y: o[1], yaw: o[2].to_radians() }, laser_rays: rays.round() as usize })
+    Ok(convert::SimFrames {
+        odom_in_map: Pose2 {
+            x: o[0],
+            y: o[1],
+            yaw: o[2].to_radians(),
+        },
+        laser_rays: rays.round() as usize,
+    })
 }
 
 #[cfg(test)]
@@ -464,7 +565,11 @@ mod tests {
                         self.ignore -= 1;
                         return;
                     }
-                    let (s, o, b) = (self.scan.as_ref().unwrap(), self.odom.as_ref().unwrap(), self.battery.as_ref().unwrap());
+                    let (s, o, b) = (
+                        self.scan.as_ref().unwrap(),
+                        self.odom.as_ref().unwrap(),
+                        self.battery.as_ref().unwrap(),
+                    );
                     let place = Placement::default();
                     let (advice, _) = self.adviser.step(s, o, b, &ms, &place).unwrap();
                     let answer = self.learner.step(s, o, b, &ms, &advice, &place).unwrap();
@@ -495,11 +600,30 @@ mod tests {
     #[test]
     fn lockstep_flies_the_harness_episodes_republishes_and_ignores_stale_commands() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
-        let ros = split("--ros-args -p graph.episodes:=2 -p graph.seed:=4 -p graph.resend_ms:=20".split_whitespace().map(String::from)).unwrap().1;
+        let ros = split(
+            "--ros-args -p graph.episodes:=2 -p graph.seed:=4 -p graph.resend_ms:=20"
+                .split_whitespace()
+                .map(String::from),
+        )
+        .unwrap()
+        .1;
         let sim_l: Loaded<SimulatorGraph> = load("simulator", &dir, &ros).unwrap();
         let full = sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap();
         assert_eq!(sim_l.params.simulator, full.simulator);
-        let harness: Vec<EpisodeLine> = (0..2).map(|i| EpisodeLine::of(i, &run_episode(&full, Policy::Advisor(ActionSpace::Continuous), world_seed(4, i)).unwrap().episode)).collect();
+        let harness: Vec<EpisodeLine> = (0..2)
+            .map(|i| {
+                EpisodeLine::of(
+                    i,
+                    &run_episode(
+                        &full,
+                        Policy::Advisor(ActionSpace::Continuous),
+                        world_seed(4, i),
+                    )
+                    .unwrap()
+                    .episode,
+                )
+            })
+            .collect();
         let (adv_p, lrn_p) = (full.advisor_side(), full.learner_side());
         let shared = sim_l.graph.shared.clone();
         for (ignore, stale) in [(0, false), (1, true)] {
@@ -507,7 +631,15 @@ mod tests {
             let (tx, rx) = mpsc::unbounded();
             let mut graph = FakeGraph {
                 adviser: AdviceStepper::new(&adv_p, &shared).unwrap(),
-                learner: Stepper::new(&lrn_p, Policy::Advisor(ActionSpace::Continuous), &shared, 0, 0, &save).unwrap(),
+                learner: Stepper::new(
+                    &lrn_p,
+                    Policy::Advisor(ActionSpace::Continuous),
+                    &shared,
+                    0,
+                    0,
+                    &save,
+                )
+                .unwrap(),
                 scan: None,
                 odom: None,
                 battery: None,
@@ -518,17 +650,30 @@ mod tests {
                 ignore,
                 stale,
             };
-            let env = Env::new(sim_l.params.common.clone(), sim_l.params.simulator.clone()).unwrap();
-            let mut sim = Sim::new(sim_l.params.clone(), sim_l.graph.clone(), env, frames(&sim_l.params, &sim_l.graph).unwrap());
-            let rt = tokio::runtime::Builder::new_current_thread().enable_time().build().unwrap();
-            rt.block_on(lockstep(&mut sim, &mut graph, rx, &AtomicBool::new(false))).unwrap();
+            let env =
+                Env::new(sim_l.params.common.clone(), sim_l.params.simulator.clone()).unwrap();
+            let mut sim = Sim::new(
+                sim_l.params.clone(),
+                sim_l.graph.clone(),
+                env,
+                frames(&sim_l.params, &sim_l.graph).unwrap(),
+            );
+            let rt = tokio::runtime::Builder::new_current_thread()
+                .enable_time()
+                .build()
+                .unwrap();
+            rt.block_on(lockstep(&mut sim, &mut graph, rx, &AtomicBool::new(false)))
+                .unwrap();
             assert_eq!(graph.lines, harness, "ignore {ignore}, stale {stale}");
             assert_eq!(graph.maps, 2);
             // Every step of both episodes, terminal steps included, sent once — step 0 of the
             // first episode once more for each message left unanswered.
             let steps: usize = harness.iter().map(|l| l.steps as usize + 1).sum();
             assert_eq!(graph.sent.len(), steps + ignore, "ignore {ignore}");
-            assert_eq!(graph.sent.iter().filter(|&&s| s == (0, 0)).count(), 1 + ignore);
+            assert_eq!(
+                graph.sent.iter().filter(|&&s| s == (0, 0)).count(),
+                1 + ignore
+            );
         }
     }
 
@@ -558,10 +703,21 @@ mod tests {
     #[test]
     fn commands_for_other_steps_do_not_hold_off_the_republishing() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
-        let ros = split("--ros-args -p graph.resend_ms:=20".split_whitespace().map(String::from)).unwrap().1;
+        let ros = split(
+            "--ros-args -p graph.resend_ms:=20"
+                .split_whitespace()
+                .map(String::from),
+        )
+        .unwrap()
+        .1;
         let sim_l: Loaded<SimulatorGraph> = load("simulator", &dir, &ros).unwrap();
         let env = Env::new(sim_l.params.common.clone(), sim_l.params.simulator.clone()).unwrap();
-        let mut sim = Sim::new(sim_l.params.clone(), sim_l.graph.clone(), env, frames(&sim_l.params, &sim_l.graph).unwrap());
+        let mut sim = Sim::new(
+            sim_l.params.clone(),
+            sim_l.graph.clone(),
+            env,
+            frames(&sim_l.params, &sim_l.graph).unwrap(),
+        );
         let mut out = Silent { sent: Vec::new() };
         let foreign = futures::stream::unfold(0u32, |i| async move {
             tokio::time::sleep(Duration::from_millis(5)).await;
@@ -569,7 +725,10 @@ mod tests {
             c.header.stamp = stamp(1000 + u64::from(i), 0.5);
             Some((Ok::<_, String>(c), i + 1))
         });
-        let rt = tokio::runtime::Builder::new_current_thread().enable_time().build().unwrap();
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_time()
+            .build()
+            .unwrap();
         let never = AtomicBool::new(false);
         rt.block_on(async {
             tokio::select! {
@@ -579,6 +738,9 @@ mod tests {
         });
         let republished = out.sent.iter().filter(|&&s| s == (0, 0)).count();
         // 400 ms / 20 ms = 20 sends; a loaded machine may delay some.
-        assert!(republished >= 8, "step 0 sent {republished} times in 400 ms");
+        assert!(
+            republished >= 8,
+            "step 0 sent {republished} times in 400 ms"
+        );
     }
 }

@@ -77,7 +77,15 @@ impl StampGate {
     /// A gate for steps of `dt_s` seconds in `mode` that resynchronises after `resync_after`
     /// without a complete step, logging dropped stamps once per `every`.
     pub fn new(dt_s: f64, mode: Mode, resync_after: Duration, every: Duration) -> Self {
-        Self { step_ns: ns(&key(&stamp(1, dt_s))), lockstep: mode == Mode::Lockstep, last: None, done_at: None, anchor: None, resync_after, dropped: Throttle::new(every) }
+        Self {
+            step_ns: ns(&key(&stamp(1, dt_s))),
+            lockstep: mode == Mode::Lockstep,
+            last: None,
+            done_at: None,
+            anchor: None,
+            resync_after,
+            dropped: Throttle::new(every),
+        }
     }
 
     /// Whether the graph runs in lockstep.
@@ -93,7 +101,8 @@ impl StampGate {
     /// No step completed for `resync_after`: the next complete step, whatever its stamp, is
     /// taken (and a node must take it even if it is older than its last one).
     pub fn stalled(&self) -> bool {
-        self.done_at.is_some_and(|t| t.elapsed() >= self.resync_after)
+        self.done_at
+            .is_some_and(|t| t.elapsed() >= self.resync_after)
     }
 
     /// Realtime: how far ahead of the last step, ns, a stamp may be (`None`: not known yet).
@@ -111,18 +120,34 @@ impl StampGate {
     /// Whether a message on `topic` stamped `k` may wait for its step; a line in the log (rate
     /// limited) when not.
     pub fn admit(&mut self, k: Key, topic: &str) -> Admit {
-        let Some(last) = self.last else { return Admit::Yes };
+        let Some(last) = self.last else {
+            return Admit::Yes;
+        };
         if self.stalled() {
             return Admit::Yes;
         }
         let d = ns(&k) - ns(&last);
-        let ok = if self.lockstep { d == 0 || d == self.step_ns } else { d >= 0 && self.realtime_reach().is_none_or(|reach| d <= reach) };
+        let ok = if self.lockstep {
+            d == 0 || d == self.step_ns
+        } else {
+            d >= 0 && self.realtime_reach().is_none_or(|reach| d <= reach)
+        };
         if ok {
             return Admit::Yes;
         }
         if let Some(more) = self.dropped.line() {
-            let want = if self.lockstep { "this step or the next" } else { "not older than the last step, nor further ahead than the stamps can have gone" };
-            tracing::warn!("{topic}: dropped a message stamped {}.{:09} s, the graph is at {}.{:09} s ({want}): a foreign publisher?{more}", k.0, k.1, last.0, last.1);
+            let want = if self.lockstep {
+                "this step or the next"
+            } else {
+                "not older than the last step, nor further ahead than the stamps can have gone"
+            };
+            tracing::warn!(
+                "{topic}: dropped a message stamped {}.{:09} s, the graph is at {}.{:09} s ({want}): a foreign publisher?{more}",
+                k.0,
+                k.1,
+                last.0,
+                last.1
+            );
         }
         Admit::No
     }
@@ -137,7 +162,12 @@ impl StampGate {
         let now = Instant::now();
         if self.last.is_none() || self.stalled() {
             if self.last.is_some() {
-                tracing::info!("back in step at {}.{:09} s after {:.1} s without a complete step", k.0, k.1, self.done_at.map_or(0.0, |t| t.elapsed().as_secs_f64()));
+                tracing::info!(
+                    "back in step at {}.{:09} s after {:.1} s without a complete step",
+                    k.0,
+                    k.1,
+                    self.done_at.map_or(0.0, |t| t.elapsed().as_secs_f64())
+                );
             }
             self.anchor = Some((now, ns(&k)));
         }
@@ -150,7 +180,10 @@ impl StampGate {
     pub fn horizon(&self) -> Option<Key> {
         let last = self.last.filter(|_| self.lockstep && !self.stalled())?;
         let next = ns(&last) + self.step_ns;
-        Some((i32::try_from(next / 1_000_000_000).ok()?, u32::try_from(next % 1_000_000_000).ok()?))
+        Some((
+            i32::try_from(next / 1_000_000_000).ok()?,
+            u32::try_from(next % 1_000_000_000).ok()?,
+        ))
     }
 }
 
@@ -161,12 +194,27 @@ mod tests {
     #[test]
     fn lockstep_admits_the_step_and_the_next_only() {
         // Δt = 0.1 s: step 41 is 4.1 s, step 42 is 4.2 s (hand-computed, not via `stamp`).
-        let mut g = StampGate::new(0.1, Mode::Lockstep, Duration::from_secs(3600), Duration::from_secs(1));
-        assert_eq!(g.admit((1_000_000, 0), "scan"), Admit::Yes, "before the first step anything anchors");
+        let mut g = StampGate::new(
+            0.1,
+            Mode::Lockstep,
+            Duration::from_secs(3600),
+            Duration::from_secs(1),
+        );
+        assert_eq!(
+            g.admit((1_000_000, 0), "scan"),
+            Admit::Yes,
+            "before the first step anything anchors"
+        );
         g.done((4, 100_000_000));
         assert_eq!(g.admit((4, 100_000_000), "scan"), Admit::Yes);
         assert_eq!(g.admit((4, 200_000_000), "scan"), Admit::Yes);
-        for bad in [(1_000_000, 0), (4, 300_000_000), (4, 0), (4, 200_000_001), (-5, 0)] {
+        for bad in [
+            (1_000_000, 0),
+            (4, 300_000_000),
+            (4, 0),
+            (4, 200_000_001),
+            (-5, 0),
+        ] {
             assert_eq!(g.admit(bad, "scan"), Admit::No, "{bad:?}");
         }
         assert_eq!(g.horizon(), Some((4, 200_000_000)));
@@ -178,14 +226,27 @@ mod tests {
 
     #[test]
     fn lockstep_resynchronises_after_a_stall() {
-        let mut g = StampGate::new(0.1, Mode::Lockstep, Duration::from_millis(30), Duration::from_secs(1));
+        let mut g = StampGate::new(
+            0.1,
+            Mode::Lockstep,
+            Duration::from_millis(30),
+            Duration::from_secs(1),
+        );
         g.done((1_000_000, 0)); // a forged step taken as the first
         assert_eq!(g.admit((4, 100_000_000), "scan"), Admit::No);
         assert!(!g.stalled());
         std::thread::sleep(Duration::from_millis(40));
         assert!(g.stalled());
-        assert_eq!(g.admit((4, 100_000_000), "scan"), Admit::Yes, "after the stall any stamp is taken");
-        assert_eq!(g.horizon(), None, "nothing is trimmed while resynchronising");
+        assert_eq!(
+            g.admit((4, 100_000_000), "scan"),
+            Admit::Yes,
+            "after the stall any stamp is taken"
+        );
+        assert_eq!(
+            g.horizon(),
+            None,
+            "nothing is trimmed while resynchronising"
+        );
         g.done((4, 100_000_000));
         assert!(!g.stalled());
         assert_eq!(g.admit((1_000_001, 0), "scan"), Admit::No, "back in step");
@@ -193,7 +254,12 @@ mod tests {
 
     #[test]
     fn realtime_admits_anything_not_older_at_first() {
-        let mut g = StampGate::new(0.1, Mode::Realtime, Duration::from_secs(3600), Duration::from_secs(1));
+        let mut g = StampGate::new(
+            0.1,
+            Mode::Realtime,
+            Duration::from_secs(3600),
+            Duration::from_secs(1),
+        );
         g.done((2, 0));
         assert_eq!(g.admit((2, 0), "scan"), Admit::Yes);
         assert_eq!(g.admit((3, 500_000_000), "scan"), Admit::Yes);
@@ -206,7 +272,12 @@ mod tests {
     /// not; after `resync_after` without a step the next one anchors again, whatever its stamp.
     #[test]
     fn realtime_drops_stamps_beyond_reach_and_resynchronises() {
-        let mut g = StampGate::new(0.5, Mode::Realtime, Duration::from_millis(100), Duration::from_secs(1));
+        let mut g = StampGate::new(
+            0.5,
+            Mode::Realtime,
+            Duration::from_millis(100),
+            Duration::from_secs(1),
+        );
         // Steps of 0.5 s of stamp every 20 ms of wall time (a stamp rate of ~25), for 120 ms.
         let mut t = 0i32;
         for _ in 0..7 {
@@ -216,7 +287,11 @@ mod tests {
         }
         let last = (3, 0);
         g.done(last);
-        assert_eq!(g.admit((1_000_000, 0), "scan"), Admit::No, "a stamp 1e6 s ahead");
+        assert_eq!(
+            g.admit((1_000_000, 0), "scan"),
+            Admit::No,
+            "a stamp 1e6 s ahead"
+        );
         // Reach ≥ 2 × 25 × 0.1 s = 5 s of stamp: 2 s ahead is admitted, 1000 s is not.
         assert_eq!(g.admit((5, 0), "scan"), Admit::Yes);
         assert_eq!(g.admit((1003, 0), "scan"), Admit::No);
@@ -226,7 +301,15 @@ mod tests {
         assert_eq!(g.admit((2, 0), "scan"), Admit::Yes);
         g.done((7200, 0));
         assert!(!g.stalled());
-        assert_eq!(g.admit((7200, 500_000_000), "scan"), Admit::Yes, "in step from the new anchor");
-        assert_eq!(g.admit((3, 0), "scan"), Admit::No, "older than the new anchor");
+        assert_eq!(
+            g.admit((7200, 500_000_000), "scan"),
+            Admit::Yes,
+            "in step from the new anchor"
+        );
+        assert_eq!(
+            g.admit((3, 0), "scan"),
+            Admit::No,
+            "older than the new anchor"
+        );
     }
 }

@@ -31,7 +31,11 @@ pub use sarcoach_core::pose::Pose2;
 
 /// The planar part of a ROS transform.
 pub fn pose_of(t: &msg::Transform) -> Pose2 {
-    Pose2 { x: t.translation.x, y: t.translation.y, yaw: t.rotation.unit_yaw().unwrap_or_else(|| t.rotation.yaw()) }
+    Pose2 {
+        x: t.translation.x,
+        y: t.translation.y,
+        yaw: t.rotation.unit_yaw().unwrap_or_else(|| t.rotation.yaw()),
+    }
 }
 
 /// A transform that cannot be found (yet).
@@ -109,7 +113,10 @@ fn strip(frame: &str) -> &str {
 impl Frames {
     /// An empty tree; dynamic edges answer as `pick` says.
     pub fn new(pick: Pick) -> Self {
-        Self { edges: HashMap::new(), newest: pick == Pick::Newest }
+        Self {
+            edges: HashMap::new(),
+            newest: pick == Pick::Newest,
+        }
     }
 
     /// Takes the transforms of one TFMessage (`fixed`: from `tf_static`). A transform whose child
@@ -118,9 +125,15 @@ impl Frames {
     pub fn insert(&mut self, m: &msg::TFMessage, fixed: bool) -> Vec<TfRejected> {
         let mut refused = Vec::new();
         for t in &m.transforms {
-            let (parent, child) = (strip(&t.header.frame_id).to_string(), strip(&t.child_frame_id).to_string());
+            let (parent, child) = (
+                strip(&t.header.frame_id).to_string(),
+                strip(&t.child_frame_id).to_string(),
+            );
             let (tr, q) = (&t.transform.translation, &t.transform.rotation);
-            let why = if ![tr.x, tr.y, tr.z, q.x, q.y, q.z, q.w].iter().all(|v| v.is_finite()) {
+            let why = if ![tr.x, tr.y, tr.z, q.x, q.y, q.z, q.w]
+                .iter()
+                .all(|v| v.is_finite())
+            {
                 Some("a field is not finite")
             } else if q.unit_yaw().is_none() {
                 Some("the rotation is not a unit quaternion")
@@ -136,7 +149,10 @@ impl Frames {
             let pose = pose_of(&t.transform);
             let e = self.edges.entry(child).or_default();
             if e.parent != parent {
-                *e = Edge { parent, ..Edge::default() };
+                *e = Edge {
+                    parent,
+                    ..Edge::default()
+                };
             }
             if fixed {
                 e.fixed = Some(pose);
@@ -156,12 +172,22 @@ impl Frames {
         if let Some(p) = e.fixed {
             return Ok(p);
         }
-        let not_yet = || TfError::NotYet { parent: e.parent.clone(), child: child.to_string(), sec: at.0, nanosec: at.1 };
+        let not_yet = || TfError::NotYet {
+            parent: e.parent.clone(),
+            child: child.to_string(),
+            sec: at.0,
+            nanosec: at.1,
+        };
         if self.newest {
             return e.by_stamp.values().next_back().copied().ok_or_else(not_yet);
         }
         match e.by_stamp.keys().next_back() {
-            Some(&last) if last >= at => e.by_stamp.range(..=at).next_back().map(|(_, p)| *p).ok_or_else(not_yet),
+            Some(&last) if last >= at => e
+                .by_stamp
+                .range(..=at)
+                .next_back()
+                .map(|(_, p)| *p)
+                .ok_or_else(not_yet),
             _ => Err(not_yet()),
         }
     }
@@ -193,13 +219,29 @@ impl Frames {
         for (f, s_in_anc) in &up_s {
             if let Some((_, t_in_anc)) = up_t.iter().find(|(g, _)| g == f) {
                 // Through the lowest common ancestor: exact when `target` is that ancestor.
-                return Ok(if *t_in_anc == Pose2::IDENTITY { *s_in_anc } else { t_in_anc.inverse().then(s_in_anc) });
+                return Ok(if *t_in_anc == Pose2::IDENTITY {
+                    *s_in_anc
+                } else {
+                    t_in_anc.inverse().then(s_in_anc)
+                });
             }
         }
-        let mut known: Vec<&str> = self.edges.iter().flat_map(|(c, e)| [c.as_str(), e.parent.as_str()]).collect();
+        let mut known: Vec<&str> = self
+            .edges
+            .iter()
+            .flat_map(|(c, e)| [c.as_str(), e.parent.as_str()])
+            .collect();
         known.sort_unstable();
         known.dedup();
-        Err(TfError::Unconnected { frame: source.to_string(), in_frame: target.to_string(), known: if known.is_empty() { "none".into() } else { known.join(", ") } })
+        Err(TfError::Unconnected {
+            frame: source.to_string(),
+            in_frame: target.to_string(),
+            known: if known.is_empty() {
+                "none".into()
+            } else {
+                known.join(", ")
+            },
+        })
     }
 }
 
@@ -218,9 +260,20 @@ impl Placement {
     /// The transforms that place `scan`, `odom` and `target` (those given): the odometry frame
     /// and the target's frame in [`MAP_FRAME`], the scan's frame on the odometry's child frame
     /// (`base_link` without odometry). An empty `frame_id` is the frame asked in (no transform).
-    pub fn of(frames: &Frames, scan: Option<&msg::LaserScan>, odom: Option<&msg::Odometry>, target: Option<&msg::PointStamped>) -> Result<Placement, TfError> {
+    pub fn of(
+        frames: &Frames,
+        scan: Option<&msg::LaserScan>,
+        odom: Option<&msg::Odometry>,
+        target: Option<&msg::PointStamped>,
+    ) -> Result<Placement, TfError> {
         let mut p = Placement::default();
-        let in_frame = |target: &str, h: &msg::Header| if h.frame_id.is_empty() { Ok(Pose2::IDENTITY) } else { frames.lookup(target, &h.frame_id, &h.stamp) };
+        let in_frame = |target: &str, h: &msg::Header| {
+            if h.frame_id.is_empty() {
+                Ok(Pose2::IDENTITY)
+            } else {
+                frames.lookup(target, &h.frame_id, &h.stamp)
+            }
+        };
         let mut base = BASE_FRAME;
         if let Some(o) = odom {
             p.map_odom = in_frame(MAP_FRAME, &o.header)?;
@@ -247,58 +300,122 @@ mod tests {
     fn tf(parent: &str, child: &str, t: msg::Time, p: Pose2) -> msg::TFMessage {
         msg::TFMessage {
             transforms: vec![msg::TransformStamped {
-                header: msg::Header { stamp: t, frame_id: parent.into() },
+                header: msg::Header {
+                    stamp: t,
+                    frame_id: parent.into(),
+                },
                 child_frame_id: child.into(),
-                transform: msg::Transform { translation: msg::Vector3 { x: p.x, y: p.y, z: 0.0 }, rotation: msg::Quaternion::from_yaw(p.yaw) },
+                transform: msg::Transform {
+                    translation: msg::Vector3 {
+                        x: p.x,
+                        y: p.y,
+                        z: 0.0,
+                    },
+                    rotation: msg::Quaternion::from_yaw(p.yaw),
+                },
             }],
         }
     }
 
     fn close(a: Pose2, b: Pose2) -> bool {
-        (a.x - b.x).abs() < 1e-12 && (a.y - b.y).abs() < 1e-12 && sarcoach_core::angle::distance(a.yaw, b.yaw) < 1e-12
+        (a.x - b.x).abs() < 1e-12
+            && (a.y - b.y).abs() < 1e-12
+            && sarcoach_core::angle::distance(a.yaw, b.yaw) < 1e-12
     }
 
     /// Hand calculation: a frame 90° to the left and 2 m ahead of its parent; a point 1 m ahead of
     /// the child is at (2, 1) in the parent, and the parent's origin is at (0, 2) in the child.
     #[test]
     fn compose_apply_and_invert_as_by_hand() {
-        let p = Pose2 { x: 2.0, y: 0.0, yaw: FRAC_PI_2 };
+        let p = Pose2 {
+            x: 2.0,
+            y: 0.0,
+            yaw: FRAC_PI_2,
+        };
         let (x, y) = p.apply(1.0, 0.0);
-        assert!((x - 2.0).abs() < 1e-15 && (y - 1.0).abs() < 1e-15, "{x} {y}");
+        assert!(
+            (x - 2.0).abs() < 1e-15 && (y - 1.0).abs() < 1e-15,
+            "{x} {y}"
+        );
         let inv = p.inverse();
-        assert!(close(inv, Pose2 { x: 0.0, y: 2.0, yaw: -FRAC_PI_2 }), "{inv:?}");
+        assert!(
+            close(
+                inv,
+                Pose2 {
+                    x: 0.0,
+                    y: 2.0,
+                    yaw: -FRAC_PI_2
+                }
+            ),
+            "{inv:?}"
+        );
         assert!(close(p.then(&inv), Pose2::IDENTITY));
     }
 
     #[test]
     fn composing_with_the_identity_is_exact() {
-        let b = Pose2 { x: 0.1 + 0.2, y: -7.3e-9, yaw: 2.9 };
+        let b = Pose2 {
+            x: 0.1 + 0.2,
+            y: -7.3e-9,
+            yaw: 2.9,
+        };
         assert_eq!(Pose2::IDENTITY.then(&b), b);
         assert_eq!(Pose2::IDENTITY.inverse().then(&b), b);
         let mut f = Frames::new(Pick::AtStamp);
         f.insert(&tf("map", "odom", stamp(0, 0.1), Pose2::IDENTITY), true);
-        f.insert(&tf("base_link", "laser", stamp(0, 0.1), Pose2::IDENTITY), true);
+        f.insert(
+            &tf("base_link", "laser", stamp(0, 0.1), Pose2::IDENTITY),
+            true,
+        );
         assert_eq!(f.lookup("map", "odom", &stamp(5, 0.1)).unwrap().then(&b), b);
-        assert_eq!(f.lookup("base_link", "laser", &stamp(5, 0.1)).unwrap(), Pose2::IDENTITY);
+        assert_eq!(
+            f.lookup("base_link", "laser", &stamp(5, 0.1)).unwrap(),
+            Pose2::IDENTITY
+        );
     }
 
     /// map → odom → base_link → laser, asked across the tree both ways.
     #[test]
     fn chains_and_inverse_lookups_agree_with_composition() {
         let t = stamp(3, 0.1);
-        let (mo, ob, bl) = (Pose2 { x: 5.0, y: -1.0, yaw: 0.3 }, Pose2 { x: 2.0, y: 4.0, yaw: -1.1 }, Pose2 { x: 0.1, y: 0.0, yaw: FRAC_PI_2 });
+        let (mo, ob, bl) = (
+            Pose2 {
+                x: 5.0,
+                y: -1.0,
+                yaw: 0.3,
+            },
+            Pose2 {
+                x: 2.0,
+                y: 4.0,
+                yaw: -1.1,
+            },
+            Pose2 {
+                x: 0.1,
+                y: 0.0,
+                yaw: FRAC_PI_2,
+            },
+        );
         let mut f = Frames::new(Pick::AtStamp);
         f.insert(&tf("/map", "odom", t, mo), true);
         f.insert(&tf("odom", "base_link", t, ob), false);
         f.insert(&tf("base_link", "laser", t, bl), true);
         let map_laser = mo.then(&ob).then(&bl);
         assert!(close(f.lookup("map", "laser", &t).unwrap(), map_laser));
-        assert!(close(f.lookup("laser", "map", &t).unwrap(), map_laser.inverse()));
+        assert!(close(
+            f.lookup("laser", "map", &t).unwrap(),
+            map_laser.inverse()
+        ));
         assert!(close(f.lookup("odom", "laser", &t).unwrap(), ob.then(&bl)));
-        assert!(close(f.lookup("laser", "odom", &t).unwrap().then(&ob.then(&bl)), Pose2::IDENTITY));
+        assert!(close(
+            f.lookup("laser", "odom", &t).unwrap().then(&ob.then(&bl)),
+            Pose2::IDENTITY
+        ));
         assert_eq!(f.lookup("map", "map", &t).unwrap(), Pose2::IDENTITY);
         let e = f.lookup("map", "gps", &t).unwrap_err().to_string();
-        assert!(e.contains("`gps` to `map`") && e.contains("base_link, laser, map, odom"), "{e}");
+        assert!(
+            e.contains("`gps` to `map`") && e.contains("base_link, laser, map, odom"),
+            "{e}"
+        );
     }
 
     /// Lockstep: a moving edge answers for a stamp with its transform of that stamp (or the newest
@@ -309,18 +426,45 @@ mod tests {
         let mut lock = Frames::new(Pick::AtStamp);
         let mut rt = Frames::new(Pick::Newest);
         for k in [2u64, 4, 6] {
-            let m = tf("map", "odom", stamp(k, dt), Pose2 { x: k as f64, y: 0.0, yaw: 0.0 });
+            let m = tf(
+                "map",
+                "odom",
+                stamp(k, dt),
+                Pose2 {
+                    x: k as f64,
+                    y: 0.0,
+                    yaw: 0.0,
+                },
+            );
             lock.insert(&m, false);
             rt.insert(&m, false);
         }
         assert_eq!(lock.lookup("map", "odom", &stamp(4, dt)).unwrap().x, 4.0);
         assert_eq!(lock.lookup("map", "odom", &stamp(5, dt)).unwrap().x, 4.0);
-        assert!(matches!(lock.lookup("map", "odom", &stamp(7, dt)), Err(TfError::NotYet { .. })));
-        assert!(matches!(lock.lookup("map", "odom", &stamp(1, dt)), Err(TfError::NotYet { .. })));
+        assert!(matches!(
+            lock.lookup("map", "odom", &stamp(7, dt)),
+            Err(TfError::NotYet { .. })
+        ));
+        assert!(matches!(
+            lock.lookup("map", "odom", &stamp(1, dt)),
+            Err(TfError::NotYet { .. })
+        ));
         assert_eq!(rt.lookup("map", "odom", &stamp(3, dt)).unwrap().x, 6.0);
         assert_eq!(rt.lookup("map", "odom", &stamp(99, dt)).unwrap().x, 6.0);
         // A static transform replaces the moving one and holds at every stamp.
-        lock.insert(&tf("map", "odom", stamp(0, dt), Pose2 { x: -1.0, y: 0.0, yaw: 0.0 }), true);
+        lock.insert(
+            &tf(
+                "map",
+                "odom",
+                stamp(0, dt),
+                Pose2 {
+                    x: -1.0,
+                    y: 0.0,
+                    yaw: 0.0,
+                },
+            ),
+            true,
+        );
         assert_eq!(lock.lookup("map", "odom", &stamp(99, dt)).unwrap().x, -1.0);
     }
 
@@ -333,10 +477,29 @@ mod tests {
         let r = f.insert(&bad, true);
         assert_eq!(r.len(), 1);
         assert!(r[0].to_string().contains("unit quaternion"), "{}", r[0]);
-        bad.transforms[0].transform.rotation = msg::Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 0.0 };
-        assert!(f.insert(&bad, true)[0].to_string().contains("unit quaternion"), "a zero quaternion is no rotation");
+        bad.transforms[0].transform.rotation = msg::Quaternion {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+            w: 0.0,
+        };
+        assert!(
+            f.insert(&bad, true)[0]
+                .to_string()
+                .contains("unit quaternion"),
+            "a zero quaternion is no rotation"
+        );
         // Scaled by 1.003 (‖q‖² ≈ 1.006, within tf2's tolerance): taken, normalised, the yaw kept.
-        let mut scaled = tf("map", "base_link", t, Pose2 { x: 0.0, y: 0.0, yaw: 1.0 });
+        let mut scaled = tf(
+            "map",
+            "base_link",
+            t,
+            Pose2 {
+                x: 0.0,
+                y: 0.0,
+                yaw: 1.0,
+            },
+        );
         let q = &mut scaled.transforms[0].transform.rotation;
         (q.z, q.w) = (q.z * 1.003, q.w * 1.003);
         assert!(f.insert(&scaled, true).is_empty());
@@ -345,10 +508,39 @@ mod tests {
         bad.transforms[0].transform.rotation.w = 1.0;
         bad.transforms[0].transform.translation.x = f64::NAN;
         assert!(f.insert(&bad, true)[0].to_string().contains("not finite"));
-        assert!(f.insert(&tf("odom", "odom", t, Pose2::IDENTITY), true)[0].to_string().contains("differ"));
-        assert!(f.lookup("map", "odom", &t).is_err(), "nothing refused was taken");
-        f.insert(&tf("map", "odom", t, Pose2 { x: 1.0, ..Pose2::IDENTITY }), true);
-        f.insert(&tf("world", "odom", t, Pose2 { x: 2.0, ..Pose2::IDENTITY }), true);
+        assert!(
+            f.insert(&tf("odom", "odom", t, Pose2::IDENTITY), true)[0]
+                .to_string()
+                .contains("differ")
+        );
+        assert!(
+            f.lookup("map", "odom", &t).is_err(),
+            "nothing refused was taken"
+        );
+        f.insert(
+            &tf(
+                "map",
+                "odom",
+                t,
+                Pose2 {
+                    x: 1.0,
+                    ..Pose2::IDENTITY
+                },
+            ),
+            true,
+        );
+        f.insert(
+            &tf(
+                "world",
+                "odom",
+                t,
+                Pose2 {
+                    x: 2.0,
+                    ..Pose2::IDENTITY
+                },
+            ),
+            true,
+        );
         assert!(f.lookup("map", "odom", &t).is_err());
         assert_eq!(f.lookup("world", "odom", &t).unwrap().x, 2.0);
     }

@@ -15,7 +15,10 @@ use std::sync::{Mutex, OnceLock};
 static SERIAL: Mutex<()> = Mutex::new(());
 
 fn bin_dir() -> PathBuf {
-    Path::new(env!("CARGO_BIN_EXE_sarcoach-simulator")).parent().unwrap().to_path_buf()
+    Path::new(env!("CARGO_BIN_EXE_sarcoach-simulator"))
+        .parent()
+        .unwrap()
+        .to_path_buf()
 }
 
 fn root() -> PathBuf {
@@ -34,7 +37,14 @@ fn python() -> &'static Path {
         if !ready.exists() {
             let ok = |c: &mut Command| assert!(c.status().unwrap().success(), "{c:?} failed");
             ok(Command::new("python3").args(["-m", "venv"]).arg(&venv));
-            ok(Command::new(&py).args(["-m", "pip", "install", "-q", "rosbags==0.11.9", "cyclonedds==11.0.1"]));
+            ok(Command::new(&py).args([
+                "-m",
+                "pip",
+                "install",
+                "-q",
+                "rosbags==0.11.9",
+                "cyclonedds==11.0.1",
+            ]));
             std::fs::write(&ready, "").unwrap();
         }
         py
@@ -49,7 +59,11 @@ fn in_netns(script: &str, domain: u16) -> Output {
         .env("ROS_DOMAIN_ID", domain.to_string())
         .env("ROS_DISTRO", "jazzy")
         // SARCOACH_TEST_LOG sets the nodes' RUST_LOG (for example `info,rustdds=info` to see discovery).
-        .env("RUST_LOG", std::env::var("SARCOACH_TEST_LOG").unwrap_or_else(|_| "info,rustdds=off,ros2_client=off".into()))
+        .env(
+            "RUST_LOG",
+            std::env::var("SARCOACH_TEST_LOG")
+                .unwrap_or_else(|_| "info,rustdds=off,ros2_client=off".into()),
+        )
         .env("SARCOACH_PARAMS_DIR", root().join("params"))
         .env("SARCOACH_BIN_DIR", bin_dir())
         .output()
@@ -83,13 +97,28 @@ fn simulator_with_cyclone_peer(dir: &Path, sim_args: &str, peer_args: &str, doma
 }
 
 fn text(o: &Output) -> String {
-    format!("exit {:?}\nstdout:\n{}\nstderr:\n{}", o.status.code(), String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+    format!(
+        "exit {:?}\nstdout:\n{}\nstderr:\n{}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
 }
 
 /// `sarcoach train --task T --method M --episodes N --seed S` plus `extra`, single-threaded.
 fn train(task: &str, method: &str, episodes: u64, seed: u64, extra: &[&std::ffi::OsStr]) -> Output {
     let t = Command::new(bin_dir().join("sarcoach"))
-        .args(["train", "--task", task, "--method", method, "--episodes", &episodes.to_string(), "--seed", &seed.to_string()])
+        .args([
+            "train",
+            "--task",
+            task,
+            "--method",
+            method,
+            "--episodes",
+            &episodes.to_string(),
+            "--seed",
+            &seed.to_string(),
+        ])
         .args(extra)
         .env("RAYON_NUM_THREADS", "1")
         .env("SARCOACH_PARAMS_DIR", root().join("params"))
@@ -100,7 +129,11 @@ fn train(task: &str, method: &str, episodes: u64, seed: u64, extra: &[&std::ffi:
 }
 
 fn lines(p: &Path) -> Vec<Value> {
-    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display())).lines().map(|l| serde_json::from_str(l).unwrap()).collect()
+    std::fs::read_to_string(p)
+        .unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
 }
 
 /// The graph in lockstep gives exactly the episodes of `sarcoach train` in-process: the same
@@ -114,22 +147,57 @@ fn lockstep_over_dds_equals_in_process_training() {
     }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let cli = bin_dir().join("sarcoach");
-    assert!(cli.exists(), "{} is missing: run the tests with --workspace so that sarcoach-cli is built", cli.display());
-    for (i, (task, method, seed)) in [("moving-target", "hsac", 3), ("multi-goal", "hdqn", 5)].into_iter().enumerate() {
+    assert!(
+        cli.exists(),
+        "{} is missing: run the tests with --workspace so that sarcoach-cli is built",
+        cli.display()
+    );
+    for (i, (task, method, seed)) in [("moving-target", "hsac", 3), ("multi-goal", "hdqn", 5)]
+        .into_iter()
+        .enumerate()
+    {
         let dir = tempfile::tempdir().unwrap();
         let run = dir.path().join("run");
-        let o = in_netns(&format!("launch_scripts/mission.sh --no-isolate --fresh --task {task} --method {method} --episodes 2 --seed {seed} --run-dir {}", run.display()), 20 + i as u16);
+        let o = in_netns(
+            &format!(
+                "launch_scripts/mission.sh --no-isolate --fresh --task {task} --method {method} --episodes 2 --seed {seed} --run-dir {}",
+                run.display()
+            ),
+            20 + i as u16,
+        );
         assert!(o.status.success(), "{}", text(&o));
         let stdout = String::from_utf8_lossy(&o.stdout);
-        assert_eq!(stdout.lines().filter(|l| l.starts_with("episode ")).count(), 2, "{}", text(&o));
+        assert_eq!(
+            stdout.lines().filter(|l| l.starts_with("episode ")).count(),
+            2,
+            "{}",
+            text(&o)
+        );
         let inproc = dir.path().join("in.jsonl");
         let ck0 = dir.path().join("ck");
-        train(task, method, 2, seed, &["--save".as_ref(), ck0.as_os_str(), "--episodes-out".as_ref(), inproc.as_os_str()]);
+        train(
+            task,
+            method,
+            2,
+            seed,
+            &[
+                "--save".as_ref(),
+                ck0.as_os_str(),
+                "--episodes-out".as_ref(),
+                inproc.as_os_str(),
+            ],
+        );
         let (dds, local) = (lines(&run.join("episodes.jsonl")), lines(&inproc));
         assert_eq!(dds.len(), 2);
-        assert_eq!(dds, local, "{task} {method}: DDS and in-process episodes differ");
+        assert_eq!(
+            dds, local,
+            "{task} {method}: DDS and in-process episodes differ"
+        );
         for e in &dds {
-            assert!(["success", "collision", "battery_depleted", "timeout"].contains(&e["outcome"].as_str().unwrap()));
+            assert!(
+                ["success", "collision", "battery_depleted", "timeout"]
+                    .contains(&e["outcome"].as_str().unwrap())
+            );
             assert!(e["steps"].as_u64().unwrap() > 0);
         }
         // A checkpoint of one in-process episode (networks, optimisers, generator and replay),
@@ -149,8 +217,15 @@ fn lockstep_over_dds_equals_in_process_training() {
         assert!(o.status.success(), "{}", text(&o));
         let graph_resumed = lines(&run2.join("episodes.jsonl"));
         assert_eq!(graph_resumed[0]["episode"], 1);
-        assert!(graph_resumed[0]["updates"].as_u64().unwrap() > 0, "{task} {method}: the resumed episode learned");
-        assert_eq!(graph_resumed, local[1..], "{task} {method}: --load in the graph differs from the uninterrupted run");
+        assert!(
+            graph_resumed[0]["updates"].as_u64().unwrap() > 0,
+            "{task} {method}: the resumed episode learned"
+        );
+        assert_eq!(
+            graph_resumed,
+            local[1..],
+            "{task} {method}: --load in the graph differs from the uninterrupted run"
+        );
     }
 }
 
@@ -170,20 +245,51 @@ fn nodes_place_the_vehicle_through_tf_frames() {
     }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
-    for (i, (task, seed, odom)) in [("moving-target", 3, "[8.0, -4.5, 0.0]"), ("multi-goal", 6, "[8.0, -4.5, 30.0]")].into_iter().enumerate() {
+    for (i, (task, seed, odom)) in [
+        ("moving-target", 3, "[8.0, -4.5, 0.0]"),
+        ("multi-goal", 6, "[8.0, -4.5, 30.0]"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
         let frames = dir.path().join(format!("frames{i}.yaml"));
         std::fs::write(&frames, format!("simulator:\n  ros__parameters:\n    graph:\n      odom_in_map: {odom}\n      laser_yaw_deg: 90.0\n")).unwrap();
-        let m = format!("launch_scripts/mission.sh --no-isolate --task {task} --method advisor-only --episodes 1 --seed {seed}");
-        let (a, b) = (dir.path().join(format!("plain{i}")), dir.path().join(format!("placed{i}")));
-        let o = in_netns(&format!("{m} --run-dir {} && {m} --run-dir {} -- --params-file {}", a.display(), b.display(), frames.display()), 74 + i as u16);
+        let m = format!(
+            "launch_scripts/mission.sh --no-isolate --task {task} --method advisor-only --episodes 1 --seed {seed}"
+        );
+        let (a, b) = (
+            dir.path().join(format!("plain{i}")),
+            dir.path().join(format!("placed{i}")),
+        );
+        let o = in_netns(
+            &format!(
+                "{m} --run-dir {} && {m} --run-dir {} -- --params-file {}",
+                a.display(),
+                b.display(),
+                frames.display()
+            ),
+            74 + i as u16,
+        );
         assert!(o.status.success(), "{}", text(&o));
-        let (plain, placed) = (lines(&a.join("episodes.jsonl")), lines(&b.join("episodes.jsonl")));
+        let (plain, placed) = (
+            lines(&a.join("episodes.jsonl")),
+            lines(&b.join("episodes.jsonl")),
+        );
         assert_eq!((plain.len(), placed.len()), (1, 1));
         for key in ["outcome", "steps"] {
-            assert_eq!(plain[0][key], placed[0][key], "{task}: {key}\n{plain:?}\n{placed:?}");
+            assert_eq!(
+                plain[0][key], placed[0][key],
+                "{task}: {key}\n{plain:?}\n{placed:?}"
+            );
         }
-        let (r0, r1) = (plain[0]["return"].as_f64().unwrap(), placed[0]["return"].as_f64().unwrap());
-        assert!((r0 - r1).abs() <= 1e-9 * r0.abs().max(1.0), "{task}: return {r0} vs {r1}");
+        let (r0, r1) = (
+            plain[0]["return"].as_f64().unwrap(),
+            placed[0]["return"].as_f64().unwrap(),
+        );
+        assert!(
+            (r0 - r1).abs() <= 1e-9 * r0.abs().max(1.0),
+            "{task}: return {r0} vs {r1}"
+        );
     }
 }
 
@@ -206,19 +312,50 @@ fn the_main_job_deploys_the_shipped_policy_and_fresh_does_not() {
         ),
         28,
     );
-    assert!(o.status.success(), "{}\n{}\n{}\n{}", text(&o), read(dir.path(), "shipped.err"), read(dir.path(), "hsac.err"), read(dir.path(), "fresh.err"));
+    assert!(
+        o.status.success(),
+        "{}\n{}\n{}\n{}",
+        text(&o),
+        read(dir.path(), "shipped.err"),
+        read(dir.path(), "hsac.err"),
+        read(dir.path(), "fresh.err")
+    );
     let launch = read(dir.path(), "shipped.err");
     assert!(launch.contains("sac, from ") && launch.contains("/results/coaching/policies/sac-seed0-after1000, execution collision-shield, frozen on moving-target"), "{launch}");
-    assert!(read(dir.path(), "shipped/learner.log").contains("loaded sac after 1000 episodes"), "{}", read(dir.path(), "shipped/learner.log"));
+    assert!(
+        read(dir.path(), "shipped/learner.log").contains("loaded sac after 1000 episodes"),
+        "{}",
+        read(dir.path(), "shipped/learner.log")
+    );
     let launch = read(dir.path(), "hsac.err");
-    assert!(launch.contains("hsac, from ") && launch.contains("/results/policy/hsac-moving-target, online on moving-target"), "{launch}");
-    assert!(read(dir.path(), "hsac/learner.log").contains("loaded hsac after 1000 episodes"), "{}", read(dir.path(), "hsac/learner.log"));
-    assert!(read(dir.path(), "fresh.err").contains("sac, fresh, execution collision-shield, online on moving-target"), "{}", read(dir.path(), "fresh.err"));
-    assert!(!read(dir.path(), "fresh/learner.log").contains("loaded"), "{}", read(dir.path(), "fresh/learner.log"));
+    assert!(
+        launch.contains("hsac, from ")
+            && launch.contains("/results/policy/hsac-moving-target, online on moving-target"),
+        "{launch}"
+    );
+    assert!(
+        read(dir.path(), "hsac/learner.log").contains("loaded hsac after 1000 episodes"),
+        "{}",
+        read(dir.path(), "hsac/learner.log")
+    );
+    assert!(
+        read(dir.path(), "fresh.err")
+            .contains("sac, fresh, execution collision-shield, online on moving-target"),
+        "{}",
+        read(dir.path(), "fresh.err")
+    );
+    assert!(
+        !read(dir.path(), "fresh/learner.log").contains("loaded"),
+        "{}",
+        read(dir.path(), "fresh/learner.log")
+    );
     for (run, learns) in [("shipped", false), ("hsac", true), ("fresh", true)] {
         let e = lines(&dir.path().join(format!("{run}/episodes.jsonl")));
         assert_eq!(e.len(), 1, "{run}");
-        let (steps, updates) = (e[0]["steps"].as_u64().unwrap(), e[0]["updates"].as_u64().unwrap());
+        let (steps, updates) = (
+            e[0]["steps"].as_u64().unwrap(),
+            e[0]["updates"].as_u64().unwrap(),
+        );
         let want = if learns { steps.saturating_sub(99) } else { 0 };
         assert_eq!(updates, want, "{run}: {steps} steps");
     }
@@ -261,15 +398,29 @@ fn the_graph_flies_a_foreign_vehicle() {
         );
         // The run ends by itself (the learner's episode ends, or the vehicle leaves), cleanly.
         assert_eq!(read(d, "launch.rc").trim(), "0", "{method}: {logs}");
-        let v: Value = serde_json::from_str(&read(d, "vehicle.json")).unwrap_or_else(|e| panic!("{method}: {e}\n{logs}"));
-        let (steps, cmds, judged) = (v["steps"].as_f64().unwrap(), v["cmds"].as_f64().unwrap(), v["judged"].as_f64().unwrap());
+        let v: Value = serde_json::from_str(&read(d, "vehicle.json"))
+            .unwrap_or_else(|e| panic!("{method}: {e}\n{logs}"));
+        let (steps, cmds, judged) = (
+            v["steps"].as_f64().unwrap(),
+            v["cmds"].as_f64().unwrap(),
+            v["judged"].as_f64().unwrap(),
+        );
         // Nearly every step judged and answered (the first few go out before the readers match).
-        assert!(judged >= 0.8 * steps && cmds >= 0.8 * steps, "{method}: {v}\n{logs}");
+        assert!(
+            judged >= 0.8 * steps && cmds >= 0.8 * steps,
+            "{method}: {v}\n{logs}"
+        );
         if method == "advisor-only" {
-            assert_eq!(v["outcome"], 1, "{method}: the mission ends in success: {v}\n{logs}");
+            assert_eq!(
+                v["outcome"], 1,
+                "{method}: the mission ends in success: {v}\n{logs}"
+            );
             // Judged in the map: the vehicle is within the capture radius (1.5 m) of the terminal.
             let (x, y) = (v["x"].as_f64().unwrap(), v["y"].as_f64().unwrap());
-            assert!(((x - 16.0).powi(2) + (y - 16.0).powi(2)).sqrt() <= 1.5 + 1.0, "{method}: ended at ({x}, {y})\n{logs}");
+            assert!(
+                ((x - 16.0).powi(2) + (y - 16.0).powi(2)).sqrt() <= 1.5 + 1.0,
+                "{method}: ended at ({x}, {y})\n{logs}"
+            );
             let ep = lines(&d.join("run/episodes.jsonl"));
             assert_eq!(ep[0]["outcome"], "success", "{logs}");
         }
@@ -287,7 +438,12 @@ fn two_stacks_in_their_own_namespaces_do_not_interfere() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path().display();
     let m = "launch_scripts/mission.sh --no-isolate --task multi-goal --method advisor-only --episodes 2 --seed 6";
-    let o = in_netns(&format!("{m} --run-dir {d}/solo && ({m} --ns /uav1 --run-dir {d}/a & {m} --ns /uav2 --run-dir {d}/b & wait)"), 60);
+    let o = in_netns(
+        &format!(
+            "{m} --run-dir {d}/solo && ({m} --ns /uav1 --run-dir {d}/a & {m} --ns /uav2 --run-dir {d}/b & wait)"
+        ),
+        60,
+    );
     assert!(o.status.success(), "{}", text(&o));
     let solo = lines(&dir.path().join("solo/episodes.jsonl"));
     assert_eq!(solo.len(), 2);
@@ -300,9 +456,14 @@ fn two_stacks_in_their_own_namespaces_do_not_interfere() {
 /// The distinct stamps of a topic in `read_bag.py`'s summary are evenly spaced (to 1 ns of
 /// rounding): lockstep stamps step `k` at `k·dt`, so no step between the first and last is missing.
 fn assert_no_step_missing(t: &Value, topic: &str) {
-    let gap = t["gap_ns"].as_array().unwrap_or_else(|| panic!("{topic}: fewer than two stamps: {t}"));
+    let gap = t["gap_ns"]
+        .as_array()
+        .unwrap_or_else(|| panic!("{topic}: fewer than two stamps: {t}"));
     let (lo, hi) = (gap[0].as_u64().unwrap(), gap[1].as_u64().unwrap());
-    assert!(lo > 0 && hi - lo <= 1, "{topic}: a step missing (gaps {lo}..{hi} ns): {t}");
+    assert!(
+        lo > 0 && hi - lo <= 1,
+        "{topic}: a step missing (gaps {lo}..{hi} ns): {t}"
+    );
 }
 
 /// A bag recorded during a run is read back by `rosbags` with the expected topics and types,
@@ -317,10 +478,23 @@ fn recorded_bag_reads_back_with_rosbags() {
     let py = python();
     let dir = tempfile::tempdir().unwrap();
     let (run, bag) = (dir.path().join("run"), dir.path().join("bag"));
-    let o = in_netns(&format!("launch_scripts/record.sh --no-isolate --task multi-goal --method advisor-only --episodes 1 --seed 1 --run-dir {} --bag {}", run.display(), bag.display()), 30);
+    let o = in_netns(
+        &format!(
+            "launch_scripts/record.sh --no-isolate --task multi-goal --method advisor-only --episodes 1 --seed 1 --run-dir {} --bag {}",
+            run.display(),
+            bag.display()
+        ),
+        30,
+    );
     assert!(o.status.success(), "{}", text(&o));
-    let steps = lines(&run.join("episodes.jsonl"))[0]["steps"].as_u64().unwrap();
-    let r = Command::new(py).arg(root().join("nodes/ros/tests/read_bag.py")).arg(&bag).output().unwrap();
+    let steps = lines(&run.join("episodes.jsonl"))[0]["steps"]
+        .as_u64()
+        .unwrap();
+    let r = Command::new(py)
+        .arg(root().join("nodes/ros/tests/read_bag.py"))
+        .arg(&bag)
+        .output()
+        .unwrap();
     assert!(r.status.success(), "{}", text(&r));
     let v: Value = serde_json::from_slice(&r.stdout).unwrap();
     let want = [
@@ -339,41 +513,110 @@ fn recorded_bag_reads_back_with_rosbags() {
         // again, as the same message byte for byte.
         assert_eq!(v[topic]["stamps"].as_u64(), Some(steps + 1), "{topic}: {v}");
         assert_no_step_missing(&v[topic], topic);
-        assert_eq!(v[topic]["differing"], json!([]), "{topic}: a republished step changed: {v}");
+        assert_eq!(
+            v[topic]["differing"],
+            json!([]),
+            "{topic}: a republished step changed: {v}"
+        );
         let repeats = v[topic]["count"].as_u64().unwrap() - (steps + 1);
-        assert!(repeats as usize >= v[topic]["repeated"].as_array().unwrap().len(), "{topic}: {v}");
+        assert!(
+            repeats as usize >= v[topic]["repeated"].as_array().unwrap().len(),
+            "{topic}: {v}"
+        );
     }
     assert_eq!(v["/tf"]["type"], "tf2_msgs/msg/TFMessage");
     assert!(v["/tf"]["count"].as_u64().unwrap() > steps, "{v}");
     assert_eq!(v["/tf_static"]["count"], 1);
     assert_eq!(v["/map"]["count"], 1);
     assert_eq!(v["/map"]["last"]["cells"], 100 * 100);
-    assert!(v.get("/target").is_none(), "no target in multi-goal delivery");
+    assert!(
+        v.get("/target").is_none(),
+        "no target in multi-goal delivery"
+    );
     assert_eq!(v["/scan"]["last"]["rays"], 36);
     assert!((v["/advice"]["last"]["w_sum"].as_f64().unwrap() - 1.0).abs() < 1e-12);
     // The markers, decoded by rosbags' own Jazzy definition: the whole picture of each step.
-    assert_eq!(v["/markers"]["last"]["first_action"], 3, "DELETEALL first: {v}");
+    assert_eq!(
+        v["/markers"]["last"]["first_action"], 3,
+        "DELETEALL first: {v}"
+    );
     assert_eq!(v["/markers"]["last"]["frames"], json!(["map"]));
-    assert_eq!(v["/markers"]["ns_seen"], json!(["active_goal", "advice", "avoided", "goals", "recommended", "regime", "sector", "terminal"]), "{v}");
-    assert_ne!(v["/mission"]["last"]["outcome"], 0, "the last mission state is terminal");
+    assert_eq!(
+        v["/markers"]["ns_seen"],
+        json!([
+            "active_goal",
+            "advice",
+            "avoided",
+            "goals",
+            "recommended",
+            "regime",
+            "sector",
+            "terminal"
+        ]),
+        "{v}"
+    );
+    assert_ne!(
+        v["/mission"]["last"]["outcome"], 0,
+        "the last mission state is terminal"
+    );
     assert_eq!(v["/mission"]["last"]["step"].as_u64(), Some(steps));
 
     // `sarcoach map --bag` reads the episode back: its path is the in-process episode's (lockstep
     // flies it exactly), position for position, and what rosbags decodes from the same bag.
     let b = sarcoach_cli::bagmap::read(&bag, None, "").unwrap();
-    let mut p = sarcoach_config::load(&sarcoach_config::default_files(&root().join("params"))).unwrap();
+    let mut p =
+        sarcoach_config::load(&sarcoach_config::default_files(&root().join("params"))).unwrap();
     p.simulator.scenario.task = sarcoach_sim::Task::MultiGoal;
-    let e = sarcoach_cli::episode::deploy(&p, sarcoach_cli::episode::Method::AdvisorOnly, sarcoach_core::ActionSpace::Continuous, 1, 0).unwrap();
-    assert_eq!((b.episode, b.steps, u64::from(b.steps)), (0, e.episode.steps, steps));
-    assert_eq!(b.path, e.episode.path.iter().map(|q| (q.x, q.y)).collect::<Vec<_>>(), "the bag's path is not the episode's");
-    assert_eq!(b.goals.iter().map(|g| g.0).collect::<Vec<_>>(), e.world.goals.iter().map(|g| (g.x, g.y)).collect::<Vec<_>>());
+    let e = sarcoach_cli::episode::deploy(
+        &p,
+        sarcoach_cli::episode::Method::AdvisorOnly,
+        sarcoach_core::ActionSpace::Continuous,
+        1,
+        0,
+    )
+    .unwrap();
+    assert_eq!(
+        (b.episode, b.steps, u64::from(b.steps)),
+        (0, e.episode.steps, steps)
+    );
+    assert_eq!(
+        b.path,
+        e.episode
+            .path
+            .iter()
+            .map(|q| (q.x, q.y))
+            .collect::<Vec<_>>(),
+        "the bag's path is not the episode's"
+    );
+    assert_eq!(
+        b.goals.iter().map(|g| g.0).collect::<Vec<_>>(),
+        e.world.goals.iter().map(|g| (g.x, g.y)).collect::<Vec<_>>()
+    );
     assert_eq!(b.terminal, Some((e.world.terminal.x, e.world.terminal.y)));
-    assert!(b.regimes.iter().all(Option::is_some), "every step was advised");
-    let occupied = b.grid.as_ref().unwrap().occupied.iter().filter(|o| **o).count();
+    assert!(
+        b.regimes.iter().all(Option::is_some),
+        "every step was advised"
+    );
+    let occupied = b
+        .grid
+        .as_ref()
+        .unwrap()
+        .occupied
+        .iter()
+        .filter(|o| **o)
+        .count();
     assert_eq!(occupied, e.world.grid.occupied_count());
     let mut theirs: Vec<(f64, f64)> = Vec::new();
-    let r = Command::new(py).arg(root().join("nodes/ros/tests/read_bag.py")).arg(&bag).arg("--odom").output().unwrap();
-    for s in serde_json::from_slice::<Value>(&r.stdout).unwrap()["odom_samples"].as_array().unwrap() {
+    let r = Command::new(py)
+        .arg(root().join("nodes/ros/tests/read_bag.py"))
+        .arg(&bag)
+        .arg("--odom")
+        .output()
+        .unwrap();
+    for s in serde_json::from_slice::<Value>(&r.stdout).unwrap()["odom_samples"]
+        .as_array()
+        .unwrap()
+    {
         let q = (s[1].as_f64().unwrap(), s[2].as_f64().unwrap());
         if theirs.last() != Some(&q) {
             theirs.push(q);
@@ -383,9 +626,22 @@ fn recorded_bag_reads_back_with_rosbags() {
     ours.dedup();
     assert_eq!(ours, theirs, "our bag reader and rosbags disagree");
     let png = dir.path().join("flight.png");
-    let o = Command::new(bin_dir().join("sarcoach")).args(["map", "--bag"]).arg(&bag).arg("--out").arg(&png).output().unwrap();
+    let o = Command::new(bin_dir().join("sarcoach"))
+        .args(["map", "--bag"])
+        .arg(&bag)
+        .arg("--out")
+        .arg(&png)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", text(&o));
-    assert!(String::from_utf8_lossy(&o.stdout).contains(&format!("episode 0 of [0]: {} after {steps} steps", sarcoach_cli::bagmap::outcome_name(b.outcome))), "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains(&format!(
+            "episode 0 of [0]: {} after {steps} steps",
+            sarcoach_cli::bagmap::outcome_name(b.outcome)
+        )),
+        "{}",
+        text(&o)
+    );
     assert!(std::fs::metadata(&png).unwrap().len() > 1000);
 }
 
@@ -400,18 +656,42 @@ fn a_node_without_network_waits_then_says_so() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let adv = bin_dir().join("sarcoach-advisor");
     let o = Command::new("unshare")
-        .args(["-n", "sh", "-c", &format!("ip link set lo down; {} --ros-args -p graph.network_wait_s:=0.3", adv.display())])
+        .args([
+            "-n",
+            "sh",
+            "-c",
+            &format!(
+                "ip link set lo down; {} --ros-args -p graph.network_wait_s:=0.3",
+                adv.display()
+            ),
+        ])
         .env("SARCOACH_PARAMS_DIR", root().join("params"))
         .output()
         .expect("unshare (util-linux) must be installed and the tests run as root");
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success(), "{err}");
-    assert!(err.contains("no network interface has any IPv4 address after 0.3 s (graph.network_wait_s)"), "{err}");
+    assert!(
+        err.contains(
+            "no network interface has any IPv4 address after 0.3 s (graph.network_wait_s)"
+        ),
+        "{err}"
+    );
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("adv.log");
-    let o = in_netns(&format!("{} --ros-args -p graph.network_wait_s:=0.3 2> {} & A=$!; sleep 1; kill -INT $A; wait $A", adv.display(), log.display()), 47);
+    let o = in_netns(
+        &format!(
+            "{} --ros-args -p graph.network_wait_s:=0.3 2> {} & A=$!; sleep 1; kill -INT $A; wait $A",
+            adv.display(),
+            log.display()
+        ),
+        47,
+    );
     let log = std::fs::read_to_string(&log).unwrap_or_default();
-    assert!(o.status.success() && log.contains("advisor on /advice"), "{}\n{log}", text(&o));
+    assert!(
+        o.status.success() && log.contains("advisor on /advice"),
+        "{}\n{log}",
+        text(&o)
+    );
 }
 
 /// Realtime mode: killing the learner makes the simulator hold the vehicle within the watchdog
@@ -441,23 +721,61 @@ fn realtime_watchdog_stops_the_vehicle_when_the_learner_dies() {
     let o = in_netns(&script, 40);
     assert!(o.status.success(), "{}", text(&o));
     let read = |f: &str| std::fs::read_to_string(dir.path().join(f)).unwrap_or_default();
-    assert_eq!(read("alive").trim(), "sim-alive", "the simulator died with the learner: {}", read("sim.log"));
-    assert!(read("sim.log").contains("watchdog"), "{}\n{}", read("sim.log"), read("lrn.log"));
+    assert_eq!(
+        read("alive").trim(),
+        "sim-alive",
+        "the simulator died with the learner: {}",
+        read("sim.log")
+    );
+    assert!(
+        read("sim.log").contains("watchdog"),
+        "{}\n{}",
+        read("sim.log"),
+        read("lrn.log")
+    );
     let killed: u64 = read("killed").trim().parse().unwrap();
-    let r = Command::new(py).arg(root().join("nodes/ros/tests/read_bag.py")).arg(dir.path().join("bag")).arg("--odom").output().unwrap();
+    let r = Command::new(py)
+        .arg(root().join("nodes/ros/tests/read_bag.py"))
+        .arg(dir.path().join("bag"))
+        .arg("--odom")
+        .output()
+        .unwrap();
     assert!(r.status.success(), "{}", text(&r));
     let v: Value = serde_json::from_slice(&r.stdout).unwrap();
-    let odom: Vec<(u64, f64, f64, f64)> =
-        v["odom_samples"].as_array().unwrap().iter().map(|s| (s[0].as_u64().unwrap(), s[1].as_f64().unwrap(), s[2].as_f64().unwrap(), s[3].as_f64().unwrap())).collect();
-    assert!(odom.iter().any(|s| s.0 < killed && s.3 > 0.0), "the vehicle never moved before the kill:\n{}\n{}", read("lrn.log"), read("sim.log"));
+    let odom: Vec<(u64, f64, f64, f64)> = v["odom_samples"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| {
+            (
+                s[0].as_u64().unwrap(),
+                s[1].as_f64().unwrap(),
+                s[2].as_f64().unwrap(),
+                s[3].as_f64().unwrap(),
+            )
+        })
+        .collect();
+    assert!(
+        odom.iter().any(|s| s.0 < killed && s.3 > 0.0),
+        "the vehicle never moved before the kill:\n{}\n{}",
+        read("lrn.log"),
+        read("sim.log")
+    );
     // Watchdog 200 ms, plus one 25 ms step and some slack for a loaded machine.
     let after: Vec<_> = odom.iter().filter(|s| s.0 > killed + 400_000_000).collect();
-    assert!(after.len() >= 30, "the simulator stopped publishing: {} samples in the last 2 s", after.len());
+    assert!(
+        after.len() >= 30,
+        "the simulator stopped publishing: {} samples in the last 2 s",
+        after.len()
+    );
     for s in &after {
         assert_eq!(s.3, 0.0, "still moving after the watchdog time: {s:?}");
     }
     // Holding still; the position changes only if an episode ends (timeout) and the next starts.
-    let jumps = after.windows(2).filter(|w| (w[0].1, w[0].2) != (w[1].1, w[1].2)).count();
+    let jumps = after
+        .windows(2)
+        .filter(|w| (w[0].1, w[0].2) != (w[1].1, w[1].2))
+        .count();
     assert!(jumps <= 1, "position changed {jumps} times while holding");
 }
 
@@ -486,11 +804,26 @@ fn realtime_learning_runs_beside_acting() {
     assert!(o.status.success(), "{}", text(&o));
     let read = |f: &str| std::fs::read_to_string(dir.path().join(f)).unwrap_or_default();
     assert_eq!(read("rc").trim(), "learner=0", "{}", read("lrn.log"));
-    assert!(read("lrn.log").contains("learning on its own thread"), "{}", read("lrn.log"));
+    assert!(
+        read("lrn.log").contains("learning on its own thread"),
+        "{}",
+        read("lrn.log")
+    );
     // (After SIGINT the learner saves its checkpoint while the simulator holds: not counted.)
-    assert!(!read("sim_running.log").contains("watchdog"), "commands stalled: {}", read("sim_running.log"));
-    let ck: Value = serde_json::from_str(&read("ck/checkpoint.json")).unwrap_or_else(|e| panic!("{e}: {}", read("lrn.log")));
-    assert!(ck["counters"]["updates"].as_u64().unwrap() > 0, "no update in 7 s: {}\n{}\n{}", ck["counters"], read("lrn.log"), read("sim.log"));
+    assert!(
+        !read("sim_running.log").contains("watchdog"),
+        "commands stalled: {}",
+        read("sim_running.log")
+    );
+    let ck: Value = serde_json::from_str(&read("ck/checkpoint.json"))
+        .unwrap_or_else(|e| panic!("{e}: {}", read("lrn.log")));
+    assert!(
+        ck["counters"]["updates"].as_u64().unwrap() > 0,
+        "no update in 7 s: {}\n{}\n{}",
+        ck["counters"],
+        read("lrn.log"),
+        read("sim.log")
+    );
 }
 
 /// Eclipse Cyclone DDS subscribes to `rt/scan` and `rt/odom` with the ROS 2 type names, receives
@@ -510,18 +843,33 @@ fn cyclone_dds_reads_the_simulator_and_drives_it() {
     // The peer's first command (frame `odom`) is rejected in one line; the rest are obeyed.
     assert_eq!(sim_log.matches("rejected cmd_vel").count(), 1, "{sim_log}");
     assert!(sim_log.contains("frame_id `odom`"), "{sim_log}");
-    let v: Value = serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&o)));
+    let v: Value =
+        serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&o)));
     assert!(v["answered"].as_u64().unwrap() >= 20, "{v}");
     let (steps, full_moves) = followed_commands(&v);
     assert!(steps.len() >= 20);
-    assert!(full_moves >= 5, "the vehicle did not follow the commands: {steps:?}");
+    assert!(
+        full_moves >= 5,
+        "the vehicle did not follow the commands: {steps:?}"
+    );
 }
 
 /// A peer's steps (`[sec, nanosec, rays, x, y, speed]` each) and how many of them moved the full
 /// 0.5 m the peer's 1 m/s command asks for; a commanded step moves at that speed and no farther
 /// (less on a collision), with a scan of 36 rays.
 fn followed_commands(v: &Value) -> (Vec<Vec<f64>>, usize) {
-    let steps: Vec<Vec<f64>> = v["steps"].as_array().unwrap().iter().map(|s| s.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()).collect();
+    let steps: Vec<Vec<f64>> = v["steps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| {
+            s.as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect()
+        })
+        .collect();
     let mut full_moves = 0;
     for w in steps.windows(2) {
         let (a, b) = (&w[0], &w[1]);
@@ -543,23 +891,44 @@ fn followed_commands(v: &Value) -> (Vec<Vec<f64>>, usize) {
 /// an IDL of the ROS messages, built once per source version under the test's target dir.
 fn fastdds_peer() -> PathBuf {
     let src = root().join("nodes/ros/tests/fastdds_peer");
-    let (idl, cpp) = (std::fs::read(src.join("ros_types.idl")).unwrap(), std::fs::read(src.join("peer.cpp")).unwrap());
+    let (idl, cpp) = (
+        std::fs::read(src.join("ros_types.idl")).unwrap(),
+        std::fs::read(src.join("peer.cpp")).unwrap(),
+    );
     let key = sarcoach_cli::fnv1a(idl.iter().chain(&cpp).copied());
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("fastdds_peer-{key:016x}"));
     let peer = dir.join("peer");
     if !peer.exists() {
         std::fs::create_dir_all(&dir).unwrap();
         std::fs::write(dir.join("ros_types.idl"), &idl).unwrap();
-        let generated = Command::new("fastddsgen").args(["-replace", "ros_types.idl"]).current_dir(&dir).output().unwrap();
-        assert!(generated.status.success() && dir.join("ros_typesPubSubTypes.cxx").exists(), "fastddsgen: {}", text(&generated));
+        let generated = Command::new("fastddsgen")
+            .args(["-replace", "ros_types.idl"])
+            .current_dir(&dir)
+            .output()
+            .unwrap();
+        assert!(
+            generated.status.success() && dir.join("ros_typesPubSubTypes.cxx").exists(),
+            "fastddsgen: {}",
+            text(&generated)
+        );
         let cc = Command::new("g++")
-            .args(["-std=c++17", "-O1", "-I.", "ros_types.cxx", "ros_typesPubSubTypes.cxx"])
+            .args([
+                "-std=c++17",
+                "-O1",
+                "-I.",
+                "ros_types.cxx",
+                "ros_typesPubSubTypes.cxx",
+            ])
             .arg(src.join("peer.cpp"))
             .args(["-lfastrtps", "-lfastcdr", "-o", "peer.tmp"])
             .current_dir(&dir)
             .output()
             .unwrap();
-        assert!(cc.status.success(), "building the Fast DDS peer: {}", text(&cc));
+        assert!(
+            cc.status.success(),
+            "building the Fast DDS peer: {}",
+            text(&cc)
+        );
         std::fs::rename(dir.join("peer.tmp"), &peer).unwrap();
     }
     peer
@@ -589,7 +958,16 @@ fn fast_dds_reads_scan_odom_and_advice_and_drives_the_simulator() {
         peer = peer.display()
     );
     // The nodes' logs, for a failure's message.
-    let logs = || ["sim.log", "adv.log"].map(|f| format!("--- {f}:\n{}", std::fs::read_to_string(dir.path().join(f)).unwrap_or_default())).join("\n");
+    let logs = || {
+        ["sim.log", "adv.log"]
+            .map(|f| {
+                format!(
+                    "--- {f}:\n{}",
+                    std::fs::read_to_string(dir.path().join(f)).unwrap_or_default()
+                )
+            })
+            .join("\n")
+    };
     // Once in a full-suite run of fresh-clone CI (2026-12-16) the peer received step 0's scan and
     // odometry but no advice in 40 s and answered nothing; it has not recurred alone (8 of 8 runs).
     // A run with no answer at all is tried once more, its logs printed; any other shortfall fails.
@@ -599,29 +977,60 @@ fn fast_dds_reads_scan_odom_and_advice_and_drives_the_simulator() {
         assert!(o.status.success(), "{}\n{}", text(&o), logs());
         v = serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&o)));
         if attempt == 0 && v["answered"].as_u64() == Some(0) {
-            eprintln!("the Fast DDS peer answered nothing ({v}); once more. Logs:\n{}", logs());
+            eprintln!(
+                "the Fast DDS peer answered nothing ({v}); once more. Logs:\n{}",
+                logs()
+            );
             continue;
         }
         break;
     }
     assert!(v["answered"].as_u64().unwrap() >= 30, "{v}\n{}", logs());
     let (steps, full_moves) = followed_commands(&v);
-    assert!(full_moves >= 10, "the vehicle did not follow the Fast DDS commands: {steps:?}");
-    let advice: Vec<Vec<f64>> = v["advice"].as_array().unwrap().iter().map(|s| s.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()).collect();
-    let stamps: std::collections::BTreeSet<(u64, u64)> = advice.iter().map(|a| (a[0] as u64, a[1] as u64)).collect();
+    assert!(
+        full_moves >= 10,
+        "the vehicle did not follow the Fast DDS commands: {steps:?}"
+    );
+    let advice: Vec<Vec<f64>> = v["advice"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| {
+            s.as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect()
+        })
+        .collect();
+    let stamps: std::collections::BTreeSet<(u64, u64)> =
+        advice.iter().map(|a| (a[0] as u64, a[1] as u64)).collect();
     // It answered only advised steps, so every step but the last (which it may not have answered)
     // was advised.
     for s in &steps[..steps.len() - 1] {
-        assert!(stamps.contains(&(s[0] as u64, s[1] as u64)), "no advice for step at {}.{:09}: {v}", s[0], s[1]);
+        assert!(
+            stamps.contains(&(s[0] as u64, s[1] as u64)),
+            "no advice for step at {}.{:09}: {v}",
+            s[0],
+            s[1]
+        );
     }
     for a in &advice {
         assert!([0.0, 1.0, 2.0].contains(&a[3]), "regime {}", a[3]);
         assert!((a[4] - 1.0).abs() < 1e-12, "weights sum to {}", a[4]);
     }
     for w in advice.windows(2) {
-        assert!(w[1][2] == w[0][2] + 1.0 || w[1][2] == 0.0, "advice steps {} then {}", w[0][2], w[1][2]);
+        assert!(
+            w[1][2] == w[0][2] + 1.0 || w[1][2] == 0.0,
+            "advice steps {} then {}",
+            w[0][2],
+            w[1][2]
+        );
     }
-    assert!(advice.iter().any(|a| a[2] == 0.0) && advice.iter().any(|a| a[2] >= 3.0), "{v}");
+    assert!(
+        advice.iter().any(|a| a[2] == 0.0) && advice.iter().any(|a| a[2] >= 3.0),
+        "{v}"
+    );
 }
 
 /// One forged 1,080-byte DATA_FRAG claiming a 1e9-byte sample made rustdds zero-fill
@@ -670,25 +1079,60 @@ rm -f $L"#
     let o = in_netns(&script, 48);
     let out = String::from_utf8_lossy(&o.stdout).to_string();
     let row = |key: &str| -> Vec<f64> {
-        let l = out.lines().find(|l| l.starts_with(key)).unwrap_or_else(|| panic!("no {key} line (node died?)\n{}", text(&o)));
-        l.split_whitespace().skip(2).map(|x| x.parse().unwrap()).collect()
+        let l = out
+            .lines()
+            .find(|l| l.starts_with(key))
+            .unwrap_or_else(|| panic!("no {key} line (node died?)\n{}", text(&o)));
+        l.split_whitespace()
+            .skip(2)
+            .map(|x| x.parse().unwrap())
+            .collect()
     };
     let on = row("filter=true ");
-    assert!(on[1] - on[0] < 20_000.0 && on[2] - on[0] < 50_000.0, "with the filter the node grew (kB): {on:?}");
+    assert!(
+        on[1] - on[0] < 20_000.0 && on[2] - on[0] < 50_000.0,
+        "with the filter the node grew (kB): {on:?}"
+    );
     let off = row("filter=false ");
     // How much of the 1e9-byte claim rustdds touches varies (a fresh-clone CI run measured
     // 279 MB against the former 300 MB bound): the control only has to show that the datagram is
     // costly unfiltered, an order of magnitude beyond what the filtered node may grow.
-    assert!(off[1] - off[0] > 200_000.0, "control: without the filter the forged datagram should cost > 200 MB, kB: {off:?}");
+    assert!(
+        off[1] - off[0] > 200_000.0,
+        "control: without the filter the forged datagram should cost > 200 MB, kB: {off:?}"
+    );
     let lo = row("range=LOCALHOST ");
-    assert_eq!(lo[1], lo[0], "loopback datagrams must pass under LOCALHOST: {lo:?}");
-    assert!(lo[2] - lo[1] >= 10.0, "foreign-source datagrams must be dropped under LOCALHOST: {lo:?}");
+    assert_eq!(
+        lo[1], lo[0],
+        "loopback datagrams must pass under LOCALHOST: {lo:?}"
+    );
+    assert!(
+        lo[2] - lo[1] >= 10.0,
+        "foreign-source datagrams must be dropped under LOCALHOST: {lo:?}"
+    );
     let subnet = row("range=SUBNET ");
-    assert_eq!(subnet[2], subnet[0], "under SUBNET nothing harmless is dropped: {subnet:?}");
+    assert_eq!(
+        subnet[2], subnet[0],
+        "under SUBNET nothing harmless is dropped: {subnet:?}"
+    );
     // The filter cannot log; the node reads the kernel's per-socket count and says what it dropped.
-    let logged = |key: &str| -> u32 { out.lines().find_map(|l| l.strip_prefix(key)).and_then(|n| n.trim().parse().ok()).unwrap_or_else(|| panic!("no {key} line\n{}", text(&o))) };
-    assert!(logged("logged=LOCALHOST ") >= 1 && out.contains("refused by the ingress filter"), "the drops under LOCALHOST were not logged\n{}", text(&o));
-    assert_eq!(logged("logged=SUBNET "), 0, "nothing dropped, nothing logged\n{}", text(&o));
+    let logged = |key: &str| -> u32 {
+        out.lines()
+            .find_map(|l| l.strip_prefix(key))
+            .and_then(|n| n.trim().parse().ok())
+            .unwrap_or_else(|| panic!("no {key} line\n{}", text(&o)))
+    };
+    assert!(
+        logged("logged=LOCALHOST ") >= 1 && out.contains("refused by the ingress filter"),
+        "the drops under LOCALHOST were not logged\n{}",
+        text(&o)
+    );
+    assert_eq!(
+        logged("logged=SUBNET "),
+        0,
+        "nothing dropped, nothing logged\n{}",
+        text(&o)
+    );
 }
 
 /// SIGTERM to a running mission.sh stops every node and exits 143 (128 + 15, as a
@@ -712,7 +1156,11 @@ fn mission_script_stops_on_sigterm_with_its_exit_code() {
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(out.contains("rc=143"), "{}", text(&o));
     assert!(out.contains("clean"), "{}", text(&o));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("stopping (SIGTERM)"), "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("stopping (SIGTERM)"),
+        "{}",
+        text(&o)
+    );
 }
 
 /// kill -9 of mission.sh stops every node it started (each has its launcher as parent-death
@@ -739,12 +1187,26 @@ fn nodes_stop_with_a_killed_launcher_and_fly_on_without_a_killed_recorder() {
     );
     let o = in_netns(&script, 69);
     let out = String::from_utf8_lossy(&o.stdout).to_string();
-    let logs = format!("{}\n--- m1\n{}\n--- m2\n{}", text(&o), read(dir.path(), "m1.log"), read(dir.path(), "m2.log"));
-    assert!(out.contains("running") && out.contains("clean") && !out.contains("leftover\n"), "nodes outlived a killed mission.sh:\n{logs}");
-    assert!(out.contains("flying"), "the mission stopped with its recorder:\n{logs}");
+    let logs = format!(
+        "{}\n--- m1\n{}\n--- m2\n{}",
+        text(&o),
+        read(dir.path(), "m1.log"),
+        read(dir.path(), "m2.log")
+    );
+    assert!(
+        out.contains("running") && out.contains("clean") && !out.contains("leftover\n"),
+        "nodes outlived a killed mission.sh:\n{logs}"
+    );
+    assert!(
+        out.contains("flying"),
+        "the mission stopped with its recorder:\n{logs}"
+    );
     assert!(out.contains("rc=0") && out.contains("clean2"), "{logs}");
     let m2 = read(dir.path(), "m2.log");
-    assert!(m2.contains("the recorder died") && m2.contains("cut short"), "{logs}");
+    assert!(
+        m2.contains("the recorder died") && m2.contains("cut short"),
+        "{logs}"
+    );
     let episodes = read(dir.path(), "run2/episodes.jsonl");
     assert_eq!(episodes.lines().count(), 30, "{logs}");
 }
@@ -772,7 +1234,14 @@ fn survivors_of_a_killed_simulator_say_that_no_step_comes() {
     let o = in_netns(&script, 70);
     for log in ["adv.log", "lrn.log"] {
         let t = read(dir.path(), log);
-        assert!(t.contains("no complete step for") && t.contains("the simulator or vehicle stopped") && t.contains("mission 0"), "{log}:\n{t}\n{}\nsim:\n{}", text(&o), read(dir.path(), "sim.log"));
+        assert!(
+            t.contains("no complete step for")
+                && t.contains("the simulator or vehicle stopped")
+                && t.contains("mission 0"),
+            "{log}:\n{t}\n{}\nsim:\n{}",
+            text(&o),
+            read(dir.path(), "sim.log")
+        );
     }
 }
 
@@ -786,19 +1255,48 @@ fn mission_secure_makes_or_reuses_a_keystore_and_enrols_every_node() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path().display();
-    let run = |n: u32| format!("launch_scripts/mission.sh --no-isolate --secure --keystore {d}/ks --task multi-goal --method advisor-only --episodes 1 --seed 3 --run-dir {d}/run{n} 2>{d}/m{n}.log; echo rc{n}=$?");
-    let script = format!("{}; {}; mkdir {d}/notks; launch_scripts/mission.sh --no-isolate --secure --keystore {d}/notks --episodes 1 2>{d}/m3.log; echo rc3=$?", run(1), run(2));
+    let run = |n: u32| {
+        format!(
+            "launch_scripts/mission.sh --no-isolate --secure --keystore {d}/ks --task multi-goal --method advisor-only --episodes 1 --seed 3 --run-dir {d}/run{n} 2>{d}/m{n}.log; echo rc{n}=$?"
+        )
+    };
+    let script = format!(
+        "{}; {}; mkdir {d}/notks; launch_scripts/mission.sh --no-isolate --secure --keystore {d}/notks --episodes 1 2>{d}/m3.log; echo rc3=$?",
+        run(1),
+        run(2)
+    );
     let o = in_netns(&script, 71);
     let out = String::from_utf8_lossy(&o.stdout).to_string();
-    let logs = format!("{}\n{}\n{}\n{}", text(&o), read(dir.path(), "m1.log"), read(dir.path(), "m2.log"), read(dir.path(), "m3.log"));
-    assert!(out.contains("rc1=0") && out.contains("rc2=0") && out.contains("rc3=2"), "{logs}");
-    assert!(read(dir.path(), "m1.log").contains("making the keystore"), "{logs}");
-    assert!(read(dir.path(), "m2.log").contains("DDS Security with the keystore"), "{logs}");
-    assert!(read(dir.path(), "m3.log").contains("is not a keystore"), "{logs}");
+    let logs = format!(
+        "{}\n{}\n{}\n{}",
+        text(&o),
+        read(dir.path(), "m1.log"),
+        read(dir.path(), "m2.log"),
+        read(dir.path(), "m3.log")
+    );
+    assert!(
+        out.contains("rc1=0") && out.contains("rc2=0") && out.contains("rc3=2"),
+        "{logs}"
+    );
+    assert!(
+        read(dir.path(), "m1.log").contains("making the keystore"),
+        "{logs}"
+    );
+    assert!(
+        read(dir.path(), "m2.log").contains("DDS Security with the keystore"),
+        "{logs}"
+    );
+    assert!(
+        read(dir.path(), "m3.log").contains("is not a keystore"),
+        "{logs}"
+    );
     for n in [1, 2] {
         for node in ["simulator", "advisor", "learner"] {
             let log = read(dir.path(), &format!("run{n}/{node}.log"));
-            assert!(log.contains("DDS Security on: enclave /sarcoach/"), "run {n}, {node}:\n{log}");
+            assert!(
+                log.contains("DDS Security on: enclave /sarcoach/"),
+                "run {n}, {node}:\n{log}"
+            );
         }
     }
 }
@@ -815,16 +1313,32 @@ fn a_bad_publisher_neither_displaces_valid_commands_nor_floods_the_log() {
     }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
-    let o = simulator_with_cyclone_peer(dir.path(), "-p graph.mode:=realtime -p graph.episodes:=0 -p world.obstacle_density:=0.0", "bad 4 50 1.0", 51);
+    let o = simulator_with_cyclone_peer(
+        dir.path(),
+        "-p graph.mode:=realtime -p graph.episodes:=0 -p world.obstacle_density:=0.0",
+        "bad 4 50 1.0",
+        51,
+    );
     assert!(o.status.success(), "{}", text(&o));
-    let v: Value = serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&o)));
+    let v: Value =
+        serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&o)));
     let path = v["path"].as_f64().unwrap();
-    assert!(path > 0.75 * 4.0, "the vehicle travelled {path} m in 4 s at 1 m/s: valid commands were displaced ({v})");
+    assert!(
+        path > 0.75 * 4.0,
+        "the vehicle travelled {path} m in 4 s at 1 m/s: valid commands were displaced ({v})"
+    );
     let log = std::fs::read_to_string(dir.path().join("sim.log")).unwrap();
     assert!(log.len() < 16_000, "{} bytes of log in 4 s", log.len());
-    assert!(!log.lines().any(|l| l.contains("FORGED") && !l.contains("rejected cmd_vel")), "a forged line:\n{log}");
+    assert!(
+        !log.lines()
+            .any(|l| l.contains("FORGED") && !l.contains("rejected cmd_vel")),
+        "a forged line:\n{log}"
+    );
     let rejections = log.matches("rejected cmd_vel").count();
-    assert!((1..=6).contains(&rejections), "{rejections} rejection lines:\n{log}");
+    assert!(
+        (1..=6).contains(&rejections),
+        "{rejections} rejection lines:\n{log}"
+    );
     assert!(log.contains("more like it left out"), "{log}");
 }
 
@@ -843,10 +1357,19 @@ fn alone_then_beside(dir: &Path, mission: &str, beside: &str, domain: u16, what:
     );
     let o = in_netns(&script, domain);
     assert!(o.status.success(), "{}", text(&o));
-    assert_eq!(read(dir, "a.rc").trim(), "0", "the graph beside {what} failed or froze:\n{}", read(dir, "a.out"));
+    assert_eq!(
+        read(dir, "a.rc").trim(),
+        "0",
+        "the graph beside {what} failed or froze:\n{}",
+        read(dir, "a.out")
+    );
     let solo = lines(&dir.join("solo/episodes.jsonl"));
     assert_eq!(solo.len(), 10);
-    assert_eq!(lines(&dir.join("a/episodes.jsonl")), solo, "{what} changed the graph's episodes");
+    assert_eq!(
+        lines(&dir.join("a/episodes.jsonl")),
+        solo,
+        "{what} changed the graph's episodes"
+    );
 }
 
 /// A second graph started on the same domain without its own namespace is refused (its first
@@ -867,9 +1390,19 @@ fn a_second_graph_without_its_own_namespace_is_refused() {
          timeout 60 {m} --run-dir {d}/b > {d}/b.out 2>&1; echo $? > {d}/b.rc"
     );
     alone_then_beside(dir.path(), m, &b, 61, "a second graph");
-    assert_ne!(read(dir.path(), "b.rc").trim(), "0", "graph B was not refused:\n{}", read(dir.path(), "b.out"));
+    assert_ne!(
+        read(dir.path(), "b.rc").trim(),
+        "0",
+        "graph B was not refused:\n{}",
+        read(dir.path(), "b.out")
+    );
     let b = read(dir.path(), "b.out");
-    assert!(b.contains("is already on ROS_DOMAIN_ID 61") && b.contains("--ns") && b.contains("ROS_DOMAIN_ID"), "{b}");
+    assert!(
+        b.contains("is already on ROS_DOMAIN_ID 61")
+            && b.contains("--ns")
+            && b.contains("ROS_DOMAIN_ID"),
+        "{b}"
+    );
 }
 
 /// A foreign participant (Cyclone DDS) copies one real step of the graph and republishes it
@@ -884,28 +1417,43 @@ fn forged_steps_from_a_foreign_publisher_neither_freeze_nor_change_the_graph() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let m = "launch_scripts/mission.sh --no-isolate --task multi-goal --method advisor-only --episodes 10 --seed 6";
-    let forger = format!("{} nodes/ros/tests/cyclone_peer.py forge 10 > {}/peer.json", python().display(), dir.path().display());
+    let forger = format!(
+        "{} nodes/ros/tests/cyclone_peer.py forge 10 > {}/peer.json",
+        python().display(),
+        dir.path().display()
+    );
     alone_then_beside(dir.path(), m, &forger, 62, "forged steps");
-    let peer: Value = serde_json::from_str(&read(dir.path(), "peer.json")).unwrap_or_else(|e| panic!("{e}: {}", read(dir.path(), "peer.json")));
+    let peer: Value = serde_json::from_str(&read(dir.path(), "peer.json"))
+        .unwrap_or_else(|e| panic!("{e}: {}", read(dir.path(), "peer.json")));
     assert_eq!(peer["sets"], 10, "the forger saw no complete step");
     let log = read(dir.path(), "a/advisor.log");
     // The forged stamps are 1000000 s + i; the first set may go out before the advisor's reader
     // has matched the forger's writer (best effort, a loaded machine), so any of them will do.
     assert!(log.contains("dropped a message stamped 100000"), "{log}");
-    assert!(log.contains("more than one publisher on /scan (2)"), "{log}");
+    assert!(
+        log.contains("more than one publisher on /scan (2)"),
+        "{log}"
+    );
 }
 
 /// A keystore made by `launch_scripts/keystore.sh` in `dir/ks`; its path.
 fn keystore(dir: &Path) -> PathBuf {
     let ks = dir.join("ks");
-    let o = Command::new("bash").arg(root().join("launch_scripts/keystore.sh")).arg(&ks).output().unwrap();
+    let o = Command::new("bash")
+        .arg(root().join("launch_scripts/keystore.sh"))
+        .arg(&ks)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", text(&o));
     ks
 }
 
 /// The environment that turns DDS Security on with keystore `ks` (missing files are errors).
 fn secure_env(ks: &Path) -> String {
-    format!("ROS_SECURITY_ENABLE=true ROS_SECURITY_KEYSTORE={} ROS_SECURITY_STRATEGY=Enforce", ks.display())
+    format!(
+        "ROS_SECURITY_ENABLE=true ROS_SECURITY_KEYSTORE={} ROS_SECURITY_STRATEGY=Enforce",
+        ks.display()
+    )
 }
 
 /// Under DDS Security (SROS2 keystore from launch_scripts/keystore.sh: authentication, join
@@ -933,14 +1481,31 @@ fn secured_graph_runs_its_episodes_and_permissions_bind() {
     assert!(o.status.success(), "{}", text(&o));
     let plain = lines(&dir.path().join("plain/episodes.jsonl"));
     assert_eq!(plain.len(), 2);
-    assert_eq!(lines(&dir.path().join("secure/episodes.jsonl")), plain, "DDS Security changed the episodes");
+    assert_eq!(
+        lines(&dir.path().join("secure/episodes.jsonl")),
+        plain,
+        "DDS Security changed the episodes"
+    );
     for node in ["simulator", "advisor", "learner"] {
         let log = read(dir.path(), &format!("secure/{node}.log"));
-        assert!(log.contains(&format!("DDS Security on: enclave /sarcoach/{node}")), "{node}: {log}");
+        assert!(
+            log.contains(&format!("DDS Security on: enclave /sarcoach/{node}")),
+            "{node}: {log}"
+        );
     }
-    assert_eq!(read(dir.path(), "wrong.rc").trim(), "1", "{}", read(dir.path(), "wrong.out"));
+    assert_eq!(
+        read(dir.path(), "wrong.rc").trim(),
+        "1",
+        "{}",
+        read(dir.path(), "wrong.out")
+    );
     let wrong = read(dir.path(), "wrong.out");
-    assert!(wrong.contains("/advice") && wrong.contains("not allowed by security") && wrong.contains("/sarcoach/advisor"), "{wrong}");
+    assert!(
+        wrong.contains("/advice")
+            && wrong.contains("not allowed by security")
+            && wrong.contains("/sarcoach/advisor"),
+        "{wrong}"
+    );
 }
 
 /// A participant that is not enrolled (Eclipse Cyclone DDS without security) beside a secured
@@ -966,12 +1531,20 @@ fn an_unenrolled_participant_neither_reads_nor_commands_a_secured_graph() {
     );
     let o = in_netns(&script, 64);
     assert!(o.status.success(), "{}", text(&o));
-    let peer: Value = serde_json::from_str(&read(dir.path(), "peer.json")).unwrap_or_else(|e| panic!("{e}: {}", read(dir.path(), "peer.json")));
-    assert_eq!(peer["steps"].as_array().map(Vec::len), Some(0), "the unenrolled peer read the secured graph: {peer}");
+    let peer: Value = serde_json::from_str(&read(dir.path(), "peer.json"))
+        .unwrap_or_else(|e| panic!("{e}: {}", read(dir.path(), "peer.json")));
+    assert_eq!(
+        peer["steps"].as_array().map(Vec::len),
+        Some(0),
+        "the unenrolled peer read the secured graph: {peer}"
+    );
     assert_eq!(peer["answered"], 0);
     let log = read(dir.path(), "sim.log");
     assert_eq!(read(dir.path(), "sim.rc").trim(), "1", "{log}");
-    assert!(log.contains("DDS Security on") && log.contains("no publisher on /cmd_vel"), "{log}");
+    assert!(
+        log.contains("DDS Security on") && log.contains("no publisher on /cmd_vel"),
+        "{log}"
+    );
 }
 
 /// An enrolled participant of another implementation — Cyclone DDS's C library (Debian's
@@ -990,11 +1563,23 @@ fn enrolled_cyclone_peer_interoperates_under_dds_security() {
         let o = c.output().unwrap();
         assert!(o.status.success(), "{c:?}: {}", text(&o));
     };
-    ok(Command::new("idlc").current_dir(dir.path()).arg(src.join("peer_types.idl")));
-    ok(Command::new("gcc").current_dir(dir.path()).args(["-O2", "-o", "peer"]).arg(src.join("peer.c")).args(["peer_types.c", "-I.", "-lddsc"]));
+    ok(Command::new("idlc")
+        .current_dir(dir.path())
+        .arg(src.join("peer_types.idl")));
+    ok(Command::new("gcc")
+        .current_dir(dir.path())
+        .args(["-O2", "-o", "peer"])
+        .arg(src.join("peer.c"))
+        .args(["peer_types.c", "-I.", "-lddsc"]));
     let ks = dir.path().join("ks");
-    ok(Command::new("bash").arg(root().join("launch_scripts/keystore.sh")).arg(&ks).args(["--enclave", "peer/learner:learner"]));
-    let (e, lib) = (ks.join("enclaves/peer/learner"), "/usr/lib/x86_64-linux-gnu/libddsc0debian");
+    ok(Command::new("bash")
+        .arg(root().join("launch_scripts/keystore.sh"))
+        .arg(&ks)
+        .args(["--enclave", "peer/learner:learner"]));
+    let (e, lib) = (
+        ks.join("enclaves/peer/learner"),
+        "/usr/lib/x86_64-linux-gnu/libddsc0debian",
+    );
     let f = |name: &str| format!("file:{}", e.join(name).display());
     let cfg = dir.path().join("cyclone-secure.xml");
     std::fs::write(
@@ -1026,8 +1611,14 @@ fn enrolled_cyclone_peer_interoperates_under_dds_security() {
         bin_dir().display()
     );
     let o = in_netns(&script, 65);
-    assert!(o.status.success(), "{}\n{}", text(&o), read(dir.path(), "sim.log"));
-    let peer: Value = serde_json::from_str(&read(dir.path(), "peer.json")).unwrap_or_else(|e| panic!("{e}: {}", read(dir.path(), "peer.json")));
+    assert!(
+        o.status.success(),
+        "{}\n{}",
+        text(&o),
+        read(dir.path(), "sim.log")
+    );
+    let peer: Value = serde_json::from_str(&read(dir.path(), "peer.json"))
+        .unwrap_or_else(|e| panic!("{e}: {}", read(dir.path(), "peer.json")));
     assert_eq!(peer["steps"], 20, "{peer}\n{}", read(dir.path(), "sim.log"));
     assert_eq!(peer["rays"], 36);
     assert_eq!(peer["answered"], 20);
@@ -1056,21 +1647,48 @@ fn a_bag_of_a_killed_recorder_is_reindexed_with_only_its_last_flush_period_lost(
     );
     let o = in_netns(&script, 66);
     assert!(o.status.success(), "{}", text(&o));
-    assert_eq!(read(dir.path(), "mission.rc").trim(), "0", "{}", read(dir.path(), "mission.out"));
+    assert_eq!(
+        read(dir.path(), "mission.rc").trim(),
+        "0",
+        "{}",
+        read(dir.path(), "mission.out")
+    );
     // The dead recorder held nothing back (a dead reliable reader stalled every reliable writer
     // of the graph for rustdds's 50 s participant lease).
     for node in ["simulator", "advisor", "learner"] {
         let log = read(dir.path(), &format!("run/{node}.log"));
-        assert!(!log.contains("WouldBlock"), "{node} was held back by the killed recorder:\n{log}");
+        assert!(
+            !log.contains("WouldBlock"),
+            "{node} was held back by the killed recorder:\n{log}"
+        );
     }
     let bag = dir.path().join("bag");
     assert!(!bag.join("metadata.yaml").exists());
-    let rosbags = |bag: &Path| Command::new(python()).arg(root().join("nodes/ros/tests/read_bag.py")).arg(bag).arg("--odom").output().unwrap();
-    assert!(!rosbags(&bag).status.success(), "a killed recorder's bag opened without reindexing");
+    let rosbags = |bag: &Path| {
+        Command::new(python())
+            .arg(root().join("nodes/ros/tests/read_bag.py"))
+            .arg(bag)
+            .arg("--odom")
+            .output()
+            .unwrap()
+    };
+    assert!(
+        !rosbags(&bag).status.success(),
+        "a killed recorder's bag opened without reindexing"
+    );
 
-    let r = Command::new(bin.join("sarcoach-recorder")).arg("--reindex").arg(&bag).env("SARCOACH_PARAMS_DIR", root().join("params")).output().unwrap();
+    let r = Command::new(bin.join("sarcoach-recorder"))
+        .arg("--reindex")
+        .arg(&bag)
+        .env("SARCOACH_PARAMS_DIR", root().join("params"))
+        .output()
+        .unwrap();
     assert!(r.status.success(), "{}", text(&r));
-    assert!(String::from_utf8_lossy(&r.stdout).contains("reindexed"), "{}", text(&r));
+    assert!(
+        String::from_utf8_lossy(&r.stdout).contains("reindexed"),
+        "{}",
+        text(&r)
+    );
     assert!(bag.join("bag_0.mcap.damaged").exists());
     let o = rosbags(&bag);
     assert!(o.status.success(), "{}", text(&o));
@@ -1079,12 +1697,25 @@ fn a_bag_of_a_killed_recorder_is_reindexed_with_only_its_last_flush_period_lost(
     let n = mission["count"].as_u64().unwrap();
     assert!(n > 500, "{n} mission states recovered");
     assert_no_step_missing(mission, "/mission");
-    assert_eq!(mission["differing"], json!([]), "a republished mission state changed: {mission}");
+    assert_eq!(
+        mission["differing"],
+        json!([]),
+        "a republished mission state changed: {mission}"
+    );
     assert_eq!(v["/map"]["count"].as_u64().map(|c| c >= 1), Some(true));
     let kill_ns: u64 = read(dir.path(), "kill_ns").trim().parse().unwrap();
-    let last_ns = v["odom_samples"].as_array().unwrap().iter().map(|s| s[0].as_u64().unwrap()).max().unwrap();
+    let last_ns = v["odom_samples"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s[0].as_u64().unwrap())
+        .max()
+        .unwrap();
     let lost_s = (kill_ns as f64 - last_ns as f64) / 1e9;
-    assert!((0.0..1.5).contains(&lost_s), "{lost_s:.2} s before the kill lost (flush every 0.5 s)");
+    assert!(
+        (0.0..1.5).contains(&lost_s),
+        "{lost_s:.2} s before the kill lost (flush every 0.5 s)"
+    );
 }
 
 /// In realtime the simulator steps at its own rate with the newest valid command; when the
@@ -1101,17 +1732,40 @@ fn the_learner_learns_only_from_steps_that_executed_its_own_command() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path().display();
     let fast = dir.path().join("fast.yaml");
-    std::fs::write(&fast, "simulator:\n  ros__parameters:\n    graph:\n      rate_hz: 400.0\n      watchdog_ms: 50\n").unwrap();
-    let o =
-        in_netns(&format!("launch_scripts/mission.sh --no-isolate --task multi-goal --method hdqn --mode realtime --episodes 1 --seed 3 --run-dir {d}/run -- --params-file {}", fast.display()), 67);
+    std::fs::write(
+        &fast,
+        "simulator:\n  ros__parameters:\n    graph:\n      rate_hz: 400.0\n      watchdog_ms: 50\n",
+    )
+    .unwrap();
+    let o = in_netns(
+        &format!(
+            "launch_scripts/mission.sh --no-isolate --task multi-goal --method hdqn --mode realtime --episodes 1 --seed 3 --run-dir {d}/run -- --params-file {}",
+            fast.display()
+        ),
+        67,
+    );
     assert!(o.status.success(), "{}", text(&o));
     let log = read(dir.path(), "run/learner.log");
-    let stats: Value = log.lines().find_map(|l| l.split_once("control loop: ").map(|(_, j)| serde_json::from_str(j).unwrap())).unwrap_or_else(|| panic!("no control-loop line:\n{log}"));
-    let (seen, not_ours) = (stats["transitions"].as_u64().unwrap(), stats["steps_not_ours"].as_u64().unwrap());
+    let stats: Value = log
+        .lines()
+        .find_map(|l| {
+            l.split_once("control loop: ")
+                .map(|(_, j)| serde_json::from_str(j).unwrap())
+        })
+        .unwrap_or_else(|| panic!("no control-loop line:\n{log}"));
+    let (seen, not_ours) = (
+        stats["transitions"].as_u64().unwrap(),
+        stats["steps_not_ours"].as_u64().unwrap(),
+    );
     assert!(not_ours > 0 && not_ours < seen, "{stats}");
     assert!(log.contains("not our command for step"), "{log}");
-    let ck: Value = serde_json::from_str(&read(dir.path(), "run/checkpoint/checkpoint.json")).unwrap();
-    assert_eq!(ck["counters"]["env_steps"].as_u64(), Some(seen - not_ours), "stored transitions: {stats}");
+    let ck: Value =
+        serde_json::from_str(&read(dir.path(), "run/checkpoint/checkpoint.json")).unwrap();
+    assert_eq!(
+        ck["counters"]["env_steps"].as_u64(),
+        Some(seen - not_ours),
+        "stored transitions: {stats}"
+    );
 }
 
 /// With the option memory of older kernels (`net.core.optmem_max` = 20 KiB, set in the test's own
@@ -1139,8 +1793,19 @@ kill -INT $A; wait $A"#,
     let o = in_netns(&script, 49);
     let out = String::from_utf8_lossy(&o.stdout).to_string();
     let log = read(dir.path(), "adv.log");
-    let row: Vec<f64> = out.lines().find(|l| l.starts_with("alive ")).unwrap_or_else(|| panic!("the node died\n{}\n{log}", text(&o))).split_whitespace().skip(1).map(|x| x.parse().unwrap()).collect();
-    assert!(row[1] - row[0] < 20_000.0, "the forged fragment cost {} kB", row[1] - row[0]);
+    let row: Vec<f64> = out
+        .lines()
+        .find(|l| l.starts_with("alive "))
+        .unwrap_or_else(|| panic!("the node died\n{}\n{log}", text(&o)))
+        .split_whitespace()
+        .skip(1)
+        .map(|x| x.parse().unwrap())
+        .collect();
+    assert!(
+        row[1] - row[0] < 20_000.0,
+        "the forged fragment cost {} kB",
+        row[1] - row[0]
+    );
     assert!(log.contains("reduced to a walk of"), "{log}");
 }
 
@@ -1148,14 +1813,34 @@ kill -INT $A; wait $A"#,
 /// `density`, the shipped one if `None`), as `-p` values for
 /// the mission node: the world the simulator generates, generated here in-process.
 fn mission_node_args(task: &str, seed: u64, density: Option<f64>) -> String {
-    let mut p = sarcoach_config::load(&sarcoach_config::default_files(&root().join("params"))).unwrap();
+    let mut p =
+        sarcoach_config::load(&sarcoach_config::default_files(&root().join("params"))).unwrap();
     if let Some(rho) = density {
         p.simulator.world.obstacle_density = rho;
     }
-    p.simulator.scenario.task = if task == "multi_goal" { sarcoach_sim::Task::MultiGoal } else { sarcoach_sim::Task::MovingTarget };
-    let w = sarcoach_sim::World::generate(&p.simulator, p.common.mission.grid_cells(), sarcoach_cli::episode::world_seed(seed, 0)).unwrap();
-    let goals: Vec<String> = w.goals.iter().flat_map(|g| [g.x, g.y]).map(|v| format!("{v:?}")).collect();
-    format!("-p graph.task:={task} -p graph.goals_m:=[{}] -p graph.terminal_m:=[{:?},{:?}]", goals.join(","), w.terminal.x, w.terminal.y)
+    p.simulator.scenario.task = if task == "multi_goal" {
+        sarcoach_sim::Task::MultiGoal
+    } else {
+        sarcoach_sim::Task::MovingTarget
+    };
+    let w = sarcoach_sim::World::generate(
+        &p.simulator,
+        p.common.mission.grid_cells(),
+        sarcoach_cli::episode::world_seed(seed, 0),
+    )
+    .unwrap();
+    let goals: Vec<String> = w
+        .goals
+        .iter()
+        .flat_map(|g| [g.x, g.y])
+        .map(|v| format!("{v:?}"))
+        .collect();
+    format!(
+        "-p graph.task:={task} -p graph.goals_m:=[{}] -p graph.terminal_m:=[{:?},{:?}]",
+        goals.join(","),
+        w.terminal.x,
+        w.terminal.y
+    )
 }
 
 /// Advisor, mission node (with `mission_args`) and learner, then the simulator with its own
@@ -1163,9 +1848,20 @@ fn mission_node_args(task: &str, seed: u64, density: Option<f64>) -> String {
 /// `domain`. The simulator starts last, once everyone has subscribed (after graph.unique_check_s),
 /// so that a realtime vehicle's first steps find them; in lockstep it waits for the learner anyway.
 /// The exit codes are on stdout (`learner L simulator S mission M`); the second value is every log.
-fn simulator_beside_the_mission_node(d: &Path, overrides: &str, mission_args: &str, domain: u16) -> (Output, String) {
+fn simulator_beside_the_mission_node(
+    d: &Path,
+    overrides: &str,
+    mission_args: &str,
+    domain: u16,
+) -> (Output, String) {
     std::fs::write(d.join("overrides.yaml"), overrides).unwrap();
-    let (b, p) = (bin_dir().display().to_string(), format!("--ros-args --params-file {}", d.join("overrides.yaml").display()));
+    let (b, p) = (
+        bin_dir().display().to_string(),
+        format!(
+            "--ros-args --params-file {}",
+            d.join("overrides.yaml").display()
+        ),
+    );
     let dd = d.display();
     let script = format!(
         "{b}/sarcoach-advisor {p} 2> {dd}/advisor.log & A=$!; \
@@ -1175,7 +1871,13 @@ fn simulator_beside_the_mission_node(d: &Path, overrides: &str, mission_args: &s
          wait $L; L=$?; sleep 0.5; kill -INT $A $M; wait $A; wait $M; M=$?; echo learner $L simulator $S mission $M"
     );
     let o = in_netns(&script, domain);
-    let logs = format!("{}\nmission.log:\n{}\nlearner.log:\n{}\nsim.log:\n{}", text(&o), read(d, "mission.log"), read(d, "learner.log"), read(d, "sim.log"));
+    let logs = format!(
+        "{}\nmission.log:\n{}\nlearner.log:\n{}\nsim.log:\n{}",
+        text(&o),
+        read(d, "mission.log"),
+        read(d, "learner.log"),
+        read(d, "sim.log")
+    );
     (o, logs)
 }
 
@@ -1191,22 +1893,53 @@ fn the_mission_node_judges_the_vehicle_as_the_simulator_does() {
         return;
     }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    for (i, (task, method, seed)) in [("multi_goal", "hdqn", 5u64), ("moving_target", "hsac", 3)].into_iter().enumerate() {
+    for (i, (task, method, seed)) in [("multi_goal", "hdqn", 5u64), ("moving_target", "hsac", 3)]
+        .into_iter()
+        .enumerate()
+    {
         let dir = tempfile::tempdir().unwrap();
         let d = dir.path();
         let overrides = format!(
             "/**:\n  ros__parameters:\n    graph:\n      seed: {seed}\n      episodes: 1\nsimulator:\n  ros__parameters:\n    scenario:\n      task: {task}\nlearner:\n  ros__parameters:\n    graph:\n      method: {method}\n"
         );
-        let (o, logs) = simulator_beside_the_mission_node(d, &overrides, &mission_node_args(task, seed, None), 70 + i as u16);
-        assert!(String::from_utf8_lossy(&o.stdout).contains("learner 0 simulator 0 mission 0"), "{logs}");
+        let (o, logs) = simulator_beside_the_mission_node(
+            d,
+            &overrides,
+            &mission_node_args(task, seed, None),
+            70 + i as u16,
+        );
+        assert!(
+            String::from_utf8_lossy(&o.stdout).contains("learner 0 simulator 0 mission 0"),
+            "{logs}"
+        );
         let inproc = d.join("in.jsonl");
         let ck = d.join("ck");
-        train(&task.replace('_', "-"), method, 1, seed, &["--save".as_ref(), ck.as_os_str(), "--episodes-out".as_ref(), inproc.as_os_str()]);
+        train(
+            &task.replace('_', "-"),
+            method,
+            1,
+            seed,
+            &[
+                "--save".as_ref(),
+                ck.as_os_str(),
+                "--episodes-out".as_ref(),
+                inproc.as_os_str(),
+            ],
+        );
         let (graph, local) = (lines(&d.join("episodes.jsonl")), lines(&inproc));
-        assert_ne!(local[0]["outcome"], "collision", "{task}: pick a seed whose episode does not collide (the node's collision rule is the scan's, §G16)");
+        assert_ne!(
+            local[0]["outcome"], "collision",
+            "{task}: pick a seed whose episode does not collide (the node's collision rule is the scan's, §G16)"
+        );
         assert!(local[0]["updates"].as_u64().unwrap() > 0);
-        assert_eq!(graph, local, "{task} {method}: the mission node's episode differs from the in-process one\n{logs}");
-        assert!(read(d, "mission.log").contains("mission over after"), "{logs}");
+        assert_eq!(
+            graph, local,
+            "{task} {method}: the mission node's episode differs from the in-process one\n{logs}"
+        );
+        assert!(
+            read(d, "mission.log").contains("mission over after"),
+            "{logs}"
+        );
     }
 }
 
@@ -1231,20 +1964,47 @@ fn the_mission_node_judges_a_realtime_vehicle() {
         let overrides = format!(
             "/**:\n  ros__parameters:\n    graph:\n      seed: {seed}\n      episodes: 1\n      mode: realtime\nsimulator:\n  ros__parameters:\n    world:\n      obstacle_density: 0.0\n    scenario:\n      task: {task}\n    graph:\n      rate_hz: 50.0\n      wall_stamps: {wall}\nlearner:\n  ros__parameters:\n    graph:\n      method: advisor-only\n"
         );
-        let (o, logs) = simulator_beside_the_mission_node(d, &overrides, &mission_node_args(task, seed, Some(0.0)), 72 + 4 * i as u16);
-        assert!(String::from_utf8_lossy(&o.stdout).contains("learner 0 simulator 0 mission 0"), "wall stamps {wall}: {logs}");
-        let graph: Vec<Value> = read(d, "episodes.jsonl").lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+        let (o, logs) = simulator_beside_the_mission_node(
+            d,
+            &overrides,
+            &mission_node_args(task, seed, Some(0.0)),
+            72 + 4 * i as u16,
+        );
+        assert!(
+            String::from_utf8_lossy(&o.stdout).contains("learner 0 simulator 0 mission 0"),
+            "wall stamps {wall}: {logs}"
+        );
+        let graph: Vec<Value> = read(d, "episodes.jsonl")
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
         assert_eq!(graph.len(), 1, "wall stamps {wall}: {logs}");
-        let (outcome, steps) = (graph[0]["outcome"].as_str().unwrap().to_string(), graph[0]["steps"].as_u64().unwrap());
+        let (outcome, steps) = (
+            graph[0]["outcome"].as_str().unwrap().to_string(),
+            graph[0]["steps"].as_u64().unwrap(),
+        );
         assert_ne!(outcome, "collision", "wall stamps {wall}: {logs}");
         // The simulator's own line: "episode 0: Some(Success) after 111 steps, return …". Its first
         // steps may go out before the node's readers have matched its writers (best effort, realtime:
         // a subscriber joins a running vehicle), so the node may have judged a step or two fewer.
         let sim = read(d, "sim.log");
-        let camel: String = outcome.split('_').map(|w| w[..1].to_uppercase() + &w[1..]).collect();
-        let tail = sim.split(&format!("episode 0: Some({camel}) after ")).nth(1).unwrap_or_else(|| panic!("wall stamps {wall}: the node ended {outcome}, the simulator otherwise\n{logs}"));
+        let camel: String = outcome
+            .split('_')
+            .map(|w| w[..1].to_uppercase() + &w[1..])
+            .collect();
+        let tail = sim
+            .split(&format!("episode 0: Some({camel}) after "))
+            .nth(1)
+            .unwrap_or_else(|| {
+                panic!(
+                    "wall stamps {wall}: the node ended {outcome}, the simulator otherwise\n{logs}"
+                )
+            });
         let sim_steps: u64 = tail.split(' ').next().unwrap().parse().unwrap();
-        assert!(steps <= sim_steps && sim_steps - steps <= 2, "wall stamps {wall}: the node ended after {steps} steps, the simulator after {sim_steps}\n{logs}");
+        assert!(
+            steps <= sim_steps && sim_steps - steps <= 2,
+            "wall stamps {wall}: the node ended after {steps} steps, the simulator after {sim_steps}\n{logs}"
+        );
     }
 }
 
@@ -1259,9 +2019,17 @@ fn running_nodes_show_their_parameters_and_refuse_changes() {
     }
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let client = bin_dir().join("examples/param_client");
-    assert!(client.exists(), "{} is missing: the tests build the examples of sarcoach-ros", client.display());
+    assert!(
+        client.exists(),
+        "{} is missing: the tests build the examples of sarcoach-ros",
+        client.display()
+    );
     let dir = tempfile::tempdir().unwrap();
-    let (b, d, c) = (bin_dir().display().to_string(), dir.path().display(), client.display());
+    let (b, d, c) = (
+        bin_dir().display().to_string(),
+        dir.path().display(),
+        client.display(),
+    );
     let script = format!(
         "{b}/sarcoach-advisor 2> {d}/adv.log & ADV=$!; {b}/sarcoach-learner --no-save -p graph.method:=hdqn 2> {d}/lrn.log & LRN=$!; \
          until grep -q 'advisor on' {d}/adv.log && grep -q 'learner hdqn on' {d}/lrn.log; do sleep 0.1; done; \
@@ -1269,8 +2037,17 @@ fn running_nodes_show_their_parameters_and_refuse_changes() {
          {c} learner set training.gamma:=0.5 && {c} learner get training.gamma clearance.r_stop_m; R=$?; kill -INT $ADV $LRN; wait $ADV $LRN; exit $R"
     );
     let o = in_netns(&script.replace("-p graph", "--ros-args -p graph"), 68);
-    assert!(o.status.success(), "{}\nadvisor:\n{}\nlearner:\n{}", text(&o), read(dir.path(), "adv.log"), read(dir.path(), "lrn.log"));
-    let got: Vec<Value> = String::from_utf8_lossy(&o.stdout).lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert!(
+        o.status.success(),
+        "{}\nadvisor:\n{}\nlearner:\n{}",
+        text(&o),
+        read(dir.path(), "adv.log"),
+        read(dir.path(), "lrn.log")
+    );
+    let got: Vec<Value> = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
     let refused = |name: &str| json!({ "name": name, "successful": false, "reason": format!("sarcoach nodes read their parameters once, at start: `{name}` stays as it is; restart the node with --ros-args -p {name}:=VALUE") });
     assert_eq!(
         got,

@@ -11,13 +11,20 @@ use serde_yaml_ng::Value as Yaml;
 use std::path::PathBuf;
 
 fn viz(file: &str) -> String {
-    let p = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../launch_scripts/viz")).join(file);
+    let p = PathBuf::from(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../launch_scripts/viz"
+    ))
+    .join(file);
     std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
 /// What the graph publishes at the root namespace: topic, ROS type, its field names, latched.
 fn published() -> Vec<(&'static str, String, Vec<String>, bool)> {
-    fn of<M: Message>(topic: &'static str, latched: bool) -> (&'static str, String, Vec<String>, bool) {
+    fn of<M: Message>(
+        topic: &'static str,
+        latched: bool,
+    ) -> (&'static str, String, Vec<String>, bool) {
         let fields = M::DEFINITION
             .lines()
             .map(|l| l.split('#').next().unwrap_or("").trim())
@@ -39,42 +46,70 @@ fn published() -> Vec<(&'static str, String, Vec<String>, bool)> {
 }
 
 fn topic(name: &str) -> (&'static str, String, Vec<String>, bool) {
-    published().into_iter().find(|t| t.0 == name).unwrap_or_else(|| panic!("{name} is not a topic the graph publishes"))
+    published()
+        .into_iter()
+        .find(|t| t.0 == name)
+        .unwrap_or_else(|| panic!("{name} is not a topic the graph publishes"))
 }
 
 #[test]
 fn the_rviz_config_shows_the_graph() {
     let doc: Yaml = serde_yaml_ng::from_str(&viz("sarcoach.rviz")).unwrap();
     let vm = &doc["Visualization Manager"];
-    assert_eq!(vm["Global Options"]["Fixed Frame"].as_str(), Some(sarcoach_ros::convert::MAP_FRAME));
+    assert_eq!(
+        vm["Global Options"]["Fixed Frame"].as_str(),
+        Some(sarcoach_ros::convert::MAP_FRAME)
+    );
     // RViz display class → the message type it draws.
     let draws = [
         ("rviz_default_plugins/Map", "nav_msgs/msg/OccupancyGrid"),
-        ("rviz_default_plugins/LaserScan", "sensor_msgs/msg/LaserScan"),
+        (
+            "rviz_default_plugins/LaserScan",
+            "sensor_msgs/msg/LaserScan",
+        ),
         ("rviz_default_plugins/Odometry", "nav_msgs/msg/Odometry"),
-        ("rviz_default_plugins/MarkerArray", "visualization_msgs/msg/MarkerArray"),
+        (
+            "rviz_default_plugins/MarkerArray",
+            "visualization_msgs/msg/MarkerArray",
+        ),
     ];
     let mut shown = Vec::new();
     for d in vm["Displays"].as_sequence().unwrap() {
         let class = d["Class"].as_str().unwrap();
         let Some(&(_, ty)) = draws.iter().find(|(c, _)| *c == class) else {
-            assert!(["rviz_default_plugins/Grid", "rviz_default_plugins/TF"].contains(&class), "unexpected display {class}");
+            assert!(
+                ["rviz_default_plugins/Grid", "rviz_default_plugins/TF"].contains(&class),
+                "unexpected display {class}"
+            );
             continue;
         };
         let t = &d["Topic"];
         let (name, want, _, latched) = topic(t["Value"].as_str().unwrap());
         assert_eq!(want, ty, "{class} on {name}");
         let durability = t["Durability Policy"].as_str().unwrap();
-        assert_eq!(durability == "Transient Local", latched, "{name}: durability {durability}");
+        assert_eq!(
+            durability == "Transient Local",
+            latched,
+            "{name}: durability {durability}"
+        );
         // A reliable reader of a best-effort writer never matches; best effort reads anything.
         if t["Reliability Policy"].as_str() == Some("Reliable") {
-            assert!(latched || ["/mission", "/advice"].contains(&name), "{name}: the publisher is best effort");
+            assert!(
+                latched || ["/mission", "/advice"].contains(&name),
+                "{name}: the publisher is best effort"
+            );
         }
         shown.push(name);
     }
     shown.sort_unstable();
     assert_eq!(shown, ["/map", "/markers", "/odom", "/scan"]);
-    assert!(vm["Displays"].as_sequence().unwrap().iter().any(|d| d["Class"] == "rviz_default_plugins/TF"));
+    assert!(
+        vm["Displays"]
+            .as_sequence()
+            .unwrap()
+            .iter()
+            .any(|d| d["Class"] == "rviz_default_plugins/TF")
+    );
 }
 
 #[test]
@@ -96,7 +131,10 @@ fn the_foxglove_layout_shows_the_graph() {
     ids.sort();
     assert_eq!(used, ids);
     let three_d = &panels["3D!sarcoach"];
-    assert_eq!(three_d["followTf"].as_str(), Some(sarcoach_ros::convert::MAP_FRAME));
+    assert_eq!(
+        three_d["followTf"].as_str(),
+        Some(sarcoach_ros::convert::MAP_FRAME)
+    );
     for name in three_d["topics"].as_object().unwrap().keys() {
         topic(name);
     }
@@ -109,8 +147,14 @@ fn the_foxglove_layout_shows_the_graph() {
         let path = p["value"].as_str().unwrap();
         let (name, field) = path.split_once('.').unwrap();
         let (_, ty, fields, _) = topic(name);
-        assert!(fields.iter().any(|f| f == field), "{path}: {ty} has no field `{field}`");
+        assert!(
+            fields.iter().any(|f| f == field),
+            "{path}: {ty} has no field `{field}`"
+        );
         // Every plotted message has a header, so the plot runs on the graph's own (simulation) time.
-        assert!(fields.iter().any(|f| f == "header") && p["timestampMethod"] == "headerStamp", "{path}");
+        assert!(
+            fields.iter().any(|f| f == "header") && p["timestampMethod"] == "headerStamp",
+            "{path}"
+        );
     }
 }

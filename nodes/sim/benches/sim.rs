@@ -3,7 +3,12 @@
 //! LiDAR alone, and a parry2d LiDAR over the same cells for comparison.
 //! Run: `cargo bench -p sarcoach-sim --bench sim`.
 
-#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs, clippy::needless_range_loop)]
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    missing_docs,
+    clippy::needless_range_loop
+)]
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use parry2d_f64::math::{Pose, Vector};
@@ -33,7 +38,10 @@ fn env_step(c: &mut Criterion) {
             let mut env = Env::new(common.clone(), sim.clone()).unwrap();
             env.reset(seed).unwrap();
             for k in 0..200u32 {
-                let a = Action::Continuous(ContinuousAction { speed_mps: 1.0, yaw_change_rad: if k.is_multiple_of(7) { 0.5 } else { -0.05 } });
+                let a = Action::Continuous(ContinuousAction {
+                    speed_mps: 1.0,
+                    yaw_change_rad: if k.is_multiple_of(7) { 0.5 } else { -0.05 },
+                });
                 snapshots.push((env.clone(), a));
                 match env.step(&a) {
                     Ok(s) if !(s.terminated || s.truncated) => {}
@@ -79,19 +87,29 @@ fn lidars(c: &mut Criterion) {
     let lidar = Lidar::new(36, 10.0);
     let p = obs.measurement.position;
     let mut out = vec![0.0; 36];
-    c.bench_function("lidar/grid_traversal_36", |b| b.iter(|| lidar.scan_into(&world.grid, black_box(&p), black_box(0.3), &mut out)));
+    c.bench_function("lidar/grid_traversal_36", |b| {
+        b.iter(|| lidar.scan_into(&world.grid, black_box(&p), black_box(0.3), &mut out))
+    });
     // parry2d: one compound of every occupied cell (with its BVH) plus the workspace walls.
     let mut shapes = Vec::new();
     let side = world.grid.side() as i64;
     for j in 0..side {
         for i in 0..side {
             if world.grid.is_occupied(i, j) {
-                shapes.push((Pose::translation(i as f64 + 0.5, j as f64 + 0.5), SharedShape::cuboid(0.5, 0.5)));
+                shapes.push((
+                    Pose::translation(i as f64 + 0.5, j as f64 + 0.5),
+                    SharedShape::cuboid(0.5, 0.5),
+                ));
             }
         }
     }
     let n = side as f64;
-    for (x, y, hx, hy) in [(-5.0, n / 2.0, 5.0, n), (n + 5.0, n / 2.0, 5.0, n), (n / 2.0, -5.0, n, 5.0), (n / 2.0, n + 5.0, n, 5.0)] {
+    for (x, y, hx, hy) in [
+        (-5.0, n / 2.0, 5.0, n),
+        (n + 5.0, n / 2.0, 5.0, n),
+        (n / 2.0, -5.0, n, 5.0),
+        (n / 2.0, n + 5.0, n, 5.0),
+    ] {
         shapes.push((Pose::translation(x, y), SharedShape::cuboid(hx, hy)));
     }
     let compound = Compound::new(shapes);
@@ -120,7 +138,10 @@ fn lidars(c: &mut Criterion) {
         .enumerate()
         .map(|(k, &c)| {
             let c = c as usize;
-            (Point2::new((c % side) as f64 + 0.3, (c / side) as f64 + 0.6), k as f64 * 0.77)
+            (
+                Point2::new((c % side) as f64 + 0.3, (c / side) as f64 + 0.6),
+                k as f64 * 0.77,
+            )
         })
         .collect();
     let mut at = 0;
@@ -159,8 +180,12 @@ fn env_step_steady(c: &mut Criterion) {
                     let mut done = false;
                     while left > 0 && !done {
                         k = k.wrapping_add(1);
-                        let a = Action::Continuous(ContinuousAction { speed_mps: 1.0, yaw_change_rad: if k.is_multiple_of(7) { 0.5 } else { -0.05 } });
-                        done = black_box(env.step(&a)).map_or(true, |s| s.terminated || s.truncated);
+                        let a = Action::Continuous(ContinuousAction {
+                            speed_mps: 1.0,
+                            yaw_change_rad: if k.is_multiple_of(7) { 0.5 } else { -0.05 },
+                        });
+                        done =
+                            black_box(env.step(&a)).map_or(true, |s| s.terminated || s.truncated);
                         left -= 1;
                     }
                     total += start.elapsed();

@@ -29,7 +29,11 @@ fn point_box_d2(p: &Point2<f64>, lo: &Point2<f64>, hi: &Point2<f64>) -> f64 {
 fn point_segment_d2(q: &Point2<f64>, a: &Point2<f64>, b: &Point2<f64>) -> f64 {
     let ab = b - a;
     let len2 = ab.norm_squared();
-    let t = if len2 > 0.0 { ((q - a).dot(&ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
+    let t = if len2 > 0.0 {
+        ((q - a).dot(&ab) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     (a + ab * t - q).norm_squared()
 }
 
@@ -37,7 +41,12 @@ fn point_segment_d2(q: &Point2<f64>, a: &Point2<f64>, b: &Point2<f64>) -> f64 {
 fn segment_hits_box(a: &Point2<f64>, b: &Point2<f64>, lo: &Point2<f64>, hi: &Point2<f64>) -> bool {
     let d: Vector2<f64> = b - a;
     let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
-    for (p, q) in [(-d.x, a.x - lo.x), (d.x, hi.x - a.x), (-d.y, a.y - lo.y), (d.y, hi.y - a.y)] {
+    for (p, q) in [
+        (-d.x, a.x - lo.x),
+        (d.x, hi.x - a.x),
+        (-d.y, a.y - lo.y),
+        (d.y, hi.y - a.y),
+    ] {
         if p == 0.0 {
             if q < 0.0 {
                 return false;
@@ -58,7 +67,12 @@ fn segment_hits_box(a: &Point2<f64>, b: &Point2<f64>, lo: &Point2<f64>, hi: &Poi
 }
 
 /// Exact distance between the segment `[a, b]` and the box `[lo, hi]`.
-pub fn segment_box_distance(a: &Point2<f64>, b: &Point2<f64>, lo: &Point2<f64>, hi: &Point2<f64>) -> f64 {
+pub fn segment_box_distance(
+    a: &Point2<f64>,
+    b: &Point2<f64>,
+    lo: &Point2<f64>,
+    hi: &Point2<f64>,
+) -> f64 {
     if segment_hits_box(a, b, lo, hi) {
         return 0.0;
     }
@@ -123,14 +137,25 @@ mod tests {
         let lo = Point2::new(0.0, 0.0);
         let hi = Point2::new(1.0, 1.0);
         // Parallel segment above the box at height 1.5: distance 0.5.
-        assert!((segment_box_distance(&Point2::new(-3.0, 1.5), &Point2::new(3.0, 1.5), &lo, &hi) - 0.5).abs() < 1e-12);
+        assert!(
+            (segment_box_distance(&Point2::new(-3.0, 1.5), &Point2::new(3.0, 1.5), &lo, &hi) - 0.5)
+                .abs()
+                < 1e-12
+        );
         // Diagonal passing the corner (1,1): line x + y = 3 → distance √2/2... from (1,1): |1+1−3|/√2.
         let d = segment_box_distance(&Point2::new(3.0, 0.0), &Point2::new(0.0, 3.0), &lo, &hi);
         assert!((d - 1.0 / 2f64.sqrt()).abs() < 1e-12);
         // Crossing the box: 0.
-        assert_eq!(segment_box_distance(&Point2::new(-1.0, 0.5), &Point2::new(2.0, 0.5), &lo, &hi), 0.0);
+        assert_eq!(
+            segment_box_distance(&Point2::new(-1.0, 0.5), &Point2::new(2.0, 0.5), &lo, &hi),
+            0.0
+        );
         // Endpoint closest: segment ending at (2, 0.5) pointing away.
-        assert!((segment_box_distance(&Point2::new(2.0, 0.5), &Point2::new(5.0, 0.5), &lo, &hi) - 1.0).abs() < 1e-12);
+        assert!(
+            (segment_box_distance(&Point2::new(2.0, 0.5), &Point2::new(5.0, 0.5), &lo, &hi) - 1.0)
+                .abs()
+                < 1e-12
+        );
     }
 
     #[test]
@@ -153,8 +178,23 @@ mod tests {
     #[test]
     fn workspace_edge_counts_as_obstacle() {
         let g = Grid::empty(20);
-        assert!(sweep_hits(&g, &Point2::new(1.0, 5.0), &Point2::new(0.2, 5.0), 0.25));
-        assert!(!sweep_hits(&g, &Point2::new(1.0, 5.0), &Point2::new(0.3, 5.0), 0.25));
-        assert!(sweep_hits(&g, &Point2::new(19.0, 19.0), &Point2::new(19.9, 19.0), 0.25));
+        assert!(sweep_hits(
+            &g,
+            &Point2::new(1.0, 5.0),
+            &Point2::new(0.2, 5.0),
+            0.25
+        ));
+        assert!(!sweep_hits(
+            &g,
+            &Point2::new(1.0, 5.0),
+            &Point2::new(0.3, 5.0),
+            0.25
+        ));
+        assert!(sweep_hits(
+            &g,
+            &Point2::new(19.0, 19.0),
+            &Point2::new(19.9, 19.0),
+            0.25
+        ));
     }
 }

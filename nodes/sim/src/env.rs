@@ -58,7 +58,11 @@ impl Observation {
     pub fn task_view(&self) -> TaskView<'_> {
         match (self.task, self.target) {
             (Task::MovingTarget, Some(target)) => TaskView::MovingTarget { target },
-            _ => TaskView::MultiGoal { goals: &self.goals, visited: &self.visited, terminal: self.terminal },
+            _ => TaskView::MultiGoal {
+                goals: &self.goals,
+                visited: &self.visited,
+                terminal: self.terminal,
+            },
         }
     }
 
@@ -118,7 +122,14 @@ impl Step {
     /// What the mission decided of this step.
     pub fn mission_step(&self) -> MissionStep {
         let i = &self.info;
-        MissionStep { terms: i.terms, reward: self.reward, outcome: i.outcome, captured: i.captured, terminated: self.terminated, truncated: self.truncated }
+        MissionStep {
+            terms: i.terms,
+            reward: self.reward,
+            outcome: i.outcome,
+            captured: i.captured,
+            terminated: self.terminated,
+            truncated: self.truncated,
+        }
     }
 }
 
@@ -179,7 +190,13 @@ impl Env {
         common.validate()?;
         params.validate()?;
         let lidar = Lidar::new(common.lidar.num_rays, common.lidar.max_range_m);
-        Ok(Self { common, params, lidar, world: None, state: None })
+        Ok(Self {
+            common,
+            params,
+            lidar,
+            world: None,
+            state: None,
+        })
     }
 
     /// Common parameters.
@@ -216,10 +233,16 @@ impl Env {
     /// Starts an episode in a given world (`seed` drives the target's waypoints).
     pub fn reset_in(&mut self, world: World, seed: u64) -> Observation {
         let target = match self.params.scenario.task {
-            Task::MovingTarget => Some(Target::new(&world, seed, self.params.scenario.target_speed_mps * self.common.uav.time_step_s)),
+            Task::MovingTarget => Some(Target::new(
+                &world,
+                seed,
+                self.params.scenario.target_speed_mps * self.common.uav.time_step_s,
+            )),
             Task::MultiGoal => None,
         };
-        let mut ranges = self.lidar.scan(&world.grid, &world.start, world.start_heading);
+        let mut ranges = self
+            .lidar
+            .scan(&world.grid, &world.start, world.start_heading);
         ranges.iter_mut().for_each(|r| *r = wire::f32_value(*r));
         let first = Sensed {
             position: world.start,
@@ -228,11 +251,25 @@ impl Env {
             d_min: ranges.iter().copied().fold(f64::INFINITY, f64::min),
             target: target.as_ref().map(Target::position),
         };
-        let rules = MissionRules { task: self.params.scenario.task, mission: self.common.mission.clone(), reward: self.params.reward.clone() };
-        let mission = Mission::new(rules, world.goals.clone(), world.terminal, &first).unwrap_or_else(|_| unreachable!("a moving-target world has a target"));
-        self.state = Some(State { position: world.start, heading: world.start_heading, speed: 0.0, battery: self.params.battery.initial, target, ranges, mission });
+        let rules = MissionRules {
+            task: self.params.scenario.task,
+            mission: self.common.mission.clone(),
+            reward: self.params.reward.clone(),
+        };
+        let mission = Mission::new(rules, world.goals.clone(), world.terminal, &first)
+            .unwrap_or_else(|_| unreachable!("a moving-target world has a target"));
+        self.state = Some(State {
+            position: world.start,
+            heading: world.start_heading,
+            speed: 0.0,
+            battery: self.params.battery.initial,
+            target,
+            ranges,
+            mission,
+        });
         self.world = Some(world);
-        self.observation().unwrap_or_else(|| unreachable!("state was just set"))
+        self.observation()
+            .unwrap_or_else(|| unreachable!("state was just set"))
     }
 
     /// [`RewardView::of`] the current observation, without building it (no allocation).
@@ -250,7 +287,13 @@ impl Env {
         let s = self.state.as_ref()?;
         Some(Observation {
             step: s.mission.steps(),
-            measurement: Measurement { position: s.position, heading: wire::measured_yaw(s.heading), speed: s.speed, battery: wire::f32_value(s.battery), ranges: s.ranges.clone() },
+            measurement: Measurement {
+                position: s.position,
+                heading: wire::measured_yaw(s.heading),
+                speed: s.speed,
+                battery: wire::f32_value(s.battery),
+                ranges: s.ranges.clone(),
+            },
             task: self.params.scenario.task,
             goals: s.mission.goals().to_vec(),
             visited: s.mission.visited().to_vec(),
@@ -277,7 +320,8 @@ impl Env {
         // Motion with swept collision.
         let (sin_h, cos_h) = motion.heading.sin_cos();
         let commanded_end = s.position + Vector2::new(cos_h, sin_h) * (motion.speed * dt);
-        let contact = collision::first_contact(&w.grid, &s.position, &commanded_end, uav.body_radius_m);
+        let contact =
+            collision::first_contact(&w.grid, &s.position, &commanded_end, uav.body_radius_m);
         let end = match contact {
             Some(frac) => s.position + (commanded_end - s.position) * frac,
             None => commanded_end,
@@ -289,7 +333,8 @@ impl Env {
         if let Some(t) = s.target.as_mut() {
             t.advance(w);
         }
-        self.lidar.scan_into(&w.grid, &s.position, s.heading, &mut s.ranges);
+        self.lidar
+            .scan_into(&w.grid, &s.position, s.heading, &mut s.ranges);
         s.ranges.iter_mut().for_each(|r| *r = wire::f32_value(*r));
 
         let sensed = s.sensed();
@@ -300,7 +345,13 @@ impl Env {
             reward: judged.reward,
             terminated: judged.terminated,
             truncated: judged.truncated,
-            info: StepInfo { terms: judged.terms, outcome: judged.outcome, captured: judged.captured, contact_fraction: contact, motion },
+            info: StepInfo {
+                terms: judged.terms,
+                outcome: judged.outcome,
+                captured: judged.captured,
+                contact_fraction: contact,
+                motion,
+            },
         })
     }
 }
@@ -324,8 +375,15 @@ mod tests {
         let mut grid = Grid::empty(20);
         grid.set(12, 5, true);
         let reachable = grid.component((5, 5));
-        let world =
-            World { grid, start: Point2::new(5.5, 5.5), start_heading: 0.0, goals: vec![Point2::new(9.5, 5.5)], terminal: Point2::new(5.5, 9.5), target_start: Point2::new(15.5, 15.5), reachable };
+        let world = World {
+            grid,
+            start: Point2::new(5.5, 5.5),
+            start_heading: 0.0,
+            goals: vec![Point2::new(9.5, 5.5)],
+            terminal: Point2::new(5.5, 9.5),
+            target_start: Point2::new(15.5, 15.5),
+            reachable,
+        };
         (env, world)
     }
 
@@ -341,13 +399,19 @@ mod tests {
         assert_eq!(s2.info.captured, 1);
         assert_eq!(s2.info.terms.goal, 50.0);
         assert_eq!(s2.observation.visited, vec![true]);
-        assert_eq!(env.step(&go(Cardinal::Right, 4)).unwrap().info.outcome, None);
+        assert_eq!(
+            env.step(&go(Cardinal::Right, 4)).unwrap().info.outcome,
+            None
+        );
         let s3 = env.step(&go(Cardinal::Right, 4)).unwrap();
         assert_eq!(s3.info.outcome, Some(Outcome::Collision));
         assert!(s3.terminated && !s3.truncated);
         assert_eq!(s3.info.terms.terminal, -200.0);
         assert!((s3.observation.measurement.position.x - 11.75).abs() < 1e-9);
-        assert!(matches!(env.step(&go(Cardinal::Left, 1)), Err(StepError::EpisodeOver)));
+        assert!(matches!(
+            env.step(&go(Cardinal::Left, 1)),
+            Err(StepError::EpisodeOver)
+        ));
     }
 
     #[test]
@@ -395,7 +459,10 @@ mod tests {
         assert!((s.info.terms.progress - 1.0).abs() < 1e-12);
         // Battery: v = 2 m/s, no turn: Δb = 0.5·(0.002 + 0.00075·4) = 0.0025 < Δb_thr; measured
         // as float32 (BatteryState.percentage).
-        assert_eq!(s.observation.measurement.battery, (1.0f64 - 0.0025) as f32 as f64);
+        assert_eq!(
+            s.observation.measurement.battery,
+            (1.0f64 - 0.0025) as f32 as f64
+        );
         assert_eq!(s.info.terms.battery, 0.0);
     }
 
@@ -408,8 +475,15 @@ mod tests {
             for seed in 0..3 {
                 env.reset(seed).unwrap();
                 for k in 0..300 {
-                    assert_eq!(env.reward_view().unwrap(), RewardView::of(&env.observation().unwrap()), "{task:?} seed {seed} step {k}");
-                    let a = Action::Continuous(ContinuousAction { speed_mps: 2.0, yaw_change_rad: if k % 5 == 0 { 0.4 } else { -0.1 } });
+                    assert_eq!(
+                        env.reward_view().unwrap(),
+                        RewardView::of(&env.observation().unwrap()),
+                        "{task:?} seed {seed} step {k}"
+                    );
+                    let a = Action::Continuous(ContinuousAction {
+                        speed_mps: 2.0,
+                        yaw_change_rad: if k % 5 == 0 { 0.4 } else { -0.1 },
+                    });
                     match env.step(&a) {
                         Ok(s) if s.info.outcome.is_none() => {}
                         _ => break,
@@ -423,7 +497,10 @@ mod tests {
     fn measurements_are_what_the_messages_carry() {
         let (mut env, w) = small_world(Task::MultiGoal);
         env.reset_in(w, 0);
-        let turn = Action::Continuous(ContinuousAction { speed_mps: 1.3, yaw_change_rad: 0.37 });
+        let turn = Action::Continuous(ContinuousAction {
+            speed_mps: 1.3,
+            yaw_change_rad: 0.37,
+        });
         for _ in 0..3 {
             let m = env.step(&turn).unwrap().observation.measurement;
             for r in &m.ranges {
@@ -431,8 +508,14 @@ mod tests {
             }
             assert_eq!(m.battery, m.battery as f32 as f64);
             // Yaw of the odometry quaternion, computed here by hand.
-            let (h, q) = (env.state.as_ref().unwrap().heading, 0.5 * env.state.as_ref().unwrap().heading);
-            assert_eq!(m.heading, (2.0 * q.cos() * q.sin()).atan2(1.0 - 2.0 * q.sin() * q.sin()));
+            let (h, q) = (
+                env.state.as_ref().unwrap().heading,
+                0.5 * env.state.as_ref().unwrap().heading,
+            );
+            assert_eq!(
+                m.heading,
+                (2.0 * q.cos() * q.sin()).atan2(1.0 - 2.0 * q.sin() * q.sin())
+            );
             assert!((m.heading - sarcoach_core::angle::wrap(h)).abs() < 1e-14);
         }
     }
@@ -458,7 +541,10 @@ mod tests {
         c.mission.max_steps = 3;
         let mut env = Env::new(c, env.params().clone()).unwrap();
         env.reset_in(w, 0);
-        let hover = Action::Continuous(ContinuousAction { speed_mps: 0.0, yaw_change_rad: 0.0 });
+        let hover = Action::Continuous(ContinuousAction {
+            speed_mps: 0.0,
+            yaw_change_rad: 0.0,
+        });
         assert!(!env.step(&hover).unwrap().truncated);
         assert!(!env.step(&hover).unwrap().truncated);
         let s = env.step(&hover).unwrap();
@@ -485,11 +571,20 @@ mod tests {
     #[test]
     fn invalid_actions_are_errors_not_panics() {
         let (mut env, w) = small_world(Task::MultiGoal);
-        assert!(matches!(env.step(&go(Cardinal::Up, 1)), Err(StepError::NotReset)));
+        assert!(matches!(
+            env.step(&go(Cardinal::Up, 1)),
+            Err(StepError::NotReset)
+        ));
         env.reset_in(w, 0);
-        let nan = Action::Continuous(ContinuousAction { speed_mps: f64::NAN, yaw_change_rad: 0.0 });
+        let nan = Action::Continuous(ContinuousAction {
+            speed_mps: f64::NAN,
+            yaw_change_rad: 0.0,
+        });
         assert!(matches!(env.step(&nan), Err(StepError::Action(_))));
-        assert!(matches!(env.step(&go(Cardinal::Up, 9)), Err(StepError::Action(_))));
+        assert!(matches!(
+            env.step(&go(Cardinal::Up, 9)),
+            Err(StepError::Action(_))
+        ));
     }
 
     #[test]
@@ -500,7 +595,10 @@ mod tests {
                 let mut obs = vec![env.reset(seed).unwrap()];
                 let mut rewards = Vec::new();
                 for k in 0..200u32 {
-                    let a = Action::Continuous(ContinuousAction { speed_mps: 1.5, yaw_change_rad: 0.3 * f64::from(k % 5) - 0.6 });
+                    let a = Action::Continuous(ContinuousAction {
+                        speed_mps: 1.5,
+                        yaw_change_rad: 0.3 * f64::from(k % 5) - 0.6,
+                    });
                     let s = env.step(&a).unwrap();
                     rewards.push(s.reward);
                     let done = s.terminated || s.truncated;
@@ -534,17 +632,26 @@ mod tests {
                     let (dx, dy) = (b.cos(), b.sin());
                     let mut t = 0.0;
                     while t < c.lidar.max_range_m {
-                        let (i, j) = Grid::cell_of(&Point2::new(m.position.x + t * dx, m.position.y + t * dy));
+                        let (i, j) = Grid::cell_of(&Point2::new(
+                            m.position.x + t * dx,
+                            m.position.y + t * dy,
+                        ));
                         if grid.is_occupied(i, j) {
                             break;
                         }
                         t += 1e-3;
                     }
                     let t = t.min(c.lidar.max_range_m);
-                    assert!((r - t).abs() < 2e-3, "seed {seed}, ray {k}: scan {r}, march {t}");
+                    assert!(
+                        (r - t).abs() < 2e-3,
+                        "seed {seed}, ray {k}: scan {r}, march {t}"
+                    );
                     hits += usize::from(r < c.lidar.max_range_m);
                 }
-                assert!(hits > 0 || rho < 0.25, "a dense world shows some obstacle within range");
+                assert!(
+                    hits > 0 || rho < 0.25,
+                    "a dense world shows some obstacle within range"
+                );
             }
         }
     }

@@ -21,7 +21,9 @@ pub mod target;
 pub mod world;
 
 pub use env::{Env, EpisodeEnd, Observation, Step, StepError, StepInfo};
-pub use mission::{Mission, MissionError, MissionRules, MissionStep, Outcome, RewardView, Sensed, reward_input};
+pub use mission::{
+    Mission, MissionError, MissionRules, MissionStep, Outcome, RewardView, Sensed, reward_input,
+};
 pub use params::{BatteryParams, RewardParams, ScenarioParams, SimParams, Task, WorldParams};
 pub use reward::{RewardInput, RewardTerms};
 pub use world::{Grid, World, WorldError};

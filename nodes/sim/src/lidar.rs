@@ -21,20 +21,41 @@ pub fn cast(grid: &Grid, origin: &Point2<f64>, dx: f64, dy: f64, max_range: f64)
 
 /// [`cast`] from `origin` in the free cell `cell` (found once per scan, not once per ray).
 #[inline]
-fn cast_from_free_cell(grid: &Grid, origin: &Point2<f64>, (i, j): (i64, i64), dx: f64, dy: f64, max_range: f64) -> f64 {
+fn cast_from_free_cell(
+    grid: &Grid,
+    origin: &Point2<f64>,
+    (i, j): (i64, i64),
+    dx: f64,
+    dy: f64,
+    max_range: f64,
+) -> f64 {
     let (step_i, t_next_x, dt_x) = axis(origin.x, i, dx);
     let (step_j, t_next_y, dt_y) = axis(origin.y, j, dy);
     // Walk the bordered grid by linear offsets: the occupied border ends every ray that leaves
     // the workspace, so the index never leaves the array.
     let (cells, w) = grid.padded();
     let at = grid.padded_index(i as usize, j as usize) as i64;
-    walk_cells(cells, at, (step_i, step_j * w as i64), (t_next_x, t_next_y), (dt_x, dt_y), max_range)
+    walk_cells(
+        cells,
+        at,
+        (step_i, step_j * w as i64),
+        (t_next_x, t_next_y),
+        (dt_x, dt_y),
+        max_range,
+    )
 }
 
 /// The cell-by-cell walk from linear offset `at` of the bordered grid, stepping by `di` / `dj`
 /// across the next x / y boundary; returns the range.
 #[inline]
-fn walk_cells(cells: &[bool], mut at: i64, (di, dj): (i64, i64), (mut t_next_x, mut t_next_y): (f64, f64), (dt_x, dt_y): (f64, f64), max_range: f64) -> f64 {
+fn walk_cells(
+    cells: &[bool],
+    mut at: i64,
+    (di, dj): (i64, i64),
+    (mut t_next_x, mut t_next_y): (f64, f64),
+    (dt_x, dt_y): (f64, f64),
+    max_range: f64,
+) -> f64 {
     loop {
         let t = if t_next_x < t_next_y {
             at += di;
@@ -71,7 +92,10 @@ fn axis(origin: f64, cell: i64, d: f64) -> (i64, f64, f64) {
 /// Rays traced side by side: three groups of four 64-bit lanes, stepped in one loop so that
 /// each group's latency hides behind the others' work.
 const LANES: usize = 12;
-const _: () = assert!(LANES == 3 * 4, "WalkV3 steps exactly three groups of four lanes");
+const _: () = assert!(
+    LANES == 3 * 4,
+    "WalkV3 steps exactly three groups of four lanes"
+);
 
 /// The traversal state of [`LANES`] rays, stepped in lockstep without branches: each lane makes
 /// exactly the comparisons and additions of [`cast_from_free_cell`]'s loop, in the same order, so
@@ -95,12 +119,27 @@ impl Lanes {
     fn walk(&mut self, cells: &[bool], max_range: f64, isa: Isa) {
         #[cfg(target_arch = "x86_64")]
         if let Some(simd) = isa.0 {
-            pulp::Simd::vectorize(simd, WalkV3 { simd, lanes: self, cells, max_range });
+            pulp::Simd::vectorize(
+                simd,
+                WalkV3 {
+                    simd,
+                    lanes: self,
+                    cells,
+                    max_range,
+                },
+            );
             return;
         }
         for l in 0..LANES {
             if self.active[l] {
-                self.range[l] = walk_cells(cells, self.at[l], (self.di[l], self.dj[l]), (self.t_next_x[l], self.t_next_y[l]), (self.dt_x[l], self.dt_y[l]), max_range);
+                self.range[l] = walk_cells(
+                    cells,
+                    self.at[l],
+                    (self.di[l], self.dj[l]),
+                    (self.t_next_x[l], self.t_next_y[l]),
+                    (self.dt_x[l], self.dt_y[l]),
+                    max_range,
+                );
             }
         }
     }
@@ -138,8 +177,18 @@ impl Quad {
         use pulp::cast;
         let f = |a: &[f64; LANES]| cast([a[4 * q], a[4 * q + 1], a[4 * q + 2], a[4 * q + 3]]);
         let i = |a: &[i64; LANES]| cast([a[4 * q], a[4 * q + 1], a[4 * q + 2], a[4 * q + 3]]);
-        let active = [l.active[4 * q], l.active[4 * q + 1], l.active[4 * q + 2], l.active[4 * q + 3]];
-        let active: [i64; 4] = [i64::from(active[0]), i64::from(active[1]), i64::from(active[2]), i64::from(active[3])];
+        let active = [
+            l.active[4 * q],
+            l.active[4 * q + 1],
+            l.active[4 * q + 2],
+            l.active[4 * q + 3],
+        ];
+        let active: [i64; 4] = [
+            i64::from(active[0]),
+            i64::from(active[1]),
+            i64::from(active[2]),
+            i64::from(active[3]),
+        ];
         Self {
             t_next_x: f(&l.t_next_x),
             t_next_y: f(&l.t_next_y),
@@ -162,8 +211,16 @@ impl Quad {
         let take_x = simd.cmp_lt_f64x4(self.t_next_x, self.t_next_y);
         let t = simd.select_f64x4(take_x, self.t_next_x, self.t_next_y);
         self.at = simd.wrapping_add_i64x4(self.at, simd.select_i64x4(take_x, self.di, self.dj));
-        self.t_next_x = simd.select_f64x4(take_x, simd.add_f64x4(self.t_next_x, self.dt_x), self.t_next_x);
-        self.t_next_y = simd.select_f64x4(take_x, self.t_next_y, simd.add_f64x4(self.t_next_y, self.dt_y));
+        self.t_next_x = simd.select_f64x4(
+            take_x,
+            simd.add_f64x4(self.t_next_x, self.dt_x),
+            self.t_next_x,
+        );
+        self.t_next_y = simd.select_f64x4(
+            take_x,
+            self.t_next_y,
+            simd.add_f64x4(self.t_next_y, self.dt_y),
+        );
         let cell: [i64; 4] = cast(self.at);
         let seen = |c: i64| i64::from(cells.get(c as usize).copied().unwrap_or(true));
         let occupied = [seen(cell[0]), seen(cell[1]), seen(cell[2]), seen(cell[3])];
@@ -188,7 +245,11 @@ impl pulp::WithSimd for WalkV3<'_> {
         let (simd, l, cells) = (self.simd, self.lanes, self.cells);
         let max_range = simd.splat_f64x4(self.max_range);
         // Independent groups in one iteration hide each other's latency.
-        let mut q = [Quad::load(simd, l, 0), Quad::load(simd, l, 1), Quad::load(simd, l, 2)];
+        let mut q = [
+            Quad::load(simd, l, 0),
+            Quad::load(simd, l, 1),
+            Quad::load(simd, l, 2),
+        ];
         loop {
             let mut busy = false;
             for g in &mut q {
@@ -247,7 +308,12 @@ impl Lidar {
                 (b.cos(), b.sin())
             })
             .unzip();
-        Self { cos, sin, max_range, isa: Isa::detect() }
+        Self {
+            cos,
+            sin,
+            max_range,
+            isa: Isa::detect(),
+        }
     }
 
     /// Number of rays.
@@ -349,8 +415,15 @@ mod tests {
                 let r = lidar.scan(&g, &p, h);
                 let (sh, ch) = h.sin_cos();
                 for (k, rk) in r.iter().enumerate() {
-                    let (dx, dy) = (ch * lidar.cos[k] - sh * lidar.sin[k], sh * lidar.cos[k] + ch * lidar.sin[k]);
-                    assert_eq!(rk.to_bits(), cast(&g, &p, dx, dy, 10.0).to_bits(), "ray {k} of {n} at {p:?}, heading {h}");
+                    let (dx, dy) = (
+                        ch * lidar.cos[k] - sh * lidar.sin[k],
+                        sh * lidar.cos[k] + ch * lidar.sin[k],
+                    );
+                    assert_eq!(
+                        rk.to_bits(),
+                        cast(&g, &p, dx, dy, 10.0).to_bits(),
+                        "ray {k} of {n} at {p:?}, heading {h}"
+                    );
                 }
             }
         }
@@ -361,12 +434,19 @@ mod tests {
         use rand::Rng;
         let (g, mut rng) = random_grid(11, 40, 160);
         let vector = Lidar::new(36, 10.0);
-        let scalar = Lidar { isa: Isa::none(), ..vector.clone() };
+        let scalar = Lidar {
+            isa: Isa::none(),
+            ..vector.clone()
+        };
         for _ in 0..500 {
             let p = Point2::new(rng.random_range(0.0..40.0), rng.random_range(0.0..40.0));
             let h: f64 = rng.random_range(-PI..PI);
             let (a, b) = (vector.scan(&g, &p, h), scalar.scan(&g, &p, h));
-            assert_eq!(a.iter().map(|r| r.to_bits()).collect::<Vec<_>>(), b.iter().map(|r| r.to_bits()).collect::<Vec<_>>(), "at {p:?}, heading {h}");
+            assert_eq!(
+                a.iter().map(|r| r.to_bits()).collect::<Vec<_>>(),
+                b.iter().map(|r| r.to_bits()).collect::<Vec<_>>(),
+                "at {p:?}, heading {h}"
+            );
         }
     }
 

@@ -31,7 +31,12 @@ pub enum Outcome {
 
 impl Outcome {
     /// All outcomes in table order.
-    pub const ALL: [Outcome; 4] = [Outcome::Success, Outcome::Collision, Outcome::BatteryDepleted, Outcome::Timeout];
+    pub const ALL: [Outcome; 4] = [
+        Outcome::Success,
+        Outcome::Collision,
+        Outcome::BatteryDepleted,
+        Outcome::Timeout,
+    ];
 
     /// A true terminal state (everything but the timeout, which is a truncation).
     pub fn terminates(self) -> bool {
@@ -64,7 +69,11 @@ pub struct RewardView {
 /// `outcome`. Goals captured = delivery goals newly visited, plus the terminal or the target when
 /// the mission is complete (so a terminal reached on the step the battery dies is not paid: the
 /// outcome is battery depletion, by the precedence of the module docs).
-pub fn reward_input(before: &RewardView, after: &RewardView, outcome: Option<Outcome>) -> RewardInput {
+pub fn reward_input(
+    before: &RewardView,
+    after: &RewardView,
+    outcome: Option<Outcome>,
+) -> RewardInput {
     // The goal active at t, where it is at t+1 (the target moves; goals do not).
     let goal_after = match (before.task, after.target) {
         (Task::MovingTarget, Some(t)) => t,
@@ -80,7 +89,8 @@ pub fn reward_input(before: &RewardView, after: &RewardView, outcome: Option<Out
         d_min_before: before.d_min,
         goal_distance_before: (before.active_goal - before.position).norm(),
         goal_distance_after: (goal_after - after.position).norm(),
-        goals_captured: after.visited.saturating_sub(before.visited) as u32 + u32::from(outcome == Some(Outcome::Success)),
+        goals_captured: after.visited.saturating_sub(before.visited) as u32
+            + u32::from(outcome == Some(Outcome::Success)),
         battery_before: before.battery,
         battery_after: after.battery,
         speed: after.speed,
@@ -159,10 +169,24 @@ pub struct Mission {
 impl Mission {
     /// A mission at step 0 with the vehicle as `first` senses it. `goals` and `terminal` are those
     /// of multi-goal delivery (a moving-target mission keeps them but captures only the target).
-    pub fn new(rules: MissionRules, goals: Vec<Point2<f64>>, terminal: Point2<f64>, first: &Sensed) -> Result<Self, MissionError> {
+    pub fn new(
+        rules: MissionRules,
+        goals: Vec<Point2<f64>>,
+        terminal: Point2<f64>,
+        first: &Sensed,
+    ) -> Result<Self, MissionError> {
         let visited = vec![false; goals.len()];
         let last = view_of(rules.task, &goals, &visited, terminal, first)?;
-        Ok(Mission { rules, goals, terminal, visited, step: 0, outcome: None, terms: RewardTerms::default(), last })
+        Ok(Mission {
+            rules,
+            goals,
+            terminal,
+            visited,
+            step: 0,
+            outcome: None,
+            terms: RewardTerms::default(),
+            last,
+        })
     }
 
     /// Judges one step: the vehicle moved, then sensed `s`; `collided` says whether it touched an
@@ -193,7 +217,9 @@ impl Mission {
                             captured += 1;
                         }
                     }
-                    if self.visited.iter().all(|&v| v) && (self.terminal - s.position).norm() <= d_cap {
+                    if self.visited.iter().all(|&v| v)
+                        && (self.terminal - s.position).norm() <= d_cap
+                    {
                         captured += 1;
                         complete = true;
                     }
@@ -212,11 +238,29 @@ impl Mission {
             None
         };
         self.outcome = outcome;
-        let after = view_of(self.rules.task, &self.goals, &self.visited, self.terminal, s)?;
-        let terms = reward::reward(&self.rules.reward, &self.rules.mission, self.rules.task, &reward_input(&self.last, &after, outcome));
+        let after = view_of(
+            self.rules.task,
+            &self.goals,
+            &self.visited,
+            self.terminal,
+            s,
+        )?;
+        let terms = reward::reward(
+            &self.rules.reward,
+            &self.rules.mission,
+            self.rules.task,
+            &reward_input(&self.last, &after, outcome),
+        );
         self.last = after;
         self.terms.accumulate(&terms);
-        Ok(MissionStep { terms, reward: terms.total(), outcome, captured, terminated: outcome.is_some_and(Outcome::terminates), truncated: outcome == Some(Outcome::Timeout) })
+        Ok(MissionStep {
+            terms,
+            reward: terms.total(),
+            outcome,
+            captured,
+            terminated: outcome.is_some_and(Outcome::terminates),
+            truncated: outcome == Some(Outcome::Timeout),
+        })
     }
 
     /// Steps judged so far.
@@ -261,13 +305,33 @@ impl Mission {
 }
 
 /// The reward's view of what was sensed, with the goals visited so far.
-fn view_of(task: Task, goals: &[Point2<f64>], visited: &[bool], terminal: Point2<f64>, s: &Sensed) -> Result<RewardView, MissionError> {
+fn view_of(
+    task: Task,
+    goals: &[Point2<f64>],
+    visited: &[bool],
+    terminal: Point2<f64>,
+    s: &Sensed,
+) -> Result<RewardView, MissionError> {
     let active_goal = match (task, s.target) {
         (Task::MovingTarget, Some(t)) => t,
         (Task::MovingTarget, None) => return Err(MissionError::NoTarget),
-        (Task::MultiGoal, _) => TaskView::MultiGoal { goals, visited, terminal }.active_goal(&s.position),
+        (Task::MultiGoal, _) => TaskView::MultiGoal {
+            goals,
+            visited,
+            terminal,
+        }
+        .active_goal(&s.position),
     };
-    Ok(RewardView { task, position: s.position, battery: s.battery, speed: s.speed, d_min: s.d_min, active_goal, visited: visited.iter().filter(|&&v| v).count(), target: s.target })
+    Ok(RewardView {
+        task,
+        position: s.position,
+        battery: s.battery,
+        speed: s.speed,
+        d_min: s.d_min,
+        active_goal,
+        visited: visited.iter().filter(|&&v| v).count(),
+        target: s.target,
+    })
 }
 
 #[cfg(test)]
@@ -278,16 +342,32 @@ mod tests {
     fn rules(task: Task) -> MissionRules {
         let mut mission = common().mission;
         mission.max_steps = 5;
-        MissionRules { task, mission, reward: params(task, 0.2).reward }
+        MissionRules {
+            task,
+            mission,
+            reward: params(task, 0.2).reward,
+        }
     }
 
     fn at(x: f64, y: f64) -> Sensed {
-        Sensed { position: Point2::new(x, y), battery: 0.9, speed: 1.0, d_min: 10.0, target: None }
+        Sensed {
+            position: Point2::new(x, y),
+            battery: 0.9,
+            speed: 1.0,
+            d_min: 10.0,
+            target: None,
+        }
     }
 
     /// Goals at (10, 0) and (0, 10), terminal at (20, 20); d_cap = 1.5 m.
     fn two_goals() -> Mission {
-        Mission::new(rules(Task::MultiGoal), vec![Point2::new(10.0, 0.0), Point2::new(0.0, 10.0)], Point2::new(20.0, 20.0), &at(0.0, 0.0)).unwrap()
+        Mission::new(
+            rules(Task::MultiGoal),
+            vec![Point2::new(10.0, 0.0), Point2::new(0.0, 10.0)],
+            Point2::new(20.0, 20.0),
+            &at(0.0, 0.0),
+        )
+        .unwrap()
     }
 
     #[test]
@@ -305,8 +385,14 @@ mod tests {
         assert_eq!(m.step(&at(0.0, 8.4), false).unwrap().captured, 0);
         let s = m.step(&at(0.0, 10.0), false).unwrap();
         // Step 5 = T_max, but nothing else ended it: a timeout, truncated, not terminated.
-        assert_eq!((s.captured, s.outcome, s.terminated, s.truncated), (1, Some(Outcome::Timeout), false, true));
-        assert_eq!(m.step(&at(0.0, 10.0), false), Err(MissionError::Over(Outcome::Timeout)));
+        assert_eq!(
+            (s.captured, s.outcome, s.terminated, s.truncated),
+            (1, Some(Outcome::Timeout), false, true)
+        );
+        assert_eq!(
+            m.step(&at(0.0, 10.0), false),
+            Err(MissionError::Over(Outcome::Timeout))
+        );
     }
 
     #[test]
@@ -314,17 +400,38 @@ mod tests {
         let mut m = two_goals();
         m.step(&at(10.0, 0.0), false).unwrap();
         m.step(&at(0.0, 10.0), false).unwrap();
-        let finish = Sensed { battery: 0.0, ..at(20.0, 20.0) };
+        let finish = Sensed {
+            battery: 0.0,
+            ..at(20.0, 20.0)
+        };
         // At the terminal with every goal visited, collided and empty: collision, no capture.
         let s = m.clone().step(&finish, true).unwrap();
-        assert_eq!((s.outcome, s.captured, s.terms.terminal), (Some(Outcome::Collision), 0, -200.0));
+        assert_eq!(
+            (s.outcome, s.captured, s.terms.terminal),
+            (Some(Outcome::Collision), 0, -200.0)
+        );
         assert!(s.terminated && !s.truncated);
         // Empty, not collided: depletion beats success, and the terminal is not paid.
         let s = m.clone().step(&finish, false).unwrap();
-        assert_eq!((s.outcome, s.captured, s.terms.goal, s.terms.terminal), (Some(Outcome::BatteryDepleted), 1, 0.0, -200.0));
+        assert_eq!(
+            (s.outcome, s.captured, s.terms.goal, s.terms.terminal),
+            (Some(Outcome::BatteryDepleted), 1, 0.0, -200.0)
+        );
         // Charged: success, R_goal for the terminal and R_all.
-        let s = m.clone().step(&Sensed { battery: 0.5, ..finish }, false).unwrap();
-        assert_eq!((s.outcome, s.terms.goal, s.terms.terminal), (Some(Outcome::Success), 50.0, 200.0));
+        let s = m
+            .clone()
+            .step(
+                &Sensed {
+                    battery: 0.5,
+                    ..finish
+                },
+                false,
+            )
+            .unwrap();
+        assert_eq!(
+            (s.outcome, s.terms.goal, s.terms.terminal),
+            (Some(Outcome::Success), 50.0, 200.0)
+        );
         assert!(s.terminated);
     }
 
@@ -347,13 +454,38 @@ mod tests {
     fn a_moving_target_is_captured_where_it_is_after_the_step() {
         let mut first = at(0.0, 0.0);
         first.target = Some(Point2::new(5.0, 0.0));
-        let mut m = Mission::new(rules(Task::MovingTarget), vec![Point2::new(1.0, 0.0)], Point2::new(1.0, 0.0), &first).unwrap();
+        let mut m = Mission::new(
+            rules(Task::MovingTarget),
+            vec![Point2::new(1.0, 0.0)],
+            Point2::new(1.0, 0.0),
+            &first,
+        )
+        .unwrap();
         // Passing over a delivery goal does nothing in this task; the target moved away to 6 m.
-        let s = m.step(&Sensed { target: Some(Point2::new(6.0, 0.0)), ..at(1.0, 0.0) }, false).unwrap();
+        let s = m
+            .step(
+                &Sensed {
+                    target: Some(Point2::new(6.0, 0.0)),
+                    ..at(1.0, 0.0)
+                },
+                false,
+            )
+            .unwrap();
         assert_eq!((s.captured, s.outcome), (0, None));
-        assert!((s.terms.progress - 0.0).abs() < 1e-12, "5 m before, 5 m after");
+        assert!(
+            (s.terms.progress - 0.0).abs() < 1e-12,
+            "5 m before, 5 m after"
+        );
         assert_eq!(m.step(&at(5.0, 0.0), false), Err(MissionError::NoTarget));
-        let s = m.step(&Sensed { target: Some(Point2::new(6.0, 1.0)), ..at(5.0, 0.0) }, false).unwrap();
+        let s = m
+            .step(
+                &Sensed {
+                    target: Some(Point2::new(6.0, 1.0)),
+                    ..at(5.0, 0.0)
+                },
+                false,
+            )
+            .unwrap();
         assert_eq!((s.captured, s.outcome), (1, Some(Outcome::Success)));
     }
 }

@@ -116,20 +116,75 @@ impl SimParams {
     pub fn bounds(&self) -> Vec<Bound> {
         let (w, s, b) = (&self.world, &self.scenario, &self.battery);
         let mut out = vec![
-            real("world.obstacle_density", w.obstacle_density, Range::closed(0.0, 0.5), ""),
-            int("world.obstacle_spacing_cells", w.obstacle_spacing_cells, Range::closed(1.0, 100.0), "cells"),
-            real("world.min_separation_m", w.min_separation_m, Range::closed(0.0, 1000.0), "m"),
-            int("world.max_generation_attempts", w.max_generation_attempts, Range::closed(1.0, 1_000_000.0), ""),
-            int("world.max_point_draws", w.max_point_draws, Range::closed(1.0, 10_000_000.0), ""),
-            int("scenario.num_goals", s.num_goals, Range::closed(1.0, 64.0), "goals"),
-            real("scenario.target_speed_mps", s.target_speed_mps, Range::closed(0.0, 100.0), "m/s"),
+            real(
+                "world.obstacle_density",
+                w.obstacle_density,
+                Range::closed(0.0, 0.5),
+                "",
+            ),
+            int(
+                "world.obstacle_spacing_cells",
+                w.obstacle_spacing_cells,
+                Range::closed(1.0, 100.0),
+                "cells",
+            ),
+            real(
+                "world.min_separation_m",
+                w.min_separation_m,
+                Range::closed(0.0, 1000.0),
+                "m",
+            ),
+            int(
+                "world.max_generation_attempts",
+                w.max_generation_attempts,
+                Range::closed(1.0, 1_000_000.0),
+                "",
+            ),
+            int(
+                "world.max_point_draws",
+                w.max_point_draws,
+                Range::closed(1.0, 10_000_000.0),
+                "",
+            ),
+            int(
+                "scenario.num_goals",
+                s.num_goals,
+                Range::closed(1.0, 64.0),
+                "goals",
+            ),
+            real(
+                "scenario.target_speed_mps",
+                s.target_speed_mps,
+                Range::closed(0.0, 100.0),
+                "m/s",
+            ),
             // b is the state of charge the graph publishes as BatteryState.percentage, in [0, 1].
-            real("battery.capacity", b.capacity, Range::left_open(0.0, 1.0), ""),
+            real(
+                "battery.capacity",
+                b.capacity,
+                Range::left_open(0.0, 1.0),
+                "",
+            ),
             real("battery.initial", b.initial, Range::left_open(0.0, 1.0), ""),
             // At most the whole charge per second (a full battery lasting one second).
-            real("battery.hover_rate_per_s", b.hover_rate_per_s, Range::closed(0.0, 1.0), "1/s"),
-            real("battery.speed_coeff_per_s_per_mps2", b.speed_coeff_per_s_per_mps2, Range::closed(0.0, 1.0), "1/s per (m/s)^2"),
-            real("battery.turn_cost_per_rad", b.turn_cost_per_rad, Range::closed(0.0, 1.0), "1/rad"),
+            real(
+                "battery.hover_rate_per_s",
+                b.hover_rate_per_s,
+                Range::closed(0.0, 1.0),
+                "1/s",
+            ),
+            real(
+                "battery.speed_coeff_per_s_per_mps2",
+                b.speed_coeff_per_s_per_mps2,
+                Range::closed(0.0, 1.0),
+                "1/s per (m/s)^2",
+            ),
+            real(
+                "battery.turn_cost_per_rad",
+                b.turn_cost_per_rad,
+                Range::closed(0.0, 1.0),
+                "1/rad",
+            ),
         ];
         out.extend(self.reward.bounds());
         out
@@ -139,7 +194,11 @@ impl SimParams {
     pub fn validate(&self) -> Result<(), ParamError> {
         check_bounds(&self.bounds())?;
         let b = &self.battery;
-        ensure(b.initial <= b.capacity, "battery.initial <= battery.capacity", || format!("initial {}, capacity {}", b.initial, b.capacity))
+        ensure(
+            b.initial <= b.capacity,
+            "battery.initial <= battery.capacity",
+            || format!("initial {}, capacity {}", b.initial, b.capacity),
+        )
     }
 }
 
@@ -151,16 +210,51 @@ impl RewardParams {
         const REWARD: Range = Range::closed(0.0, 1e6);
         [
             real("reward.step_penalty", r.step_penalty, REWARD, ""),
-            real("reward.obstacle_penalty_per_m", r.obstacle_penalty_per_m, REWARD, "1/m"),
-            real("reward.safe_distance_m", r.safe_distance_m, Range::closed(0.0, 1000.0), "m"),
-            real("reward.progress_reward_per_m", r.progress_reward_per_m, REWARD, "1/m"),
+            real(
+                "reward.obstacle_penalty_per_m",
+                r.obstacle_penalty_per_m,
+                REWARD,
+                "1/m",
+            ),
+            real(
+                "reward.safe_distance_m",
+                r.safe_distance_m,
+                Range::closed(0.0, 1000.0),
+                "m",
+            ),
+            real(
+                "reward.progress_reward_per_m",
+                r.progress_reward_per_m,
+                REWARD,
+                "1/m",
+            ),
             real("reward.goal_reward", r.goal_reward, REWARD, ""),
             real("reward.mission_reward", r.mission_reward, REWARD, ""),
             real("reward.collision_penalty", r.collision_penalty, REWARD, ""),
-            real("reward.battery_depletion_penalty", r.battery_depletion_penalty, REWARD, ""),
-            real("reward.battery_drop_threshold", r.battery_drop_threshold, Range::closed(0.0, 1.0), ""),
-            real("reward.battery_drop_penalty", r.battery_drop_penalty, REWARD, ""),
-            real("reward.near_speed_penalty_per_mps", r.near_speed_penalty_per_mps, REWARD, "1/(m/s)"),
+            real(
+                "reward.battery_depletion_penalty",
+                r.battery_depletion_penalty,
+                REWARD,
+                "",
+            ),
+            real(
+                "reward.battery_drop_threshold",
+                r.battery_drop_threshold,
+                Range::closed(0.0, 1.0),
+                "",
+            ),
+            real(
+                "reward.battery_drop_penalty",
+                r.battery_drop_penalty,
+                REWARD,
+                "",
+            ),
+            real(
+                "reward.near_speed_penalty_per_mps",
+                r.near_speed_penalty_per_mps,
+                REWARD,
+                "1/(m/s)",
+            ),
         ]
     }
 

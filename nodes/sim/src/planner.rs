@@ -47,9 +47,22 @@ pub fn cost_to_go(grid: &Grid, goal: &Point2<f64>) -> Vec<f32> {
             continue;
         }
         let (i, j) = ((at % n) as i64, (at / n) as i64);
-        for (di, dj) in [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)] {
+        for (di, dj) in [
+            (1, 0),
+            (-1, 0),
+            (0, 1),
+            (0, -1),
+            (1, 1),
+            (1, -1),
+            (-1, 1),
+            (-1, -1),
+        ] {
             let (ni, nj) = (i + di, j + dj);
-            if grid.is_occupied(ni, nj) || (di != 0 && dj != 0 && (grid.is_occupied(i + di, j) || grid.is_occupied(i, j + dj))) {
+            if grid.is_occupied(ni, nj)
+                || (di != 0
+                    && dj != 0
+                    && (grid.is_occupied(i + di, j) || grid.is_occupied(i, j + dj)))
+            {
                 continue;
             }
             let next = nj as usize * n + ni as usize;
@@ -67,7 +80,13 @@ pub fn cost_to_go(grid: &Grid, goal: &Point2<f64>) -> Vec<f32> {
 /// its centre, among those the body of radius `radius` can fly to straight from `p`: that cost
 /// and the centre; `None` when none of them can be reached or reaches the goal.
 /// With `others_only` the cell holding `p` is left out.
-fn best_neighbour(grid: &Grid, field: &[f32], p: &Point2<f64>, radius: f64, others_only: bool) -> Option<(f64, Point2<f64>)> {
+fn best_neighbour(
+    grid: &Grid,
+    field: &[f32],
+    p: &Point2<f64>,
+    radius: f64,
+    others_only: bool,
+) -> Option<(f64, Point2<f64>)> {
     let n = grid.side() as i64;
     let (ci, cj) = Grid::cell_of(p);
     let mut best: Option<(f64, Point2<f64>)> = None;
@@ -79,7 +98,10 @@ fn best_neighbour(grid: &Grid, field: &[f32], p: &Point2<f64>, radius: f64, othe
             let v = field[(j * n + i) as usize];
             let c = Grid::centre(i as usize, j as usize);
             let cost = f64::from(v) + (p - c).norm();
-            if v.is_finite() && best.is_none_or(|(b, _)| cost < b) && !sweep_hits(grid, p, &c, radius) {
+            if v.is_finite()
+                && best.is_none_or(|(b, _)| cost < b)
+                && !sweep_hits(grid, p, &c, radius)
+            {
                 best = Some((cost, c));
             }
         }
@@ -116,14 +138,24 @@ impl Planner {
             speeds.insert(0, uav.v_max_mps);
         }
         let max_turn = uav.yaw_change_max_rad();
-        let steps = if turn_step_rad > 0.0 { ((max_turn / turn_step_rad).floor() as i64).max(1) } else { 1 };
+        let steps = if turn_step_rad > 0.0 {
+            ((max_turn / turn_step_rad).floor() as i64).max(1)
+        } else {
+            1
+        };
         let step = max_turn / steps as f64;
         // Straight first, then alternating outward: ties go to the smaller turn.
         let mut turns = vec![0.0];
         for k in 1..=steps {
             turns.extend([k as f64 * step, -(k as f64) * step]);
         }
-        Planner { grid: grid.clone(), uav: uav.clone(), speeds, turns, fields: Vec::new() }
+        Planner {
+            grid: grid.clone(),
+            uav: uav.clone(),
+            speeds,
+            turns,
+            fields: Vec::new(),
+        }
     }
 
     fn field_of(&mut self, goal: Point2<f64>) -> usize {
@@ -141,8 +173,17 @@ impl Planner {
                 let field = cost_to_go(&self.grid, &target);
                 self.step_toward(m, &field)
             }
-            TaskView::MultiGoal { goals, visited, terminal } => {
-                let open: Vec<Point2<f64>> = goals.iter().zip(visited).filter(|(_, v)| !**v).map(|(g, _)| *g).collect();
+            TaskView::MultiGoal {
+                goals,
+                visited,
+                terminal,
+            } => {
+                let open: Vec<Point2<f64>> = goals
+                    .iter()
+                    .zip(visited)
+                    .filter(|(_, v)| !**v)
+                    .map(|(g, _)| *g)
+                    .collect();
                 let (first, _) = self.tour(&m.position, &open, terminal);
                 let k = self.field_of(first);
                 self.step_toward(m, &self.fields[k].1)
@@ -152,14 +193,21 @@ impl Planner {
 
     /// The first goal of the shortest tour from `from` through every goal of `open` (any order)
     /// to `terminal`, by path length, and the length after that first goal.
-    fn tour(&mut self, from: &Point2<f64>, open: &[Point2<f64>], terminal: Point2<f64>) -> (Point2<f64>, f64) {
+    fn tour(
+        &mut self,
+        from: &Point2<f64>,
+        open: &[Point2<f64>],
+        terminal: Point2<f64>,
+    ) -> (Point2<f64>, f64) {
         if open.is_empty() {
             return (terminal, 0.0);
         }
         let mut stops: Vec<Point2<f64>> = open.to_vec();
         stops.push(terminal);
         let idx: Vec<usize> = stops.iter().map(|g| self.field_of(*g)).collect();
-        let dist = |a: &Point2<f64>, k: usize, me: &Self| cost_at(&me.grid, &me.fields[idx[k]].1, a, me.uav.body_radius_m);
+        let dist = |a: &Point2<f64>, k: usize, me: &Self| {
+            cost_at(&me.grid, &me.fields[idx[k]].1, a, me.uav.body_radius_m)
+        };
         let mut order: Vec<usize> = (0..open.len()).collect();
         let mut best = (f64::INFINITY, 0usize, 0.0);
         // Every order of the open goals (K ≤ a handful: K! tours), by Heap's algorithm.
@@ -198,7 +246,13 @@ impl Planner {
     /// The free candidate action whose end point is closest to the goal by `field`.
     fn step_toward(&self, m: &Measurement, field: &[f32]) -> ContinuousAction {
         let (dt, r) = (self.uav.time_step_s, self.uav.body_radius_m);
-        let mut best = (cost_at(&self.grid, field, &m.position, r), ContinuousAction { speed_mps: 0.0, yaw_change_rad: 0.0 });
+        let mut best = (
+            cost_at(&self.grid, field, &m.position, r),
+            ContinuousAction {
+                speed_mps: 0.0,
+                yaw_change_rad: 0.0,
+            },
+        );
         for &turn in &self.turns {
             let heading = m.heading + turn;
             let dir = Vector2::new(heading.cos(), heading.sin());
@@ -206,7 +260,13 @@ impl Planner {
                 let end = m.position + dir * (v * dt);
                 let cost = cost_at(&self.grid, field, &end, r);
                 if cost < best.0 && first_contact(&self.grid, &m.position, &end, r).is_none() {
-                    best = (cost, ContinuousAction { speed_mps: v, yaw_change_rad: turn });
+                    best = (
+                        cost,
+                        ContinuousAction {
+                            speed_mps: v,
+                            yaw_change_rad: turn,
+                        },
+                    );
                 }
             }
         }
@@ -217,7 +277,8 @@ impl Planner {
         {
             let toward = (c.y - m.position.y).atan2(c.x - m.position.x);
             let max_turn = self.uav.yaw_change_max_rad();
-            best.1.yaw_change_rad = sarcoach_core::angle::diff(toward, m.heading).clamp(-max_turn, max_turn);
+            best.1.yaw_change_rad =
+                sarcoach_core::angle::diff(toward, m.heading).clamp(-max_turn, max_turn);
         }
         best.1
     }
@@ -228,7 +289,13 @@ mod tests {
     use super::*;
 
     fn uav() -> UavParams {
-        UavParams { v_max_mps: 4.0, yaw_change_max_deg: 30.0, time_step_s: 0.5, body_radius_m: 0.25, discrete_speed_levels: 5 }
+        UavParams {
+            v_max_mps: 4.0,
+            yaw_change_max_deg: 30.0,
+            time_step_s: 0.5,
+            body_radius_m: 0.25,
+            discrete_speed_levels: 5,
+        }
     }
 
     fn walled() -> Grid {
@@ -247,7 +314,11 @@ mod tests {
         // By hand, cell (2,2) to (7,2): (2,2) → (4,9) is 2 diagonals + 5 straight; (4,9) → (6,9)
         // 2 straight (the diagonals past (5,8) would cut its corner); (6,9) → (7,2) 1 diagonal +
         // 6 straight: 13 + 3√2.
-        assert!((f64::from(f[2 * 10 + 2]) - (13.0 + 3.0 * 2f64.sqrt())).abs() < 1e-4, "{}", f[22]);
+        assert!(
+            (f64::from(f[2 * 10 + 2]) - (13.0 + 3.0 * 2f64.sqrt())).abs() < 1e-4,
+            "{}",
+            f[22]
+        );
         assert_eq!(f[2 * 10 + 7], 0.0);
         assert!(f[5].is_infinite(), "occupied cells are infinite");
         // From a point: the nearest cell's value plus the way to its centre.
@@ -262,20 +333,38 @@ mod tests {
         let grid = walled();
         let u = uav();
         let mut planner = Planner::new(&grid, &u, 5f64.to_radians());
-        let mut m = Measurement { position: Point2::new(2.5, 2.5), heading: 0.0, speed: 0.0, battery: 1.0, ranges: vec![] };
+        let mut m = Measurement {
+            position: Point2::new(2.5, 2.5),
+            heading: 0.0,
+            speed: 0.0,
+            battery: 1.0,
+            ranges: vec![],
+        };
         let goal = Point2::new(7.5, 2.5);
         let task = TaskView::MovingTarget { target: goal };
         let mut steps = 0;
         while (m.position - goal).norm() > 1.5 {
             let a = planner.act(&m, &task);
-            assert!(a.speed_mps <= u.v_max_mps && a.yaw_change_rad.abs() <= u.yaw_change_max_rad() + 1e-12);
+            assert!(
+                a.speed_mps <= u.v_max_mps
+                    && a.yaw_change_rad.abs() <= u.yaw_change_max_rad() + 1e-12
+            );
             let heading = m.heading + a.yaw_change_rad;
-            let end = m.position + Vector2::new(heading.cos(), heading.sin()) * (a.speed_mps * u.time_step_s);
-            assert!(first_contact(&grid, &m.position, &end, u.body_radius_m).is_none(), "step {steps}: {a:?} from {:?}", m.position);
+            let end = m.position
+                + Vector2::new(heading.cos(), heading.sin()) * (a.speed_mps * u.time_step_s);
+            assert!(
+                first_contact(&grid, &m.position, &end, u.body_radius_m).is_none(),
+                "step {steps}: {a:?} from {:?}",
+                m.position
+            );
             m.position = end;
             m.heading = heading;
             steps += 1;
-            assert!(steps < 60, "not there after {steps} steps: at {:?}", m.position);
+            assert!(
+                steps < 60,
+                "not there after {steps} steps: at {:?}",
+                m.position
+            );
         }
         // Over the top of the wall: it crossed row 9.
         assert!(steps >= 9, "{steps}");
@@ -292,7 +381,11 @@ mod tests {
         let (first, rest) = planner.tour(&Point2::new(1.5, 10.5), &goals, Point2::new(19.5, 10.5));
         assert_eq!(first, goals[1]);
         assert!((rest - 14.0).abs() < 1e-6, "{rest}");
-        let (first, _) = planner.tour(&Point2::new(1.5, 10.5), &[goals[0]], Point2::new(19.5, 10.5));
+        let (first, _) = planner.tour(
+            &Point2::new(1.5, 10.5),
+            &[goals[0]],
+            Point2::new(19.5, 10.5),
+        );
         assert_eq!(first, goals[0]);
     }
 }

@@ -66,7 +66,13 @@ pub struct RewardTerms {
 impl RewardTerms {
     /// r_t.
     pub fn total(&self) -> f64 {
-        self.step + self.obstacle + self.progress + self.goal + self.battery + self.terminal + self.near
+        self.step
+            + self.obstacle
+            + self.progress
+            + self.goal
+            + self.battery
+            + self.terminal
+            + self.near
     }
 
     /// Term-by-term sum (for episode returns).
@@ -82,7 +88,12 @@ impl RewardTerms {
 }
 
 /// Eqs. (11)–(13).
-pub fn reward(p: &RewardParams, mission: &MissionParams, task: Task, x: &RewardInput) -> RewardTerms {
+pub fn reward(
+    p: &RewardParams,
+    mission: &MissionParams,
+    task: Task,
+    x: &RewardInput,
+) -> RewardTerms {
     let terminal = match x.terminal {
         Some(TerminalEvent::MissionComplete) => p.mission_reward,
         Some(TerminalEvent::Collision) => -p.collision_penalty,
@@ -90,7 +101,9 @@ pub fn reward(p: &RewardParams, mission: &MissionParams, task: Task, x: &RewardI
         None => 0.0,
     };
     let near = match task {
-        Task::MovingTarget if x.goal_distance_before <= mission.near_goal_distance_m => -p.near_speed_penalty_per_mps * (x.speed - mission.near_goal_speed_mps).max(0.0),
+        Task::MovingTarget if x.goal_distance_before <= mission.near_goal_distance_m => {
+            -p.near_speed_penalty_per_mps * (x.speed - mission.near_goal_speed_mps).max(0.0)
+        }
         _ => 0.0,
     };
     RewardTerms {
@@ -98,7 +111,8 @@ pub fn reward(p: &RewardParams, mission: &MissionParams, task: Task, x: &RewardI
         obstacle: -p.obstacle_penalty_per_m * (p.safe_distance_m - x.d_min_before).max(0.0),
         progress: p.progress_reward_per_m * (x.goal_distance_before - x.goal_distance_after),
         goal: f64::from(x.goals_captured) * p.goal_reward,
-        battery: -p.battery_drop_penalty * ((x.battery_before - x.battery_after) - p.battery_drop_threshold).max(0.0),
+        battery: -p.battery_drop_penalty
+            * ((x.battery_before - x.battery_after) - p.battery_drop_threshold).max(0.0),
         terminal,
         near,
     }
@@ -112,56 +126,156 @@ mod tests {
         crate::world::tests::params(Task::MultiGoal, 0.2).reward
     }
     fn m() -> MissionParams {
-        MissionParams { workspace_size_m: 100.0, capture_radius_m: 1.5, near_goal_distance_m: 3.0, near_goal_speed_mps: 1.0, max_steps: 800 }
+        MissionParams {
+            workspace_size_m: 100.0,
+            capture_radius_m: 1.5,
+            near_goal_distance_m: 3.0,
+            near_goal_speed_mps: 1.0,
+            max_steps: 800,
+        }
     }
     fn quiet() -> RewardInput {
-        RewardInput { d_min_before: 10.0, goal_distance_before: 20.0, goal_distance_after: 20.0, goals_captured: 0, battery_before: 0.5, battery_after: 0.499, speed: 2.0, terminal: None }
+        RewardInput {
+            d_min_before: 10.0,
+            goal_distance_before: 20.0,
+            goal_distance_after: 20.0,
+            goals_captured: 0,
+            battery_before: 0.5,
+            battery_after: 0.499,
+            speed: 2.0,
+            terminal: None,
+        }
     }
 
     #[test]
     fn quiet_step_is_only_the_step_penalty() {
         let t = reward(&p(), &m(), Task::MultiGoal, &quiet());
-        assert_eq!(t, RewardTerms { step: -0.01, ..Default::default() });
+        assert_eq!(
+            t,
+            RewardTerms {
+                step: -0.01,
+                ..Default::default()
+            }
+        );
         assert_eq!(t.total(), -0.01);
     }
 
     #[test]
     fn each_term_by_hand() {
-        let t = reward(&p(), &m(), Task::MultiGoal, &RewardInput { d_min_before: 1.2, ..quiet() });
+        let t = reward(
+            &p(),
+            &m(),
+            Task::MultiGoal,
+            &RewardInput {
+                d_min_before: 1.2,
+                ..quiet()
+            },
+        );
         assert!((t.obstacle - (-0.5 * 0.8)).abs() < 1e-12);
-        let t = reward(&p(), &m(), Task::MultiGoal, &RewardInput { d_min_before: 2.5, ..quiet() });
+        let t = reward(
+            &p(),
+            &m(),
+            Task::MultiGoal,
+            &RewardInput {
+                d_min_before: 2.5,
+                ..quiet()
+            },
+        );
         assert_eq!(t.obstacle, 0.0);
-        let t = reward(&p(), &m(), Task::MultiGoal, &RewardInput { goal_distance_after: 18.5, ..quiet() });
+        let t = reward(
+            &p(),
+            &m(),
+            Task::MultiGoal,
+            &RewardInput {
+                goal_distance_after: 18.5,
+                ..quiet()
+            },
+        );
         assert!((t.progress - 1.5).abs() < 1e-12);
-        let t = reward(&p(), &m(), Task::MultiGoal, &RewardInput { goal_distance_after: 21.0, ..quiet() });
+        let t = reward(
+            &p(),
+            &m(),
+            Task::MultiGoal,
+            &RewardInput {
+                goal_distance_after: 21.0,
+                ..quiet()
+            },
+        );
         assert!((t.progress + 1.0).abs() < 1e-12);
-        let t = reward(&p(), &m(), Task::MultiGoal, &RewardInput { goals_captured: 1, ..quiet() });
+        let t = reward(
+            &p(),
+            &m(),
+            Task::MultiGoal,
+            &RewardInput {
+                goals_captured: 1,
+                ..quiet()
+            },
+        );
         assert_eq!(t.goal, 50.0);
         // Battery drop 0.007 > 0.004: −10 · 0.003.
-        let t = reward(&p(), &m(), Task::MultiGoal, &RewardInput { battery_after: 0.493, ..quiet() });
+        let t = reward(
+            &p(),
+            &m(),
+            Task::MultiGoal,
+            &RewardInput {
+                battery_after: 0.493,
+                ..quiet()
+            },
+        );
         assert!((t.battery + 0.03).abs() < 1e-12);
         // Drop 0.004 exactly: no penalty.
-        let t = reward(&p(), &m(), Task::MultiGoal, &RewardInput { battery_after: 0.496, ..quiet() });
+        let t = reward(
+            &p(),
+            &m(),
+            Task::MultiGoal,
+            &RewardInput {
+                battery_after: 0.496,
+                ..quiet()
+            },
+        );
         assert!(t.battery.abs() < 1e-12);
     }
 
     #[test]
     fn terminal_terms_eq12() {
-        for (ev, v) in [(TerminalEvent::MissionComplete, 200.0), (TerminalEvent::Collision, -200.0), (TerminalEvent::BatteryDepleted, -200.0)] {
-            let t = reward(&p(), &m(), Task::MultiGoal, &RewardInput { terminal: Some(ev), ..quiet() });
+        for (ev, v) in [
+            (TerminalEvent::MissionComplete, 200.0),
+            (TerminalEvent::Collision, -200.0),
+            (TerminalEvent::BatteryDepleted, -200.0),
+        ] {
+            let t = reward(
+                &p(),
+                &m(),
+                Task::MultiGoal,
+                &RewardInput {
+                    terminal: Some(ev),
+                    ..quiet()
+                },
+            );
             assert_eq!(t.terminal, v);
         }
     }
 
     #[test]
     fn near_target_speed_penalty_eq13_only_for_moving_target() {
-        let close = RewardInput { goal_distance_before: 2.5, goal_distance_after: 2.5, speed: 3.0, ..quiet() };
+        let close = RewardInput {
+            goal_distance_before: 2.5,
+            goal_distance_after: 2.5,
+            speed: 3.0,
+            ..quiet()
+        };
         let t = reward(&p(), &m(), Task::MovingTarget, &close);
         assert!((t.near + 2.0 * 2.0).abs() < 1e-12);
         assert_eq!(reward(&p(), &m(), Task::MultiGoal, &close).near, 0.0);
-        let slow = RewardInput { speed: 0.8, ..close };
+        let slow = RewardInput {
+            speed: 0.8,
+            ..close
+        };
         assert_eq!(reward(&p(), &m(), Task::MovingTarget, &slow).near, 0.0);
-        let far = RewardInput { goal_distance_before: 3.5, ..close };
+        let far = RewardInput {
+            goal_distance_before: 3.5,
+            ..close
+        };
         assert_eq!(reward(&p(), &m(), Task::MovingTarget, &far).near, 0.0);
     }
 }

@@ -32,7 +32,13 @@ impl Target {
     pub fn new(world: &World, seed: u64, step_length: f64) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(TARGET_STREAM);
-        Self { position: world.target_start, path: VecDeque::new(), rng, step_length, scratch: PathScratch::default() }
+        Self {
+            position: world.target_start,
+            path: VecDeque::new(),
+            rng,
+            step_length,
+            scratch: PathScratch::default(),
+        }
     }
 
     /// Current position.
@@ -78,11 +84,20 @@ impl Target {
         let here = (i as usize, j as usize);
         let mut pick = cells[self.rng.random_range(0..cells.len())] as usize;
         if (pick % side, pick / side) == here {
-            pick = cells[(cells.iter().position(|&c| c as usize == pick).unwrap_or(0) + 1) % cells.len()] as usize;
+            pick = cells
+                [(cells.iter().position(|&c| c as usize == pick).unwrap_or(0) + 1) % cells.len()]
+                as usize;
         }
-        match world.grid.path_with(here, (pick % side, pick / side), &mut self.scratch) {
+        match world
+            .grid
+            .path_with(here, (pick % side, pick / side), &mut self.scratch)
+        {
             Some(path) => {
-                self.path = path.into_iter().skip(1).map(|(a, b)| Grid::centre(a, b)).collect();
+                self.path = path
+                    .into_iter()
+                    .skip(1)
+                    .map(|(a, b)| Grid::centre(a, b))
+                    .collect();
                 !self.path.is_empty()
             }
             None => false,
@@ -115,11 +130,17 @@ mod tests {
                 for k in 0..=20 {
                     let q = prev + (now - prev) * (k as f64 / 20.0);
                     let (i, j) = Grid::cell_of(&q);
-                    assert!(!w.grid.is_occupied(i, j), "seed {seed}: target in an obstacle at {q}");
+                    assert!(
+                        !w.grid.is_occupied(i, j),
+                        "seed {seed}: target in an obstacle at {q}"
+                    );
                 }
                 prev = now;
             }
-            assert!(total > 0.9 * 1.5 * 400.0 * 0.5, "target barely moved: {total}");
+            assert!(
+                total > 0.9 * 1.5 * 400.0 * 0.5,
+                "target barely moved: {total}"
+            );
             // Deterministic: a second target with the same seed follows the same positions.
             let mut a = Target::new(&w, seed, 1.5);
             let mut b = Target::new(&w, seed, 1.5);

@@ -36,9 +36,14 @@ impl Grid {
         let w = side + 2;
         let mut padded = vec![true; w * w];
         for j in 0..side {
-            padded[(j + 1) * w + 1..(j + 1) * w + 1 + side].copy_from_slice(&occupied[j * side..(j + 1) * side]);
+            padded[(j + 1) * w + 1..(j + 1) * w + 1 + side]
+                .copy_from_slice(&occupied[j * side..(j + 1) * side]);
         }
-        Self { side, occupied, padded }
+        Self {
+            side,
+            occupied,
+            padded,
+        }
     }
 
     /// An empty `side × side` grid.
@@ -53,7 +58,10 @@ impl Grid {
         if rows.iter().any(|r| r.len() != side) {
             return None;
         }
-        Some(Self::with_cells(side, rows.iter().flatten().copied().collect()))
+        Some(Self::with_cells(
+            side,
+            rows.iter().flatten().copied().collect(),
+        ))
     }
 
     /// Cells per side.
@@ -131,7 +139,12 @@ impl Grid {
     }
 
     /// [`Grid::path`] with reusable search buffers.
-    pub fn path_with(&self, from: (usize, usize), to: (usize, usize), scratch: &mut PathScratch) -> Option<Vec<(usize, usize)>> {
+    pub fn path_with(
+        &self,
+        from: (usize, usize),
+        to: (usize, usize),
+        scratch: &mut PathScratch,
+    ) -> Option<Vec<(usize, usize)>> {
         let (n, w) = (self.side, self.side + 2);
         if to.0 >= n || to.1 >= n {
             return None;
@@ -161,7 +174,11 @@ impl Grid {
     fn bfs(&self, from: (usize, usize), stop: Option<(usize, usize)>, scratch: &mut PathScratch) {
         let n = self.side;
         let w = n + 2;
-        let PathScratch { parents, queue, cells } = scratch;
+        let PathScratch {
+            parents,
+            queue,
+            cells,
+        } = scratch;
         queue.clear();
         cells.clear();
         if from.0 >= n || from.1 >= n || self.occupied[self.index(from.0, from.1)] {
@@ -170,9 +187,15 @@ impl Grid {
         // Occupied cells start as BLOCKED, free ones as UNSEEN: one load tells a neighbour that
         // can still be entered.
         parents.clear();
-        parents.extend(self.padded.iter().map(|&b| if b { BLOCKED } else { UNSEEN }));
+        parents.extend(
+            self.padded
+                .iter()
+                .map(|&b| if b { BLOCKED } else { UNSEEN }),
+        );
         let start = self.padded_index(from.0, from.1) as u32;
-        let stop = stop.filter(|s| s.0 < n && s.1 < n).map(|s| self.padded_index(s.0, s.1) as u32);
+        let stop = stop
+            .filter(|s| s.0 < n && s.1 < n)
+            .map(|s| self.padded_index(s.0, s.1) as u32);
         let track = stop.is_none();
         let (w, n) = (w as u32, n as u32);
         parents[start as usize] = start;
@@ -189,7 +212,12 @@ impl Grid {
                 break;
             }
             // c is inside the border, so every neighbour index is in the bordered grid.
-            for (nb, un) in [(c + 1, u.wrapping_add(1)), (c - 1, u.wrapping_sub(1)), (c + w, u.wrapping_add(n)), (c - w, u.wrapping_sub(n))] {
+            for (nb, un) in [
+                (c + 1, u.wrapping_add(1)),
+                (c - 1, u.wrapping_sub(1)),
+                (c + w, u.wrapping_add(n)),
+                (c - w, u.wrapping_sub(n)),
+            ] {
                 if parents[nb as usize] == UNSEEN {
                     parents[nb as usize] = c;
                     queue.push(nb);
@@ -267,9 +295,17 @@ impl World {
         };
         // Obstacle sites: every cell (spacing 1) or every s-th cell in both axes.
         let spacing = w.obstacle_spacing_cells.max(1) as usize;
-        let sites: Vec<u32> = (0..side).step_by(spacing).flat_map(|j| (0..side).step_by(spacing).map(move |i| (j * side + i) as u32)).collect();
+        let sites: Vec<u32> = (0..side)
+            .step_by(spacing)
+            .flat_map(|j| {
+                (0..side)
+                    .step_by(spacing)
+                    .map(move |i| (j * side + i) as u32)
+            })
+            .collect();
         let n_sites = sites.len();
-        let n_occupied = ((w.obstacle_density * n_sites as f64).round() as usize).min(n_sites.saturating_sub(1));
+        let n_occupied =
+            ((w.obstacle_density * n_sites as f64).round() as usize).min(n_sites.saturating_sub(1));
         let mut order = sites;
         for _ in 0..w.max_generation_attempts {
             // Partial Fisher–Yates: the first n_occupied sites become obstacles.
@@ -280,14 +316,23 @@ impl World {
                 let c = order[k] as usize;
                 grid.set(c % side, c / side, true);
             }
-            let free: Vec<u32> = (0..(side * side) as u32).filter(|&c| !grid.occupied[c as usize]).collect();
+            let free: Vec<u32> = (0..(side * side) as u32)
+                .filter(|&c| !grid.occupied[c as usize])
+                .collect();
             let s = free[rng.random_range(0..free.len())] as usize;
             let start_cell = (s % side, s / side);
             let reachable = grid.component(start_cell);
             let mut points = vec![Grid::centre(start_cell.0, start_cell.1)];
             let mut ok = true;
             for _ in 0..points_after_start {
-                match draw_separated(&mut rng, &reachable, side, &points, w.min_separation_m, w.max_point_draws) {
+                match draw_separated(
+                    &mut rng,
+                    &reachable,
+                    side,
+                    &points,
+                    w.min_separation_m,
+                    w.max_point_draws,
+                ) {
                     Some(p) => points.push(p),
                     None => {
                         ok = false;
@@ -307,13 +352,33 @@ impl World {
                 }
                 Task::MovingTarget => (Vec::new(), start, points[1]),
             };
-            return Ok(World { grid, start, start_heading, goals, terminal, target_start, reachable });
+            return Ok(World {
+                grid,
+                start,
+                start_heading,
+                goals,
+                terminal,
+                target_start,
+                reachable,
+            });
         }
-        Err(WorldError::Infeasible { attempts: w.max_generation_attempts, density: w.obstacle_density, points: points_after_start + 1, separation: w.min_separation_m })
+        Err(WorldError::Infeasible {
+            attempts: w.max_generation_attempts,
+            density: w.obstacle_density,
+            points: points_after_start + 1,
+            separation: w.min_separation_m,
+        })
     }
 }
 
-fn draw_separated(rng: &mut ChaCha8Rng, cells: &[u32], side: usize, placed: &[Point2<f64>], separation: f64, draws: u32) -> Option<Point2<f64>> {
+fn draw_separated(
+    rng: &mut ChaCha8Rng,
+    cells: &[u32],
+    side: usize,
+    placed: &[Point2<f64>],
+    separation: f64,
+    draws: u32,
+) -> Option<Point2<f64>> {
     if cells.is_empty() {
         return None;
     }
@@ -335,17 +400,48 @@ pub(crate) mod tests {
     pub(crate) fn common() -> sarcoach_core::CommonParams {
         use sarcoach_core::*;
         CommonParams {
-            uav: UavParams { v_max_mps: 4.0, yaw_change_max_deg: 30.0, time_step_s: 0.5, body_radius_m: 0.25, discrete_speed_levels: 5 },
-            lidar: LidarParams { num_rays: 36, max_range_m: 10.0 },
-            mission: MissionParams { workspace_size_m: 100.0, capture_radius_m: 1.5, near_goal_distance_m: 3.0, near_goal_speed_mps: 1.0, max_steps: 800 },
+            uav: UavParams {
+                v_max_mps: 4.0,
+                yaw_change_max_deg: 30.0,
+                time_step_s: 0.5,
+                body_radius_m: 0.25,
+                discrete_speed_levels: 5,
+            },
+            lidar: LidarParams {
+                num_rays: 36,
+                max_range_m: 10.0,
+            },
+            mission: MissionParams {
+                workspace_size_m: 100.0,
+                capture_radius_m: 1.5,
+                near_goal_distance_m: 3.0,
+                near_goal_speed_mps: 1.0,
+                max_steps: 800,
+            },
         }
     }
 
     pub(crate) fn params(task: Task, density: f64) -> SimParams {
         SimParams {
-            world: WorldParams { obstacle_density: density, obstacle_spacing_cells: 1, min_separation_m: 15.0, max_generation_attempts: 50, max_point_draws: 500 },
-            scenario: ScenarioParams { task, num_goals: 3, target_speed_mps: 2.0 },
-            battery: BatteryParams { capacity: 1.0, initial: 1.0, hover_rate_per_s: 0.002, speed_coeff_per_s_per_mps2: 0.00075, turn_cost_per_rad: 0.002 },
+            world: WorldParams {
+                obstacle_density: density,
+                obstacle_spacing_cells: 1,
+                min_separation_m: 15.0,
+                max_generation_attempts: 50,
+                max_point_draws: 500,
+            },
+            scenario: ScenarioParams {
+                task,
+                num_goals: 3,
+                target_speed_mps: 2.0,
+            },
+            battery: BatteryParams {
+                capacity: 1.0,
+                initial: 1.0,
+                hover_rate_per_s: 0.002,
+                speed_coeff_per_s_per_mps2: 0.00075,
+                turn_cost_per_rad: 0.002,
+            },
             reward: RewardParams {
                 step_penalty: 0.01,
                 obstacle_penalty_per_m: 0.5,
@@ -367,15 +463,25 @@ pub(crate) mod tests {
         for &rho in &[0.0, 0.1, 0.2, 0.3] {
             for seed in 0..5 {
                 let w = World::generate(&params(Task::MultiGoal, rho), 100, seed).unwrap();
-                assert_eq!(w.grid.occupied_count(), (rho * 10_000.0_f64).round() as usize);
-                let pts: Vec<_> = std::iter::once(w.start).chain(w.goals.iter().copied()).chain([w.terminal]).collect();
+                assert_eq!(
+                    w.grid.occupied_count(),
+                    (rho * 10_000.0_f64).round() as usize
+                );
+                let pts: Vec<_> = std::iter::once(w.start)
+                    .chain(w.goals.iter().copied())
+                    .chain([w.terminal])
+                    .collect();
                 assert_eq!(pts.len(), 5);
                 for (a, p) in pts.iter().enumerate() {
                     let (i, j) = Grid::cell_of(p);
                     assert!(!w.grid.is_occupied(i, j));
                     // reachable from the start by an independent path search
                     let (si, sj) = Grid::cell_of(&w.start);
-                    assert!(w.grid.path((si as usize, sj as usize), (i as usize, j as usize)).is_some());
+                    assert!(
+                        w.grid
+                            .path((si as usize, sj as usize), (i as usize, j as usize))
+                            .is_some()
+                    );
                     for q in &pts[..a] {
                         assert!((p - q).norm() >= 15.0);
                     }
@@ -391,11 +497,17 @@ pub(crate) mod tests {
         p.world.obstacle_spacing_cells = 3;
         for seed in 0..3 {
             let w = World::generate(&p, 100, seed).unwrap();
-            assert_eq!(w.grid.occupied_count(), (0.3 * 34.0 * 34.0_f64).round() as usize);
+            assert_eq!(
+                w.grid.occupied_count(),
+                (0.3 * 34.0 * 34.0_f64).round() as usize
+            );
             for j in 0..100 {
                 for i in 0..100 {
                     if w.grid.is_occupied(i, j) {
-                        assert!(i % 3 == 0 && j % 3 == 0, "obstacle at ({i}, {j}) off the sites");
+                        assert!(
+                            i % 3 == 0 && j % 3 == 0,
+                            "obstacle at ({i}, {j}) off the sites"
+                        );
                     }
                 }
             }
@@ -405,8 +517,14 @@ pub(crate) mod tests {
     #[test]
     fn same_seed_same_world_other_seed_other_world() {
         let p = params(Task::MovingTarget, 0.2);
-        assert_eq!(World::generate(&p, 100, 7).unwrap(), World::generate(&p, 100, 7).unwrap());
-        assert_ne!(World::generate(&p, 100, 7).unwrap().grid, World::generate(&p, 100, 8).unwrap().grid);
+        assert_eq!(
+            World::generate(&p, 100, 7).unwrap(),
+            World::generate(&p, 100, 7).unwrap()
+        );
+        assert_ne!(
+            World::generate(&p, 100, 7).unwrap().grid,
+            World::generate(&p, 100, 8).unwrap().grid
+        );
     }
 
     #[test]
@@ -452,7 +570,8 @@ pub(crate) mod tests {
                     for i in -1..=100i64 {
                         let b = cells[((j + 1) * 102 + i + 1) as usize];
                         assert_eq!(b, w.grid.is_occupied(i, j), "cell ({i}, {j})");
-                        occupied += usize::from(b && (0..100).contains(&i) && (0..100).contains(&j));
+                        occupied +=
+                            usize::from(b && (0..100).contains(&i) && (0..100).contains(&j));
                     }
                 }
                 assert_eq!(occupied, w.grid.occupied_count());
@@ -485,7 +604,11 @@ pub(crate) mod tests {
 
     #[test]
     fn paths_and_components_match_a_plain_search_on_generated_worlds() {
-        for (task, rho) in [(Task::MovingTarget, 0.1), (Task::MovingTarget, 0.3), (Task::MultiGoal, 0.2)] {
+        for (task, rho) in [
+            (Task::MovingTarget, 0.1),
+            (Task::MovingTarget, 0.3),
+            (Task::MultiGoal, 0.2),
+        ] {
             let p = params(task, rho);
             for seed in 0..2 {
                 let w = World::generate(&p, 100, seed).unwrap();
@@ -500,13 +623,28 @@ pub(crate) mod tests {
                         expect.push(parent[expect.last().unwrap()]);
                     }
                     expect.reverse();
-                    let got = w.grid.path_with((si as usize, sj as usize), (to.0 as usize, to.1 as usize), &mut scratch).unwrap();
-                    let got: Vec<(i64, i64)> = got.into_iter().map(|(i, j)| (i as i64, j as i64)).collect();
+                    let got = w
+                        .grid
+                        .path_with(
+                            (si as usize, sj as usize),
+                            (to.0 as usize, to.1 as usize),
+                            &mut scratch,
+                        )
+                        .unwrap();
+                    let got: Vec<(i64, i64)> =
+                        got.into_iter().map(|(i, j)| (i as i64, j as i64)).collect();
                     assert_eq!(got, expect, "seed {seed}, ρ {rho}, to {to:?}");
                 }
                 // An occupied cell is unreachable.
-                let blocked = (0..100usize).flat_map(|j| (0..100usize).map(move |i| (i, j))).find(|&(i, j)| w.grid.is_occupied(i as i64, j as i64)).unwrap();
-                assert!(w.grid.path_with((si as usize, sj as usize), blocked, &mut scratch).is_none());
+                let blocked = (0..100usize)
+                    .flat_map(|j| (0..100usize).map(move |i| (i, j)))
+                    .find(|&(i, j)| w.grid.is_occupied(i as i64, j as i64))
+                    .unwrap();
+                assert!(
+                    w.grid
+                        .path_with((si as usize, sj as usize), blocked, &mut scratch)
+                        .is_none()
+                );
             }
         }
     }

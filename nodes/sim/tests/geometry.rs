@@ -2,7 +2,12 @@
 //! the grid-traversal LiDAR against parry2d ray casts, and the swept-disk collision test against
 //! parry2d distance queries along the motion (no tunnelling at v_max).
 
-#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs, clippy::needless_range_loop)]
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    missing_docs,
+    clippy::needless_range_loop
+)]
 
 use parry2d_f64::math::{Pose, Vector};
 use parry2d_f64::query::{self, Ray, RayCast};
@@ -19,7 +24,9 @@ const SIDE: usize = 40;
 
 fn random_grid(seed: u64, density: f64) -> Grid {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let rows: Vec<Vec<bool>> = (0..SIDE).map(|_| (0..SIDE).map(|_| rng.random::<f64>() < density).collect()).collect();
+    let rows: Vec<Vec<bool>> = (0..SIDE)
+        .map(|_| (0..SIDE).map(|_| rng.random::<f64>() < density).collect())
+        .collect();
     Grid::from_rows(&rows).unwrap()
 }
 
@@ -29,12 +36,20 @@ fn parry_world(g: &Grid) -> Compound {
     for j in 0..SIDE as i64 {
         for i in 0..SIDE as i64 {
             if g.is_occupied(i, j) {
-                shapes.push((Pose::translation(i as f64 + 0.5, j as f64 + 0.5), SharedShape::cuboid(0.5, 0.5)));
+                shapes.push((
+                    Pose::translation(i as f64 + 0.5, j as f64 + 0.5),
+                    SharedShape::cuboid(0.5, 0.5),
+                ));
             }
         }
     }
     let n = SIDE as f64;
-    for (x, y, hx, hy) in [(-5.0, n / 2.0, 5.0, n), (n + 5.0, n / 2.0, 5.0, n), (n / 2.0, -5.0, n, 5.0), (n / 2.0, n + 5.0, n, 5.0)] {
+    for (x, y, hx, hy) in [
+        (-5.0, n / 2.0, 5.0, n),
+        (n + 5.0, n / 2.0, 5.0, n),
+        (n / 2.0, -5.0, n, 5.0),
+        (n / 2.0, n + 5.0, n, 5.0),
+    ] {
         shapes.push((Pose::translation(x, y), SharedShape::cuboid(hx, hy)));
     }
     Compound::new(shapes)
@@ -42,7 +57,10 @@ fn parry_world(g: &Grid) -> Compound {
 
 fn free_point(g: &Grid, rng: &mut ChaCha8Rng, margin: f64) -> Point2<f64> {
     loop {
-        let p = Point2::new(rng.random_range(0.0..SIDE as f64), rng.random_range(0.0..SIDE as f64));
+        let p = Point2::new(
+            rng.random_range(0.0..SIDE as f64),
+            rng.random_range(0.0..SIDE as f64),
+        );
         if !collision::sweep_hits(g, &p, &p, margin) {
             return p;
         }

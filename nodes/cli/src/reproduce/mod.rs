@@ -107,7 +107,11 @@ fn adjusted(mut p: Params, preset: &Preset) -> Params {
 /// `sarcoach reproduce`.
 pub fn reproduce(a: &ReproduceArgs) -> Result<()> {
     let mut preset = Preset::of(a.preset);
-    for (flag, v) in [("--seeds", a.seeds), ("--maps", a.maps), ("--test-maps", a.test_maps)] {
+    for (flag, v) in [
+        ("--seeds", a.seeds),
+        ("--maps", a.maps),
+        ("--test-maps", a.test_maps),
+    ] {
         if v == Some(0) {
             bail!("{flag} 0: at least 1 is needed");
         }
@@ -119,8 +123,14 @@ pub fn reproduce(a: &ReproduceArgs) -> Result<()> {
     preset.test_maps = a.test_maps.unwrap_or(preset.test_maps);
     let base = base_params(&a.source, &preset)?;
     let hash = params_hash(&base)?;
-    let name = serde_json::to_value(a.preset)?.as_str().unwrap_or("preset").to_string();
-    let out = a.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&name));
+    let name = serde_json::to_value(a.preset)?
+        .as_str()
+        .unwrap_or("preset")
+        .to_string();
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("results").join(&name));
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let jsonl = out.join("runs.jsonl");
     let wanted = groups(&a.only)?;
@@ -128,7 +138,12 @@ pub fn reproduce(a: &ReproduceArgs) -> Result<()> {
         repair_tail(&jsonl)?;
         let existing = read_records(&jsonl)?;
         if let Some(r) = existing.iter().find(|r| r.params_hash() != hash) {
-            bail!("{} holds `{}` run with other parameters (params {} vs {hash}); use another --out", jsonl.display(), r.key(), r.params_hash());
+            bail!(
+                "{} holds `{}` run with other parameters (params {} vs {hash}); use another --out",
+                jsonl.display(),
+                r.key(),
+                r.params_hash()
+            );
         }
         let done: HashSet<String> = existing.iter().map(|r| r.key().to_string()).collect();
         let mut all = units(&preset, &wanted, &base);
@@ -136,9 +151,13 @@ pub fn reproduce(a: &ReproduceArgs) -> Result<()> {
             all.retain(|u| a.methods.contains(&u.method));
         }
         if !a.scenarios.is_empty() {
-            let known: std::collections::BTreeSet<String> = all.iter().map(|u| u.scenario().label()).collect();
+            let known: std::collections::BTreeSet<String> =
+                all.iter().map(|u| u.scenario().label()).collect();
             if let Some(bad) = a.scenarios.iter().find(|s| !known.contains(s.as_str())) {
-                bail!("--scenarios: no unit of these outputs has scenario `{bad}` (known: {})", known.into_iter().collect::<Vec<_>>().join(", "));
+                bail!(
+                    "--scenarios: no unit of these outputs has scenario `{bad}` (known: {})",
+                    known.into_iter().collect::<Vec<_>>().join(", ")
+                );
             }
             all.retain(|u| a.scenarios.contains(&u.scenario().label()));
         }
@@ -147,7 +166,10 @@ pub fn reproduce(a: &ReproduceArgs) -> Result<()> {
             all.retain(|u| fnv(&u.key()) % n == i);
         }
         let total: u64 = all.iter().map(Unit::weight).sum();
-        let todo: Vec<Unit> = all.into_iter().filter(|u| !done.contains(&u.key())).collect();
+        let todo: Vec<Unit> = all
+            .into_iter()
+            .filter(|u| !done.contains(&u.key()))
+            .collect();
         let left: u64 = todo.iter().map(Unit::weight).sum();
         let asked = serde_json::json!({ "preset": preset, "only": a.only, "methods": a.methods, "scenarios": a.scenarios, "shard": a.shard });
         // A rerun with nothing left to do keeps the provenance and timing of the run that did it;
@@ -157,7 +179,11 @@ pub fn reproduce(a: &ReproduceArgs) -> Result<()> {
         if let Ok(text) = std::fs::read_to_string(out.join("run.json"))
             && let Ok(mut old) = serde_json::from_str::<serde_json::Value>(&text)
         {
-            let mut earlier = old.get_mut("earlier").map(serde_json::Value::take).and_then(|e| e.as_array().cloned()).unwrap_or_default();
+            let mut earlier = old
+                .get_mut("earlier")
+                .map(serde_json::Value::take)
+                .and_then(|e| e.as_array().cloned())
+                .unwrap_or_default();
             if let Some(o) = old.as_object_mut() {
                 o.remove("earlier");
                 o.remove("params");
@@ -172,21 +198,33 @@ pub fn reproduce(a: &ReproduceArgs) -> Result<()> {
         let sink = Sink::open(&jsonl)?;
         let started = Instant::now();
         let stop = crate::stop_on_signal()?;
-        let partial = Partial { dir: out.join("partial"), every: a.checkpoint_every.unwrap_or(preset.checkpoint_every), stop: &stop, policies: out.join("policies") };
+        let partial = Partial {
+            dir: out.join("partial"),
+            every: a.checkpoint_every.unwrap_or(preset.checkpoint_every),
+            stop: &stop,
+            policies: out.join("policies"),
+        };
         // SIGINT/SIGTERM: no new unit starts, running training units checkpoint at their next
         // episode, and the sweep exits; rerun to go on.
         let result = sweep::run_all(a.jobs, &todo, |u| {
             if partial.stop.load(Ordering::SeqCst) {
                 return Err(Interrupted.into());
             }
-            sink.append(&run_unit(&base, u, &hash, &bar, &partial).with_context(|| format!("unit {}", u.key()))?)?;
+            sink.append(
+                &run_unit(&base, u, &hash, &bar, &partial)
+                    .with_context(|| format!("unit {}", u.key()))?,
+            )?;
             partial.remove(&u.key())
         });
         let interrupted = matches!(&result, Err(e) if e.root_cause().is::<Interrupted>());
         let jobs = if interrupted { 0 } else { result? };
         bar.finish_and_clear();
         if interrupted {
-            bail!("interrupted: finished units are in {}, unfinished training saved under {}; run the same command again to go on", jsonl.display(), partial.dir.display());
+            bail!(
+                "interrupted: finished units are in {}, unfinished training saved under {}; run the same command again to go on",
+                jsonl.display(),
+                partial.dir.display()
+            );
         }
         let wall = started.elapsed().as_secs_f64();
         if !todo.is_empty() {
@@ -205,36 +243,66 @@ pub fn merge(a: &MergeArgs) -> Result<()> {
     let target = a.out.join("runs.jsonl");
     let existing = read_records(&target)?;
     let mut seen: HashSet<String> = existing.iter().map(|r| r.key().to_string()).collect();
-    let mut hash: Option<(String, String)> = existing.first().map(|r| (r.params_hash().to_string(), target.display().to_string()));
+    let mut hash: Option<(String, String)> = existing
+        .first()
+        .map(|r| (r.params_hash().to_string(), target.display().to_string()));
     // Every input is checked before anything is written.
     let mut lines: Vec<String> = Vec::new();
     for input in &a.inputs {
-        let path = if input.is_dir() { input.join("runs.jsonl") } else { input.clone() };
+        let path = if input.is_dir() {
+            input.join("runs.jsonl")
+        } else {
+            input.clone()
+        };
         if path == target {
             continue;
         }
         // Lines are copied byte for byte (after checking that each parses).
-        let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-        for (n, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
-            let r: Record = serde_json::from_str(line).with_context(|| format!("{}:{}: not a run record", path.display(), n + 1))?;
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("reading {}", path.display()))?;
+        for (n, line) in text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| !l.trim().is_empty())
+        {
+            let r: Record = serde_json::from_str(line)
+                .with_context(|| format!("{}:{}: not a run record", path.display(), n + 1))?;
             match &hash {
                 Some((h, from)) if h != r.params_hash() => {
-                    bail!("{}:{}: made with params {}, but {from} holds params {h}: shards of one sweep share their parameters; nothing was merged", path.display(), n + 1, r.params_hash())
+                    bail!(
+                        "{}:{}: made with params {}, but {from} holds params {h}: shards of one sweep share their parameters; nothing was merged",
+                        path.display(),
+                        n + 1,
+                        r.params_hash()
+                    )
                 }
                 Some(_) => {}
-                None => hash = Some((r.params_hash().to_string(), format!("{}:{}", path.display(), n + 1))),
+                None => {
+                    hash = Some((
+                        r.params_hash().to_string(),
+                        format!("{}:{}", path.display(), n + 1),
+                    ))
+                }
             }
             if seen.insert(r.key().to_string()) {
                 lines.push(line.to_string());
             }
         }
     }
-    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(&target).with_context(|| format!("opening {}", target.display()))?;
+    let mut f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&target)
+        .with_context(|| format!("opening {}", target.display()))?;
     for line in &lines {
         f.write_all(line.as_bytes())?;
         f.write_all(b"\n")?;
     }
-    eprintln!("merged {} new records into {}", lines.len(), target.display());
+    eprintln!(
+        "merged {} new records into {}",
+        lines.len(),
+        target.display()
+    );
     let provenance = serde_json::json!({
         "command": std::env::args().collect::<Vec<_>>(),
         "git_commit": git_commit(),
@@ -252,7 +320,11 @@ mod tests {
 
     #[test]
     fn shards_partition_the_units() {
-        let p = sarcoach_config::load(&sarcoach_config::default_files(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../params")))).unwrap();
+        let p = sarcoach_config::load(&sarcoach_config::default_files(Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../params"
+        ))))
+        .unwrap();
         let preset = Preset::of(PresetName::Quick);
         let all = units(&preset, &groups(&["all".into()]).unwrap(), &p);
         let keys: HashSet<String> = all.iter().map(Unit::key).collect();
@@ -264,7 +336,9 @@ mod tests {
             }
         }
         assert_eq!(union, keys);
-        assert!(parse_shard("3/3").is_err() && parse_shard("x").is_err() && parse_shard("1/0").is_err());
+        assert!(
+            parse_shard("3/3").is_err() && parse_shard("x").is_err() && parse_shard("1/0").is_err()
+        );
         assert_eq!(parse_shard("2/5").unwrap(), (2, 5));
         assert!(groups(&["table9".into()]).is_err());
     }
@@ -273,29 +347,63 @@ mod tests {
     /// run (MA-ER DQN and SAC, uniform-replay DQN), evaluations included.
     #[test]
     fn an_interrupted_training_unit_resumes_exactly() {
-        let p = sarcoach_config::load(&sarcoach_config::default_files(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../params")))).unwrap();
+        let p = sarcoach_config::load(&sarcoach_config::default_files(Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../params"
+        ))))
+        .unwrap();
         let mut preset = Preset::of(PresetName::Smoke);
         preset.limited_budgets = vec![3, 5];
         let base = adjusted(p, &preset);
         let hash = params_hash(&base).unwrap();
-        let all = units(&preset, &groups(&["table4".into(), "table5".into(), "table6".into()]).unwrap(), &base);
+        let all = units(
+            &preset,
+            &groups(&["table4".into(), "table5".into(), "table6".into()]).unwrap(),
+            &base,
+        );
         let bar = ProgressBar::hidden();
         for method in [Method::Hdqn, Method::Hsac, Method::Dqn] {
-            let u = all.iter().find(|u| u.method == method && matches!(u.work, Work::Train { episodes: 5, .. })).unwrap();
+            let u = all
+                .iter()
+                .find(|u| u.method == method && matches!(u.work, Work::Train { episodes: 5, .. }))
+                .unwrap();
             let dir = tempfile::tempdir().unwrap();
             let (go, halt) = (AtomicBool::new(false), AtomicBool::new(true));
-            let whole = run_unit(&base, u, &hash, &bar, &Partial { dir: dir.path().join("a"), every: 0, stop: &go, policies: dir.path().join("pa") }).unwrap();
+            let whole = run_unit(
+                &base,
+                u,
+                &hash,
+                &bar,
+                &Partial {
+                    dir: dir.path().join("a"),
+                    every: 0,
+                    stop: &go,
+                    policies: dir.path().join("pa"),
+                },
+            )
+            .unwrap();
             // Stop after the first episode (it checkpoints), then twice more from the checkpoint
             // (every 2 episodes it also checkpoints on its own), then finish.
-            let part = Partial { dir: dir.path().join("b"), every: 2, stop: &halt, policies: dir.path().join("pb") };
+            let part = Partial {
+                dir: dir.path().join("b"),
+                every: 2,
+                stop: &halt,
+                policies: dir.path().join("pb"),
+            };
             for _ in 0..3 {
                 let e = run_unit(&base, u, &hash, &bar, &part).unwrap_err();
                 assert!(e.root_cause().is::<Interrupted>(), "{e:#}");
             }
-            let progress: Progress = serde_json::from_str(&std::fs::read_to_string(part.unit_dir(&u.key()).join("progress.json")).unwrap()).unwrap();
+            let progress: Progress = serde_json::from_str(
+                &std::fs::read_to_string(part.unit_dir(&u.key()).join("progress.json")).unwrap(),
+            )
+            .unwrap();
             assert_eq!(progress.episodes_done, 3, "{method:?}");
             let resumed = run_unit(&base, u, &hash, &bar, &Partial { stop: &go, ..part }).unwrap();
-            assert_eq!(resumed, whole, "{method:?}: resumed training differs from the uninterrupted run");
+            assert_eq!(
+                resumed, whole,
+                "{method:?}: resumed training differs from the uninterrupted run"
+            );
         }
     }
 
@@ -303,7 +411,11 @@ mod tests {
     /// measured: loaded into a fresh agent, it flies every test map to the same record.
     #[test]
     fn an_exported_policy_flies_its_evaluation_again() {
-        let p = sarcoach_config::load(&sarcoach_config::default_files(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../params")))).unwrap();
+        let p = sarcoach_config::load(&sarcoach_config::default_files(Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../params"
+        ))))
+        .unwrap();
         let mut preset = Preset::of(PresetName::Smoke);
         preset.limited_budgets = vec![2, 4];
         preset.test_maps = 2;
@@ -313,25 +425,84 @@ mod tests {
         let u = all.iter().find(|u| u.method == Method::Hsac).unwrap();
         let dir = tempfile::tempdir().unwrap();
         let go = AtomicBool::new(false);
-        let part = Partial { dir: dir.path().join("partial"), every: 0, stop: &go, policies: dir.path().join("policies") };
-        let Record::Train { evaluations, .. } = run_unit(&base, u, &hash, &ProgressBar::hidden(), &part).unwrap() else { panic!("a training record") };
-        let Work::Train { eval, .. } = &u.work else { panic!("a training unit") };
+        let part = Partial {
+            dir: dir.path().join("partial"),
+            every: 0,
+            stop: &go,
+            policies: dir.path().join("policies"),
+        };
+        let Record::Train { evaluations, .. } =
+            run_unit(&base, u, &hash, &ProgressBar::hidden(), &part).unwrap()
+        else {
+            panic!("a training record")
+        };
+        let Work::Train { eval, .. } = &u.work else {
+            panic!("a training unit")
+        };
         let pe = eval.params(&base).unwrap();
         assert_eq!(evaluations.len(), 2);
         for e in &evaluations {
-            let at = part.policies.join(u.key()).join(format!("after{}", e.after_episodes));
-            assert!(!at.join(crate::train::REPLAY_FILE).exists(), "a policy ships without its replay buffer");
-            let mut agent = episode::new_agent(&pe.common, &pe.learner, Method::Hsac, 12345).unwrap().unwrap();
+            let at = part
+                .policies
+                .join(u.key())
+                .join(format!("after{}", e.after_episodes));
+            assert!(
+                !at.join(crate::train::REPLAY_FILE).exists(),
+                "a policy ships without its replay buffer"
+            );
+            let mut agent = episode::new_agent(&pe.common, &pe.learner, Method::Hsac, 12345)
+                .unwrap()
+                .unwrap();
             let meta = crate::train::load(&at, &mut agent, Method::Hsac).unwrap();
-            assert_eq!((meta.episodes, meta.seed, meta.replay.is_none(), meta.params_hash.as_str()), (e.after_episodes, u.seed, true, hash.as_str()));
+            assert_eq!(
+                (
+                    meta.episodes,
+                    meta.seed,
+                    meta.replay.is_none(),
+                    meta.params_hash.as_str()
+                ),
+                (e.after_episodes, u.seed, true, hash.as_str())
+            );
             for (j, rec) in e.episodes.iter().enumerate() {
                 let ws = test_world(j as u64);
-                let again = episode::run_episode(&pe, Policy::Frozen { agent: &mut agent, seed: episode::eval_seed(u.seed, j as u64) }, ws).unwrap();
-                assert_eq!(EpisodeRecord::new(&pe, u.method, ActionSpace::Continuous, u.seed, j as u64, ws, &again, &hash), *rec, "after {} map {j}", e.after_episodes);
+                let again = episode::run_episode(
+                    &pe,
+                    Policy::Frozen {
+                        agent: &mut agent,
+                        seed: episode::eval_seed(u.seed, j as u64),
+                    },
+                    ws,
+                )
+                .unwrap();
+                assert_eq!(
+                    EpisodeRecord::new(
+                        &pe,
+                        u.method,
+                        ActionSpace::Continuous,
+                        u.seed,
+                        j as u64,
+                        ws,
+                        &again,
+                        &hash
+                    ),
+                    *rec,
+                    "after {} map {j}",
+                    e.after_episodes
+                );
             }
-            let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(at.join("evaluation.json")).unwrap()).unwrap();
-            let success = e.episodes.iter().filter(|r| r.outcome == Outcome::Success).count() as f64 / e.episodes.len() as f64;
-            assert_eq!((summary["test_maps"].as_u64(), summary["success"].as_f64()), (Some(2), Some(success)));
+            let summary: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(at.join("evaluation.json")).unwrap())
+                    .unwrap();
+            let success = e
+                .episodes
+                .iter()
+                .filter(|r| r.outcome == Outcome::Success)
+                .count() as f64
+                / e.episodes.len() as f64;
+            assert_eq!(
+                (summary["test_maps"].as_u64(), summary["success"].as_f64()),
+                (Some(2), Some(success))
+            );
         }
     }
 
@@ -342,23 +513,55 @@ mod tests {
     fn the_shipped_policy_is_the_one_its_evaluation_measured() {
         let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."));
         let dir = root.join("results/policy/hsac-moving-target");
-        let p = sarcoach_config::load(&sarcoach_config::default_files(&root.join("params"))).unwrap();
+        let p =
+            sarcoach_config::load(&sarcoach_config::default_files(&root.join("params"))).unwrap();
         assert_eq!(p.simulator.scenario.task, Task::MovingTarget);
         let hash = params_hash(&p).unwrap();
-        let mut agent = episode::new_agent(&p.common, &p.learner, Method::Hsac, 0).unwrap().unwrap();
+        let mut agent = episode::new_agent(&p.common, &p.learner, Method::Hsac, 0)
+            .unwrap()
+            .unwrap();
         let meta = crate::train::load(&dir, &mut agent, Method::Hsac).unwrap();
-        assert_eq!(meta.params_hash, hash, "the shipped policy was trained with other parameters than params/");
-        assert!(meta.replay.is_none() && !dir.join(crate::train::REPLAY_FILE).exists(), "weights only");
-        let want: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("evaluation.json")).unwrap()).unwrap();
+        assert_eq!(
+            meta.params_hash, hash,
+            "the shipped policy was trained with other parameters than params/"
+        );
+        assert!(
+            meta.replay.is_none() && !dir.join(crate::train::REPLAY_FILE).exists(),
+            "weights only"
+        );
+        let want: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("evaluation.json")).unwrap())
+                .unwrap();
         let maps = want["test_maps"].as_u64().unwrap();
-        assert_eq!((maps, want["after_episodes"].as_u64()), (200, Some(meta.episodes)));
-        let recs = frozen_evaluation(&p, Method::Hsac, ActionSpace::Continuous, meta.seed, Some(&mut agent), maps, &hash, || {}).unwrap();
+        assert_eq!(
+            (maps, want["after_episodes"].as_u64()),
+            (200, Some(meta.episodes))
+        );
+        let recs = frozen_evaluation(
+            &p,
+            Method::Hsac,
+            ActionSpace::Continuous,
+            meta.seed,
+            Some(&mut agent),
+            maps,
+            &hash,
+            || {},
+        )
+        .unwrap();
         let rate = |o: Outcome| recs.iter().filter(|r| r.outcome == o).count() as f64 / maps as f64;
-        for (key, o) in [("success", Outcome::Success), ("collision", Outcome::Collision), ("battery", Outcome::BatteryDepleted), ("timeout", Outcome::Timeout)] {
+        for (key, o) in [
+            ("success", Outcome::Success),
+            ("collision", Outcome::Collision),
+            ("battery", Outcome::BatteryDepleted),
+            ("timeout", Outcome::Timeout),
+        ] {
             assert_eq!(Some(rate(o)), want[key].as_f64(), "{key}");
         }
         let mean = recs.iter().map(|r| r.ret).sum::<f64>() / maps as f64;
-        assert!((mean - want["mean_return"].as_f64().unwrap()).abs() < 1e-9, "mean return {mean}");
+        assert!(
+            (mean - want["mean_return"].as_f64().unwrap()).abs() < 1e-9,
+            "mean return {mean}"
+        );
     }
 
     #[test]
@@ -366,13 +569,21 @@ mod tests {
         // Design E1: a training unit evaluated after 1, 3 and 5 episodes trains exactly as one
         // evaluated only after 5 (same curve, same updates, same last evaluation), for the
         // arbitrated learners, whose evaluations draw eq. (10) components.
-        let p = sarcoach_config::load(&sarcoach_config::default_files(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../params")))).unwrap();
+        let p = sarcoach_config::load(&sarcoach_config::default_files(Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../params"
+        ))))
+        .unwrap();
         let mut preset = Preset::of(PresetName::Smoke);
         preset.limited_budgets = vec![1, 3, 5];
         preset.test_maps = 2;
         let base = adjusted(p, &preset);
         let hash = params_hash(&base).unwrap();
-        let all = units(&preset, &groups(&["table4".into(), "table5".into()]).unwrap(), &base);
+        let all = units(
+            &preset,
+            &groups(&["table4".into(), "table5".into()]).unwrap(),
+            &base,
+        );
         let bar = ProgressBar::hidden();
         let go = AtomicBool::new(false);
         for method in [Method::Hdqn, Method::Hsac] {
@@ -382,15 +593,44 @@ mod tests {
                 *eval_after = vec![5];
             }
             let dir = tempfile::tempdir().unwrap();
-            let part = |name: &str| Partial { dir: dir.path().join(name), every: 0, stop: &go, policies: dir.path().join(name).join("policies") };
-            let (Record::Train { curve: c3, updates: u3, evaluations: e3, .. }, Record::Train { curve: c1, updates: u1, evaluations: e1, .. }) =
-                (run_unit(&base, u, &hash, &bar, &part("a")).unwrap(), run_unit(&base, &once, &hash, &bar, &part("b")).unwrap())
+            let part = |name: &str| Partial {
+                dir: dir.path().join(name),
+                every: 0,
+                stop: &go,
+                policies: dir.path().join(name).join("policies"),
+            };
+            let (
+                Record::Train {
+                    curve: c3,
+                    updates: u3,
+                    evaluations: e3,
+                    ..
+                },
+                Record::Train {
+                    curve: c1,
+                    updates: u1,
+                    evaluations: e1,
+                    ..
+                },
+            ) = (
+                run_unit(&base, u, &hash, &bar, &part("a")).unwrap(),
+                run_unit(&base, &once, &hash, &bar, &part("b")).unwrap(),
+            )
             else {
                 panic!("training units give training records")
             };
             assert_eq!(e3.len(), 3);
-            assert!(e3[0].episodes.iter().any(|e| e.actions.recommend + e.actions.safe > 0), "{method:?}: the evaluation arbitrates");
-            assert_eq!(c3, c1, "{method:?}: evaluations changed the training episodes");
+            assert!(
+                e3[0]
+                    .episodes
+                    .iter()
+                    .any(|e| e.actions.recommend + e.actions.safe > 0),
+                "{method:?}: the evaluation arbitrates"
+            );
+            assert_eq!(
+                c3, c1,
+                "{method:?}: evaluations changed the training episodes"
+            );
             assert_eq!(u3, u1);
             assert_eq!(e3.last(), e1.last(), "{method:?}");
         }
@@ -421,12 +661,28 @@ mod tests {
             e.steps = steps;
             e
         };
-        let line = |key: &str, steps: u32, hash: &str| serde_json::to_string(&Record::Deploy { key: key.into(), group: Group::DeployMovingTarget, episode: ep(steps, hash) }).unwrap() + "\n";
+        let line = |key: &str, steps: u32, hash: &str| {
+            serde_json::to_string(&Record::Deploy {
+                key: key.into(),
+                group: Group::DeployMovingTarget,
+                episode: ep(steps, hash),
+            })
+            .unwrap()
+                + "\n"
+        };
         // The same record three times and another unit: two records.
-        std::fs::write(&path, line("a", 5, "h") + &line("b", 7, "h") + &line("a", 5, "h") + &line("a", 5, "h")).unwrap();
+        std::fs::write(
+            &path,
+            line("a", 5, "h") + &line("b", 7, "h") + &line("a", 5, "h") + &line("a", 5, "h"),
+        )
+        .unwrap();
         assert_eq!(read_records(&path).unwrap().len(), 2);
         // Two different records of one unit: refused, both lines named.
-        std::fs::write(&path, line("a", 5, "h") + &line("b", 7, "h") + &line("a", 6, "h")).unwrap();
+        std::fs::write(
+            &path,
+            line("a", 5, "h") + &line("b", 7, "h") + &line("a", 6, "h"),
+        )
+        .unwrap();
         let e = read_records(&path).unwrap_err().to_string();
         assert!(e.contains("lines 1 and 3") && e.contains("`a`"), "{e}");
         // Two parameter sets in one file: refused.
@@ -438,8 +694,23 @@ mod tests {
         std::fs::write(&s1, line("a", 5, "h")).unwrap();
         std::fs::write(&s2, line("b", 5, "goal-reward-5000")).unwrap();
         let out = dir.path().join("merged");
-        let e = merge(&MergeArgs { preset: PresetName::Smoke, out: out.clone(), inputs: vec![s1.clone(), s2.clone()] }).unwrap_err().to_string();
-        assert!(e.contains("s2.jsonl:1") && e.contains("goal-reward-5000"), "{e}");
-        assert!(!out.join("runs.jsonl").exists() || std::fs::read_to_string(out.join("runs.jsonl")).unwrap().is_empty(), "nothing merged");
+        let e = merge(&MergeArgs {
+            preset: PresetName::Smoke,
+            out: out.clone(),
+            inputs: vec![s1.clone(), s2.clone()],
+        })
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("s2.jsonl:1") && e.contains("goal-reward-5000"),
+            "{e}"
+        );
+        assert!(
+            !out.join("runs.jsonl").exists()
+                || std::fs::read_to_string(out.join("runs.jsonl"))
+                    .unwrap()
+                    .is_empty(),
+            "nothing merged"
+        );
     }
 }

@@ -108,7 +108,10 @@ impl Scenario {
     pub(super) fn label(&self) -> String {
         match self.task {
             Task::MultiGoal => format!("multi-goal-rho{}-K{}", self.density, self.num_goals),
-            Task::MovingTarget => format!("moving-target-rho{}-v{}", self.density, self.target_speed_mps),
+            Task::MovingTarget => format!(
+                "moving-target-rho{}-v{}",
+                self.density, self.target_speed_mps
+            ),
         }
     }
 
@@ -118,13 +121,16 @@ impl Scenario {
         p.simulator.world.obstacle_density = self.density;
         p.simulator.scenario.num_goals = self.num_goals;
         p.simulator.scenario.target_speed_mps = self.target_speed_mps;
-        p.validate().with_context(|| format!("scenario {}", self.label()))?;
+        p.validate()
+            .with_context(|| format!("scenario {}", self.label()))?;
         Ok(p)
     }
 }
 
 /// Groups of units and the tables and figures they feed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum Group {
     /// No-pretraining, multi-goal, by density: Fig. 1.
@@ -140,7 +146,13 @@ pub enum Group {
 }
 
 /// Every group.
-pub(super) const ALL_GROUPS: [Group; 5] = [Group::DeployMultiGoal, Group::DeployMovingTarget, Group::LimitedMultiGoal, Group::LimitedMovingTarget, Group::Generalization];
+pub(super) const ALL_GROUPS: [Group; 5] = [
+    Group::DeployMultiGoal,
+    Group::DeployMovingTarget,
+    Group::LimitedMultiGoal,
+    Group::LimitedMovingTarget,
+    Group::Generalization,
+];
 
 /// Output names `--only` accepts (besides `all`).
 pub(super) const OUTPUTS: [(&str, Group); 7] = [
@@ -180,11 +192,30 @@ pub(super) struct Unit {
 
 impl Unit {
     pub(super) fn key(&self) -> String {
-        let g = serde_json::to_value(self.group).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default();
+        let g = serde_json::to_value(self.group)
+            .ok()
+            .and_then(|v| v.as_str().map(String::from))
+            .unwrap_or_default();
         match &self.work {
-            Work::Deploy { scenario, map } => format!("{g}/{}/{}/seed{}/map{map}", scenario.label(), self.method.name(), self.seed),
-            Work::Train { train, eval, episodes, .. } => {
-                format!("{g}/{}-to-{}/{}/seed{}/train{episodes}", train.label(), eval.label(), self.method.name(), self.seed)
+            Work::Deploy { scenario, map } => format!(
+                "{g}/{}/{}/seed{}/map{map}",
+                scenario.label(),
+                self.method.name(),
+                self.seed
+            ),
+            Work::Train {
+                train,
+                eval,
+                episodes,
+                ..
+            } => {
+                format!(
+                    "{g}/{}-to-{}/{}/seed{}/train{episodes}",
+                    train.label(),
+                    eval.label(),
+                    self.method.name(),
+                    self.seed
+                )
             }
         }
     }
@@ -202,7 +233,18 @@ impl Unit {
         match &self.work {
             Work::Deploy { .. } => 1,
             // The advisor-only policy trains nothing: only its evaluations run.
-            Work::Train { episodes, eval_after, test_maps, .. } => (if self.method.spec().is_none() { 0 } else { *episodes }) + eval_after.len() as u64 * test_maps,
+            Work::Train {
+                episodes,
+                eval_after,
+                test_maps,
+                ..
+            } => {
+                (if self.method.spec().is_none() {
+                    0
+                } else {
+                    *episodes
+                }) + eval_after.len() as u64 * test_maps
+            }
         }
     }
 }
@@ -219,7 +261,10 @@ pub(super) fn groups(only: &[String]) -> Result<HashSet<Group>> {
             Some((_, x)) => {
                 g.insert(*x);
             }
-            None => bail!("--only: unknown output `{o}` (expected all, {})", OUTPUTS.map(|(n, _)| n).join(", ")),
+            None => bail!(
+                "--only: unknown output `{o}` (expected all, {})",
+                OUTPUTS.map(|(n, _)| n).join(", ")
+            ),
         }
     }
     Ok(g)
@@ -228,7 +273,10 @@ pub(super) fn groups(only: &[String]) -> Result<HashSet<Group>> {
 pub(super) fn parse_shard(s: &str) -> Result<(u64, u64)> {
     let err = || anyhow::anyhow!("--shard {s}: expected i/n with 0 <= i < n, e.g. 0/8");
     let (i, n) = s.split_once('/').ok_or_else(err)?;
-    let (i, n): (u64, u64) = (i.trim().parse().map_err(|_| err())?, n.trim().parse().map_err(|_| err())?);
+    let (i, n): (u64, u64) = (
+        i.trim().parse().map_err(|_| err())?,
+        n.trim().parse().map_err(|_| err())?,
+    );
     if n == 0 || i >= n {
         return Err(err());
     }
@@ -240,18 +288,34 @@ pub(super) fn fnv(s: &str) -> u64 {
 }
 
 pub(super) fn multi(density: f64, num_goals: usize) -> Scenario {
-    Scenario { task: Task::MultiGoal, density, num_goals, target_speed_mps: 0.0 }
+    Scenario {
+        task: Task::MultiGoal,
+        density,
+        num_goals,
+        target_speed_mps: 0.0,
+    }
 }
 
 pub(super) fn moving(density: f64, v: f64) -> Scenario {
-    Scenario { task: Task::MovingTarget, density, num_goals: 0, target_speed_mps: v }
+    Scenario {
+        task: Task::MovingTarget,
+        density,
+        num_goals: 0,
+        target_speed_mps: v,
+    }
 }
 
 /// The scenarios of §IV (the unused K or v_tar is taken from the shipped params).
 pub(super) fn complete(s: Scenario, base: &Params) -> Scenario {
     match s.task {
-        Task::MultiGoal => Scenario { target_speed_mps: base.simulator.scenario.target_speed_mps, ..s },
-        Task::MovingTarget => Scenario { num_goals: base.simulator.scenario.num_goals, ..s },
+        Task::MultiGoal => Scenario {
+            target_speed_mps: base.simulator.scenario.target_speed_mps,
+            ..s
+        },
+        Task::MovingTarget => Scenario {
+            num_goals: base.simulator.scenario.num_goals,
+            ..s
+        },
     }
 }
 
@@ -261,7 +325,15 @@ pub(super) fn units(preset: &Preset, wanted: &HashSet<Group>, base: &Params) -> 
         for &method in methods {
             for seed in 0..preset.deploy_seeds {
                 for map in 0..preset.deploy_maps {
-                    out.push(Unit { group, method, seed, work: Work::Deploy { scenario: complete(scenario, base), map } });
+                    out.push(Unit {
+                        group,
+                        method,
+                        seed,
+                        work: Work::Deploy {
+                            scenario: complete(scenario, base),
+                            map,
+                        },
+                    });
                 }
             }
         }
@@ -270,38 +342,112 @@ pub(super) fn units(preset: &Preset, wanted: &HashSet<Group>, base: &Params) -> 
     // keep its arbitration, design L2) and the full-map planner (the task's ceiling, design D12):
     // deterministic and flown on the same test maps whatever the seed, so one seed of each, and
     // nothing to train.
-    let train = |out: &mut Vec<Unit>, group, tr: Scenario, ev: Scenario, episodes: u64, eval_after: Vec<u64>, methods: &[Method], advisor: ActionSpace| {
+    let train = |out: &mut Vec<Unit>,
+                 group,
+                 tr: Scenario,
+                 ev: Scenario,
+                 episodes: u64,
+                 eval_after: Vec<u64>,
+                 methods: &[Method],
+                 advisor: ActionSpace| {
         for &method in methods.iter().chain([&AdvisorOnly, &Planner]) {
-            let seeds = if method.spec().is_none() { 1 } else { preset.train_seeds };
+            let seeds = if method.spec().is_none() {
+                1
+            } else {
+                preset.train_seeds
+            };
             for seed in 0..seeds {
                 let space = method.space(advisor);
-                let work = Work::Train { train: complete(tr, base), eval: complete(ev, base), episodes, eval_after: eval_after.clone(), test_maps: preset.test_maps, space };
-                out.push(Unit { group, method, seed, work });
+                let work = Work::Train {
+                    train: complete(tr, base),
+                    eval: complete(ev, base),
+                    episodes,
+                    eval_after: eval_after.clone(),
+                    test_maps: preset.test_maps,
+                    space,
+                };
+                out.push(Unit {
+                    group,
+                    method,
+                    seed,
+                    work,
+                });
             }
         }
     };
     use Method::*;
     if wanted.contains(&Group::Generalization) {
         let n = preset.generalization_episodes;
-        train(&mut out, Group::Generalization, multi(0.2, 2), multi(0.3, 3), n, vec![n], &[Dqn, Hdqn, Sac, Hsac], ActionSpace::Continuous);
-        train(&mut out, Group::Generalization, moving(0.2, 2.0), moving(0.3, 3.0), n, vec![n], &[Sac, Hsac, HsacNoMaer], ActionSpace::Continuous);
+        train(
+            &mut out,
+            Group::Generalization,
+            multi(0.2, 2),
+            multi(0.3, 3),
+            n,
+            vec![n],
+            &[Dqn, Hdqn, Sac, Hsac],
+            ActionSpace::Continuous,
+        );
+        train(
+            &mut out,
+            Group::Generalization,
+            moving(0.2, 2.0),
+            moving(0.3, 3.0),
+            n,
+            vec![n],
+            &[Sac, Hsac, HsacNoMaer],
+            ActionSpace::Continuous,
+        );
     }
     let last = preset.limited_budgets.iter().copied().max().unwrap_or(0);
     if wanted.contains(&Group::LimitedMultiGoal) {
-        train(&mut out, Group::LimitedMultiGoal, multi(0.2, 3), multi(0.2, 3), last, preset.limited_budgets.clone(), &[Dqn, Hdqn], ActionSpace::Discrete);
+        train(
+            &mut out,
+            Group::LimitedMultiGoal,
+            multi(0.2, 3),
+            multi(0.2, 3),
+            last,
+            preset.limited_budgets.clone(),
+            &[Dqn, Hdqn],
+            ActionSpace::Discrete,
+        );
     }
     if wanted.contains(&Group::LimitedMovingTarget) {
-        train(&mut out, Group::LimitedMovingTarget, moving(0.2, 2.0), moving(0.2, 2.0), last, preset.limited_budgets.clone(), &[Sac, Hsac], ActionSpace::Continuous);
+        train(
+            &mut out,
+            Group::LimitedMovingTarget,
+            moving(0.2, 2.0),
+            moving(0.2, 2.0),
+            last,
+            preset.limited_budgets.clone(),
+            &[Sac, Hsac],
+            ActionSpace::Continuous,
+        );
     }
     if wanted.contains(&Group::DeployMultiGoal) {
         for rho in [0.1, 0.2, 0.3] {
-            deploy(&mut out, Group::DeployMultiGoal, multi(rho, 3), &[Dqn, Hdqn, Sac, Hsac, AdvisorOnly, Planner]);
+            deploy(
+                &mut out,
+                Group::DeployMultiGoal,
+                multi(rho, 3),
+                &[Dqn, Hdqn, Sac, Hsac, AdvisorOnly, Planner],
+            );
         }
     }
     if wanted.contains(&Group::DeployMovingTarget) {
-        deploy(&mut out, Group::DeployMovingTarget, moving(0.2, 2.0), &[Sac, Hsac, AdvisorOnly, HsacNoMaer, Planner]);
+        deploy(
+            &mut out,
+            Group::DeployMovingTarget,
+            moving(0.2, 2.0),
+            &[Sac, Hsac, AdvisorOnly, HsacNoMaer, Planner],
+        );
         for v in [1.0, 3.0] {
-            deploy(&mut out, Group::DeployMovingTarget, moving(0.2, v), &[Sac, Hsac, Planner]);
+            deploy(
+                &mut out,
+                Group::DeployMovingTarget,
+                moving(0.2, v),
+                &[Sac, Hsac, Planner],
+            );
         }
     }
     out

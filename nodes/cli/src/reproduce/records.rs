@@ -15,7 +15,11 @@ pub struct TrainEpisode {
 
 impl From<&crate::episode::Episode> for TrainEpisode {
     fn from(e: &crate::episode::Episode) -> Self {
-        TrainEpisode { outcome: e.outcome, steps: e.steps, ret: e.ret }
+        TrainEpisode {
+            outcome: e.outcome,
+            steps: e.steps,
+            ret: e.ret,
+        }
     }
 }
 
@@ -92,14 +96,23 @@ pub(super) fn read_records(path: &Path) -> Result<Vec<Record>> {
     for (n, r) in read_numbered_lines::<Record>(path, "a run record")? {
         match &hash {
             Some((m, h)) if h != r.params_hash() => {
-                bail!("{}: line {n} (`{}`) was made with params {}, line {m} with {h}: one runs.jsonl holds one parameter set; split them", path.display(), r.key(), r.params_hash())
+                bail!(
+                    "{}: line {n} (`{}`) was made with params {}, line {m} with {h}: one runs.jsonl holds one parameter set; split them",
+                    path.display(),
+                    r.key(),
+                    r.params_hash()
+                )
             }
             Some(_) => {}
             None => hash = Some((n, r.params_hash().to_string())),
         }
         match first.get(r.key()) {
             Some(&(_, i)) if out[i] == r => repeated += 1,
-            Some(&(m, _)) => bail!("{}: lines {m} and {n} hold different records of unit `{}`; keep one", path.display(), r.key()),
+            Some(&(m, _)) => bail!(
+                "{}: lines {m} and {n} hold different records of unit `{}`; keep one",
+                path.display(),
+                r.key()
+            ),
             None => {
                 first.insert(r.key().to_string(), (n, out.len()));
                 out.push(r);
@@ -107,7 +120,10 @@ pub(super) fn read_records(path: &Path) -> Result<Vec<Record>> {
         }
     }
     if repeated > 0 {
-        eprintln!("note: {}: {repeated} line(s) repeat an earlier record exactly and are counted once", path.display());
+        eprintln!(
+            "note: {}: {repeated} line(s) repeat an earlier record exactly and are counted once",
+            path.display()
+        );
     }
     Ok(out)
 }

@@ -29,10 +29,25 @@ pub fn frozen_evaluation(
     for j in 0..test_maps {
         let ws = test_world(j);
         let e = match agent.as_deref_mut() {
-            None => episode::run_episode(params, method.fixed_policy(space).context("a method with neither a learner nor a fixed policy")?, ws)?,
-            Some(a) => episode::run_episode(params, Policy::Frozen { agent: a, seed: episode::eval_seed(seed, j) }, ws)?,
+            None => episode::run_episode(
+                params,
+                method
+                    .fixed_policy(space)
+                    .context("a method with neither a learner nor a fixed policy")?,
+                ws,
+            )?,
+            Some(a) => episode::run_episode(
+                params,
+                Policy::Frozen {
+                    agent: a,
+                    seed: episode::eval_seed(seed, j),
+                },
+                ws,
+            )?,
         };
-        out.push(EpisodeRecord::new(params, method, space, seed, j, ws, &e, hash));
+        out.push(EpisodeRecord::new(
+            params, method, space, seed, j, ws, &e, hash,
+        ));
         tick();
     }
     Ok(out)
@@ -79,16 +94,29 @@ impl Partial<'_> {
     }
 
     /// Progress and learner of `key` saved by an earlier run with these parameters.
-    pub(super) fn load(&self, key: &str, hash: &str, agent: &mut Option<sarcoach_learn::Agent>, method: Method) -> Result<Option<Progress>> {
+    pub(super) fn load(
+        &self,
+        key: &str,
+        hash: &str,
+        agent: &mut Option<sarcoach_learn::Agent>,
+        method: Method,
+    ) -> Result<Option<Progress>> {
         let dir = self.unit_dir(key);
         let file = dir.join("progress.json");
         if !file.exists() {
             return Ok(None);
         }
-        let text = std::fs::read_to_string(&file).with_context(|| format!("reading {}", file.display()))?;
-        let p: Progress = serde_json::from_str(&text).with_context(|| format!("{}: not a training checkpoint", file.display()))?;
+        let text = std::fs::read_to_string(&file)
+            .with_context(|| format!("reading {}", file.display()))?;
+        let p: Progress = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a training checkpoint", file.display()))?;
         if p.key != key || p.params_hash != hash {
-            bail!("{} belongs to `{}` with params {}, not `{key}` with {hash}; remove it", file.display(), p.key, p.params_hash);
+            bail!(
+                "{} belongs to `{}` with params {}, not `{key}` with {hash}; remove it",
+                file.display(),
+                p.key,
+                p.params_hash
+            );
         }
         if let Some(a) = agent.as_mut() {
             crate::train::load(&dir.join("learner"), a, method)?;
@@ -97,7 +125,14 @@ impl Partial<'_> {
     }
 
     /// Saves `progress` and the learner; a new checkpoint replaces the old one only once whole.
-    pub(super) fn save(&self, p: &Progress, agent: &Option<sarcoach_learn::Agent>, method: Method, seed: u64, params: &Params) -> Result<()> {
+    pub(super) fn save(
+        &self,
+        p: &Progress,
+        agent: &Option<sarcoach_learn::Agent>,
+        method: Method,
+        seed: u64,
+        params: &Params,
+    ) -> Result<()> {
         let dir = self.unit_dir(&p.key);
         let tmp = dir.with_extension("tmp");
         if tmp.exists() {
@@ -105,23 +140,48 @@ impl Partial<'_> {
         }
         std::fs::create_dir_all(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
         if let Some(a) = agent {
-            crate::train::save(&tmp.join("learner"), a, method, seed, p.episodes_done, params)?;
+            crate::train::save(
+                &tmp.join("learner"),
+                a,
+                method,
+                seed,
+                p.episodes_done,
+                params,
+            )?;
         }
-        std::fs::write(tmp.join("progress.json"), serde_json::to_string(p)? + "\n").with_context(|| format!("writing {}", tmp.display()))?;
+        std::fs::write(tmp.join("progress.json"), serde_json::to_string(p)? + "\n")
+            .with_context(|| format!("writing {}", tmp.display()))?;
         self.remove(&p.key)?;
-        std::fs::rename(&tmp, &dir).with_context(|| format!("renaming {} to {}", tmp.display(), dir.display()))?;
+        std::fs::rename(&tmp, &dir)
+            .with_context(|| format!("renaming {} to {}", tmp.display(), dir.display()))?;
         Ok(())
     }
 
     /// Writes the learner of unit `key` as evaluated by `e` to `<policies>/<key>/after<N>/`:
     /// weights and optimiser state without the replay buffer ([`crate::train::save_policy`]) and
     /// `evaluation.json`, what the frozen evaluation measured. Reading the agent changes nothing.
-    pub(super) fn export(&self, key: &str, agent: &sarcoach_learn::Agent, method: Method, seed: u64, params: &Params, e: &Evaluation) -> Result<()> {
-        let dir = self.policies.join(key).join(format!("after{}", e.after_episodes));
+    pub(super) fn export(
+        &self,
+        key: &str,
+        agent: &sarcoach_learn::Agent,
+        method: Method,
+        seed: u64,
+        params: &Params,
+        e: &Evaluation,
+    ) -> Result<()> {
+        let dir = self
+            .policies
+            .join(key)
+            .join(format!("after{}", e.after_episodes));
         crate::train::save_policy(&dir, agent, method, seed, e.after_episodes, params)?;
         // One seed: each rate is that seed's count over its maps, the return its mean.
         let row = crate::summary::summarize(&e.episodes);
-        let rate = |o: Outcome| Outcome::ALL.iter().position(|&k| k == o).map_or(f64::NAN, |k| row.rates[k].mean);
+        let rate = |o: Outcome| {
+            Outcome::ALL
+                .iter()
+                .position(|&k| k == o)
+                .map_or(f64::NAN, |k| row.rates[k].mean)
+        };
         let summary = serde_json::json!({
             "unit": key,
             "after_episodes": e.after_episodes,
@@ -145,36 +205,86 @@ impl Partial<'_> {
     }
 }
 
-pub(super) fn run_unit(base: &Params, u: &Unit, hash: &str, bar: &ProgressBar, partial: &Partial<'_>) -> Result<Record> {
+pub(super) fn run_unit(
+    base: &Params,
+    u: &Unit,
+    hash: &str,
+    bar: &ProgressBar,
+    partial: &Partial<'_>,
+) -> Result<Record> {
     let key = u.key();
     match &u.work {
         Work::Deploy { scenario, map } => {
             let p = scenario.params(base)?;
             let space = u.method.space(ActionSpace::Continuous);
             let e = episode::deploy(&p, u.method, space, u.seed, *map)?;
-            let episode = EpisodeRecord::new(&p, u.method, space, u.seed, *map, episode::world_seed(u.seed, *map), &e, hash);
+            let episode = EpisodeRecord::new(
+                &p,
+                u.method,
+                space,
+                u.seed,
+                *map,
+                episode::world_seed(u.seed, *map),
+                &e,
+                hash,
+            );
             bar.inc(1);
-            Ok(Record::Deploy { key, group: u.group, episode })
+            Ok(Record::Deploy {
+                key,
+                group: u.group,
+                episode,
+            })
         }
-        Work::Train { train, eval, episodes, eval_after, test_maps, space } => {
+        Work::Train {
+            train,
+            eval,
+            episodes,
+            eval_after,
+            test_maps,
+            space,
+        } => {
             let (pt, pe) = (train.params(base)?, eval.params(base)?);
             let space = u.method.space(*space);
-            let train_worlds: HashSet<u64> = (0..*episodes).map(|i| episode::world_seed(u.seed, i)).collect();
+            let train_worlds: HashSet<u64> = (0..*episodes)
+                .map(|i| episode::world_seed(u.seed, i))
+                .collect();
             if let Some(j) = (0..*test_maps).find(|&j| train_worlds.contains(&test_world(j))) {
-                bail!("test map {j} coincides with a training world of seed {}", u.seed);
+                bail!(
+                    "test map {j} coincides with a training world of seed {}",
+                    u.seed
+                );
             }
-            let mut agent = episode::new_agent(&pt.common, &pt.learner, u.method, episode::training_agent_seed(u.seed))?;
+            let mut agent = episode::new_agent(
+                &pt.common,
+                &pt.learner,
+                u.method,
+                episode::training_agent_seed(u.seed),
+            )?;
             let mut curve = Vec::with_capacity(*episodes as usize);
             let mut evaluations = Vec::new();
-            let evaluate = |agent: &mut Option<sarcoach_learn::Agent>, after: u64| -> Result<Evaluation> {
-                let episodes = frozen_evaluation(&pe, u.method, space, u.seed, agent.as_mut(), *test_maps, hash, || bar.inc(1))?;
-                Ok(Evaluation { after_episodes: after, episodes })
-            };
+            let evaluate =
+                |agent: &mut Option<sarcoach_learn::Agent>, after: u64| -> Result<Evaluation> {
+                    let episodes = frozen_evaluation(
+                        &pe,
+                        u.method,
+                        space,
+                        u.seed,
+                        agent.as_mut(),
+                        *test_maps,
+                        hash,
+                        || bar.inc(1),
+                    )?;
+                    Ok(Evaluation {
+                        after_episodes: after,
+                        episodes,
+                    })
+                };
             let mut updates = 0;
             let mut first = 0;
             if let Some(p) = partial.load(&key, hash, &mut agent, u.method)? {
                 bar.inc(p.episodes_done + p.evaluations.len() as u64 * test_maps);
-                (first, curve, updates, evaluations) = (p.episodes_done, p.curve, p.updates, p.evaluations);
+                (first, curve, updates, evaluations) =
+                    (p.episodes_done, p.curve, p.updates, p.evaluations);
             }
             // The advisor-only row: nothing learns, so no training episodes; the evaluations only.
             let first = if agent.is_none() {
@@ -186,7 +296,9 @@ pub(super) fn run_unit(base: &Params, u: &Unit, hash: &str, bar: &ProgressBar, p
                 first
             };
             for i in first..*episodes {
-                let a = agent.as_mut().context("a training unit without a learner")?;
+                let a = agent
+                    .as_mut()
+                    .context("a training unit without a learner")?;
                 let e = episode::train_episode(&pt, a, u.seed, i)?;
                 updates += e.episode.updates;
                 curve.push(TrainEpisode::from(&e.episode));
@@ -200,15 +312,35 @@ pub(super) fn run_unit(base: &Params, u: &Unit, hash: &str, bar: &ProgressBar, p
                 }
                 let done = i + 1;
                 let stopping = partial.stop.load(Ordering::SeqCst);
-                if done < *episodes && (stopping || (partial.every > 0 && done % partial.every == 0)) {
-                    let p = Progress { key: key.clone(), params_hash: hash.into(), episodes_done: done, curve: curve.clone(), updates, evaluations: evaluations.clone() };
+                if done < *episodes
+                    && (stopping || (partial.every > 0 && done % partial.every == 0))
+                {
+                    let p = Progress {
+                        key: key.clone(),
+                        params_hash: hash.into(),
+                        episodes_done: done,
+                        curve: curve.clone(),
+                        updates,
+                        evaluations: evaluations.clone(),
+                    };
                     partial.save(&p, &agent, u.method, u.seed, &pt)?;
                     if stopping {
                         return Err(Interrupted.into());
                     }
                 }
             }
-            Ok(Record::Train { key, group: u.group, method: u.method, seed: u.seed, train: *train, eval: *eval, curve, updates, evaluations, params_hash: hash.into() })
+            Ok(Record::Train {
+                key,
+                group: u.group,
+                method: u.method,
+                seed: u.seed,
+                train: *train,
+                eval: *eval,
+                curve,
+                updates,
+                evaluations,
+                params_hash: hash.into(),
+            })
         }
     }
 }

@@ -16,15 +16,31 @@ use sarcoach_ros::settings::AdvisorGraph;
 fn run() -> Result<()> {
     let Boot { ros, loaded, .. } = app::boot::<AdvisorGraph>("advisor")?;
     let stop = dds::shutdown_flag()?;
-    let (params, style, shared) = (loaded.params, loaded.graph.marker_style(), loaded.graph.shared);
+    let (params, style, shared) = (
+        loaded.params,
+        loaded.graph.marker_style(),
+        loaded.graph.shared,
+    );
     let mut node = RosNode::start("advisor", &ros, &loaded.node_tree, &shared)?;
     let inputs = StepInputs::new(&mut node, &INPUTS, shared.history_depth)?;
     let advice_pub = node.publisher::<msg::Advice>("advice", reliable_qos(shared.history_depth))?;
-    let markers_pub = if loaded.graph.markers { Some(node.publisher::<msg::MarkerArray>("markers", latched_qos())?) } else { None };
+    let markers_pub = if loaded.graph.markers {
+        Some(node.publisher::<msg::MarkerArray>("markers", latched_qos())?)
+    } else {
+        None
+    };
     let mut stepper = AdviceStepper::new(&params, &shared)?;
     tracing::info!("advisor on {}", node.topic_name("advice"));
     let markers = markers_pub.as_ref().map(|p| (p, &style));
-    app::runtime()?.block_on(advise_loop(&mut stepper, &mut node, &inputs, &advice_pub, markers, &shared, &stop));
+    app::runtime()?.block_on(advise_loop(
+        &mut stepper,
+        &mut node,
+        &inputs,
+        &advice_pub,
+        markers,
+        &shared,
+        &stop,
+    ));
     drop((inputs, advice_pub, markers_pub));
     node.shutdown();
     Ok(())

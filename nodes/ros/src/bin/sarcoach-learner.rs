@@ -24,7 +24,10 @@ use std::path::PathBuf;
 
 /// Arguments besides `--ros-args`.
 #[derive(Parser)]
-#[command(name = "sarcoach-learner", about = "The sarcoach learner-controller node")]
+#[command(
+    name = "sarcoach-learner",
+    about = "The sarcoach learner-controller node"
+)]
 struct Args {
     /// Start from this checkpoint directory (model.safetensors + checkpoint.json).
     #[arg(long)]
@@ -52,22 +55,61 @@ fn run() -> Result<()> {
     let (params, graph) = (loaded.params, loaded.graph);
     let (method, seed) = (graph.method, graph.shared.seed);
     let (dir, no_save, p) = (args.save.clone(), args.no_save, params.clone());
-    let save = move |a: &Agent, n: u64| if no_save { Ok(()) } else { train::save(&dir, a, method, seed, n, &p) };
+    let save = move |a: &Agent, n: u64| {
+        if no_save {
+            Ok(())
+        } else {
+            train::save(&dir, a, method, seed, n, &p)
+        }
+    };
     let realtime = graph.shared.mode == Mode::Realtime;
-    let mut learning = Learning::new(&params, method, graph.execution.execution(), seed, args.load.as_deref(), graph.learning, realtime, save.clone())?;
+    let mut learning = Learning::new(
+        &params,
+        method,
+        graph.execution.execution(),
+        seed,
+        args.load.as_deref(),
+        graph.learning,
+        realtime,
+        save.clone(),
+    )?;
     let done = learning.done;
 
     let mut node = RosNode::start("learner", &ros, &loaded.node_tree, &graph.shared)?;
     let inputs = StepInputs::new(&mut node, &INPUTS, graph.shared.history_depth)?;
-    let cmd_pub = node.publisher::<msg::TwistStamped>("cmd_vel", reliable_qos(graph.shared.history_depth))?;
-    tracing::info!("learner {} on {} (execution {:?}, explore {}, learning {})", method.name(), node.topic_name("cmd_vel"), graph.execution, graph.explore, graph.learning);
-    let mut stepper = Stepper::new(&params, learning.policy(graph.explore), &graph.shared, graph.save_every_episodes, done, &save)?;
-    let result = app::runtime()?.block_on(control_loop(&mut stepper, &mut node, &inputs, &cmd_pub, &graph.shared, &stop, args.episodes_out.as_deref()));
+    let cmd_pub =
+        node.publisher::<msg::TwistStamped>("cmd_vel", reliable_qos(graph.shared.history_depth))?;
+    tracing::info!(
+        "learner {} on {} (execution {:?}, explore {}, learning {})",
+        method.name(),
+        node.topic_name("cmd_vel"),
+        graph.execution,
+        graph.explore,
+        graph.learning
+    );
+    let mut stepper = Stepper::new(
+        &params,
+        learning.policy(graph.explore),
+        &graph.shared,
+        graph.save_every_episodes,
+        done,
+        &save,
+    )?;
+    let result = app::runtime()?.block_on(control_loop(
+        &mut stepper,
+        &mut node,
+        &inputs,
+        &cmd_pub,
+        &graph.shared,
+        &stop,
+        args.episodes_out.as_deref(),
+    ));
     let stats = stepper.timing().report();
     drop(stepper);
     tracing::info!("control loop: {stats}");
     if let Some(p) = &args.stats_out {
-        std::fs::write(p, stats.to_string() + "\n").with_context(|| format!("writing {}", p.display()))?;
+        std::fs::write(p, stats.to_string() + "\n")
+            .with_context(|| format!("writing {}", p.display()))?;
     }
     let saved = match (&result, learning.finish()?) {
         (Ok(finished), Some(a)) => save(&a, done + finished),

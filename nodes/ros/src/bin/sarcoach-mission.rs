@@ -25,11 +25,27 @@ fn run() -> Result<()> {
     let mut judge = Judge::new(&graph, &params);
     let mut node = RosNode::start("mission", &ros, &loaded.node_tree, &shared)?;
     let inputs = StepInputs::new(&mut node, mission_inputs(graph.task), shared.history_depth)?;
-    let cmds = node.subscription::<msg::TwistStamped>("cmd_vel", reliable_qos(shared.history_depth))?;
-    let mission_pub = node.publisher::<msg::MissionState>("mission", reliable_qos(shared.history_depth))?;
-    tracing::info!("mission node on {} ({:?}, {} goals)", node.topic_name("mission"), graph.task, graph.goals_m.len() / 2);
+    let cmds =
+        node.subscription::<msg::TwistStamped>("cmd_vel", reliable_qos(shared.history_depth))?;
+    let mission_pub =
+        node.publisher::<msg::MissionState>("mission", reliable_qos(shared.history_depth))?;
+    tracing::info!(
+        "mission node on {} ({:?}, {} goals)",
+        node.topic_name("mission"),
+        graph.task,
+        graph.goals_m.len() / 2
+    );
 
-    app::runtime()?.block_on(mission_loop(&mut judge, &mut node, &inputs, &cmds, &mission_pub, &graph, &params.common, &stop));
+    app::runtime()?.block_on(mission_loop(
+        &mut judge,
+        &mut node,
+        &inputs,
+        &cmds,
+        &mission_pub,
+        &graph,
+        &params.common,
+        &stop,
+    ));
     drop((inputs, cmds, mission_pub));
     node.shutdown();
     Ok(())

@@ -18,7 +18,10 @@ use std::time::Duration;
 
 /// Arguments besides `--ros-args`.
 #[derive(Parser)]
-#[command(name = "sarcoach-recorder", about = "Records sarcoach topics to a rosbag2 MCAP bag")]
+#[command(
+    name = "sarcoach-recorder",
+    about = "Records sarcoach topics to a rosbag2 MCAP bag"
+)]
 struct Args {
     /// Bag directory to create [default: bags/sarcoach-<time>].
     #[arg(long, short)]
@@ -42,13 +45,30 @@ fn run() -> Result<()> {
     }
     let stop = dds::shutdown_flag()?;
     let (graph, shared) = (&loaded.graph, &loaded.graph.shared);
-    let output = args.output.clone().unwrap_or_else(|| PathBuf::from(format!("bags/sarcoach-{}", now_ns() / 1_000_000_000)));
+    let output = args
+        .output
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("bags/sarcoach-{}", now_ns() / 1_000_000_000)));
     let mut node = RosNode::start("recorder", &ros, &loaded.node_tree, shared)?;
     let mut bag = BagWriter::create(&output, graph.chunk_bytes)?;
     let recording = Recording::subscribe(&mut node, &mut bag, &args.topics, shared.history_depth)?;
-    tracing::info!("recording {} topics to {}", recording.len(), output.display());
-    let (flush_every, log_every) = (Duration::from_secs_f64(graph.flush_every_s), Duration::from_secs_f64(shared.log_every_s));
-    let result = app::runtime()?.block_on(record_loop(recording.samples(), &mut bag, flush_every, &stop, log_every, now_ns));
+    tracing::info!(
+        "recording {} topics to {}",
+        recording.len(),
+        output.display()
+    );
+    let (flush_every, log_every) = (
+        Duration::from_secs_f64(graph.flush_every_s),
+        Duration::from_secs_f64(shared.log_every_s),
+    );
+    let result = app::runtime()?.block_on(record_loop(
+        recording.samples(),
+        &mut bag,
+        flush_every,
+        &stop,
+        log_every,
+        now_ns,
+    ));
     drop(recording);
     let n = bag.message_count();
     let dir = bag.finish()?;

@@ -40,12 +40,29 @@ fn run() -> Result<()> {
         tf: node.publisher("tf", reliable_qos(depth))?,
     };
     let tf_static = node.publisher::<msg::TFMessage>("tf_static", latched_qos())?;
-    publish(&tf_static, frames.tf_static_msg(stamp(0, params.common.uav.time_step_s), params.common.lidar.num_rays), "tf_static");
+    publish(
+        &tf_static,
+        frames.tf_static_msg(
+            stamp(0, params.common.uav.time_step_s),
+            params.common.lidar.num_rays,
+        ),
+        "tf_static",
+    );
     let cmds = node.subscription::<msg::TwistStamped>("cmd_vel", reliable_qos(depth))?;
     let env = Env::new(params.common.clone(), params.simulator.clone())?;
-    tracing::info!("simulator on {} ({:?}, {} episodes, seed {})", node.topic_name("scan"), graph.shared.mode, graph.shared.episodes, graph.shared.seed);
+    tracing::info!(
+        "simulator on {} ({:?}, {} episodes, seed {})",
+        node.topic_name("scan"),
+        graph.shared.mode,
+        graph.shared.episodes,
+        graph.shared.seed
+    );
     let mut sim = Sim::new(params, graph, env, frames);
-    let mut out = NodeOutlet { pubs, node: &mut node, cmds: &cmds };
+    let mut out = NodeOutlet {
+        pubs,
+        node: &mut node,
+        cmds: &cmds,
+    };
     let result = app::runtime()?.block_on(simulator::fly(&mut sim, &mut out, &stop));
     drop(out);
     drop((cmds, tf_static, sim));
