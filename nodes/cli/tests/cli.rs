@@ -201,7 +201,10 @@ fn bad_input_gets_a_clear_error() {
         out,
     ]);
     let e = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success() && e.contains("scenario.target_speed_mps = 1e308"), "{e}");
+    assert!(
+        !o.status.success() && e.contains("scenario.target_speed_mps = 1e308"),
+        "{e}"
+    );
     // Nothing to run is an error, not an empty table with exit 0; so is a seed range past u64.
     for args in [
         &["--seeds", "0"][..],

@@ -279,10 +279,8 @@ mod tests {
             Duration::from_secs(1),
         );
         // Steps of 0.5 s of stamp every 20 ms of wall time (a stamp rate of ~25), for 120 ms.
-        let mut t = 0i32;
-        for _ in 0..7 {
+        for t in 0..7i32 {
             g.done((t / 2, (t % 2) as u32 * 500_000_000));
-            t += 1;
             std::thread::sleep(Duration::from_millis(20));
         }
         let last = (3, 0);
