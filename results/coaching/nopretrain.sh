@@ -1,27 +1,33 @@
 #!/usr/bin/env bash
 # The coaching study's methods in the no-pretraining regime of Table II (moving target, ρ 0.2,
-# v_tar 2; 5 seeds × 50 deployments per row on the paper's maps, each deployment a fresh learner
-# learning online for one episode), beside the paper's rows (results/study/default/table2.md):
-#   default     sac-shield (SAC learning online under the collision-only shield: the no-pretraining
-#               form of the chosen moving-target method)
-#   margin0.3   advisor-only and hsac with the swept-disk margin at 0.3 m (screen 0's finding)
-# Resumable (reproduce skips finished units). ~20 core-minutes per learner row here.
+# v_tar 2; 5 seeds × 50 maps, each deployment a fresh learner learning online for one episode:
+# `sarcoach run`, which gives Table II's rows episode for episode), beside the paper's rows
+# (results/study/default/table2.md):
+#   sac-shield             SAC learning online under the collision-only shield (the no-pretraining
+#                          form of the chosen moving-target method), shipped parameters
+#   advisor-only-margin0.3 the advisor alone, swept-disk margin 0.3 m (screen 0's finding)
+#   hsac-margin0.3         HSAC, margin 0.3 m
+# A row whose summary exists is skipped; an interrupted row starts again (~20 core-minutes per
+# learner row here). Then `python3 results/coaching/nopretrain.py`.
 #
-#   bash results/coaching/nopretrain.sh [variant ...]
+#   bash results/coaching/nopretrain.sh [row ...]
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 BIN=${SARCOACH_BIN:-target/release/sarcoach}
 [ -x "$BIN" ] || cargo build --release --locked -p sarcoach-cli
 OUT=${NOPRETRAIN_OUT:-results/coaching/nopretrain}
-declare -A METHODS SETS
-METHODS[default]=sac-shield;           SETS[default]=""
-METHODS[margin0.3]=advisor-only,hsac;  SETS[margin0.3]="advisor.clearance.contact_margin_m=0.3"
-ORDER=(default margin0.3)
+declare -A ROW
+ROW[sac-shield]="sac-shield"
+ROW[advisor-only-margin0.3]="advisor-only advisor.clearance.contact_margin_m=0.3"
+ROW[hsac-margin0.3]="hsac advisor.clearance.contact_margin_m=0.3"
+ORDER=(advisor-only-margin0.3 sac-shield hsac-margin0.3)
 [ $# -gt 0 ] && ORDER=("$@")
-for v in "${ORDER[@]}"; do
-  [ -n "${METHODS[$v]+x}" ] || { echo "unknown variant $v (known: ${!METHODS[*]})" >&2; exit 2; }
-  args=(reproduce --preset paper --only table2 --methods "${METHODS[$v]}" --jobs "${JOBS:-2}" --out "$OUT/$v")
-  for s in ${SETS[$v]}; do args+=(--set "$s"); done
-  echo "== $v: $BIN ${args[*]}"
+for r in "${ORDER[@]}"; do
+  [ -n "${ROW[$r]+x}" ] || { echo "unknown row $r (known: ${!ROW[*]})" >&2; exit 2; }
+  read -r method sets <<<"${ROW[$r]}"
+  [ -f "$OUT/$r/summary.md" ] && { echo "== $r: done"; continue; }
+  args=(run --method "$method" --task moving-target --seeds 5 --maps 50 --jobs "${JOBS:-2}" --out "$OUT/$r")
+  for s in $sets; do args+=(--set "$s"); done
+  echo "== $r: $BIN ${args[*]}"
   RAYON_NUM_THREADS=1 "$BIN" "${args[@]}"
 done

@@ -205,6 +205,25 @@ fn bad_input_gets_a_clear_error() {
         !o.status.success() && e.contains("scenario.target_speed_mps = 1e308"),
         "{e}"
     );
+    // A method that no unit of the outputs asked for has is named (it used to run nothing, exit 0).
+    let o = sarcoach(&[
+        "reproduce",
+        "--preset",
+        "smoke",
+        "--only",
+        "table2",
+        "--methods",
+        "sac-shield",
+        "--out",
+        out,
+    ]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success()
+            && e.contains("no unit of these outputs has method `sac-shield`")
+            && e.contains("hsac"),
+        "{e}"
+    );
     // Nothing to run is an error, not an empty table with exit 0; so is a seed range past u64.
     for args in [
         &["--seeds", "0"][..],

@@ -104,6 +104,29 @@ fn adjusted(mut p: Params, preset: &Preset) -> Params {
     p
 }
 
+/// Refuses a `--methods` or `--scenarios` entry that no unit of the chosen outputs has (before
+/// anything is written): it would run nothing.
+fn check_filters(a: &ReproduceArgs, all: &[Unit]) -> Result<()> {
+    let methods: std::collections::BTreeSet<&str> = all.iter().map(|u| u.method.name()).collect();
+    if let Some(bad) = a.methods.iter().find(|m| !methods.contains(m.name())) {
+        bail!(
+            "--methods: no unit of these outputs has method `{}` (known: {}); `sarcoach run --method {}` flies it in the no-pretraining regime",
+            bad.name(),
+            methods.into_iter().collect::<Vec<_>>().join(", "),
+            bad.name()
+        );
+    }
+    let scenarios: std::collections::BTreeSet<String> =
+        all.iter().map(|u| u.scenario().label()).collect();
+    if let Some(bad) = a.scenarios.iter().find(|s| !scenarios.contains(s.as_str())) {
+        bail!(
+            "--scenarios: no unit of these outputs has scenario `{bad}` (known: {})",
+            scenarios.into_iter().collect::<Vec<_>>().join(", ")
+        );
+    }
+    Ok(())
+}
+
 /// `sarcoach reproduce`.
 pub fn reproduce(a: &ReproduceArgs) -> Result<()> {
     let mut preset = Preset::of(a.preset);
@@ -131,9 +154,10 @@ pub fn reproduce(a: &ReproduceArgs) -> Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("results").join(&name));
+    let wanted = groups(&a.only)?;
+    check_filters(a, &units(&preset, &wanted, &base))?;
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let jsonl = out.join("runs.jsonl");
-    let wanted = groups(&a.only)?;
     if !a.render_only {
         repair_tail(&jsonl)?;
         let existing = read_records(&jsonl)?;
@@ -151,14 +175,6 @@ pub fn reproduce(a: &ReproduceArgs) -> Result<()> {
             all.retain(|u| a.methods.contains(&u.method));
         }
         if !a.scenarios.is_empty() {
-            let known: std::collections::BTreeSet<String> =
-                all.iter().map(|u| u.scenario().label()).collect();
-            if let Some(bad) = a.scenarios.iter().find(|s| !known.contains(s.as_str())) {
-                bail!(
-                    "--scenarios: no unit of these outputs has scenario `{bad}` (known: {})",
-                    known.into_iter().collect::<Vec<_>>().join(", ")
-                );
-            }
             all.retain(|u| a.scenarios.contains(&u.scenario().label()));
         }
         if let Some(s) = &a.shard {
