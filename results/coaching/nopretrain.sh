@@ -7,6 +7,7 @@
 #                          form of the chosen moving-target method), shipped parameters
 #   advisor-only-margin0.3 the advisor alone, swept-disk margin 0.3 m (screen 0's finding)
 #   hsac-margin0.3         HSAC, margin 0.3 m
+#   sac-shield-margin0.3   SAC under the collision-only shield, margin 0.3 m
 # A row whose summary exists is skipped; an interrupted row starts again (~20 core-minutes per
 # learner row here). Then `python3 results/coaching/nopretrain.py`.
 #
@@ -20,7 +21,8 @@ declare -A ROW
 ROW[sac-shield]="sac-shield"
 ROW[advisor-only-margin0.3]="advisor-only advisor.clearance.contact_margin_m=0.3"
 ROW[hsac-margin0.3]="hsac advisor.clearance.contact_margin_m=0.3"
-ORDER=(advisor-only-margin0.3 sac-shield hsac-margin0.3)
+ROW[sac-shield-margin0.3]="sac-shield advisor.clearance.contact_margin_m=0.3"
+ORDER=(advisor-only-margin0.3 sac-shield hsac-margin0.3 sac-shield-margin0.3)
 [ $# -gt 0 ] && ORDER=("$@")
 for r in "${ORDER[@]}"; do
   [ -n "${ROW[$r]+x}" ] || { echo "unknown row $r (known: ${!ROW[*]})" >&2; exit 2; }
