@@ -1,5 +1,6 @@
 # Parameters shared by every sarcoach node (ROS 2 wildcard block). Units are in the key suffix.
-# Sources: "paper" = ../shared/paper.md (Ramezani & Voos), section or Table I; "design" = a
+# Sources: "paper" = Ramezani & Voos, "Rule-based High-Level Coaching for Goal-Conditioned RL in
+# Search-and-Rescue UAV Missions Under Limited-Simulation Training", section or Table I; "design" = a
 # decision recorded in docs/design.md.
 /**:
   ros__parameters:

@@ -2,7 +2,7 @@
 <!-- compare:begin --> and <!-- compare:end -->: Tables II–III and Fig. 1 (no pretraining) from
 `--deploy` (default results/study/default: the paper's counts), Tables IV–V from `--limited`
 (default results/paper: the paper's budgets) where that campaign has the table, else from
-`--train`, and Table VI from `--train` (default results/quick). The paper's numbers (Tables II–VI of ../shared/paper.md) are below,
+`--train`, and Table VI from `--train` (default results/quick). The paper's numbers (its Tables II–VI, Ramezani & Voos) are below,
 typed in once. Our cells: mean ± std over seeds, then the 95 % bootstrap interval where the CSV
 has one.
 
