@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The screen of the coaching study: one training seed × 300 training episodes per variant, each
 # learner then flown frozen on 100 validation maps (disjoint from the 200 test maps, which stay
-# held out) under its own execution. Variants are methods (the paper's and those beyond it,
+# held out) under its own execution, alone (the actor's or greedy action as it is) and under the
+# collision-only shield (docs/design.md §L8). Variants are methods (the paper's and those beyond it,
 # docs/design.md §L8) on top of the shipped parameters, some with one parameter changed.
 # Resumable: a variant whose training stopped goes on from its last checkpoint (every 50
 # episodes; Ctrl-C saves at once), a finished one is skipped, and `evaluate` skips the maps it has.
@@ -29,8 +30,10 @@ V[hdqn]="hdqn multi-goal"
 V[dqn-shield-margin0.3]="dqn-shield multi-goal advisor.clearance.contact_margin_m=0.3"
 V[hdqn-soft-cap]="hdqn-soft-cap multi-goal"
 V[sac-jsrl]="sac-jsrl moving-target"
+V[sac-mg]="sac multi-goal"
+V[sac-shield-mg]="sac-shield multi-goal"
 V[dqn-jsrl]="dqn-jsrl multi-goal"
-ORDER=(sac-shield-margin0.3 sac hsac sac-jsrl hsac-soft-cap sac-shield hsac-margin0.3 dqn hdqn dqn-jsrl dqn-shield-margin0.3 hdqn-soft-cap)
+ORDER=(sac-mg dqn hdqn dqn-jsrl dqn-shield-margin0.3 hdqn-soft-cap sac-shield-margin0.3 sac hsac sac-jsrl hsac-soft-cap sac-shield hsac-margin0.3 sac-shield-mg)
 [ $# -gt 0 ] && ORDER=("$@")
 for v in "${ORDER[@]}"; do
   [ -n "${V[$v]+x}" ] || { echo "unknown variant $v (known: ${!V[*]})" >&2; exit 2; }
@@ -59,5 +62,6 @@ for v in "${ORDER[@]}"; do
     cp "$lines" "$dir/train.jsonl"
   fi
   echo "== $v: evaluate on $MAPS validation maps"
-  RAYON_NUM_THREADS=1 "$BIN" evaluate --policy "$ckpt" --map-set validation --maps "$MAPS" --jobs 1 --out "$dir/eval" "${extra[@]}" >/dev/null
+  RAYON_NUM_THREADS=1 "$BIN" evaluate --policy "$ckpt" --map-set validation --maps "$MAPS" --jobs 1 \
+    --execution own,learner,collision-shield --out "$dir/eval" "${extra[@]}" >/dev/null
 done
