@@ -736,33 +736,26 @@ mod tests {
         let p = parse(&shipped()).unwrap();
         let mut tried = 0;
         for (block, b) in p.bounds() {
-            let r = b.range;
-            let step = |x: f64| {
-                if b.integer {
-                    1.0
+            // YAML reads a real only with a fraction.
+            let fmt = |x: f64| {
+                let s = format!("{x:?}");
+                if s.contains('.') {
+                    s
                 } else {
-                    x.abs().max(1.0) * 1e-6
+                    s.replace('e', ".0e")
                 }
             };
-            let mut outside = Vec::new();
-            if b.integer {
-                outside.push(format!("{}", r.hi + if r.hi_open { 0.0 } else { 1.0 }));
-                if r.lo >= 1.0 {
-                    outside.push(format!("{}", r.lo - if r.lo_open { 0.0 } else { 1.0 }));
-                }
-            } else {
-                let fmt = |x: f64| {
-                    let s = format!("{x:?}");
-                    if s.contains('.') {
-                        s
-                    } else {
-                        s.replace('e', ".0e")
-                    }
-                };
-                outside.push(fmt(if r.hi_open { r.hi } else { r.hi + step(r.hi) }));
-                outside.push(fmt(if r.lo_open { r.lo } else { r.lo - step(r.lo) }));
+            let mut outside: Vec<String> = b
+                .just_outside()
+                .into_iter()
+                .map(|v| match v {
+                    v if v.is_nan() => ".nan".to_string(),
+                    v if b.integer => format!("{v}"),
+                    v => fmt(v),
+                })
+                .collect();
+            if !b.integer {
                 outside.push("1.0e308".to_string());
-                outside.push(".nan".to_string());
             }
             for v in outside {
                 let key = format!("{block}.{}", b.key);

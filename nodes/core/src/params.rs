@@ -207,6 +207,72 @@ impl Bound {
     }
 }
 
+impl Bound {
+    /// Values just outside the interval, for tests of what a loader refuses: past each end (the
+    /// end itself where it is open; one beyond for an integer, a millionth of the end's
+    /// magnitude, at least 1e-6, for a real where it is closed) and, for a real, NaN. An integer
+    /// has no value below 0 (every integer parameter is unsigned) or past an upper end of 1e18
+    /// and more (none a u64 would hold).
+    pub fn just_outside(&self) -> Vec<f64> {
+        let r = self.range;
+        let mut out = Vec::new();
+        if self.integer {
+            if r.hi < 1e18 {
+                out.push(if r.hi_open { r.hi } else { r.hi + 1.0 });
+            }
+            if r.lo_open && r.lo >= 0.0 {
+                out.push(r.lo);
+            } else if r.lo >= 1.0 {
+                out.push(r.lo - 1.0);
+            }
+        } else {
+            let step = |x: f64| x.abs().max(1.0) * 1e-6;
+            out.push(if r.hi_open { r.hi } else { r.hi + step(r.hi) });
+            out.push(if r.lo_open { r.lo } else { r.lo - step(r.lo) });
+            out.push(f64::NAN);
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn values_just_outside_lie_outside_and_next_to_the_ends() {
+        let closed = real("a.x", 1.0, Range::closed(-2.0, 5e6), "m");
+        let v = closed.just_outside();
+        assert_eq!(v.len(), 3);
+        assert_eq!(v[0], 5e6 + 5.0);
+        assert_eq!(v[1], -2.0 - 2e-6);
+        assert!(v[2].is_nan());
+        let open = real("a.y", 1.0, Range::open(0.0, 1.0), "");
+        assert_eq!(&open.just_outside()[..2], &[1.0, 0.0]);
+        for b in [closed, open] {
+            assert!(b.just_outside().iter().all(|&x| !b.range.contains(x)));
+        }
+        // Integers: one past each end, nothing below zero or beyond what a u64 holds.
+        assert_eq!(
+            int("a.n", 3u64, Range::closed(1.0, 10.0), "").just_outside(),
+            [11.0, 0.0]
+        );
+        assert_eq!(
+            int("a.n", 3u64, Range::closed(0.0, 10.0), "").just_outside(),
+            [11.0]
+        );
+        assert_eq!(
+            int("a.n", 3u64, Range::left_open(0.0, 10.0), "").just_outside(),
+            [11.0, 0.0]
+        );
+        assert!(
+            int("a.s", 3u64, Range::closed(0.0, u64::MAX as f64), "")
+                .just_outside()
+                .is_empty()
+        );
+    }
+}
+
 /// Checks every bound, the first violation an error naming its key.
 pub fn check_bounds(bounds: &[Bound]) -> Result<(), ParamError> {
     bounds.iter().try_for_each(Bound::check)

@@ -218,16 +218,8 @@ mod tests {
         declared.sort();
         assert_eq!(declared, fields);
         for b in p().bounds() {
-            let r = b.range;
-            let above = if r.hi_open {
-                r.hi
-            } else if b.integer {
-                r.hi + 1.0
-            } else {
-                r.hi * (1.0 + 1e-6)
-            };
-            let below = if r.lo_open { r.lo } else { r.lo - 1.0 };
-            for v in [above, below] {
+            // NaN has no JSON form.
+            for v in b.just_outside().into_iter().filter(|v| !v.is_nan()) {
                 let mut j = json.clone();
                 let field = b.key.strip_prefix("jump_start.").unwrap();
                 j[field] = if b.integer {
@@ -235,10 +227,7 @@ mod tests {
                 } else {
                     serde_json::json!(v)
                 };
-                // A negative count cannot even be read.
-                let Ok(edited) = serde_json::from_value::<JumpStartParams>(j) else {
-                    continue;
-                };
+                let edited = serde_json::from_value::<JumpStartParams>(j).unwrap();
                 let e = JumpStart::new(edited).unwrap_err().to_string();
                 assert!(
                     e.contains(&format!("{} = ", b.key)) && e.contains("must be in"),
