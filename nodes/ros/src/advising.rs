@@ -6,7 +6,7 @@
 
 use crate::assemble::{Assembled, Assembler, StepInputs, Topic, next_part};
 use crate::convert;
-use crate::dds::{self, RosNode};
+use crate::dds::{self, RosNode, Writer};
 use crate::logline::{Throttle, quoted};
 use crate::markers::{MarkerStyle, markers_msg};
 use crate::settings::Shared;
@@ -110,8 +110,8 @@ pub async fn advise_loop(
     stepper: &mut AdviceStepper<'_>,
     node: &mut RosNode,
     inputs: &StepInputs,
-    advice_pub: &ros2_client::Publisher<msg::Advice>,
-    markers: Option<(&ros2_client::Publisher<msg::MarkerArray>, &MarkerStyle)>,
+    advice_pub: &mut Writer<msg::Advice>,
+    mut markers: Option<(&mut Writer<msg::MarkerArray>, &MarkerStyle)>,
     shared: &Shared,
     stop: &std::sync::atomic::AtomicBool,
 ) {
@@ -129,11 +129,6 @@ pub async fn advise_loop(
     let mut steps =
         Assembler::new(&INPUTS, gate).sampling(shared.sample_wait(), shared.stale_after());
     let mut last: Option<msg::Advice> = None;
-    let publish = |a: &msg::Advice| {
-        if let Err(e) = advice_pub.publish(a.clone()) {
-            tracing::warn!("publishing advice: {e:?}");
-        }
-    };
     while !dds::stopping(stop) {
         node.watch(&inputs.counted(), Some(steps.last_step_at()));
         let got = match next_part(
@@ -156,7 +151,7 @@ pub async fn advise_loop(
             Assembled::Repeat(_) => {
                 // A repeated step: the same advice again.
                 if let Some(a) = &last {
-                    publish(a);
+                    node.publish(advice_pub, a.clone());
                 }
                 continue;
             }
@@ -171,11 +166,12 @@ pub async fn advise_loop(
             last = None;
             continue;
         };
-        publish(&out);
-        if let Some((p, style)) = markers.filter(|(p, _)| p.get_subscription_count(&node.node) > 0)
-            && let Err(e) = p.publish(markers_msg(&out, m, at, &stepper.params.common, style))
+        node.publish(advice_pub, out.clone());
+        if let Some((p, style)) = markers.as_mut()
+            && p.readers(node) > 0
         {
-            tracing::warn!("publishing markers: {e:?}");
+            let msg = markers_msg(&out, m, at, &stepper.params.common, style);
+            node.publish(p, msg);
         }
         last = Some(out);
     }

@@ -6,6 +6,7 @@
 
 use crate::guard::Guard;
 use crate::ingress::{self, IngressPolicy};
+use crate::logline::Throttle;
 use crate::rosargs::RosArgs;
 use crate::security;
 use crate::settings::Shared;
@@ -205,6 +206,41 @@ pub struct RosNode {
     spinner: Option<std::thread::JoinHandle<()>>,
     guard: Guard,
     enclave: Option<security::Enclave>,
+    log_every: Duration,
+}
+
+/// A publisher that no reader can hold back for long (docs/design.md §G13).
+///
+/// rustdds 0.15.1 lets a reliable writer hold at most 8,192 samples that some matched reliable
+/// reader has not acknowledged, then blocks every write (`WouldBlock` after the QoS's
+/// `max_blocking_time`) — also for KEEP_LAST, where DDS replaces the oldest sample instead — until
+/// that reader acknowledges or its participant's lease expires. A reader killed without leaving
+/// would hold a lockstep graph still for its whole announced lease. So when a write finds the
+/// window full, [`RosNode::publish`] makes a new writer on the same topic with the same QoS, drops
+/// the old one and sends the sample on the new one: the live readers match it and the lockstep resend
+/// recovers what they missed meanwhile; the dead one costs a remake per 8,192 samples until its
+/// lease expires.
+pub struct Writer<M: Message> {
+    publisher: Option<Publisher<M>>,
+    topic: String,
+    qos: QosProfile,
+    remade: u64,
+    stalled: Throttle,
+    failed: Throttle,
+}
+
+impl<M: Message> Writer<M> {
+    /// Readers matched on the topic (0 while the writer is being made again).
+    pub fn readers(&self, node: &RosNode) -> usize {
+        self.publisher
+            .as_ref()
+            .map_or(0, |p| p.get_subscription_count(&node.node))
+    }
+
+    /// How many times a full send window made the writer again.
+    pub fn remade(&self) -> u64 {
+        self.remade
+    }
 }
 
 impl RosNode {
@@ -325,6 +361,7 @@ impl RosNode {
             spinner: Some(handle),
             guard,
             enclave,
+            log_every: Duration::from_secs_f64(shared.log_every_s),
         })
     }
 
@@ -338,10 +375,24 @@ impl RosNode {
         if !self.guard.due() {
             return;
         }
-        let counts: Vec<(String, usize)> = inputs
+        let mut counts: Vec<(String, usize)> = inputs
             .iter()
             .map(|(t, s)| (self.topic_name(t), s.publishers(&self.node)))
             .collect();
+        // Several writers of one participant are one publisher (a writer made again, while the
+        // old one is still counted); the graph has one participant per topic.
+        if counts.iter().any(|(_, n)| *n > 1) {
+            let writers = self.context.domain_participant().discovered_writers();
+            for (t, n) in counts.iter_mut().filter(|(_, n)| *n > 1) {
+                let dds = format!("rt{t}");
+                let participants: std::collections::BTreeSet<_> = writers
+                    .iter()
+                    .filter(|w| w.publication_topic_data.topic_name == dds)
+                    .map(|w| w.writer_proxy.remote_writer_guid.prefix)
+                    .collect();
+                *n = (*n).min(participants.len().max(1));
+            }
+        }
         let named: Vec<(&str, usize)> = counts.iter().map(|(t, n)| (t.as_str(), *n)).collect();
         self.guard.watch(&named, last_step);
     }
@@ -371,8 +422,83 @@ impl RosNode {
             .map_err(|e| anyhow!("creating topic {full}: {e:?}"))
     }
 
-    /// A publisher of `M` on `topic`.
-    pub fn publisher<M: Message>(&mut self, topic: &str, qos: QosProfile) -> Result<Publisher<M>> {
+    /// A publisher of `M` on `topic`, sent through [`RosNode::publish`].
+    pub fn publisher<M: Message>(&mut self, topic: &str, qos: QosProfile) -> Result<Writer<M>> {
+        let publisher = Some(self.make_publisher(topic, qos.clone())?);
+        Ok(Writer {
+            publisher,
+            topic: topic.to_string(),
+            qos,
+            remade: 0,
+            stalled: Throttle::new(self.log_every),
+            failed: Throttle::new(self.log_every),
+        })
+    }
+
+    /// Publishes `m` on `w`, logging (not failing on) an error: a lost message is republished
+    /// or superseded. A full reliable send window makes the writer again ([`Writer`]).
+    pub fn publish<M: Message>(&mut self, w: &mut Writer<M>, m: M) {
+        let m = match &w.publisher {
+            Some(p) => match p.publish(m) {
+                Ok(()) => return,
+                Err(ros2_client::WriteError::WouldBlock { data }) => {
+                    if let Some(n) = w.stalled.pass(Instant::now()) {
+                        tracing::warn!(
+                            "publishing {}: a matched reliable reader has acknowledged none of the writer's last 8192 samples (a reader that died without leaving, or one that cannot keep up); making the writer again, which drops them (made again {} times so far{})",
+                            self.topic_name(&w.topic),
+                            w.remade + 1,
+                            if n > 0 {
+                                format!(", {n} since the last line")
+                            } else {
+                                String::new()
+                            }
+                        );
+                    }
+                    data
+                }
+                Err(e) => {
+                    if let Some(n) = w.failed.pass(Instant::now()) {
+                        tracing::warn!(
+                            "publishing {}: {e}{}",
+                            self.topic_name(&w.topic),
+                            if n > 0 {
+                                format!(" ({n} more since the last line)")
+                            } else {
+                                String::new()
+                            }
+                        );
+                    }
+                    return;
+                }
+            },
+            None => m,
+        };
+        // The new writer comes before the old one goes: the SEDP announcements of one participant
+        // arrive in order, so a reader never counts no publisher on the topic (the learner takes
+        // that for a simulator that left).
+        match self.make_publisher::<M>(&w.topic, w.qos.clone()) {
+            Ok(p) => {
+                w.remade += 1;
+                drop(w.publisher.replace(p));
+                if let Some(p) = &w.publisher
+                    && let Err(e) = p.publish(m)
+                {
+                    tracing::warn!(
+                        "publishing {} on its new writer: {e}",
+                        self.topic_name(&w.topic)
+                    );
+                }
+            }
+            Err(e) => {
+                // The sample is lost; the next publish tries again.
+                if w.failed.pass(Instant::now()).is_some() {
+                    tracing::warn!("{e:#}");
+                }
+            }
+        }
+    }
+
+    fn make_publisher<M: Message>(&mut self, topic: &str, qos: QosProfile) -> Result<Publisher<M>> {
         let t = self.topic::<M>(topic, &qos)?;
         self.node.create_publisher(&t, Some(qos)).map_err(|e| {
             anyhow!(

@@ -36,6 +36,47 @@ pub struct Guard {
     quiet: QuietSpell,
 }
 
+/// Whether a peer has left: it was seen, and its writer has been gone for `after` (`graph.left_after_s`).
+/// A writer made again (a dead reader held the old one back, [`crate::dds::Writer`]) is gone for a
+/// moment, and the matched count can reach zero before the new writer is matched.
+#[derive(Debug)]
+pub struct Departure {
+    after: Duration,
+    seen: bool,
+    gone_since: Option<Instant>,
+}
+
+impl Departure {
+    /// A peer not seen yet.
+    pub fn new(after: Duration) -> Self {
+        Self {
+            after,
+            seen: false,
+            gone_since: None,
+        }
+    }
+
+    /// Says that the peer was seen (a message of it came).
+    pub fn seen(&mut self) {
+        self.seen = true;
+    }
+
+    /// With `writers` matched at `now`: whether the peer, once seen, has been without a writer
+    /// for `after`.
+    pub fn left(&mut self, writers: usize, now: Instant) -> bool {
+        if writers > 0 {
+            self.seen = true;
+            self.gone_since = None;
+            return false;
+        }
+        if !self.seen {
+            return false;
+        }
+        let since = *self.gone_since.get_or_insert(now);
+        now.saturating_duration_since(since) >= self.after
+    }
+}
+
 /// A spell without a complete step: reported first after `after`, then after twice as long,
 /// and so on (a node left waiting for good says so, and its log stays short).
 #[derive(Debug)]
@@ -208,6 +249,29 @@ impl Guard {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_peer_has_left_only_once_seen_and_gone_for_the_whole_spell() {
+        let t0 = Instant::now();
+        let s = Duration::from_millis(100);
+        let mut d = Departure::new(Duration::from_secs(1));
+        // Never seen: no writer is not a departure.
+        assert!(!d.left(0, t0));
+        assert!(!d.left(0, t0 + 30 * s));
+        assert!(!d.left(1, t0 + 31 * s));
+        // Gone for 0.9 s, back (a writer made again), gone again: the spell restarts.
+        assert!(!d.left(0, t0 + 32 * s));
+        assert!(!d.left(0, t0 + 41 * s));
+        assert!(!d.left(1, t0 + 42 * s));
+        assert!(!d.left(0, t0 + 43 * s));
+        assert!(!d.left(0, t0 + 52 * s));
+        assert!(d.left(0, t0 + 53 * s));
+        // Seen through a message, no writer counted yet.
+        let mut e = Departure::new(Duration::ZERO);
+        assert!(!e.left(0, t0));
+        e.seen();
+        assert!(e.left(0, t0));
+    }
 
     #[test]
     fn a_quiet_spell_is_reported_after_1_2_4_periods_and_ends_with_a_step() {

@@ -5,7 +5,8 @@
 
 use crate::assemble::{Assembled, Assembler, StepInputs, StepMsgs, Topic};
 use crate::convert::{self, MissionView, WireError};
-use crate::dds::{self, RosNode};
+use crate::dds::{self, RosNode, Writer};
+use crate::guard::Departure;
 use crate::logline::{Throttle, quoted};
 use crate::settings::{MissionGraph, MissionSide, Mode};
 use crate::sync::{Key, StampGate, key};
@@ -159,7 +160,7 @@ pub async fn mission_loop(
     node: &mut RosNode,
     inputs: &StepInputs,
     cmds: &ros2_client::Subscription<msg::TwistStamped>,
-    mission_pub: &ros2_client::Publisher<msg::MissionState>,
+    mission_pub: &mut Writer<msg::MissionState>,
     graph: &MissionGraph,
     common: &CommonParams,
     stop: &std::sync::atomic::AtomicBool,
@@ -188,7 +189,7 @@ pub async fn mission_loop(
     // The last step published (for repeats) and a step waiting for its command (lockstep).
     let mut last: Option<(Key, msg::MissionState)> = None;
     let mut waiting: Option<(Key, Box<StepMsgs>)> = None;
-    let mut vehicle_seen = false;
+    let mut vehicle = Departure::new(shared.left_after());
     while !dds::stopping(stop) {
         node.watch(&inputs.counted(), Some(steps.last_step_at()));
         tokio::select! {
@@ -198,7 +199,7 @@ pub async fn mission_loop(
                     Assembled::Repeat(k) => {
                         // The vehicle repeated the step answered last: the same state again.
                         if let Some((_, m)) = last.as_ref().filter(|(lk, _)| *lk == k) {
-                            publish(mission_pub, m.clone());
+                            node.publish(mission_pub, m.clone());
                         }
                     }
                     Assembled::Step(k, s) => waiting = Some((k, s)),
@@ -222,8 +223,7 @@ pub async fn mission_loop(
                     _ => {}
                 }
                 let publishers = inputs.publishers(node, Topic::Scan);
-                vehicle_seen |= publishers > 0;
-                if vehicle_seen && publishers == 0 {
+                if vehicle.left(publishers, Instant::now()) {
                     tracing::info!("the vehicle left; stopping");
                     break;
                 }
@@ -275,7 +275,7 @@ pub async fn mission_loop(
                         m.episode_return
                     );
                 }
-                publish(mission_pub, m.clone());
+                node.publish(mission_pub, m.clone());
                 last = Some((k, m));
             }
             Err(e) => {
@@ -289,12 +289,6 @@ pub async fn mission_loop(
                 }
             }
         }
-    }
-}
-
-fn publish(p: &ros2_client::Publisher<msg::MissionState>, m: msg::MissionState) {
-    if let Err(e) = p.publish(m) {
-        tracing::warn!("publishing mission: {e:?}");
     }
 }
 

@@ -8,7 +8,8 @@
 
 use crate::assemble::{Assembled, Assembler, StepInputs, StepMsgs, Topic, next_part};
 use crate::convert;
-use crate::dds::{self, RosNode};
+use crate::dds::{self, RosNode, Writer};
+use crate::guard::Departure;
 use crate::logline::Throttle;
 use crate::settings::{Mode, Shared};
 use crate::sync::{Key, StampGate};
@@ -295,7 +296,7 @@ pub async fn control_loop(
     stepper: &mut Stepper<'_>,
     node: &mut RosNode,
     inputs: &StepInputs,
-    cmd_pub: &ros2_client::Publisher<msg::TwistStamped>,
+    cmd_pub: &mut Writer<msg::TwistStamped>,
     shared: &Shared,
     stop: &std::sync::atomic::AtomicBool,
     episodes_out: Option<&std::path::Path>,
@@ -303,7 +304,7 @@ pub async fn control_loop(
     let parts = inputs.stream();
     futures::pin_mut!(parts);
     let episodes = shared.episodes;
-    let mut sim_seen = false;
+    let mut sim = Departure::new(shared.left_after());
     let every = Duration::from_secs_f64(shared.log_every_s);
     let mut undecodable = Throttle::new(every);
     let gate = StampGate::new(
@@ -314,11 +315,6 @@ pub async fn control_loop(
     );
     let mut steps =
         Assembler::new(&INPUTS, gate).sampling(shared.sample_wait(), shared.stale_after());
-    let publish = |c: &msg::TwistStamped| {
-        if let Err(e) = cmd_pub.publish(c.clone()) {
-            tracing::warn!("publishing cmd_vel: {e:?}");
-        }
-    };
     while !dds::stopping(stop) {
         node.watch(&inputs.counted(), Some(steps.last_step_at()));
         let got = match next_part(
@@ -329,15 +325,16 @@ pub async fn control_loop(
         .await
         {
             Some(p) => {
-                sim_seen |= p.topic() == Topic::Mission;
+                if p.topic() == Topic::Mission {
+                    sim.seen();
+                }
                 steps.push(p)
             }
             None => match steps.poll() {
                 Assembled::Nothing => {
                     // The simulator left (its mission writer is gone): the run is over.
                     let publishers = inputs.publishers(node, Topic::Mission);
-                    sim_seen |= publishers > 0;
-                    if sim_seen && publishers == 0 {
+                    if sim.left(publishers, Instant::now()) {
                         let finished = stepper.finished();
                         if shared.mode == Mode::Lockstep && episodes > 0 && finished < episodes {
                             anyhow::bail!(
@@ -355,12 +352,12 @@ pub async fn control_loop(
         let step: Box<StepMsgs> = match got {
             Assembled::Nothing => continue,
             Assembled::Stale(k, t) => {
-                publish(&stepper.stale(k, t));
+                node.publish(cmd_pub, stepper.stale(k, t));
                 continue;
             }
             Assembled::Repeat(_) => {
                 if let Some(c) = stepper.repeat() {
-                    publish(c);
+                    node.publish(cmd_pub, c.clone());
                 }
                 continue;
             }
@@ -376,7 +373,7 @@ pub async fn control_loop(
             continue;
         };
         let answer = stepper.step(s, od, b, m, a, &step.place)?;
-        publish(&answer.cmd);
+        node.publish(cmd_pub, answer.cmd.clone());
         let Some(line) = answer.line else {
             stepper.sent();
             continue;

@@ -65,12 +65,20 @@ pub struct Shared {
     pub stale_after_ms: u64,
     /// A node that completed no step for this long says so, then after twice as long, and so on.
     pub quiet_warn_s: f64,
+    /// A node whose simulator or vehicle writer (`mission` for the learner, `scan` for the mission
+    /// node) has been gone for this long takes it as left and stops (§G13).
+    pub left_after_s: f64,
 }
 
 impl Shared {
     /// [`Self::sample_wait_ms`] as a duration.
     pub fn sample_wait(&self) -> std::time::Duration {
         std::time::Duration::from_millis(self.sample_wait_ms)
+    }
+
+    /// [`Self::left_after_s`] as a duration.
+    pub fn left_after(&self) -> std::time::Duration {
+        std::time::Duration::from_secs_f64(self.left_after_s)
     }
 
     /// [`Self::stale_after_ms`] as a duration.
@@ -184,6 +192,12 @@ impl Shared {
                 "graph.quiet_warn_s",
                 self.quiet_warn_s,
                 Range::closed(0.1, 3600.0),
+                "s",
+            ),
+            real(
+                "graph.left_after_s",
+                self.left_after_s,
+                Range::closed(0.0, 3600.0),
                 "s",
             ),
             int(
@@ -1244,28 +1258,14 @@ mod tests {
 
     /// Values just outside an interval (and, for reals, NaN) for `-p`.
     fn outside(b: &Bound) -> Vec<String> {
-        let r = b.range;
-        let mut out = Vec::new();
-        if b.integer {
-            if r.hi < 1e18 {
-                out.push(format!("{}", r.hi + if r.hi_open { 0.0 } else { 1.0 }));
-            }
-            if r.lo >= 1.0 {
-                out.push(format!("{}", r.lo - if r.lo_open { 0.0 } else { 1.0 }));
-            }
-        } else {
-            let step = |x: f64| x.abs().max(1.0) * 1e-6;
-            out.push(format!(
-                "{:?}",
-                if r.hi_open { r.hi } else { r.hi + step(r.hi) }
-            ));
-            out.push(format!(
-                "{:?}",
-                if r.lo_open { r.lo } else { r.lo - step(r.lo) }
-            ));
-            out.push(".nan".to_string());
-        }
-        out
+        b.just_outside()
+            .into_iter()
+            .map(|v| match v {
+                v if v.is_nan() => ".nan".to_string(),
+                v if b.integer => format!("{v}"),
+                v => format!("{v:?}"),
+            })
+            .collect()
     }
 
     fn refuses_outside<G: GraphSettings>(node: &str, bounds: &[Bound]) -> usize {

@@ -6,7 +6,7 @@
 //! episodes, republishes an unanswered step, ignores stale commands).
 
 use crate::convert::{self, stamp};
-use crate::dds::{self, RosNode};
+use crate::dds::{self, RosNode, Writer};
 use crate::logline::{Throttle, quoted};
 use crate::settings::{Mode, SimulatorGraph};
 use crate::sync::Counted;
@@ -14,7 +14,7 @@ use crate::sync::key;
 use crate::tf::Pose2;
 use anyhow::{Context, Result};
 use futures::{Stream, StreamExt};
-use ros2_client::{Publisher, Subscription};
+use ros2_client::Subscription;
 use sarcoach_config::SimulatorSide;
 use sarcoach_core::{Action, ContinuousAction};
 use sarcoach_episode::episode::world_seed;
@@ -31,19 +31,19 @@ const HOLD: Action = Action::Continuous(ContinuousAction {
 /// The simulator's publishers and how it stamps and frames what they send.
 pub struct Pubs {
     /// `scan`.
-    pub scan: Publisher<msg::LaserScan>,
+    pub scan: Writer<msg::LaserScan>,
     /// `odom`.
-    pub odom: Publisher<msg::Odometry>,
+    pub odom: Writer<msg::Odometry>,
     /// `battery`.
-    pub battery: Publisher<msg::BatteryState>,
+    pub battery: Writer<msg::BatteryState>,
     /// `target`.
-    pub target: Publisher<msg::PointStamped>,
+    pub target: Writer<msg::PointStamped>,
     /// `mission`.
-    pub mission: Publisher<msg::MissionState>,
+    pub mission: Writer<msg::MissionState>,
     /// `map`.
-    pub map: Publisher<msg::OccupancyGrid>,
+    pub map: Writer<msg::OccupancyGrid>,
     /// `tf`.
-    pub tf: Publisher<msg::TFMessage>,
+    pub tf: Writer<msg::TFMessage>,
 }
 
 /// One message the simulator sends.
@@ -96,22 +96,22 @@ pub struct NodeOutlet<'a> {
 
 impl Outlet for NodeOutlet<'_> {
     fn send(&mut self, m: Out) {
-        let p = &self.pubs;
+        let (p, node) = (&mut self.pubs, &mut *self.node);
         match m {
-            Out::Scan(m) => publish(&p.scan, m, "scan"),
-            Out::Odom(m) => publish(&p.odom, m, "odom"),
-            Out::Tf(m) => publish(&p.tf, m, "tf"),
-            Out::Battery(m) => publish(&p.battery, m, "battery"),
-            Out::Target(m) => publish(&p.target, m, "target"),
-            Out::Mission(m) => publish(&p.mission, m, "mission"),
-            Out::Map(m) => publish(&p.map, m, "map"),
+            Out::Scan(m) => node.publish(&mut p.scan, m),
+            Out::Odom(m) => node.publish(&mut p.odom, m),
+            Out::Tf(m) => node.publish(&mut p.tf, m),
+            Out::Battery(m) => node.publish(&mut p.battery, m),
+            Out::Target(m) => node.publish(&mut p.target, m),
+            Out::Mission(m) => node.publish(&mut p.mission, m),
+            Out::Map(m) => node.publish(&mut p.map, m),
         }
     }
     fn commanders(&self) -> usize {
         self.cmds.publishers(&self.node.node)
     }
     fn mission_readers(&self) -> usize {
-        self.pubs.mission.get_subscription_count(&self.node.node)
+        self.pubs.mission.readers(self.node)
     }
     fn watch(&mut self) {
         self.node.watch(&[("cmd_vel", self.cmds)], None);
@@ -158,13 +158,6 @@ struct StepOut {
 impl StepOut {
     fn outcome(&self) -> Option<Outcome> {
         self.judged.and_then(|j| j.outcome)
-    }
-}
-
-/// Publishes `m` on `p`, logging (not failing on) an error; `what` names the topic.
-pub fn publish<M: serde::Serialize + std::fmt::Debug>(p: &Publisher<M>, m: M, what: &str) {
-    if let Err(e) = p.publish(m) {
-        tracing::warn!("publishing {what}: {e:?}");
     }
 }
 

@@ -14,6 +14,9 @@ With `forge SETS`: waits for one complete step of the graph (scan, odom, battery
 stamp), then republishes it SETS times stamped far ahead (sec 1000000, 1000001, …), one set every
 0.2 s — well-formed messages from a foreign participant; prints how many it sent.
 
+With `dead SAMPLES`: a reliable reader of mission, advice, cmd_vel and tf that reads SAMPLES of each,
+prints the counts as JSON and then waits, reading nothing, to be killed.
+
 With `bad SECONDS BAD_HZ SPEED` (a realtime simulator): for SECONDS, a bad publisher at BAD_HZ
 (frame_id: a newline, a forged log line, then 60 kB) beside a good one at 20 Hz (frame base_link,
 forward at SPEED); prints the distance the vehicle's odometry travelled.
@@ -177,6 +180,35 @@ class TFMessage(IdlStruct, typename="tf2_msgs::msg::dds_::TFMessage_"):
     transforms: sequence[TransformStamped]
 
 
+@dataclass
+class Advice(IdlStruct, typename="sarcoach_msgs::msg::dds_::Advice_"):
+    header: Header
+    step: uint32
+    regime: uint8
+    d_min: float64
+    advised_heading: float64
+    speed_cap: float64
+    sector_half_width: float64
+    active_goal: Point
+    recommended: sequence[uint8]
+    avoided: sequence[uint8]
+    w_avoid: float64
+    w_rec: float64
+    w_exp: float64
+    nearest_bearing: float64
+    goal_bearing: float64
+    goal_distance: float64
+    free_heading: float64
+    repulsive_heading: float64
+    discrete_speed_cap: float64
+    active_goal_index: int32
+    goal_switched: bool
+    r_stop: float64
+    clearance_window_half_width: float64
+    swept_radius: float64
+    risk: float64
+
+
 def graph_qos_and_participant():
     """The graph's QoS (sensors best effort, commands reliable; XCDR1 like rustdds) and a
     participant on ROS_DOMAIN_ID."""
@@ -244,7 +276,28 @@ def forge(sets):
     print(json.dumps({"sets": sent}))
 
 
+def dead(samples):
+    """Reads the graph's reliable per-step topics reliably until it has SAMPLES of each, prints
+    how many it read, then reads no more and waits to be killed: a SIGKILL leaves the graph a
+    matched reliable reader that never acknowledges again, for as long as this participant's
+    announced lease (the Cyclone configuration's)."""
+    _, reliable, dp = graph_qos_and_participant()
+    topics = [("rt/mission", MissionState), ("rt/advice", Advice), ("rt/cmd_vel", TwistStamped), ("rt/tf", TFMessage)]
+    readers = [DataReader(dp, Topic(dp, name, cls), qos=reliable) for name, cls in topics]
+    got = [0] * len(readers)
+    deadline = time.time() + 60
+    while min(got) < samples and time.time() < deadline:
+        for i, r in enumerate(readers):
+            got[i] += len(r.take(N=100))
+        time.sleep(0.002)
+    print(json.dumps({name: n for (name, _), n in zip(topics, got)}), flush=True)
+    while True:
+        time.sleep(1)
+
+
 def main():
+    if sys.argv[1] == "dead":
+        return dead(int(sys.argv[2]))
     if sys.argv[1] == "forge":
         return forge(int(sys.argv[2]))
     if sys.argv[1] == "bad":

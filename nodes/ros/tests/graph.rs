@@ -1211,6 +1211,103 @@ fn nodes_stop_with_a_killed_launcher_and_fly_on_without_a_killed_recorder() {
     assert_eq!(episodes.lines().count(), 30, "{logs}");
 }
 
+/// A reliable reader outside the graph killed with SIGKILL (a `ros2 topic echo` with reliable QoS,
+/// a bridge) stays matched, never acknowledging again, for its participant's whole announced
+/// lease (120 s here): it used to hold every reliable writer of a lockstep graph back for that
+/// long once 8,192 samples were unacknowledged. Each writer it holds back is made again: the
+/// mission flies on to its last episode long before the lease ends, and its episodes are the
+/// undisturbed ones.
+#[test]
+fn a_killed_reliable_reader_holds_the_graph_back_for_a_moment_only() {
+    if !can_run(&[Need::Netns, Need::Python]) {
+        return;
+    }
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().display();
+    let cfg = dir.path().join("cyclone.xml");
+    std::fs::write(
+        &cfg,
+        "<CycloneDDS><Domain Id=\"any\"><General><AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex><Peers><Peer Address=\"127.0.0.1\"/></Peers><LeaseDuration>120s</LeaseDuration></Discovery></Domain></CycloneDDS>",
+    )
+    .unwrap();
+    // Enough steps after the kill for every per-step writer to reach 8,192 unacknowledged samples.
+    let mission = "launch_scripts/mission.sh --no-isolate --task moving-target --method advisor-only --episodes 60 --seed 4";
+    let script = format!(
+        "export CYCLONEDDS_URI=file://{cfg}; \
+         echo t0=$(date +%s.%N); {mission} --run-dir {d}/alone > {d}/alone.log 2>&1; echo alone=$?; echo t1=$(date +%s.%N); \
+         {py} nodes/ros/tests/cyclone_peer.py dead 20 > {d}/dead.json 2> {d}/dead.err & R=$!; \
+         {mission} --run-dir {d}/run > {d}/run.log 2>&1 & M=$!; \
+         for i in $(seq 600); do [ -s {d}/dead.json ] && break; sleep 0.05; done; kill -9 $R; echo t2=$(date +%s.%N); \
+         ( sleep 90; kill $M ) 2>/dev/null & W=$!; wait $M; echo rc=$?; echo t3=$(date +%s.%N); kill $W 2>/dev/null; true",
+        cfg = cfg.display(),
+        py = python().display()
+    );
+    let o = in_netns(&script, 72);
+    let out = String::from_utf8_lossy(&o.stdout).to_string();
+    let logs = || {
+        let mut t = format!(
+            "{}\n--- reader\n{}{}",
+            text(&o),
+            read(dir.path(), "dead.json"),
+            read(dir.path(), "dead.err")
+        );
+        for n in [
+            "run.log",
+            "run/simulator.log",
+            "run/advisor.log",
+            "run/learner.log",
+        ] {
+            t += &format!("\n--- {n}\n{}", read(dir.path(), n));
+        }
+        t
+    };
+    assert!(
+        out.contains("alone=0"),
+        "{}\n{}",
+        logs(),
+        read(dir.path(), "alone.log")
+    );
+    let counts: Value = serde_json::from_str(read(dir.path(), "dead.json").trim())
+        .unwrap_or_else(|e| panic!("{e}\n{}", logs()));
+    for t in ["rt/mission", "rt/advice", "rt/cmd_vel", "rt/tf"] {
+        assert!(
+            counts[t].as_u64().unwrap_or(0) >= 20,
+            "the reader never matched {t}\n{}",
+            logs()
+        );
+    }
+    assert!(
+        out.contains("rc=0"),
+        "the killed reader held the graph back:\n{}",
+        logs()
+    );
+    for (node, topic) in [
+        ("simulator", "/mission"),
+        ("simulator", "/tf"),
+        ("advisor", "/advice"),
+        ("learner", "/cmd_vel"),
+    ] {
+        let log = read(dir.path(), &format!("run/{node}.log"));
+        assert!(
+            log.contains(&format!(
+                "publishing {topic}: a matched reliable reader has acknowledged none"
+            )),
+            "{node} never made {topic} again:\n{}",
+            logs()
+        );
+    }
+    let outcomes = |run: &str| -> Vec<(String, u64)> {
+        lines(&dir.path().join(run).join("episodes.jsonl"))
+            .iter()
+            .map(|e| (e["outcome"].to_string(), e["steps"].as_u64().unwrap()))
+            .collect()
+    };
+    let alone = outcomes("alone");
+    assert_eq!(alone.len(), 60);
+    assert_eq!(outcomes("run"), alone, "{}", logs());
+}
+
 /// Nodes started by hand in lockstep: when the simulator is killed with SIGKILL, the advisor and
 /// the learner say that no step has come (they used to wait silently forever), naming their
 /// inputs' matched publishers.

@@ -23,20 +23,21 @@ fn run() -> Result<()> {
     );
     let mut node = RosNode::start("advisor", &ros, &loaded.node_tree, &shared)?;
     let inputs = StepInputs::new(&mut node, &INPUTS, shared.history_depth)?;
-    let advice_pub = node.publisher::<msg::Advice>("advice", reliable_qos(shared.history_depth))?;
-    let markers_pub = if loaded.graph.markers {
+    let mut advice_pub =
+        node.publisher::<msg::Advice>("advice", reliable_qos(shared.history_depth))?;
+    let mut markers_pub = if loaded.graph.markers {
         Some(node.publisher::<msg::MarkerArray>("markers", latched_qos())?)
     } else {
         None
     };
     let mut stepper = AdviceStepper::new(&params, &shared)?;
     tracing::info!("advisor on {}", node.topic_name("advice"));
-    let markers = markers_pub.as_ref().map(|p| (p, &style));
+    let markers = markers_pub.as_mut().map(|p| (p, &style));
     app::runtime()?.block_on(advise_loop(
         &mut stepper,
         &mut node,
         &inputs,
-        &advice_pub,
+        &mut advice_pub,
         markers,
         &shared,
         &stop,

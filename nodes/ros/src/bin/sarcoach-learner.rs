@@ -77,7 +77,7 @@ fn run() -> Result<()> {
 
     let mut node = RosNode::start("learner", &ros, &loaded.node_tree, &graph.shared)?;
     let inputs = StepInputs::new(&mut node, &INPUTS, graph.shared.history_depth)?;
-    let cmd_pub =
+    let mut cmd_pub =
         node.publisher::<msg::TwistStamped>("cmd_vel", reliable_qos(graph.shared.history_depth))?;
     tracing::info!(
         "learner {} on {} (execution {:?}, explore {}, learning {})",
@@ -99,7 +99,7 @@ fn run() -> Result<()> {
         &mut stepper,
         &mut node,
         &inputs,
-        &cmd_pub,
+        &mut cmd_pub,
         &graph.shared,
         &stop,
         args.episodes_out.as_deref(),

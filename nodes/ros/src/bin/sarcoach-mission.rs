@@ -27,7 +27,7 @@ fn run() -> Result<()> {
     let inputs = StepInputs::new(&mut node, mission_inputs(graph.task), shared.history_depth)?;
     let cmds =
         node.subscription::<msg::TwistStamped>("cmd_vel", reliable_qos(shared.history_depth))?;
-    let mission_pub =
+    let mut mission_pub =
         node.publisher::<msg::MissionState>("mission", reliable_qos(shared.history_depth))?;
     tracing::info!(
         "mission node on {} ({:?}, {} goals)",
@@ -41,7 +41,7 @@ fn run() -> Result<()> {
         &mut node,
         &inputs,
         &cmds,
-        &mission_pub,
+        &mut mission_pub,
         &graph,
         &params.common,
         &stop,

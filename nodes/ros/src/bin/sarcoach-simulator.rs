@@ -20,7 +20,7 @@ use sarcoach_ros::app::{self, Boot};
 use sarcoach_ros::convert::stamp;
 use sarcoach_ros::dds::{self, RosNode, latched_qos, reliable_qos, sensor_qos};
 use sarcoach_ros::settings::SimulatorGraph;
-use sarcoach_ros::simulator::{self, NodeOutlet, Pubs, Sim, publish};
+use sarcoach_ros::simulator::{self, NodeOutlet, Pubs, Sim};
 use sarcoach_sim::Env;
 
 fn run() -> Result<()> {
@@ -39,15 +39,12 @@ fn run() -> Result<()> {
         map: node.publisher("map", latched_qos())?,
         tf: node.publisher("tf", reliable_qos(depth))?,
     };
-    let tf_static = node.publisher::<msg::TFMessage>("tf_static", latched_qos())?;
-    publish(
-        &tf_static,
-        frames.tf_static_msg(
-            stamp(0, params.common.uav.time_step_s),
-            params.common.lidar.num_rays,
-        ),
-        "tf_static",
+    let mut tf_static = node.publisher::<msg::TFMessage>("tf_static", latched_qos())?;
+    let statics = frames.tf_static_msg(
+        stamp(0, params.common.uav.time_step_s),
+        params.common.lidar.num_rays,
     );
+    node.publish(&mut tf_static, statics);
     let cmds = node.subscription::<msg::TwistStamped>("cmd_vel", reliable_qos(depth))?;
     let env = Env::new(params.common.clone(), params.simulator.clone())?;
     tracing::info!(
