@@ -43,6 +43,17 @@ fn batch(n: usize, act_dim: usize, discrete: bool, rng: &mut ChaCha8Rng) -> Batc
 }
 
 fn bench(c: &mut Criterion) {
+    // The machine's ceiling for these updates: one 256×256 by 256×256 f32 product as the
+    // networks compute it (`x.matmul(w^T)`), 2·256³ = 33.6 MFLOP (docs/performance.md).
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let m = |rng: &mut ChaCha8Rng| {
+        let v: Vec<f32> = (0..256 * 256).map(|_| rng.random::<f32>() - 0.5).collect();
+        candle_core::Tensor::from_vec(v, (256, 256), &candle_core::Device::Cpu).unwrap()
+    };
+    let (x, w) = (m(&mut rng), m(&mut rng));
+    c.bench_function("gemm_256x256x256", |bch| {
+        bch.iter(|| x.matmul(&w.t().unwrap()).unwrap())
+    });
     let p = params();
     let n = p.training.batch_size;
     let mut rng = ChaCha8Rng::seed_from_u64(0);
