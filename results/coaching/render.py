@@ -77,7 +77,7 @@ def main():
             md.append(f"| {task} | {policy} | {execution} | {margin} | {cell(r, 'success')} | {cell(r, 'collision')} | {cell(r, 'battery_depleted')} | {cell(r, 'timeout')} | {r['steps']:.0f} | {r['return']:.0f} | {r['n']} |")
             rows.append(["screen0", task, policy, execution, margin, "", *[r[o][0] for o in OUTCOMES], r["steps"], r["return"], r["n"]])
     md += ["", "## Training screen — one seed × 300 training episodes, then frozen on 100 validation maps", ""]
-    md += ["| variant | training: success / collision (last 100) | training steps | validation success | collision | battery | timeout | steps | return | maps |", "|---|---|---|---|---|---|---|---|---|---|"]
+    md += ["| variant | task | training: success / collision (last 100) | training steps | execution | validation success | collision | battery | timeout | steps | return | maps |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for d in sorted((root / "screen").glob("*")):
         t, e = d / "train.jsonl", d / "eval" / "episodes.jsonl"
         if not t.exists() or not e.exists():
@@ -86,9 +86,14 @@ def main():
         last = tr[-100:]
         ts = sum(x["outcome"] == "success" for x in last) / len(last)
         tc = sum(x["outcome"] == "collision" for x in last) / len(last)
-        r = rates([l["episode"] for l in lines(e)])
-        md.append(f"| {d.name} | {ts:.2f} / {tc:.2f} ({len(tr)} episodes) | {sum(x['steps'] for x in tr)} | {cell(r, 'success')} | {cell(r, 'collision')} | {cell(r, 'battery_depleted')} | {cell(r, 'timeout')} | {r['steps']:.0f} | {r['return']:.0f} | {r['n']} |")
-        rows.append(["screen", "", d.name, "own", "", len(tr), *[r[o][0] for o in OUTCOMES], r["steps"], r["return"], r["n"]])
+        groups = defaultdict(list)
+        for l in lines(e):
+            groups[l["execution"] or "–"].append(l["episode"])
+        for execution, eps in sorted(groups.items()):
+            r = rates(eps)
+            task = eps[0]["task"]
+            md.append(f"| {d.name} | {task} | {ts:.2f} / {tc:.2f} ({len(tr)} episodes) | {sum(x['steps'] for x in tr)} | {execution} | {cell(r, 'success')} | {cell(r, 'collision')} | {cell(r, 'battery_depleted')} | {cell(r, 'timeout')} | {r['steps']:.0f} | {r['return']:.0f} | {r['n']} |")
+            rows.append(["screen", task, d.name, execution, "", len(tr), *[r[o][0] for o in OUTCOMES], r["steps"], r["return"], r["n"]])
     (root / "coaching.md").write_text("\n".join(md) + "\n")
     with open(root / "coaching.csv", "w", newline="") as f:
         w = csv.writer(f)

@@ -9,7 +9,11 @@ draining slowly; each topic stamped by the wall clock as it goes out. It integra
 without one, and stops when `mission` says the mission is over (or after SECONDS). Prints one
 JSON object: the final outcome code, the map pose, how many commands and steps it saw.
 
-usage: foreign_vehicle.py START_X START_Y RATE SECONDS
+usage: foreign_vehicle.py START_X START_Y RATE SECONDS [JUMP_AFTER_S JUMP_BY_S]
+
+With JUMP_AFTER_S and JUMP_BY_S its clock jumps by JUMP_BY_S seconds (negative: back) once
+JUMP_AFTER_S seconds have passed: every later stamp carries the jump, as after an NTP or GPS time
+correction on the vehicle.
 """
 import json
 import math
@@ -30,8 +34,11 @@ LASER_ON_BODY = (0.1, 0.0, math.radians(45.0))
 RAYS, FOV = 720, math.radians(270.0)
 
 
+CLOCK_OFFSET = [0.0]
+
+
 def now():
-    t = time.time()
+    t = time.time() + CLOCK_OFFSET[0]
     return Time(int(t), int((t - int(t)) * 1e9))
 
 
@@ -53,6 +60,8 @@ def in_odom(x, y, yaw):
 
 def main():
     x, y, rate, seconds = float(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4])
+    jump_after, jump_by = (float(sys.argv[5]), float(sys.argv[6])) if len(sys.argv) > 6 else (math.inf, 0.0)
+    judged_after_jump = 0
     yaw, battery, dt = 0.0, 1.0, 1.0 / rate
     sensor, reliable, dp = graph_qos_and_participant()
     latched = Qos(Policy.Reliability.Reliable(max_blocking_time=1_000_000_000), Policy.Durability.TransientLocal, Policy.History.KeepLast(1),
@@ -71,9 +80,13 @@ def main():
         for c in cmds.take(N=100):
             if isinstance(c, TwistStamped):
                 latest, latest_at, n_cmds = c, time.time(), n_cmds + 1
+        if CLOCK_OFFSET[0] == 0.0 and time.time() - start >= jump_after:
+            CLOCK_OFFSET[0] = jump_by
         for m in missions.take(N=100):
             if isinstance(m, MissionState):
                 judged, outcome = judged + 1, max(outcome, int(m.outcome))
+                if jump_by != 0.0 and CLOCK_OFFSET[0] == jump_by and abs(m.header.stamp.sec - time.time()) > abs(jump_by) / 2:
+                    judged_after_jump += 1
         if latest is not None and time.time() - latest_at <= 0.25:
             tw = latest.twist
             if latest.header.frame_id == "map":
@@ -93,7 +106,7 @@ def main():
         steps += 1
         tick += dt
         time.sleep(max(0.0, tick - time.time()))
-    print(json.dumps({"outcome": outcome, "x": x, "y": y, "cmds": n_cmds, "steps": steps, "judged": judged}))
+    print(json.dumps({"outcome": outcome, "x": x, "y": y, "cmds": n_cmds, "steps": steps, "judged": judged, "judged_after_jump": judged_after_jump}))
 
 
 if __name__ == "__main__":

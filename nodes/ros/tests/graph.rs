@@ -1211,6 +1211,54 @@ fn nodes_stop_with_a_killed_launcher_and_fly_on_without_a_killed_recorder() {
     assert_eq!(episodes.lines().count(), 30, "{logs}");
 }
 
+/// A vehicle whose clock jumps (an NTP or GPS correction), an hour ahead or back, mid-flight:
+/// the mission node drops the first stamps after the jump as implausible (they are beyond what
+/// the stamps can have advanced, or older than the last step), takes the next complete step as
+/// the new anchor once `graph.resync_after_s` has passed without one, says so once, and judges
+/// on: the mission still ends in success, judged on the vehicle's new stamps.
+#[test]
+fn a_vehicle_whose_clock_jumps_is_judged_on() {
+    if !can_run(&[Need::Netns, Need::Python]) {
+        return;
+    }
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    for (i, jump) in [3600, -3600].into_iter().enumerate() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let cfg = cyclone_config(d);
+        let dd = d.display();
+        let script = format!(
+            "launch_scripts/mission.sh --vehicle --task multi-goal --goals 16,10 --terminal 16,16 --method advisor-only --run-dir {dd}/run > {dd}/launch.log 2>&1 & L=$!; \
+             sleep 2; CYCLONEDDS_URI=file://{cfg} timeout 90 {py} nodes/ros/tests/foreign_vehicle.py 10.0 10.0 20 40 2 {jump} > {dd}/vehicle.json 2> {dd}/vehicle.log; \
+             wait $L; echo $? > {dd}/launch.rc",
+            cfg = cfg.display(),
+            py = python().display()
+        );
+        let o = in_netns(&script, 82 + i as u16);
+        let logs = format!(
+            "{}\nlaunch: {}\nvehicle: {}\nmission.log:\n{}\nlearner.log:\n{}",
+            text(&o),
+            read(d, "launch.log"),
+            read(d, "vehicle.log"),
+            read(d, "run/mission.log"),
+            read(d, "run/learner.log")
+        );
+        assert_eq!(read(d, "launch.rc").trim(), "0", "jump {jump} s: {logs}");
+        let v: Value = serde_json::from_str(&read(d, "vehicle.json"))
+            .unwrap_or_else(|e| panic!("jump {jump} s: {e}\n{logs}"));
+        assert_eq!(v["outcome"], 1, "jump {jump} s: the mission ends in success: {v}\n{logs}");
+        // At 20 Hz the flight after the jump is many steps; all but the first second's judged.
+        let after = v["judged_after_jump"].as_u64().unwrap();
+        assert!(after >= 40, "jump {jump} s: {after} steps judged after the jump: {v}\n{logs}");
+        let mission = read(d, "run/mission.log");
+        assert_eq!(
+            mission.matches("back in step").count(),
+            1,
+            "jump {jump} s: {logs}"
+        );
+    }
+}
+
 /// A reliable reader outside the graph killed with SIGKILL (a `ros2 topic echo` with reliable QoS,
 /// a bridge) stays matched, never acknowledging again, for its participant's whole announced
 /// lease (120 s here): it used to hold every reliable writer of a lockstep graph back for that
@@ -1243,7 +1291,7 @@ fn a_killed_reliable_reader_holds_the_graph_back_for_a_moment_only() {
         cfg = cfg.display(),
         py = python().display()
     );
-    let o = in_netns(&script, 72);
+    let o = in_netns(&script, 86);
     let out = String::from_utf8_lossy(&o.stdout).to_string();
     let logs = || {
         let mut t = format!(
