@@ -147,6 +147,9 @@ fi
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export ROS_DISTRO="${ROS_DISTRO:-jazzy}"
 export RUST_LOG="${RUST_LOG:-info,rustdds=off,ros2_client=off}"
+# One graph identity for every node started here (start time, this script's pid): of two graphs
+# that meet on one domain without --ns, the one started first flies and the later one refuses.
+export SARCOACH_GRAPH="${SARCOACH_GRAPH:-$(date +%s%N)_$$}"
 export SARCOACH_PARAMS_DIR="${SARCOACH_PARAMS_DIR:-$root/params}"
 
 bin="${SARCOACH_BIN_DIR:-$root/target/release}"

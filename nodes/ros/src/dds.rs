@@ -4,7 +4,7 @@
 //! namespace and remappings, the QoS profiles of the graph, and shutdown on SIGINT/SIGTERM. The
 //! participant's UDP sockets get the ingress filter ([`ingress`], docs/design.md §G8).
 
-use crate::guard::Guard;
+use crate::guard::{GraphId, Guard};
 use crate::ingress::{self, IngressPolicy};
 use crate::logline::Throttle;
 use crate::rosargs::RosArgs;
@@ -47,6 +47,24 @@ pub fn latched_qos() -> QosProfile {
 /// latest transforms, as tf2's static listener keeps them.
 pub fn latched_reader_qos(depth: usize) -> QosProfile {
     latched_qos().history(ros2_client::qos::History::KeepLast { depth })
+}
+
+/// The graph this node belongs to: `SARCOACH_GRAPH` (`<start ns since the Unix epoch>_<id>`,
+/// which `mission.sh` gives every node it starts), else a graph of its own that starts now.
+pub fn graph_id() -> Result<GraphId> {
+    match std::env::var("SARCOACH_GRAPH") {
+        Ok(s) => GraphId::parse(s.trim()).with_context(|| {
+            format!(
+                "SARCOACH_GRAPH={s}: expected <start ns since the Unix epoch>_<id>, both digits"
+            )
+        }),
+        Err(_) => Ok(GraphId {
+            started_ns: std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_nanos()),
+            id: u64::from(std::process::id()),
+        }),
+    }
 }
 
 /// The DDS domain: `ROS_DOMAIN_ID` (0–232), else 0.
@@ -201,6 +219,8 @@ fn read_only(started: Arc<AtomicBool>) -> Validator {
 pub struct RosNode {
     /// The ros2-client node (drop before the context).
     pub node: Node,
+    /// The hidden node that names the graph (`guard::GraphId`).
+    mark: Node,
     context: Context,
     ros: RosArgs,
     spinner: Option<std::thread::JoinHandle<()>>,
@@ -330,6 +350,19 @@ impl RosNode {
         for (k, v) in params {
             options = options.declare_parameter(&k, v);
         }
+        // The hidden node naming this node's graph comes first, so that every announcement of the
+        // node carries its graph (docs/design.md §G11).
+        let graph = graph_id()?;
+        let mark_name = NodeName::new(&ns, &graph.mark(&name))
+            .map_err(|e| anyhow!("graph mark of node {name}: {e:?}"))?;
+        let mark = context
+            .new_node(
+                mark_name,
+                NodeOptions::new()
+                    .enable_rosout(false)
+                    .start_parameter_services(false),
+            )
+            .map_err(|e| anyhow!("creating the graph mark of node {name}: {e:?}"))?;
         let mut node = context
             .new_node(node_name, options)
             .map_err(|e| anyhow!("creating node {name}: {e:?}"))?;
@@ -347,15 +380,17 @@ impl RosNode {
             .context("spawning the spinner thread")?;
         // Before any publisher or subscription: refuse to join a graph that has our name already.
         let own = context.participant_entities_info().gid();
-        let guard = Guard::new(
+        let mut guard = Guard::new(
             &node,
             own,
+            graph,
             Duration::from_secs_f64(shared.log_every_s),
             Duration::from_secs_f64(shared.quiet_warn_s),
         )?;
         guard.settle(Duration::from_secs_f64(shared.unique_check_s))?;
         Ok(Self {
             node,
+            mark,
             context,
             ros: ros.clone(),
             spinner: Some(handle),
@@ -532,8 +567,14 @@ impl RosNode {
         if let Some(h) = self.spinner.take() {
             let _ = h.join();
         }
-        let RosNode { node, context, .. } = self;
+        let RosNode {
+            node,
+            mark,
+            context,
+            ..
+        } = self;
         drop(node);
+        drop(mark);
         drop(context);
     }
 }

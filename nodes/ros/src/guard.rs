@@ -5,9 +5,14 @@
 //!   (rmw_dds_common's ParticipantEntitiesInfo, which ros2-client publishes and reads). A node
 //!   listens for `graph.unique_check_s` after it starts, before it makes any publisher or
 //!   subscription; another participant carrying a node of the same fully qualified name (a second
-//!   graph started without `--ns`, or the same node started twice) makes it refuse to start.
-//!   Once running, a node that sees a duplicate appear warns (once per participant) and goes on:
-//!   the newcomer is the one that refuses.
+//!   graph started without `--ns`, or the same node started twice) makes it refuse to start —
+//!   unless that node belongs to a graph that started later. Every participant of ours announces,
+//!   beside its node, a hidden one (`_sarcoach_graph_<start ns>_<id>_<node>`) that names its
+//!   graph: when it started and an id (`mission.sh` gives all its nodes one, `SARCOACH_GRAPH`; a
+//!   node started alone is a graph of its own). The graph that started first keeps every node
+//!   and the later one refuses every node, whatever order their nodes came up in; a namesake that
+//!   announces no graph (another program's node) is taken as there first. Once running, a node
+//!   that sees a duplicate appear warns (once per participant) and goes on.
 //! * **Extra publishers.** A topic the graph owns has exactly one publisher (the simulator's
 //!   sensors and mission, the advisor's advice, the learner's commands). More than one means a
 //!   foreign participant writes it — an intruder, a replayed bag, a second graph — and is logged,
@@ -22,12 +27,55 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-/// Participants that carry a node named like ours, by participant id.
-type Seen = Arc<Mutex<BTreeMap<Gid, String>>>;
+/// Participants that carry a node named like ours, by participant id, with the graph they
+/// announce (`None`: none).
+type Seen = Arc<Mutex<BTreeMap<Gid, Option<GraphId>>>>;
+
+/// The prefix of the hidden node that names a participant's graph.
+pub const GRAPH_MARK: &str = "_sarcoach_graph_";
+
+/// Which graph a node belongs to: when the graph started (ns since the Unix epoch) and an id
+/// that breaks ties. Ordered: the earlier graph first.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub struct GraphId {
+    /// Start, ns since the Unix epoch.
+    pub started_ns: u128,
+    /// Tie-break (the launcher's process id).
+    pub id: u64,
+}
+
+impl GraphId {
+    /// `SARCOACH_GRAPH`'s form: `<start ns>_<id>`.
+    pub fn parse(s: &str) -> Option<Self> {
+        let (t, id) = s.split_once('_')?;
+        let digits = |x: &str| !x.is_empty() && x.bytes().all(|b| b.is_ascii_digit());
+        if !digits(t) || !digits(id) {
+            return None;
+        }
+        Some(Self {
+            started_ns: t.parse().ok()?,
+            id: id.parse().ok()?,
+        })
+    }
+
+    /// The hidden node's name for node `node` of this graph.
+    pub fn mark(&self, node: &str) -> String {
+        format!("{GRAPH_MARK}{}_{}_{node}", self.started_ns, self.id)
+    }
+
+    /// The graph a hidden node's name announces.
+    pub fn from_mark(name: &str) -> Option<Self> {
+        let rest = name.strip_prefix(GRAPH_MARK)?;
+        let mut parts = rest.splitn(3, '_');
+        let (t, id) = (parts.next()?, parts.next()?);
+        Self::parse(&format!("{t}_{id}"))
+    }
+}
 
 /// Watches the domain for a second node of our name and for extra publishers on our inputs.
 pub struct Guard {
     name: String,
+    graph: GraphId,
     seen: Seen,
     warned: BTreeSet<Gid>,
     every: Duration,
@@ -122,7 +170,13 @@ const POLL: Duration = Duration::from_millis(10);
 impl Guard {
     /// Watches `node`'s status events (its spinner must run) for participants other than `own`
     /// that carry a node named like it. Checks run at most once per `every`.
-    pub fn new(node: &Node, own: Gid, every: Duration, quiet_warn: Duration) -> Result<Self> {
+    pub fn new(
+        node: &Node,
+        own: Gid,
+        graph: GraphId,
+        every: Duration,
+        quiet_warn: Duration,
+    ) -> Result<Self> {
         let name = node.fully_qualified_name();
         let Some(events) = node.status_receiver() else {
             bail!("node {name}: no spinner, so no discovery events to watch")
@@ -145,7 +199,8 @@ impl Guard {
                         };
                         // An update replaces the participant's node list: a node that left is gone.
                         if p.nodes().iter().any(|n| n.fully_qualified_name() == wanted) {
-                            seen.insert(p.gid(), wanted.clone());
+                            let graph = p.nodes().iter().find_map(|n| GraphId::from_mark(n.name()));
+                            seen.insert(p.gid(), graph);
                         } else {
                             seen.remove(&p.gid());
                         }
@@ -154,6 +209,7 @@ impl Guard {
             })?;
         Ok(Self {
             name,
+            graph,
             seen,
             warned: BTreeSet::new(),
             every,
@@ -163,24 +219,47 @@ impl Guard {
         })
     }
 
-    fn duplicates(&self) -> Vec<Gid> {
-        match self.seen.lock() {
-            Ok(g) => g.keys().copied().collect(),
-            Err(e) => e.into_inner().keys().copied().collect(),
-        }
+    fn duplicates(&self) -> Vec<(Gid, Option<GraphId>)> {
+        let seen = match self.seen.lock() {
+            Ok(g) => g,
+            Err(e) => e.into_inner(),
+        };
+        seen.iter().map(|(k, v)| (*k, *v)).collect()
     }
 
-    /// Listens for `within`; an error if another participant carries a node of our name.
-    pub fn settle(&self, within: Duration) -> Result<()> {
+    /// Listens for `within`; an error if another participant carries a node of our name, unless
+    /// its graph started after ours (that graph refuses, this one goes on).
+    pub fn settle(&mut self, within: Duration) -> Result<()> {
         let start = Instant::now();
         loop {
-            if let Some(other) = self.duplicates().first() {
-                let domain = std::env::var("ROS_DOMAIN_ID").unwrap_or_else(|_| "0".into());
-                bail!(
-                    "another node named {} is already on ROS_DOMAIN_ID {} (participant {other:?}): two graphs in one namespace mix their messages and corrupt each other's episodes. Give this graph its own namespace (launch_scripts/mission.sh --ns /uav2, or --ros-args -r __ns:=/uav2) or its own ROS_DOMAIN_ID",
-                    self.name,
-                    quoted(&domain)
-                );
+            for (other, graph) in self.duplicates() {
+                match graph {
+                    Some(g) if g > self.graph => {
+                        // Said here, not again by `watch`.
+                        if self.warned.insert(other) {
+                            tracing::warn!(
+                                "another node named {} is on the domain (participant {other:?}), of a graph started {:.1} s after this one: that graph refuses, this one goes on",
+                                self.name,
+                                (g.started_ns.saturating_sub(self.graph.started_ns)) as f64 / 1e9
+                            );
+                        }
+                    }
+                    _ => {
+                        let domain = std::env::var("ROS_DOMAIN_ID").unwrap_or_else(|_| "0".into());
+                        let first = match graph {
+                            Some(g) => format!(
+                                ", of a graph started {:.1} s before this one",
+                                (self.graph.started_ns.saturating_sub(g.started_ns)) as f64 / 1e9
+                            ),
+                            None => String::new(),
+                        };
+                        bail!(
+                            "another node named {} is already on ROS_DOMAIN_ID {} (participant {other:?}{first}): two graphs in one namespace mix their messages and corrupt each other's episodes. Give this graph its own namespace (launch_scripts/mission.sh --ns /uav2, or --ros-args -r __ns:=/uav2) or its own ROS_DOMAIN_ID",
+                            self.name,
+                            quoted(&domain)
+                        );
+                    }
+                }
             }
             if start.elapsed() >= within {
                 return Ok(());
@@ -221,7 +300,7 @@ impl Guard {
                 counts.join(", ")
             );
         }
-        for gid in self.duplicates() {
+        for (gid, _) in self.duplicates() {
             if self.warned.insert(gid) {
                 tracing::warn!(
                     "another node named {} appeared on the domain (participant {gid:?}): a second graph without its own namespace? Its messages can mix with this graph's",
@@ -249,6 +328,37 @@ impl Guard {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_graph_id_reads_back_from_its_mark_and_the_earlier_graph_orders_first() {
+        let g = GraphId::parse("1798051731552140433_4242").unwrap();
+        assert_eq!((g.started_ns, g.id), (1_798_051_731_552_140_433, 4242));
+        let mark = g.mark("learner");
+        assert_eq!(mark, "_sarcoach_graph_1798051731552140433_4242_learner");
+        assert_eq!(GraphId::from_mark(&mark), Some(g));
+        // A node name with underscores of its own.
+        assert_eq!(GraphId::from_mark(&g.mark("my_node_2")), Some(g));
+        for bad in ["", "12", "_12", "12_", "1a_2", "12_-3", "12 _3"] {
+            assert_eq!(GraphId::parse(bad), None, "{bad:?}");
+        }
+        for other in [
+            "learner",
+            "_sarcoach_graph_",
+            "_sarcoach_graph_12",
+            "_sarcoach_graph_x_1_n",
+        ] {
+            assert_eq!(GraphId::from_mark(other), None, "{other:?}");
+        }
+        let later = GraphId {
+            started_ns: g.started_ns + 1,
+            id: 0,
+        };
+        let tie = GraphId {
+            started_ns: g.started_ns,
+            id: 4243,
+        };
+        assert!(g < later && g < tie && tie < later);
+    }
 
     #[test]
     fn a_peer_has_left_only_once_seen_and_gone_for_the_whole_spell() {

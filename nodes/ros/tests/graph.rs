@@ -1246,10 +1246,16 @@ fn a_vehicle_whose_clock_jumps_is_judged_on() {
         assert_eq!(read(d, "launch.rc").trim(), "0", "jump {jump} s: {logs}");
         let v: Value = serde_json::from_str(&read(d, "vehicle.json"))
             .unwrap_or_else(|e| panic!("jump {jump} s: {e}\n{logs}"));
-        assert_eq!(v["outcome"], 1, "jump {jump} s: the mission ends in success: {v}\n{logs}");
+        assert_eq!(
+            v["outcome"], 1,
+            "jump {jump} s: the mission ends in success: {v}\n{logs}"
+        );
         // At 20 Hz the flight after the jump is many steps; all but the first second's judged.
         let after = v["judged_after_jump"].as_u64().unwrap();
-        assert!(after >= 40, "jump {jump} s: {after} steps judged after the jump: {v}\n{logs}");
+        assert!(
+            after >= 40,
+            "jump {jump} s: {after} steps judged after the jump: {v}\n{logs}"
+        );
         let mission = read(d, "run/mission.log");
         assert_eq!(
             mission.matches("back in step").count(),
@@ -1548,6 +1554,42 @@ fn a_second_graph_without_its_own_namespace_is_refused() {
             && b.contains("ROS_DOMAIN_ID"),
         "{b}"
     );
+}
+
+/// Two graphs without `--ns` on one domain, started 0.3 s apart so that each node's start-up
+/// check sees the other graph's namesake: the graph started first flies all its episodes,
+/// undisturbed (each of its nodes used to refuse or not by its own timing, so both graphs lost a
+/// node); the later one refuses and flies none.
+#[test]
+fn of_two_graphs_started_together_the_first_flies_whole_and_the_later_refuses() {
+    if !can_run(&[Need::Netns]) {
+        return;
+    }
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().display();
+    let m = "launch_scripts/mission.sh --no-isolate --task multi-goal --method advisor-only --episodes 10 --seed 6";
+    let b =
+        format!("sleep 0.3; timeout 60 {m} --run-dir {d}/b > {d}/b.out 2>&1; echo $? > {d}/b.rc");
+    alone_then_beside(dir.path(), m, &b, 67, "a graph started 0.3 s later");
+    let out = read(dir.path(), "b.out");
+    assert_ne!(
+        read(dir.path(), "b.rc").trim(),
+        "0",
+        "graph B was not refused:\n{out}"
+    );
+    assert!(
+        out.contains("is already on ROS_DOMAIN_ID 67") && out.contains("of a graph started"),
+        "{out}"
+    );
+    let flown = std::fs::read_to_string(dir.path().join("b/episodes.jsonl")).unwrap_or_default();
+    assert_eq!(flown.lines().count(), 0, "graph B flew:\n{out}");
+    // The first graph's nodes saw the later one and went on.
+    let a: String = ["simulator", "advisor", "learner"]
+        .iter()
+        .map(|n| read(dir.path(), &format!("a/{n}.log")))
+        .collect();
+    assert!(a.contains("that graph refuses, this one goes on"), "{a}");
 }
 
 /// A foreign participant (Cyclone DDS) copies one real step of the graph and republishes it
