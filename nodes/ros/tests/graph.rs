@@ -1135,6 +1135,50 @@ rm -f $L"#
     );
 }
 
+/// What the ingress filter cannot stop, measured: rustdds 0.15.1 remembers the source of every
+/// well-formed RTPS message by its GUID prefix (`MessageReceiver::record_observation`) and forgets
+/// it only when a discovered participant is lost, so every new prefix costs memory for good
+/// (docs/rustdds-prefix-memory.md). 50,000 header-only messages from loopback, each with its own
+/// prefix: the node grows by about a kilobyte per prefix and gives none of it back 12 s later.
+/// When this fails because the growth is gone, rustdds has fixed it: update that page.
+#[test]
+fn every_new_sender_prefix_costs_rustdds_memory_for_good() {
+    if !can_run(&[Need::Netns, Need::Python]) {
+        return;
+    }
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let adv = bin_dir().join("sarcoach-advisor");
+    let forge = root().join("nodes/ros/tests/forge_rtps.py");
+    let (adv, forge) = (adv.display(), forge.display());
+    let script = format!(
+        r#"rss() {{ awk '/VmRSS/{{print $2}}' /proc/$1/status; }}
+{adv} 2>/dev/null & A=$!
+sleep 1.5; R0=$(rss $A)
+python3 {forge} $ROS_DOMAIN_ID plain 50000 127.0.0.1 >/dev/null; sleep 2; R1=$(rss $A)
+sleep 12; R2=$(rss $A)
+kill -0 $A && echo "prefixes $R0 $R1 $R2"
+kill -INT $A; wait $A"#
+    );
+    let o = in_netns(&script, 47);
+    let out = String::from_utf8_lossy(&o.stdout).to_string();
+    let kb: Vec<f64> = out
+        .lines()
+        .find_map(|l| l.strip_prefix("prefixes "))
+        .unwrap_or_else(|| panic!("no prefixes line (node died?)\n{}", text(&o)))
+        .split_whitespace()
+        .map(|x| x.parse().unwrap())
+        .collect();
+    let per_prefix = (kb[1] - kb[0]) * 1024.0 / 50_000.0;
+    assert!(
+        (300.0..3000.0).contains(&per_prefix),
+        "{per_prefix:.0} bytes per new prefix (RSS kB {kb:?})"
+    );
+    assert!(
+        kb[2] > kb[1] - 0.1 * (kb[1] - kb[0]),
+        "the memory came back (RSS kB {kb:?})"
+    );
+}
+
 /// SIGTERM to a running mission.sh stops every node and exits 143 (128 + 15, as a
 /// shell reports it; it used to say 130, SIGINT's), leaving no node behind.
 #[test]
