@@ -49,7 +49,7 @@ def main():
     md = [
         "# Confirmation on the test maps",
         "",
-        "Made by `python3 results/coaching/confirm.py` from `confirm/episodes.jsonl` (`bash results/coaching/confirm.sh`). "
+        f"Made by `python3 results/coaching/confirm.py --dir {a.dir}` from its `episodes.jsonl` (`sarcoach evaluate`; the command is in its `run.json`). "
         "Frozen policies on the paper's 200 test maps; rate = mean over training seeds [95 % crossed-bootstrap interval, seeds and maps resampled separately]. "
         "Executions: `learner` = the learner's own action, `collision-shield` = the learner's action unless it steers into an obstacle (A_avoid's obstacle tests without the speed cap), "
         "`arbitrated` = the paper's eq. (10) with the advisor's weights (docs/design.md §L8).",
