@@ -1407,8 +1407,8 @@ fn a_killed_reliable_reader_holds_the_graph_back_for_a_moment_only() {
 }
 
 /// Nodes started by hand in lockstep: when the simulator is killed with SIGKILL, the advisor and
-/// the learner say that no step has come (they used to wait silently forever), naming their
-/// inputs' matched publishers.
+/// the learner say that no step has come since (they used to wait silently forever), naming
+/// their inputs' matched publishers.
 #[test]
 fn survivors_of_a_killed_simulator_say_that_no_step_comes() {
     if !can_run(&[Need::Netns]) {
@@ -1429,10 +1429,13 @@ fn survivors_of_a_killed_simulator_say_that_no_step_comes() {
     let o = in_netns(&script, 70);
     for log in ["adv.log", "lrn.log"] {
         let t = read(dir.path(), log);
+        // The line after the kill names the inputs' matched publishers: the killed simulator's
+        // writers stay matched (count 1) until its announced lease runs out, so the line says
+        // that steps stopped coming, whatever the count.
         assert!(
-            t.contains("no complete step for")
-                && t.contains("the simulator or vehicle stopped")
-                && t.contains("mission 0"),
+            t.lines().any(|l| l.contains("no complete step for")
+                && l.contains("the simulator or vehicle stopped")
+                && l.contains("/mission ")),
             "{log}:\n{t}\n{}\nsim:\n{}",
             text(&o),
             read(dir.path(), "sim.log")
