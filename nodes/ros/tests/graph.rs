@@ -72,10 +72,15 @@ fn in_netns(script: &str, domain: u16) -> Output {
 
 /// A Cyclone DDS configuration for loopback without multicast; its path.
 fn cyclone_config(dir: &Path) -> PathBuf {
+    cyclone_config_with(dir, "")
+}
+
+/// [`cyclone_config`] with `discovery` (more `Discovery` elements) added.
+fn cyclone_config_with(dir: &Path, discovery: &str) -> PathBuf {
     let cfg = dir.join("cyclone.xml");
     std::fs::write(
         &cfg,
-        "<CycloneDDS><Domain Id=\"any\"><General><AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex><Peers><Peer Address=\"127.0.0.1\"/></Peers></Discovery></Domain></CycloneDDS>",
+        format!("<CycloneDDS><Domain Id=\"any\"><General><AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex><Peers><Peer Address=\"127.0.0.1\"/></Peers>{discovery}</Discovery></Domain></CycloneDDS>"),
     )
     .unwrap();
     cfg
@@ -1323,12 +1328,7 @@ fn a_killed_reliable_reader_holds_the_graph_back_for_a_moment_only() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path().display();
-    let cfg = dir.path().join("cyclone.xml");
-    std::fs::write(
-        &cfg,
-        "<CycloneDDS><Domain Id=\"any\"><General><AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex><Peers><Peer Address=\"127.0.0.1\"/></Peers><LeaseDuration>120s</LeaseDuration></Discovery></Domain></CycloneDDS>",
-    )
-    .unwrap();
+    let cfg = cyclone_config_with(dir.path(), "<LeaseDuration>120s</LeaseDuration>");
     // Enough steps after the kill for every per-step writer to reach 8,192 unacknowledged samples.
     let mission = "launch_scripts/mission.sh --no-isolate --task moving-target --method advisor-only --episodes 60 --seed 4";
     let script = format!(
