@@ -138,6 +138,91 @@ fn wait_for_ipv4(localhost_only: bool, timeout: Duration) -> Result<()> {
 /// How often [`wait_for_ipv4`] looks again.
 const NETWORK_POLL: Duration = Duration::from_millis(10);
 
+/// The RTPS default unicast user-traffic port of participant `id` in `domain` (DDSI-RTPS 2.5
+/// §9.6.2.3: PB + DG·domain + d3 + PG·id with PB 7400, DG 250, PG 2, d3 11).
+pub fn user_traffic_port(domain: u16, id: u16) -> u32 {
+    7400 + 250 * u32::from(domain) + 11 + 2 * u32::from(id)
+}
+
+/// How many participants [`on_its_own_user_port`] makes at most.
+const USER_PORT_TRIES: usize = 4;
+
+/// A participant made by `make` that holds its own default user-traffic port.
+///
+/// rustdds picks the participant id by the first free discovery port, then binds the id's
+/// user-traffic port, and when another process holds that one it binds an ephemeral port and
+/// announces it in SPDP — yet every writer's SEDP record still announces the default port
+/// (`DiscoveredWriterData::new`, rustdds 0.15.1). A remote reader then sends its ACKNACKs to
+/// whoever holds the default port, so no writer of this node can repair a lost sample or hand a
+/// latched one (`tf_static`, `map`) to a reader that matches after it was written: the graph
+/// waits for it forever. A Fast DDS participant starting at the same instant takes that port
+/// (it numbers its user port from its own participant id while its discovery port moves on),
+/// and so can any process. So a participant without its default port is kept while another is
+/// made (which then takes the next id), up to [`USER_PORT_TRIES`]; the extra ones are dropped.
+fn on_its_own_user_port(
+    domain: u16,
+    make: impl Fn() -> Result<rustdds::DomainParticipant>,
+) -> Result<rustdds::DomainParticipant> {
+    let mut held = Vec::new();
+    loop {
+        let participant = make()?;
+        let id = participant.participant_id();
+        let port = user_traffic_port(domain, id);
+        match holds_udp_port(port) {
+            Ok(true) => return Ok(participant),
+            Ok(false) if held.len() + 1 < USER_PORT_TRIES => {
+                tracing::info!(
+                    "another process holds UDP port {port}, the DDS user-traffic port of participant {id} in domain {domain}: rustdds would announce its writers there and no reader could ask them for a sample; making the participant again"
+                );
+                held.push(participant);
+            }
+            Ok(false) => {
+                tracing::warn!(
+                    "another process holds UDP port {port}, the DDS user-traffic port of participant {id} in domain {domain}, after {USER_PORT_TRIES} participants: readers on other participants cannot ask this node's writers for a lost or latched sample"
+                );
+                return Ok(participant);
+            }
+            Err(e) => {
+                tracing::debug!("cannot tell which process holds UDP port {port}: {e:#}");
+                return Ok(participant);
+            }
+        }
+    }
+}
+
+/// Whether one of this process's sockets is bound to UDP port `port` (IPv4): the inodes of
+/// `/proc/self/fd` against `/proc/net/udp`.
+fn holds_udp_port(port: u32) -> Result<bool> {
+    if port > u32::from(u16::MAX) {
+        bail!("{port} is beyond the UDP port range");
+    }
+    let text = std::fs::read_to_string("/proc/net/udp").context("reading /proc/net/udp")?;
+    let bound: Vec<u64> = ingress::parse_proc_udp(&text)
+        .into_iter()
+        .filter(|(_, p, _)| u32::from(*p) == port)
+        .map(|(inode, _, _)| inode)
+        .collect();
+    if bound.is_empty() {
+        return Ok(false);
+    }
+    for entry in std::fs::read_dir("/proc/self/fd").context("listing /proc/self/fd")? {
+        let entry = entry.context("listing /proc/self/fd")?;
+        // A descriptor may close meanwhile; a socket's link reads `socket:[inode]`.
+        let Ok(link) = std::fs::read_link(entry.path()) else {
+            continue;
+        };
+        let inode = link
+            .to_str()
+            .and_then(|s| s.strip_prefix("socket:["))
+            .and_then(|s| s.strip_suffix(']'))
+            .and_then(|s| s.parse::<u64>().ok());
+        if inode.is_some_and(|i| bound.contains(&i)) {
+            return Ok(true);
+        }
+    }
+    Ok(false)
+}
+
 /// Set by SIGINT/SIGTERM.
 ///
 /// A node started with [`STOP_WITH_ENV`] set to its launcher's process id also stops when that
@@ -276,18 +361,21 @@ impl RosNode {
         let domain = domain_id()?;
         let local = localhost_only()?;
         wait_for_ipv4(local, Duration::from_secs_f64(shared.network_wait_s))?;
-        let mut builder = rustdds::DomainParticipantBuilder::new(domain);
-        if local {
-            builder = builder.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
-        }
         let enclave = security::enclave(ros, |k| std::env::var(k).ok())?;
-        if let Some(e) = &enclave {
-            builder = builder.builtin_security(security::config(e));
-        }
-        let participant = builder.build().map_err(|e| match &enclave {
-            Some(en) => anyhow!("creating the DDS participant on domain {domain} with DDS Security, enclave {} ({}): {e:?}", en.name, en.dir.display()),
-            None => anyhow!("creating the DDS participant on domain {domain}: {e:?}"),
-        })?;
+        let make = || {
+            let mut builder = rustdds::DomainParticipantBuilder::new(domain);
+            if local {
+                builder = builder.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
+            }
+            if let Some(e) = &enclave {
+                builder = builder.builtin_security(security::config(e));
+            }
+            builder.build().map_err(|e| match &enclave {
+                Some(en) => anyhow!("creating the DDS participant on domain {domain} with DDS Security, enclave {} ({}): {e:?}", en.name, en.dir.display()),
+                None => anyhow!("creating the DDS participant on domain {domain}: {e:?}"),
+            })
+        };
+        let participant = on_its_own_user_port(domain, make)?;
         if let Some(e) = &enclave {
             tracing::info!("DDS Security on: enclave {} ({})", e.name, e.dir.display());
         }
@@ -632,6 +720,26 @@ pub fn stopping(flag: &AtomicBool) -> bool {
 mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
+
+    /// The default ports as the RTPS specification's table lists them for domain 0 (7411, 7413)
+    /// and as rustdds and Fast DDS bound them in domain 54 (participants 0 and 1).
+    #[test]
+    fn user_traffic_ports_follow_the_rtps_mapping() {
+        assert_eq!(user_traffic_port(0, 0), 7411);
+        assert_eq!(user_traffic_port(0, 1), 7413);
+        assert_eq!(user_traffic_port(54, 0), 20911);
+        assert_eq!(user_traffic_port(54, 1), 20913);
+    }
+
+    #[test]
+    fn a_bound_socket_is_found_among_the_process_s_own_and_a_closed_one_is_not() {
+        let s = std::net::UdpSocket::bind("0.0.0.0:0").unwrap();
+        let port = u32::from(s.local_addr().unwrap().port());
+        assert!(holds_udp_port(port).unwrap());
+        drop(s);
+        assert!(!holds_udp_port(port).unwrap());
+        assert!(holds_udp_port(70000).is_err());
+    }
 
     #[test]
     fn parameters_are_accepted_while_the_node_is_made_and_refused_after() {

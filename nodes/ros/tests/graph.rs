@@ -973,23 +973,12 @@ fn fast_dds_reads_scan_odom_and_advice_and_drives_the_simulator() {
             })
             .join("\n")
     };
-    // Once in a full-suite run of fresh-clone CI (2026-12-16) the peer received step 0's scan and
-    // odometry but no advice in 40 s and answered nothing; it has not recurred alone (8 of 8 runs).
-    // A run with no answer at all is tried once more, its logs printed; any other shortfall fails.
-    let mut v = Value::Null;
-    for attempt in 0..2 {
-        let o = in_netns(&script, 54);
-        assert!(o.status.success(), "{}\n{}", text(&o), logs());
-        v = serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&o)));
-        if attempt == 0 && v["answered"].as_u64() == Some(0) {
-            eprintln!(
-                "the Fast DDS peer answered nothing ({v}); once more. Logs:\n{}",
-                logs()
-            );
-            continue;
-        }
-        break;
-    }
+    // The peer starts with the nodes: it may take the simulator's default DDS user-traffic port
+    // (`a_foreign_process_on_a_default_dds_port_does_not_freeze_the_graph`).
+    let o = in_netns(&script, 54);
+    assert!(o.status.success(), "{}\n{}", text(&o), logs());
+    let v: Value =
+        serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&o)));
     assert!(v["answered"].as_u64().unwrap() >= 30, "{v}\n{}", logs());
     let (steps, full_moves) = followed_commands(&v);
     assert!(
@@ -1404,6 +1393,51 @@ fn a_killed_reliable_reader_holds_the_graph_back_for_a_moment_only() {
     let alone = outcomes("alone");
     assert_eq!(alone.len(), 60);
     assert_eq!(outcomes("run"), alone, "{}", logs());
+}
+
+/// A process holding the default user-traffic UDP port of DDS participant 0 (as a Fast DDS
+/// participant starting at the same instant may) does not freeze the graph. rustdds would bind an
+/// ephemeral port instead yet announce its writers on the default one, so the late advisor's
+/// reader could never ask the simulator's `tf_static` writer for the transforms written before
+/// it matched; the simulator, and then the advisor or the learner, make their participants again
+/// under the next free participant id, and the episode is flown.
+#[test]
+fn a_foreign_process_on_a_default_dds_port_does_not_freeze_the_graph() {
+    if !can_run(&[Need::Netns, Need::Python]) {
+        return;
+    }
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().display();
+    let b = bin_dir();
+    let b = b.display();
+    // Domain 57, participant 0: 7400 + 250 * 57 + 11.
+    let script = format!(
+        "python3 -c 'import socket,time; s=socket.socket(socket.AF_INET,socket.SOCK_DGRAM); s.bind((\"0.0.0.0\",21661)); print(\"held\",flush=True); time.sleep(60)' & H=$!; \
+         sleep 0.5; P='--ros-args -p graph.episodes:=1'; \
+         {b}/sarcoach-simulator $P -p graph.startup_timeout_s:=10 2>{d}/sim.log & S=$!; sleep 1.5; \
+         {b}/sarcoach-advisor 2>{d}/adv.log & A=$!; \
+         {b}/sarcoach-learner --no-save $P -p graph.method:=advisor-only 2>{d}/lrn.log & L=$!; \
+         wait $S; echo sim=$?; wait $L; kill -INT $A; wait $A; kill $H"
+    );
+    let o = in_netns(&script, 57);
+    let (sim, adv) = (read(dir.path(), "sim.log"), read(dir.path(), "adv.log"));
+    let out = text(&o);
+    assert!(out.contains("held"), "the port holder did not start: {out}");
+    assert!(
+        out.contains("sim=0") && sim.contains("episode 0: Some("),
+        "{out}\nsim:\n{sim}\nadv:\n{adv}"
+    );
+    let remade = |log: &str| {
+        log.contains(
+            "holds UDP port 21661, the DDS user-traffic port of participant 0 in domain 57",
+        ) && log.contains("making the participant again")
+    };
+    // The simulator starts alone; of the advisor and the learner, started together, the one that
+    // takes participant 0 first makes its participant again.
+    let lrn = read(dir.path(), "lrn.log");
+    assert!(remade(&sim), "sim:\n{sim}");
+    assert!(remade(&adv) || remade(&lrn), "adv:\n{adv}\nlrn:\n{lrn}");
 }
 
 /// Nodes started by hand in lockstep: when the simulator is killed with SIGKILL, the advisor and
