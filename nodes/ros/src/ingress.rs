@@ -10,6 +10,11 @@
 //! - under a localhost-only discovery range, every datagram whose IPv4 source is not in 127.0.0.0/8;
 //! - every datagram that is not RTPS (no `RTPS` magic);
 //! - every RTPS message with a DATA_FRAG whose sample size exceeds `graph.max_sample_bytes`;
+//! - every RTPS message whose DATA_FRAGs claim more than [`MAX_CLAIMS`] samples, counting a
+//!   DATA_FRAG of another writer or sequence number than the DATA_FRAG before it, and every
+//!   INFO_SRC (which changes the writers' GUID prefix for what follows), so that one datagram
+//!   costs rustdds at most `MAX_CLAIMS × graph.max_sample_bytes`; a DATA_FRAG from writer
+//!   ENTITYID_UNKNOWN or with a sequence number of 2³² or more (its high word not 0) is dropped;
 //! - every RTPS message with more submessages than [`MAX_SUBMESSAGES`] (the program cannot loop,
 //!   so it walks the chain unrolled and fails closed beyond it).
 //!
@@ -24,7 +29,13 @@ use std::os::unix::fs::FileTypeExt;
 /// datagrams of our graph carry a handful (INFO_DST, INFO_TS, DATA or DATA_FRAG, HEARTBEAT);
 /// rustdds aggregates several samples into one datagram only up to the 1,452-byte fallback
 /// budget, i.e. at most ~45 of the smallest submessages.
-pub const MAX_SUBMESSAGES: usize = 62;
+pub const MAX_SUBMESSAGES: usize = 54;
+
+/// Samples the DATA_FRAGs of one RTPS message may claim. rustdds sends one DATA_FRAG per
+/// datagram (carrying as many fragments as fit); other implementations pack several fragments of
+/// one sample into a message as consecutive DATA_FRAGs of the same writer and sequence number,
+/// which count once; two allow the end of one sample and the start of the next in one message.
+pub const MAX_CLAIMS: u32 = 2;
 
 /// What the filter lets through.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -74,6 +85,12 @@ const RTPS_MAGIC: u32 = u32::from_be_bytes(*b"RTPS");
 const DATA_FRAG: u32 = 0x16;
 const PAD: u32 = 0x01;
 const INFO_TS: u32 = 0x09;
+const INFO_SRC: u32 = 0x0c;
+/// Offsets from the start of a DATA_FRAG submessage of its writerId and of the high and low
+/// words of its writerSN.
+const WRITER_ID_AT: u32 = 12;
+const WRITER_SN_HIGH_AT: u32 = 16;
+const WRITER_SN_LOW_AT: u32 = 20;
 /// Offset of `sampleSize` from the start of a DATA_FRAG submessage: header 4, extraFlags 2,
 /// octetsToInlineQos 2, readerId 4, writerId 4, writerSN 8, fragmentStartingNum 4,
 /// fragmentsInSubmessage 2, fragmentSize 2.
@@ -82,6 +99,11 @@ const SAMPLE_SIZE_AT: u32 = 32;
 const M_CURSOR: u32 = 1;
 const M_TMP: u32 = 2;
 const M_ID: u32 = 3;
+/// The writerId and writerSN low word, as loaded, of the message's last DATA_FRAG so far.
+const M_WRITER: u32 = 4;
+const M_SN: u32 = 5;
+/// Samples claimed so far.
+const M_CLAIMS: u32 = 6;
 const ACCEPT: u32 = u32::MAX;
 const DROP: u32 = 0;
 /// The kernel's limit on a classic program (`BPF_MAXINSNS`).
@@ -263,6 +285,11 @@ fn program_walking(
     a.bind(no);
     a.op(RET | K, DROP);
     a.bind(rtps);
+    // No writer yet, no claim (writerId 0 is refused below, so the first DATA_FRAG counts).
+    a.op(LD | IMM, 0);
+    a.op(ST, M_WRITER);
+    a.op(ST, M_SN);
+    a.op(ST, M_CLAIMS);
     a.op(LDX | IMM, UDP_HEADER + RTPS_HEADER);
     for _ in 0..walk {
         // Per submessage, X = its offset. Local copies of the verdicts keep every conditional jump
@@ -277,21 +304,62 @@ fn program_walking(
             a.label(),
         );
         let not_pad = a.label();
+        let (not_frag, claim_ok, high_ok, writer_ok, same_writer, new_claim, count, counted) = (
+            a.label(),
+            a.label(),
+            a.label(),
+            a.label(),
+            a.label(),
+            a.label(),
+            a.label(),
+            a.label(),
+        );
         // The chain ends cleanly when fewer than 4 bytes (a submessage header) are left.
         header_left(&mut a, more, here_accept);
         a.bind(more);
         a.op(LDX | W | MEM, M_CURSOR);
         a.op(LD | B | IND, 0);
         a.op(ST, M_ID);
-        a.jump(JMP | JEQ | K, DATA_FRAG, frag, advance);
+        a.jump(JMP | JEQ | K, DATA_FRAG, frag, not_frag);
+        a.bind(not_frag);
+        a.jump(JMP | JEQ | K, INFO_SRC, count, advance);
         a.bind(frag);
         u32_greater(
             &mut a,
             SAMPLE_SIZE_AT,
             policy.max_sample_bytes,
             here_drop,
-            advance,
+            claim_ok,
         );
+        // A new sample claimed when the writer or the sequence number differs from the last
+        // DATA_FRAG's (raw words: equality needs no byte order).
+        a.bind(claim_ok);
+        a.op(LD | W | IND, WRITER_SN_HIGH_AT);
+        a.jump(JMP | JEQ | K, 0, high_ok, here_drop);
+        a.bind(high_ok);
+        a.op(LD | W | IND, WRITER_ID_AT);
+        a.jump(JMP | JEQ | K, 0, here_drop, writer_ok);
+        a.bind(writer_ok);
+        a.op(LDX | W | MEM, M_WRITER);
+        a.jump(JMP | JEQ | X, 0, same_writer, new_claim);
+        a.bind(same_writer);
+        a.op(LDX | W | MEM, M_CURSOR);
+        a.op(LD | W | IND, WRITER_SN_LOW_AT);
+        a.op(LDX | W | MEM, M_SN);
+        a.jump(JMP | JEQ | X, 0, counted, new_claim);
+        a.bind(new_claim);
+        a.op(LDX | W | MEM, M_CURSOR);
+        a.op(LD | W | IND, WRITER_ID_AT);
+        a.op(ST, M_WRITER);
+        a.op(LD | W | IND, WRITER_SN_LOW_AT);
+        a.op(ST, M_SN);
+        a.bind(count);
+        a.op(LD | W | MEM, M_CLAIMS);
+        a.op(ALU | ADD | K, 1);
+        a.op(ST, M_CLAIMS);
+        a.jump(JMP | JGT | K, MAX_CLAIMS, here_drop, counted);
+        a.bind(counted);
+        a.op(LDX | W | MEM, M_CURSOR);
         a.bind(advance);
         load_u16(&mut a, 2);
         a.jump(JMP | JEQ | K, 0, zero, step);
@@ -549,15 +617,21 @@ mod tests {
 
     /// A DATA_FRAG body claiming `sample` bytes, with one 64-byte fragment.
     fn datafrag(le: bool, sample: u32) -> Vec<u8> {
+        datafrag_of(le, sample, [0, 1, 0, 0xc2], 0, 1)
+    }
+
+    /// A DATA_FRAG body of `writer` (the SPDP participant writer above) with writerSN
+    /// `high`:`low`.
+    fn datafrag_of(le: bool, sample: u32, writer: [u8; 4], high: u32, low: u32) -> Vec<u8> {
         let u16b = |x: u16| if le { x.to_le_bytes() } else { x.to_be_bytes() };
         let u32b = |x: u32| if le { x.to_le_bytes() } else { x.to_be_bytes() };
         let mut b = Vec::new();
         b.extend(u16b(0));
         b.extend(u16b(28));
         b.extend([0, 1, 0, 0xc7]); // reader: SPDP participant reader
-        b.extend([0, 1, 0, 0xc2]); // writer: SPDP participant writer
-        b.extend(u32b(0)); // writerSN high
-        b.extend(u32b(1)); // writerSN low
+        b.extend(writer);
+        b.extend(u32b(high)); // writerSN high
+        b.extend(u32b(low)); // writerSN low
         b.extend(u32b(1)); // fragmentStartingNum
         b.extend(u16b(1)); // fragmentsInSubmessage
         b.extend(u16b(64)); // fragmentSize
@@ -700,6 +774,54 @@ mod tests {
         let heartbeat = sub(0x07, true, &[0u8; 28]);
         let many: Vec<Vec<u8>> = (0..=MAX_SUBMESSAGES).map(|_| heartbeat.clone()).collect();
         assert!(!passes(&p, &message(&many)));
+    }
+
+    /// One message may claim at most [`MAX_CLAIMS`] samples: consecutive DATA_FRAGs of one
+    /// writer and sequence number count once, another writer or sequence number counts again, and
+    /// so does an INFO_SRC (after it the same writerId is another writer). A DATA_FRAG of writer
+    /// ENTITYID_UNKNOWN, or with a sequence number's high word set, is dropped.
+    #[test]
+    fn one_message_claims_at_most_two_samples() {
+        assert_eq!(MAX_CLAIMS, 2, "the cases below are written for two");
+        let p = policy(true);
+        let w = [0, 0, 0x12, 0x02];
+        for le in [true, false] {
+            let frag =
+                |writer: [u8; 4], low: u32| sub(0x16, le, &datafrag_of(le, 1000, writer, 0, low));
+            let src = sub(0x0c, le, &[2, 3, 1, 15, 9, 9, 9, 9, 9, 9, 9, 9, 9, 9, 9, 9]);
+            let ts = sub(0x09, le, &[1, 0, 0, 0, 2, 0, 0, 0]);
+            // Fragments of one sample packed together, with other submessages between them.
+            let mut packed: Vec<Vec<u8>> = (0..10).map(|_| frag(w, 7)).collect();
+            packed.insert(3, ts.clone());
+            assert!(passes(&p, &message(&packed)), "le {le}");
+            assert!(passes(&p, &message(&[frag(w, 7), frag(w, 8), frag(w, 8)])));
+            assert!(!passes(&p, &message(&[frag(w, 7), frag(w, 8), frag(w, 9)])));
+            // Back to an earlier sample is a claim again.
+            assert!(!passes(&p, &message(&[frag(w, 7), frag(w, 8), frag(w, 7)])));
+            // Another writer, the same sequence number.
+            let v = [0, 0, 0x13, 0x02];
+            assert!(passes(&p, &message(&[frag(w, 7), frag(v, 7)])));
+            assert!(!passes(&p, &message(&[frag(w, 7), frag(v, 7), frag(w, 7)])));
+            // INFO_SRC counts.
+            assert!(passes(&p, &message(&[src.clone(), frag(w, 7), frag(w, 7)])));
+            assert!(!passes(
+                &p,
+                &message(&[frag(w, 7), src.clone(), frag(w, 7), src.clone()])
+            ));
+            assert!(!passes(&p, &message(&[src.clone(), src.clone(), src])));
+            // The attack the bound stops: every claim its own sample, just under the size limit.
+            let many: Vec<Vec<u8>> = (0..40)
+                .map(|i| sub(0x16, le, &datafrag_of(le, LIMIT, w, 0, i + 1)))
+                .collect();
+            assert!(!passes(&p, &message(&many)));
+            assert!(passes(&p, &message(&many[..2])));
+            // Writer unknown; a sequence number of 2^32 or more.
+            assert!(!passes(&p, &message(&[frag([0; 4], 7)])));
+            assert!(!passes(
+                &p,
+                &message(&[sub(0x16, le, &datafrag_of(le, 1000, w, 1, 7))])
+            ));
+        }
     }
 
     /// The claim is compared byte by byte in little-endian order: at limits whose bytes all

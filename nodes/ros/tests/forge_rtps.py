@@ -3,6 +3,8 @@
     forge_rtps.py DOMAIN claim N     N DATA_FRAGs, each a 1,080-byte datagram claiming a 1e9-byte
                                       sample (distinct writer GUIDs), to the domain's SPDP ports
     forge_rtps.py DOMAIN flood N S   N DATA_FRAGs claiming S bytes each (distinct writers)
+    forge_rtps.py DOMAIN packed N K S N datagrams of K DATA_FRAGs each, every one claiming S bytes
+                                      for a sample of its own (distinct writerSN)
     forge_rtps.py DOMAIN plain N SRC N header-only RTPS messages (harmless) sent from address SRC
     forge_rtps.py DOMAIN fuzz N      N datagrams: half random bytes, half an RTPS header followed by
                                       random submessages (random ids, flags, lengths, claims)
@@ -22,11 +24,11 @@ def header(prefix: bytes) -> bytes:
     return b"RTPS" + bytes([2, 3, 0x01, 0x0F]) + prefix
 
 
-def datafrag(claim: int, writer_key: int, frag: int = 1024) -> bytes:
+def datafrag(claim: int, writer_key: int, frag: int = 1024, sn: int = 1) -> bytes:
     body = struct.pack("<HH", 0, 28)
     body += bytes([0x00, 0x01, 0x00, 0xC7])  # reader: SPDP built-in participant reader
     body += writer_key.to_bytes(3, "big") + bytes([0xC2])
-    body += struct.pack("<iI", 0, 1)  # writerSN
+    body += struct.pack("<iI", 0, sn)  # writerSN
     body += struct.pack("<IHHI", 1, 1, frag, claim)
     body += bytes(frag)
     return bytes([0x16, 0x01]) + struct.pack("<H", len(body)) + body
@@ -52,6 +54,9 @@ def main() -> None:
             msgs = [header(prefix) + datafrag(1_000_000_000, i)]
         elif mode == "flood":
             msgs = [header(prefix) + datafrag(int(sys.argv[4]), i)]
+        elif mode == "packed":
+            k, claim = int(sys.argv[4]), int(sys.argv[5])
+            msgs = [header(prefix) + b"".join(datafrag(claim, i, 16, j + 1) for j in range(k))]
         elif mode == "plain":
             msgs = [header(prefix)]
         elif mode == "fuzz":

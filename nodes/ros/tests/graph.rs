@@ -1053,7 +1053,8 @@ for f in true false; do
   python3 {forge} $ROS_DOMAIN_ID claim 1 >/dev/null; sleep 1; R1=$(rss $A)
   if [ $f = true ]; then python3 {forge} $ROS_DOMAIN_ID fuzz 4000 >/dev/null; sleep 1; fi
   R2=$(rss $A)
-  kill -0 $A && echo "filter=$f alive $R0 $R1 $R2"
+  python3 {forge} $ROS_DOMAIN_ID packed 20 40 65000 >/dev/null; sleep 1; R3=$(rss $A)
+  kill -0 $A && echo "filter=$f alive $R0 $R1 $R2 $R3"
   kill -INT $A; wait $A
 done
 L=$(mktemp)
@@ -1087,7 +1088,17 @@ rm -f $L"#
         on[1] - on[0] < 20_000.0 && on[2] - on[0] < 50_000.0,
         "with the filter the node grew (kB): {on:?}"
     );
+    // Datagrams of 40 DATA_FRAGs, each claiming 65,000 bytes for a sample of its own: the filter
+    // admits two claims per message, so it drops them whole.
+    assert!(
+        on[3] - on[2] < 10_000.0,
+        "with the filter, packed claims grew the node (kB): {on:?}"
+    );
     let off = row("filter=false ");
+    assert!(
+        off[3] - off[2] > 40_000.0,
+        "control: without the filter 20 datagrams of 40 claims should cost > 40 MB, kB: {off:?}"
+    );
     // How much of the 1e9-byte claim rustdds touches varies (a fresh-clone CI run measured
     // 279 MB against the former 300 MB bound): the control only has to show that the datagram is
     // costly unfiltered, an order of magnitude beyond what the filtered node may grow.
