@@ -129,6 +129,9 @@ impl Asm {
         self.labels.push(None);
         self.labels.len() - 1
     }
+    fn labels<const N: usize>(&mut self) -> [usize; N] {
+        std::array::from_fn(|_| self.label())
+    }
     fn bind(&mut self, l: usize) {
         self.labels[l] = Some(self.insns.len());
     }
@@ -295,25 +298,17 @@ fn program_walking(
         // Per submessage, X = its offset. Local copies of the verdicts keep every conditional jump
         // short (8-bit offsets).
         let (here_accept, here_drop) = (a.label(), a.label());
-        let (more, frag, advance, zero, four, step) = (
-            a.label(),
-            a.label(),
-            a.label(),
-            a.label(),
-            a.label(),
-            a.label(),
-        );
-        let not_pad = a.label();
-        let (not_frag, claim_ok, high_ok, writer_ok, same_writer, new_claim, count, counted) = (
-            a.label(),
-            a.label(),
-            a.label(),
-            a.label(),
-            a.label(),
-            a.label(),
-            a.label(),
-            a.label(),
-        );
+        let [more, frag, advance, zero, four, step, not_pad] = a.labels();
+        let [
+            not_frag,
+            claim_ok,
+            high_ok,
+            writer_ok,
+            same_writer,
+            new_claim,
+            count,
+            counted,
+        ] = a.labels();
         // The chain ends cleanly when fewer than 4 bytes (a submessage header) are left.
         header_left(&mut a, more, here_accept);
         a.bind(more);
