@@ -17,6 +17,9 @@
 # buffer degrades this policy, results/coaching/README.md). --learning online learns on, as the
 # paper's deployment does (the default for every other method and for --fresh). --method hsac
 # deploys the paper's method (results/policy/hsac-moving-target, eq. 10 arbitration, online).
+# --task multi-goal deploys the study's multi-goal choice the same way: SAC trained alone for 1000
+# episodes (results/coaching/policies/sac-mg-seed0-after1000), frozen, under the collision-only
+# shield with the advisor's swept-disk margin at 0.3 m.
 # --execution: own (the method's: eq. 10 for the H-methods, none for SAC/DQN) | arbitrated |
 # learner | collision-shield | caps-in-shield; default collision-shield for sac/dqn, own for the
 # others. --fresh starts from an untrained learner (the no-pretraining regime), --load from
@@ -93,11 +96,21 @@ case "$execution" in own|arbitrated|learner|collision-shield|caps-in-shield) ;;
 if [ $fresh = yes ] && [ -n "$load" ]; then
     echo "mission.sh: --fresh and --load exclude each other" >&2; exit 2
 fi
+margin=""
 if [ -z "$load" ] && [ $fresh = no ] && [ "$task" = moving-target ]; then
     case "$method" in
         sac) load="$root/results/coaching/policies/sac-seed0-after1000"; learning="${learning:-frozen}" ;;
         hsac) load="$root/results/policy/hsac-moving-target" ;;
     esac
+fi
+# The coaching study's multi-goal choice: SAC trained alone, under the collision-only shield with
+# the swept-disk margin the validation maps chose (0.3 m).
+mg_policy="$root/results/coaching/policies/sac-mg-seed0-after1000"
+if [ -z "$load" ] && [ $fresh = no ] && [ "$task" = multi-goal ] && [ "$method" = sac ]; then
+    load="$mg_policy"; learning="${learning:-frozen}"
+fi
+if [ "$load" = "$mg_policy" ] && [ "$execution" = collision-shield ]; then
+    margin=0.3
 fi
 learning="${learning:-online}"
 case "$learning" in online) explore=true learn=true ;; frozen) explore=false learn=false ;;
@@ -188,6 +201,9 @@ learner:
       explore: $explore
       learning: $learn
 YAML
+if [ -n "$margin" ]; then
+    printf 'advisor:\n  ros__parameters:\n    clearance:\n      contact_margin_m: %s\n' "$margin" >> "$overrides"
+fi
 if [ $vehicle = yes ]; then
     {
         echo "mission:"
@@ -248,6 +264,7 @@ fi
 start learner "$bin/sarcoach-learner" "${learner_args[@]}" "${ros[@]}" --ros-args -e /sarcoach/learner
 learner_from=""; [ -n "$load" ] && learner_from=", from $load"; [ $fresh = yes ] && learner_from=", fresh"
 [ "$execution" != own ] && learner_from="$learner_from, execution $execution"
+[ -n "$margin" ] && learner_from="$learner_from (swept-disk margin $margin m)"
 learner_from="$learner_from, $learning"
 secure=""; [ "${ROS_SECURITY_ENABLE:-}" = true ] && secure=", DDS Security (keystore ${ROS_SECURITY_KEYSTORE:-unset})"
 if [ $vehicle = yes ]; then

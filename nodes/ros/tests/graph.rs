@@ -313,7 +313,7 @@ fn the_main_job_deploys_the_shipped_policy_and_fresh_does_not() {
     let d = dir.path().display();
     let o = in_netns(
         &format!(
-            "launch_scripts/mission.sh --no-isolate --episodes 1 --run-dir {d}/shipped 2> {d}/shipped.err && launch_scripts/mission.sh --no-isolate --method hsac --episodes 1 --run-dir {d}/hsac 2> {d}/hsac.err && launch_scripts/mission.sh --no-isolate --fresh --episodes 1 --run-dir {d}/fresh 2> {d}/fresh.err"
+            "launch_scripts/mission.sh --no-isolate --episodes 1 --run-dir {d}/shipped 2> {d}/shipped.err && launch_scripts/mission.sh --no-isolate --method hsac --episodes 1 --run-dir {d}/hsac 2> {d}/hsac.err && launch_scripts/mission.sh --no-isolate --fresh --episodes 1 --run-dir {d}/fresh 2> {d}/fresh.err && launch_scripts/mission.sh --no-isolate --task multi-goal --episodes 1 --run-dir {d}/mg 2> {d}/mg.err"
         ),
         28,
     );
@@ -354,7 +354,30 @@ fn the_main_job_deploys_the_shipped_policy_and_fresh_does_not() {
         "{}",
         read(dir.path(), "fresh/learner.log")
     );
-    for (run, learns) in [("shipped", false), ("hsac", true), ("fresh", true)] {
+    // Multi-goal: the study's SAC, frozen, under the shield at the 0.3 m margin.
+    let launch = read(dir.path(), "mg.err");
+    assert!(
+        launch.contains("/results/coaching/policies/sac-mg-seed0-after1000, execution collision-shield (swept-disk margin 0.3 m), frozen on multi-goal"),
+        "{launch}"
+    );
+    assert!(
+        read(dir.path(), "mg/overrides.yaml").contains(
+            "advisor:\n  ros__parameters:\n    clearance:\n      contact_margin_m: 0.3\n"
+        ),
+        "{}",
+        read(dir.path(), "mg/overrides.yaml")
+    );
+    assert!(
+        read(dir.path(), "mg/learner.log").contains("loaded sac after 1000 episodes"),
+        "{}",
+        read(dir.path(), "mg/learner.log")
+    );
+    for (run, learns) in [
+        ("shipped", false),
+        ("hsac", true),
+        ("fresh", true),
+        ("mg", false),
+    ] {
         let e = lines(&dir.path().join(format!("{run}/episodes.jsonl")));
         assert_eq!(e.len(), 1, "{run}");
         let (steps, updates) = (
