@@ -190,8 +190,8 @@ fn on_its_own_user_port(
     }
 }
 
-/// Whether one of this process's sockets is bound to UDP port `port` (IPv4): the inodes of
-/// `/proc/self/fd` against `/proc/net/udp`.
+/// Whether one of this process's sockets is bound to UDP port `port` (IPv4): its sockets'
+/// inodes against `/proc/net/udp`.
 fn holds_udp_port(port: u32) -> Result<bool> {
     if port > u32::from(u16::MAX) {
         bail!("{port} is beyond the UDP port range");
@@ -205,22 +205,9 @@ fn holds_udp_port(port: u32) -> Result<bool> {
     if bound.is_empty() {
         return Ok(false);
     }
-    for entry in std::fs::read_dir("/proc/self/fd").context("listing /proc/self/fd")? {
-        let entry = entry.context("listing /proc/self/fd")?;
-        // A descriptor may close meanwhile; a socket's link reads `socket:[inode]`.
-        let Ok(link) = std::fs::read_link(entry.path()) else {
-            continue;
-        };
-        let inode = link
-            .to_str()
-            .and_then(|s| s.strip_prefix("socket:["))
-            .and_then(|s| s.strip_suffix(']'))
-            .and_then(|s| s.parse::<u64>().ok());
-        if inode.is_some_and(|i| bound.contains(&i)) {
-            return Ok(true);
-        }
-    }
-    Ok(false)
+    Ok(ingress::own_sockets()?
+        .iter()
+        .any(|(_, inode)| bound.contains(inode)))
 }
 
 /// Set by SIGINT/SIGTERM.

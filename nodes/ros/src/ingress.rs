@@ -393,6 +393,30 @@ fn program_walking(
     a.finish()
 }
 
+/// `(descriptor, inode)` of every socket this process has open now (`/proc/self/fd`); a
+/// descriptor that closes meanwhile is left out.
+pub fn own_sockets() -> Result<Vec<(i32, u64)>> {
+    let mut v = Vec::new();
+    for entry in std::fs::read_dir("/proc/self/fd").context("listing /proc/self/fd")? {
+        let entry = entry.context("listing /proc/self/fd")?;
+        let Some(fd) = entry
+            .file_name()
+            .to_str()
+            .and_then(|s| s.parse::<i32>().ok())
+        else {
+            continue;
+        };
+        // The descriptor of read_dir itself is gone by now; any other may have closed meanwhile.
+        let Ok(meta) = std::fs::metadata(entry.path()) else {
+            continue;
+        };
+        if meta.file_type().is_socket() {
+            v.push((fd, std::os::unix::fs::MetadataExt::ino(&meta)));
+        }
+    }
+    Ok(v)
+}
+
 /// The walks tried, longest first, when the option memory refuses the full program: down to
 /// [`MIN_CLOSED_WALK`] a longer message is dropped; below it (our graph's own datagrams carry up
 /// to 27 submessages, measured) it is let through unchecked beyond the walk.
@@ -533,22 +557,7 @@ pub fn attach_to_process(policy: &IngressPolicy) -> Result<Attached> {
     .context("pidfd_open(self)")?;
     let mut n = 0;
     let mut inodes = Vec::new();
-    for entry in std::fs::read_dir("/proc/self/fd").context("listing /proc/self/fd")? {
-        let entry = entry.context("listing /proc/self/fd")?;
-        let Some(fd) = entry
-            .file_name()
-            .to_str()
-            .and_then(|s| s.parse::<i32>().ok())
-        else {
-            continue;
-        };
-        // The descriptor of read_dir itself is gone by now; any other may have closed meanwhile.
-        let Ok(meta) = std::fs::metadata(entry.path()) else {
-            continue;
-        };
-        if !meta.file_type().is_socket() {
-            continue;
-        }
+    for (fd, inode) in own_sockets()? {
         let Ok(dup) =
             rustix::process::pidfd_getfd(&me, fd, rustix::process::PidfdGetfdFlags::empty())
         else {
@@ -571,7 +580,7 @@ pub fn attach_to_process(policy: &IngressPolicy) -> Result<Attached> {
             }
         }
         n += 1;
-        inodes.push(std::os::unix::fs::MetadataExt::ino(&meta));
+        inodes.push(inode);
     }
     Ok(Attached {
         sockets: n,
