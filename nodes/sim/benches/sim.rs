@@ -200,5 +200,35 @@ fn env_step_steady(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, env_step, env_step_steady, env_reset, lidars);
+/// The moving target alone: one step of its patrol (walking its path, replanning at each
+/// waypoint), stepping on through the worlds of several episodes.
+fn target_advance(c: &mut Criterion) {
+    let (common, sim) = params(Task::MovingTarget);
+    let worlds: Vec<World> = (0..4)
+        .map(|seed| World::generate(&sim, 100, seed).unwrap())
+        .collect();
+    let step = sim.scenario.target_speed_mps * common.uav.time_step_s;
+    let mut targets: Vec<sarcoach_sim::target::Target> = worlds
+        .iter()
+        .enumerate()
+        .map(|(s, w)| sarcoach_sim::target::Target::new(w, s as u64, step))
+        .collect();
+    let mut k = 0;
+    c.bench_function("target_advance/moving-target", |b| {
+        b.iter(|| {
+            k = (k + 1) % worlds.len();
+            targets[k].advance(&worlds[k]);
+            black_box(targets[k].position())
+        })
+    });
+}
+
+criterion_group!(
+    benches,
+    env_step,
+    env_step_steady,
+    env_reset,
+    lidars,
+    target_advance
+);
 criterion_main!(benches);

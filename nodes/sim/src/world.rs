@@ -128,7 +128,7 @@ impl Grid {
     /// `from` is occupied or outside.
     pub fn component(&self, from: (usize, usize)) -> Vec<u32> {
         let mut scratch = PathScratch::default();
-        self.bfs(from, None, &mut scratch);
+        self.bfs(from, &mut scratch);
         scratch.cells
     }
 
@@ -139,45 +139,131 @@ impl Grid {
     }
 
     /// [`Grid::path`] with reusable search buffers.
+    ///
+    /// The path is the one a breadth-first search from `from` (neighbours in the order +x, −x,
+    /// +y, −y, each cell's parent the first cell it was reached from) traces back from `to`: of
+    /// all shortest paths, the one whose moves, read from `from`, come first in that order (a
+    /// cell's tree path is its parent's plus one move, and the queue serves each layer in the
+    /// order of those paths). It is found without the tree: an A* search from `to` towards `from`
+    /// ([`Grid::distances_towards`]) gives the exact distance to `to` of every cell on a shortest
+    /// path, and the walk from `from` takes at each cell the first move, in that order, to a cell
+    /// one step nearer. A* settles the cells of the band between the two ends instead of the
+    /// whole disk around `from`.
     pub fn path_with(
         &self,
         from: (usize, usize),
         to: (usize, usize),
         scratch: &mut PathScratch,
     ) -> Option<Vec<(usize, usize)>> {
-        let (n, w) = (self.side, self.side + 2);
-        if to.0 >= n || to.1 >= n {
+        let n = self.side;
+        if from.0 >= n || from.1 >= n || to.0 >= n || to.1 >= n {
             return None;
         }
-        self.bfs(from, Some(to), scratch);
-        let goal = self.padded_index(to.0, to.1);
-        if scratch.queue.is_empty() || scratch.parents[goal] >= BLOCKED {
-            return None;
-        }
-        let start = self.padded_index(from.0, from.1);
-        let mut cells = vec![to];
-        let mut at = goal;
-        while at != start {
-            at = scratch.parents[at] as usize;
+        let d = self.distances_towards(to, from, scratch)?;
+        let w = n + 2;
+        let mut cells = Vec::with_capacity(d as usize + 1);
+        cells.push(from);
+        let mut at = self.padded_index(from.0, from.1);
+        for k in (0..d).rev() {
+            // The border is never settled, so every neighbour index is in the bordered grid.
+            at = [at + 1, at - 1, at + w, at - w]
+                .into_iter()
+                .find(|&c| scratch.settled(c) == Some(k))?;
             cells.push((at % w - 1, at / w - 1));
         }
-        cells.reverse();
         Some(cells)
     }
 
-    /// Breadth-first search over free cells from `from`, neighbours in the order +x, −x, +y, −y;
-    /// stops early at `stop`. Works on the bordered grid (indices `(j+1)·(side+2) + i+1`), whose
-    /// occupied border ends every search without a bounds test. Leaves the bordered cells in
-    /// visit order in `scratch.queue` (empty when `from` is occupied or outside), for a search
-    /// without `stop` their unbordered indices `j·side + i` in `scratch.cells`, and in
-    /// `scratch.parents[c]` the cell each visited cell was reached from.
-    fn bfs(&self, from: (usize, usize), stop: Option<(usize, usize)>, scratch: &mut PathScratch) {
+    /// A* over free cells from in-bounds `to` towards in-bounds `from` (unit moves, heuristic the
+    /// Manhattan distance to `from`, consistent, so a cell's distance is exact when it is settled),
+    /// going on until every cell whose estimate is at most the distance `d` between the two is
+    /// settled: that includes every cell on a shortest path. Returns `d`, or `None` when either
+    /// end is occupied or `from` is unreachable. The settled cells and their distances to `to`
+    /// are left in `scratch` (see [`PathScratch::settled`]).
+    fn distances_towards(
+        &self,
+        to: (usize, usize),
+        from: (usize, usize),
+        scratch: &mut PathScratch,
+    ) -> Option<u32> {
+        let w = self.side + 2;
+        let (goal, start) = (
+            self.padded_index(from.0, from.1),
+            self.padded_index(to.0, to.1),
+        );
+        if self.padded[goal] || self.padded[start] {
+            return None;
+        }
+        scratch.begin(self.padded.len());
+        let PathScratch {
+            base,
+            mark,
+            now,
+            next,
+            ..
+        } = scratch;
+        let base = *base;
+        // A move changes the heuristic h by ±1, so a neighbour's estimate g + h is its cell's or
+        // two more: the cells to settle are only ever in two lists, `now` (the estimate being
+        // settled, last in first out) and `next`.
+        let pack = |i: usize, j: usize| (j << 16 | i) as u32;
+        mark[start] = base;
+        now.push(pack(to.0, to.1));
+        let mut found = None;
+        loop {
+            while let Some(e) = now.pop() {
+                let (i, j) = ((e & 0xffff) as usize, (e >> 16) as usize);
+                let c = (j + 1) * w + i + 1;
+                let m = mark[c].wrapping_sub(base);
+                if m & 1 == 1 {
+                    continue;
+                }
+                mark[c] += 1;
+                let g = (m >> 1) + 1;
+                if c == goal {
+                    found = Some(g - 1);
+                }
+                // Towards `from` the estimate stays, away from it it grows by two.
+                for (nc, ni, nj, nearer) in [
+                    (c + 1, i.wrapping_add(1), j, i < from.0),
+                    (c - 1, i.wrapping_sub(1), j, i > from.0),
+                    (c + w, i, j.wrapping_add(1), j < from.1),
+                    (c - w, i, j.wrapping_sub(1), j > from.1),
+                ] {
+                    // Skipped: obstacles, and cells settled or reached at most this far (a cell
+                    // not reached in this search reads as more than any distance).
+                    if self.padded[nc] || mark[nc].wrapping_sub(base) <= 2 * g + 1 {
+                        continue;
+                    }
+                    mark[nc] = base + 2 * g;
+                    if nearer {
+                        now.push(pack(ni, nj));
+                    } else if found.is_none() {
+                        next.push(pack(ni, nj));
+                    }
+                }
+            }
+            if found.is_some() || next.is_empty() {
+                next.clear();
+                return found;
+            }
+            std::mem::swap(now, next);
+        }
+    }
+
+    /// Breadth-first search over free cells from `from`, neighbours in the order +x, −x, +y, −y.
+    /// Works on the bordered grid (indices `(j+1)·(side+2) + i+1`), whose
+    /// occupied border ends every search without a bounds test. Leaves the visited cells'
+    /// unbordered indices `j·side + i` in visit order in `scratch.cells` (empty when `from` is
+    /// occupied or outside).
+    fn bfs(&self, from: (usize, usize), scratch: &mut PathScratch) {
         let n = self.side;
         let w = n + 2;
         let PathScratch {
             parents,
             queue,
             cells,
+            ..
         } = scratch;
         queue.clear();
         cells.clear();
@@ -193,24 +279,15 @@ impl Grid {
                 .map(|&b| if b { BLOCKED } else { UNSEEN }),
         );
         let start = self.padded_index(from.0, from.1) as u32;
-        let stop = stop
-            .filter(|s| s.0 < n && s.1 < n)
-            .map(|s| self.padded_index(s.0, s.1) as u32);
-        let track = stop.is_none();
         let (w, n) = (w as u32, n as u32);
         parents[start as usize] = start;
         queue.push(start);
-        if track {
-            cells.push(self.index(from.0, from.1) as u32);
-        }
+        cells.push(self.index(from.0, from.1) as u32);
         let mut head = 0;
         while let Some(&c) = queue.get(head) {
             // The unbordered index moves with the bordered one: ±1 along x, ±side along y.
-            let u = if track { cells[head] } else { 0 };
+            let u = cells[head];
             head += 1;
-            if Some(c) == stop {
-                break;
-            }
             // c is inside the border, so every neighbour index is in the bordered grid.
             for (nb, un) in [
                 (c + 1, u.wrapping_add(1)),
@@ -221,9 +298,7 @@ impl Grid {
                 if parents[nb as usize] == UNSEEN {
                     parents[nb as usize] = c;
                     queue.push(nb);
-                    if track {
-                        cells.push(un);
-                    }
+                    cells.push(un);
                 }
             }
         }
@@ -242,6 +317,36 @@ pub struct PathScratch {
     queue: Vec<u32>,
     /// The visited cells' unbordered indices, in visit order (full searches only).
     cells: Vec<u32>,
+    /// The A* search's marks, one per bordered cell: `base + 2g` when the current search has
+    /// reached the cell at distance `g` from its root, plus one once it has settled it; anything
+    /// below `base` is from an earlier search, so nothing is cleared between searches.
+    base: u32,
+    mark: Vec<u32>,
+    /// Cells to settle at the current estimate and at the one after (see
+    /// `Grid::distances_towards`), each `j << 16 | i`.
+    now: Vec<u32>,
+    next: Vec<u32>,
+}
+
+impl PathScratch {
+    /// Starts an A* search over a bordered grid of `cells` cells.
+    fn begin(&mut self, cells: usize) {
+        // Marks of one search span 2·cells + 2 values (distances are below `cells`).
+        let span = 2 * cells as u32 + 2;
+        if self.mark.len() != cells || self.base > u32::MAX - 2 * span {
+            self.mark = vec![0; cells];
+            self.base = 0;
+        }
+        self.base += span;
+    }
+
+    /// The distance to the last A* search's root of bordered cell `c`, when that search
+    /// settled it.
+    #[inline]
+    fn settled(&self, c: usize) -> Option<u32> {
+        let m = self.mark[c].wrapping_sub(self.base);
+        (m & 1 == 1 && m < 2 * self.mark.len() as u32 + 2).then_some(m >> 1)
+    }
 }
 
 /// One generated mission instance.
@@ -600,6 +705,71 @@ pub(crate) mod tests {
             }
         }
         (order, parent)
+    }
+
+    /// The tree path to `to` of `reference_bfs` from `from`, `from` first.
+    fn tree_path(
+        parent: &std::collections::HashMap<Cell, Cell>,
+        from: Cell,
+        to: Cell,
+    ) -> Vec<Cell> {
+        let mut path = vec![to];
+        while *path.last().unwrap() != from {
+            path.push(parent[path.last().unwrap()]);
+        }
+        path.reverse();
+        path
+    }
+
+    #[test]
+    fn paths_match_the_search_tree_on_random_grids_of_every_row_width() {
+        // Sides below, at and across the 64-cell word of the bit rows, dense and sparse, with
+        // every source's paths to a spread of cells checked against the plain search's tree.
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut scratch = PathScratch::default();
+        for side in [1usize, 5, 63, 64, 65, 100, 130] {
+            for rho in [0.0, 0.25, 0.4] {
+                let rows: Vec<Vec<bool>> = (0..side)
+                    .map(|_| (0..side).map(|_| rng.random_bool(rho)).collect())
+                    .collect();
+                let g = Grid::from_rows(&rows).unwrap();
+                let free: Vec<Cell> = (0..side as i64)
+                    .flat_map(|j| (0..side as i64).map(move |i| (i, j)))
+                    .filter(|&(i, j)| !g.is_occupied(i, j))
+                    .collect();
+                for &from in free.iter().step_by(free.len() / 5 + 1) {
+                    let (_, parent) = reference_bfs(&g, from);
+                    for &to in free.iter().step_by(7) {
+                        let got = g
+                            .path_with(
+                                (from.0 as usize, from.1 as usize),
+                                (to.0 as usize, to.1 as usize),
+                                &mut scratch,
+                            )
+                            .map(|p| {
+                                p.into_iter()
+                                    .map(|(i, j)| (i as i64, j as i64))
+                                    .collect::<Vec<_>>()
+                            });
+                        let want = parent
+                            .contains_key(&to)
+                            .then(|| tree_path(&parent, from, to));
+                        assert_eq!(got, want, "side {side}, ρ {rho}, {from:?} → {to:?}");
+                    }
+                }
+                // Occupied ends and cells outside have no path.
+                if let (Some(&f), Some(o)) = (
+                    free.first(),
+                    (0..side).find(|&i| g.is_occupied(i as i64, 0)),
+                ) {
+                    let f = (f.0 as usize, f.1 as usize);
+                    assert!(g.path_with(f, (o, 0), &mut scratch).is_none());
+                    assert!(g.path_with((o, 0), f, &mut scratch).is_none());
+                    assert!(g.path_with(f, (side, 0), &mut scratch).is_none());
+                }
+            }
+        }
     }
 
     #[test]
