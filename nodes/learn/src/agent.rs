@@ -102,6 +102,19 @@ pub struct PolicySnapshot {
     pub weights: Vec<Vec<f32>>,
 }
 
+/// The parts of a learning step ([`Agent::observe_marked`]), each reported as it ends.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StepPart {
+    /// The transition is stored.
+    Push,
+    /// A minibatch is drawn (with its importance weights under prioritised replay).
+    Sample,
+    /// The network update on it.
+    Update,
+    /// The minibatch's priorities are set from its TD errors.
+    Priorities,
+}
+
 /// A learner with its replay and its own seeded generator.
 #[derive(Debug)]
 pub struct Agent {
@@ -277,6 +290,22 @@ impl Agent {
         terminated: bool,
         meta: ReplayMeta,
     ) -> Result<Option<UpdateStats>, LearnError> {
+        self.observe_marked(obs, decision, reward, next_obs, terminated, meta, |_| {})
+    }
+
+    /// [`Agent::observe`], calling `mark` as each part of the step ends (a caller that times the
+    /// parts reads its clock there; the learner keeps none).
+    #[allow(clippy::too_many_arguments)]
+    pub fn observe_marked(
+        &mut self,
+        obs: &[f32],
+        decision: &Decision,
+        reward: f64,
+        next_obs: &[f32],
+        terminated: bool,
+        meta: ReplayMeta,
+        mut mark: impl FnMut(StepPart),
+    ) -> Result<Option<UpdateStats>, LearnError> {
         if !self.learning {
             return Ok(None);
         }
@@ -299,6 +328,7 @@ impl Agent {
             meta,
         });
         self.env_steps += 1;
+        mark(StepPart::Push);
         let s = self.schedule().clone();
         // Updates start once the replay buffer holds `learning_starts` transitions (minibatches
         // are drawn with replacement, so at least one). From scratch and after a checkpoint with
@@ -318,12 +348,15 @@ impl Agent {
                 &mut self.rng,
                 &mut self.batch,
             );
+            mark(StepPart::Sample);
             let stats = match &mut self.net {
                 Net::Dqn(d) => d.update(&self.batch, self.env_steps)?,
                 Net::Sac(sac) => sac.update(&self.batch, self.env_steps, &mut self.rng)?,
             };
+            mark(StepPart::Update);
             self.replay
                 .update_priorities(&self.batch.indices, &stats.td);
+            mark(StepPart::Priorities);
             last = Some(stats);
         }
         Ok(last)
