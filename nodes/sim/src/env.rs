@@ -232,11 +232,19 @@ impl Env {
 
     /// Starts an episode in a given world (`seed` drives the target's waypoints).
     pub fn reset_in(&mut self, world: World, seed: u64) -> Observation {
+        // The last episode's target hands on its search buffers (nothing of its path).
+        let scratch = self
+            .state
+            .take()
+            .and_then(|s| s.target)
+            .map(Target::into_scratch)
+            .unwrap_or_default();
         let target = match self.params.scenario.task {
-            Task::MovingTarget => Some(Target::new(
+            Task::MovingTarget => Some(Target::with_scratch(
                 &world,
                 seed,
                 self.params.scenario.target_speed_mps * self.common.uav.time_step_s,
+                scratch,
             )),
             Task::MultiGoal => None,
         };
@@ -611,6 +619,36 @@ mod tests {
             };
             assert_eq!(run(11), run(11));
             assert_ne!(run(11).0[0], run(12).0[0]);
+        }
+    }
+
+    #[test]
+    fn an_env_reused_across_episodes_flies_them_as_fresh_ones_do() {
+        // The next episode's target takes over the last one's search buffers: nothing of them
+        // may reach its path. Long episodes (the UAV hovers, turning), so the target replans
+        // many times.
+        let steps = |env: &mut Env, seed: u64| {
+            let mut out = vec![env.reset(seed).unwrap()];
+            for k in 0..300u32 {
+                let a = Action::Continuous(ContinuousAction {
+                    speed_mps: 0.0,
+                    yaw_change_rad: if k % 9 == 0 { 0.5 } else { -0.05 },
+                });
+                let s = env.step(&a).unwrap();
+                let done = s.terminated || s.truncated;
+                out.push(s.observation);
+                if done {
+                    break;
+                }
+            }
+            out
+        };
+        let mut reused = Env::new(common(), params(Task::MovingTarget, 0.3)).unwrap();
+        for seed in [3, 8, 3, 21, 5] {
+            let mut fresh = Env::new(common(), params(Task::MovingTarget, 0.3)).unwrap();
+            let (a, b) = (steps(&mut reused, seed), steps(&mut fresh, seed));
+            assert!(a.len() > 200, "seed {seed}: only {} steps", a.len());
+            assert_eq!(a, b, "seed {seed}");
         }
     }
 

@@ -30,6 +30,12 @@ pub struct Target {
 impl Target {
     /// The target at the world's target start for episode `seed`, moving `step_length` m per step.
     pub fn new(world: &World, seed: u64, step_length: f64) -> Self {
+        Self::with_scratch(world, seed, step_length, PathScratch::default())
+    }
+
+    /// [`Target::new`] reusing the search buffers of an earlier target (they hold nothing that
+    /// changes a path, only allocations).
+    pub fn with_scratch(world: &World, seed: u64, step_length: f64, scratch: PathScratch) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(TARGET_STREAM);
         Self {
@@ -37,8 +43,13 @@ impl Target {
             path: VecDeque::new(),
             rng,
             step_length,
-            scratch: PathScratch::default(),
+            scratch,
         }
+    }
+
+    /// The target's search buffers, for the next episode's target.
+    pub fn into_scratch(self) -> PathScratch {
+        self.scratch
     }
 
     /// Current position.

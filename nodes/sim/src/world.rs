@@ -734,6 +734,8 @@ pub(crate) mod tests {
                     .map(|_| (0..side).map(|_| rng.random_bool(rho)).collect())
                     .collect();
                 let g = Grid::from_rows(&rows).unwrap();
+                // Start the marks next to their wrap: one search fits, then they start over.
+                scratch.base = u32::MAX - 2 * (2 * ((side + 2) * (side + 2)) as u32 + 2) - 5;
                 let free: Vec<Cell> = (0..side as i64)
                     .flat_map(|j| (0..side as i64).map(move |i| (i, j)))
                     .filter(|&(i, j)| !g.is_occupied(i, j))
