@@ -3,6 +3,7 @@
 # create_keystore` / `create_enclave` make), with openssl only:
 #
 #   launch_scripts/keystore.sh KEYSTORE [--domains 0-230] [--days 3650] [--enclave NAME:ROLE …]
+#   launch_scripts/keystore.sh --print-topics    (what each role may publish and read, one line each)
 #
 #   KEYSTORE/public/{identity_ca,permissions_ca}.cert.pem   the two CAs' certificates
 #   KEYSTORE/private/{identity_ca,permissions_ca}.key.pem   their keys (mode 0600; keep them off the vehicle)
@@ -31,8 +32,21 @@
 set -euo pipefail
 
 usage() { sed -n '2,/^set -euo/p' "${BASH_SOURCE[0]}" | sed '$d' | sed 's/^# \{0,1\}//'; }
+# What each role publishes and reads (graph topics, relative names; the graph's topic table,
+# sarcoach_ros::topics, is held to these by a test: --print-topics lists them).
+sensors="scan odom battery target mission map tf tf_static"
+all="$sensors advice markers cmd_vel"
+# What each role publishes and reads (graph topics, relative names).
+pubs_of() { case "$1" in simulator) echo "$sensors" ;; advisor) echo "advice markers" ;; learner) echo cmd_vel ;; mission) echo mission ;; *) echo "" ;; esac; }
+subs_of() { case "$1" in simulator) echo cmd_vel ;; advisor) echo "scan odom battery mission tf tf_static" ;;
+    learner) echo "scan odom battery mission advice tf tf_static" ;; mission) echo "scan odom battery target cmd_vel tf tf_static" ;;
+    recorder|observer) echo "$all" ;; esac; }
+roles="simulator advisor learner mission recorder observer"
 [ $# -ge 1 ] || { usage >&2; exit 2; }
-case "$1" in -h|--help) usage; exit 0 ;; esac
+case "$1" in
+    -h|--help) usage; exit 0 ;;
+    --print-topics) for r in $roles; do echo "$r publishes: $(pubs_of $r); reads: $(subs_of $r)"; done; exit 0 ;;
+esac
 ks="$1"; shift
 domains="0-230" days=3650 extra=()  # Cyclone DDS refuses a governance or permissions document with a domain id above 230
 while [ $# -gt 0 ]; do
@@ -97,13 +111,6 @@ cat > "$ks/enclaves/governance.xml" <<XML
 XML
 sign "$ks/enclaves/governance.xml" "$ks/enclaves/governance.p7s"
 
-sensors="scan odom battery target mission map tf tf_static"
-all="$sensors advice markers cmd_vel"
-# What each role publishes and reads (graph topics, relative names).
-pubs_of() { case "$1" in simulator) echo "$sensors" ;; advisor) echo "advice markers" ;; learner) echo cmd_vel ;; mission) echo mission ;; *) echo "" ;; esac; }
-subs_of() { case "$1" in simulator) echo cmd_vel ;; advisor) echo "scan odom battery mission tf tf_static" ;;
-    learner) echo "scan odom battery mission advice tf tf_static" ;; mission) echo "scan odom battery target cmd_vel tf tf_static" ;;
-    recorder|observer) echo "$all" ;; esac; }
 # DDS topic names of graph topics: rt/<topic> at the root, rt/<ns…>/<topic> in a namespace.
 topics_xml() {
     for t in "$@"; do printf '          <topic>rt/%s</topic>\n          <topic>rt/*/%s</topic>\n' "$t" "$t"; done
@@ -156,7 +163,7 @@ XML
     chmod 0600 "$dir/key.pem"
 }
 
-for role in simulator advisor learner mission recorder observer; do enclave "sarcoach/$role" "$role"; done
+for role in $roles; do enclave "sarcoach/$role" "$role"; done
 for e in "${extra[@]}"; do enclave "${e%%:*}" "${e##*:}"; done
 chmod 0644 "$ks/enclaves/governance."*
 echo "keystore.sh: keystore in $ks (enclaves: $(cd "$ks/enclaves" && find . -name cert.pem -printf '/%h ' | sed 's|/\./|/|g'))" >&2

@@ -8,10 +8,11 @@
 //! *and* the transforms that place them in the map are known ([`crate::tf`], §G18); the step
 //! then carries its [`Placement`].
 
-use crate::dds::{RosNode, latched_reader_qos, reliable_qos, sensor_qos};
+use crate::dds::{RosNode, sensor_qos};
 use crate::logline::Throttle;
 use crate::sync::{Admit, Counted, Key, StampGate, key};
 use crate::tf::{Frames, Pick, Placement};
+use crate::topics::{self, TopicSpec};
 use futures::{Stream, StreamExt};
 use ros2_client::Subscription;
 use sarcoach_msgs as msg;
@@ -40,18 +41,23 @@ pub enum Topic {
 }
 
 impl Topic {
+    /// The topic's row of the graph's topic table.
+    pub fn spec(self) -> &'static TopicSpec {
+        match self {
+            Topic::Scan => &topics::SCAN,
+            Topic::Odom => &topics::ODOM,
+            Topic::Battery => &topics::BATTERY,
+            Topic::Target => &topics::TARGET,
+            Topic::Mission => &topics::MISSION,
+            Topic::Advice => &topics::ADVICE,
+            Topic::Tf => &topics::TF,
+            Topic::TfStatic => &topics::TF_STATIC,
+        }
+    }
+
     /// The topic's name (before namespacing and remapping).
     pub fn name(self) -> &'static str {
-        match self {
-            Topic::Scan => "scan",
-            Topic::Odom => "odom",
-            Topic::Battery => "battery",
-            Topic::Target => "target",
-            Topic::Mission => "mission",
-            Topic::Advice => "advice",
-            Topic::Tf => "tf",
-            Topic::TfStatic => "tf_static",
-        }
+        self.spec().name
     }
 }
 
@@ -538,42 +544,43 @@ impl StepInputs {
         let placed = has(Topic::Scan) || has(Topic::Odom) || has(Topic::Target);
         Ok(Self {
             tf: if placed {
-                Some(node.subscription("tf", sensor_qos(depth))?)
+                // Read best effort: the next step's transform supersedes a lost one.
+                Some(node.subscription(topics::TF.name, sensor_qos(depth))?)
             } else {
                 None
             },
             tf_static: if placed {
-                Some(node.subscription("tf_static", latched_reader_qos(depth))?)
+                Some(node.subscription_for(&topics::TF_STATIC, depth)?)
             } else {
                 None
             },
             scan: if has(Topic::Scan) {
-                Some(node.subscription("scan", sensor_qos(depth))?)
+                Some(node.subscription_for(&topics::SCAN, depth)?)
             } else {
                 None
             },
             odom: if has(Topic::Odom) {
-                Some(node.subscription("odom", sensor_qos(depth))?)
+                Some(node.subscription_for(&topics::ODOM, depth)?)
             } else {
                 None
             },
             battery: if has(Topic::Battery) {
-                Some(node.subscription("battery", sensor_qos(depth))?)
+                Some(node.subscription_for(&topics::BATTERY, depth)?)
             } else {
                 None
             },
             target: if has(Topic::Target) {
-                Some(node.subscription("target", sensor_qos(depth))?)
+                Some(node.subscription_for(&topics::TARGET, depth)?)
             } else {
                 None
             },
             mission: if has(Topic::Mission) {
-                Some(node.subscription("mission", reliable_qos(depth))?)
+                Some(node.subscription_for(&topics::MISSION, depth)?)
             } else {
                 None
             },
             advice: if has(Topic::Advice) {
-                Some(node.subscription("advice", reliable_qos(depth))?)
+                Some(node.subscription_for(&topics::ADVICE, depth)?)
             } else {
                 None
             },

@@ -49,6 +49,20 @@ pub fn latched_reader_qos(depth: usize) -> QosProfile {
     latched_qos().history(ros2_client::qos::History::KeepLast { depth })
 }
 
+/// `Err` unless `M` is the message type the topic table gives `spec`.
+fn typed<M: Message>(spec: &crate::topics::TopicSpec) -> Result<()> {
+    if spec.carries::<M>() {
+        Ok(())
+    } else {
+        Err(anyhow!(
+            "topic {} carries {}, not {}",
+            spec.name,
+            spec.type_name(),
+            M::type_name()
+        ))
+    }
+}
+
 /// The graph this node belongs to: `SARCOACH_GRAPH` (`<start ns since the Unix epoch>_<id>`,
 /// which `mission.sh` gives every node it starts), else a graph of its own that starts now.
 pub fn graph_id() -> Result<GraphId> {
@@ -530,6 +544,28 @@ impl RosNode {
         self.node
             .create_topic(&name, MessageTypeName::new(M::PACKAGE, M::NAME), qos)
             .map_err(|e| anyhow!("creating topic {full}: {e:?}"))
+    }
+
+    /// A publisher of the graph's topic `spec` with the QoS the table offers (`depth` deep where
+    /// it keeps a history); an error if `M` is not the table's type for it.
+    pub fn publisher_for<M: Message>(
+        &mut self,
+        spec: &crate::topics::TopicSpec,
+        depth: usize,
+    ) -> Result<Writer<M>> {
+        typed::<M>(spec)?;
+        self.publisher(spec.name, spec.offered_qos(depth))
+    }
+
+    /// A reader of the graph's topic `spec` with the table's reader QoS; an error if `M` is not
+    /// the table's type for it.
+    pub fn subscription_for<M: Message + 'static>(
+        &mut self,
+        spec: &crate::topics::TopicSpec,
+        depth: usize,
+    ) -> Result<Subscription<M>> {
+        typed::<M>(spec)?;
+        self.subscription(spec.name, spec.reader_qos(depth))
     }
 
     /// A publisher of `M` on `topic`, sent through [`RosNode::publish`].

@@ -23,3 +23,4 @@ pub mod settings;
 pub mod simulator;
 pub mod sync;
 pub mod tf;
+pub mod topics;

@@ -5,6 +5,7 @@
 use crate::bag::{BagWriter, OfferedQos, Reindexed, cdr_bytes};
 use crate::dds::{self, RosNode, latched_qos, sensor_qos};
 use crate::logline::{Throttle, quoted};
+use crate::topics::{self, Offer, TopicSpec};
 use anyhow::{Result, bail};
 use futures::stream::{self, LocalBoxStream as BoxStream, Stream, StreamExt};
 use ros2_client::Subscription;
@@ -13,20 +14,31 @@ use std::path::Path;
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
-/// Every topic of the graph (the default of `--topics`).
-pub const ALL_TOPICS: [&str; 11] = [
-    "scan",
-    "odom",
-    "battery",
-    "target",
-    "map",
-    "mission",
-    "advice",
-    "markers",
-    "cmd_vel",
-    "tf",
-    "tf_static",
-];
+/// Every topic of the graph (the default of `--topics`), in the topic table's order.
+pub fn all_topics() -> Vec<String> {
+    topics::TOPICS.iter().map(|t| t.name.to_string()).collect()
+}
+
+/// The QoS a bag records for `spec`: what the table says its publishers offer.
+fn offered(spec: &TopicSpec, depth: usize) -> OfferedQos {
+    match spec.offer {
+        Offer::BestEffort => OfferedQos {
+            reliable: false,
+            transient_local: false,
+            depth,
+        },
+        Offer::Reliable => OfferedQos {
+            reliable: true,
+            transient_local: false,
+            depth,
+        },
+        Offer::Latched => OfferedQos {
+            reliable: true,
+            transient_local: true,
+            depth: 1,
+        },
+    }
+}
 
 /// One serialized sample: its bag channel and its CDR bytes (or why it could not be read).
 pub type Sample = (usize, Result<Vec<u8>>);
@@ -91,44 +103,36 @@ impl Recording {
         topics: &[String],
         depth: usize,
     ) -> Result<Self> {
-        let sensor = OfferedQos {
-            reliable: false,
-            transient_local: false,
-            depth,
-        };
-        let reliable = OfferedQos {
-            reliable: true,
-            transient_local: false,
-            depth,
-        };
-        let latched = OfferedQos {
-            reliable: true,
-            transient_local: true,
-            depth: 1,
-        };
         let mut subs = Vec::new();
         for t in topics {
             let name = node.topic_name(t);
+            let Some(spec) = topics::topic(t) else {
+                bail!(
+                    "--topics: `{t}` is not a topic of the graph (known: {})",
+                    all_topics().join(", ")
+                );
+            };
+            let offer = offered(spec, depth);
             let (sub, channel) = match t.as_str() {
                 "scan" => (
                     Sub::Scan(node.subscription(t, sensor_qos(depth))?),
-                    bag.add_topic::<msg::LaserScan>(&name, sensor)?,
+                    bag.add_topic::<msg::LaserScan>(&name, offer)?,
                 ),
                 "odom" => (
                     Sub::Odom(node.subscription(t, sensor_qos(depth))?),
-                    bag.add_topic::<msg::Odometry>(&name, sensor)?,
+                    bag.add_topic::<msg::Odometry>(&name, offer)?,
                 ),
                 "battery" => (
                     Sub::Battery(node.subscription(t, sensor_qos(depth))?),
-                    bag.add_topic::<msg::BatteryState>(&name, sensor)?,
+                    bag.add_topic::<msg::BatteryState>(&name, offer)?,
                 ),
                 "target" => (
                     Sub::Target(node.subscription(t, sensor_qos(depth))?),
-                    bag.add_topic::<msg::PointStamped>(&name, sensor)?,
+                    bag.add_topic::<msg::PointStamped>(&name, offer)?,
                 ),
                 "map" => (
                     Sub::Map(node.subscription(t, latched_qos())?),
-                    bag.add_topic::<msg::OccupancyGrid>(&name, latched)?,
+                    bag.add_topic::<msg::OccupancyGrid>(&name, offer)?,
                 ),
                 // The per-step reliable topics are read best effort (the bag still records the
                 // reliable QoS their publishers offer): a reliable reader that dies unannounced
@@ -137,32 +141,29 @@ impl Recording {
                 // one holds nothing back (docs/design.md §G13).
                 "mission" => (
                     Sub::Mission(node.subscription(t, sensor_qos(depth))?),
-                    bag.add_topic::<msg::MissionState>(&name, reliable)?,
+                    bag.add_topic::<msg::MissionState>(&name, offer)?,
                 ),
                 "advice" => (
                     Sub::Advice(node.subscription(t, sensor_qos(depth))?),
-                    bag.add_topic::<msg::Advice>(&name, reliable)?,
+                    bag.add_topic::<msg::Advice>(&name, offer)?,
                 ),
                 "markers" => (
                     Sub::Markers(node.subscription(t, sensor_qos(depth))?),
-                    bag.add_topic::<msg::MarkerArray>(&name, latched)?,
+                    bag.add_topic::<msg::MarkerArray>(&name, offer)?,
                 ),
                 "cmd_vel" => (
                     Sub::Cmd(node.subscription(t, sensor_qos(depth))?),
-                    bag.add_topic::<msg::TwistStamped>(&name, reliable)?,
+                    bag.add_topic::<msg::TwistStamped>(&name, offer)?,
                 ),
                 "tf" => (
                     Sub::Tf(node.subscription(t, sensor_qos(depth))?),
-                    bag.add_topic::<msg::TFMessage>(&name, reliable)?,
+                    bag.add_topic::<msg::TFMessage>(&name, offer)?,
                 ),
                 "tf_static" => (
                     Sub::Tf(node.subscription(t, latched_qos())?),
-                    bag.add_topic::<msg::TFMessage>(&name, latched)?,
+                    bag.add_topic::<msg::TFMessage>(&name, offer)?,
                 ),
-                other => bail!(
-                    "--topics: `{other}` is not a topic of the graph (known: {})",
-                    ALL_TOPICS.join(", ")
-                ),
+                other => bail!("the recorder has no reader for the graph's topic `{other}`"),
             };
             subs.push((sub, channel));
         }

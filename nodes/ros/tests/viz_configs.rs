@@ -5,7 +5,7 @@
 //! that message's definition. A renamed topic or field fails here, not silently in a viewer.
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
-use sarcoach_msgs::{self as msg, Message};
+use sarcoach_ros::topics;
 use serde_json::Value as Json;
 use serde_yaml_ng::Value as Yaml;
 use std::path::PathBuf;
@@ -19,37 +19,26 @@ fn viz(file: &str) -> String {
     std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
-/// What the graph publishes at the root namespace: topic, ROS type, its field names, latched.
-fn published() -> Vec<(&'static str, String, Vec<String>, bool)> {
-    fn of<M: Message>(
-        topic: &'static str,
-        latched: bool,
-    ) -> (&'static str, String, Vec<String>, bool) {
-        let fields = M::DEFINITION
-            .lines()
-            .map(|l| l.split('#').next().unwrap_or("").trim())
-            .filter(|l| !l.is_empty() && !l.contains('='))
-            .filter_map(|l| l.split_whitespace().nth(1).map(str::to_string))
-            .collect();
-        (topic, M::type_name(), fields, latched)
-    }
-    vec![
-        of::<msg::OccupancyGrid>("/map", true),
-        of::<msg::LaserScan>("/scan", false),
-        of::<msg::Odometry>("/odom", false),
-        of::<msg::BatteryState>("/battery", false),
-        of::<msg::MissionState>("/mission", false),
-        of::<msg::Advice>("/advice", false),
-        of::<msg::MarkerArray>("/markers", true),
-        of::<msg::TFMessage>("/tf", false),
-    ]
-}
-
-fn topic(name: &str) -> (&'static str, String, Vec<String>, bool) {
-    published()
-        .into_iter()
-        .find(|t| t.0 == name)
-        .unwrap_or_else(|| panic!("{name} is not a topic the graph publishes"))
+/// A topic of the graph at the root namespace (from its topic table): name, ROS type, its field
+/// names, latched.
+fn topic(name: &str) -> (String, String, Vec<String>, bool) {
+    let t = name
+        .strip_prefix('/')
+        .and_then(topics::topic)
+        .unwrap_or_else(|| panic!("{name} is not a topic the graph publishes"));
+    let fields = t
+        .definition
+        .lines()
+        .map(|l| l.split('#').next().unwrap_or("").trim())
+        .filter(|l| !l.is_empty() && !l.contains('='))
+        .filter_map(|l| l.split_whitespace().nth(1).map(str::to_string))
+        .collect();
+    (
+        name.to_string(),
+        t.type_name(),
+        fields,
+        t.offer == topics::Offer::Latched,
+    )
 }
 
 #[test]
@@ -95,7 +84,7 @@ fn the_rviz_config_shows_the_graph() {
         // A reliable reader of a best-effort writer never matches; best effort reads anything.
         if t["Reliability Policy"].as_str() == Some("Reliable") {
             assert!(
-                latched || ["/mission", "/advice"].contains(&name),
+                latched || ["/mission", "/advice"].contains(&name.as_str()),
                 "{name}: the publisher is best effort"
             );
         }

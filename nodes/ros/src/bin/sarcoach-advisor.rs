@@ -10,8 +10,9 @@ use sarcoach_msgs as msg;
 use sarcoach_ros::advising::{AdviceStepper, INPUTS, advise_loop};
 use sarcoach_ros::app::{self, Boot};
 use sarcoach_ros::assemble::StepInputs;
-use sarcoach_ros::dds::{self, RosNode, latched_qos, reliable_qos};
+use sarcoach_ros::dds::{self, RosNode};
 use sarcoach_ros::settings::AdvisorGraph;
+use sarcoach_ros::topics;
 
 fn run() -> Result<()> {
     let Boot { ros, loaded, .. } = app::boot::<AdvisorGraph>("advisor")?;
@@ -24,9 +25,9 @@ fn run() -> Result<()> {
     let mut node = RosNode::start("advisor", &ros, &loaded.node_tree, &shared)?;
     let inputs = StepInputs::new(&mut node, &INPUTS, shared.history_depth)?;
     let mut advice_pub =
-        node.publisher::<msg::Advice>("advice", reliable_qos(shared.history_depth))?;
+        node.publisher_for::<msg::Advice>(&topics::ADVICE, shared.history_depth)?;
     let mut markers_pub = if loaded.graph.markers {
-        Some(node.publisher::<msg::MarkerArray>("markers", latched_qos())?)
+        Some(node.publisher_for::<msg::MarkerArray>(&topics::MARKERS, shared.history_depth)?)
     } else {
         None
     };

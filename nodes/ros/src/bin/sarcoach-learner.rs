@@ -17,9 +17,10 @@ use sarcoach_learn::Agent;
 use sarcoach_msgs as msg;
 use sarcoach_ros::app::{self, Boot};
 use sarcoach_ros::assemble::StepInputs;
-use sarcoach_ros::dds::{self, RosNode, reliable_qos};
+use sarcoach_ros::dds::{self, RosNode};
 use sarcoach_ros::learner::{INPUTS, Learning, Stepper, control_loop};
 use sarcoach_ros::settings::{LearnerGraph, Mode};
+use sarcoach_ros::topics;
 use std::path::PathBuf;
 
 /// Arguments besides `--ros-args`.
@@ -78,7 +79,7 @@ fn run() -> Result<()> {
     let mut node = RosNode::start("learner", &ros, &loaded.node_tree, &graph.shared)?;
     let inputs = StepInputs::new(&mut node, &INPUTS, graph.shared.history_depth)?;
     let mut cmd_pub =
-        node.publisher::<msg::TwistStamped>("cmd_vel", reliable_qos(graph.shared.history_depth))?;
+        node.publisher_for::<msg::TwistStamped>(&topics::CMD_VEL, graph.shared.history_depth)?;
     tracing::info!(
         "learner {} on {} (execution {:?}, explore {}, learning {})",
         method.name(),

@@ -13,9 +13,10 @@ use anyhow::Result;
 use sarcoach_msgs as msg;
 use sarcoach_ros::app::{self, Boot};
 use sarcoach_ros::assemble::StepInputs;
-use sarcoach_ros::dds::{self, RosNode, reliable_qos};
+use sarcoach_ros::dds::{self, RosNode};
 use sarcoach_ros::judge::{Judge, mission_inputs, mission_loop};
 use sarcoach_ros::settings::MissionGraph;
+use sarcoach_ros::topics;
 
 fn run() -> Result<()> {
     let Boot { ros, loaded, .. } = app::boot::<MissionGraph>("mission")?;
@@ -26,9 +27,9 @@ fn run() -> Result<()> {
     let mut node = RosNode::start("mission", &ros, &loaded.node_tree, &shared)?;
     let inputs = StepInputs::new(&mut node, mission_inputs(graph.task), shared.history_depth)?;
     let cmds =
-        node.subscription::<msg::TwistStamped>("cmd_vel", reliable_qos(shared.history_depth))?;
+        node.subscription_for::<msg::TwistStamped>(&topics::CMD_VEL, shared.history_depth)?;
     let mut mission_pub =
-        node.publisher::<msg::MissionState>("mission", reliable_qos(shared.history_depth))?;
+        node.publisher_for::<msg::MissionState>(&topics::MISSION, shared.history_depth)?;
     tracing::info!(
         "mission node on {} ({:?}, {} goals)",
         node.topic_name("mission"),

@@ -11,7 +11,7 @@ use clap::Parser;
 use sarcoach_ros::app::{self, Boot};
 use sarcoach_ros::bag::{BagWriter, reindex};
 use sarcoach_ros::dds::{self, RosNode};
-use sarcoach_ros::recording::{ALL_TOPICS, Recording, now_ns, record_loop, reindex_line};
+use sarcoach_ros::recording::{Recording, all_topics, now_ns, record_loop, reindex_line};
 use sarcoach_ros::settings::RecorderGraph;
 use std::path::PathBuf;
 use std::time::Duration;
@@ -27,7 +27,7 @@ struct Args {
     #[arg(long, short)]
     output: Option<PathBuf>,
     /// Topics to record, comma-separated, relative to the namespace.
-    #[arg(long, value_delimiter = ',', default_values_t = ALL_TOPICS.map(String::from))]
+    #[arg(long, value_delimiter = ',', default_values_t = all_topics())]
     topics: Vec<String>,
     /// Record nothing: rewrite bag directory DIR from what its .mcap holds (after a recorder was
     /// killed), like `ros2 bag reindex`; the damaged original is kept as `<file>.damaged`.

@@ -18,9 +18,10 @@ use anyhow::Result;
 use sarcoach_msgs as msg;
 use sarcoach_ros::app::{self, Boot};
 use sarcoach_ros::convert::stamp;
-use sarcoach_ros::dds::{self, RosNode, latched_qos, reliable_qos, sensor_qos};
+use sarcoach_ros::dds::{self, RosNode};
 use sarcoach_ros::settings::SimulatorGraph;
 use sarcoach_ros::simulator::{self, NodeOutlet, Pubs, Sim};
+use sarcoach_ros::topics;
 use sarcoach_sim::Env;
 
 fn run() -> Result<()> {
@@ -31,21 +32,21 @@ fn run() -> Result<()> {
     let mut node = RosNode::start("simulator", &ros, &loaded.node_tree, &graph.shared)?;
     let depth = graph.shared.history_depth;
     let pubs = Pubs {
-        scan: node.publisher("scan", sensor_qos(depth))?,
-        odom: node.publisher("odom", sensor_qos(depth))?,
-        battery: node.publisher("battery", sensor_qos(depth))?,
-        target: node.publisher("target", sensor_qos(depth))?,
-        mission: node.publisher("mission", reliable_qos(depth))?,
-        map: node.publisher("map", latched_qos())?,
-        tf: node.publisher("tf", reliable_qos(depth))?,
+        scan: node.publisher_for(&topics::SCAN, depth)?,
+        odom: node.publisher_for(&topics::ODOM, depth)?,
+        battery: node.publisher_for(&topics::BATTERY, depth)?,
+        target: node.publisher_for(&topics::TARGET, depth)?,
+        mission: node.publisher_for(&topics::MISSION, depth)?,
+        map: node.publisher_for(&topics::MAP, depth)?,
+        tf: node.publisher_for(&topics::TF, depth)?,
     };
-    let mut tf_static = node.publisher::<msg::TFMessage>("tf_static", latched_qos())?;
+    let mut tf_static = node.publisher_for::<msg::TFMessage>(&topics::TF_STATIC, depth)?;
     let statics = frames.tf_static_msg(
         stamp(0, params.common.uav.time_step_s),
         params.common.lidar.num_rays,
     );
     node.publish(&mut tf_static, statics);
-    let cmds = node.subscription::<msg::TwistStamped>("cmd_vel", reliable_qos(depth))?;
+    let cmds = node.subscription_for::<msg::TwistStamped>(&topics::CMD_VEL, depth)?;
     let env = Env::new(params.common.clone(), params.simulator.clone())?;
     tracing::info!(
         "simulator on {} ({:?}, {} episodes, seed {})",
