@@ -16,7 +16,7 @@ use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
     // The shipped parameters (params/*.yaml), multi-goal at ρ = 0.2.
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
+    let dir = sarcoach_config::source_dir();
     let mut p = sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap();
     p.simulator.scenario.task = Task::MultiGoal;
     p.simulator.world.obstacle_density = 0.2;

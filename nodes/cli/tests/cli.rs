@@ -13,10 +13,7 @@ use std::process::Command;
 fn sarcoach(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_sarcoach"))
         .args(args)
-        .env(
-            "SARCOACH_PARAMS_DIR",
-            concat!(env!("CARGO_MANIFEST_DIR"), "/../../params"),
-        )
+        .env("SARCOACH_PARAMS_DIR", sarcoach_config::source_dir())
         .output()
         .unwrap()
 }
@@ -585,10 +582,7 @@ fn train_saves_on_sigint_and_says_how_to_go_on() {
             "--save",
             ck.to_str().unwrap(),
         ])
-        .env(
-            "SARCOACH_PARAMS_DIR",
-            concat!(env!("CARGO_MANIFEST_DIR"), "/../../params"),
-        )
+        .env("SARCOACH_PARAMS_DIR", sarcoach_config::source_dir())
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
@@ -648,10 +642,7 @@ fn a_run_records_the_commit_it_was_built_from_wherever_it_runs() {
             "out",
         ])
         .current_dir(d.path())
-        .env(
-            "SARCOACH_PARAMS_DIR",
-            concat!(env!("CARGO_MANIFEST_DIR"), "/../../params"),
-        )
+        .env("SARCOACH_PARAMS_DIR", sarcoach_config::source_dir())
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -860,20 +851,17 @@ fn jump_start_hands_over_from_the_advisor_and_resumes_exactly() {
         adv.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let h: u64 = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../params/coaching.yaml"
-    ))
-    .unwrap()
-    .lines()
-    .find_map(|l| l.trim().strip_prefix("initial_steps:"))
-    .unwrap()
-    .split('#')
-    .next()
-    .unwrap()
-    .trim()
-    .parse()
-    .unwrap();
+    let h: u64 = std::fs::read_to_string(sarcoach_config::source_dir().join("coaching.yaml"))
+        .unwrap()
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("initial_steps:"))
+        .unwrap()
+        .split('#')
+        .next()
+        .unwrap()
+        .trim()
+        .parse()
+        .unwrap();
     let short: serde_json::Value = sorted_lines(&adv.join("episodes.jsonl"))
         .iter()
         .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())

@@ -399,8 +399,14 @@ pub fn default_dir() -> PathBuf {
     if local.join("common.yaml").is_file() {
         local
     } else {
-        PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../params"))
+        source_dir()
     }
+}
+
+/// The `params/` of the source tree this crate was built from (tests, benchmarks, and the last
+/// resort of [`default_dir`]).
+pub fn source_dir() -> PathBuf {
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../params"))
 }
 
 /// The shipped files in `dir`: `common.yaml`, `simulator.yaml`, `advisor.yaml`, `learner.yaml`.
@@ -421,7 +427,7 @@ mod tests {
     use super::*;
 
     fn shipped() -> Vec<(PathBuf, String)> {
-        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
+        let dir = source_dir();
         default_files(&dir)
             .into_iter()
             .map(|p| (p.clone(), std::fs::read_to_string(&p).unwrap()))

@@ -58,7 +58,7 @@ fn main() {
             .map(|x| x.parse().expect("--fills N,M"))
             .collect()
     });
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
+    let dir = sarcoach_config::source_dir();
     let mut params = sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap();
     params.simulator.scenario.task = Task::MovingTarget;
     println!(

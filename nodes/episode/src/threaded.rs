@@ -137,7 +137,7 @@ mod tests {
     /// directly; the acting copy follows its snapshots; a save runs on the thread.
     #[test]
     fn the_thread_learns_what_in_process_learning_learns_and_snapshots_reach_the_actor() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
+        let dir = sarcoach_config::source_dir();
         let p = sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap();
         let fresh = || {
             new_agent(&p.common, &p.learner, Method::Dqn, 7)

@@ -3,7 +3,6 @@
 //! workload (docs/performance.md).
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
-use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::{Rng, SeedableRng};
@@ -17,7 +16,7 @@ use sarcoach_learn::sac::Sac;
 const OBS: usize = 44;
 
 fn params() -> LearnerParams {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
+    let dir = sarcoach_config::source_dir();
     sarcoach_config::load(&sarcoach_config::default_files(&dir))
         .unwrap()
         .learner

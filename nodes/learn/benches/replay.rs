@@ -4,7 +4,6 @@
 //! buffer). The observation is the project's (42 values), the action SAC's (2).
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
-use std::path::Path;
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use rand::{Rng, SeedableRng};
@@ -16,7 +15,7 @@ const OBS: usize = 42;
 const ACT: usize = 2;
 
 fn filled(kind: ReplayKind, n: usize, rng: &mut ChaCha8Rng) -> Replay {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
+    let dir = sarcoach_config::source_dir();
     let p = sarcoach_config::load(&sarcoach_config::default_files(&dir))
         .unwrap()
         .learner;

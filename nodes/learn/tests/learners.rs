@@ -7,7 +7,6 @@
     clippy::needless_range_loop
 )]
 
-use std::path::Path;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -20,7 +19,7 @@ use sarcoach_learn::{Agent, AgentSpec, Algorithm, LearnError, LearnerParams, Rep
 
 /// The shipped parameter files, through the project's own loader.
 fn shipped() -> (LearnerParams, CommonParams, AdvisorParams) {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
+    let dir = sarcoach_config::source_dir();
     let p = sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap();
     (p.learner, p.common, p.advisor)
 }

@@ -964,7 +964,7 @@ mod tests {
     /// Env observations and advisor advice survive the messages bit for bit, for both missions.
     #[test]
     fn observations_and_advice_round_trip_exactly() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
+        let dir = sarcoach_config::source_dir();
         let mut p = sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap();
         for task in [Task::MultiGoal, Task::MovingTarget] {
             p.simulator.scenario.task = task;
@@ -1010,7 +1010,7 @@ mod tests {
     /// not what Table I's 1.0 m would; values no advisor can have are refused, named.
     #[test]
     fn the_envelope_travels_and_impossible_ones_are_refused() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
+        let dir = sarcoach_config::source_dir();
         let p = sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap();
         let mut ap = p.advisor.clone();
         ap.clearance.r_stop_m = 1.5;
@@ -1077,7 +1077,7 @@ mod tests {
     /// along whole episodes that end in each way the advisor reaches; inconsistent flags are refused.
     #[test]
     fn step_results_round_trip_and_inconsistent_flags_are_refused() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
+        let dir = sarcoach_config::source_dir();
         let mut p = sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap();
         p.common.mission.max_steps = 150;
         let mut ends = std::collections::BTreeSet::new();
@@ -1194,7 +1194,7 @@ mod tests {
     /// scan from a laser frame yawed 90° on the body (tf `base_link` → `laser`) lands 9 sectors on.
     #[test]
     fn a_dense_scan_is_read_at_the_papers_bearings_and_a_laser_frame_is_placed_by_tf() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
+        let dir = sarcoach_config::source_dir();
         let p = sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap();
         let mut s = msg::LaserScan {
             angle_min: 0.0,
@@ -1267,7 +1267,7 @@ mod tests {
     /// its odometry pose, computed by hand from the map pose, is placed back where it is.
     #[test]
     fn odometry_is_placed_in_the_map_by_map_to_odom() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
+        let dir = sarcoach_config::source_dir();
         let p = sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap();
         let (th, ox, oy) = (30f64.to_radians(), 7.0, -3.0);
         // The vehicle at (10, 2) in the map, heading 100°: in odom, R(−30°)·((10, 2) − (7, −3)).

@@ -313,7 +313,7 @@ mod tests {
     use sarcoach_core::Measurement;
 
     fn setup(args: &str) -> (Judge, CommonParams) {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
+        let dir = sarcoach_config::source_dir();
         let ros = split(
             format!("--ros-args {args}")
                 .split_whitespace()

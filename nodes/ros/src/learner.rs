@@ -509,7 +509,7 @@ mod tests {
     /// The learner node's configuration and the harness's whole set (`task` set): the node loads
     /// the harness's `/**` and `learner` and nothing else.
     fn shipped(task: Task) -> (Loaded<LearnerGraph>, Params) {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
+        let dir = sarcoach_config::source_dir();
         let l: Loaded<LearnerGraph> = load("learner", &dir, &RosArgs::default()).unwrap();
         let mut full = sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap();
         full.simulator.scenario.task = task;

@@ -269,10 +269,11 @@ mod tests {
     use super::*;
 
     fn common() -> CommonParams {
-        let dir = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../params"));
-        sarcoach_config::load(&sarcoach_config::default_files(dir))
-            .unwrap()
-            .common
+        sarcoach_config::load(&sarcoach_config::default_files(
+            &sarcoach_config::source_dir(),
+        ))
+        .unwrap()
+        .common
     }
 
     fn find<'a>(a: &'a msg::MarkerArray, ns: &str) -> Option<&'a msg::Marker> {

@@ -821,7 +821,7 @@ mod tests {
     use crate::rosargs::split;
 
     fn shipped() -> PathBuf {
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params")
+        sarcoach_config::source_dir()
     }
 
     fn ros(s: &str) -> RosArgs {

@@ -592,7 +592,7 @@ mod tests {
     /// with the same episodes.
     #[test]
     fn lockstep_flies_the_harness_episodes_republishes_and_ignores_stale_commands() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
+        let dir = sarcoach_config::source_dir();
         let ros = split(
             "--ros-args -p graph.episodes:=2 -p graph.seed:=4 -p graph.resend_ms:=20"
                 .split_whitespace()
@@ -695,7 +695,7 @@ mod tests {
     /// and freeze the graph).
     #[test]
     fn commands_for_other_steps_do_not_hold_off_the_republishing() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
+        let dir = sarcoach_config::source_dir();
         let ros = split(
             "--ros-args -p graph.resend_ms:=20"
                 .split_whitespace()

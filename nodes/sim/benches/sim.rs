@@ -21,7 +21,7 @@ use std::hint::black_box;
 
 /// The shipped parameters (params/*.yaml), ρ = 0.2, for `task`.
 fn params(task: Task) -> (CommonParams, SimParams) {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params");
+    let dir = sarcoach_config::source_dir();
     let mut p = sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap();
     p.simulator.scenario.task = task;
     p.simulator.world.obstacle_density = 0.2;

@@ -336,10 +336,9 @@ mod tests {
 
     #[test]
     fn shards_partition_the_units() {
-        let p = sarcoach_config::load(&sarcoach_config::default_files(Path::new(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../params"
-        ))))
+        let p = sarcoach_config::load(&sarcoach_config::default_files(
+            &sarcoach_config::source_dir(),
+        ))
         .unwrap();
         let preset = Preset::of(PresetName::Quick);
         let all = units(&preset, &groups(&["all".into()]).unwrap(), &p);
@@ -363,10 +362,9 @@ mod tests {
     /// run (MA-ER DQN and SAC, uniform-replay DQN), evaluations included.
     #[test]
     fn an_interrupted_training_unit_resumes_exactly() {
-        let p = sarcoach_config::load(&sarcoach_config::default_files(Path::new(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../params"
-        ))))
+        let p = sarcoach_config::load(&sarcoach_config::default_files(
+            &sarcoach_config::source_dir(),
+        ))
         .unwrap();
         let mut preset = Preset::of(PresetName::Smoke);
         preset.limited_budgets = vec![3, 5];
@@ -427,10 +425,9 @@ mod tests {
     /// measured: loaded into a fresh agent, it flies every test map to the same record.
     #[test]
     fn an_exported_policy_flies_its_evaluation_again() {
-        let p = sarcoach_config::load(&sarcoach_config::default_files(Path::new(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../params"
-        ))))
+        let p = sarcoach_config::load(&sarcoach_config::default_files(
+            &sarcoach_config::source_dir(),
+        ))
         .unwrap();
         let mut preset = Preset::of(PresetName::Smoke);
         preset.limited_budgets = vec![2, 4];
@@ -585,10 +582,9 @@ mod tests {
         // Design E1: a training unit evaluated after 1, 3 and 5 episodes trains exactly as one
         // evaluated only after 5 (same curve, same updates, same last evaluation), for the
         // arbitrated learners, whose evaluations draw eq. (10) components.
-        let p = sarcoach_config::load(&sarcoach_config::default_files(Path::new(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../params"
-        ))))
+        let p = sarcoach_config::load(&sarcoach_config::default_files(
+            &sarcoach_config::source_dir(),
+        ))
         .unwrap();
         let mut preset = Preset::of(PresetName::Smoke);
         preset.limited_budgets = vec![1, 3, 5];
