@@ -9,7 +9,7 @@ crossed-bootstrap interval (seeds and maps resampled separately, as every seed f
 maps: results/verdicts.py). The differences pair the two executions on the same (seed, map).
 Standard library only.
 
-    python3 results/coaching/confirm.py [--dir results/coaching/confirm]
+    python3 results/coaching/confirm.py [--dir results/coaching/confirm] [--against DIR]
 """
 import argparse
 import csv
@@ -33,18 +33,25 @@ def label(rec):
     return ep["method"], rec["execution"]
 
 
-def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--dir", default="results/coaching/confirm")
-    a = ap.parse_args()
-    root = Path(a.dir)
-    cells = defaultdict(dict)  # (method, execution) -> {(seed, map): episode}
+def read(root):
+    """(method, execution) -> {(seed, map): episode} of a confirmation folder."""
+    cells = defaultdict(dict)
     with open(root / "episodes.jsonl") as f:
         for line in f:
             if line.strip():
                 r = json.loads(line)
                 ep = r["episode"]
                 cells[label(r)][(ep["seed"], ep["map"])] = ep
+    return cells
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--dir", default="results/coaching/confirm")
+    ap.add_argument("--against", help="another confirmation (e.g. the same seeds after fewer training episodes): paired differences DIR − AGAINST on the same (method, execution, seed, map)")
+    a = ap.parse_args()
+    root = Path(a.dir)
+    cells = read(root)
     rng = random.Random(SEED)
     md = [
         "# Confirmation on the test maps",
@@ -83,6 +90,22 @@ def main():
                 lo, hi = crossed(x, rng)
                 diffs.append(f"{sum(x.values()) / len(x):+.3f} [{lo:+.3f}, {hi:+.3f}]")
             md.append(f"| {method} | {a_ex} − {b_ex} | {diffs[0]} | {diffs[1]} |")
+    if a.against:
+        other = read(Path(a.against))
+        md += ["", f"Paired against `{a.against}` (same method, execution, training seed and map; this folder minus that one):", "", "| method | execution | seeds | success | collision | steps to success |", "|---|---|---|---|---|---|"]
+        for key in sorted(cells.keys() & other.keys()):
+            keys = cells[key].keys() & other[key].keys()
+            if not keys:
+                continue
+            diffs = []
+            for o in ("success", "collision"):
+                x = {k: float(cells[key][k]["outcome"] == o) - float(other[key][k]["outcome"] == o) for k in keys}
+                lo, hi = crossed(x, rng)
+                diffs.append(f"{sum(x.values()) / len(x):+.3f} [{lo:+.3f}, {hi:+.3f}]")
+            both = [k for k in keys if cells[key][k]["outcome"] == "success" == other[key][k]["outcome"]]
+            steps = sum(cells[key][k]["steps"] - other[key][k]["steps"] for k in both) / max(1, len(both))
+            seeds = len({s for s, _ in keys})
+            md.append(f"| {key[0]} | {key[1]} | {seeds} | {diffs[0]} | {diffs[1]} | {steps:+.1f} (on the {len(both)} maps both succeed) |")
     (root / "confirm.md").write_text("\n".join(md) + "\n")
     with open(root / "confirm.csv", "w", newline="") as f:
         w = csv.writer(f)
