@@ -3,7 +3,6 @@
 //! workload (docs/performance.md).
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
-
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -4,7 +4,6 @@
 //! buffer). The observation is the project's (42 values), the action SAC's (2).
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
-
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -7,7 +7,6 @@
     clippy::needless_range_loop
 )]
 
-
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use sarcoach_advisor::{AdvisorParams, Regime, ReplayMeta};

@@ -661,7 +661,7 @@ impl StepInputs {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::convert::stamp;
+    use crate::frames::stamp;
     use crate::settings::Mode;
     use std::time::Duration;
 

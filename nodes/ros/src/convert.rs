@@ -18,6 +18,7 @@
 //! Anything else — NaN, speed above v_max, a turn above |Δψ|max, a velocity off the axes or
 //! between speed levels, another frame — is a [`WireError`].
 
+use crate::frames::{BASE_FRAME, LASER_FRAME, MAP_FRAME, ODOM_FRAME};
 use crate::tf::{Placement, Pose2};
 use sarcoach_advisor::{ActionMask, Advice, Envelope, Features, Regime, Weights};
 use sarcoach_core::goal::GoalRef;
@@ -28,15 +29,6 @@ use sarcoach_core::{
 use sarcoach_msgs as msg;
 use sarcoach_sim::{Mission, MissionStep, Observation, Outcome, Task, World};
 use std::f64::consts::TAU;
-
-/// `map` frame.
-pub const MAP_FRAME: &str = "map";
-/// `odom` frame.
-pub const ODOM_FRAME: &str = "odom";
-/// `base_link` frame.
-pub const BASE_FRAME: &str = "base_link";
-/// The frame of a laser turned on the body (a simulator with `graph.laser_yaw_deg`).
-pub const LASER_FRAME: &str = "laser";
 
 /// Slack on the bounds of a command (m/s, rad): values this close to a bound are accepted.
 const BOUND_EPS: f64 = 1e-9;
@@ -93,27 +85,6 @@ pub enum WireError {
     /// Goals and visited flags of different lengths, or an unknown code.
     #[error("{0}")]
     Inconsistent(String),
-}
-
-/// The wall clock now, as a stamp (a vehicle's drivers stamp their messages so).
-pub fn wall_stamp() -> msg::Time {
-    let d = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .unwrap_or_default();
-    msg::Time {
-        sec: i32::try_from(d.as_secs()).unwrap_or(i32::MAX),
-        nanosec: d.subsec_nanos(),
-    }
-}
-
-/// The stamp of run step `k` (simulation time `k·Δt`, in whole nanoseconds).
-pub fn stamp(k: u64, dt: f64) -> msg::Time {
-    let dt_ns = (dt * 1e9).round() as u64;
-    let ns = k.saturating_mul(dt_ns);
-    msg::Time {
-        sec: i32::try_from(ns / 1_000_000_000).unwrap_or(i32::MAX),
-        nanosec: (ns % 1_000_000_000) as u32,
-    }
 }
 
 fn header(stamp: msg::Time, frame: &str) -> msg::Header {
@@ -950,6 +921,7 @@ pub fn action_from_cmd(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::frames::stamp;
 
     fn uav() -> UavParams {
         UavParams {

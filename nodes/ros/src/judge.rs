@@ -307,7 +307,8 @@ fn stale(k: Key, t: Topic, log: &mut Throttle) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::convert::{battery_msg, odom_msg, scan_msg, stamp, step_result_from};
+    use crate::convert::{battery_msg, odom_msg, scan_msg, step_result_from};
+    use crate::frames::stamp;
     use crate::rosargs::split;
     use crate::settings::{Loaded, load};
     use sarcoach_core::Measurement;

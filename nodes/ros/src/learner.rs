@@ -553,7 +553,7 @@ mod tests {
             let mut obs = env.reset(world_seed(seed, i)).unwrap();
             let (mut judged, mut ret, mut executed) = (None, 0.0, None::<msg::TwistStamped>);
             loop {
-                let t = convert::stamp(k, dt);
+                let t = crate::frames::stamp(k, dt);
                 let m = &obs.measurement;
                 let yaw = env.yaw().unwrap();
                 let s = convert::scan_msg(t, m, &p.common);
@@ -680,7 +680,7 @@ mod tests {
                         obs: &sarcoach_sim::Observation,
                         executed: Option<&msg::TwistStamped>,
                         advisor: &mut sarcoach_advisor::Advisor| {
-                let t = convert::stamp(k, dt);
+                let t = crate::frames::stamp(k, dt);
                 let m = &obs.measurement;
                 let yaw = m.heading;
                 let s = convert::scan_msg(t, m, &p.common);

@@ -10,6 +10,7 @@ pub mod assemble;
 pub mod bag;
 pub mod convert;
 pub mod dds;
+pub mod frames;
 pub mod guard;
 pub mod ingress;
 pub mod judge;

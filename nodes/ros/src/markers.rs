@@ -19,7 +19,7 @@
 //! Sizes that mean something physical come from the parameters (the capture radius, the one-step
 //! displacement of an action, the LiDAR's sector width); the rest from the `graph.marker_*` keys.
 
-use crate::convert::MAP_FRAME;
+use crate::frames::MAP_FRAME;
 use sarcoach_core::{CommonParams, DiscreteAction};
 use sarcoach_msgs as msg;
 

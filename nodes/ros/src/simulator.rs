@@ -5,8 +5,9 @@
 //! ([`NodeOutlet`]), or a test's fake (tests below: lockstep without DDS flies the harness's
 //! episodes, republishes an unanswered step, ignores stale commands).
 
-use crate::convert::{self, stamp};
+use crate::convert::{self};
 use crate::dds::{self, RosNode, Writer};
+use crate::frames::stamp;
 use crate::logline::{Throttle, quoted};
 use crate::settings::{Mode, SimulatorGraph};
 use crate::sync::Counted;
@@ -168,7 +169,7 @@ impl Sim {
         let t = stamp(s.k, common.uav.time_step_s);
         // Like independent drivers: every message its own stamp; the mission goes with the scan.
         let wall = self.graph.wall_stamps;
-        let at = || if wall { convert::wall_stamp() } else { t };
+        let at = || if wall { crate::frames::wall_stamp() } else { t };
         let m = &s.obs.measurement;
         let t_scan = at();
         out.send(Out::Scan(self.frames.scan_msg(t_scan, m, common)));

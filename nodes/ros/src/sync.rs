@@ -1,8 +1,8 @@
 //! Step keys and the stamp gate. Every message of step `k` carries the same header stamp
-//! (`convert::stamp(k, Δt)`), which is the key; a node acts once per key, in stamp order, when
+//! (`frames::stamp(k, Δt)`), which is the key; a node acts once per key, in stamp order, when
 //! every topic it needs has delivered that key (`crate::assemble`).
 
-use crate::convert::stamp;
+use crate::frames::stamp;
 use crate::logline::Throttle;
 use crate::settings::Mode;
 use ros2_client::Subscription;

@@ -17,7 +17,7 @@
 //! identity. Composition with an identity transform is exact, so a graph whose transforms are
 //! identities (our simulator's) places everything bit for bit as without tf.
 
-use crate::convert::{BASE_FRAME, MAP_FRAME};
+use crate::frames::{BASE_FRAME, MAP_FRAME};
 use crate::sync::{Key, key};
 use sarcoach_msgs as msg;
 use std::collections::{BTreeMap, HashMap};
@@ -294,7 +294,7 @@ impl Placement {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::convert::stamp;
+    use crate::frames::stamp;
     use std::f64::consts::FRAC_PI_2;
 
     fn tf(parent: &str, child: &str, t: msg::Time, p: Pose2) -> msg::TFMessage {

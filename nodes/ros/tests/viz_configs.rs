@@ -47,7 +47,7 @@ fn the_rviz_config_shows_the_graph() {
     let vm = &doc["Visualization Manager"];
     assert_eq!(
         vm["Global Options"]["Fixed Frame"].as_str(),
-        Some(sarcoach_ros::convert::MAP_FRAME)
+        Some(sarcoach_ros::frames::MAP_FRAME)
     );
     // RViz display class → the message type it draws.
     let draws = [
@@ -122,7 +122,7 @@ fn the_foxglove_layout_shows_the_graph() {
     let three_d = &panels["3D!sarcoach"];
     assert_eq!(
         three_d["followTf"].as_str(),
-        Some(sarcoach_ros::convert::MAP_FRAME)
+        Some(sarcoach_ros::frames::MAP_FRAME)
     );
     for name in three_d["topics"].as_object().unwrap().keys() {
         topic(name);

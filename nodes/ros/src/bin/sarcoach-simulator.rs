@@ -17,8 +17,8 @@
 use anyhow::Result;
 use sarcoach_msgs as msg;
 use sarcoach_ros::app::{self, Boot};
-use sarcoach_ros::convert::stamp;
 use sarcoach_ros::dds::{self, RosNode};
+use sarcoach_ros::frames::stamp;
 use sarcoach_ros::settings::SimulatorGraph;
 use sarcoach_ros::simulator::{self, NodeOutlet, Pubs, Sim};
 use sarcoach_ros::topics;
