@@ -31,7 +31,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST
 export RUST_LOG="${RUST_LOG:-warn,rustdds=off,ros2_client=off}" SARCOACH_PARAMS_DIR="${SARCOACH_PARAMS_DIR:-$root/params}"
 # SARCOACH_BIN_DIR: the node binaries to measure (e.g. another commit's, for an A/B run).
 bin="${SARCOACH_BIN_DIR:-$root/target/release}"
-[ -z "${SARCOACH_BIN_DIR:-}" ] && (cd "$root" && cargo build --release --locked -q -p sarcoach-ros)
+[ -z "${SARCOACH_BIN_DIR:-}" ] && (cd "$root" && cargo build --release --locked -q -p sarcoach-node-simulator -p sarcoach-node-advisor -p sarcoach-node-learner -p sarcoach-node-mission -p sarcoach-node-recorder)
 out="$(mktemp -d)"
 run() { # mode, then extra simulator arguments
     local mode="$1"; shift

@@ -167,7 +167,7 @@ export SARCOACH_PARAMS_DIR="${SARCOACH_PARAMS_DIR:-$root/params}"
 
 bin="${SARCOACH_BIN_DIR:-$root/target/release}"
 if [ -z "${SARCOACH_BIN_DIR:-}" ]; then
-    (cd "$root" && cargo build --release --locked -q -p sarcoach-ros) || { echo "mission.sh: build failed" >&2; exit 1; }
+    (cd "$root" && cargo build --release --locked -q -p sarcoach-node-simulator -p sarcoach-node-advisor -p sarcoach-node-learner -p sarcoach-node-mission -p sarcoach-node-recorder) || { echo "mission.sh: build failed" >&2; exit 1; }
 fi
 
 run_dir="${run_dir:-$root/runs/mission-$(date +%Y%m%d-%H%M%S)-$$}"

@@ -1,6 +1,6 @@
-//! Cross-crate tests live in tests/*.rs. The library is what the other crates' tests share: the
-//! check of what a test needs from the machine beyond Rust (root for a private network namespace,
-//! Python, Fast DDS, Slurm).
+//! Cross-crate tests live in tests/*.rs. The library is what the tests share: the check of what a
+//! test needs from the machine beyond Rust (root for a private network namespace, Python, Fast
+//! DDS, Slurm), and the workspace's binaries for the tests that start nodes ([`workspace_bins`]).
 //!
 //! A test that lacks a prerequisite is skipped with a one-line reason on the terminal (written to
 //! the process's standard error, past libtest's output capture, so plain `cargo test` shows it),
@@ -8,6 +8,7 @@
 //! prerequisite fails the test instead, so nothing is skipped silently where it matters.
 
 use std::io::Write;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::OnceLock;
 
@@ -121,6 +122,52 @@ pub fn can_run(needs: &[Need]) -> bool {
     // Straight to the process's stderr: libtest captures only the print macros.
     let _ = writeln!(std::io::stderr(), "test {name}: skipped: {}", need.reason());
     false
+}
+
+/// The directory holding the workspace's binaries — the nodes (`nodes/*`), `sarcoach` and, under
+/// `examples/`, the examples — built first, once per test process, with the profile and target
+/// directory the calling test was built with (`cargo build --workspace --bins --examples`, quick
+/// when they are current). Cargo builds a
+/// package's binaries for its own integration tests only; the nodes are other packages. Panics,
+/// naming the command, when the build fails.
+pub fn workspace_bins() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        // A test runs from target/<profile>/deps/.
+        let exe = std::env::current_exe()
+            .unwrap_or_else(|e| panic!("cannot find the test's own executable: {e}"));
+        let Some(profile_dir) = exe.parent().and_then(Path::parent) else {
+            panic!(
+                "the test executable {} is not in target/<profile>/deps/",
+                exe.display()
+            );
+        };
+        let (Some(profile), Some(target_dir)) = (
+            profile_dir.file_name().and_then(|p| p.to_str()),
+            profile_dir.parent(),
+        ) else {
+            panic!("cannot tell the profile of {}", profile_dir.display());
+        };
+        let profile = if profile == "debug" { "dev" } else { profile };
+        let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+        let mut build = Command::new(cargo);
+        build
+            .args([
+                "build",
+                "--workspace",
+                "--bins",
+                "--locked",
+                "--profile",
+                profile,
+            ])
+            .arg("--target-dir")
+            .arg(target_dir)
+            .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."));
+        match build.status() {
+            Ok(s) if s.success() => profile_dir.to_path_buf(),
+            other => panic!("{build:?} failed: {other:?}"),
+        }
+    })
 }
 
 #[cfg(test)]
