@@ -17,9 +17,9 @@
 # buffer degrades this policy, results/coaching/README.md). --learning online learns on, as the
 # paper's deployment does (the default for every other method and for --fresh). --method hsac
 # deploys the paper's method (results/policy/hsac-moving-target, eq. 10 arbitration, online).
-# --task multi-goal deploys the study's multi-goal choice the same way: SAC trained alone for 1000
-# episodes (results/coaching/policies/sac-mg-seed0-after1000), frozen, under the collision-only
-# shield with the advisor's swept-disk margin at 0.3 m.
+# --task multi-goal deploys the study's multi-goal choice the same way: SAC trained alone for 2000
+# episodes (results/coaching/policies/sac-mg-seed0-after2000), frozen, under the collision-only
+# shield with the advisor's swept-disk margin at 0.2 m.
 # --execution: own (the method's: eq. 10 for the H-methods, none for SAC/DQN) | arbitrated |
 # learner | collision-shield | caps-in-shield; default collision-shield for sac/dqn, own for the
 # others. --fresh starts from an untrained learner (the no-pretraining regime), --load from
@@ -104,13 +104,13 @@ if [ -z "$load" ] && [ $fresh = no ] && [ "$task" = moving-target ]; then
     esac
 fi
 # The coaching study's multi-goal choice: SAC trained alone, under the collision-only shield with
-# the swept-disk margin the validation maps chose (0.3 m).
-mg_policy="$root/results/coaching/policies/sac-mg-seed0-after1000"
+# the swept-disk margin the validation maps chose for it (0.2 m, results/coaching/validation2000/).
+mg_policy="$root/results/coaching/policies/sac-mg-seed0-after2000"
 if [ -z "$load" ] && [ $fresh = no ] && [ "$task" = multi-goal ] && [ "$method" = sac ]; then
     load="$mg_policy"; learning="${learning:-frozen}"
 fi
 if [ "$load" = "$mg_policy" ] && [ "$execution" = collision-shield ]; then
-    margin=0.3
+    margin=0.2
 fi
 learning="${learning:-online}"
 case "$learning" in online) explore=true learn=true ;; frozen) explore=false learn=false ;;

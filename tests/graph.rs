@@ -351,21 +351,21 @@ fn the_main_job_deploys_the_shipped_policy_and_fresh_does_not() {
         "{}",
         read(dir.path(), "fresh/learner.log")
     );
-    // Multi-goal: the study's SAC, frozen, under the shield at the 0.3 m margin.
+    // Multi-goal: the study's SAC, frozen, under the shield at the 0.2 m margin.
     let launch = read(dir.path(), "mg.err");
     assert!(
-        launch.contains("/results/coaching/policies/sac-mg-seed0-after1000, execution collision-shield (swept-disk margin 0.3 m), frozen on multi-goal"),
+        launch.contains("/results/coaching/policies/sac-mg-seed0-after2000, execution collision-shield (swept-disk margin 0.2 m), frozen on multi-goal"),
         "{launch}"
     );
     assert!(
         read(dir.path(), "mg/overrides.yaml").contains(
-            "advisor:\n  ros__parameters:\n    clearance:\n      contact_margin_m: 0.3\n"
+            "advisor:\n  ros__parameters:\n    clearance:\n      contact_margin_m: 0.2\n"
         ),
         "{}",
         read(dir.path(), "mg/overrides.yaml")
     );
     assert!(
-        read(dir.path(), "mg/learner.log").contains("loaded sac after 1000 episodes"),
+        read(dir.path(), "mg/learner.log").contains("loaded sac after 2000 episodes"),
         "{}",
         read(dir.path(), "mg/learner.log")
     );
