@@ -17,6 +17,8 @@ use sarcoach_sim::SimParams;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
+pub mod tree;
+
 /// The resolved parameter set of a run.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Params {
@@ -98,6 +100,16 @@ pub enum ConfigError {
         first: PathBuf,
         /// Second file.
         second: PathBuf,
+    },
+    /// A merged parameter tree has a key of the wrong type, an unknown key or a missing one.
+    #[error("{}: {}{cause}", origin.display(), if key.is_empty() { String::new() } else { format!("{key}: ") })]
+    Typed {
+        /// What the tree was merged from.
+        origin: PathBuf,
+        /// The dotted key, block first (empty: the top level).
+        key: String,
+        /// What is wrong.
+        cause: serde_yaml_ng::Error,
     },
     /// A block is in none of the files.
     #[error("parameter block `{block}` is missing (files read: {files})")]
@@ -191,25 +203,65 @@ impl Blocks {
 /// Parses parameter-file texts `(name, text)` (`name` is used in messages): `/**` is required,
 /// the other blocks are validated when given.
 pub fn parse_blocks(sources: &[(PathBuf, String)]) -> Result<Blocks, ConfigError> {
-    let mut common = None;
-    let mut simulator = None;
-    let mut advisor = None;
-    let mut learner = None;
+    let mut layouts = Vec::with_capacity(sources.len());
     for (path, text) in sources {
         let f: FileLayout = serde_yaml_ng::from_str(text).map_err(|cause| ConfigError::Parse {
             path: path.clone(),
             cause,
         })?;
-        put(&mut common, f.common, "/**", path)?;
-        put(&mut simulator, f.simulator, "simulator", path)?;
-        put(&mut advisor, f.advisor, "advisor", path)?;
-        put(&mut learner, f.learner, "learner", path)?;
+        layouts.push((path.clone(), f));
     }
-    let files = sources
+    blocks_of(layouts)
+}
+
+/// Types a merged parameter tree (node name → its `ros__parameters`, as [`tree`] builds it) the
+/// way [`parse_blocks`] types files, without going back to text; `origin` names the tree in
+/// messages. Blocks other than `/**`, `simulator`, `advisor` and `learner` are an error.
+pub fn blocks_from_tree(
+    origin: PathBuf,
+    blocks: Vec<(String, serde_yaml_ng::Mapping)>,
+) -> Result<Blocks, ConfigError> {
+    use serde_yaml_ng::{Mapping, Value};
+    let mut doc = Mapping::new();
+    for (name, params) in blocks {
+        let mut b = Mapping::new();
+        b.insert("ros__parameters".into(), Value::Mapping(params));
+        doc.insert(name.into(), Value::Mapping(b));
+    }
+    let f: FileLayout = serde_path_to_error::deserialize(Value::Mapping(doc)).map_err(|e| {
+        // `simulator.ros__parameters.world.x` → `simulator.world.x`.
+        let key = e
+            .path()
+            .iter()
+            .map(|s| s.to_string())
+            .filter(|s| s != "ros__parameters")
+            .collect::<Vec<_>>()
+            .join(".");
+        ConfigError::Typed {
+            origin: origin.clone(),
+            key,
+            cause: e.into_inner(),
+        }
+    })?;
+    blocks_of(vec![(origin, f)])
+}
+
+fn blocks_of(layouts: Vec<(PathBuf, FileLayout)>) -> Result<Blocks, ConfigError> {
+    let mut common = None;
+    let mut simulator = None;
+    let mut advisor = None;
+    let mut learner = None;
+    let files = layouts
         .iter()
         .map(|(p, _)| p.display().to_string())
         .collect::<Vec<_>>()
         .join(", ");
+    for (path, f) in layouts {
+        put(&mut common, f.common, "/**", &path)?;
+        put(&mut simulator, f.simulator, "simulator", &path)?;
+        put(&mut advisor, f.advisor, "advisor", &path)?;
+        put(&mut learner, f.learner, "learner", &path)?;
+    }
     let (common, common_path) = common.ok_or_else(|| ConfigError::Missing {
         block: "/**",
         files: files.clone(),
@@ -333,45 +385,18 @@ pub fn set(params: &Params, key: &str, value: &str) -> Result<Params, ConfigErro
         value: value.to_string(),
         reason,
     };
-    let mut tree = serde_yaml_ng::to_value(params).map_err(|e| err(e.to_string()))?;
+    let Value::Mapping(mut whole) =
+        serde_yaml_ng::to_value(params).map_err(|e| err(e.to_string()))?
+    else {
+        return Err(err("the parameter set is not a mapping".into()));
+    };
     let key_path = key
         .strip_prefix("/**.")
         .map(|k| format!("common.{k}"))
         .unwrap_or_else(|| key.to_string());
-    let mut slot = &mut tree;
-    let mut walked = Vec::new();
-    for part in key_path.split('.') {
-        let Value::Mapping(m) = slot else {
-            return Err(err(format!(
-                "`{}` is a parameter, not a group",
-                walked.join(".")
-            )));
-        };
-        let known = m
-            .keys()
-            .filter_map(|k| k.as_str().map(String::from))
-            .collect::<Vec<_>>();
-        slot = m.get_mut(part).ok_or_else(|| {
-            let at = if walked.is_empty() {
-                "the top level (common, simulator, advisor, learner)".to_string()
-            } else {
-                format!("`{}`", walked.join("."))
-            };
-            err(format!(
-                "no parameter `{part}` under {at} (known: {})",
-                known.join(", ")
-            ))
-        })?;
-        walked.push(part);
-    }
-    if slot.is_mapping() {
-        return Err(err(format!(
-            "`{key_path}` is a group of parameters, not one"
-        )));
-    }
-    *slot = serde_yaml_ng::from_str(value).map_err(|e| err(format!("not a YAML value: {e}")))?;
-    let out: Params =
-        serde_yaml_ng::from_value(tree).map_err(|e| err(format!("wrong type: {e}")))?;
+    tree::set(&mut whole, &key_path, value).map_err(|e| err(e.to_string()))?;
+    let out: Params = serde_yaml_ng::from_value(Value::Mapping(whole))
+        .map_err(|e| err(format!("wrong type: {e}")))?;
     out.validate().map_err(|e| err(e.to_string()))?;
     Ok(out)
 }

@@ -1,6 +1,7 @@
 //! Parameters of a node: the shipped files (`params/*.yaml`, ROS 2 layout) merged with
-//! `--params-file` files and `-p name:=value` overrides, the way ROS 2 merges them, then checked
-//! by the same typed loader as the in-process harness (`sarcoach-config`). The `graph` keys of
+//! `--params-file` files and `-p name:=value` overrides, the way ROS 2 merges them, by the
+//! parameter engine of `sarcoach-config` (`sarcoach_config::tree`), then typed and checked by the
+//! same loader as the in-process harness (`sarcoach_config::blocks_from_tree`). The `graph` keys of
 //! `params/graph.yaml` say how the graph runs and are split off into [`Graph`].
 //!
 //! Files given with `--params-file` may only set keys that exist in the shipped files (an unknown
@@ -11,6 +12,7 @@
 
 use crate::rosargs::RosArgs;
 use anyhow::{Context, Result, anyhow, bail};
+use sarcoach_config::tree::{self, Merge, SetError};
 use sarcoach_config::{AdvisorSide, Blocks, LearnerSide, SimulatorSide};
 use sarcoach_core::CommonParams;
 use sarcoach_core::params::{Bound, Range, check_bounds, int, real};
@@ -598,84 +600,6 @@ const MISSION: &str = "mission";
 /// The blocks `sarcoach-config` types (the others hold only `graph`, or the mission's `reward`).
 const CONFIG_BLOCKS: [&str; 3] = [SIMULATOR, "advisor", "learner"];
 
-fn merge(dst: &mut Mapping, src: Mapping, strict: bool, origin: &Path, prefix: &str) -> Result<()> {
-    for (k, v) in src {
-        let key = k
-            .as_str()
-            .ok_or_else(|| {
-                anyhow!(
-                    "{}: key {k:?} under `{prefix}` is not a string",
-                    origin.display()
-                )
-            })?
-            .to_string();
-        let path = if prefix.is_empty() {
-            key.clone()
-        } else {
-            format!("{prefix}.{key}")
-        };
-        match (dst.get_mut(&k), v) {
-            (Some(Value::Mapping(d)), Value::Mapping(s)) => merge(d, s, strict, origin, &path)?,
-            (Some(_), _) if !strict => bail!(
-                "{}: `{path}` is already set by another shipped file",
-                origin.display()
-            ),
-            (None, _) if strict => bail!("{}: unknown parameter `{path}`", origin.display()),
-            (_, v) => {
-                dst.insert(k, v);
-            }
-        }
-    }
-    Ok(())
-}
-
-fn read_blocks(path: &Path) -> Result<Vec<(String, Mapping)>> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read parameter file {}", path.display()))?;
-    let doc: Mapping = serde_yaml_ng::from_str(&text)
-        .with_context(|| format!("{}: not a ROS 2 parameter file", path.display()))?;
-    let mut out = Vec::new();
-    for (node, block) in doc {
-        let node = node
-            .as_str()
-            .ok_or_else(|| anyhow!("{}: a node name that is not a string", path.display()))?
-            .to_string();
-        let Value::Mapping(mut block) = block else {
-            bail!("{}: `{node}` is not a mapping", path.display())
-        };
-        let params = block
-            .remove("ros__parameters")
-            .ok_or_else(|| anyhow!("{}: `{node}` has no `ros__parameters`", path.display()))?;
-        if let Some((k, _)) = block.into_iter().next() {
-            bail!(
-                "{}: `{node}.{}`: only `ros__parameters` may appear under a node",
-                path.display(),
-                k.as_str().unwrap_or("?")
-            );
-        }
-        let Value::Mapping(params) = params else {
-            bail!(
-                "{}: `{node}.ros__parameters` is not a mapping",
-                path.display()
-            )
-        };
-        out.push((node, params));
-    }
-    Ok(out)
-}
-
-fn lookup<'a>(m: &'a mut Mapping, dotted: &str) -> Option<&'a mut Value> {
-    let mut parts = dotted.split('.');
-    let mut cur = m.get_mut(parts.next()?)?;
-    for p in parts {
-        cur = match cur {
-            Value::Mapping(m) => m.get_mut(p)?,
-            _ => return None,
-        };
-    }
-    Some(cur)
-}
-
 /// Loads the parameters of node `node` (its block name: `simulator`, `advisor`, `learner`,
 /// `mission` or `recorder`) from `dir` (the shipped files) and the ROS arguments: `/**` and the
 /// node's own block, nothing of another node's.
@@ -692,9 +616,9 @@ pub fn load<G: GraphSettings>(node: &str, dir: &Path, ros: &RosArgs) -> Result<L
     };
     for f in SHIPPED {
         let path = dir.join(f);
-        for (n, m) in read_blocks(&path)? {
+        for (n, m) in tree::read_file(&path)? {
             let i = block(&mut tree, &n);
-            merge(&mut tree[i].1, m, false, &path, "")?;
+            tree::merge(&mut tree[i].1, m, Merge::Shipped, &path, "")?;
         }
     }
     // The mission node's reward defaults to the simulator's (§G22): its own `reward` group, which
@@ -710,7 +634,7 @@ pub fn load<G: GraphSettings>(node: &str, dir: &Path, ros: &RosArgs) -> Result<L
         tree[i].1.insert("reward".into(), reward);
     }
     for path in &ros.params_files {
-        for (n, m) in read_blocks(path)? {
+        for (n, m) in tree::read_file(path)? {
             let Some(i) = tree.iter().position(|(b, _)| *b == n) else {
                 bail!(
                     "{}: unknown node block `{n}` (known: {})",
@@ -721,23 +645,25 @@ pub fn load<G: GraphSettings>(node: &str, dir: &Path, ros: &RosArgs) -> Result<L
                         .join(", ")
                 );
             };
-            merge(&mut tree[i].1, m, true, path, "")?;
+            tree::merge(&mut tree[i].1, m, Merge::Overlay, path, "")?;
         }
     }
     for (name, text) in &ros.params {
-        let value: Value = serde_yaml_ng::from_str(text)
-            .with_context(|| format!("-p {name}:={text}: not a YAML value"))?;
         let mut set = false;
         for b in [node, WILDCARD] {
-            if let Some(i) = tree.iter().position(|(n, _)| n == b)
-                && let Some(slot) = lookup(&mut tree[i].1, name)
-            {
-                if slot.is_mapping() {
-                    bail!("-p {name}:=…: `{name}` is a group of parameters, not one");
+            let Some(i) = tree.iter().position(|(n, _)| n == b) else {
+                continue;
+            };
+            match tree::set(&mut tree[i].1, name, text) {
+                Ok(()) => {
+                    set = true;
+                    break;
                 }
-                *slot = value.clone();
-                set = true;
-                break;
+                Err(SetError::NoKey { .. } | SetError::NotGroup(_)) => continue,
+                Err(SetError::Group(_)) => {
+                    bail!("-p {name}:=…: `{name}` is a group of parameters, not one")
+                }
+                Err(SetError::NotYaml(_)) => bail!("-p {name}:={text}: not a YAML value"),
             }
         }
         if !set {
@@ -754,10 +680,10 @@ pub fn load<G: GraphSettings>(node: &str, dir: &Path, ros: &RosArgs) -> Result<L
             let Value::Mapping(g) = g else {
                 bail!("`{n}.graph` is not a mapping")
             };
-            merge(
+            tree::merge(
                 &mut graph,
                 g,
-                false,
+                Merge::Shipped,
                 Path::new("params/graph.yaml"),
                 "graph",
             )?;
@@ -782,30 +708,17 @@ pub fn load<G: GraphSettings>(node: &str, dir: &Path, ros: &RosArgs) -> Result<L
         .find(|(n, _)| n == node)
         .map(|(_, m)| m.clone())
         .unwrap_or_default();
-    let mut doc = Mapping::new();
-    for (n, m) in tree {
-        // `/**` and the node's own block, if it is one `sarcoach-config` types.
-        if !m.is_empty() && (n == WILDCARD || (n == node && CONFIG_BLOCKS.contains(&node))) {
-            let mut b = Mapping::new();
-            b.insert("ros__parameters".into(), Value::Mapping(m));
-            doc.insert(n.into(), Value::Mapping(b));
-        }
-    }
-    let text = serde_yaml_ng::to_string(&doc)?;
-    let blocks =
-        sarcoach_config::parse_blocks(&[(PathBuf::from(format!("`{node}` ({label})")), text)])
-            .map_err(|e| match e {
-                // The text is the merged document built here: its line numbers would mislead.
-                sarcoach_config::ConfigError::Parse { path, cause } => {
-                    let msg = cause.to_string();
-                    anyhow!(
-                        "{}: {}",
-                        path.display(),
-                        msg.rfind(" at line ").map_or(msg.as_str(), |i| &msg[..i])
-                    )
-                }
-                other => other.into(),
-            })?;
+    // `/**` and the node's own block, if it is one `sarcoach-config` types, typed as they are.
+    let typed_blocks: Vec<(String, Mapping)> = tree
+        .into_iter()
+        .filter(|(n, m)| {
+            !m.is_empty() && (n == WILDCARD || (n == node && CONFIG_BLOCKS.contains(&node)))
+        })
+        .collect();
+    let blocks = sarcoach_config::blocks_from_tree(
+        PathBuf::from(format!("`{node}` ({label})")),
+        typed_blocks,
+    )?;
     let params = G::Params::from_blocks(blocks, &node_tree)
         .with_context(|| format!("parameters of `{node}` ({label})"))?;
     Ok(Loaded {
