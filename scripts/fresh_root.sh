@@ -31,13 +31,19 @@ bind() { # source, target inside the root, [ro]
   [ "${3:-}" = ro ] && mount -o remount,ro,bind "$root$2"
   return 0
 }
-cleanup() { for m in "${mounts[@]}"; do umount -l "$m" || true; done; }
+rbind() { # the whole tree under source, submounts included (/sys/fs/cgroup for slurmd, /dev/pts)
+  mkdir -p "$root$1"
+  mountpoint -q "$root$1" && return
+  mount --rbind "$1" "$root$1"
+  mount --make-rslave "$root$1"
+  mounts=("$root$1" "${mounts[@]}")
+}
+cleanup() { for m in "${mounts[@]}"; do umount -R -l "$m" || true; done; }
 trap cleanup EXIT
 mkdir -p "$root/proc"
 mountpoint -q "$root/proc" || { mount -t proc proc "$root/proc"; mounts=("$root/proc" "${mounts[@]}"); }
-bind /sys /sys
-bind /dev /dev
-bind /dev/pts /dev/pts
+rbind /sys
+rbind /dev
 bind "$rustup_home" /root/.rustup ro
 bind "$cargo_bin" /root/.cargo/bin ro
 cp /etc/resolv.conf "$root/etc/resolv.conf"
