@@ -14,13 +14,21 @@ use sarcoach_core::*;
 use sarcoach_sim::*;
 use std::hint::black_box;
 
+/// Block `block` of the shipped parameter file `yaml` (params/*.yaml), typed as it stands: a
+/// fixture read without the parameter loader, which sits above this crate.
+fn shipped<T: serde::de::DeserializeOwned>(yaml: &str, block: &str) -> T {
+    let v: serde_yaml_ng::Value = serde_yaml_ng::from_str(yaml).unwrap();
+    serde_yaml_ng::from_value(v[block]["ros__parameters"].clone()).unwrap()
+}
+
 fn bench(c: &mut Criterion) {
     // The shipped parameters (params/*.yaml), multi-goal at ρ = 0.2.
-    let dir = sarcoach_config::source_dir();
-    let mut p = sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap();
-    p.simulator.scenario.task = Task::MultiGoal;
-    p.simulator.world.obstacle_density = 0.2;
-    let (common, params, sim) = (p.common, p.advisor, p.simulator);
+    let mut sim: SimParams = shipped(include_str!("../../../params/simulator.yaml"), "simulator");
+    sim.scenario.task = Task::MultiGoal;
+    sim.world.obstacle_density = 0.2;
+    let common: CommonParams = shipped(include_str!("../../../params/common.yaml"), "/**");
+    let params: sarcoach_advisor::AdvisorParams =
+        shipped(include_str!("../../../params/advisor.yaml"), "advisor");
     // Record the states of one advisor-only episode, then time the advisor over them.
     let mut env = Env::new(common.clone(), sim).unwrap();
     let mut advisor = Advisor::new(params, common).unwrap();

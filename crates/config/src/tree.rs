@@ -220,22 +220,6 @@ fn slot<'a>(block: &'a mut Mapping, dotted: &str) -> Result<&'a mut Value, SetEr
     })
 }
 
-/// Whether `block` has the parameter `dotted` (a leaf, not a group).
-pub fn has(block: &Mapping, dotted: &str) -> bool {
-    let mut cur = Some(block);
-    let mut parts = dotted.split('.').peekable();
-    while let Some(part) = parts.next() {
-        let Some(v) = cur.and_then(|m| m.get(part)) else {
-            return false;
-        };
-        if parts.peek().is_none() {
-            return !v.is_mapping();
-        }
-        cur = v.as_mapping();
-    }
-    false
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -269,7 +253,6 @@ mod tests {
             set(&mut b, "a.x", "[1"),
             Err(SetError::NotYaml(_))
         ));
-        assert!(has(&b, "a.x") && !has(&b, "a") && !has(&b, "a.q") && !has(&b, "mode.x"));
     }
 
     /// Shipped files may not set a key twice; overlays may set only keys that exist; both merge

@@ -14,11 +14,15 @@ use sarcoach_learn::sac::Sac;
 /// The Stable-Baselines3 anchor's observation size (docs/performance.md); ours is 42.
 const OBS: usize = 44;
 
+/// Block `block` of the shipped parameter file `yaml` (params/*.yaml), typed as it stands: a
+/// fixture read without the parameter loader, which sits above this crate.
+fn shipped<T: serde::de::DeserializeOwned>(yaml: &str, block: &str) -> T {
+    let v: serde_yaml_ng::Value = serde_yaml_ng::from_str(yaml).unwrap();
+    serde_yaml_ng::from_value(v[block]["ros__parameters"].clone()).unwrap()
+}
+
 fn params() -> LearnerParams {
-    let dir = sarcoach_config::source_dir();
-    sarcoach_config::load(&sarcoach_config::default_files(&dir))
-        .unwrap()
-        .learner
+    shipped(include_str!("../../../params/learner.yaml"), "learner")
 }
 
 fn batch(n: usize, act_dim: usize, discrete: bool, rng: &mut ChaCha8Rng) -> Batch {

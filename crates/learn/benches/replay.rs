@@ -13,11 +13,15 @@ use sarcoach_learn::replay::{Batch, Replay, ReplayKind, Transition};
 const OBS: usize = 42;
 const ACT: usize = 2;
 
+/// Block `block` of the shipped parameter file `yaml` (params/*.yaml), typed as it stands: a
+/// fixture read without the parameter loader, which sits above this crate.
+fn shipped<T: serde::de::DeserializeOwned>(yaml: &str, block: &str) -> T {
+    let v: serde_yaml_ng::Value = serde_yaml_ng::from_str(yaml).unwrap();
+    serde_yaml_ng::from_value(v[block]["ros__parameters"].clone()).unwrap()
+}
+
 fn filled(kind: ReplayKind, n: usize, rng: &mut ChaCha8Rng) -> Replay {
-    let dir = sarcoach_config::source_dir();
-    let p = sarcoach_config::load(&sarcoach_config::default_files(&dir))
-        .unwrap()
-        .learner;
+    let p: sarcoach_learn::LearnerParams = shipped(include_str!("../../../params/learner.yaml"), "learner");
     let mut r = Replay::new(kind, &p.replay, p.training.replay_capacity, OBS, ACT);
     let obs: Vec<f32> = (0..OBS).map(|_| rng.random()).collect();
     let next: Vec<f32> = (0..OBS).map(|_| rng.random()).collect();

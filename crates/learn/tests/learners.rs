@@ -16,11 +16,20 @@ use sarcoach_learn::replay::{Batch, Replay, Transition};
 use sarcoach_learn::sac::Sac;
 use sarcoach_learn::{Agent, AgentSpec, Algorithm, LearnError, LearnerParams, ReplayKind};
 
-/// The shipped parameter files, through the project's own loader.
+/// Block `block` of the shipped parameter file `yaml` (params/*.yaml), typed as it stands: a
+/// fixture read without the parameter loader, which sits above this crate.
+fn block<T: serde::de::DeserializeOwned>(yaml: &str, block: &str) -> T {
+    let v: serde_yaml_ng::Value = serde_yaml_ng::from_str(yaml).unwrap();
+    serde_yaml_ng::from_value(v[block]["ros__parameters"].clone()).unwrap()
+}
+
+/// The shipped parameter files' learner, `/**` and advisor blocks.
 fn shipped() -> (LearnerParams, CommonParams, AdvisorParams) {
-    let dir = sarcoach_config::source_dir();
-    let p = sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap();
-    (p.learner, p.common, p.advisor)
+    (
+        block(include_str!("../../../params/learner.yaml"), "learner"),
+        block(include_str!("../../../params/common.yaml"), "/**"),
+        block(include_str!("../../../params/advisor.yaml"), "advisor"),
+    )
 }
 
 /// Small networks so the tests run in seconds; everything else as shipped.

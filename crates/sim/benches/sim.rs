@@ -19,13 +19,19 @@ use sarcoach_sim::lidar::Lidar;
 use sarcoach_sim::*;
 use std::hint::black_box;
 
+/// Block `block` of the shipped parameter file `yaml` (params/*.yaml), typed as it stands: a
+/// fixture read without the parameter loader, which sits above this crate.
+fn shipped<T: serde::de::DeserializeOwned>(yaml: &str, block: &str) -> T {
+    let v: serde_yaml_ng::Value = serde_yaml_ng::from_str(yaml).unwrap();
+    serde_yaml_ng::from_value(v[block]["ros__parameters"].clone()).unwrap()
+}
+
 /// The shipped parameters (params/*.yaml), ρ = 0.2, for `task`.
 fn params(task: Task) -> (CommonParams, SimParams) {
-    let dir = sarcoach_config::source_dir();
-    let mut p = sarcoach_config::load(&sarcoach_config::default_files(&dir)).unwrap();
-    p.simulator.scenario.task = task;
-    p.simulator.world.obstacle_density = 0.2;
-    (p.common, p.simulator)
+    let mut sim: SimParams = shipped(include_str!("../../../params/simulator.yaml"), "simulator");
+    sim.scenario.task = task;
+    sim.world.obstacle_density = 0.2;
+    (shipped(include_str!("../../../params/common.yaml"), "/**"), sim)
 }
 
 fn env_step(c: &mut Criterion) {
