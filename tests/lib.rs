@@ -7,6 +7,8 @@
 //! and passes. With `SARCOACH_TEST_STRICT=1` — set by `scripts/test.sh`, which CI runs — a missing
 //! prerequisite fails the test instead, so nothing is skipped silently where it matters.
 
+pub mod harness;
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};

@@ -100,13 +100,21 @@ fn run() -> Result<()> {
         format!("/{target}")
     };
     sarcoach_ros::dds::init_logging(None);
-    let mut builder = rustdds::DomainParticipantBuilder::new(sarcoach_ros::dds::domain_id()?);
-    if sarcoach_ros::dds::localhost_only()? {
-        builder = builder.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
-    }
-    let participant = builder
-        .build()
-        .map_err(|e| anyhow!("creating the DDS participant: {e:?}"))?;
+    let (domain, local) = (
+        sarcoach_ros::dds::domain_id()?,
+        sarcoach_ros::dds::localhost_only()?,
+    );
+    // A client started at the same instant as the nodes may find its default user-traffic port
+    // taken, as a node may (docs/design.md §G24): then no answer could reach it.
+    let participant = sarcoach_ros::dds::on_its_own_user_port(domain, || {
+        let mut builder = rustdds::DomainParticipantBuilder::new(domain);
+        if local {
+            builder = builder.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
+        }
+        builder
+            .build()
+            .map_err(|e| anyhow!("creating the DDS participant: {e:?}"))
+    })?;
     let context = Context::from_domain_participant(participant)
         .map_err(|e| anyhow!("creating the ROS 2 context: {e:?}"))?;
     let mut node = context

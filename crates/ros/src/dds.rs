@@ -173,7 +173,7 @@ const USER_PORT_TRIES: usize = 4;
 /// (it numbers its user port from its own participant id while its discovery port moves on),
 /// and so can any process. So a participant without its default port is kept while another is
 /// made (which then takes the next id), up to [`USER_PORT_TRIES`]; the extra ones are dropped.
-fn on_its_own_user_port(
+pub fn on_its_own_user_port(
     domain: u16,
     make: impl Fn() -> Result<rustdds::DomainParticipant>,
 ) -> Result<rustdds::DomainParticipant> {

@@ -8,7 +8,7 @@
 //! `graph.save_every_episodes` episodes.
 //!
 //! Learner seeding and episode numbering are those of `sarcoach train`, so a lockstep run gives
-//! the same episodes as `sarcoach train --seed S` in-process (tests/ros_graph.rs checks it).
+//! the same episodes as `sarcoach train --seed S` in-process (tests/graph_lockstep.rs checks it).
 
 use anyhow::{Context, Result};
 use clap::Parser;
