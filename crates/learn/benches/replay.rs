@@ -21,7 +21,8 @@ fn shipped<T: serde::de::DeserializeOwned>(yaml: &str, block: &str) -> T {
 }
 
 fn filled(kind: ReplayKind, n: usize, rng: &mut ChaCha8Rng) -> Replay {
-    let p: sarcoach_learn::LearnerParams = shipped(include_str!("../../../params/learner.yaml"), "learner");
+    let p: sarcoach_learn::LearnerParams =
+        shipped(include_str!("../../../params/learner.yaml"), "learner");
     let mut r = Replay::new(kind, &p.replay, p.training.replay_capacity, OBS, ACT);
     let obs: Vec<f32> = (0..OBS).map(|_| rng.random()).collect();
     let next: Vec<f32> = (0..OBS).map(|_| rng.random()).collect();

@@ -31,7 +31,10 @@ fn params(task: Task) -> (CommonParams, SimParams) {
     let mut sim: SimParams = shipped(include_str!("../../../params/simulator.yaml"), "simulator");
     sim.scenario.task = task;
     sim.world.obstacle_density = 0.2;
-    (shipped(include_str!("../../../params/common.yaml"), "/**"), sim)
+    (
+        shipped(include_str!("../../../params/common.yaml"), "/**"),
+        sim,
+    )
 }
 
 fn env_step(c: &mut Criterion) {
