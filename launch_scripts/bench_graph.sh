@@ -5,11 +5,14 @@
 # median and p99 — in lockstep, and in realtime mode at --rate Hz (there the latency includes the
 # wait for the simulator's next tick).
 #
-#   launch_scripts/bench_graph.sh [--episodes 30] [--rate 100] [--seed 0] [--modes "lockstep realtime"] [-p KEY:=VALUE]...
+#   launch_scripts/bench_graph.sh [--episodes 30] [--rate 100] [--seed 0] [--modes "lockstep realtime"]
+#                                 [-p KEY:=VALUE]... [--params-file FILE]...
 #
 # --modes lockstep measures lockstep alone (an A/B run of the step rate: realtime takes the steps
 # at --rate Hz, minutes).
-# -p sets a parameter on every node (e.g. `-p graph.ingress_filter:=false` to measure the filter).
+# -p sets a parameter on every node (e.g. `-p graph.ingress_filter:=false` to measure the filter);
+# --params-file gives every node a parameter file, whose blocks reach only the nodes they name (e.g.
+# `advisor:` … `graph: markers: false` to measure the advisor without its markers).
 # SARCOACH_BIN_DIR=DIR measures the node binaries in DIR instead of building this tree's.
 # SARCOACH_PARAMS_DIR=DIR gives them the parameter files in DIR (older binaries: their own params/).
 set -euo pipefail
@@ -23,6 +26,7 @@ while [ $# -gt 0 ]; do
         --seed) seed="$2"; shift 2 ;;
         --modes) modes="$2"; shift 2 ;;
         -p) extra+=(-p "$2"); shift 2 ;;
+        --params-file) extra+=(--params-file "$(realpath "$2")"); shift 2 ;;
         --isolated) isolated=1; shift ;;
         *) echo "bench_graph.sh: unknown argument '$1'" >&2; exit 2 ;;
     esac
@@ -36,14 +40,20 @@ export RUST_LOG="${RUST_LOG:-warn,rustdds=off,ros2_client=off}" SARCOACH_PARAMS_
 bin="${SARCOACH_BIN_DIR:-$root/target/release}"
 [ -z "${SARCOACH_BIN_DIR:-}" ] && (cd "$root" && cargo build --release --locked -q -p sarcoach-node-simulator -p sarcoach-node-advisor -p sarcoach-node-learner -p sarcoach-node-mission -p sarcoach-node-recorder)
 out="$(mktemp -d)"
+# A node that fails stops the run; none is left behind, whatever ends the script.
+trap 'kill $(jobs -p) 2>/dev/null || true' EXIT
 run() { # mode, then extra simulator arguments
     local mode="$1"; shift
     local ros=(--ros-args -p graph.episodes:="$episodes" -p graph.seed:="$seed" -p graph.mode:="$mode" "${extra[@]}")
     "$bin/sarcoach-advisor" "${ros[@]}" 2>"$out/adv-$mode.log" & local adv=$!
     "$bin/sarcoach-simulator" "${ros[@]}" "$@" 2>"$out/sim-$mode.log" & local sim=$!
-    "$bin/sarcoach-learner" --no-save --stats-out "$out/$mode.json" "${ros[@]}" -p graph.learning:=false -p graph.explore:=false \
-        >"$out/lrn-$mode.out" 2>"$out/lrn-$mode.log"
-    wait "$sim"; kill -INT "$adv"; wait "$adv" || true
+    if ! "$bin/sarcoach-learner" --no-save --stats-out "$out/$mode.json" "${ros[@]}" -p graph.learning:=false -p graph.explore:=false \
+        >"$out/lrn-$mode.out" 2>"$out/lrn-$mode.log" || ! wait "$sim"; then
+        echo "bench_graph.sh: $mode: a node failed; its logs:" >&2
+        tail -n 5 "$out"/*-"$mode".log >&2
+        exit 1
+    fi
+    kill -INT "$adv"; wait "$adv" || true
 }
 for m in $modes; do
     case "$m" in

@@ -17,6 +17,7 @@
       unobserved_range_m: 2.0    # a vehicle's scan: a 10° sector no valid ray falls in (outside the field of view, only NaN) reads this, m — r_safe, so that the advisor neither flies fast into it nor brakes for it (§G17)
       sample_wait_ms: 10         # realtime: a step waits this long for the vehicle's scan/odom/battery/target of its own stamp, then takes the newest of each (drivers stamp independently) (§G20)
       stale_after_ms: 500        # realtime: a vehicle input received longer ago than this is stale; a step with a stale input is not acted on and the learner commands a hold (§G20)
+      tf_wait_s: 1.0            # a step the transforms of tf_static cannot place waits this long for tf_static, then the node reads the dynamic tf too (at once if tf_static came without the transform); until then tf, a message per step, is left unread (§G18)
       quiet_warn_s: 5.0          # a node that completed no step for this long logs it, naming its inputs' matched publishers (simulator or vehicle gone, or not started), again after twice as long, and so on
       left_after_s: 1.0          # the learner stops once the simulator's `mission` writer has been gone this long (the mission node: the vehicle's `scan` writer); a writer made again after a dead reader held it back is gone for a moment (§G13)
       max_sample_bytes: 65536    # largest sample a DATA_FRAG may claim past the filter, bytes, at most 1 MiB: the 100×100 map is ~10 kB (the simulator refuses a map larger); a LaserScan takes 4 bytes per ray, 8 with intensities; drops are logged (§G8)

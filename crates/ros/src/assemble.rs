@@ -4,9 +4,11 @@
 //! feeds each message to [`Assembler::push`] and acts on what comes back: a new complete step, or
 //! a repeat of the step it last completed (answer it again), or nothing yet.
 //!
-//! `tf` and `tf_static` come on the same stream: a step is complete when its messages have come
-//! *and* the transforms that place them in the map are known ([`crate::tf`], §G18); the step
-//! then carries its [`Placement`].
+//! A step is complete when its messages have come *and* the transforms that place them in the map
+//! are known ([`crate::tf`], §G18); the step then carries its [`Placement`]. `tf_static` comes on
+//! the same stream; the dynamic `tf` is read only once a step needs a transform `tf_static` does
+//! not hold ([`Assembler::wants_tf`], [`StepInputs::read_tf`]): in the simulator's graph every
+//! transform a node uses is static, and `tf`, a message per step to every node, is left unread.
 
 use crate::dds::{RosNode, sensor_qos};
 use crate::logline::Throttle;
@@ -204,6 +206,12 @@ pub struct Assembler {
     frames: Frames,
     tf_log: Throttle,
     sampler: Option<Sampler>,
+    /// Since when the oldest step that could not be placed has waited, if one waits.
+    unplaced_since: Option<std::time::Instant>,
+    /// Whether a `tf_static` message has come.
+    statics_seen: bool,
+    /// How long a step waits for `tf_static` before the node reads `tf` too.
+    tf_wait: std::time::Duration,
 }
 
 impl Assembler {
@@ -224,7 +232,24 @@ impl Assembler {
             frames: Frames::new(pick),
             tf_log,
             sampler: None,
+            unplaced_since: None,
+            statics_seen: false,
+            tf_wait: std::time::Duration::ZERO,
         }
+    }
+
+    /// A step that cannot be placed waits `wait` for `tf_static` before [`Self::wants_tf`] says
+    /// so (at once once `tf_static` has come).
+    pub fn tf_wait(mut self, wait: std::time::Duration) -> Self {
+        self.tf_wait = wait;
+        self
+    }
+
+    /// Whether the node should read the dynamic `tf`: a step waits for a transform and either
+    /// `tf_static` has come without it or the step has waited the `tf_wait` for `tf_static`.
+    pub fn wants_tf(&self) -> bool {
+        self.unplaced_since
+            .is_some_and(|t| self.statics_seen || t.elapsed() >= self.tf_wait)
     }
 
     /// Realtime only (lockstep ignores it): steps defined by `mission`/`advice` (or, with neither
@@ -333,8 +358,13 @@ impl Assembler {
             s.odom.as_ref(),
             s.target.as_ref(),
         ) {
-            Ok(p) => Some(p),
+            Ok(p) => {
+                self.unplaced_since = None;
+                Some(p)
+            }
             Err(e) => {
+                self.unplaced_since
+                    .get_or_insert_with(std::time::Instant::now);
                 if let Some(more) = self.tf_log.line() {
                     tracing::warn!(
                         "step at {}.{:09} s waits for its transforms: {}{more}",
@@ -356,6 +386,7 @@ impl Assembler {
     }
 
     fn take_tf(&mut self, m: &msg::TFMessage, fixed: bool) {
+        self.statics_seen |= fixed;
         for e in self.frames.insert(m, fixed) {
             if let Some(more) = self.tf_log.line() {
                 tracing::warn!(
@@ -492,7 +523,11 @@ impl Assembler {
 /// send per step; a lost transform holds a lockstep step until the simulator republishes it) and
 /// `tf_static` (reliable, transient local).
 pub struct StepInputs {
-    tf: Option<Subscription<msg::TFMessage>>,
+    /// Whether the steps are placed through tf (they have a scan, odometry or target).
+    placed: bool,
+    depth: usize,
+    /// `tf`, subscribed once a step needs it ([`StepInputs::read_tf`]).
+    tf: std::cell::OnceCell<Subscription<msg::TFMessage>>,
     tf_static: Option<Subscription<msg::TFMessage>>,
     scan: Option<Subscription<msg::LaserScan>>,
     odom: Option<Subscription<msg::Odometry>>,
@@ -524,12 +559,9 @@ impl StepInputs {
         let has = |t| topics.contains(&t);
         let placed = has(Topic::Scan) || has(Topic::Odom) || has(Topic::Target);
         Ok(Self {
-            tf: if placed {
-                // Read best effort: the next step's transform supersedes a lost one.
-                Some(node.subscription(topics::TF.name, sensor_qos(depth))?)
-            } else {
-                None
-            },
+            placed,
+            depth,
+            tf: std::cell::OnceCell::new(),
             tf_static: if placed {
                 Some(node.subscription_for(&topics::TF_STATIC, depth)?)
             } else {
@@ -568,12 +600,29 @@ impl StepInputs {
         })
     }
 
-    /// Every input's messages, merged into one stream.
+    /// Subscribes to `tf` (once; nothing when the steps are not placed or it is read already).
+    pub fn read_tf(&self, node: &mut RosNode) -> anyhow::Result<()> {
+        if !self.placed || self.tf.get().is_some() {
+            return Ok(());
+        }
+        // Read best effort: the next step's transform supersedes a lost one.
+        let s = node.subscription(topics::TF.name, sensor_qos(self.depth))?;
+        tracing::info!(
+            "reading {}: a step needs a transform that tf_static does not hold",
+            node.topic_name(topics::TF.name)
+        );
+        let _ = self.tf.set(s);
+        Ok(())
+    }
+
+    /// `tf`, once [`Self::read_tf`] has subscribed to it.
+    pub fn tf(&self) -> Option<&Subscription<msg::TFMessage>> {
+        self.tf.get()
+    }
+
+    /// Every input's messages but `tf`'s, merged into one stream.
     pub fn stream(&self) -> impl Stream<Item = Result<Part, Undecodable>> + '_ {
         let mut all: Vec<PartStream<'_>> = Vec::new();
-        if let Some(s) = &self.tf {
-            all.push(parts(Topic::Tf, s, Part::Tf));
-        }
         if let Some(s) = &self.tf_static {
             all.push(parts(Topic::TfStatic, s, Part::TfStatic));
         }
@@ -633,7 +682,7 @@ impl StepInputs {
             Topic::Target => self.target.as_ref().map_or(0, |s| s.publishers(n)),
             Topic::Mission => self.mission.as_ref().map_or(0, |s| s.publishers(n)),
             Topic::Advice => self.advice.as_ref().map_or(0, |s| s.publishers(n)),
-            Topic::Tf => self.tf.as_ref().map_or(0, |s| s.publishers(n)),
+            Topic::Tf => self.tf.get().map_or(0, |s| s.publishers(n)),
             Topic::TfStatic => self.tf_static.as_ref().map_or(0, |s| s.publishers(n)),
         }
     }
@@ -800,6 +849,56 @@ mod tests {
             panic!("step 3")
         };
         assert_eq!((k, s.place.map_odom.x), ((1, 500_000_000), 6.0));
+    }
+
+    fn base_laser() -> msg::TFMessage {
+        msg::TFMessage {
+            transforms: vec![msg::TransformStamped {
+                header: msg::Header {
+                    frame_id: "base_link".into(),
+                    ..Default::default()
+                },
+                child_frame_id: "laser".into(),
+                ..Default::default()
+            }],
+        }
+    }
+
+    /// `tf` is wanted only by a step that waits for a transform: at once when `tf_static` came
+    /// without it, after the wait for `tf_static` when none came; never while every step is
+    /// placed by `tf_static`, and no longer once the step is placed.
+    #[test]
+    fn tf_is_wanted_only_for_a_transform_tf_static_does_not_hold() {
+        // Placed by tf_static: never wanted.
+        let mut a = Assembler::new(&[Topic::Scan, Topic::Odom], gate(Mode::Lockstep, 60_000))
+            .tf_wait(Duration::from_secs(60));
+        a.push(Part::TfStatic(map_odom(0, 3.0)));
+        for k in 0..3 {
+            a.push(scan(k));
+            assert!(matches!(a.push(odom_in(k, "odom")), Assembled::Step(..)));
+            assert!(!a.wants_tf());
+        }
+        // tf_static came without map → odom: wanted at once; placed by tf, no longer.
+        let mut a = Assembler::new(&[Topic::Scan, Topic::Odom], gate(Mode::Lockstep, 60_000))
+            .tf_wait(Duration::from_secs(60));
+        a.push(Part::TfStatic(base_laser()));
+        a.push(scan(0));
+        assert!(!a.wants_tf(), "no step waits yet");
+        assert_eq!(kind(&a.push(odom_in(0, "odom"))), "-");
+        assert!(a.wants_tf());
+        assert!(matches!(
+            a.push(Part::Tf(map_odom(0, 1.0))),
+            Assembled::Step(..)
+        ));
+        assert!(!a.wants_tf());
+        // No tf_static at all: wanted once the step has waited for it.
+        let mut a = Assembler::new(&[Topic::Scan, Topic::Odom], gate(Mode::Lockstep, 60_000))
+            .tf_wait(Duration::from_millis(30));
+        a.push(scan(0));
+        assert_eq!(kind(&a.push(odom_in(0, "odom"))), "-");
+        assert!(!a.wants_tf(), "tf_static may still come");
+        std::thread::sleep(Duration::from_millis(40));
+        assert!(a.wants_tf());
     }
 
     #[test]

@@ -65,6 +65,9 @@ pub struct Shared {
     pub sample_wait_ms: u64,
     /// Realtime: a vehicle input that arrived longer ago than this is stale, ms (§G20).
     pub stale_after_ms: u64,
+    /// A step the transforms of `tf_static` cannot place waits this long for `tf_static` before
+    /// the node reads the dynamic `tf` too, s (§G18).
+    pub tf_wait_s: f64,
     /// A node that completed no step for this long says so, then after twice as long, and so on.
     pub quiet_warn_s: f64,
     /// A node whose simulator or vehicle writer (`mission` for the learner, `scan` for the mission
@@ -190,6 +193,12 @@ impl Shared {
                 "ms",
             ),
             int("graph.stale_after_ms", self.stale_after_ms, MILLIS, "ms"),
+            real(
+                "graph.tf_wait_s",
+                self.tf_wait_s,
+                Range::closed(0.0, 60.0),
+                "s",
+            ),
             real(
                 "graph.quiet_warn_s",
                 self.quiet_warn_s,

@@ -47,6 +47,8 @@ pub struct StepLoop<'a> {
     steps: Assembler,
     undecodable: Throttle,
     peer: Option<(Topic, Departure)>,
+    /// Whether `tf` was asked for (once, whether or not the subscription could be made).
+    tf_asked: bool,
 }
 
 impl<'a> StepLoop<'a> {
@@ -69,9 +71,11 @@ impl<'a> StepLoop<'a> {
             inputs,
             parts: Box::pin(inputs.stream()),
             steps: Assembler::new(topics, gate)
-                .sampling(shared.sample_wait(), shared.stale_after()),
+                .sampling(shared.sample_wait(), shared.stale_after())
+                .tf_wait(Duration::from_secs_f64(shared.tf_wait_s)),
             undecodable: Throttle::new(every),
             peer: None,
+            tf_asked: false,
         }
     }
 
@@ -108,7 +112,20 @@ impl<'a> StepLoop<'a> {
                 return None;
             }
             node.watch(&self.inputs.counted(), Some(self.steps.last_step_at()));
+            if !self.tf_asked && self.steps.wants_tf() {
+                self.tf_asked = true;
+                if let Err(e) = self.inputs.read_tf(node) {
+                    tracing::warn!("cannot read tf: {e:#}; steps that need it wait");
+                }
+            }
             let wait = self.steps.wait_hint(LONGEST_WAIT);
+            let tf = self.inputs.tf();
+            let tf_next = async move {
+                match tf {
+                    Some(s) => s.async_take().await,
+                    None => std::future::pending().await,
+                }
+            };
             let extra_next = async {
                 match extra.as_mut() {
                     Some(s) => s.next().await,
@@ -132,6 +149,15 @@ impl<'a> StepLoop<'a> {
                         self.steps.poll()
                     }
                     None => self.steps.poll(),
+                },
+                t = tf_next => match t {
+                    Ok((m, _)) => self.steps.push(Part::Tf(m)),
+                    Err(e) => {
+                        if let Some(more) = self.undecodable.line() {
+                            tracing::warn!("tf: {}{more}", quoted(&format!("{e:?}")));
+                        }
+                        self.steps.poll()
+                    }
                 },
                 x = extra_next => match x {
                     Some(x) => return Some(StepEvent::Extra(x)),
