@@ -17,8 +17,8 @@ use std::sync::OnceLock;
 /// What a test needs from the machine.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Need {
-    /// A private network namespace with only loopback: root, `unshare` (util-linux) and `ip`
-    /// (iproute2).
+    /// A private network namespace with only loopback: root, `unshare` and `nsenter`
+    /// (util-linux) and `ip` (iproute2).
     Netns,
     /// Python 3 with `venv` and `ensurepip` (python3-venv), for the Python DDS peers and bag
     /// reader the test installs into a virtual environment (or `$SARCOACH_PYTHON`).
@@ -34,7 +34,7 @@ impl Need {
     pub fn reason(self) -> &'static str {
         match self {
             Need::Netns => {
-                "needs root for a private network namespace (unshare -n from util-linux, ip from iproute2)"
+                "needs root for a private network namespace (unshare -n and nsenter from util-linux, ip from iproute2)"
             }
             Need::Python => {
                 "needs python3 with venv (apt-get install python3-venv) or $SARCOACH_PYTHON"
@@ -46,7 +46,10 @@ impl Need {
 
     fn check(self) -> bool {
         match self {
-            Need::Netns => succeeds("unshare", &["-n", "sh", "-c", "ip link set lo up"]),
+            Need::Netns => {
+                succeeds("unshare", &["-n", "sh", "-c", "ip link set lo up"])
+                    && succeeds("sh", &["-c", "command -v nsenter"])
+            }
             Need::Python => {
                 std::env::var_os("SARCOACH_PYTHON").is_some()
                     || succeeds("python3", &["-c", "import venv, ensurepip"])
