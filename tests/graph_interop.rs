@@ -10,12 +10,9 @@ use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// A peer's steps (`[sec, nanosec, rays, x, y, speed]` each) and how many of them moved the full
-/// 0.5 m the peer's 1 m/s command asks for; a commanded step moves at that speed and no farther
-/// (less on a collision), with a scan of 36 rays.
-fn followed_commands(v: &Value) -> (Vec<Vec<f64>>, usize) {
-    let steps: Vec<Vec<f64>> = v["steps"]
-        .as_array()
+/// A JSON array of arrays of numbers, as rows.
+fn rows(v: &Value) -> Vec<Vec<f64>> {
+    v.as_array()
         .unwrap()
         .iter()
         .map(|s| {
@@ -25,7 +22,14 @@ fn followed_commands(v: &Value) -> (Vec<Vec<f64>>, usize) {
                 .map(|x| x.as_f64().unwrap())
                 .collect()
         })
-        .collect();
+        .collect()
+}
+
+/// A peer's steps (`[sec, nanosec, rays, x, y, speed]` each) and how many of them moved the full
+/// 0.5 m the peer's 1 m/s command asks for; a commanded step moves at that speed and no farther
+/// (less on a collision), with a scan of 36 rays.
+fn followed_commands(v: &Value) -> (Vec<Vec<f64>>, usize) {
+    let steps = rows(&v["steps"]);
     let mut full_moves = 0;
     for w in steps.windows(2) {
         let (a, b) = (&w[0], &w[1]);
@@ -167,18 +171,7 @@ fn fast_dds_reads_scan_odom_and_advice_and_drives_the_simulator() {
         full_moves >= 10,
         "the vehicle did not follow the Fast DDS commands: {steps:?}"
     );
-    let advice: Vec<Vec<f64>> = v["advice"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|s| {
-            s.as_array()
-                .unwrap()
-                .iter()
-                .map(|x| x.as_f64().unwrap())
-                .collect()
-        })
-        .collect();
+    let advice = rows(&v["advice"]);
     let stamps: std::collections::BTreeSet<(u64, u64)> =
         advice.iter().map(|a| (a[0] as u64, a[1] as u64)).collect();
     // It answered only advised steps, so every step but the last (which it may not have answered)
