@@ -33,7 +33,11 @@ V[sac-jsrl]="sac-jsrl moving-target"
 V[sac-mg]="sac multi-goal"
 V[sac-shield-mg]="sac-shield multi-goal"
 V[dqn-jsrl]="dqn-jsrl multi-goal"
-ORDER=(sac-mg dqn hdqn dqn-jsrl dqn-shield-margin0.3 hdqn-soft-cap sac-shield-margin0.3 sac hsac sac-jsrl hsac-soft-cap sac-shield hsac-margin0.3 sac-shield-mg)
+V[sac-bc]="sac-bc moving-target"
+V[sac-residual]="sac-residual moving-target"
+V[sac-bc-mg]="sac-bc multi-goal"
+V[sac-residual-mg]="sac-residual multi-goal"
+ORDER=(sac-mg dqn hdqn dqn-jsrl dqn-shield-margin0.3 hdqn-soft-cap sac-shield-margin0.3 sac hsac sac-jsrl hsac-soft-cap sac-shield hsac-margin0.3 sac-shield-mg sac-residual sac-bc sac-residual-mg sac-bc-mg)
 [ $# -gt 0 ] && ORDER=("$@")
 for v in "${ORDER[@]}"; do
   [ -n "${V[$v]+x}" ] || { echo "unknown variant $v (known: ${!V[*]})" >&2; exit 2; }

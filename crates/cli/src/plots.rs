@@ -25,6 +25,8 @@ fn colour(m: Method) -> RGBColor {
         Method::HsacSoftCap => RGBColor(127, 127, 127),
         Method::SacJsrl => RGBColor(44, 100, 44),
         Method::DqnJsrl => RGBColor(31, 70, 120),
+        Method::SacBc => RGBColor(150, 90, 20),
+        Method::SacResidual => RGBColor(120, 40, 110),
     }
 }
 

@@ -10,7 +10,7 @@ use sarcoach_config::Params;
 use sarcoach_core::{ActionSpace, CommonParams};
 use sarcoach_learn::obs::{build_observation, observation_len};
 use sarcoach_learn::{
-    Agent, AgentSpec, Algorithm, Component, Execution, LearnerParams, ReplayKind,
+    Agent, AgentSpec, Algorithm, Component, Execution, Guidance, LearnerParams, ReplayKind,
 };
 use sarcoach_sim::{Env, Observation, RewardTerms, World};
 
@@ -61,6 +61,12 @@ pub enum Method {
     SacJsrl,
     /// Beyond the paper: Double DQN with the jump-start hand-over, uniform replay.
     DqnJsrl,
+    /// Beyond the paper: SAC regularised toward the advisor-only policy's action by behaviour
+    /// cloning with a Q-filter (docs/design.md §L10), uniform replay; its own actions executed.
+    SacBc,
+    /// Beyond the paper: a residual SAC on top of the advisor-only policy (docs/design.md §L11),
+    /// uniform replay.
+    SacResidual,
 }
 
 impl Method {
@@ -81,6 +87,8 @@ impl Method {
             Method::HsacSoftCap => "HSAC (soft cap)",
             Method::SacJsrl => "SAC + jump start",
             Method::DqnJsrl => "DQN + jump start",
+            Method::SacBc => "SAC + advisor BC (Q-filter)",
+            Method::SacResidual => "SAC residual on the advisor",
         }
     }
 
@@ -101,16 +109,27 @@ impl Method {
             Method::HsacSoftCap => "hsac-soft-cap",
             Method::SacJsrl => "sac-jsrl",
             Method::DqnJsrl => "dqn-jsrl",
+            Method::SacBc => "sac-bc",
+            Method::SacResidual => "sac-residual",
         }
     }
 
     /// The learner configuration (`None` for advisor-only).
     pub fn spec(self) -> Option<AgentSpec> {
+        let guided = |guidance| {
+            Some(AgentSpec {
+                algorithm: Algorithm::Sac,
+                execution: Execution::Learner,
+                replay: ReplayKind::Uniform,
+                guidance,
+            })
+        };
         let s = |algorithm, execution, replay| {
             Some(AgentSpec {
                 algorithm,
                 execution,
                 replay,
+                guidance: Guidance::None,
             })
         };
         let (own, arb, shield, soft) = (
@@ -133,6 +152,8 @@ impl Method {
             Method::HsacSoftCap => s(Algorithm::Sac, soft, ReplayKind::ModeAware),
             Method::SacJsrl => s(Algorithm::Sac, own, ReplayKind::Uniform),
             Method::DqnJsrl => s(Algorithm::Dqn, own, ReplayKind::Uniform),
+            Method::SacBc => guided(Guidance::BehaviourCloning),
+            Method::SacResidual => guided(Guidance::Residual),
         }
     }
 

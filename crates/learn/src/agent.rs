@@ -37,6 +37,26 @@ pub struct AgentSpec {
     pub execution: Execution,
     /// Uniform replay or MA-ER.
     pub replay: ReplayKind,
+    /// What the advisor adds to the learning beyond eq. (10) (methods beyond the paper,
+    /// docs/design.md §L10, §L11; SAC only).
+    #[serde(default)]
+    pub guidance: Guidance,
+}
+
+/// How an SAC learner uses the advisor besides the execution (methods beyond the paper).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Guidance {
+    /// Nothing besides the execution.
+    #[default]
+    None,
+    /// Advisor-regularised learning (docs/design.md §L10): every transition stores the advisor-only
+    /// policy's action at its state, and the actor loss adds behaviour cloning toward it wherever
+    /// the critics value it above the actor's own action (the Q-filter).
+    BehaviourCloning,
+    /// A residual learner (docs/design.md §L11): the executed action is the advisor-only policy's
+    /// plus the actor's output scaled by `sac.residual_scale`; the actor and critics work on the
+    /// residual.
+    Residual,
 }
 
 impl AgentSpec {
@@ -66,6 +86,9 @@ pub struct Decision {
     pub encoded: [f32; ACTION_DIM],
     /// The eq. (10) component that chose it (`None` without arbitration).
     pub component: Option<Component>,
+    /// The advisor-only policy's action at this state in the network encoding, stored beside the
+    /// executed one by a learner with [`Guidance::BehaviourCloning`] (`None` otherwise).
+    pub teacher: Option<[f32; ACTION_DIM]>,
 }
 
 // One per agent, never moved on the hot path: boxing the larger variant would buy nothing.
@@ -151,8 +174,18 @@ impl Agent {
                     * sarcoach_core::Cardinal::ALL.len();
                 (Net::Dqn(Dqn::new(obs_dim, n, p, &mut rng)?), 1)
             }
+            Algorithm::Sac if spec.guidance == Guidance::BehaviourCloning => {
+                // The executed action, then the advisor's.
+                (Net::Sac(Sac::new(obs_dim, p, &mut rng)?), 2 * ACTION_DIM)
+            }
             Algorithm::Sac => (Net::Sac(Sac::new(obs_dim, p, &mut rng)?), ACTION_DIM),
         };
+        if spec.guidance != Guidance::None && spec.algorithm != Algorithm::Sac {
+            return Err(LearnError::Unsupported(format!(
+                "{:?} guidance is defined for SAC only",
+                spec.guidance
+            )));
+        }
         let replay = Replay::new(
             spec.replay,
             &p.replay,
@@ -216,8 +249,9 @@ impl Agent {
         guide: Option<Guide<'_>>,
         explore: bool,
     ) -> Result<Decision, LearnError> {
-        decide(
+        let mut d = decide(
             self.execution,
+            self.spec.guidance,
             &self.net,
             &self.p,
             &self.common,
@@ -227,7 +261,13 @@ impl Agent {
             explore,
             &mut self.rng,
             &mut self.scratch,
-        )
+        )?;
+        if self.spec.guidance == Guidance::BehaviourCloning {
+            d.teacher = guide
+                .map(|g| advisor_encoded(g, &self.common))
+                .transpose()?;
+        }
+        Ok(d)
     }
 
     /// The frozen policy's action (design E1): greedy Q / the policy mean, with the eq. (10)
@@ -242,6 +282,7 @@ impl Agent {
         let mut scratch = [Vec::new(), Vec::new()];
         decide(
             self.execution,
+            self.spec.guidance,
             &self.net,
             &self.p,
             &self.common,
@@ -275,6 +316,7 @@ impl Agent {
             action,
             encoded,
             component: None,
+            teacher: None,
         })
     }
 
@@ -315,9 +357,21 @@ impl Agent {
                 expected: self.obs_dim,
             });
         }
-        let action: &[f32] = match self.spec.algorithm {
-            Algorithm::Dqn => &decision.encoded[..1],
-            Algorithm::Sac => &decision.encoded[..],
+        let with_teacher;
+        let action: &[f32] = match (self.spec.algorithm, self.spec.guidance) {
+            (Algorithm::Dqn, _) => &decision.encoded[..1],
+            (Algorithm::Sac, Guidance::BehaviourCloning) => {
+                let t = decision.teacher.ok_or_else(|| {
+                    LearnError::Unsupported(
+                        "a behaviour-cloning learner stores the advisor's action with every \
+                         transition, and this one came without it (no advice at its step)"
+                            .into(),
+                    )
+                })?;
+                with_teacher = [decision.encoded[0], decision.encoded[1], t[0], t[1]];
+                &with_teacher[..]
+            }
+            (Algorithm::Sac, _) => &decision.encoded[..],
         };
         self.replay.push(&Transition {
             obs,
@@ -351,7 +405,12 @@ impl Agent {
             mark(StepPart::Sample);
             let stats = match &mut self.net {
                 Net::Dqn(d) => d.update(&self.batch, self.env_steps)?,
-                Net::Sac(sac) => sac.update(&self.batch, self.env_steps, &mut self.rng)?,
+                Net::Sac(sac) => sac.update(
+                    &self.batch,
+                    self.env_steps,
+                    self.spec.guidance == Guidance::BehaviourCloning,
+                    &mut self.rng,
+                )?,
             };
             mark(StepPart::Update);
             self.replay
@@ -560,6 +619,7 @@ impl Agent {
 #[allow(clippy::too_many_arguments)]
 fn decide(
     execution: Execution,
+    guidance: Guidance,
     net: &Net,
     p: &LearnerParams,
     common: &CommonParams,
@@ -570,6 +630,17 @@ fn decide(
     rng: &mut impl Rng,
     scratch: &mut [Vec<f32>; 2],
 ) -> Result<Decision, LearnError> {
+    // The residual learner's base: the advisor-only policy's action, whatever the execution.
+    let base = match (guidance, guide) {
+        (Guidance::Residual, Some(g)) => Some(advisor_encoded(g, common)?),
+        (Guidance::Residual, None) => {
+            return Err(LearnError::Unsupported(
+                "a residual learner acts on top of the advisor, and this step came without advice"
+                    .into(),
+            ));
+        }
+        _ => None,
+    };
     let guide = if execution == Execution::Learner {
         None
     } else {
@@ -630,11 +701,29 @@ fn decide(
                 action: Action::Discrete(d),
                 encoded: [id as f32, 0.0],
                 component,
+                teacher: None,
             })
         }
         Net::Sac(sac) => {
+            // The actor's output: the action, or for the residual learner the residual.
             let a = sac.act(obs, !explore, rng, scratch)?;
-            let raw = arbitration::to_continuous(a, &common.uav);
+            let beta = p.sac.residual_scale as f32;
+            let executes = |a: [f32; ACTION_DIM]| match base {
+                Some(b) => [(b[0] + beta * a[0]), (b[1] + beta * a[1])],
+                None => a,
+            };
+            // The actor's output an executed action stands for (the inverse, clamped to [−1, 1]).
+            let output_of = |c: &sarcoach_core::ContinuousAction| {
+                let e = arbitration::from_continuous(c, &common.uav);
+                match base {
+                    Some(b) => [
+                        ((e[0] - b[0]) / beta).clamp(-1.0, 1.0),
+                        ((e[1] - b[1]) / beta).clamp(-1.0, 1.0),
+                    ],
+                    None => e,
+                }
+            };
+            let raw = arbitration::to_continuous(executes(a), &common.uav);
             match (guide, component) {
                 (Some(g), None) => {
                     let (chosen, replaced) = arbitration::collision_shield(
@@ -646,10 +735,7 @@ fn decide(
                         &p.arbitration,
                     );
                     let (encoded, c) = if replaced {
-                        (
-                            arbitration::from_continuous(&chosen, &common.uav),
-                            Component::Safe,
-                        )
+                        (output_of(&chosen), Component::Safe)
                     } else {
                         (a, Component::Explore)
                     };
@@ -657,6 +743,7 @@ fn decide(
                         action: Action::Continuous(chosen),
                         encoded,
                         component: Some(c),
+                        teacher: None,
                     })
                 }
                 (Some(g), Some(c)) => {
@@ -673,20 +760,36 @@ fn decide(
                     let encoded = if c == Component::Explore && chosen == raw {
                         a
                     } else {
-                        arbitration::from_continuous(&chosen, &common.uav)
+                        output_of(&chosen)
                     };
                     Ok(Decision {
                         action: Action::Continuous(chosen),
                         encoded,
                         component,
+                        teacher: None,
                     })
                 }
                 _ => Ok(Decision {
                     action: Action::Continuous(raw),
                     encoded: a,
                     component,
+                    teacher: None,
                 }),
             }
         }
+    }
+}
+
+/// The advisor-only policy's continuous action under `g` (§A7) in the network encoding.
+fn advisor_encoded(g: Guide<'_>, common: &CommonParams) -> Result<[f32; ACTION_DIM], LearnError> {
+    match g.reader.act(
+        g.advice,
+        g.measurement,
+        sarcoach_core::ActionSpace::Continuous,
+    ) {
+        Action::Continuous(c) => Ok(arbitration::from_continuous(&c, &common.uav)),
+        Action::Discrete(_) => Err(LearnError::Unsupported(
+            "the advisor gave a discrete action where a continuous one was asked for".into(),
+        )),
     }
 }

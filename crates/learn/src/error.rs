@@ -35,4 +35,7 @@ pub enum LearnError {
         /// Entries expected.
         expected: usize,
     },
+    /// A learner configuration or a step that the learner cannot work with.
+    #[error("{0}")]
+    Unsupported(String),
 }

@@ -16,7 +16,9 @@ pub mod params;
 pub mod replay;
 pub mod sac;
 
-pub use agent::{Agent, AgentSpec, Algorithm, Counters, Decision, Guide, PolicySnapshot, StepPart};
+pub use agent::{
+    Agent, AgentSpec, Algorithm, Counters, Decision, Guidance, Guide, PolicySnapshot, StepPart,
+};
 pub use arbitration::{Component, Execution, from_continuous, to_continuous};
 pub use error::LearnError;
 pub use params::LearnerParams;

@@ -97,6 +97,12 @@ pub struct SacParams {
     pub log_std_min: f64,
     /// Upper clamp of the actor's log σ.
     pub log_std_max: f64,
+    /// Advisor-regularised SAC (beyond the paper): the behaviour-cloning weight is the batch's
+    /// mean |Q| divided by this (docs/design.md §L10).
+    pub bc_q_scale: f64,
+    /// Residual SAC (beyond the paper): the actor's output times this is added to the advisor's
+    /// action in the network encoding (docs/design.md §L11).
+    pub residual_scale: f64,
     /// Update schedule.
     pub schedule: ScheduleParams,
 }
@@ -291,6 +297,18 @@ impl LearnerParams {
                 "sac.log_std_max",
                 s.log_std_max,
                 Range::closed(-100.0, 10.0),
+                "",
+            ),
+            real(
+                "sac.bc_q_scale",
+                s.bc_q_scale,
+                Range::left_open(0.0, 1e6),
+                "",
+            ),
+            real(
+                "sac.residual_scale",
+                s.residual_scale,
+                Range::left_open(0.0, 2.0),
                 "",
             ),
             real("replay.alpha", r.alpha, UNIT, ""),

@@ -46,6 +46,18 @@ pub struct Sac {
     pub updates: u64,
 }
 
+/// Behaviour cloning toward the advisor in the actor loss (docs/design.md §L10): for a batch,
+/// the advisor's actions (`[n, ACTION_DIM]`, network encoding), the smaller critic's value of
+/// each, and the normaliser `sac.bc_q_scale`.
+pub(crate) struct Cloning<'a> {
+    /// The advisor-only policy's action at each state.
+    pub action: &'a [f32],
+    /// min_k Q_k(s_i, a_adv,i).
+    pub q: &'a [f32],
+    /// λ = mean_i |min_k Q_k(s_i, a_i)| / this.
+    pub scale: f32,
+}
+
 /// Squashed Gaussian samples of a batch, on the host, row-major `[n, ACTION_DIM]` (`log_prob`: `[n]`).
 struct Squashed {
     /// a = tanh(μ + σ·ε).
@@ -203,16 +215,23 @@ impl Sac {
     /// the tanh-Gaussian log-probability, then the actor's own backward. The rules at the kinks
     /// are candle's (ties of the min and the log σ bounds share the gradient half and half); a
     /// test checks the result against candle's autograd of the same loss.
+    ///
+    /// With `cloning` the loss adds behaviour cloning toward the advisor with a Q-filter
+    /// (docs/design.md §L10): λ/n · Σ_i 1[Q(s_i, a_adv,i) > Q(s_i, a_i)] · ‖tanh(μ_i) − a_adv,i‖²,
+    /// where Q is the smaller critic, a_i the reparameterised sample and λ = mean_i |Q(s_i, a_i)| /
+    /// `cloning.scale` (the normalisation of TD3+BC); the filter and λ are constants of the step.
     fn actor_gradient(
         &self,
         s: &Tensor,
         noise: &[f32],
         alpha: f32,
+        cloning: Option<&Cloning<'_>>,
     ) -> Result<(Squashed, f64, Vec<Vec<f32>>), LearnError> {
         let dev = Device::Cpu;
         let n = noise.len() / ACTION_DIM;
         let (out, cache) = self.actor.forward_cached(s)?;
-        let cur = self.squash(&out.flatten_all()?.to_vec1::<f32>()?, noise);
+        let out = out.flatten_all()?.to_vec1::<f32>()?;
+        let cur = self.squash(&out, noise);
         let sa = Tensor::cat(
             &[s, &Tensor::from_slice(&cur.action, (n, ACTION_DIM), &dev)?],
             1,
@@ -224,7 +243,7 @@ impl Sac {
             o2.flatten_all()?.to_vec1::<f32>()?,
         );
         let inv_n = 1.0 / n as f32;
-        let value = (0..n)
+        let mut value = (0..n)
             .map(|i| f64::from(alpha * cur.log_prob[i] - o1[i].min(o2[i])))
             .sum::<f64>()
             / n as f64;
@@ -266,17 +285,32 @@ impl Sac {
                     (d_u * cur.std[j] * noise[j] - d_lp) * cur.clamp_slope[j];
             }
         }
+        if let Some(c) = cloning {
+            let q_own: Vec<f32> = (0..n).map(|i| o1[i].min(o2[i])).collect();
+            let lambda = q_own.iter().map(|q| q.abs()).sum::<f32>() * inv_n / c.scale;
+            for i in (0..n).filter(|&i| c.q[i] > q_own[i]) {
+                for k in 0..ACTION_DIM {
+                    let m = out[i * 2 * ACTION_DIM + k].tanh();
+                    let diff = m - c.action[i * ACTION_DIM + k];
+                    value += f64::from(lambda * inv_n * diff * diff);
+                    d_out[i * 2 * ACTION_DIM + k] += lambda * inv_n * 2.0 * diff * (1.0 - m * m);
+                }
+            }
+        }
         let grads = self
             .actor
             .backward(&cache, &Tensor::from_vec(d_out, (n, 2 * ACTION_DIM), &dev)?)?;
         Ok((cur, value, grads))
     }
 
-    /// One SAC gradient step (critics, then actor, then α; targets soft-updated) on `b`.
+    /// One SAC gradient step (critics, then actor, then α; targets soft-updated) on `b`. With
+    /// `cloning`, each row of `b.actions` is the executed action followed by the advisor's, and
+    /// the actor loss adds behaviour cloning toward the advisor's (docs/design.md §L10).
     pub fn update(
         &mut self,
         b: &Batch,
         env_step: u64,
+        cloning: bool,
         rng: &mut impl Rng,
     ) -> Result<UpdateStats, LearnError> {
         let n = b.indices.len();
@@ -284,7 +318,18 @@ impl Sac {
         self.updates += 1;
         let s = Tensor::from_slice(&b.obs, (n, self.obs_dim), &dev)?;
         let s2 = Tensor::from_slice(&b.next_obs, (n, self.obs_dim), &dev)?;
-        let a = Tensor::from_slice(&b.actions, (n, ACTION_DIM), &dev)?;
+        let (executed, advised): (Vec<f32>, Vec<f32>) = if cloning {
+            let rows = b.actions.chunks_exact(2 * ACTION_DIM);
+            (
+                rows.clone()
+                    .flat_map(|r| r[..ACTION_DIM].to_vec())
+                    .collect(),
+                rows.flat_map(|r| r[ACTION_DIM..].to_vec()).collect(),
+            )
+        } else {
+            (b.actions.clone(), Vec::new())
+        };
+        let a = Tensor::from_slice(&executed, (n, ACTION_DIM), &dev)?;
         let w = Tensor::from_slice(&b.weights, n, &dev)?;
         let alpha = self.alpha() as f32;
         let gamma = self.p.training.gamma as f32;
@@ -342,7 +387,25 @@ impl Sac {
 
         // Actor: minimise E[α log π(a|s) − min_k Q_k(s, a)], a reparameterised (critics just updated).
         let noise = Self::noise(n, rng);
-        let (cur, actor_value, grads) = self.actor_gradient(&s, &noise, alpha)?;
+        let cloned = if cloning {
+            let t = Tensor::from_slice(&advised, (n, ACTION_DIM), &dev)?;
+            let q1 = Self::q(&self.q1, &s, &t)?.to_vec1::<f32>()?;
+            let q2 = Self::q(&self.q2, &s, &t)?.to_vec1::<f32>()?;
+            Some(
+                q1.iter()
+                    .zip(&q2)
+                    .map(|(x, y)| x.min(*y))
+                    .collect::<Vec<f32>>(),
+            )
+        } else {
+            None
+        };
+        let cloning = cloned.as_ref().map(|q| Cloning {
+            action: &advised,
+            q,
+            scale: self.p.sac.bc_q_scale as f32,
+        });
+        let (cur, actor_value, grads) = self.actor_gradient(&s, &noise, alpha, cloning.as_ref())?;
         self.check("SAC actor loss", actor_value, env_step)?;
         self.opt_actor
             .step_host(self.actor.params_mut(), &grads, clip)?;
@@ -459,7 +522,7 @@ mod tests {
         noise[3] = 2.5;
         let alpha = 0.37;
         let (action, log_prob, loss, reference) = autograd_actor_gradient(&sac, &s, &noise, alpha);
-        let (cur, value, mine) = sac.actor_gradient(&s, &noise, alpha).unwrap();
+        let (cur, value, mine) = sac.actor_gradient(&s, &noise, alpha, None).unwrap();
         assert_eq!(cur.action, action, "same samples");
         for (a, b) in cur.log_prob.iter().zip(&log_prob) {
             assert!((a - b).abs() <= 1e-5 * (1.0 + b.abs()), "log π {a} vs {b}");

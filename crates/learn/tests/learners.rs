@@ -193,6 +193,7 @@ fn sac_moves_the_policy_to_the_best_action_and_tunes_alpha() {
 
 fn spec(algorithm: Algorithm, replay: ReplayKind) -> AgentSpec {
     AgentSpec {
+        guidance: sarcoach_learn::Guidance::None,
         algorithm,
         execution: sarcoach_learn::Execution::Learner,
         replay,
@@ -735,6 +736,7 @@ mod arbitration_rules {
         let (adv, m, advice, common) = setup(r);
         let p = small(8);
         let spec = AgentSpec {
+            guidance: sarcoach_learn::Guidance::None,
             algorithm: Algorithm::Sac,
             execution: sarcoach_learn::Execution::Arbitrated,
             replay: ReplayKind::ModeAware,
@@ -793,6 +795,7 @@ mod arbitration_rules {
         };
         advice.avoided = ActionMask(((1u64 << 20) - 1) & !((1 << 2) | (1 << 5)));
         let spec = AgentSpec {
+            guidance: sarcoach_learn::Guidance::None,
             algorithm: Algorithm::Dqn,
             execution: sarcoach_learn::Execution::Arbitrated,
             replay: ReplayKind::ModeAware,
