@@ -440,6 +440,7 @@ mod tests {
         s: &Tensor,
         noise: &[f32],
         alpha: f32,
+        cloning: Option<&Cloning<'_>>,
     ) -> (Vec<f32>, Vec<f32>, f64, Vec<Vec<f32>>) {
         let n = noise.len() / ACTION_DIM;
         let noise = Tensor::from_slice(noise, (n, ACTION_DIM), &Device::Cpu).unwrap();
@@ -450,7 +451,7 @@ mod tests {
             .unwrap()
             .clamp(sac.p.sac.log_std_min as f32, sac.p.sac.log_std_max as f32)
             .unwrap();
-        let action = (mean + (log_std.exp().unwrap() * &noise).unwrap())
+        let action = (&mean + (log_std.exp().unwrap() * &noise).unwrap())
             .unwrap()
             .tanh()
             .unwrap();
@@ -473,10 +474,34 @@ mod tests {
                 .unwrap()
         };
         let qpi = q(&sac.q1).minimum(&q(&sac.q2)).unwrap();
-        let loss = ((&log_prob * f64::from(alpha)).unwrap() - qpi)
+        let mut loss = ((&log_prob * f64::from(alpha)).unwrap() - &qpi)
             .unwrap()
             .mean_all()
             .unwrap();
+        if let Some(c) = cloning {
+            // λ and the filter are constants: read off the critics' values.
+            let qv = qpi.to_vec1::<f32>().unwrap();
+            let lambda =
+                qv.iter().map(|x| f64::from(x.abs())).sum::<f64>() / n as f64 / f64::from(c.scale);
+            let keep: Vec<f32> = (0..n)
+                .map(|i| if c.q[i] > qv[i] { 1.0 } else { 0.0 })
+                .collect();
+            let keep = Tensor::from_vec(keep, n, &Device::Cpu).unwrap();
+            let teacher = Tensor::from_slice(c.action, (n, ACTION_DIM), &Device::Cpu).unwrap();
+            let sq = (mean.tanh().unwrap() - teacher)
+                .unwrap()
+                .sqr()
+                .unwrap()
+                .sum(1)
+                .unwrap();
+            let bc = (sq * keep)
+                .unwrap()
+                .mean_all()
+                .unwrap()
+                .affine(lambda, 0.0)
+                .unwrap();
+            loss = (loss + bc).unwrap();
+        }
         let grads = crate::nn::host_grads(sac.actor.params(), &loss.backward().unwrap()).unwrap();
         let flat = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
         (
@@ -489,6 +514,17 @@ mod tests {
 
     #[test]
     fn hand_written_actor_gradient_equals_candle_autograd() {
+        compare_with_autograd(false);
+    }
+
+    /// The behaviour-cloning term with its Q-filter (docs/design.md §L10): the advisor's
+    /// actions drawn at random, valued above the actor's sample in every other row.
+    #[test]
+    fn behaviour_cloning_gradient_equals_candle_autograd() {
+        compare_with_autograd(true);
+    }
+
+    fn compare_with_autograd(with_cloning: bool) {
         let v: serde_yaml_ng::Value =
             serde_yaml_ng::from_str(include_str!("../../../params/learner.yaml")).unwrap();
         let mut p: LearnerParams =
@@ -521,8 +557,31 @@ mod tests {
         sac.p.sac.log_std_max = f64::from(raw[3 * raw.len() / 4]);
         noise[3] = 2.5;
         let alpha = 0.37;
-        let (action, log_prob, loss, reference) = autograd_actor_gradient(&sac, &s, &noise, alpha);
-        let (cur, value, mine) = sac.actor_gradient(&s, &noise, alpha, None).unwrap();
+        let teacher: Vec<f32> = (0..n * ACTION_DIM)
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect();
+        let plain = sac.actor_gradient(&s, &noise, alpha, None).unwrap().0;
+        let sampled = Tensor::from_slice(&plain.action, (n, ACTION_DIM), &Device::Cpu).unwrap();
+        let q_own: Vec<f32> = Sac::q(&sac.q1, &s, &sampled)
+            .unwrap()
+            .minimum(&Sac::q(&sac.q2, &s, &sampled).unwrap())
+            .unwrap()
+            .to_vec1()
+            .unwrap();
+        let q_teacher: Vec<f32> = q_own
+            .iter()
+            .enumerate()
+            .map(|(i, q)| if i % 2 == 0 { q + 0.5 } else { q - 0.5 })
+            .collect();
+        let cloning = Cloning {
+            action: &teacher,
+            q: &q_teacher,
+            scale: 0.05,
+        };
+        let cloning = with_cloning.then_some(&cloning);
+        let (action, log_prob, loss, reference) =
+            autograd_actor_gradient(&sac, &s, &noise, alpha, cloning);
+        let (cur, value, mine) = sac.actor_gradient(&s, &noise, alpha, cloning).unwrap();
         assert_eq!(cur.action, action, "same samples");
         for (a, b) in cur.log_prob.iter().zip(&log_prob) {
             assert!((a - b).abs() <= 1e-5 * (1.0 + b.abs()), "log π {a} vs {b}");
