@@ -42,7 +42,7 @@ advisor:
 learner:
   ros__parameters:
     graph:
-      method: hsac               # dqn | hdqn | hdqn-no-maer | sac | hsac | hsac-no-maer | advisor-only; beyond the paper: sac-shield | dqn-shield | hsac-soft-cap | hdqn-soft-cap | sac-jsrl | dqn-jsrl | sac-bc | sac-residual (docs/design.md §L8–§L11)
+      method: hsac               # dqn | hdqn | hdqn-no-maer | sac | hsac | hsac-no-maer | advisor-only; beyond the paper: sac-shield | dqn-shield | hsac-soft-cap | hdqn-soft-cap | sac-jsrl | dqn-jsrl | sac-bc | sac-residual (docs/design.md §L8, §L9, §L11, §L12)
       execution: own             # how its actions are executed: own (the method's) | arbitrated | learner | collision-shield | caps-in-shield (docs/design.md §L8)
       explore: true              # ε-greedy / stochastic actions (false: greedy deployment)
       learning: true             # online updates

@@ -33,8 +33,6 @@ learner:
       initial_alpha: 1.0             # SB3 "auto" default
       log_std_min: -20.0             # SB3 default
       log_std_max: 2.0               # SB3 default
-      bc_q_scale: 2.5                # sac-bc only, beyond the paper: BC weight = mean|Q| / this (TD3+BC's α), design (§L10)
-      residual_scale: 0.5            # sac-residual only, beyond the paper: residual ∈ [−0.5, 0.5]² of the encoded range, design (§L11)
       schedule:                      # design (§L3)
         learning_starts: 100
         train_frequency: 1

@@ -184,6 +184,11 @@ pub fn evaluate(a: &EvaluateArgs) -> Result<()> {
                 })?;
             train::load(dir, &mut agent, meta.method)
                 .with_context(|| format!("--policy {}", dir.display()))?;
+            if crate::coaching::is_guided(meta.method) {
+                let g = crate::coaching::read_saved(dir)
+                    .with_context(|| format!("--policy {}", dir.display()))?;
+                crate::coaching::equip(&mut agent, meta.method, g)?;
+            }
             agent.learning = false;
             agent.execution = x;
             loaded.push(Loaded {

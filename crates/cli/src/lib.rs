@@ -6,6 +6,7 @@
 //! The episodes run in `sarcoach-sim`, `sarcoach-advisor` and `sarcoach-learn`.
 
 pub mod bagmap;
+pub mod coaching;
 pub mod evaluate;
 pub mod map;
 pub mod plots;

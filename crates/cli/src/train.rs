@@ -1,8 +1,8 @@
 //! `sarcoach train`: trains one learner for a number of episodes on one scenario, saving a
 //! checkpoint (safetensors + JSON) that `--load` resumes from and the learner node deploys.
 
-use crate::ScenarioArgs;
 use crate::episode::{self, Method};
+use crate::{ScenarioArgs, coaching};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use std::path::PathBuf;
@@ -34,34 +34,13 @@ pub struct TrainArgs {
     #[arg(long)]
     episodes_out: Option<PathBuf>,
     /// Parameters of the methods beyond the paper (`coaching:` block) [default: coaching.yaml
-    /// beside the first parameter file]; read only by the jump-start methods.
+    /// beside the first parameter file]; read only by the jump-start and guided methods.
     #[arg(long)]
     coaching_file: Option<PathBuf>,
 }
 
 /// File of the jump-start schedule's state beside a checkpoint.
 pub const JUMP_START_FILE: &str = "jump_start.json";
-
-/// The `coaching` block of a parameter file (ROS 2 layout): the methods beyond the paper.
-#[derive(serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct CoachingFile {
-    coaching: CoachingBlock,
-}
-
-#[derive(serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct CoachingBlock {
-    #[serde(rename = "ros__parameters")]
-    parameters: CoachingParams,
-}
-
-/// Everything in the `coaching` block.
-#[derive(Debug, Clone, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct CoachingParams {
-    jump_start: episode_jump::JumpStartParams,
-}
 
 use sarcoach_episode::jump_start as episode_jump;
 
@@ -79,22 +58,8 @@ fn jump_start(a: &TrainArgs) -> Result<episode_jump::JumpStart> {
         return serde_json::from_str(&text)
             .with_context(|| format!("{}: not a jump-start schedule", f.display()));
     }
-    let path = match &a.coaching_file {
-        Some(p) => p.clone(),
-        None => a
-            .scenario
-            .files()
-            .first()
-            .and_then(|f| f.parent())
-            .map(|d| d.join("coaching.yaml"))
-            .context("no parameter directory for coaching.yaml; give --coaching-file")?,
-    };
-    let text =
-        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let f: CoachingFile =
-        serde_yaml_ng::from_str(&text).with_context(|| format!("{}", path.display()))?;
-    episode_jump::JumpStart::new(f.coaching.parameters.jump_start)
-        .with_context(|| format!("{}", path.display()))
+    let p = coaching::load(&a.scenario, a.coaching_file.as_deref())?;
+    episode_jump::JumpStart::new(p.jump_start).context("coaching.jump_start")
 }
 
 pub use sarcoach_episode::checkpoint::{
@@ -112,6 +77,15 @@ pub fn train(a: &TrainArgs) -> Result<()> {
         episode::training_agent_seed(a.seed),
     )?
     .with_context(|| format!("--method {}: nothing to train", a.method.name()))?;
+    // A guided learner goes on with the values it started with.
+    let guidance = if !coaching::is_guided(a.method) {
+        None
+    } else if let Some(dir) = &a.load {
+        coaching::equip(&mut agent, a.method, coaching::read_saved(dir)?)?
+    } else {
+        let p = coaching::load(&a.scenario, a.coaching_file.as_deref())?;
+        coaching::equip(&mut agent, a.method, p.guidance())?
+    };
     let mut done = 0;
     if let Some(dir) = &a.load {
         let meta = load(dir, &mut agent, a.method)?;
@@ -135,6 +109,12 @@ pub fn train(a: &TrainArgs) -> Result<()> {
         save(&a.save, agent, a.method, a.seed, at, &params)?;
         if let Some(j) = schedule {
             crate::sweep::write_json(&a.save.join(JUMP_START_FILE), &serde_json::to_value(j)?)?;
+        }
+        if let Some(g) = &guidance {
+            crate::sweep::write_json(
+                &a.save.join(coaching::GUIDANCE_FILE),
+                &serde_json::to_value(g)?,
+            )?;
         }
         Ok(())
     };

@@ -62,9 +62,9 @@ pub enum Method {
     /// Beyond the paper: Double DQN with the jump-start hand-over, uniform replay.
     DqnJsrl,
     /// Beyond the paper: SAC regularised toward the advisor-only policy's action by behaviour
-    /// cloning with a Q-filter (docs/design.md §L10), uniform replay; its own actions executed.
+    /// cloning with a Q-filter (docs/design.md §L11), uniform replay; its own actions executed.
     SacBc,
-    /// Beyond the paper: a residual SAC on top of the advisor-only policy (docs/design.md §L11),
+    /// Beyond the paper: a residual SAC on top of the advisor-only policy (docs/design.md §L12),
     /// uniform replay.
     SacResidual,
 }
@@ -171,6 +171,12 @@ impl Method {
     /// Whether its training episodes start with the jump-start hand-over (docs/design.md §L9).
     pub fn jump_starts(self) -> bool {
         matches!(self, Method::SacJsrl | Method::DqnJsrl)
+    }
+
+    /// Whether its learner uses the advisor besides the execution (docs/design.md §L11, §L12) and
+    /// so needs the coaching parameters.
+    pub fn guided(self) -> bool {
+        self.spec().is_some_and(|s| s.guidance != Guidance::None)
     }
 
     /// The policy of a method that does not learn (advisor-only, the planner) in `space`;
@@ -430,6 +436,12 @@ pub fn deploy(
     if method.jump_starts() {
         anyhow::bail!(
             "{}: the jump-start hand-over needs training episodes (sarcoach train), not one deployment",
+            method.name()
+        );
+    }
+    if method.guided() {
+        anyhow::bail!(
+            "{}: a guided learner (docs/design.md §L11, §L12) runs in sarcoach train / evaluate only, where its coaching parameters are read",
             method.name()
         );
     }

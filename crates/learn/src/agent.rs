@@ -13,7 +13,7 @@ use crate::arbitration::{self, Component, Execution};
 use crate::dqn::{Dqn, UpdateStats};
 use crate::error::LearnError;
 use crate::nn::{Adam, Mlp};
-use crate::params::{LearnerParams, ScheduleParams};
+use crate::params::{GuidanceParams, LearnerParams, ScheduleParams};
 use crate::replay::{Batch, Replay, ReplayKind, ReplayState, Transition};
 use crate::sac::{ACTION_DIM, Sac};
 
@@ -38,7 +38,7 @@ pub struct AgentSpec {
     /// Uniform replay or MA-ER.
     pub replay: ReplayKind,
     /// What the advisor adds to the learning beyond eq. (10) (methods beyond the paper,
-    /// docs/design.md §L10, §L11; SAC only).
+    /// docs/design.md §L11, §L12; SAC only).
     #[serde(default)]
     pub guidance: Guidance,
 }
@@ -49,13 +49,13 @@ pub enum Guidance {
     /// Nothing besides the execution.
     #[default]
     None,
-    /// Advisor-regularised learning (docs/design.md §L10): every transition stores the advisor-only
+    /// Advisor-regularised learning (docs/design.md §L11): every transition stores the advisor-only
     /// policy's action at its state, and the actor loss adds behaviour cloning toward it wherever
     /// the critics value it above the actor's own action (the Q-filter).
     BehaviourCloning,
-    /// A residual learner (docs/design.md §L11): the executed action is the advisor-only policy's
-    /// plus the actor's output scaled by `sac.residual_scale`; the actor and critics work on the
-    /// residual.
+    /// A residual learner (docs/design.md §L12): the executed action is the advisor-only policy's
+    /// plus the actor's output scaled by `coaching.residual.scale`; the actor and critics work on
+    /// the residual.
     Residual,
 }
 
@@ -156,6 +156,8 @@ pub struct Agent {
     /// How its actions are executed: the method's own ([`AgentSpec::execution`]) unless an
     /// evaluation sets another (docs/design.md §L8).
     pub execution: Execution,
+    /// The parameters of its [`Guidance`] ([`Agent::set_guidance`]); `None` until given.
+    guidance: Option<GuidanceParams>,
 }
 
 impl Agent {
@@ -207,7 +209,22 @@ impl Agent {
             scratch: [Vec::new(), Vec::new()],
             learning: true,
             execution,
+            guidance: None,
         })
+    }
+
+    /// Gives a learner with [`Guidance`] its parameters (checked); a guided learner acts and
+    /// learns only once it has them.
+    pub fn set_guidance(&mut self, params: GuidanceParams) -> Result<(), LearnError> {
+        params
+            .validate()
+            .map_err(|e| LearnError::Unsupported(format!("coaching parameters: {e}")))?;
+        self.guidance = Some(params);
+        Ok(())
+    }
+
+    fn guidance_params(&self) -> Result<Option<&GuidanceParams>, LearnError> {
+        guidance_params(self.spec.guidance, &self.guidance)
     }
 
     /// The configuration.
@@ -252,6 +269,7 @@ impl Agent {
         let mut d = decide(
             self.execution,
             self.spec.guidance,
+            guidance_params(self.spec.guidance, &self.guidance)?,
             &self.net,
             &self.p,
             &self.common,
@@ -283,6 +301,7 @@ impl Agent {
         decide(
             self.execution,
             self.spec.guidance,
+            self.guidance_params()?,
             &self.net,
             &self.p,
             &self.common,
@@ -393,6 +412,12 @@ impl Agent {
         if !due {
             return Ok(None);
         }
+        let cloning = match self.guidance_params()? {
+            Some(g) if self.spec.guidance == Guidance::BehaviourCloning => {
+                Some(g.behaviour_cloning.q_scale)
+            }
+            _ => None,
+        };
         let mut last = None;
         for _ in 0..s.gradient_steps {
             let beta = self.replay.beta(self.env_steps);
@@ -405,12 +430,7 @@ impl Agent {
             mark(StepPart::Sample);
             let stats = match &mut self.net {
                 Net::Dqn(d) => d.update(&self.batch, self.env_steps)?,
-                Net::Sac(sac) => sac.update(
-                    &self.batch,
-                    self.env_steps,
-                    self.spec.guidance == Guidance::BehaviourCloning,
-                    &mut self.rng,
-                )?,
+                Net::Sac(sac) => sac.update(&self.batch, self.env_steps, cloning, &mut self.rng)?,
             };
             mark(StepPart::Update);
             self.replay
@@ -620,6 +640,7 @@ impl Agent {
 fn decide(
     execution: Execution,
     guidance: Guidance,
+    guidance_params: Option<&GuidanceParams>,
     net: &Net,
     p: &LearnerParams,
     common: &CommonParams,
@@ -632,7 +653,14 @@ fn decide(
 ) -> Result<Decision, LearnError> {
     // The residual learner's base: the advisor-only policy's action, whatever the execution.
     let base = match (guidance, guide) {
-        (Guidance::Residual, Some(g)) => Some(advisor_encoded(g, common)?),
+        (Guidance::Residual, Some(g)) => {
+            let scale = guidance_params
+                .map(|q| q.residual.scale as f32)
+                .ok_or_else(|| {
+                    LearnError::Unsupported("a residual learner without its residual.scale".into())
+                })?;
+            Some((advisor_encoded(g, common)?, scale))
+        }
         (Guidance::Residual, None) => {
             return Err(LearnError::Unsupported(
                 "a residual learner acts on top of the advisor, and this step came without advice"
@@ -707,16 +735,15 @@ fn decide(
         Net::Sac(sac) => {
             // The actor's output: the action, or for the residual learner the residual.
             let a = sac.act(obs, !explore, rng, scratch)?;
-            let beta = p.sac.residual_scale as f32;
             let executes = |a: [f32; ACTION_DIM]| match base {
-                Some(b) => [(b[0] + beta * a[0]), (b[1] + beta * a[1])],
+                Some((b, beta)) => [(b[0] + beta * a[0]), (b[1] + beta * a[1])],
                 None => a,
             };
             // The actor's output an executed action stands for (the inverse, clamped to [−1, 1]).
             let output_of = |c: &sarcoach_core::ContinuousAction| {
                 let e = arbitration::from_continuous(c, &common.uav);
                 match base {
-                    Some(b) => [
+                    Some((b, beta)) => [
                         ((e[0] - b[0]) / beta).clamp(-1.0, 1.0),
                         ((e[1] - b[1]) / beta).clamp(-1.0, 1.0),
                     ],
@@ -777,6 +804,21 @@ fn decide(
                 }),
             }
         }
+    }
+}
+
+/// The parameters of `guidance` (`None` for none), or the error that they were not given.
+fn guidance_params(
+    guidance: Guidance,
+    given: &Option<GuidanceParams>,
+) -> Result<Option<&GuidanceParams>, LearnError> {
+    match (guidance, given) {
+        (Guidance::None, _) => Ok(None),
+        (_, Some(g)) => Ok(Some(g)),
+        (g, None) => Err(LearnError::Unsupported(format!(
+            "a learner with {g:?} guidance needs the coaching parameters (params/coaching.yaml), \
+             and none were given"
+        ))),
     }
 }
 

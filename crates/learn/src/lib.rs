@@ -21,5 +21,5 @@ pub use agent::{
 };
 pub use arbitration::{Component, Execution, from_continuous, to_continuous};
 pub use error::LearnError;
-pub use params::LearnerParams;
+pub use params::{GuidanceParams, LearnerParams};
 pub use replay::{ReplayKind, ReplayState};

@@ -97,12 +97,6 @@ pub struct SacParams {
     pub log_std_min: f64,
     /// Upper clamp of the actor's log σ.
     pub log_std_max: f64,
-    /// Advisor-regularised SAC (beyond the paper): the behaviour-cloning weight is the batch's
-    /// mean |Q| divided by this (docs/design.md §L10).
-    pub bc_q_scale: f64,
-    /// Residual SAC (beyond the paper): the actor's output times this is added to the advisor's
-    /// action in the network encoding (docs/design.md §L11).
-    pub residual_scale: f64,
     /// Update schedule.
     pub schedule: ScheduleParams,
 }
@@ -299,18 +293,6 @@ impl LearnerParams {
                 Range::closed(-100.0, 10.0),
                 "",
             ),
-            real(
-                "sac.bc_q_scale",
-                s.bc_q_scale,
-                Range::left_open(0.0, 1e6),
-                "",
-            ),
-            real(
-                "sac.residual_scale",
-                s.residual_scale,
-                Range::left_open(0.0, 2.0),
-                "",
-            ),
             real("replay.alpha", r.alpha, UNIT, ""),
             real("replay.epsilon", r.epsilon, RATE, ""),
             real("replay.beta_start", r.beta_start, UNIT, ""),
@@ -389,5 +371,58 @@ impl LearnerParams {
             "replay.beta_start <= replay.beta_end",
             || format!("{} → {}", r.beta_start, r.beta_end),
         )
+    }
+}
+
+/// The parameters of the SAC methods beyond the paper that use the advisor besides the execution
+/// (`params/coaching.yaml`, block `coaching`, groups `behaviour_cloning` and `residual`; no
+/// method of the paper reads them, docs/design.md §L11, §L12).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GuidanceParams {
+    /// Advisor-regularised SAC.
+    pub behaviour_cloning: BehaviourCloningParams,
+    /// Residual SAC.
+    pub residual: ResidualParams,
+}
+
+/// Behaviour cloning toward the advisor with a Q-filter (docs/design.md §L11).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BehaviourCloningParams {
+    /// The cloning weight is the batch's mean |Q| of the actor's actions divided by this.
+    pub q_scale: f64,
+}
+
+/// The residual learner on top of the advisor (docs/design.md §L12).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ResidualParams {
+    /// The actor's output times this is added to the advisor's action in the network encoding.
+    pub scale: f64,
+}
+
+impl GuidanceParams {
+    /// Every key with its interval.
+    pub fn bounds(&self) -> Vec<Bound> {
+        vec![
+            real(
+                "behaviour_cloning.q_scale",
+                self.behaviour_cloning.q_scale,
+                Range::left_open(0.0, 1e6),
+                "",
+            ),
+            real(
+                "residual.scale",
+                self.residual.scale,
+                Range::left_open(0.0, 2.0),
+                "",
+            ),
+        ]
+    }
+
+    /// Checks every key's interval.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        check_bounds(&self.bounds())
     }
 }

@@ -46,9 +46,9 @@ pub struct Sac {
     pub updates: u64,
 }
 
-/// Behaviour cloning toward the advisor in the actor loss (docs/design.md §L10): for a batch,
+/// Behaviour cloning toward the advisor in the actor loss (docs/design.md §L11): for a batch,
 /// the advisor's actions (`[n, ACTION_DIM]`, network encoding), the smaller critic's value of
-/// each, and the normaliser `sac.bc_q_scale`.
+/// each, and the normaliser `coaching.behaviour_cloning.q_scale`.
 pub(crate) struct Cloning<'a> {
     /// The advisor-only policy's action at each state.
     pub action: &'a [f32],
@@ -217,7 +217,7 @@ impl Sac {
     /// test checks the result against candle's autograd of the same loss.
     ///
     /// With `cloning` the loss adds behaviour cloning toward the advisor with a Q-filter
-    /// (docs/design.md §L10): λ/n · Σ_i 1[Q(s_i, a_adv,i) > Q(s_i, a_i)] · ‖tanh(μ_i) − a_adv,i‖²,
+    /// (docs/design.md §L11): λ/n · Σ_i 1[Q(s_i, a_adv,i) > Q(s_i, a_i)] · ‖tanh(μ_i) − a_adv,i‖²,
     /// where Q is the smaller critic, a_i the reparameterised sample and λ = mean_i |Q(s_i, a_i)| /
     /// `cloning.scale` (the normalisation of TD3+BC); the filter and λ are constants of the step.
     fn actor_gradient(
@@ -304,13 +304,14 @@ impl Sac {
     }
 
     /// One SAC gradient step (critics, then actor, then α; targets soft-updated) on `b`. With
-    /// `cloning`, each row of `b.actions` is the executed action followed by the advisor's, and
-    /// the actor loss adds behaviour cloning toward the advisor's (docs/design.md §L10).
+    /// `cloning` (its `q_scale`), each row of `b.actions` is the executed action followed by the
+    /// advisor's, and the actor loss adds behaviour cloning toward the advisor's (docs/design.md
+    /// §L11).
     pub fn update(
         &mut self,
         b: &Batch,
         env_step: u64,
-        cloning: bool,
+        cloning: Option<f64>,
         rng: &mut impl Rng,
     ) -> Result<UpdateStats, LearnError> {
         let n = b.indices.len();
@@ -318,7 +319,7 @@ impl Sac {
         self.updates += 1;
         let s = Tensor::from_slice(&b.obs, (n, self.obs_dim), &dev)?;
         let s2 = Tensor::from_slice(&b.next_obs, (n, self.obs_dim), &dev)?;
-        let (executed, advised): (Vec<f32>, Vec<f32>) = if cloning {
+        let (executed, advised): (Vec<f32>, Vec<f32>) = if cloning.is_some() {
             let rows = b.actions.chunks_exact(2 * ACTION_DIM);
             (
                 rows.clone()
@@ -387,7 +388,7 @@ impl Sac {
 
         // Actor: minimise E[α log π(a|s) − min_k Q_k(s, a)], a reparameterised (critics just updated).
         let noise = Self::noise(n, rng);
-        let cloned = if cloning {
+        let cloned = if cloning.is_some() {
             let t = Tensor::from_slice(&advised, (n, ACTION_DIM), &dev)?;
             let q1 = Self::q(&self.q1, &s, &t)?.to_vec1::<f32>()?;
             let q2 = Self::q(&self.q2, &s, &t)?.to_vec1::<f32>()?;
@@ -400,10 +401,10 @@ impl Sac {
         } else {
             None
         };
-        let cloning = cloned.as_ref().map(|q| Cloning {
+        let cloning = cloned.as_ref().zip(cloning).map(|(q, scale)| Cloning {
             action: &advised,
             q,
-            scale: self.p.sac.bc_q_scale as f32,
+            scale: scale as f32,
         });
         let (cur, actor_value, grads) = self.actor_gradient(&s, &noise, alpha, cloning.as_ref())?;
         self.check("SAC actor loss", actor_value, env_step)?;
@@ -517,7 +518,7 @@ mod tests {
         compare_with_autograd(false);
     }
 
-    /// The behaviour-cloning term with its Q-filter (docs/design.md §L10): the advisor's
+    /// The behaviour-cloning term with its Q-filter (docs/design.md §L11): the advisor's
     /// actions drawn at random, valued above the actor's sample in every other row.
     #[test]
     fn behaviour_cloning_gradient_equals_candle_autograd() {

@@ -390,6 +390,12 @@ impl Learning {
                 "graph.method planner: the full-map planner flies only in-process (sarcoach run / reproduce), where the world is known; the learner node sees only the vehicle's topics"
             );
         }
+        if method.guided() {
+            anyhow::bail!(
+                "graph.method {}: a learner guided by the advisor beyond its execution (docs/design.md §L11, §L12) trains and flies in-process only (sarcoach train / evaluate), where its coaching parameters are read",
+                method.name()
+            );
+        }
         let mut agent = new_agent(
             &params.common,
             &params.learner,
