@@ -67,7 +67,7 @@ fn bench(c: &mut Criterion) {
     let mut sac = Sac::new(OBS, &p, &mut rng).unwrap();
     let b = batch(n, 2, false, &mut rng);
     c.bench_function("sac_update_b256", |bch| {
-        bch.iter(|| sac.update(&b, 0, &mut rng).unwrap())
+        bch.iter(|| sac.update(&b, 0, None, &mut rng).unwrap())
     });
     let obs: Vec<f32> = (0..OBS).map(|_| rng.random()).collect();
     let mut sc = [Vec::new(), Vec::new()];

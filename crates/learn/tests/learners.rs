@@ -175,7 +175,7 @@ fn sac_moves_the_policy_to_the_best_action_and_tunes_alpha() {
         });
         if replay.len() >= 64 {
             replay.sample(64, 1.0, &mut rng, &mut b);
-            let s = sac.update(&b, 0, &mut rng).unwrap();
+            let s = sac.update(&b, 0, None, &mut rng).unwrap();
             assert!(s.loss.is_finite());
         }
     }
@@ -432,7 +432,9 @@ mod arbitration_rules {
         }
     }
 
-    fn setup(ranges: Vec<f64>) -> (Advisor, Measurement, sarcoach_advisor::Advice, CommonParams) {
+    pub(crate) fn setup(
+        ranges: Vec<f64>,
+    ) -> (Advisor, Measurement, sarcoach_advisor::Advice, CommonParams) {
         let (_, common, ap) = shipped();
         let mut adv = Advisor::new(ap, common.clone()).unwrap();
         let m = Measurement {
@@ -844,5 +846,145 @@ mod arbitration_rules {
             (c.speed_mps - 2.0).abs() < 1e-9
                 && (c.yaw_change_rad - 15f64.to_radians()).abs() < 1e-9
         );
+    }
+}
+
+/// The SAC learners guided by the advisor beyond the execution (docs/design.md §L11, §L12).
+mod guided {
+    use super::*;
+    use sarcoach_learn::arbitration::{Execution, from_continuous, to_continuous};
+    use sarcoach_learn::params::GuidanceParams;
+    use sarcoach_learn::{Decision, Guidance, Guide};
+
+    /// The guided methods' groups of the shipped `params/coaching.yaml`.
+    fn coaching() -> GuidanceParams {
+        let v: serde_yaml_ng::Value =
+            serde_yaml_ng::from_str(include_str!("../../../params/coaching.yaml")).unwrap();
+        let p = &v["coaching"]["ros__parameters"];
+        GuidanceParams {
+            behaviour_cloning: serde_yaml_ng::from_value(p["behaviour_cloning"].clone()).unwrap(),
+            residual: serde_yaml_ng::from_value(p["residual"].clone()).unwrap(),
+        }
+    }
+
+    fn agent(guidance: Guidance, p: &LearnerParams, common: &CommonParams) -> Agent {
+        let spec = AgentSpec {
+            algorithm: Algorithm::Sac,
+            execution: Execution::Learner,
+            replay: ReplayKind::Uniform,
+            guidance,
+        };
+        Agent::new(spec, 42, p, common, 5).unwrap()
+    }
+
+    #[test]
+    fn a_residual_learner_flies_the_advisors_action_plus_its_scaled_output() {
+        let (adv, m, advice, common) = super::arbitration_rules::setup(vec![10.0; 36]);
+        let p = small(8);
+        let guide = Guide {
+            advice: &advice,
+            reader: adv.reader(),
+            measurement: &m,
+        };
+        let obs = [0.1f32; 42];
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        // The same weights: one generator seed, the same network shapes.
+        let plain = agent(Guidance::None, &p, &common);
+        let mut residual = agent(Guidance::Residual, &p, &common);
+        let e = residual
+            .act_frozen(&obs, Some(guide), &mut rng)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("coaching parameters"), "{e}");
+        let g = coaching();
+        let scale = g.residual.scale as f32;
+        residual.set_guidance(g).unwrap();
+        let own = plain.act_frozen(&obs, Some(guide), &mut rng).unwrap();
+        let d = residual.act_frozen(&obs, Some(guide), &mut rng).unwrap();
+        let Action::Continuous(base) =
+            adv.reader()
+                .act(&advice, &m, sarcoach_core::ActionSpace::Continuous)
+        else {
+            panic!("the advisor's continuous action")
+        };
+        let b = from_continuous(&base, &common.uav);
+        let a = own.encoded;
+        let want = to_continuous([b[0] + scale * a[0], b[1] + scale * a[1]], &common.uav);
+        let Action::Continuous(got) = d.action else {
+            panic!("a continuous action")
+        };
+        assert!(
+            (got.speed_mps - want.speed_mps).abs() < 1e-5,
+            "{got:?} vs {want:?}"
+        );
+        assert!((got.yaw_change_rad - want.yaw_change_rad).abs() < 1e-6);
+        assert_eq!(d.encoded, a, "replay holds the residual");
+        // Without advice there is nothing to add the residual to.
+        assert!(residual.act_frozen(&obs, None, &mut rng).is_err());
+    }
+
+    #[test]
+    fn a_cloning_learner_stores_the_advisors_action_and_is_pulled_toward_it() {
+        let (adv, m, advice, common) = super::arbitration_rules::setup(vec![10.0; 36]);
+        let p = small(16);
+        let guide = Guide {
+            advice: &advice,
+            reader: adv.reader(),
+            measurement: &m,
+        };
+        let mut plain = agent(Guidance::None, &p, &common);
+        let mut bc = agent(Guidance::BehaviourCloning, &p, &common);
+        let obs = [0.1f32; 42];
+        assert!(
+            bc.act(&obs, Some(guide), true).is_err(),
+            "no parameters yet"
+        );
+        bc.set_guidance(coaching()).unwrap();
+        let d = bc.act(&obs, Some(guide), true).unwrap();
+        let Action::Continuous(base) =
+            adv.reader()
+                .act(&advice, &m, sarcoach_core::ActionSpace::Continuous)
+        else {
+            panic!("the advisor's continuous action")
+        };
+        assert_eq!(d.teacher, Some(from_continuous(&base, &common.uav)));
+        assert_eq!(plain.act(&obs, Some(guide), true).unwrap().teacher, None);
+        // A transition without the advisor's action cannot be stored by it.
+        let bare = Decision { teacher: None, ..d };
+        assert!(bc.observe(&obs, &bare, 0.0, &obs, false, meta()).is_err());
+        // The same transitions for both, random states and executed actions, a constant reward
+        // (so the critics grow and λ with them) and one advisor action T: cloning pulls the
+        // actor's mean toward T, plain SAC has no reason to go there.
+        let t = [0.6f32, -0.4];
+        let mut rng = ChaCha8Rng::seed_from_u64(21);
+        let draw = |rng: &mut ChaCha8Rng| -> Vec<f32> {
+            (0..42).map(|_| rng.random_range(-1.0..1.0)).collect()
+        };
+        let mut s = draw(&mut rng);
+        for _ in 0..1500 {
+            let s2 = draw(&mut rng);
+            let a = [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
+            let d = Decision {
+                action: Action::Continuous(to_continuous(a, &common.uav)),
+                encoded: a,
+                component: None,
+                teacher: Some(t),
+            };
+            plain.observe(&s, &d, 5.0, &s2, false, meta()).unwrap();
+            bc.observe(&s, &d, 5.0, &s2, false, meta()).unwrap();
+            s = s2;
+        }
+        assert_eq!(bc.replay().len(), plain.replay().len());
+        let distance = |agent: &Agent, rng: &mut ChaCha8Rng| {
+            (0..50)
+                .map(|_| {
+                    let a = agent.act_frozen(&draw(rng), None, rng).unwrap().encoded;
+                    f64::from((a[0] - t[0]).hypot(a[1] - t[1]))
+                })
+                .sum::<f64>()
+                / 50.0
+        };
+        let (to_bc, to_plain) = (distance(&bc, &mut rng), distance(&plain, &mut rng));
+        assert!(to_bc < 0.3 * to_plain, "{to_bc} vs {to_plain}");
     }
 }
