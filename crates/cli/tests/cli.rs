@@ -938,3 +938,108 @@ fn jump_start_hands_over_from_the_advisor_and_resumes_exactly() {
         String::from_utf8_lossy(&o.stderr)
     );
 }
+
+/// The guided learners (docs/design.md §L11, §L12): each keeps the coaching values it started
+/// with beside its checkpoint; a run stopped and resumed goes on exactly as the uninterrupted one
+/// (the cloning learner's replay holds the advisor's action beside the executed one); an
+/// evaluation flies the policy with the saved values and refuses it without them; a
+/// no-pretraining deployment refuses the method.
+#[test]
+fn guided_learners_keep_their_coaching_values_and_resume_exactly() {
+    let d = tempfile::tempdir().unwrap();
+    for method in ["sac-bc", "sac-residual"] {
+        let train = |dir: &Path, n: &str, load: Option<&Path>| {
+            let mut args = vec![
+                "train",
+                "--method",
+                method,
+                "--seed",
+                "3",
+                "--episodes",
+                n,
+                "--save",
+                dir.to_str().unwrap(),
+            ];
+            if let Some(l) = load {
+                args.extend(["--load", l.to_str().unwrap()]);
+            }
+            let o = sarcoach(&args);
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            String::from_utf8_lossy(&o.stdout)
+                .lines()
+                .filter(|l| l.starts_with("episode"))
+                .map(String::from)
+                .collect::<Vec<_>>()
+        };
+        let (whole, half) = (
+            d.path().join(format!("{method}-whole")),
+            d.path().join(format!("{method}-half")),
+        );
+        let all = train(&whole, "3", None);
+        let mut resumed = train(&half, "1", None);
+        resumed.extend(train(&half, "2", Some(&half)));
+        assert_eq!(resumed, all, "{method}");
+        for f in ["model.safetensors", "replay.safetensors", "guidance.json"] {
+            assert_eq!(
+                std::fs::read(whole.join(f)).unwrap(),
+                std::fs::read(half.join(f)).unwrap(),
+                "{method}: {f}"
+            );
+        }
+        let saved: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(whole.join("guidance.json")).unwrap()).unwrap();
+        let shipped =
+            std::fs::read_to_string(sarcoach_config::source_dir().join("coaching.yaml")).unwrap();
+        let scale = shipped
+            .lines()
+            .find_map(|l| l.trim().strip_prefix("scale:"))
+            .unwrap()
+            .split('#')
+            .next()
+            .unwrap()
+            .trim()
+            .parse::<f64>()
+            .unwrap();
+        assert_eq!(saved["residual"]["scale"].as_f64(), Some(scale));
+        let evaluate = |out: &str| {
+            sarcoach(&[
+                "evaluate",
+                "--policy",
+                whole.to_str().unwrap(),
+                "--map-set",
+                "validation",
+                "--maps",
+                "1",
+                "--jobs",
+                "1",
+                "--out",
+                d.path().join(out).to_str().unwrap(),
+            ])
+        };
+        let o = evaluate(&format!("{method}-eval"));
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        std::fs::remove_file(whole.join("guidance.json")).unwrap();
+        let o = evaluate(&format!("{method}-eval2"));
+        assert!(
+            !o.status.success() && String::from_utf8_lossy(&o.stderr).contains("guidance.json"),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let o = sarcoach(&[
+            "run",
+            "--method",
+            method,
+            "--seeds",
+            "1",
+            "--maps",
+            "1",
+            "--out",
+            d.path().join(format!("{method}-run")).to_str().unwrap(),
+        ]);
+        assert!(
+            !o.status.success() && String::from_utf8_lossy(&o.stderr).contains("guided learner"),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+}
