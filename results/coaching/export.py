@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Exports a training checkpoint as a policy (weights only): `checkpoint.json` with the replay
 buffer left out (`"replay": null`, as `sarcoach` reads a policy) and `model.safetensors`, plus
-the training lines `train.jsonl` when the checkpoint has them. Standard library only.
+the training lines `train.jsonl` and a guided learner's `guidance.json` when the checkpoint has
+them. Standard library only.
 
     python3 results/coaching/export.py CHECKPOINT_DIR POLICY_DIR
 """
@@ -20,6 +21,8 @@ def main():
     dst.mkdir(parents=True, exist_ok=True)
     (dst / "checkpoint.json").write_text(json.dumps(meta, indent=2) + "\n")
     shutil.copyfile(src / "model.safetensors", dst / "model.safetensors")
+    if (src / "guidance.json").exists():
+        shutil.copyfile(src / "guidance.json", dst / "guidance.json")
     lines = src / "train.jsonl"
     if lines.exists():
         kept = [l for l in lines.read_text().splitlines() if l.strip() and json.loads(l)["episode"] < meta["episodes"]]
