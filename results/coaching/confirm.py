@@ -9,7 +9,11 @@ crossed-bootstrap interval (seeds and maps resampled separately, as every seed f
 maps: results/verdicts.py). The differences pair the two executions on the same (seed, map).
 Standard library only.
 
-    python3 results/coaching/confirm.py [--dir results/coaching/confirm] [--against DIR]
+`--versus A:EXEC,B:EXEC` adds the paired difference of two methods in the folder: pairs are
+(training seed, map), both methods trained with the same seed's worlds (world_seed does not depend
+on the method) and flown on the same test maps, resampled crossed as above.
+
+    python3 results/coaching/confirm.py [--dir results/coaching/confirm] [--against DIR] [--versus A:EXEC,B:EXEC ...]
 """
 import argparse
 import csv
@@ -49,6 +53,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--dir", default="results/coaching/confirm")
     ap.add_argument("--against", help="another confirmation (e.g. the same seeds after fewer training episodes): paired differences DIR − AGAINST on the same (method, execution, seed, map)")
+    ap.add_argument("--versus", action="append", default=[], help="METHOD:EXECUTION,METHOD:EXECUTION: the paired difference first − second")
     a = ap.parse_args()
     root = Path(a.dir)
     cells = read(root)
@@ -90,6 +95,28 @@ def main():
                 lo, hi = crossed(x, rng)
                 diffs.append(f"{sum(x.values()) / len(x):+.3f} [{lo:+.3f}, {hi:+.3f}]")
             md.append(f"| {method} | {a_ex} − {b_ex} | {diffs[0]} | {diffs[1]} |")
+    if a.versus:
+        md += ["", "Paired differences between methods (same training seed's worlds, same map):", "", "| first | second | seeds | success | collision |", "|---|---|---|---|---|"]
+        for pair in a.versus:
+            try:
+                first, second = (tuple(x.split(":")) for x in pair.split(","))
+            except ValueError:
+                sys.exit(f"--versus {pair}: expected METHOD:EXECUTION,METHOD:EXECUTION")
+            for k in (first, second):
+                if k not in cells:
+                    sys.exit(f"--versus {pair}: no `{k[0]}` flown under `{k[1]}` in {root}")
+            # The advisor (one policy, no training seed) is the same under every seed.
+            b = cells[second]
+            one = len({s for s, _ in b}) == 1
+            keys = [k for k in cells[first] if (k[1] if one else k) in ({m for _, m in b} if one else b)]
+            get = (lambda k: next(v for (s2, m), v in b.items() if m == k[1])) if one else (lambda k: b[k])
+            diffs = []
+            for o in ("success", "collision"):
+                x = {k: float(cells[first][k]["outcome"] == o) - float(get(k)["outcome"] == o) for k in keys}
+                lo, hi = crossed(x, rng)
+                diffs.append(f"{sum(x.values()) / len(x):+.3f} [{lo:+.3f}, {hi:+.3f}]")
+            seeds = len({s for s, _ in keys})
+            md.append(f"| {first[0]} ({first[1]}) | {second[0]} ({second[1]}) | {seeds} | {diffs[0]} | {diffs[1]} |")
     if a.against:
         other = read(Path(a.against))
         md += ["", f"Paired against `{a.against}` (same method, execution, training seed and map; this folder minus that one):", "", "| method | execution | seeds | success | collision | steps to success |", "|---|---|---|---|---|---|"]
