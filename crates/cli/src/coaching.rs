@@ -12,8 +12,7 @@ use sarcoach_learn::params::{BehaviourCloningParams, ResidualParams};
 use sarcoach_learn::{Agent, GuidanceParams};
 use std::path::{Path, PathBuf};
 
-/// File of a guided learner's parameters beside its checkpoint.
-pub const GUIDANCE_FILE: &str = "guidance.json";
+pub use sarcoach_episode::checkpoint::GUIDANCE_FILE;
 
 /// The `coaching` block of a parameter file (ROS 2 layout).
 #[derive(serde::Deserialize)]
@@ -82,17 +81,7 @@ pub fn is_guided(method: Method) -> bool {
 
 /// The guidance parameters saved beside the checkpoint in `dir`.
 pub fn read_saved(dir: &Path) -> Result<GuidanceParams> {
-    let f = dir.join(GUIDANCE_FILE);
-    let text = std::fs::read_to_string(&f).with_context(|| {
-        format!(
-            "{}: a guided learner keeps its parameters in {GUIDANCE_FILE}",
-            dir.display()
-        )
-    })?;
-    let g: GuidanceParams = serde_json::from_str(&text)
-        .with_context(|| format!("{}: not guidance parameters", f.display()))?;
-    g.validate().with_context(|| format!("{}", f.display()))?;
-    Ok(g)
+    sarcoach_episode::checkpoint::read_guidance(dir)
 }
 
 /// Gives a guided `agent` its parameters (nothing for any other method) and returns them.

@@ -111,10 +111,7 @@ pub fn train(a: &TrainArgs) -> Result<()> {
             crate::sweep::write_json(&a.save.join(JUMP_START_FILE), &serde_json::to_value(j)?)?;
         }
         if let Some(g) = &guidance {
-            crate::sweep::write_json(
-                &a.save.join(coaching::GUIDANCE_FILE),
-                &serde_json::to_value(g)?,
-            )?;
+            sarcoach_episode::checkpoint::write_guidance(&a.save, g)?;
         }
         Ok(())
     };

@@ -213,3 +213,29 @@ pub fn load(dir: &Path, agent: &mut Agent, method: Method) -> Result<CheckpointM
 pub const MODEL_FILE: &str = "model.safetensors";
 /// The replay buffer in a checkpoint directory.
 pub const REPLAY_FILE: &str = "replay.safetensors";
+
+/// A guided learner's parameters beside its checkpoint (docs/design.md §L11, §L12).
+pub const GUIDANCE_FILE: &str = "guidance.json";
+
+/// Writes a guided learner's parameters beside its checkpoint in `dir`.
+pub fn write_guidance(dir: &Path, g: &sarcoach_learn::GuidanceParams) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let f = dir.join(GUIDANCE_FILE);
+    std::fs::write(&f, serde_json::to_string_pretty(g)? + "\n")
+        .with_context(|| format!("writing {}", f.display()))
+}
+
+/// The guidance parameters saved beside the checkpoint in `dir`, checked.
+pub fn read_guidance(dir: &Path) -> Result<sarcoach_learn::GuidanceParams> {
+    let f = dir.join(GUIDANCE_FILE);
+    let text = std::fs::read_to_string(&f).with_context(|| {
+        format!(
+            "{}: a guided learner keeps its parameters in {GUIDANCE_FILE}",
+            dir.display()
+        )
+    })?;
+    let g: sarcoach_learn::GuidanceParams = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not guidance parameters", f.display()))?;
+    g.validate().with_context(|| format!("{}", f.display()))?;
+    Ok(g)
+}

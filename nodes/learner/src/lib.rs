@@ -358,6 +358,25 @@ pub async fn control_loop(
     Ok(stepper.finished())
 }
 
+/// The parameters a guided `method` (docs/design.md §L11, §L12) flies with: those saved beside
+/// the policy in `load` (`guidance.json`); `None` for every other method. A guided method without
+/// a policy to load is refused: its parameters come with its training (`sarcoach train`).
+pub fn guidance_of(
+    method: sarcoach_episode::episode::Method,
+    load: Option<&std::path::Path>,
+) -> Result<Option<sarcoach_learn::GuidanceParams>> {
+    if !method.guided() {
+        return Ok(None);
+    }
+    let dir = load.with_context(|| {
+        format!(
+            "graph.method {}: a guided learner flies a policy trained by sarcoach train (--load DIR, its parameters in guidance.json beside it), not a fresh one",
+            method.name()
+        )
+    })?;
+    Ok(Some(sarcoach_episode::checkpoint::read_guidance(dir)?))
+}
+
 /// The node's learner: none (advisor-only), one that acts and learns in place (lockstep, or not
 /// learning), or an acting copy and the learner on its own thread (realtime learning, §G6).
 pub struct Learning {
@@ -372,7 +391,8 @@ impl Learning {
     /// The learner of `method` for run seed `seed` (seeded as `sarcoach train` seeds it), from the
     /// checkpoint in `load` if given, executing its actions under `execution` (`None`: the
     /// method's own); `learning`: online updates on; `threaded`: learn on a thread of its own,
-    /// where `save` runs for each checkpoint.
+    /// where `save` runs for each checkpoint. A guided method (docs/design.md §L11, §L12) flies
+    /// only a trained policy, with the parameters saved beside it ([`guidance_of`]).
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         params: &LearnerSide,
@@ -390,18 +410,16 @@ impl Learning {
                 "graph.method planner: the full-map planner flies only in-process (sarcoach run / reproduce), where the world is known; the learner node sees only the vehicle's topics"
             );
         }
-        if method.guided() {
-            anyhow::bail!(
-                "graph.method {}: a learner guided by the advisor beyond its execution (docs/design.md §L11, §L12) trains and flies in-process only (sarcoach train / evaluate), where its coaching parameters are read",
-                method.name()
-            );
-        }
+        let guidance = guidance_of(method, load)?;
         let mut agent = new_agent(
             &params.common,
             &params.learner,
             method,
             training_agent_seed(seed),
         )?;
+        if let (Some(g), Some(a)) = (&guidance, agent.as_mut()) {
+            a.set_guidance(g.clone())?;
+        }
         let mut done = 0;
         if let (Some(dir), Some(a)) = (load, agent.as_mut()) {
             let meta = sarcoach_episode::checkpoint::load(dir, a, method)?;
@@ -429,6 +447,9 @@ impl Learning {
                 acting_copy_seed(seed),
             )?
             .context("no acting copy")?;
+            if let Some(g) = &guidance {
+                actor.set_guidance(g.clone())?;
+            }
             actor.apply_snapshot(&learner.snapshot())?;
             actor.learning = false;
             actor.execution = learner.execution;
@@ -503,6 +524,7 @@ mod tests {
         let p = &l.params;
         let mut agent =
             new_agent(&p.common, &p.learner, method, training_agent_seed(seed)).unwrap();
+        guide(method, agent.as_mut());
         let policy = match agent.as_mut() {
             Some(agent) => Policy::Learner {
                 agent,
@@ -572,16 +594,36 @@ mod tests {
         lines
     }
 
+    /// Guidance parameters for a guided method's learner (values of no consequence here: both
+    /// sides of a comparison get the same).
+    fn guide(method: Method, agent: Option<&mut Agent>) {
+        if let (true, Some(a)) = (method.guided(), agent) {
+            let g = serde_json::from_str(
+                r#"{"behaviour_cloning": {"q_scale": 2.5}, "residual": {"scale": 0.5}}"#,
+            )
+            .unwrap();
+            a.set_guidance(g).unwrap();
+        }
+    }
+
     /// What the stepper does with the node's messages is what the in-process harness does: the
     /// same episodes (outcome, steps, return, updates and the bits of every position) for a
-    /// learning DQN and for the advisor alone, and it learns exactly as much.
+    /// learning DQN, a learning residual SAC on top of the advisor and the advisor alone, and it
+    /// learns exactly as much.
     #[test]
     fn the_stepper_fed_the_nodes_messages_flies_the_harness_episodes() {
         let (mut l, mut full) = shipped(Task::MultiGoal);
         // Updates from the first steps on, so that the short episodes compared include learning.
         full.learner.dqn.schedule.learning_starts = 8;
+        full.learner.sac.schedule.learning_starts = 8;
+        // Small minibatches keep SAC's updates cheap: both sides learn with the same.
+        full.learner.training.batch_size = 32;
         l.params = full.learner_side();
-        for (method, episodes) in [(Method::Dqn, 3), (Method::AdvisorOnly, 2)] {
+        for (method, episodes) in [
+            (Method::Dqn, 3),
+            (Method::SacResidual, 1),
+            (Method::AdvisorOnly, 2),
+        ] {
             let seed = 5;
             let mut agent = new_agent(
                 &l.params.common,
@@ -590,6 +632,7 @@ mod tests {
                 training_agent_seed(seed),
             )
             .unwrap();
+            guide(method, agent.as_mut());
             let harness: Vec<EpisodeLine> = (0..episodes)
                 .map(|i| {
                     let policy = match agent.as_mut() {
@@ -611,13 +654,29 @@ mod tests {
                 .collect();
             let stepped = fly_stepper(&l, &full, method, seed, episodes);
             assert_eq!(stepped, harness, "{method:?}");
-            if method == Method::Dqn {
+            if method != Method::AdvisorOnly {
                 assert!(
                     harness.iter().map(|e| e.updates).sum::<u64>() > 0,
-                    "the DQN learned during the episodes compared"
+                    "the {method:?} learner learned during the episodes compared"
                 );
             }
         }
+    }
+
+    /// A guided method flies only a policy trained with its parameters beside it.
+    #[test]
+    fn a_guided_method_needs_a_policy_with_its_parameters() {
+        let e = guidance_of(Method::SacResidual, None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("guidance.json") && e.contains("sac-residual"),
+            "{e}"
+        );
+        let d = std::env::temp_dir().join(format!("sarcoach-guided-{}", std::process::id()));
+        let e = format!("{:#}", guidance_of(Method::SacBc, Some(&d)).unwrap_err());
+        assert!(e.contains("guidance.json"), "{e}");
+        assert_eq!(guidance_of(Method::Sac, None).unwrap(), None);
     }
 
     /// A step whose previous command the vehicle did not execute (it held position) is not

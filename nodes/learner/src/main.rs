@@ -56,11 +56,15 @@ fn run() -> Result<()> {
     let (params, graph) = (loaded.params, loaded.graph);
     let (method, seed) = (graph.method, graph.shared.seed);
     let (dir, no_save, p) = (args.save.clone(), args.no_save, params.clone());
+    let guidance = sarcoach_node_learner::guidance_of(method, args.load.as_deref())?;
     let save = move |a: &Agent, n: u64| {
         if no_save {
-            Ok(())
-        } else {
-            train::save(&dir, a, method, seed, n, &p)
+            return Ok(());
+        }
+        train::save(&dir, a, method, seed, n, &p)?;
+        match &guidance {
+            Some(g) => sarcoach_episode::checkpoint::write_guidance(&dir, g),
+            None => Ok(()),
         }
     };
     let realtime = graph.shared.mode == Mode::Realtime;
