@@ -12,8 +12,6 @@ use sarcoach_learn::params::{BehaviourCloningParams, ResidualParams};
 use sarcoach_learn::{Agent, GuidanceParams};
 use std::path::{Path, PathBuf};
 
-pub use sarcoach_episode::checkpoint::GUIDANCE_FILE;
-
 /// The `coaching` block of a parameter file (ROS 2 layout).
 #[derive(serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -73,24 +71,13 @@ pub fn load(scenario: &ScenarioArgs, file: Option<&Path>) -> Result<CoachingPara
     Ok(p)
 }
 
-/// Whether `method`'s learner uses the advisor besides its execution (and so needs
-/// [`GuidanceParams`]).
-pub fn is_guided(method: Method) -> bool {
-    method.guided()
-}
-
-/// The guidance parameters saved beside the checkpoint in `dir`.
-pub fn read_saved(dir: &Path) -> Result<GuidanceParams> {
-    sarcoach_episode::checkpoint::read_guidance(dir)
-}
-
 /// Gives a guided `agent` its parameters (nothing for any other method) and returns them.
 pub fn equip(
     agent: &mut Agent,
     method: Method,
     params: GuidanceParams,
 ) -> Result<Option<GuidanceParams>> {
-    if !is_guided(method) {
+    if !method.guided() {
         return Ok(None);
     }
     agent

@@ -184,8 +184,8 @@ pub fn evaluate(a: &EvaluateArgs) -> Result<()> {
                 })?;
             train::load(dir, &mut agent, meta.method)
                 .with_context(|| format!("--policy {}", dir.display()))?;
-            if crate::coaching::is_guided(meta.method) {
-                let g = crate::coaching::read_saved(dir)
+            if meta.method.guided() {
+                let g = sarcoach_episode::checkpoint::read_guidance(dir)
                     .with_context(|| format!("--policy {}", dir.display()))?;
                 crate::coaching::equip(&mut agent, meta.method, g)?;
             }

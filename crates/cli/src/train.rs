@@ -78,10 +78,14 @@ pub fn train(a: &TrainArgs) -> Result<()> {
     )?
     .with_context(|| format!("--method {}: nothing to train", a.method.name()))?;
     // A guided learner goes on with the values it started with.
-    let guidance = if !coaching::is_guided(a.method) {
+    let guidance = if !a.method.guided() {
         None
     } else if let Some(dir) = &a.load {
-        coaching::equip(&mut agent, a.method, coaching::read_saved(dir)?)?
+        coaching::equip(
+            &mut agent,
+            a.method,
+            sarcoach_episode::checkpoint::read_guidance(dir)?,
+        )?
     } else {
         let p = coaching::load(&a.scenario, a.coaching_file.as_deref())?;
         coaching::equip(&mut agent, a.method, p.guidance())?

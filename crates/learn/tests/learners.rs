@@ -987,4 +987,41 @@ mod guided {
         let (to_bc, to_plain) = (distance(&bc, &mut rng), distance(&plain, &mut rng));
         assert!(to_bc < 0.3 * to_plain, "{to_bc} vs {to_plain}");
     }
+
+    /// Every key has a declared interval, and a value just outside it is refused by name.
+    #[test]
+    fn every_guidance_key_has_an_interval_that_is_enforced() {
+        let p = coaching();
+        p.validate().unwrap();
+        let json = serde_yaml_ng::to_value(&p).unwrap();
+        let mut fields: Vec<String> = json
+            .as_mapping()
+            .unwrap()
+            .iter()
+            .flat_map(|(g, v)| {
+                let g = g.as_str().unwrap().to_string();
+                v.as_mapping()
+                    .unwrap()
+                    .keys()
+                    .map(move |k| format!("{g}.{}", k.as_str().unwrap()))
+            })
+            .collect();
+        let mut declared: Vec<String> = p.bounds().iter().map(|b| b.key.to_string()).collect();
+        fields.sort();
+        declared.sort();
+        assert_eq!(declared, fields);
+        for b in p.bounds() {
+            for v in b.just_outside().into_iter().filter(|v| !v.is_nan()) {
+                let mut j = json.clone();
+                let (g, k) = b.key.split_once('.').unwrap();
+                j[g][k] = serde_yaml_ng::Value::from(v);
+                let edited: GuidanceParams = serde_yaml_ng::from_value(j).unwrap();
+                let e = edited.validate().unwrap_err().to_string();
+                assert!(
+                    e.contains(&format!("{} = ", b.key)) && e.contains("must be in"),
+                    "{e}"
+                );
+            }
+        }
+    }
 }
